@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.22)
+project(sextant VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3")
+option(SEXTANT_NATIVE "Tune for this machine's CPU (-march=native)" OFF)
+option(SEXTANT_BUILD_TESTS "Build the tests" ON)
+
+find_package(OpenMP)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE SEXTANT_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT SEXTANT_GIT_REVISION)
+  set(SEXTANT_GIT_REVISION "unknown")
+endif()
+
+add_library(sextant_core
+  src/sextant/lattice/ring.cpp
+  src/sextant/lattice/ring_file.cpp
+  src/sextant/tracking/tracker.cpp
+  src/sextant/tracking/beam_run.cpp
+  src/sextant/optics/optics.cpp
+  src/sextant/io/scenario.cpp
+  src/sextant/io/build.cpp
+  src/sextant/io/output.cpp
+)
+target_include_directories(sextant_core PUBLIC src)
+target_compile_options(sextant_core PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_definitions(sextant_core PUBLIC SEXTANT_VERSION="${PROJECT_VERSION}"
+                           SEXTANT_GIT_REVISION="${SEXTANT_GIT_REVISION}")
+target_link_libraries(sextant_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(sextant_core PUBLIC OpenMP::OpenMP_CXX)
+endif()
+if(SEXTANT_NATIVE)
+  target_compile_options(sextant_core PUBLIC -march=native)
+endif()
+set_target_properties(sextant_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_executable(sextant src/sextant/cli/main.cpp)
+target_link_libraries(sextant PRIVATE sextant_core CLI11::CLI11)
+target_compile_options(sextant PRIVATE -Wall -Wextra -Wpedantic)
+
+if(SEXTANT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,225 @@
+// sextant: beam and spin dynamics in frozen-spin storage rings.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "sextant/core/error.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/io/output.hpp"
+#include "sextant/optics/optics.hpp"
+#include "sextant/tracking/beam_run.hpp"
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+using namespace sextant;
+
+namespace {
+
+int64_t turns_for(const Scenario& sc, const Ring& ring) {
+  return std::max<int64_t>(1, std::llround(std::ceil(sc.real("tracking.duration") * ring.revolution_frequency() - 1e-9)));
+}
+
+void check_supported(const Scenario& sc) {
+  if (sc.boolean("control.pid.enabled"))
+    throw InputError(sc.origin("control.pid.enabled") +
+                     ": key 'control.pid.enabled' = true: the PID controller is not available in this version yet; "
+                     "set it to false");
+}
+
+std::function<void(double)> progress_bar() {
+  if (!::isatty(STDERR_FILENO)) return {};
+  auto start = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  return [start](double f) {
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - *start).count();
+    const int w = 40, k = static_cast<int>(f * w);
+    std::fprintf(stderr, "\r[%s%s] %5.1f%%  %6.1f s left ", std::string(k, '#').c_str(),
+                 std::string(w - k, '.').c_str(), 100 * f, f > 0 ? el * (1 - f) / f : 0.0);
+    if (f >= 1.0) std::fprintf(stderr, "\n");
+  };
+}
+
+int cmd_run(const std::string& file, const std::vector<std::string>& sets, const std::string& out) {
+  Scenario sc = load_scenario(file, sets);
+  check_supported(sc);
+  Ring ring = build_ring(sc);
+  std::vector<double> deltas;
+  Particles beam = build_beam(sc, ring, deltas);
+  RunSettings st;
+  st.turns = turns_for(sc, ring);
+  st.fit_start = sc.real("tracking.fit_start") * static_cast<double>(st.turns) * ring.revolution_period();
+  st.threads = static_cast<int>(sc.integer("tracking.threads"));
+  st.turns_per_sample = std::max<int64_t>(1, std::llround(sc.real("control.pid.period") * ring.revolution_frequency()));
+  st.progress = progress_bar();
+  RunResult r = run_beam(ring, beam, deltas, st);
+  write_run_outputs(out, sc, ring, r);
+  std::printf("sextant run: %zu particles, %lld turns (%.6g s of storage) in %.2f s wall on %d threads\n",
+              r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads);
+  std::printf("  spin rate (d theta/dt, theta = atan2(s_x, s_s)): mean %.6e rad/s, rms %.6e rad/s\n", r.spin_rate_mean,
+              r.spin_rate_rms);
+  std::printf("  spin coherence time (1 rad / rms): %.6g s; final k_s %.6g T/m^2; lost %zu\n", r.spin_coherence_time,
+              r.final_sextupole_strength, r.lost);
+  std::printf("  outputs in %s/\n", out.c_str());
+  return 0;
+}
+
+int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bool json, const std::string& twiss) {
+  Scenario sc = load_scenario(file, sets);
+  Ring ring = build_ring(sc);
+  const OpticsResult o = compute_optics(ring, true);
+  if (!twiss.empty()) {
+    std::ostringstream t;
+    t.precision(10);
+    t << "s,name,beta_x,alpha_x,beta_y,alpha_y,mu_x,mu_y,dx,dpx\n";
+    for (const auto& p : o.twiss)
+      t << p.s << ',' << p.name << ',' << p.beta_x << ',' << p.alpha_x << ',' << p.beta_y << ',' << p.alpha_y << ','
+        << p.mu_x << ',' << p.mu_y << ',' << p.dx << ',' << p.dpx << '\n';
+    write_file_atomic(twiss, t.str());
+  }
+  if (json) {
+    nlohmann::json j = {{"qx", o.qx},
+                        {"qy", o.qy},
+                        {"chromaticity_x", o.chromaticity_x},
+                        {"chromaticity_y", o.chromaticity_y},
+                        {"slip_factor", o.slip_factor},
+                        {"gamma_transition", number_or_null(o.gamma_transition)},
+                        {"circumference", o.circumference},
+                        {"revolution_frequency", o.revolution_frequency},
+                        {"synchrotron_tune", o.synchrotron_tune},
+                        {"rf_stable_phase", o.rf_stable_phase},
+                        {"beta_gamma", ring.reference.beta_gamma()},
+                        {"gamma", ring.reference.gamma0},
+                        {"p0_MeV", ring.reference.p0_MeV}};
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("circumference        %.6f m\n", o.circumference);
+  std::printf("revolution frequency %.6f Hz\n", o.revolution_frequency);
+  std::printf("reference            p0 = %.6f MeV/c, gamma = %.9f, beta = %.9f\n", ring.reference.p0_MeV,
+              ring.reference.gamma0, ring.reference.beta0);
+  std::printf("tunes                Qx = %.6f, Qy = %.6f\n", o.qx, o.qy);
+  std::printf("chromaticities       dQx/ddelta = %.5f, dQy/ddelta = %.5f\n", o.chromaticity_x, o.chromaticity_y);
+  std::printf("slip factor          eta = %.6f (dT/T = eta delta)\n", o.slip_factor);
+  std::printf("synchrotron tune     Qs = %.6e (RF phase %.4f rad)\n", o.synchrotron_tune, o.rf_stable_phase);
+  return 0;
+}
+
+int cmd_bench(bool json, int64_t turns) {
+  Scenario sc = load_scenario("", {});
+  Ring ring = build_ring(sc);
+  std::vector<double> deltas;
+  const Particles beam0 = build_beam(sc, ring, deltas);
+  int max_threads = 1;
+#ifdef _OPENMP
+  max_threads = omp_get_max_threads();
+#endif
+  nlohmann::json runs = nlohmann::json::array();
+  double best = 0;
+  for (int th : {1, max_threads}) {
+    if (th == 1 && max_threads == 1 && !runs.empty()) break;
+    Particles beam = beam0;
+    RunSettings st;
+    st.turns = turns;
+    st.threads = th;
+    const RunResult r = run_beam(ring, beam, deltas, st);
+    const double pts = static_cast<double>(beam.size()) * static_cast<double>(turns) / r.wall_seconds;
+    runs.push_back({{"threads", th}, {"particle_turns_per_second", pts}, {"wall_seconds", r.wall_seconds}});
+    if (th == max_threads) best = pts;
+    if (max_threads == 1) break;
+  }
+  const double f0 = ring.revolution_frequency();
+  nlohmann::json j = {{"particle_turns_per_second", best},
+                      {"threads", max_threads},
+                      {"seconds_per_storage_second_74", 74.0 * f0 / best},
+                      {"particles", beam0.size()},
+                      {"turns", turns},
+                      {"spin", true},
+                      {"integrator",
+                       {{"stages", sc.integer("integrator.stages")},
+                        {"deflector_steps", sc.integer("integrator.deflector_steps")},
+                        {"magnet_steps", sc.integer("integrator.magnet_steps")}}},
+                      {"runs", runs}};
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    for (const auto& r : runs)
+      std::printf("%d thread(s): %.4g particle-turns/s\n", r["threads"].get<int>(),
+                  r["particle_turns_per_second"].get<double>());
+    std::printf("1 s of storage, 74 particles: %.1f s wall\n", 74.0 * f0 / best);
+  }
+  return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sextant: beam and spin dynamics in frozen-spin storage rings"};
+  app.require_subcommand(1);
+  std::string file, out = "sextant-run", twiss;
+  std::vector<std::string> sets;
+  bool json = false;
+  int64_t bench_turns = 100;
+
+  auto* run = app.add_subcommand("run", "track a beam for tracking.duration and write the run directory");
+  run->add_option("scenario", file, "scenario YAML (default: the built-in default scenario)");
+  run->add_option("--set", sets, "override a key: --set a.b.c=value (repeatable)");
+  run->add_option("-o,--output", out, "output directory")->capture_default_str();
+
+  auto* optics = app.add_subcommand("optics", "linear optics from the tracker's one-turn map");
+  optics->add_option("scenario", file, "scenario YAML");
+  optics->add_option("--set", sets, "override a key (repeatable)");
+  optics->add_flag("--json", json, "print JSON");
+  optics->add_option("--twiss", twiss, "write Twiss and dispersion along s to this CSV file");
+
+  auto* config = app.add_subcommand("config", "print the fully resolved scenario as YAML, with units");
+  config->add_option("scenario", file, "scenario YAML (default: the built-in default)");
+  config->add_option("--set", sets, "override a key (repeatable)");
+
+  auto* check = app.add_subcommand("check", "validate a scenario (and its ring) without running");
+  check->add_option("scenario", file, "scenario YAML")->required();
+  check->add_option("--set", sets, "override a key (repeatable)");
+
+  auto* bench = app.add_subcommand("bench", "measure tracking throughput with spin on the default ring");
+  bench->add_flag("--json", json, "print JSON");
+  bench->add_option("--turns", bench_turns, "turns per measurement")->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  try {
+    if (*run) return cmd_run(file, sets, out);
+    if (*optics) return cmd_optics(file, sets, json, twiss);
+    if (*config) {
+      std::cout << load_scenario(file, sets).to_yaml(true);
+      return 0;
+    }
+    if (*check) {
+      Scenario sc = load_scenario(file, sets);
+      check_supported(sc);
+      Ring ring = build_ring(sc);
+      const OpticsResult o = compute_optics(ring, false);
+      std::printf("%s: OK (Qx = %.4f, Qy = %.4f, %zu elements, %.3f m)\n", file.c_str(), o.qx, o.qy,
+                  ring.elements.size(), ring.circumference());
+      return 0;
+    }
+    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns));
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "sextant: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sextant: internal error: %s\n", e.what());
+    return 1;
+  } catch (...) {
+    std::fprintf(stderr, "sextant: internal error\n");
+    return 1;
+  }
+  return 1;
+}

@@ -1,0 +1,16 @@
+#pragma once
+// Physical constants, CODATA 2018 (exact SI values where defined).
+namespace sextant::constants {
+inline constexpr double c = 299792458.0;                 // speed of light, m/s
+inline constexpr double e = 1.602176634e-19;             // elementary charge, C
+inline constexpr double pi = 3.14159265358979323846;
+inline constexpr double two_pi = 2.0 * pi;
+// Rest energies in MeV (CODATA 2018).
+inline constexpr double proton_mass_MeV = 938.27208816;
+inline constexpr double deuteron_mass_MeV = 1875.61294257;
+// Magnetic anomalies G = (g-2)/2. The proton value is the one fixed by SPEC.md 1.1
+// (1.792847356); CODATA 2018 gives 1.79284734463, 1.1e-8 relative lower. The magic
+// momentum and every reference value in REFERENCE.md use the SPEC value.
+inline constexpr double proton_anomaly = 1.792847356;
+inline constexpr double deuteron_anomaly = -0.142987272;
+}  // namespace sextant::constants

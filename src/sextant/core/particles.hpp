@@ -1,0 +1,59 @@
+#pragma once
+#include <cstdint>
+#include <vector>
+
+namespace sextant {
+
+/// One particle's full state as the steppers see it (held in registers inside the
+/// element loop). Canonical phase space in the curvilinear frame, normalised by p0:
+///   x, y       transverse positions (m); x radially outward, y up
+///   px, py     transverse momenta P_x/p0, P_y/p0
+///   tau        s/beta0 - c t (m): positive = ahead of the reference particle
+///   ptau       (E_total - E0)/(p0 c), E_total = kinetic + rest + q*phi: conserved in static fields
+///   s          spin unit vector (s_x, s_y, s_s) in the local frame
+/// t_ref is the absolute time offset of the reference particle is not stored: the
+/// tracker knows the turn.
+struct ParticleState {
+  double x = 0, px = 0, y = 0, py = 0, tau = 0, ptau = 0;
+  double sx = 0, sy = 0, ss = 1;
+};
+
+/// Beam as a struct of arrays (one contiguous column per coordinate), the layout for
+/// SIMD and for threads over particles. Lost particles keep their last state and are
+/// flagged with the turn and element index where they were lost.
+struct Particles {
+  std::vector<double> x, px, y, py, tau, ptau, sx, sy, ss;
+  std::vector<uint8_t> lost;
+  std::vector<int64_t> lost_turn;
+  std::vector<int32_t> lost_element;
+
+  std::size_t size() const { return x.size(); }
+  void resize(std::size_t n) {
+    for (auto* v : {&x, &px, &y, &py, &tau, &ptau, &sx, &sy, &ss}) v->assign(n, 0.0);
+    ss.assign(n, 1.0);
+    lost.assign(n, 0);
+    lost_turn.assign(n, -1);
+    lost_element.assign(n, -1);
+  }
+  ParticleState get(std::size_t i) const {
+    return {x[i], px[i], y[i], py[i], tau[i], ptau[i], sx[i], sy[i], ss[i]};
+  }
+  void set(std::size_t i, const ParticleState& p) {
+    x[i] = p.x; px[i] = p.px; y[i] = p.y; py[i] = p.py; tau[i] = p.tau; ptau[i] = p.ptau;
+    sx[i] = p.sx; sy[i] = p.sy; ss[i] = p.ss;
+  }
+  void push_back(const ParticleState& p) {
+    resize_keep(size() + 1);
+    set(size() - 1, p);
+  }
+
+ private:
+  void resize_keep(std::size_t n) {
+    for (auto* v : {&x, &px, &y, &py, &tau, &ptau, &sx, &sy}) v->resize(n, 0.0);
+    ss.resize(n, 1.0);
+    lost.resize(n, 0);
+    lost_turn.resize(n, -1);
+    lost_element.resize(n, -1);
+  }
+};
+}  // namespace sextant

@@ -1,0 +1,104 @@
+#pragma once
+#include <cmath>
+
+#include "sextant/integrators/kinematics.hpp"
+
+namespace sextant {
+/// Field in a curved sector (deflector or magnetic dipole) in the frame with curvature
+/// h = 1/R: an electrostatic potential of field index n, a uniform dipole field and
+/// the ring's uniform imperfection field, with an optional soft-edge profile f(s).
+///
+/// Potential (normalised u = q phi/(p0 c), zero on the design orbit), r = R + x:
+///   n = 1 (cylindrical, exact):  u = e0 R ln(r/R)                 E_r = -E0 R/r
+///   n = 2 (spherical, exact):    u = e0 R (1 - R/rho), rho^2 = r^2 + y^2
+///   other n: the mid-plane potential u0(r) with E_r = -E0 (R/r)^n and the vertical
+///   dependence Laplace's equation gives, to order y^4:
+///     u = u0 + y^2 u2 + y^4 u4, u2 = (n-1) e0 R^n r^(-n-1)/2, u4 = -(n-1)(n+1)^2 e0 R^n r^(-n-3)/24.
+/// Soft edge: phi(x, y, s) = f(s) phi(x, y), f = sin^2 ramp over the first and last
+/// `fringe` metres of `length`, so E_s = -f'(s) phi/(1+hx) (which turns the spin) and
+/// the total energy is conserved exactly. The frame curvature frame_h is separate from
+/// the potential's 1/R: the half of each ramp outside the hard edge lies in the
+/// straight (frame_h = 0).
+struct BendField {
+  enum Kind { None = 0, Cylindrical = 1, Spherical = 2, General = 3 };
+  double h = 0.0;       // 1/R of the potential
+  double frame_h = 0.0; // curvature of the reference frame here
+  double radius = 0.0;  // R
+  double e0 = 0.0;      // q E0/(p0 c) on the design orbit, 1/m
+  int kind = None;
+  double n = 1.0;
+  double bdip = 0.0;    // q B_dipole/p0
+  double ubx = 0.0, uby = 0.0;  // uniform imperfection field
+  double length = 0.0, fringe = 0.0;  // fringe = 0: hard edge
+
+  double curvature() const { return frame_h; }
+
+  void potential(double x, double y, double& u, double& ex, double& ey) const {
+    const double R = radius, r = R + x;
+    switch (kind) {
+      case Cylindrical:
+        u = e0 * R * std::log1p(h * x);
+        ex = -e0 * R / r;
+        ey = 0.0;
+        return;
+      case Spherical: {
+        const double rho2 = r * r + y * y, rho = std::sqrt(rho2);
+        const double f = e0 * R * R / (rho2 * rho);
+        // 1 - R/rho = (rho - R)/rho with rho - R = (2 R x + x^2 + y^2)/(rho + R): no cancellation.
+        u = e0 * R * ((2.0 * R * x + x * x + y * y) / (rho + R)) / rho;
+        ex = -f * r;
+        ey = -f * y;
+        return;
+      }
+      case General: {
+        const double q = R / r;
+        const double qn = std::pow(q, n);
+        // (r/R)^(1-n) - 1 written with expm1/log1p: no cancellation near the orbit.
+        const double u0 = e0 * R / (1.0 - n) * std::expm1((1.0 - n) * std::log1p(h * x));
+        const double u2 = 0.5 * (n - 1.0) * e0 * qn / r;
+        const double u4 = -(n - 1.0) * (n + 1.0) * (n + 1.0) * e0 * qn / (24.0 * r * r * r);
+        const double y2 = y * y;
+        u = u0 + y2 * (u2 + y2 * u4);
+        ex = -(e0 * qn - y2 * ((n + 1.0) * u2 + y2 * (n + 3.0) * u4) / r);
+        ey = -(2.0 * y * u2 + 4.0 * y * y2 * u4);
+        return;
+      }
+      default:
+        u = ex = ey = 0.0;
+    }
+  }
+
+  /// Ramp value f and slope f' (1/m) at s in [0, length].
+  void profile(double s, double& f, double& df) const {
+    f = 1.0;
+    df = 0.0;
+    if (fringe <= 0.0) return;
+    constexpr double half_pi = 1.5707963267948966192;
+    if (s < fringe) {
+      const double a = half_pi * s / fringe;
+      f = std::sin(a) * std::sin(a);
+      df = half_pi / fringe * std::sin(2.0 * a);
+    } else if (s > length - fringe) {
+      const double a = half_pi * (length - s) / fringe;
+      f = std::sin(a) * std::sin(a);
+      df = -half_pi / fringe * std::sin(2.0 * a);
+    }
+  }
+
+  void eval(double x, double y, double s, FieldValue& fv) const {
+    double u, ex, ey;
+    potential(x, y, u, ex, ey);
+    double f, df;
+    profile(s, f, df);
+    const double g = 1.0 + frame_h * x;
+    fv.u = f * u;
+    fv.ex = f * ex;
+    fv.ey = f * ey;
+    fv.es = -df * u / g;
+    // A_s with (1+hx) A_s = -B_y0 (x + h x^2/2) + B_x0 y (1+hx): uniform B_y, and B_x with
+    // the small companion B_y = -h B_x0 y/(1+hx) that keeps it a curl-free field here.
+    fv.bx = ubx;
+    fv.by = bdip + uby - frame_h * ubx * y / g;
+  }
+};
+}  // namespace sextant

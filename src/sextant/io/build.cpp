@@ -1,0 +1,164 @@
+#include "sextant/io/build.hpp"
+
+#include <cmath>
+#include <random>
+
+#include "sextant/core/constants.hpp"
+#include "sextant/lattice/ring_file.hpp"
+#include "sextant/optics/optics.hpp"
+
+namespace sextant {
+
+Reference build_reference(const Scenario& sc) {
+  Species sp;
+  const std::string name = sc.str("species.name");
+  if (name == "deuteron") {
+    sp = Species::deuteron();
+  } else if (name == "custom") {
+    sp = {"custom", sc.real("species.mass"), sc.real("species.charge"), sc.real("species.anomaly"), 0.0};
+    if (sp.charge == 0.0) throw InputError(sc.origin("species.charge") + ": key 'species.charge' must be non-zero");
+  }
+  sp.edm_eta = sc.real("species.edm_eta");
+  const double p0 = sc.real("reference.momentum");
+  return p0 > 0 ? Reference::with_momentum(sp, p0) : Reference::magic(sp);
+}
+
+Ring build_ring(const Scenario& sc) {
+  const Reference ref = build_reference(sc);
+  const StepperSettings defl{static_cast<int>(sc.integer("integrator.stages")),
+                             static_cast<int>(sc.integer("integrator.deflector_steps"))};
+  const StepperSettings mag{static_cast<int>(sc.integer("integrator.stages")),
+                            static_cast<int>(sc.integer("integrator.magnet_steps"))};
+  Ring ring;
+  if (sc.str("ring.preset") == "file") {
+    std::string file = sc.str("ring.lattice_file");
+    if (file.empty())
+      throw InputError(sc.origin("ring.preset") + ": ring.preset = file needs key 'ring.lattice_file'");
+    if (file[0] != '/' && !sc.source_dir.empty()) file = sc.source_dir + "/" + file;
+    ring = load_ring_file(file, ref, defl, mag);
+    for (const char* k : {"ring.quadrupole.gradient", "ring.sextupole.strength"})
+      if (sc.origin(k) != "default") ring.set_knob(std::string(k).substr(5), sc.real(k));
+    for (auto& el : ring.elements)
+      if (auto* rf = std::get_if<RFCavity>(&el)) {
+        rf->enabled = sc.boolean("ring.rf.enabled");
+        if (sc.origin("ring.rf.voltage") != "default") rf->voltage = sc.real("ring.rf.voltage");
+        if (sc.origin("ring.rf.harmonic") != "default") rf->harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
+        rf->frequency_offset = sc.real("ring.rf.frequency_offset");
+      }
+  } else {
+    Hybrid696Options o;
+    o.literal_layout = sc.str("ring.layout") == "literal";
+    o.cells = static_cast<int>(sc.integer("ring.cells"));
+    if (o.cells % 2 != 0) throw InputError(sc.origin("ring.cells") + ": key 'ring.cells' must be even (F and D alternate)");
+    o.circumference = sc.real("ring.circumference");
+    o.gradient = sc.real("ring.quadrupole.gradient");
+    o.quad_length = sc.real("ring.quadrupole.length");
+    o.sextupole = sc.real("ring.sextupole.strength");
+    o.field_index = sc.real("ring.deflector.field_index");
+    o.edge = sc.str("ring.deflector.edge") == "soft" ? EdgeModel::Soft : EdgeModel::Hard;
+    o.fringe_length = sc.real("ring.deflector.fringe_length");
+    o.rf_enabled = sc.boolean("ring.rf.enabled");
+    o.rf_voltage = sc.real("ring.rf.voltage");
+    o.rf_harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
+    o.rf_frequency_offset = sc.real("ring.rf.frequency_offset");
+    o.deflector_stepper = defl;
+    o.magnet_stepper = mag;
+    const double cell = o.circumference / o.cells;
+    if (!(o.quad_length < 0.5 * cell - (o.literal_layout ? 0.0 : o.quad_length)))
+      throw InputError(sc.origin("ring.quadrupole.length") +
+                       ": key 'ring.quadrupole.length' leaves no room for the drifts in a " + std::to_string(cell) +
+                       " m cell");
+    ring = make_hybrid696(ref, o);
+    if (o.edge == EdgeModel::Soft) {
+      const auto* d = std::get_if<Deflector>(&ring.elements[1]);
+      const auto* o1 = std::get_if<Drift>(&ring.elements[2]);
+      if ((d && o.fringe_length >= d->length) || (o1 && !(o1->length > 0)))
+        throw InputError(sc.origin("ring.deflector.fringe_length") +
+                         ": key 'ring.deflector.fringe_length' must be below the deflector length and leave room "
+                         "in the drifts");
+    }
+  }
+  for (auto& el : ring.elements)
+    if (auto* d = std::get_if<Deflector>(&el)) d->fringe_steps = static_cast<int>(sc.integer("integrator.fringe_steps"));
+  ring.aperture = sc.real("ring.aperture");
+  ring.set_knob("imperfections.vertical_field", sc.real("ring.imperfections.vertical_field"));
+  ring.set_knob("imperfections.radial_field", sc.real("ring.imperfections.radial_field"));
+  try {
+    ring.set_rf_stable_phase(slip_factor(ring));
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()) + " [ring.quadrupole.gradient = " +
+                     std::to_string(sc.real("ring.quadrupole.gradient")) + " T/m from " +
+                     sc.origin("ring.quadrupole.gradient") + "]");
+  }
+  return ring;
+}
+
+namespace {
+double normal_cdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
+double normal_quantile(double p) {
+  // Bisection on the CDF: 200 halvings of [-40, 40] reach double precision.
+  double lo = -40, hi = 40;
+  for (int i = 0; i < 200 && hi - lo > 1e-15; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (normal_cdf(mid) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+}  // namespace
+
+std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, double cut) {
+  std::vector<double> d(n);
+  const double a = normal_cdf(-cut), b = normal_cdf(cut);
+  for (std::size_t i = 0; i < n; ++i)
+    d[i] = sigma * normal_quantile(a + (static_cast<double>(i) + 0.5) / static_cast<double>(n) * (b - a));
+  return d;
+}
+
+Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas) {
+  const auto n = static_cast<std::size_t>(sc.integer("beam.particles"));
+  const double sigma = sc.real("beam.momentum.sigma"), cut = sc.real("beam.momentum.cut");
+  const uint64_t seed = static_cast<uint64_t>(sc.integer("beam.seed"));
+  if (n == 1) {
+    deltas = {sc.real("beam.momentum.delta")};
+  } else if (sc.str("beam.momentum.distribution") == "quantile") {
+    deltas = truncated_gaussian_quantiles(n, sigma, cut);
+  } else {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, 1.0);
+    deltas.clear();
+    while (deltas.size() < n) {
+      const double z = g(rng);
+      if (std::abs(z) <= cut) deltas.push_back(sigma * z);
+    }
+  }
+  const double radius = sc.real("beam.transverse.radius");
+  std::mt19937_64 trng(seed ^ 0x9E3779B97F4A7C15ull);  // its own stream: deltas do not move when radius changes
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const Kinematics k = ring.kinematics();
+  const bool closed = sc.str("beam.launch") == "closed_orbit";
+  const std::string spin = sc.str("beam.spin");
+  Particles beam;
+  beam.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    ParticleState p;
+    if (closed) {
+      const Vector6 co = closed_orbit(ring, deltas[i]);
+      p.x = co[0];
+      p.px = co[1];
+      p.y = co[2];
+      p.py = co[3];
+    }
+    p.ptau = ptau_from_delta(k, deltas[i]);
+    if (radius > 0) {
+      const double r = radius * std::sqrt(u(trng)), th = constants::two_pi * u(trng);
+      p.x += r * std::cos(th);
+      p.y += r * std::sin(th);
+    }
+    p.sx = spin == "radial" ? 1.0 : 0.0;
+    p.sy = spin == "vertical" ? 1.0 : 0.0;
+    p.ss = spin == "longitudinal" ? 1.0 : 0.0;
+    beam.set(i, p);
+  }
+  return beam;
+}
+}  // namespace sextant

@@ -1,0 +1,20 @@
+#pragma once
+#include "sextant/core/particles.hpp"
+#include "sextant/io/scenario.hpp"
+#include "sextant/lattice/ring.hpp"
+
+namespace sextant {
+/// The reference particle of a scenario (species.*, reference.momentum).
+Reference build_reference(const Scenario& sc);
+/// The ring of a scenario, knobs set, RF stable phase chosen from the tracker's own slip
+/// factor. Throws InputError (naming the keys) for an unstable lattice.
+Ring build_ring(const Scenario& sc);
+
+/// Initial beam (SPEC 1.6): momentum offsets by quantiles of the truncated Gaussian
+/// (or seeded random), transverse uniform disk, launch on the design orbit or on each
+/// particle's closed orbit; spin as beam.spin. `deltas` receives each particle's delta.
+Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas);
+
+/// delta_i = sigma * Phi^-1(Phi(-c) + (i + 1/2)/N (Phi(c) - Phi(-c))), i = 0..N-1.
+std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, double cut);
+}  // namespace sextant

@@ -1,0 +1,23 @@
+#pragma once
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "sextant/io/scenario.hpp"
+#include "sextant/tracking/beam_run.hpp"
+
+namespace sextant {
+/// Writes `text` to `path` atomically: a temporary file in the same folder, then rename,
+/// so that a reader never sees half a file.
+void write_file_atomic(const std::string& path, const std::string& text);
+
+/// Version, git revision, seed, threads, host time.
+nlohmann::json provenance(const Scenario& sc, int threads);
+
+/// The run directory of SPEC 3: summary.json, particles.csv, timeseries.csv,
+/// scenario.yaml (resolved) and provenance.json.
+void write_run_outputs(const std::string& dir, const Scenario& sc, const Ring& ring, const RunResult& r);
+
+/// JSON number or null for a non-finite value.
+nlohmann::json number_or_null(double v);
+}  // namespace sextant

@@ -1,0 +1,294 @@
+#include "sextant/io/scenario.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "sextant/core/error.hpp"
+
+namespace sextant {
+
+const std::vector<KeySpec>& scenario_schema() {
+  using K = KeySpec;
+  static const std::vector<KeySpec> s = {
+      {"species.name", K::Choice, "proton", "", "particle species", -1e308, 1e308, false, {"proton", "deuteron", "custom"}},
+      {"species.mass", K::Real, "938.27208816", "MeV", "rest energy (species.name = custom)", 0, 1e308, true},
+      {"species.charge", K::Real, "1", "e", "charge (species.name = custom)"},
+      {"species.anomaly", K::Real, "1.792847356", "1", "magnetic anomaly G (species.name = custom)"},
+      {"species.edm_eta", K::Real, "0", "1", "EDM coefficient eta of the Thomas-BMT equation (paper eq. 1)"},
+      {"reference.momentum", K::Real, "0", "MeV/c", "design momentum p0; 0 = magic momentum m c/sqrt(G)", 0, 1e308},
+      {"ring.preset", K::Choice, "hybrid696", "", "hybrid696 (the paper's ring) or file (ring.lattice_file)", -1e308,
+       1e308, false, {"hybrid696", "file"}},
+      {"ring.lattice_file", K::String, "", "", "YAML ring description (ring.preset = file), relative to the scenario"},
+      {"ring.layout", K::Choice, "tune_matched", "",
+       "hybrid696 layout: tune_matched (deflector 6.85 m, straight 7.65 m) or literal (7.25/7.25 m)", -1e308, 1e308,
+       false, {"tune_matched", "literal"}},
+      {"ring.cells", K::Integer, "48", "1", "hybrid696: number of cells (even)", 2, 1e6},
+      {"ring.circumference", K::Real, "696", "m", "hybrid696: circumference", 0, 1e308, true},
+      {"ring.quadrupole.gradient", K::Real, "0.05", "T/m", "|k_q|: +g at QF, -g at QD", 0, 1e308},
+      {"ring.quadrupole.length", K::Real, "0.4", "m", "quadrupole length", 0, 1e308, true},
+      {"ring.sextupole.strength", K::Real, "0", "T/m^2", "k_s: +k_s at QF, -k_s at QD (B_y = -k_s (x^2 - y^2))"},
+      {"ring.deflector.field_index", K::Real, "1", "1", "n in E_r = -E0 (R/r)^n: 1 cylindrical, 2 spherical", -10, 10},
+      {"ring.deflector.edge", K::Choice, "hard", "", "deflector edge model", -1e308, 1e308, false, {"hard", "soft"}},
+      {"ring.deflector.fringe_length", K::Real, "0.05", "m", "length of each soft-edge ramp (edge = soft)", 0, 1e308,
+       true},
+      {"ring.rf.enabled", K::Boolean, "true", "", "RF cavity on"},
+      {"ring.rf.voltage", K::Real, "1890", "V", "RF peak voltage (assumption: the paper gives none)", 0, 1e308},
+      {"ring.rf.harmonic", K::Integer, "80", "1", "RF harmonic number h", 1, 1e9},
+      {"ring.rf.frequency_offset", K::Real, "0", "1", "relative RF frequency error df/f"},
+      {"ring.imperfections.vertical_field", K::Real, "0", "T", "uniform vertical magnetic field over the ring"},
+      {"ring.imperfections.radial_field", K::Real, "0", "T", "uniform radial magnetic field over the ring"},
+      {"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true},
+      {"integrator.stages", K::Integer, "3", "1", "Gauss-Legendre stages: 1, 2, 3 = orbit and spin order 2, 4, 6", 1, 3},
+      {"integrator.deflector_steps", K::Integer, "2", "1", "steps per deflector", 1, 100000},
+      {"integrator.magnet_steps", K::Integer, "1", "1", "steps per quadrupole (and per drift with stray fields)", 1,
+       100000},
+      {"integrator.fringe_steps", K::Integer, "16", "1", "steps per soft-edge ramp", 1, 100000},
+      {"beam.particles", K::Integer, "74", "1", "number of particles", 1, 1e9},
+      {"beam.momentum.sigma", K::Real, "1e-4", "1", "rms of the Gaussian delta = dp/p0", 0, 1},
+      {"beam.momentum.cut", K::Real, "2", "sigma", "truncation of the Gaussian", 0, 1e3, true},
+      {"beam.momentum.distribution", K::Choice, "quantile", "",
+       "quantile (deterministic quantiles of the truncated Gaussian) or random (seeded)", -1e308, 1e308, false,
+       {"quantile", "random"}},
+      {"beam.momentum.delta", K::Real, "1e-4", "1", "delta of the single particle when beam.particles = 1", -0.1, 0.1},
+      {"beam.transverse.radius", K::Real, "0", "m", "uniform-disk radius of random initial (x, y); 0 = on the orbit", 0,
+       1},
+      {"beam.launch", K::Choice, "design", "",
+       "design: start on the design orbit; closed_orbit: on each particle's own off-momentum closed orbit", -1e308,
+       1e308, false, {"design", "closed_orbit"}},
+      {"beam.spin", K::Choice, "longitudinal", "", "initial spin direction", -1e308, 1e308, false,
+       {"longitudinal", "radial", "vertical"}},
+      {"beam.seed", K::Integer, "1", "1", "seed of every random draw", 0, 9.2e18},
+      {"tracking.duration", K::Real, "0.02", "s", "storage time to simulate", 0, 1e6, true},
+      {"tracking.threads", K::Integer, "0", "1", "OpenMP threads (0 = all cores)", 0, 4096},
+      {"tracking.fit_start", K::Real, "0", "1", "fraction of the run before the spin-rate fit starts", 0, 0.99},
+      {"control.pid.enabled", K::Boolean, "false", "", "PID sextupole feedback"},
+      {"control.pid.kp", K::Real, "300", "T/m^2/rad", "proportional gain K_P"},
+      {"control.pid.ki", K::Real, "0", "T/m^2/(rad s)", "integral gain K_I"},
+      {"control.pid.kd", K::Real, "300", "T/m^2 s/rad", "derivative gain K_D"},
+      {"control.pid.period", K::Real, "1e-4", "s", "controller period tau", 0, 1e6, true},
+      {"control.polarimeter.noise", K::Real, "0", "rad", "rms Gaussian noise on each <s_x> measurement", 0, 1},
+      {"output.checkpoint_interval", K::Real, "600", "s", "wall time between checkpoints", 0, 1e9, true},
+  };
+  return s;
+}
+
+namespace {
+const KeySpec* find_spec(const std::string& key) {
+  for (const auto& k : scenario_schema())
+    if (k.key == key) return &k;
+  return nullptr;
+}
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string expected(const KeySpec& k) {
+  std::ostringstream o;
+  switch (k.type) {
+    case KeySpec::Real: o << "a finite number"; break;
+    case KeySpec::Integer: o << "an integer"; break;
+    case KeySpec::Boolean: o << "true or false"; break;
+    case KeySpec::String: o << "a string"; break;
+    case KeySpec::Choice: {
+      o << "one of";
+      for (const auto& c : k.choices) o << " '" << c << "'";
+      return o.str();
+    }
+  }
+  if (k.min > -1e307) o << (k.min_exclusive ? " > " : " >= ") << k.min;
+  if (k.max < 1e307) o << " and <= " << k.max;
+  if (!k.unit.empty() && k.unit != "1") o << " (" << k.unit << ")";
+  return o.str();
+}
+
+// Checks text against the spec; returns the canonical text or throws.
+std::string validate(const KeySpec& k, const std::string& text, const std::string& where) {
+  auto fail = [&](const std::string& why) -> std::string {
+    throw InputError(where + ": key '" + k.key + "' expects " + expected(k) + ", got '" + text + "'" +
+                     (why.empty() ? "" : " (" + why + ")"));
+  };
+  switch (k.type) {
+    case KeySpec::Real: {
+      double v = 0;
+      try {
+        v = YAML::Load(text).as<double>();
+      } catch (...) {
+        return fail("not a number");
+      }
+      if (!std::isfinite(v)) return fail("not finite");
+      if (v < k.min || (k.min_exclusive && v == k.min) || v > k.max) return fail("out of range");
+      std::ostringstream o;
+      o.precision(17);
+      o << v;
+      return o.str();
+    }
+    case KeySpec::Integer: {
+      long long v = 0;
+      try {
+        v = YAML::Load(text).as<long long>();
+      } catch (...) {
+        return fail("not an integer");
+      }
+      if (static_cast<double>(v) < k.min || static_cast<double>(v) > k.max) return fail("out of range");
+      return std::to_string(v);
+    }
+    case KeySpec::Boolean: {
+      try {
+        return YAML::Load(text).as<bool>() ? "true" : "false";
+      } catch (...) {
+        return fail("");
+      }
+    }
+    case KeySpec::String: return text;
+    case KeySpec::Choice:
+      if (std::find(k.choices.begin(), k.choices.end(), text) == k.choices.end()) return fail("");
+      return text;
+  }
+  return text;
+}
+
+void walk(const YAML::Node& node, const std::string& prefix, const std::string& file,
+          std::map<std::string, std::string>& values, std::map<std::string, std::string>& origins) {
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string name = it->first.as<std::string>();
+    const std::string key = prefix.empty() ? name : prefix + "." + name;
+    const YAML::Node& v = it->second;
+    const std::string where = file + ":" + std::to_string(it->first.Mark().line + 1);
+    if (v.IsMap()) {
+      bool is_prefix = false;
+      for (const auto& k : scenario_schema())
+        if (k.key.rfind(key + ".", 0) == 0) is_prefix = true;
+      if (!is_prefix) {
+        const std::string dym = did_you_mean(key);
+        throw InputError(where + ": unknown section '" + key + "'" + (dym.empty() ? "" : "; did you mean '" + dym + "'?"));
+      }
+      walk(v, key, file, values, origins);
+      continue;
+    }
+    const KeySpec* spec = find_spec(key);
+    if (!spec) {
+      const std::string dym = did_you_mean(key);
+      throw InputError(where + ": unknown key '" + key + "'" + (dym.empty() ? "" : "; did you mean '" + dym + "'?"));
+    }
+    if (!v.IsScalar())
+      throw InputError(where + ": key '" + key + "' expects " + expected(*spec) + ", got a list or null");
+    values[key] = validate(*spec, v.Scalar(), where);
+    origins[key] = where;
+  }
+}
+}  // namespace
+
+std::string did_you_mean(const std::string& key) {
+  std::string best;
+  std::size_t bestd = 1000;
+  for (const auto& k : scenario_schema()) {
+    std::size_t d = edit_distance(key, k.key);
+    // Also compare the last component alone (a key put in the wrong section).
+    const auto dot = key.rfind('.');
+    const auto kdot = k.key.rfind('.');
+    if (dot != std::string::npos && kdot != std::string::npos && key.substr(dot) == k.key.substr(kdot))
+      d = std::min<std::size_t>(d, 2);
+    if (d < bestd) {
+      bestd = d;
+      best = k.key;
+    }
+  }
+  return bestd <= std::max<std::size_t>(3, key.size() / 4) ? best : "";
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {
+  Scenario sc;
+  for (const auto& k : scenario_schema()) {
+    sc.values_[k.key] = k.default_value;
+    sc.origins_[k.key] = "default";
+  }
+  if (!path.empty()) {
+    std::ifstream in(path);
+    if (!in) throw InputError(path + ": cannot open scenario file");
+    std::stringstream buf;
+    buf << in.rdbuf();
+    YAML::Node root;
+    try {
+      root = YAML::Load(buf.str());
+    } catch (const YAML::Exception& e) {
+      throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
+                       ": malformed YAML: " + e.msg);
+    }
+    if (root.IsNull()) {
+      // An empty file is the default scenario.
+    } else if (!root.IsMap()) {
+      throw InputError(path + ":1: a scenario must be a mapping of sections (ring:, beam:, ...)");
+    } else {
+      walk(root, "", path, sc.values_, sc.origins_);
+    }
+    sc.source_file = path;
+    const auto slash = path.rfind('/');
+    sc.source_dir = slash == std::string::npos ? "." : path.substr(0, slash);
+  }
+  for (const auto& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InputError("--set " + s + ": expected KEY=VALUE (for example ring.sextupole.strength=-0.0013)");
+    sc.set(s.substr(0, eq), s.substr(eq + 1), "--set");
+  }
+  return sc;
+}
+
+void Scenario::set(const std::string& key, const std::string& text, const std::string& origin) {
+  const KeySpec* spec = find_spec(key);
+  if (!spec) {
+    const std::string dym = did_you_mean(key);
+    throw InputError(origin + " " + key + ": unknown key '" + key + "'" +
+                     (dym.empty() ? "" : "; did you mean '" + dym + "'?"));
+  }
+  values_[key] = validate(*spec, text, origin + " " + key);
+  origins_[key] = origin;
+}
+
+double Scenario::real(const std::string& key) const { return std::stod(values_.at(key)); }
+int64_t Scenario::integer(const std::string& key) const { return std::stoll(values_.at(key)); }
+bool Scenario::boolean(const std::string& key) const { return values_.at(key) == "true"; }
+const std::string& Scenario::str(const std::string& key) const { return values_.at(key); }
+const std::string& Scenario::origin(const std::string& key) const { return origins_.at(key); }
+
+std::string Scenario::to_yaml(bool with_comments) const {
+  std::ostringstream o;
+  std::vector<std::string> open;  // current section path
+  for (const auto& k : scenario_schema()) {
+    std::vector<std::string> parts;
+    std::stringstream ss(k.key);
+    for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+    std::size_t common = 0;
+    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common]) ++common;
+    open.resize(common);
+    for (std::size_t i = common; i + 1 < parts.size(); ++i) {
+      o << std::string(2 * i, ' ') << parts[i] << ":\n";
+      open.push_back(parts[i]);
+    }
+    const std::string& v = values_.at(k.key);
+    std::string shown = v;
+    if (k.type == KeySpec::String) shown = "\"" + v + "\"";
+    o << std::string(2 * (parts.size() - 1), ' ') << parts.back() << ": " << shown;
+    if (with_comments) {
+      o << "  # ";
+      if (!k.unit.empty() && k.unit != "1") o << "[" << k.unit << "] ";
+      o << k.doc;
+    }
+    o << "\n";
+  }
+  return o.str();
+}
+}  // namespace sextant

@@ -1,0 +1,52 @@
+#pragma once
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace sextant {
+
+/// One scenario key: its dotted name, type, default (as YAML text), unit and meaning.
+struct KeySpec {
+  std::string key;
+  enum Type { Real, Integer, Boolean, String, Choice } type;
+  std::string default_value;
+  std::string unit;
+  std::string doc;
+  double min = -1e308, max = 1e308;
+  bool min_exclusive = false;
+  std::vector<std::string> choices;
+};
+
+/// The full list of scenario keys (the contract of SPEC 3 plus ours).
+const std::vector<KeySpec>& scenario_schema();
+
+/// A fully resolved scenario: every schema key has a value; `origin` says where it came
+/// from ("default", "FILE:LINE", or "--set").
+class Scenario {
+ public:
+  double real(const std::string& key) const;
+  int64_t integer(const std::string& key) const;
+  bool boolean(const std::string& key) const;
+  const std::string& str(const std::string& key) const;
+  const std::string& origin(const std::string& key) const;
+  /// Sets a value from text, validated against the schema (used by --set and scans).
+  void set(const std::string& key, const std::string& text, const std::string& origin);
+  /// The resolved scenario as YAML; with comments, each key's unit and meaning.
+  std::string to_yaml(bool with_comments) const;
+  std::string source_file;  // the scenario file, "" for the built-in default
+  std::string source_dir;   // its folder (relative paths inside resolve from here)
+
+ private:
+  friend Scenario load_scenario(const std::string&, const std::vector<std::string>&);
+  std::map<std::string, std::string> values_;
+  std::map<std::string, std::string> origins_;
+};
+
+/// The built-in default scenario with `sets` ("a.b.c=value") applied; or the file at
+/// `path` (YAML), validated, then `sets`. Throws InputError naming file, line and key.
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets);
+
+/// The closest schema key to a misspelt one ("" if none is close).
+std::string did_you_mean(const std::string& key);
+}  // namespace sextant

@@ -1,0 +1,19 @@
+find_package(GTest REQUIRED)
+add_executable(sextant_tests
+  unit/test_rotation.cpp
+  unit/test_scenario.cpp
+  unit/test_beam.cpp
+  physics/test_spin_tune.cpp
+  physics/test_hybrid696.cpp
+  physics/test_edges.cpp
+  physics/test_convergence.cpp
+  physics/test_optics.cpp
+)
+target_link_libraries(sextant_tests PRIVATE sextant_core GTest::gtest_main)
+target_compile_options(sextant_tests PRIVATE -Wall -Wextra)
+include(GoogleTest)
+gtest_discover_tests(sextant_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+add_test(NAME cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:sextant>
+         ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)

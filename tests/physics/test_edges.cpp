@@ -1,0 +1,85 @@
+// The hard deflector edge is the zero-length limit of the soft edge, for the orbit and
+// for the spin (SPEC 1.4). The soft edge is integrated through its ramp where E_s turns
+// the spin; the hard edge applies the analytic kick of that field.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <vector>
+
+#include "helpers.hpp"
+
+using namespace sextant;
+
+namespace {
+ParticleState through(double fringe, double reach, const ParticleState& p0, int fringe_steps) {
+  const Reference ref = Reference::magic(Species::proton());
+  Deflector d;
+  d.length = 6.85;
+  d.radius = 52.33;
+  d.stepper = {3, 8};
+  if (fringe > 0) {
+    d.edge = EdgeModel::Soft;
+    d.fringe_length = fringe;
+    d.fringe_steps = fringe_steps;
+  }
+  // The soft element reaches fringe/2 beyond each hard edge: compare over the same
+  // stretch of the ring, hard edge with drifts of fringe/2 on both sides.
+  Ring ring;
+  ring.reference = ref;
+  const double pad = 0.5 * reach;
+  if (fringe == 0 && pad > 0) ring.elements.push_back(Drift{"pad", pad});
+  ring.elements.push_back(d);
+  if (fringe == 0 && pad > 0) ring.elements.push_back(Drift{"pad", pad});
+  ring.prepare();
+  ParticleState p = p0;
+  track_elements(ring, p, 0, ring.elements.size(), 0, {true, false});
+  return p;
+}
+}  // namespace
+
+TEST(DeflectorEdge, HardEdgeIsZeroLengthLimitOfSoftEdge) {
+  const Reference ref = Reference::magic(Species::proton());
+  const Kinematics k = Kinematics::from(ref);
+  ParticleState p0;
+  p0.x = 4e-3;
+  p0.px = 3e-4;
+  p0.y = 3e-3;
+  p0.py = -2e-4;
+  p0.ptau = ptau_from_delta(k, 2e-4);
+  std::vector<double> lengths{0.2, 0.1, 0.05, 0.025}, dorbit, dspin;
+  for (double l : lengths) {
+    const ParticleState hard = through(0.0, l, p0, 0);
+    const ParticleState s = through(l, l, p0, 32);
+    dorbit.push_back(std::hypot(s.x - hard.x, s.y - hard.y));
+    dspin.push_back(std::hypot(s.sx - hard.sx, s.sy - hard.sy));
+  }
+  // Both differences vanish at least linearly in the fringe length...
+  for (std::size_t i = 1; i < lengths.size(); ++i) {
+    EXPECT_LT(dorbit[i], 0.6 * dorbit[i - 1]) << i;
+    EXPECT_LT(dspin[i], 0.6 * dspin[i - 1]) << i;
+  }
+  // ...and extrapolate to zero. The fringe length halves from point to point, so two
+  // Richardson steps on the last three points remove the O(l) and O(l^2) terms and
+  // leave the l -> 0 limit of the soft/hard difference.
+  auto intercept = [](const std::vector<double>& d) {
+    const std::size_t n = d.size();
+    const double r1a = 2 * d[n - 2] - d[n - 3], r1b = 2 * d[n - 1] - d[n - 2];
+    return (4 * r1b - r1a) / 3;
+  };
+  // The edge kick matters: its size at this offset (entrance edge).
+  BendField f = BendField{};
+  f.radius = 52.33;
+  f.h = 1 / f.radius;
+  f.e0 = ref.beta0 / f.radius;
+  f.kind = BendField::Cylindrical;
+  double u, ex, ey;
+  f.potential(p0.x, p0.y, u, ex, ey);
+  const double eps = mechanical_energy(k, p0.ptau, 0.0);
+  const Vec3 kick = longitudinal_field_spin_kick(k, p0.px, p0.py, eps, eps - u);
+  const double kick_size = std::sqrt(dot(kick, kick));
+  EXPECT_GT(kick_size, 1e-9);
+  // The zero-length limit of the soft edge agrees with the hard edge to a small fraction
+  // of that kick (leaving the kick out would leave an intercept ~ kick_size).
+  EXPECT_LT(std::abs(intercept(dspin)), 0.02 * kick_size) << "intercept " << intercept(dspin);
+  EXPECT_LT(std::abs(intercept(dorbit)), 0.02 * dorbit.back());
+}

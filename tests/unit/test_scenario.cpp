@@ -1,0 +1,102 @@
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "sextant/core/error.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/io/scenario.hpp"
+
+using namespace sextant;
+
+namespace {
+std::string write_tmp(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+std::string error_of(const std::string& path, const std::vector<std::string>& sets = {}) {
+  try {
+    Scenario sc = load_scenario(path, sets);
+    build_ring(sc);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Scenario, DefaultsCoverTheContractKeys) {
+  const Scenario sc = load_scenario("", {});
+  for (const char* k :
+       {"ring.preset", "ring.quadrupole.gradient", "ring.sextupole.strength", "ring.rf.voltage", "ring.rf.harmonic",
+        "ring.rf.frequency_offset", "ring.rf.enabled", "ring.imperfections.vertical_field", "beam.particles",
+        "beam.momentum.sigma", "beam.momentum.delta", "beam.transverse.radius", "beam.seed", "tracking.duration",
+        "control.pid.enabled", "control.pid.kp", "control.pid.ki", "control.pid.kd", "control.pid.period",
+        "control.polarimeter.noise", "beam.launch", "output.checkpoint_interval"})
+    EXPECT_NO_THROW(sc.str(k)) << k;
+  EXPECT_EQ(sc.integer("beam.particles"), 74);
+  EXPECT_DOUBLE_EQ(sc.real("ring.quadrupole.gradient"), 0.05);
+}
+
+TEST(Scenario, SetOverridesAndFileValuesApply) {
+  const std::string p = write_tmp("ok.yaml", "ring:\n  quadrupole:\n    gradient: 0.06\nbeam:\n  particles: 3\n");
+  const Scenario sc = load_scenario(p, {"beam.particles=5"});
+  EXPECT_DOUBLE_EQ(sc.real("ring.quadrupole.gradient"), 0.06);
+  EXPECT_EQ(sc.integer("beam.particles"), 5);
+  EXPECT_EQ(sc.origin("ring.quadrupole.gradient"), p + ":3");
+  // The resolved YAML reads back to the same scenario.
+  const std::string back = write_tmp("back.yaml", sc.to_yaml(true));
+  const Scenario sc2 = load_scenario(back, {});
+  EXPECT_EQ(sc2.integer("beam.particles"), 5);
+  EXPECT_DOUBLE_EQ(sc2.real("ring.quadrupole.gradient"), 0.06);
+}
+
+TEST(Scenario, MalformedYamlNamesFileAndLine) {
+  const std::string p = write_tmp("bad.yaml", "ring:\n  quadrupole:\n    gradient: [0.05\n");
+  const std::string e = error_of(p);
+  EXPECT_NE(e.find(p + ":"), std::string::npos) << e;
+  EXPECT_NE(e.find("malformed YAML"), std::string::npos) << e;
+}
+
+TEST(Scenario, UnknownKeyGetsDidYouMean) {
+  const std::string p = write_tmp("typo.yaml", "ring:\n  quadrupole:\n    gradiant: 0.05\n");
+  const std::string e = error_of(p);
+  EXPECT_NE(e.find(p + ":3"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key 'ring.quadrupole.gradiant'"), std::string::npos) << e;
+  EXPECT_NE(e.find("did you mean 'ring.quadrupole.gradient'"), std::string::npos) << e;
+  EXPECT_NE(error_of("", {"beam.partcles=3"}).find("did you mean 'beam.particles'"), std::string::npos);
+}
+
+TEST(Scenario, WrongTypeNegativeLengthAndNaNAreRejected) {
+  const std::string p = write_tmp("type.yaml", "beam:\n  particles: many\n");
+  std::string e = error_of(p);
+  EXPECT_NE(e.find(p + ":2"), std::string::npos) << e;
+  EXPECT_NE(e.find("'beam.particles' expects an integer"), std::string::npos) << e;
+  e = error_of(write_tmp("neg.yaml", "ring:\n  quadrupole:\n    length: -0.4\n"));
+  EXPECT_NE(e.find("'ring.quadrupole.length' expects a finite number > 0"), std::string::npos) << e;
+  e = error_of("", {"tracking.duration=.nan"});
+  EXPECT_NE(e.find("not finite"), std::string::npos) << e;
+  e = error_of("", {"ring.rf.enabled=maybe"});
+  EXPECT_NE(e.find("true or false"), std::string::npos) << e;
+  e = error_of("", {"beam.launch=sideways"});
+  EXPECT_NE(e.find("one of 'design' 'closed_orbit'"), std::string::npos) << e;
+}
+
+TEST(Scenario, UnstableLatticeIsAnInputErrorNamingTheKey) {
+  // |k_q| = 1 T/m: focal length 5.8 m, below a quarter of the 29 m FODO period (thin-lens
+  // stability needs f > L_period/4), so the lattice has no stable optics.
+  const std::string e = error_of("", {"ring.quadrupole.gradient=1.0"});
+  EXPECT_NE(e.find("unstable"), std::string::npos) << e;
+  EXPECT_NE(e.find("ring.quadrupole.gradient"), std::string::npos) << e;
+}
+
+TEST(Scenario, RingFileErrorsNameFileLineAndElement) {
+  const std::string ring = write_tmp("ring.yaml",
+                                     "elements:\n  O: {type: drift, length: -1}\nsequence: [O]\n");
+  const std::string sc = write_tmp("sc.yaml", "ring:\n  preset: file\n  lattice_file: " + ring + "\n");
+  const std::string e = error_of(sc);
+  EXPECT_NE(e.find(ring + ":2"), std::string::npos) << e;
+  EXPECT_NE(e.find("element 'O' key 'length' expects a positive number"), std::string::npos) << e;
+}
