@@ -1,1 +1,95 @@
-exit 0
+#!/usr/bin/env bash
+# The command-line contract (SPEC 3 and issue 2): keys, outputs, exit codes.
+# Usage: test_cli.sh PATH/TO/sextant FIXTURE_DIR
+set -u
+SX=$1
+FIX=$2
+PY=/usr/bin/python3
+[ -x "$PY" ] || PY=python3
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0
+fail=0
+ok() { pass=$((pass + 1)); echo "ok   $1"; }
+bad() { fail=$((fail + 1)); echo "FAIL $1"; }
+json() { "$PY" -c "import json,sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])" "$@"; }
+near() { "$PY" -c "import sys; a,b,t=map(float,sys.argv[1:]); sys.exit(0 if abs(a-b)<=t else 1)" "$@"; }
+
+# optics --json: tunes against REFERENCE.md within 5e-4
+for pair in "0.05 1.9246" "0.04 1.9035" "0.06 1.9500"; do
+  set -- $pair
+  if "$SX" optics --json --set ring.quadrupole.gradient="$1" > "$T/o.json"; then
+    q=$(json "$T/o.json" qx)
+    near "$q" "$2" 5e-4 && ok "optics qx($1) = $q" || bad "optics qx($1) = $q, expected $2"
+  else bad "optics --json exit code"; fi
+done
+for k in qx qy chromaticity_x chromaticity_y slip_factor circumference revolution_frequency synchrotron_tune; do
+  json "$T/o.json" "$k" > /dev/null 2>&1 && ok "optics key $k" || bad "optics key $k missing"
+done
+
+# the single-particle run of issue 2
+if "$SX" run --set beam.particles=1 --set beam.momentum.delta=1e-4 --set beam.launch=closed_orbit \
+    --set ring.rf.enabled=false --set control.pid.enabled=false --set tracking.duration=2e-4 -o "$T/r1" > "$T/r1.log"; then
+  r=$(json "$T/r1/summary.json" spin_rate_mean)
+  # Independent estimate (tests/physics): the closed-orbit one-turn spin advance, -51.05 rad/s.
+  near "$r" -51.05 0.05 && ok "single-particle spin_rate_mean = $r rad/s" || bad "spin_rate_mean = $r"
+  for k in spin_rate_mean spin_rate_rms spin_coherence_time final_sextupole_strength turns wall_seconds; do
+    json "$T/r1/summary.json" "$k" > /dev/null 2>&1 && ok "summary key $k" || bad "summary key $k missing"
+  done
+  for f in particles.csv timeseries.csv scenario.yaml provenance.json; do
+    [ -s "$T/r1/$f" ] && ok "run writes $f" || bad "run does not write $f"
+  done
+  head -1 "$T/r1/particles.csv" | grep -q 'delta,x0,px0,y0,py0,spin_rate' && ok "particles.csv columns" || bad "particles.csv columns"
+  # The resolved scenario reproduces the run.
+  "$SX" check "$T/r1/scenario.yaml" > /dev/null && ok "resolved scenario passes check" || bad "resolved scenario fails check"
+else bad "single-particle run exit code"; fi
+
+# 74-particle beam on the design orbit, short
+if "$SX" run --set tracking.duration=5e-5 -o "$T/r74" > /dev/null; then
+  n=$(($(wc -l < "$T/r74/particles.csv") - 1))
+  [ "$n" = 74 ] && ok "default beam has 74 particles" || bad "default beam has $n particles"
+else bad "beam run exit code"; fi
+
+# config and check
+"$SX" config > "$T/c.yaml" && grep -q 'gradient: 0.05  # \[T/m\]' "$T/c.yaml" && ok "config prints keys with units" || bad "config"
+"$SX" check "$T/c.yaml" > /dev/null && ok "config output passes check" || bad "config output fails check"
+
+# bench
+if "$SX" bench --json --turns 5 > "$T/b.json"; then
+  for k in particle_turns_per_second threads seconds_per_storage_second_74; do
+    json "$T/b.json" "$k" > /dev/null 2>&1 && ok "bench key $k" || bad "bench key $k missing"
+  done
+else bad "bench exit code"; fi
+
+# bad input: exit code 2, message naming file, line and key; never a crash
+expect2() {  # name, expected-substring, command...
+  local name=$1 want=$2
+  shift 2
+  "$@" > "$T/out" 2> "$T/err"
+  local rc=$?
+  if [ $rc -eq 2 ] && grep -q -- "$want" "$T/err"; then ok "$name (exit 2)"; else
+    bad "$name: rc=$rc, stderr: $(cat "$T/err")"; fi
+}
+expect2 "malformed YAML" "malformed.yaml:[0-9]*:[0-9]*: malformed YAML" "$SX" run "$FIX/malformed.yaml" -o "$T/x"
+expect2 "unknown key with did-you-mean" "did you mean 'ring.sextupole.strength'" "$SX" check "$FIX/typo.yaml"
+expect2 "wrong type" "typo.yaml" "$SX" check "$FIX/typo.yaml"
+expect2 "wrong type names key" "'beam.particles' expects an integer" "$SX" check "$FIX/wrong_type.yaml"
+expect2 "negative length" "'ring.quadrupole.length' expects a finite number > 0" "$SX" check "$FIX/negative_length.yaml"
+expect2 "NaN" "not finite" "$SX" run --set tracking.duration=.nan -o "$T/x"
+expect2 "unstable lattice" "unstable" "$SX" optics --set ring.quadrupole.gradient=1.0
+expect2 "missing file" "cannot open" "$SX" run "$T/nope.yaml" -o "$T/x"
+expect2 "bad --set" "expected KEY=VALUE" "$SX" run --set nonsense -o "$T/x"
+expect2 "unknown option" "" "$SX" run --frobnicate
+[ ! -e "$T/x" ] && ok "failed runs leave no output folder" || bad "failed runs left $T/x"
+
+# A ring from a YAML description equals the preset (same elements; the preset splits
+# one quad around the RF cavity, so integration round-off differs at ~1e-10).
+"$SX" optics --json > "$T/p.json"
+if "$SX" optics --json "$FIX/ring_from_file.yaml" > "$T/f.json"; then
+  for k in qx qy slip_factor; do
+    near "$(json "$T/f.json" $k)" "$(json "$T/p.json" $k)" 1e-8 && ok "file ring equals preset ($k)" || bad "file ring $k differs"
+  done
+else bad "file ring optics"; fi
+
+echo "$pass passed, $fail failed"
+[ $fail -eq 0 ]

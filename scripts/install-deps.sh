@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Installs the Debian packages sextant needs (Debian 12). Safe to run again: it only
+# calls apt-get when something is missing.
+set -euo pipefail
+pkgs=(build-essential cmake ninja-build pkg-config libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+      libeigen3-dev libgtest-dev python3 python3-numpy python3-matplotlib)
+missing=()
+for p in "${pkgs[@]}"; do dpkg -s "$p" > /dev/null 2>&1 || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  echo "installing: ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" > /dev/null
+fi

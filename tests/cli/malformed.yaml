@@ -1,0 +1,5 @@
+ring:
+  quadrupole:
+    gradient: [0.05
+beam:
+  particles: 74

@@ -1,0 +1,3 @@
+ring:
+  quadrupole:
+    length: -0.4

@@ -1,0 +1,3 @@
+ring:
+  sextupole:
+    strenght: -0.00134

@@ -1,0 +1,2 @@
+beam:
+  particles: seventy-four
