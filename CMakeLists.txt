@@ -34,6 +34,8 @@ add_library(sextant_core
   src/sextant/io/output.cpp
 )
 target_include_directories(sextant_core PUBLIC src)
+# The schema table lists only the KeySpec fields each key needs; the rest keep their defaults.
+set_source_files_properties(src/sextant/io/scenario.cpp PROPERTIES COMPILE_OPTIONS -Wno-missing-field-initializers)
 target_compile_options(sextant_core PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(sextant_core PUBLIC SEXTANT_VERSION="${PROJECT_VERSION}"
                            SEXTANT_GIT_REVISION="${SEXTANT_GIT_REVISION}")

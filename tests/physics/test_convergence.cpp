@@ -89,9 +89,9 @@ TEST(Convergence, SpinRateOfClosedOrbitParticlesConvergesWhenStepIsHalved) {
   // SPEC 5: delta = +-1e-4 on their closed orbits, RF off; halving every step changes
   // the odd part by < 1e-7 relative and the even part by < 1e-6 rad/s.
   auto rates = [](int defl_steps, int mag_steps) {
-    Scenario sc = load_scenario("", {"ring.rf.enabled=false",
-                                     "integrator.deflector_steps=" + std::to_string(defl_steps),
-                                     "integrator.magnet_steps=" + std::to_string(mag_steps)});
+    Scenario sc =
+        load_scenario("", {"ring.rf.enabled=false", "integrator.deflector_steps=" + std::to_string(defl_steps),
+                           "integrator.magnet_steps=" + std::to_string(mag_steps)});
     Ring ring = build_ring(sc);
     std::array<double, 2> r{};
     for (int s = 0; s < 2; ++s) {

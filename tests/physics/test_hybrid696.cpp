@@ -58,8 +58,8 @@ TEST(Fields, ElectricFieldIsMinusGradientOfPotentialAndSatisfiesLaplace) {
     EXPECT_NEAR(ex, -(u(x + d, y) - u(x - d, y)) / (2 * d), 1e-10 * std::abs(ex) + 1e-15) << n;
     EXPECT_NEAR(ey, -(u(x, y + d) - u(x, y - d)) / (2 * d), 1e-9 * std::abs(ex) + 1e-15) << n;
     const double r = f.radius + x;
-    const double lap = (u(x + d, y) - 2 * u(x, y) + u(x - d, y)) / (d * d) +
-                       (u(x + d, y) - u(x - d, y)) / (2 * d) / r + (u(x, y + d) - 2 * u(x, y) + u(x, y - d)) / (d * d);
+    const double lap = (u(x + d, y) - 2 * u(x, y) + u(x - d, y)) / (d * d) + (u(x + d, y) - u(x - d, y)) / (2 * d) / r +
+                       (u(x, y + d) - 2 * u(x, y) + u(x, y - d)) / (d * d);
     // Scale: each second derivative ~ e0/R ~ 2e-4; round-off of the differences
     // ~ 1e-16 * u / d^2 ~ 1e-12; truncation ~ d^2 u''''/12 ~ 1e-13. The y^4-truncated
     // series (n = 1.5) leaves a residual ~ u6 y^4 ~ e0 y^4/R^5 ~ 1e-21.

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "helpers.hpp"
+#include "sextant/optics/optics.hpp"
 
 using namespace sextant;
 using namespace sextant::test_helpers;
@@ -79,4 +80,64 @@ TEST(SpinTune, EdmTiltsFrozenSpinWithJacksonSign) {
   for (int t = 0; t < turns; ++t) track_turn(ring, p, t, {true, false});
   const double expected = -1e-8 * constants::pi * ref.gamma0 * ref.beta0 * turns;
   EXPECT_NEAR(p.sy / expected, 1.0, 1e-6);  // small angle: sin(2.3e-6) = angle to 1e-12
+}
+
+TEST(SpinTune, ClosedOrbitRateInHybrid696MatchesFirstOrderEstimate) {
+  // Independent first-order estimate of the spin rate of a delta = 1e-4 particle on its
+  // closed orbit (RF off). Relative to the momentum the spin advances by G gamma per
+  // radian of magnetic bending and by G gamma - (G+1)/gamma per radian of electric
+  // bending (zero at magic, slope G + (G+1)/gamma^2). On the dispersive orbit the quads
+  // bend by -k_q x dl, and inside the deflectors the kinetic energy is shifted by
+  // ptau - u(x), so per turn
+  //   angle = sum_quads G gamma0 (-k_q x dl) + sum_deflectors (G + (G+1)/gamma0^2) dgamma (-dl/R),
+  // with x sampled along the orbit (elements split in pieces). Second-order terms are
+  // ~delta = 1e-4 relative; the sampling error ~ (phase per piece)^2/12 ~ 1e-4.
+  const Reference ref = Reference::magic(Species::proton());
+  Hybrid696Options o;
+  o.rf_enabled = false;
+  const Ring preset = make_hybrid696(ref, o);
+  Ring ring;
+  ring.reference = ref;
+  for (const auto& el : preset.elements) {
+    if (const auto* d = std::get_if<Deflector>(&el)) {
+      Deflector piece = *d;
+      piece.length = d->length / 8;
+      for (int i = 0; i < 8; ++i) ring.elements.push_back(piece);
+    } else if (const auto* q = std::get_if<Quadrupole>(&el)) {
+      Quadrupole piece = *q;
+      piece.length = q->length / 4;
+      for (int i = 0; i < 4; ++i) ring.elements.push_back(piece);
+    } else {
+      ring.elements.push_back(el);
+    }
+  }
+  ring.prepare();
+  const Kinematics k = ring.kinematics();
+  const Vector6 co = closed_orbit(ring, 1e-4);
+  ParticleState p;
+  p.x = co[0];
+  p.px = co[1];
+  p.y = co[2];
+  p.py = co[3];
+  p.ptau = co[5];
+  const ParticleState start = p;
+  const double G = ref.species.anomaly, g0 = ref.gamma0;
+  double estimate = 0.0;
+  for (std::size_t i = 0; i < ring.elements.size(); ++i) {
+    const double x_in = p.x;
+    track_elements(ring, p, i, i + 1, 0, {false, false});
+    const double xm = 0.5 * (x_in + p.x);
+    if (const auto* q = std::get_if<Quadrupole>(&ring.elements[i])) {
+      estimate += G * g0 * (-q->kq * xm * q->length);
+    } else if (const auto* d = std::get_if<Deflector>(&ring.elements[i])) {
+      double u, ex, ey;
+      d->cache.potential(xm, 0.0, u, ex, ey);
+      const double dgamma = (p.ptau - u) / k.b;
+      estimate += (G + (G + 1) / (g0 * g0)) * dgamma * (-d->length / d->radius);
+    }
+  }
+  const double tracked = turn_spin_angle(ring, start);
+  EXPECT_NEAR(tracked / estimate, 1.0, 2e-3) << "tracked " << tracked << " estimate " << estimate;
+  // And the rate the CLI reports for this case (tests/cli): angle over the period.
+  EXPECT_NEAR(tracked * ring.revolution_frequency(), -51.05, 0.05);
 }

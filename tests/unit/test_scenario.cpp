@@ -29,12 +29,28 @@ std::string error_of(const std::string& path, const std::vector<std::string>& se
 
 TEST(Scenario, DefaultsCoverTheContractKeys) {
   const Scenario sc = load_scenario("", {});
-  for (const char* k :
-       {"ring.preset", "ring.quadrupole.gradient", "ring.sextupole.strength", "ring.rf.voltage", "ring.rf.harmonic",
-        "ring.rf.frequency_offset", "ring.rf.enabled", "ring.imperfections.vertical_field", "beam.particles",
-        "beam.momentum.sigma", "beam.momentum.delta", "beam.transverse.radius", "beam.seed", "tracking.duration",
-        "control.pid.enabled", "control.pid.kp", "control.pid.ki", "control.pid.kd", "control.pid.period",
-        "control.polarimeter.noise", "beam.launch", "output.checkpoint_interval"})
+  for (const char* k : {"ring.preset",
+                        "ring.quadrupole.gradient",
+                        "ring.sextupole.strength",
+                        "ring.rf.voltage",
+                        "ring.rf.harmonic",
+                        "ring.rf.frequency_offset",
+                        "ring.rf.enabled",
+                        "ring.imperfections.vertical_field",
+                        "beam.particles",
+                        "beam.momentum.sigma",
+                        "beam.momentum.delta",
+                        "beam.transverse.radius",
+                        "beam.seed",
+                        "tracking.duration",
+                        "control.pid.enabled",
+                        "control.pid.kp",
+                        "control.pid.ki",
+                        "control.pid.kd",
+                        "control.pid.period",
+                        "control.polarimeter.noise",
+                        "beam.launch",
+                        "output.checkpoint_interval"})
     EXPECT_NO_THROW(sc.str(k)) << k;
   EXPECT_EQ(sc.integer("beam.particles"), 74);
   EXPECT_DOUBLE_EQ(sc.real("ring.quadrupole.gradient"), 0.05);
@@ -93,8 +109,7 @@ TEST(Scenario, UnstableLatticeIsAnInputErrorNamingTheKey) {
 }
 
 TEST(Scenario, RingFileErrorsNameFileLineAndElement) {
-  const std::string ring = write_tmp("ring.yaml",
-                                     "elements:\n  O: {type: drift, length: -1}\nsequence: [O]\n");
+  const std::string ring = write_tmp("ring.yaml", "elements:\n  O: {type: drift, length: -1}\nsequence: [O]\n");
   const std::string sc = write_tmp("sc.yaml", "ring:\n  preset: file\n  lattice_file: " + ring + "\n");
   const std::string e = error_of(sc);
   EXPECT_NE(e.find(ring + ":2"), std::string::npos) << e;

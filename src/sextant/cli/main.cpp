@@ -23,7 +23,8 @@ using namespace sextant;
 namespace {
 
 int64_t turns_for(const Scenario& sc, const Ring& ring) {
-  return std::max<int64_t>(1, std::llround(std::ceil(sc.real("tracking.duration") * ring.revolution_frequency() - 1e-9)));
+  return std::max<int64_t>(1,
+                           std::llround(std::ceil(sc.real("tracking.duration") * ring.revolution_frequency() - 1e-9)));
 }
 
 void check_supported(const Scenario& sc) {

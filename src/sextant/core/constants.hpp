@@ -1,8 +1,8 @@
 #pragma once
 // Physical constants, CODATA 2018 (exact SI values where defined).
 namespace sextant::constants {
-inline constexpr double c = 299792458.0;                 // speed of light, m/s
-inline constexpr double e = 1.602176634e-19;             // elementary charge, C
+inline constexpr double c = 299792458.0;      // speed of light, m/s
+inline constexpr double e = 1.602176634e-19;  // elementary charge, C
 inline constexpr double pi = 3.14159265358979323846;
 inline constexpr double two_pi = 2.0 * pi;
 // Rest energies in MeV (CODATA 2018).

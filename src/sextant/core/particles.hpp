@@ -35,12 +35,17 @@ struct Particles {
     lost_turn.assign(n, -1);
     lost_element.assign(n, -1);
   }
-  ParticleState get(std::size_t i) const {
-    return {x[i], px[i], y[i], py[i], tau[i], ptau[i], sx[i], sy[i], ss[i]};
-  }
+  ParticleState get(std::size_t i) const { return {x[i], px[i], y[i], py[i], tau[i], ptau[i], sx[i], sy[i], ss[i]}; }
   void set(std::size_t i, const ParticleState& p) {
-    x[i] = p.x; px[i] = p.px; y[i] = p.y; py[i] = p.py; tau[i] = p.tau; ptau[i] = p.ptau;
-    sx[i] = p.sx; sy[i] = p.sy; ss[i] = p.ss;
+    x[i] = p.x;
+    px[i] = p.px;
+    y[i] = p.y;
+    py[i] = p.py;
+    tau[i] = p.tau;
+    ptau[i] = p.ptau;
+    sx[i] = p.sx;
+    sy[i] = p.sy;
+    ss[i] = p.ss;
   }
   void push_back(const ParticleState& p) {
     resize_keep(size() + 1);

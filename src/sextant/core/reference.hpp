@@ -26,8 +26,7 @@ struct Reference {
   /// i.e. p0 = m c / sqrt(G). Exists only for G > 0.
   static Reference magic(const Species& sp) {
     if (!(sp.anomaly > 0.0))
-      throw InputError("species '" + sp.name +
-                       "' has G <= 0: no magic momentum exists; set reference.momentum");
+      throw InputError("species '" + sp.name + "' has G <= 0: no magic momentum exists; set reference.momentum");
     return with_momentum(sp, sp.mass_MeV / std::sqrt(sp.anomaly));
   }
   double beta_gamma() const { return beta0 * gamma0; }

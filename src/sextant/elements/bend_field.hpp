@@ -21,14 +21,14 @@ namespace sextant {
 /// straight (frame_h = 0).
 struct BendField {
   enum Kind { None = 0, Cylindrical = 1, Spherical = 2, General = 3 };
-  double h = 0.0;       // 1/R of the potential
-  double frame_h = 0.0; // curvature of the reference frame here
-  double radius = 0.0;  // R
-  double e0 = 0.0;      // q E0/(p0 c) on the design orbit, 1/m
+  double h = 0.0;        // 1/R of the potential
+  double frame_h = 0.0;  // curvature of the reference frame here
+  double radius = 0.0;   // R
+  double e0 = 0.0;       // q E0/(p0 c) on the design orbit, 1/m
   int kind = None;
   double n = 1.0;
-  double bdip = 0.0;    // q B_dipole/p0
-  double ubx = 0.0, uby = 0.0;  // uniform imperfection field
+  double bdip = 0.0;                  // q B_dipole/p0
+  double ubx = 0.0, uby = 0.0;        // uniform imperfection field
   double length = 0.0, fringe = 0.0;  // fringe = 0: hard edge
 
   double curvature() const { return frame_h; }

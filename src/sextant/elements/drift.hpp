@@ -28,7 +28,6 @@ struct StraightUniformField {
 
 inline bool push(const Drift& d, const TrackContext& c, ParticleState& p) {
   if (d.uniform.zero()) return exact_drift(c.kin, d.length, p);
-  return integrate(StraightUniformField{d.uniform}, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p,
-                   c.spin);
+  return integrate(StraightUniformField{d.uniform}, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin);
 }
 }  // namespace sextant

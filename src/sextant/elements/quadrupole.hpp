@@ -34,7 +34,7 @@ struct QuadSextField {
 };
 
 inline bool push(const Quadrupole& q, const TrackContext& c, ParticleState& p) {
-  return integrate(QuadSextField{q.kq, q.ks, q.uniform}, c.kin, 0.0, q.length, q.stepper.stages, q.stepper.steps,
-                   p, c.spin);
+  return integrate(QuadSextField{q.kq, q.ks, q.uniform}, c.kin, 0.0, q.length, q.stepper.stages, q.stepper.steps, p,
+                   c.spin);
 }
 }  // namespace sextant

@@ -38,8 +38,7 @@ inline bool push(const RFCavity& rf, const TrackContext& c, ParticleState& p) {
   const double eps_before = mechanical_energy(c.kin, p.ptau, 0.0);
   p.ptau += rf.kick * std::sin(phi);
   if (c.spin)
-    rotate_spin(p, longitudinal_field_spin_kick(c.kin, p.px, p.py, eps_before,
-                                                mechanical_energy(c.kin, p.ptau, 0.0)));
+    rotate_spin(p, longitudinal_field_spin_kick(c.kin, p.px, p.py, eps_before, mechanical_energy(c.kin, p.ptau, 0.0)));
   return true;
 }
 }  // namespace sextant

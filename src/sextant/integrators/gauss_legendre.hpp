@@ -51,8 +51,8 @@ struct Tableau<3> {
 ///   px' = h P_s + (1+hx)(eps e_x/P_s - b_y), py' = (1+hx)(eps e_y/P_s + b_x).
 /// Returns false when P_s^2 <= 0 (the particle turns back: lost).
 template <class Field>
-inline bool orbit_rhs(const Field& field, const Kinematics& k, double s, const double* z, double ptau,
-                      double* dz, FieldValue& fv, double& eps, double& ps) {
+inline bool orbit_rhs(const Field& field, const Kinematics& k, double s, const double* z, double ptau, double* dz,
+                      FieldValue& fv, double& eps, double& ps) {
   field.eval(z[0], z[2], s, fv);
   // Everything from the small quantities d_eps = ptau - u and dps = P_s - 1, so that
   // tau' (a difference of O(1) numbers) keeps full relative precision:
@@ -126,8 +126,7 @@ inline Vec3 magnus<3>(const Vec3 (&w)[3], double hs) {
 /// fixed-point iteration to round-off (the orbit map is then symplectic to round-off);
 /// the contraction per iteration is about hs/R, so a few iterations suffice.
 template <int S, class Field>
-inline bool gl_step(const Field& field, const Kinematics& k, double s0, double hs, ParticleState& p,
-                    bool track_spin) {
+inline bool gl_step(const Field& field, const Kinematics& k, double s0, double hs, ParticleState& p, bool track_spin) {
   using T = gl::Tableau<S>;
   const double y0[5] = {p.x, p.px, p.y, p.py, p.tau};
   double K[S][5], Z[S][5];
@@ -188,16 +187,22 @@ inline bool gl_step(const Field& field, const Kinematics& k, double s0, double h
 
 /// Integrates through [s_begin, s_end] in `steps` equal steps with the chosen stages.
 template <class Field>
-inline bool integrate(const Field& field, const Kinematics& k, double s_begin, double s_end, int stages,
-                      int steps, ParticleState& p, bool track_spin) {
+inline bool integrate(const Field& field, const Kinematics& k, double s_begin, double s_end, int stages, int steps,
+                      ParticleState& p, bool track_spin) {
   const double hs = (s_end - s_begin) / steps;
   for (int n = 0; n < steps; ++n) {
     const double s0 = s_begin + n * hs;
     bool ok = false;
     switch (stages) {
-      case 1: ok = gl_step<1>(field, k, s0, hs, p, track_spin); break;
-      case 2: ok = gl_step<2>(field, k, s0, hs, p, track_spin); break;
-      default: ok = gl_step<3>(field, k, s0, hs, p, track_spin); break;
+      case 1:
+        ok = gl_step<1>(field, k, s0, hs, p, track_spin);
+        break;
+      case 2:
+        ok = gl_step<2>(field, k, s0, hs, p, track_spin);
+        break;
+      default:
+        ok = gl_step<3>(field, k, s0, hs, p, track_spin);
+        break;
     }
     if (!ok) return false;
   }

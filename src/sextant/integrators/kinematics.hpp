@@ -31,17 +31,15 @@ struct FieldValue {
 
 /// Mechanical energy over p0 c: eps = 1/beta0 + ptau - u (the potential has taken its
 /// share of the total energy), so gamma = eps / b.
-inline double mechanical_energy(const Kinematics& k, double ptau, double u) {
-  return k.inv_beta0 + ptau - u;
-}
+inline double mechanical_energy(const Kinematics& k, double ptau, double u) { return k.inv_beta0 + ptau - u; }
 
 /// Thomas-BMT spin rotation vector per unit s in the rotating local frame (1/m):
 ///   w = Omega dt/ds + h y_hat,
 ///   Omega = -(q/m)[(G + 1/gamma) B - G gamma/(gamma+1) (beta.B) beta - (G + 1/(gamma+1)) beta x E/c]
 ///           -(q/m)(eta/2)[E/c - gamma/(gamma+1) (beta.E/c) beta + beta x B]      (Jackson's sign)
 /// and dt/ds = (1 + h x) eps / (c P_s); the frame turns by -h y_hat per unit s.
-inline Vec3 spin_generator(const Kinematics& k, double h, double x, double px, double py,
-                           double eps, double ps, const FieldValue& f) {
+inline Vec3 spin_generator(const Kinematics& k, double h, double x, double px, double py, double eps, double ps,
+                           const FieldValue& f) {
   const double gamma = eps / k.b;
   const double inv_eps = 1.0 / eps;
   const Vec3 beta{px * inv_eps, py * inv_eps, ps * inv_eps};
@@ -71,8 +69,7 @@ inline Vec3 spin_generator(const Kinematics& k, double h, double x, double px, d
 ///   dtheta = (py, -px, 0) * Integral (G + 1/(gamma+1)) / P_s d(gamma),
 ///   P_s = sqrt(eps^2 - b^2 - px^2 - py^2), gamma = eps / b,
 /// integrated from eps_from to eps_to by 3-point Gauss-Legendre (error ~ d(eps)^7).
-inline Vec3 longitudinal_field_spin_kick(const Kinematics& k, double px, double py, double eps_from,
-                                         double eps_to) {
+inline Vec3 longitudinal_field_spin_kick(const Kinematics& k, double px, double py, double eps_from, double eps_to) {
   const double mid = 0.5 * (eps_from + eps_to), half = 0.5 * (eps_to - eps_from);
   if (half == 0.0) return {0.0, 0.0, 0.0};
   static constexpr double node = 0.7745966692414833770;  // sqrt(3/5)

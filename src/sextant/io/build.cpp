@@ -32,8 +32,7 @@ Ring build_ring(const Scenario& sc) {
   Ring ring;
   if (sc.str("ring.preset") == "file") {
     std::string file = sc.str("ring.lattice_file");
-    if (file.empty())
-      throw InputError(sc.origin("ring.preset") + ": ring.preset = file needs key 'ring.lattice_file'");
+    if (file.empty()) throw InputError(sc.origin("ring.preset") + ": ring.preset = file needs key 'ring.lattice_file'");
     if (file[0] != '/' && !sc.source_dir.empty()) file = sc.source_dir + "/" + file;
     ring = load_ring_file(file, ref, defl, mag);
     for (const char* k : {"ring.quadrupole.gradient", "ring.sextupole.strength"})
@@ -42,14 +41,16 @@ Ring build_ring(const Scenario& sc) {
       if (auto* rf = std::get_if<RFCavity>(&el)) {
         rf->enabled = sc.boolean("ring.rf.enabled");
         if (sc.origin("ring.rf.voltage") != "default") rf->voltage = sc.real("ring.rf.voltage");
-        if (sc.origin("ring.rf.harmonic") != "default") rf->harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
+        if (sc.origin("ring.rf.harmonic") != "default")
+          rf->harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
         rf->frequency_offset = sc.real("ring.rf.frequency_offset");
       }
   } else {
     Hybrid696Options o;
     o.literal_layout = sc.str("ring.layout") == "literal";
     o.cells = static_cast<int>(sc.integer("ring.cells"));
-    if (o.cells % 2 != 0) throw InputError(sc.origin("ring.cells") + ": key 'ring.cells' must be even (F and D alternate)");
+    if (o.cells % 2 != 0)
+      throw InputError(sc.origin("ring.cells") + ": key 'ring.cells' must be even (F and D alternate)");
     o.circumference = sc.real("ring.circumference");
     o.gradient = sc.real("ring.quadrupole.gradient");
     o.quad_length = sc.real("ring.quadrupole.length");
@@ -79,16 +80,17 @@ Ring build_ring(const Scenario& sc) {
     }
   }
   for (auto& el : ring.elements)
-    if (auto* d = std::get_if<Deflector>(&el)) d->fringe_steps = static_cast<int>(sc.integer("integrator.fringe_steps"));
+    if (auto* d = std::get_if<Deflector>(&el))
+      d->fringe_steps = static_cast<int>(sc.integer("integrator.fringe_steps"));
   ring.aperture = sc.real("ring.aperture");
   ring.set_knob("imperfections.vertical_field", sc.real("ring.imperfections.vertical_field"));
   ring.set_knob("imperfections.radial_field", sc.real("ring.imperfections.radial_field"));
   try {
     ring.set_rf_stable_phase(slip_factor(ring));
   } catch (const InputError& e) {
-    throw InputError(std::string(e.what()) + " [ring.quadrupole.gradient = " +
-                     std::to_string(sc.real("ring.quadrupole.gradient")) + " T/m from " +
-                     sc.origin("ring.quadrupole.gradient") + "]");
+    throw InputError(std::string(e.what()) +
+                     " [ring.quadrupole.gradient = " + std::to_string(sc.real("ring.quadrupole.gradient")) +
+                     " T/m from " + sc.origin("ring.quadrupole.gradient") + "]");
   }
   return ring;
 }

@@ -64,8 +64,8 @@ void write_run_outputs(const std::string& dir, const Scenario& sc, const Ring& r
   s["polarization"] = r.polarization;
   s["inplane_polarization"] = r.inplane_polarization;
   s["revolution_frequency"] = ring.revolution_frequency();
-  s["units"] = {{"spin_rate_mean", "rad/s"},      {"spin_rate_rms", "rad/s"}, {"spin_coherence_time", "s"},
-                {"final_sextupole_strength", "T/m^2"}, {"duration", "s"},        {"wall_seconds", "s"}};
+  s["units"] = {{"spin_rate_mean", "rad/s"},           {"spin_rate_rms", "rad/s"}, {"spin_coherence_time", "s"},
+                {"final_sextupole_strength", "T/m^2"}, {"duration", "s"},          {"wall_seconds", "s"}};
   s["spin_rate_definition"] =
       "least-squares slope of the unwrapped in-plane angle atan2(s_x, s_s) at the polarimeter vs the particle's "
       "arrival time; s_x radially outward (the paper's s_x points inward)";

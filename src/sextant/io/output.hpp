@@ -1,7 +1,6 @@
 #pragma once
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "sextant/io/scenario.hpp"
 #include "sextant/tracking/beam_run.hpp"

@@ -14,18 +14,39 @@ namespace sextant {
 const std::vector<KeySpec>& scenario_schema() {
   using K = KeySpec;
   static const std::vector<KeySpec> s = {
-      {"species.name", K::Choice, "proton", "", "particle species", -1e308, 1e308, false, {"proton", "deuteron", "custom"}},
+      {"species.name",
+       K::Choice,
+       "proton",
+       "",
+       "particle species",
+       -1e308,
+       1e308,
+       false,
+       {"proton", "deuteron", "custom"}},
       {"species.mass", K::Real, "938.27208816", "MeV", "rest energy (species.name = custom)", 0, 1e308, true},
       {"species.charge", K::Real, "1", "e", "charge (species.name = custom)"},
       {"species.anomaly", K::Real, "1.792847356", "1", "magnetic anomaly G (species.name = custom)"},
       {"species.edm_eta", K::Real, "0", "1", "EDM coefficient eta of the Thomas-BMT equation (paper eq. 1)"},
       {"reference.momentum", K::Real, "0", "MeV/c", "design momentum p0; 0 = magic momentum m c/sqrt(G)", 0, 1e308},
-      {"ring.preset", K::Choice, "hybrid696", "", "hybrid696 (the paper's ring) or file (ring.lattice_file)", -1e308,
-       1e308, false, {"hybrid696", "file"}},
+      {"ring.preset",
+       K::Choice,
+       "hybrid696",
+       "",
+       "hybrid696 (the paper's ring) or file (ring.lattice_file)",
+       -1e308,
+       1e308,
+       false,
+       {"hybrid696", "file"}},
       {"ring.lattice_file", K::String, "", "", "YAML ring description (ring.preset = file), relative to the scenario"},
-      {"ring.layout", K::Choice, "tune_matched", "",
-       "hybrid696 layout: tune_matched (deflector 6.85 m, straight 7.65 m) or literal (7.25/7.25 m)", -1e308, 1e308,
-       false, {"tune_matched", "literal"}},
+      {"ring.layout",
+       K::Choice,
+       "tune_matched",
+       "",
+       "hybrid696 layout: tune_matched (deflector 6.85 m, straight 7.65 m) or literal (7.25/7.25 m)",
+       -1e308,
+       1e308,
+       false,
+       {"tune_matched", "literal"}},
       {"ring.cells", K::Integer, "48", "1", "hybrid696: number of cells (even)", 2, 1e6},
       {"ring.circumference", K::Real, "696", "m", "hybrid696: circumference", 0, 1e308, true},
       {"ring.quadrupole.gradient", K::Real, "0.05", "T/m", "|k_q|: +g at QF, -g at QD", 0, 1e308},
@@ -42,7 +63,8 @@ const std::vector<KeySpec>& scenario_schema() {
       {"ring.imperfections.vertical_field", K::Real, "0", "T", "uniform vertical magnetic field over the ring"},
       {"ring.imperfections.radial_field", K::Real, "0", "T", "uniform radial magnetic field over the ring"},
       {"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true},
-      {"integrator.stages", K::Integer, "3", "1", "Gauss-Legendre stages: 1, 2, 3 = orbit and spin order 2, 4, 6", 1, 3},
+      {"integrator.stages", K::Integer, "3", "1", "Gauss-Legendre stages: 1, 2, 3 = orbit and spin order 2, 4, 6", 1,
+       3},
       {"integrator.deflector_steps", K::Integer, "2", "1", "steps per deflector", 1, 100000},
       {"integrator.magnet_steps", K::Integer, "1", "1", "steps per quadrupole (and per drift with stray fields)", 1,
        100000},
@@ -50,16 +72,35 @@ const std::vector<KeySpec>& scenario_schema() {
       {"beam.particles", K::Integer, "74", "1", "number of particles", 1, 1e9},
       {"beam.momentum.sigma", K::Real, "1e-4", "1", "rms of the Gaussian delta = dp/p0", 0, 1},
       {"beam.momentum.cut", K::Real, "2", "sigma", "truncation of the Gaussian", 0, 1e3, true},
-      {"beam.momentum.distribution", K::Choice, "quantile", "",
-       "quantile (deterministic quantiles of the truncated Gaussian) or random (seeded)", -1e308, 1e308, false,
+      {"beam.momentum.distribution",
+       K::Choice,
+       "quantile",
+       "",
+       "quantile (deterministic quantiles of the truncated Gaussian) or random (seeded)",
+       -1e308,
+       1e308,
+       false,
        {"quantile", "random"}},
       {"beam.momentum.delta", K::Real, "1e-4", "1", "delta of the single particle when beam.particles = 1", -0.1, 0.1},
       {"beam.transverse.radius", K::Real, "0", "m", "uniform-disk radius of random initial (x, y); 0 = on the orbit", 0,
        1},
-      {"beam.launch", K::Choice, "design", "",
-       "design: start on the design orbit; closed_orbit: on each particle's own off-momentum closed orbit", -1e308,
-       1e308, false, {"design", "closed_orbit"}},
-      {"beam.spin", K::Choice, "longitudinal", "", "initial spin direction", -1e308, 1e308, false,
+      {"beam.launch",
+       K::Choice,
+       "design",
+       "",
+       "design: start on the design orbit; closed_orbit: on each particle's own off-momentum closed orbit",
+       -1e308,
+       1e308,
+       false,
+       {"design", "closed_orbit"}},
+      {"beam.spin",
+       K::Choice,
+       "longitudinal",
+       "",
+       "initial spin direction",
+       -1e308,
+       1e308,
+       false,
        {"longitudinal", "radial", "vertical"}},
       {"beam.seed", K::Integer, "1", "1", "seed of every random draw", 0, 9.2e18},
       {"tracking.duration", K::Real, "0.02", "s", "storage time to simulate", 0, 1e6, true},
@@ -98,10 +139,18 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
 std::string expected(const KeySpec& k) {
   std::ostringstream o;
   switch (k.type) {
-    case KeySpec::Real: o << "a finite number"; break;
-    case KeySpec::Integer: o << "an integer"; break;
-    case KeySpec::Boolean: o << "true or false"; break;
-    case KeySpec::String: o << "a string"; break;
+    case KeySpec::Real:
+      o << "a finite number";
+      break;
+    case KeySpec::Integer:
+      o << "an integer";
+      break;
+    case KeySpec::Boolean:
+      o << "true or false";
+      break;
+    case KeySpec::String:
+      o << "a string";
+      break;
     case KeySpec::Choice: {
       o << "one of";
       for (const auto& c : k.choices) o << " '" << c << "'";
@@ -152,7 +201,8 @@ std::string validate(const KeySpec& k, const std::string& text, const std::strin
         return fail("");
       }
     }
-    case KeySpec::String: return text;
+    case KeySpec::String:
+      return text;
     case KeySpec::Choice:
       if (std::find(k.choices.begin(), k.choices.end(), text) == k.choices.end()) return fail("");
       return text;
@@ -165,7 +215,7 @@ void walk(const YAML::Node& node, const std::string& prefix, const std::string& 
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string name = it->first.as<std::string>();
     const std::string key = prefix.empty() ? name : prefix + "." + name;
-    const YAML::Node& v = it->second;
+    const YAML::Node v = it->second;  // a copy: the iterator yields a temporary
     const std::string where = file + ":" + std::to_string(it->first.Mark().line + 1);
     if (v.IsMap()) {
       bool is_prefix = false;
@@ -173,7 +223,8 @@ void walk(const YAML::Node& node, const std::string& prefix, const std::string& 
         if (k.key.rfind(key + ".", 0) == 0) is_prefix = true;
       if (!is_prefix) {
         const std::string dym = did_you_mean(key);
-        throw InputError(where + ": unknown section '" + key + "'" + (dym.empty() ? "" : "; did you mean '" + dym + "'?"));
+        throw InputError(where + ": unknown section '" + key + "'" +
+                         (dym.empty() ? "" : "; did you mean '" + dym + "'?"));
       }
       walk(v, key, file, values, origins);
       continue;

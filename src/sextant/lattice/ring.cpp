@@ -22,7 +22,7 @@ BendField bend_cache(const Reference& ref, double length, double radius, double 
   if (electric_field != 0.0 && !std::isnan(electric_field)) {
     f.e0 = q * electric_field / pc;
     f.n = field_index;
-    f.kind = field_index == 1.0 ? BendField::Cylindrical
+    f.kind = field_index == 1.0   ? BendField::Cylindrical
              : field_index == 2.0 ? BendField::Spherical
                                   : BendField::General;
   }
@@ -107,8 +107,8 @@ double Ring::knob(const std::string& name) const {
 }
 
 void add_common_knobs(Ring& ring) {
-  ring.add_knob({"imperfections.vertical_field", "T", ring.vertical_field,
-                 [](Ring& r, double v) { r.vertical_field = v; }});
+  ring.add_knob(
+      {"imperfections.vertical_field", "T", ring.vertical_field, [](Ring& r, double v) { r.vertical_field = v; }});
   ring.add_knob({"imperfections.radial_field", "T", ring.radial_field, [](Ring& r, double v) { r.radial_field = v; }});
   auto for_rf = [](Ring& r, auto fn) {
     for (auto& el : r.elements)
@@ -120,7 +120,8 @@ void add_common_knobs(Ring& ring) {
       v0 = rf->voltage;
       off0 = rf->frequency_offset;
     }
-  ring.add_knob({"rf.voltage", "V", v0, [for_rf](Ring& r, double v) { for_rf(r, [v](RFCavity& c) { c.voltage = v; }); }});
+  ring.add_knob(
+      {"rf.voltage", "V", v0, [for_rf](Ring& r, double v) { for_rf(r, [v](RFCavity& c) { c.voltage = v; }); }});
   ring.add_knob({"rf.frequency_offset", "1", off0,
                  [for_rf](Ring& r, double v) { for_rf(r, [v](RFCavity& c) { c.frequency_offset = v; }); }});
 }
@@ -140,7 +141,9 @@ Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
     const bool focusing = i % 2 == 0;
     const double sign = focusing ? 1.0 : -1.0;
     Deflector d;
-    d.name = "DEF" + std::to_string(i);
+    const std::string index = std::to_string(i);
+    d.name = "DEF";
+    d.name += index;
     d.length = ld;
     d.radius = radius;
     d.field_index = opt.field_index;
@@ -148,9 +151,10 @@ Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
     d.fringe_length = opt.fringe_length;
     d.stepper = opt.deflector_stepper;
     ring.elements.push_back(d);
-    ring.elements.push_back(Drift{"O" + std::to_string(i) + "a", lo, opt.magnet_stepper, {}});
+    ring.elements.push_back(Drift{"O" + index + "a", lo, opt.magnet_stepper, {}});
     Quadrupole q;
-    q.name = (focusing ? "QF" : "QD") + std::to_string(i);
+    q.name = focusing ? "QF" : "QD";
+    q.name += index;
     q.length = lq;
     q.gradient = sign * opt.gradient;
     q.sextupole = sign * opt.sextupole;
@@ -170,7 +174,7 @@ Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
     } else {
       ring.elements.push_back(q);
     }
-    ring.elements.push_back(Drift{"O" + std::to_string(i) + "b", lo, opt.magnet_stepper, {}});
+    ring.elements.push_back(Drift{"O" + index + "b", lo, opt.magnet_stepper, {}});
   }
   add_common_knobs(ring);
   auto for_quads = [](Ring& r, auto fn) {

@@ -112,8 +112,7 @@ Element make_element(const Ctx& c, const std::string& name, const YAML::Node& de
                    "' (drift, quadrupole, deflector, sector_dipole, rf_cavity, marker)");
 }
 
-void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Element>& defs, Ring& ring,
-            int depth) {
+void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Element>& defs, Ring& ring, int depth) {
   if (depth > 16) throw InputError(c.where(seq) + ": sequence nested too deeply");
   if (!seq.IsSequence()) throw InputError(c.where(seq) + ": 'sequence' must be a list");
   for (const auto& item : seq) {
@@ -159,7 +158,8 @@ Ring load_ring_file(const std::string& path, const Reference& ref, const Stepper
   }
   std::map<std::string, Element> defs;
   for (auto it = root["elements"].begin(); it != root["elements"].end(); ++it)
-    defs.emplace(it->first.as<std::string>(), make_element(c, it->first.as<std::string>(), it->second, deflector, magnet));
+    defs.emplace(it->first.as<std::string>(),
+                 make_element(c, it->first.as<std::string>(), it->second, deflector, magnet));
   Ring ring;
   ring.reference = ref;
   ring.elements.push_back(Marker{"polarimeter"});

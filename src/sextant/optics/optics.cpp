@@ -42,9 +42,8 @@ struct TwissPlane {
 TwissPlane plane_twiss(double m11, double m12, double m21, double m22, double& qfrac, const char* plane) {
   const double cosmu = 0.5 * (m11 + m22);
   if (!(std::abs(cosmu) < 1.0))
-    throw InputError(std::string("unstable lattice: |trace/2| = ") + std::to_string(std::abs(cosmu)) +
-                     " >= 1 in the " + plane +
-                     " plane (check ring.quadrupole.gradient, ring.deflector.field_index)");
+    throw InputError(std::string("unstable lattice: |trace/2| = ") + std::to_string(std::abs(cosmu)) + " >= 1 in the " +
+                     plane + " plane (check ring.quadrupole.gradient, ring.deflector.field_index)");
   const double sinmu = (m12 >= 0 ? 1.0 : -1.0) * std::sqrt(1.0 - cosmu * cosmu);
   double mu = std::atan2(sinmu, cosmu);
   if (mu < 0) mu += constants::two_pi;
@@ -137,8 +136,8 @@ std::array<double, 2> integrated_phase(const Ring& ring, const Vector6& co, Twis
     if (L == 0.0) {
       z = track_map(ring, z, i, i + 1, false);
       if (out)
-        out->push_back({s, element_name(ring.elements[i]), tx.beta, tx.alpha, ty.beta, ty.alpha, mux / constants::two_pi,
-                        muy / constants::two_pi, (*disp)[i + 1][0], (*disp)[i + 1][1]});
+        out->push_back({s, element_name(ring.elements[i]), tx.beta, tx.alpha, ty.beta, ty.alpha,
+                        mux / constants::two_pi, muy / constants::two_pi, (*disp)[i + 1][0], (*disp)[i + 1][1]});
       continue;
     }
     const Matrix6 m = transfer_matrix(ring, z, i, i + 1, false);
@@ -233,8 +232,7 @@ OpticsResult compute_optics(const Ring& ring, bool with_twiss) {
       best = std::min(best, ph);
     }
     if (unstable)
-      throw InputError(
-          "longitudinally unstable with RF on (check ring.rf.voltage, ring.rf.harmonic and the RF phase)");
+      throw InputError("longitudinally unstable with RF on (check ring.rf.voltage, ring.rf.harmonic and the RF phase)");
     r.synchrotron_tune = best / constants::two_pi;
   }
   return r;

@@ -25,16 +25,16 @@ struct TwissPoint {
   double s;
   std::string name;
   double beta_x, alpha_x, beta_y, alpha_y, mu_x, mu_y;  // mu in units of 2 pi
-  double dx, dpx;  // dispersion dx/d(delta) (m), dpx/d(delta)
+  double dx, dpx;                                       // dispersion dx/d(delta) (m), dpx/d(delta)
 };
 
 struct OpticsResult {
   double circumference = 0, revolution_frequency = 0;
-  double qx = 0, qy = 0;  // full tunes (integer part from the phase advance along s)
+  double qx = 0, qy = 0;                          // full tunes (integer part from the phase advance along s)
   double chromaticity_x = 0, chromaticity_y = 0;  // dQ/d(delta)
-  double slip_factor = 0;                          // dT/T = eta delta
-  double gamma_transition = 0;                     // 0 when alpha_c <= 0
-  double synchrotron_tune = 0;                     // 0 without RF
+  double slip_factor = 0;                         // dT/T = eta delta
+  double gamma_transition = 0;                    // 0 when alpha_c <= 0
+  double synchrotron_tune = 0;                    // 0 without RF
   double rf_stable_phase = 0;
   std::vector<TwissPoint> twiss;  // at the exit of every element (s = 0 first)
 };

@@ -11,9 +11,9 @@ namespace sextant {
 
 struct RunSettings {
   int64_t turns = 0;
-  double fit_start = 0.0;  // s: samples before this time are not fitted
-  int threads = 0;         // 0 = OpenMP default
-  int64_t turns_per_sample = 1;  // timeseries: one row per this many turns (averaged)
+  double fit_start = 0.0;                // s: samples before this time are not fitted
+  int threads = 0;                       // 0 = OpenMP default
+  int64_t turns_per_sample = 1;          // timeseries: one row per this many turns (averaged)
   std::function<void(double)> progress;  // fraction done, called from the main thread
 };
 
