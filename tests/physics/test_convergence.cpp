@@ -96,12 +96,7 @@ TEST(Convergence, SpinRateOfClosedOrbitParticlesConvergesWhenStepIsHalved) {
     std::array<double, 2> r{};
     for (int s = 0; s < 2; ++s) {
       const Vector6 co = closed_orbit(ring, s == 0 ? 1e-4 : -1e-4);
-      ParticleState p;
-      p.x = co[0];
-      p.px = co[1];
-      p.y = co[2];
-      p.py = co[3];
-      p.ptau = co[5];
+      ParticleState p = to_state(co);
       // On the closed orbit the angle advances by the same amount every turn: the
       // rate is the one-turn advance over the particle's own revolution time.
       const double tau0 = p.tau;

@@ -114,12 +114,7 @@ TEST(SpinTune, ClosedOrbitRateInHybrid696MatchesFirstOrderEstimate) {
   ring.prepare();
   const Kinematics k = ring.kinematics();
   const Vector6 co = closed_orbit(ring, 1e-4);
-  ParticleState p;
-  p.x = co[0];
-  p.px = co[1];
-  p.y = co[2];
-  p.py = co[3];
-  p.ptau = co[5];
+  ParticleState p = to_state(co);
   const ParticleState start = p;
   const double G = ref.species.anomaly, g0 = ref.gamma0;
   double estimate = 0.0;

@@ -101,4 +101,14 @@ struct BendField {
     fv.by = bdip + uby - frame_h * ubx * y / g;
   }
 };
+/// Spin kick of a hard electrostatic edge of `f` at the particle's position (entering:
+/// kinetic energy from the straight's to the value inside; leaving: back).
+inline void hard_edge_spin_kick(const BendField& f, const Kinematics& k, ParticleState& p, bool entering) {
+  double u, ex, ey;
+  f.potential(p.x, p.y, u, ex, ey);
+  const double outside = mechanical_energy(k, p.ptau, 0.0);
+  const double inside = outside - u;
+  rotate_spin(p, longitudinal_field_spin_kick(k, p.px, p.py, entering ? outside : inside,
+                                              entering ? inside : outside));
+}
 }  // namespace sextant

@@ -43,19 +43,9 @@ struct Deflector {
 inline bool push(const Deflector& d, const TrackContext& c, ParticleState& p) {
   const BendField& f = d.cache;
   if (d.edge == EdgeModel::Hard) {
-    if (c.spin) {
-      double u, ex, ey;
-      f.potential(p.x, p.y, u, ex, ey);
-      const double eps_out = mechanical_energy(c.kin, p.ptau, 0.0);
-      rotate_spin(p, longitudinal_field_spin_kick(c.kin, p.px, p.py, eps_out, eps_out - u));
-    }
+    if (c.spin) hard_edge_spin_kick(f, c.kin, p, true);
     if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin)) return false;
-    if (c.spin) {
-      double u, ex, ey;
-      f.potential(p.x, p.y, u, ex, ey);
-      const double eps_out = mechanical_energy(c.kin, p.ptau, 0.0);
-      rotate_spin(p, longitudinal_field_spin_kick(c.kin, p.px, p.py, eps_out - u, eps_out));
-    }
+    if (c.spin) hard_edge_spin_kick(f, c.kin, p, false);
     return true;
   }
   const double l = f.fringe, half = 0.5 * l, L = d.length;

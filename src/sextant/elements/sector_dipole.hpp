@@ -28,19 +28,9 @@ struct SectorDipole {
 inline bool push(const SectorDipole& d, const TrackContext& c, ParticleState& p) {
   const BendField& f = d.cache;
   const bool has_e = f.kind != BendField::None;
-  if (has_e && c.spin) {
-    double u, ex, ey;
-    f.potential(p.x, p.y, u, ex, ey);
-    const double eo = mechanical_energy(c.kin, p.ptau, 0.0);
-    rotate_spin(p, longitudinal_field_spin_kick(c.kin, p.px, p.py, eo, eo - u));
-  }
+  if (has_e && c.spin) hard_edge_spin_kick(f, c.kin, p, true);
   if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin)) return false;
-  if (has_e && c.spin) {
-    double u, ex, ey;
-    f.potential(p.x, p.y, u, ex, ey);
-    const double eo = mechanical_energy(c.kin, p.ptau, 0.0);
-    rotate_spin(p, longitudinal_field_spin_kick(c.kin, p.px, p.py, eo - u, eo));
-  }
+  if (has_e && c.spin) hard_edge_spin_kick(f, c.kin, p, false);
   return true;
 }
 }  // namespace sextant

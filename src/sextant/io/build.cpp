@@ -144,11 +144,7 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
   for (std::size_t i = 0; i < n; ++i) {
     ParticleState p;
     if (closed) {
-      const Vector6 co = closed_orbit(ring, deltas[i]);
-      p.x = co[0];
-      p.px = co[1];
-      p.y = co[2];
-      p.py = co[3];
+      p = to_state(closed_orbit(ring, deltas[i]));
     }
     p.ptau = ptau_from_delta(k, deltas[i]);
     if (radius > 0) {

@@ -10,16 +10,6 @@
 namespace sextant {
 
 namespace {
-ParticleState to_state(const Vector6& z) {
-  ParticleState p;
-  p.x = z[0];
-  p.px = z[1];
-  p.y = z[2];
-  p.py = z[3];
-  p.tau = z[4];
-  p.ptau = z[5];
-  return p;
-}
 Vector6 to_vec(const ParticleState& p) { return {p.x, p.px, p.y, p.py, p.tau, p.ptau}; }
 
 Vector6 track_map(const Ring& ring, const Vector6& z, std::size_t first, std::size_t last, bool rf) {

@@ -9,6 +9,18 @@ namespace sextant {
 using Matrix6 = std::array<std::array<double, 6>, 6>;
 using Vector6 = std::array<double, 6>;  // (x, px, y, py, tau, ptau)
 
+/// A particle at phase-space point z with a longitudinal spin.
+inline ParticleState to_state(const Vector6& z) {
+  ParticleState p;
+  p.x = z[0];
+  p.px = z[1];
+  p.y = z[2];
+  p.py = z[3];
+  p.tau = z[4];
+  p.ptau = z[5];
+  return p;
+}
+
 /// Jacobian of the tracker's map over elements [first, last) at the point z, by
 /// central differences (steps 1e-6 in x, px, y, py, ptau and 1e-5 m in tau), spin off.
 Matrix6 transfer_matrix(const Ring& ring, const Vector6& z, std::size_t first, std::size_t last, bool rf);
