@@ -74,9 +74,6 @@ Vector6 closed_orbit(const Ring& ring, double delta) {
       for (int j = 0; j < 4; ++j) a(i, j) = m[i][j] - (i == j ? 1.0 : 0.0);
     const Eigen::Vector4d dz = a.fullPivLu().solve(-r);
     for (int i = 0; i < 4; ++i) z[i] += dz(i);
-    if (it > 3 && err < 1e-13) {
-      // Newton has reached the finite-difference noise floor; one more step is harmless.
-    }
   }
   const Vector6 f = track_map(ring, z, 0, n, false);
   double err = 0.0;
