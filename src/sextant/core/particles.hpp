@@ -47,18 +47,5 @@ struct Particles {
     sy[i] = p.sy;
     ss[i] = p.ss;
   }
-  void push_back(const ParticleState& p) {
-    resize_keep(size() + 1);
-    set(size() - 1, p);
-  }
-
- private:
-  void resize_keep(std::size_t n) {
-    for (auto* v : {&x, &px, &y, &py, &tau, &ptau, &sx, &sy}) v->resize(n, 0.0);
-    ss.resize(n, 1.0);
-    lost.resize(n, 0);
-    lost_turn.resize(n, -1);
-    lost_element.resize(n, -1);
-  }
 };
 }  // namespace sextant

@@ -25,8 +25,4 @@ inline double element_length(const Element& e) {
 inline const std::string& element_name(const Element& e) {
   return std::visit([](const auto& x) -> const std::string& { return x.name; }, e);
 }
-inline const char* element_type(const Element& e) {
-  static constexpr const char* names[] = {"drift", "quadrupole", "deflector", "sector_dipole", "rf_cavity", "marker"};
-  return names[e.index()];
-}
 }  // namespace sextant

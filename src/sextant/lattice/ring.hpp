@@ -43,13 +43,6 @@ class Ring {
   void set_knob(const std::string& name, double value);
   double knob(const std::string& name) const;
   const std::vector<Knob>& knobs() const { return knobs_; }
-  /// Index of the first element of type T, or -1.
-  template <class T>
-  int find_first() const {
-    for (std::size_t i = 0; i < elements.size(); ++i)
-      if (std::holds_alternative<T>(elements[i])) return static_cast<int>(i);
-    return -1;
-  }
   /// Sets the stable RF phase of every cavity whose phase is unset (NaN) from the sign
   /// of the slip factor: pi above transition, 0 below.
   void set_rf_stable_phase(double slip_factor);

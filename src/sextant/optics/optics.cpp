@@ -29,7 +29,7 @@ struct TwissPlane {
 };
 
 // Fractional tune and Twiss of one plane from a 2x2 block of a one-turn matrix.
-TwissPlane plane_twiss(double m11, double m12, double m21, double m22, double& qfrac, const char* plane) {
+TwissPlane plane_twiss(double m11, double m12, double m22, double& qfrac, const char* plane) {
   const double cosmu = 0.5 * (m11 + m22);
   if (!(std::abs(cosmu) < 1.0))
     throw InputError(std::string("unstable lattice: |trace/2| = ") + std::to_string(std::abs(cosmu)) + " >= 1 in the " +
@@ -38,7 +38,6 @@ TwissPlane plane_twiss(double m11, double m12, double m21, double m22, double& q
   double mu = std::atan2(sinmu, cosmu);
   if (mu < 0) mu += constants::two_pi;
   qfrac = mu / constants::two_pi;
-  (void)m21;
   return {m12 / sinmu, (m11 - m22) / (2.0 * sinmu)};
 }
 }  // namespace
@@ -105,8 +104,8 @@ TuneData tune_data(const Ring& ring, const Vector6& co) {
   TuneData d;
   d.m = one_turn_matrix(ring, co, false);
   const auto& m = d.m;
-  d.tx = plane_twiss(m[0][0], m[0][1], m[1][0], m[1][1], d.qx, "horizontal");
-  d.ty = plane_twiss(m[2][2], m[2][3], m[3][2], m[3][3], d.qy, "vertical");
+  d.tx = plane_twiss(m[0][0], m[0][1], m[1][1], d.qx, "horizontal");
+  d.ty = plane_twiss(m[2][2], m[2][3], m[3][3], d.qy, "vertical");
   return d;
 }
 
