@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "helpers.hpp"
+#include "sextant/core/species.hpp"
 #include "sextant/io/build.hpp"
 #include "sextant/optics/optics.hpp"
 
@@ -108,11 +109,46 @@ TEST(Convergence, SpinRateOfClosedOrbitParticlesConvergesWhenStepIsHalved) {
     }
     return std::make_pair(0.5 * (r[0] - r[1]), 0.5 * (r[0] + r[1]));
   };
-  const auto coarse = rates(2, 1), fine = rates(4, 2);
+    // Default steps (1 per deflector, 1 per quad) against all steps halved.
+  const auto coarse = rates(1, 1), fine = rates(2, 2);
   EXPECT_LT(std::abs(fine.first - coarse.first), 1e-7 * std::abs(fine.first));
   EXPECT_LT(std::abs(fine.second - coarse.second), 1e-6);
   // The odd part is the first-order rate on the dispersive orbit (tens of rad/s here);
   // the even part is the second-order one the sextupoles act on (mrad/s).
   EXPECT_GT(std::abs(fine.first), 1.0);
   EXPECT_LT(std::abs(fine.second), 0.1);
+}
+
+TEST(Convergence, SimplifiedNewtonAndFixedPointSolveTheSameStageEquations) {
+  // The Newton matrix only speeds up the stage iteration; both must land on the same
+  // collocation solution to round-off, for orbit and spin, off axis in a deflector.
+  const Reference ref = Reference::magic(Species::proton());
+  const Kinematics k = Kinematics::from(ref);
+  Ring ring = make_hybrid696(ref, Hybrid696Options{});
+  const Deflector* d = nullptr;
+  for (const auto& e : ring.elements)
+    if (const auto* p = std::get_if<Deflector>(&e)) {
+      d = p;
+      break;
+    }
+  ASSERT_NE(d, nullptr);
+  ASSERT_EQ(d->newton.stages, 3);
+  ParticleState a;
+  a.x = 3e-3;
+  a.px = -2e-4;
+  a.y = 1e-3;
+  a.py = 1e-4;
+  a.ptau = ptau_from_delta(k, 2e-4);
+  a.sx = 0.1;
+  a.ss = std::sqrt(1.0 - 0.01);
+  ParticleState b = a;
+  ASSERT_TRUE(integrate(d->cache, k, 0.0, d->length, 3, 1, a, true, &d->newton));
+  ASSERT_TRUE(integrate(d->cache, k, 0.0, d->length, 3, 1, b, true, nullptr));
+  EXPECT_NEAR(a.x, b.x, 1e-17);
+  EXPECT_NEAR(a.px, b.px, 1e-18);
+  EXPECT_NEAR(a.y, b.y, 1e-17);
+  EXPECT_NEAR(a.py, b.py, 1e-18);
+  EXPECT_NEAR(a.tau, b.tau, 1e-15);
+  EXPECT_NEAR(a.sx, b.sx, 1e-15);
+  EXPECT_NEAR(a.ss, b.ss, 1e-15);
 }

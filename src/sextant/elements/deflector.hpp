@@ -35,8 +35,9 @@ struct Deflector {
   EdgeModel edge = EdgeModel::Hard;
   double fringe_length = 0.0;
   int fringe_steps = 16;
-  StepperSettings stepper{3, 2};
-  BendField cache;  // by Ring::prepare
+  StepperSettings stepper{3, 1};
+  BendField cache;      // by Ring::prepare
+  NewtonCache newton;   // by Ring::prepare, for the body steps
   double total_length() const { return edge == EdgeModel::Soft ? length + fringe_length : length; }
 };
 
@@ -44,7 +45,7 @@ inline bool push(const Deflector& d, const TrackContext& c, ParticleState& p) {
   const BendField& f = d.cache;
   if (d.edge == EdgeModel::Hard) {
     if (c.spin) hard_edge_spin_kick(f, c.kin, p, true);
-    if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin)) return false;
+    if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin, &d.newton)) return false;
     if (c.spin) hard_edge_spin_kick(f, c.kin, p, false);
     return true;
   }
@@ -54,7 +55,7 @@ inline bool push(const Deflector& d, const TrackContext& c, ParticleState& p) {
   const int st = d.stepper.stages;
   return integrate(straight, c.kin, 0.0, half, st, d.fringe_steps, p, c.spin) &&
          integrate(f, c.kin, half, l, st, d.fringe_steps, p, c.spin) &&
-         integrate(f, c.kin, l, L, st, d.stepper.steps, p, c.spin) &&
+         integrate(f, c.kin, l, L, st, d.stepper.steps, p, c.spin, &d.newton) &&
          integrate(f, c.kin, L, L + half, st, d.fringe_steps, p, c.spin) &&
          integrate(straight, c.kin, L + half, L + l, st, d.fringe_steps, p, c.spin);
 }

@@ -20,6 +20,7 @@ struct Quadrupole {
   // cached by Ring::prepare: normalised strengths q g/p0 (1/m^2), q k_s/p0 (1/m^3)
   double kq = 0.0, ks = 0.0;
   UniformField uniform;
+  NewtonCache newton;
 };
 
 struct QuadSextField {
@@ -35,6 +36,6 @@ struct QuadSextField {
 
 inline bool push(const Quadrupole& q, const TrackContext& c, ParticleState& p) {
   return integrate(QuadSextField{q.kq, q.ks, q.uniform}, c.kin, 0.0, q.length, q.stepper.stages, q.stepper.steps, p,
-                   c.spin);
+                   c.spin, &q.newton);
 }
 }  // namespace sextant

@@ -23,13 +23,14 @@ struct SectorDipole {
   double electric_field = 0.0;
   StepperSettings stepper{3, 2};
   BendField cache;
+  NewtonCache newton;
 };
 
 inline bool push(const SectorDipole& d, const TrackContext& c, ParticleState& p) {
   const BendField& f = d.cache;
   const bool has_e = f.kind != BendField::None;
   if (has_e && c.spin) hard_edge_spin_kick(f, c.kin, p, true);
-  if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin)) return false;
+  if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin, &d.newton)) return false;
   if (has_e && c.spin) hard_edge_spin_kick(f, c.kin, p, false);
   return true;
 }

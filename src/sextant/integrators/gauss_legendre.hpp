@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "sextant/integrators/kinematics.hpp"
 
 namespace sextant {
@@ -15,6 +17,19 @@ namespace sextant {
 struct StepperSettings {
   int stages = 3;
   int steps = 1;
+};
+
+/// Simplified-Newton matrix for the stage equations of one element's steps:
+/// (I - hs A (x) J)^-1 with J the 4x4 Jacobian of (x', px', y', py') with respect to
+/// (x, px, y, py) on the design orbit. tau never feeds back into the slopes, so only
+/// these four are coupled. With it the stage iteration contracts by the size of the
+/// non-linear part of the field over a step (~|x|/R) instead of by hs/R: 3-5 iterations
+/// to round-off instead of 10-15. It changes only how fast the iteration converges,
+/// never what it converges to. stages = 0: none (plain fixed-point iteration).
+struct NewtonCache {
+  int stages = 0;
+  double hs = 0.0;
+  double m[12][12] = {};
 };
 
 namespace gl {
@@ -126,7 +141,8 @@ inline Vec3 magnus<3>(const Vec3 (&w)[3], double hs) {
 /// fixed-point iteration to round-off (the orbit map is then symplectic to round-off);
 /// the contraction per iteration is about hs/R, so a few iterations suffice.
 template <int S, class Field>
-inline bool gl_step(const Field& field, const Kinematics& k, double s0, double hs, ParticleState& p, bool track_spin) {
+inline bool gl_step(const Field& field, const Kinematics& k, double s0, double hs, ParticleState& p, bool track_spin,
+                    const NewtonCache* newton) {
   using T = gl::Tableau<S>;
   const double y0[5] = {p.x, p.px, p.y, p.py, p.tau};
   double K[S][5], Z[S][5];
@@ -150,14 +166,30 @@ inline bool gl_step(const Field& field, const Kinematics& k, double s0, double h
         for (int l = 0; l < S; ++l) acc += T::a[j][l] * K[l][i];
         Z[j][i] = y0[i] + hs * acc;
       }
+    double R[S][4];
     for (int j = 0; j < S; ++j) {
       double d[5];
       if (!orbit_rhs(field, k, s0 + T::c[j] * hs, Z[j], p.ptau, d, fv[j], eps[j], ps[j])) return false;
-      for (int i = 0; i < 5; ++i) {
-        change = std::max(change, std::abs(d[i] - K[j][i]));
+      for (int i = 0; i < 4; ++i) {
+        R[j][i] = d[i] - K[j][i];
         scale = std::max(scale, std::abs(d[i]));
-        K[j][i] = d[i];
       }
+      K[j][4] = d[4];  // tau' does not feed back: explicit
+    }
+    if (newton) {
+      const double* r = &R[0][0];
+      for (int a = 0; a < 4 * S; ++a) {
+        double acc = 0.0;
+        for (int b = 0; b < 4 * S; ++b) acc += newton->m[a][b] * r[b];
+        K[a / 4][a % 4] += acc;
+        change = std::max(change, std::abs(acc));
+      }
+    } else {
+      for (int j = 0; j < S; ++j)
+        for (int i = 0; i < 4; ++i) {
+          K[j][i] += R[j][i];
+          change = std::max(change, std::abs(R[j][i]));
+        }
     }
     // Converged to round-off, relative to the size of the stage slopes (an absolute
     // tolerance would stop early for the tiny offsets of a finite-difference map and
@@ -188,24 +220,56 @@ inline bool gl_step(const Field& field, const Kinematics& k, double s0, double h
 /// Integrates through [s_begin, s_end] in `steps` equal steps with the chosen stages.
 template <class Field>
 inline bool integrate(const Field& field, const Kinematics& k, double s_begin, double s_end, int stages, int steps,
-                      ParticleState& p, bool track_spin) {
+                      ParticleState& p, bool track_spin, const NewtonCache* newton = nullptr) {
+  if (newton && (newton->stages != stages || newton->hs != (s_end - s_begin) / steps)) newton = nullptr;
   const double hs = (s_end - s_begin) / steps;
   for (int n = 0; n < steps; ++n) {
     const double s0 = s_begin + n * hs;
     bool ok = false;
     switch (stages) {
       case 1:
-        ok = gl_step<1>(field, k, s0, hs, p, track_spin);
+        ok = gl_step<1>(field, k, s0, hs, p, track_spin, newton);
         break;
       case 2:
-        ok = gl_step<2>(field, k, s0, hs, p, track_spin);
+        ok = gl_step<2>(field, k, s0, hs, p, track_spin, newton);
         break;
       default:
-        ok = gl_step<3>(field, k, s0, hs, p, track_spin);
+        ok = gl_step<3>(field, k, s0, hs, p, track_spin, newton);
         break;
     }
     if (!ok) return false;
   }
   return true;
+}
+
+/// Builds the simplified-Newton matrix for steps of length hs through `field` with the
+/// given stages, from a central-difference Jacobian on the design orbit at s_mid.
+template <class Field>
+inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s_mid, double hs, int stages) {
+  NewtonCache nc;
+  const int S = std::clamp(stages, 1, 3);
+  double J[4][4];
+  constexpr double d = 1e-7;
+  for (int c = 0; c < 4; ++c) {
+    double zp[5] = {0, 0, 0, 0, 0}, zm[5] = {0, 0, 0, 0, 0}, fp[5], fm[5], e, q;
+    zp[c] = d;
+    zm[c] = -d;
+    FieldValue fv;
+    if (!orbit_rhs(field, k, s_mid, zp, 0.0, fp, fv, e, q) || !orbit_rhs(field, k, s_mid, zm, 0.0, fm, fv, e, q))
+      return nc;
+    for (int r = 0; r < 4; ++r) J[r][c] = (fp[r] - fm[r]) / (2.0 * d);
+  }
+  const double* a = S == 1 ? &gl::Tableau<1>::a[0][0] : S == 2 ? &gl::Tableau<2>::a[0][0] : &gl::Tableau<3>::a[0][0];
+  Eigen::MatrixXd M = Eigen::MatrixXd::Identity(4 * S, 4 * S);
+  for (int j = 0; j < S; ++j)
+    for (int l = 0; l < S; ++l)
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) M(4 * j + r, 4 * l + c) -= hs * a[j * S + l] * J[r][c];
+  const Eigen::MatrixXd Mi = M.inverse();
+  for (int r = 0; r < 4 * S; ++r)
+    for (int c = 0; c < 4 * S; ++c) nc.m[r][c] = Mi(r, c);
+  nc.stages = stages;
+  nc.hs = hs;
+  return nc;
 }
 }  // namespace sextant

@@ -65,7 +65,7 @@ const std::vector<KeySpec>& scenario_schema() {
       {"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true},
       {"integrator.stages", K::Integer, "3", "1", "Gauss-Legendre stages: 1, 2, 3 = orbit and spin order 2, 4, 6", 1,
        3},
-      {"integrator.deflector_steps", K::Integer, "2", "1", "steps per deflector", 1, 100000},
+      {"integrator.deflector_steps", K::Integer, "1", "1", "steps per deflector", 1, 100000},
       {"integrator.magnet_steps", K::Integer, "1", "1", "steps per quadrupole (and per drift with stray fields)", 1,
        100000},
       {"integrator.fringe_steps", K::Integer, "16", "1", "steps per soft-edge ramp", 1, 100000},

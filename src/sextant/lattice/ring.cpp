@@ -43,6 +43,7 @@ void Ring::prepare() {
   const double to_norm = q * constants::c / pc;  // T -> 1/m (q B/p0)
   const UniformField u{radial_field * to_norm, vertical_field * to_norm};
   const double C = circumference();
+  const Kinematics kin = kinematics();
   for (auto& el : elements) {
     std::visit(
         [&](auto& e) {
@@ -53,13 +54,18 @@ void Ring::prepare() {
             e.kq = e.gradient * to_norm;
             e.ks = e.sextupole * to_norm;
             e.uniform = u;
+            e.newton = make_newton(QuadSextField{e.kq, e.ks, e.uniform}, kin, 0.5 * e.length, e.length / e.stepper.steps,
+                                   e.stepper.stages);
           } else if constexpr (std::is_same_v<T, Deflector>) {
             const double E0 = std::isnan(e.field) ? reference.electric_rigidity() / e.radius : e.field;
             e.cache = bend_cache(reference, e.total_length(), e.radius, E0, e.field_index, 0.0,
                                  e.edge == EdgeModel::Soft ? e.fringe_length : 0.0, u);
+            const double body = e.edge == EdgeModel::Soft ? e.length - e.fringe_length : e.length;
+            e.newton = make_newton(e.cache, kin, 0.5 * e.length, body / e.stepper.steps, e.stepper.stages);
           } else if constexpr (std::is_same_v<T, SectorDipole>) {
             const double B = std::isnan(e.field) ? reference.rigidity() / e.radius : e.field;
             e.cache = bend_cache(reference, e.length, e.radius, e.electric_field, 1.0, B, 0.0, u);
+            e.newton = make_newton(e.cache, kin, 0.5 * e.length, e.length / e.stepper.steps, e.stepper.stages);
           } else if constexpr (std::is_same_v<T, RFCavity>) {
             e.kick = q * e.voltage / pc;
             e.wave_number = constants::two_pi * e.harmonic * (1.0 + e.frequency_offset) * reference.beta0 / C;

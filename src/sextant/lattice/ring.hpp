@@ -66,7 +66,7 @@ struct Hybrid696Options {
   double rf_voltage = 1890.0;
   double rf_harmonic = 80.0;
   double rf_frequency_offset = 0.0;
-  StepperSettings deflector_stepper{3, 2};
+  StepperSettings deflector_stepper{3, 1};
   StepperSettings magnet_stepper{3, 1};
 };
 
