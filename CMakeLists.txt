@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(sextant VERSION 0.1.0 LANGUAGES CXX)
+project(sextant VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -16,6 +16,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
 
 execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                 OUTPUT_VARIABLE SEXTANT_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
@@ -32,6 +33,9 @@ add_library(sextant_core
   src/sextant/io/scenario.cpp
   src/sextant/io/build.cpp
   src/sextant/io/output.cpp
+  src/sextant/io/hdf5_writer.cpp
+  src/sextant/control/control_system.cpp
+  src/sextant/app/runner.cpp
 )
 target_include_directories(sextant_core PUBLIC src)
 # The schema table lists only the KeySpec fields each key needs; the rest keep their defaults.
@@ -40,6 +44,9 @@ target_compile_options(sextant_core PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(sextant_core PUBLIC SEXTANT_VERSION="${PROJECT_VERSION}"
                            SEXTANT_GIT_REVISION="${SEXTANT_GIT_REVISION}")
 target_link_libraries(sextant_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
+target_include_directories(sextant_core PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(sextant_core PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
+target_link_libraries(sextant_core PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
 if(OpenMP_CXX_FOUND)
   target_link_libraries(sextant_core PUBLIC OpenMP::OpenMP_CXX)
 endif()
@@ -49,6 +56,8 @@ endif()
 set_target_properties(sextant_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(sextant src/sextant/cli/main.cpp)
+# `sextant plot` runs the plotting module of the Python package in this source tree.
+target_compile_definitions(sextant PRIVATE SEXTANT_PYTHON_DIR="${CMAKE_SOURCE_DIR}/python")
 target_link_libraries(sextant PRIVATE sextant_core CLI11::CLI11)
 target_compile_options(sextant PRIVATE -Wall -Wextra -Wpedantic)
 

@@ -6,4 +6,4 @@ bash scripts/install-deps.sh
 bash scripts/build.sh
 out=${1:-runs/default}
 build/sextant run -o "$out"
-/usr/bin/python3 scripts/plot_run.py "$out"
+build/sextant plot "$out"

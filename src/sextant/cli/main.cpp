@@ -1,4 +1,5 @@
 // sextant: beam and spin dynamics in frozen-spin storage rings.
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -9,6 +10,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
 #include "sextant/io/output.hpp"
@@ -21,18 +23,6 @@
 using namespace sextant;
 
 namespace {
-
-int64_t turns_for(const Scenario& sc, const Ring& ring) {
-  return std::max<int64_t>(1,
-                           std::llround(std::ceil(sc.real("tracking.duration") * ring.revolution_frequency() - 1e-9)));
-}
-
-void check_supported(const Scenario& sc) {
-  if (sc.boolean("control.pid.enabled"))
-    throw InputError(sc.origin("control.pid.enabled") +
-                     ": key 'control.pid.enabled' = true: the PID controller is not available in this version yet; "
-                     "set it to false");
-}
 
 std::function<void(double)> progress_bar() {
   if (!::isatty(STDERR_FILENO)) return {};
@@ -48,26 +38,64 @@ std::function<void(double)> progress_bar() {
 
 int cmd_run(const std::string& file, const std::vector<std::string>& sets, const std::string& out) {
   Scenario sc = load_scenario(file, sets);
-  check_supported(sc);
-  Ring ring = build_ring(sc);
-  std::vector<double> deltas;
-  Particles beam = build_beam(sc, ring, deltas);
-  RunSettings st;
-  st.turns = turns_for(sc, ring);
-  st.fit_start = sc.real("tracking.fit_start") * static_cast<double>(st.turns) * ring.revolution_period();
-  st.threads = static_cast<int>(sc.integer("tracking.threads"));
-  st.turns_per_sample = std::max<int64_t>(1, std::llround(sc.real("control.pid.period") * ring.revolution_frequency()));
-  st.progress = progress_bar();
-  RunResult r = run_beam(ring, beam, deltas, st);
-  write_run_outputs(out, sc, ring, r);
+  RunOptions opt;
+  opt.progress = progress_bar();
+  opt.warn = [](const std::string& w) { std::fprintf(stderr, "sextant: warning: %s\n", w.c_str()); };
+  RunOutcome run = run_scenario(sc, opt);
+  write_run_outputs(out, run);
+  const RunResult& r = run.result;
   std::printf("sextant run: %zu particles, %lld turns (%.6g s of storage) in %.2f s wall on %d threads\n",
               r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads);
-  std::printf("  spin rate (d theta/dt, theta = atan2(s_x, s_s)): mean %.6e rad/s, rms %.6e rad/s\n", r.spin_rate_mean,
-              r.spin_rate_rms);
-  std::printf("  spin coherence time (1 rad / rms): %.6g s; final k_s %.6g T/m^2; lost %zu\n", r.spin_coherence_time,
-              r.final_sextupole_strength, r.lost);
-  std::printf("  outputs in %s/\n", out.c_str());
+  if (run.control->active())
+    std::printf("  PID (K_P = %g, K_I = %g, K_D = %g s, tau = %.4g s): k_s converged to %.6g T/m^2 (sextant sign)\n",
+                sc.real("control.pid.kp"), sc.real("control.pid.ki"), sc.real("control.pid.kd"), run.control->period(),
+                r.final_sextupole_strength);
+  std::printf("  spin rate (d theta/dt, theta = atan2(s_x, s_s), %s fit from t = %.4g s): mean %.6e rad/s, rms %.6e "
+              "rad/s\n",
+              run.summary.rate_fit.c_str(), run.summary.fit_start_time, r.spin_rate_mean, r.spin_rate_rms);
+  std::printf("  d<s_x>/dt over the fit window %.4e rad/s; spin coherence time (1 rad / rms) %.6g s; lost %zu\n",
+              run.summary.sx_drift, r.spin_coherence_time, r.lost);
+  std::printf("  outputs in %s/ (figures: sextant plot %s)\n", out.c_str(), out.c_str());
   return 0;
+}
+
+int cmd_scan(const std::string& file, const std::vector<std::string>& sets, const std::string& key,
+             const std::string& values, const std::string& out) {
+  Scenario sc = load_scenario(file, sets);
+  const std::vector<std::string> v = parse_scan_values(values);
+  ScanResult scan = run_scan(sc, key, v, out, static_cast<int>(sc.integer("tracking.threads")), progress_bar());
+  write_scan_outputs(out, sc, scan);
+  std::printf("sextant scan: %s over %zu points in %.2f s wall on %d threads\n", key.c_str(), scan.rows.size(),
+              scan.wall_seconds, scan.threads);
+  std::printf("  %-22s %-14s %-14s %-14s\n", key.c_str(), "rate_mean", "rate_rms", "SCT");
+  for (const auto& r : scan.rows)
+    std::printf("  %-22.8g %-14.6e %-14.6e %-14.6g\n", r.value, r.spin_rate_mean, r.spin_rate_rms, r.sct);
+  std::printf("  linear fit: rate_mean = %.6e + %.6e * %s (R^2 = %.6f); zero crossing at %.6g\n", scan.fit.c[0],
+              scan.fit.c[1], key.c_str(), scan.fit.r2, scan.zero_crossing);
+  std::printf("  outputs in %s/ (scan.csv, scan.json, points/)\n", out.c_str());
+  return 0;
+}
+
+int cmd_plot(const std::string& dir) {
+  std::string py = "/usr/bin/python3";
+  if (const char* e = std::getenv("SEXTANT_PYTHON")) py = e;
+  const std::string script = std::string(SEXTANT_PYTHON_DIR) + "/sextant/plot.py";
+  std::vector<std::string> args = {py, script, dir};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::fflush(stdout);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    ::execvp(argv[0], argv.data());
+    std::fprintf(stderr, "sextant: error: cannot run %s (set SEXTANT_PYTHON)\n", py.c_str());
+    ::_exit(2);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return 1;
 }
 
 int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bool json, const std::string& twiss) {
@@ -161,7 +189,7 @@ int cmd_bench(bool json, int64_t turns) {
 int main(int argc, char** argv) {
   CLI::App app{"sextant: beam and spin dynamics in frozen-spin storage rings"};
   app.require_subcommand(1);
-  std::string file, out = "sextant-run", twiss;
+  std::string file, out = "sextant-run", twiss, scan_key, scan_values, plot_dir;
   std::vector<std::string> sets;
   bool json = false;
   int64_t bench_turns = 100;
@@ -170,6 +198,16 @@ int main(int argc, char** argv) {
   run->add_option("scenario", file, "scenario YAML (default: the built-in default scenario)");
   run->add_option("--set", sets, "override a key: --set a.b.c=value (repeatable)");
   run->add_option("-o,--output", out, "output directory")->capture_default_str();
+
+  auto* scan = app.add_subcommand("scan", "run a scenario for each value of one key; scan.csv, scan.json, points/");
+  scan->add_option("scenario", file, "scenario YAML")->required();
+  scan->add_option("--param", scan_key, "the key to scan (any scenario key)")->required();
+  scan->add_option("--values", scan_values, "v1,v2,... or start:stop:count")->required();
+  scan->add_option("--set", sets, "override a key (repeatable)");
+  scan->add_option("-o,--output", out, "output directory")->capture_default_str();
+
+  auto* plot = app.add_subcommand("plot", "render the standard figures of a run or scan directory to PNG");
+  plot->add_option("dir", plot_dir, "run or scan directory")->required();
 
   auto* optics = app.add_subcommand("optics", "linear optics from the tracker's one-turn map");
   optics->add_option("scenario", file, "scenario YAML");
@@ -197,6 +235,8 @@ int main(int argc, char** argv) {
   }
   try {
     if (*run) return cmd_run(file, sets, out);
+    if (*scan) return cmd_scan(file, sets, scan_key, scan_values, out);
+    if (*plot) return cmd_plot(plot_dir);
     if (*optics) return cmd_optics(file, sets, json, twiss);
     if (*config) {
       std::cout << load_scenario(file, sets).to_yaml(true);
@@ -204,8 +244,8 @@ int main(int argc, char** argv) {
     }
     if (*check) {
       Scenario sc = load_scenario(file, sets);
-      check_supported(sc);
       Ring ring = build_ring(sc);
+      build_control(sc, ring);
       const OpticsResult o = compute_optics(ring, false);
       std::printf("%s: OK (Qx = %.4f, Qy = %.4f, %zu elements, %.3f m)\n", file.c_str(), o.qx, o.qy,
                   ring.elements.size(), ring.circumference());

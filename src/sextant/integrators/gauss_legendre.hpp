@@ -29,6 +29,7 @@ struct StepperSettings {
 struct NewtonCache {
   int stages = 0;
   double hs = 0.0;
+  double jacobian[4][4] = {};
   double m[12][12] = {};
 };
 
@@ -245,7 +246,8 @@ inline bool integrate(const Field& field, const Kinematics& k, double s_begin, d
 /// Builds the simplified-Newton matrix for steps of length hs through `field` with the
 /// given stages, from a central-difference Jacobian on the design orbit at s_mid.
 template <class Field>
-inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s_mid, double hs, int stages) {
+inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s_mid, double hs, int stages,
+                               const NewtonCache* previous) {
   NewtonCache nc;
   const int S = std::clamp(stages, 1, 3);
   double J[4][4];
@@ -259,6 +261,17 @@ inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s
       return nc;
     for (int r = 0; r < 4; ++r) J[r][c] = (fp[r] - fm[r]) / (2.0 * d);
   }
+  if (previous && previous->stages == stages && previous->hs == hs) {
+    bool same = true;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) same = same && previous->jacobian[r][c] == J[r][c];
+    if (same) {
+      nc.stages = -1;  // unchanged
+      return nc;
+    }
+  }
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) nc.jacobian[r][c] = J[r][c];
   const double* a = S == 1 ? &gl::Tableau<1>::a[0][0] : S == 2 ? &gl::Tableau<2>::a[0][0] : &gl::Tableau<3>::a[0][0];
   Eigen::MatrixXd M = Eigen::MatrixXd::Identity(4 * S, 4 * S);
   for (int j = 0; j < S; ++j)
@@ -272,4 +285,13 @@ inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s
   nc.hs = hs;
   return nc;
 }
+/// Keeps `nc` when its Jacobian, step and stages are unchanged (knob changes that do
+/// not touch the linear optics, such as sextupoles, cost no inversion).
+template <class Field>
+inline void update_newton(NewtonCache& nc, const Field& field, const Kinematics& k, double s_mid, double hs,
+                          int stages) {
+  const NewtonCache fresh = make_newton(field, k, s_mid, hs, stages, &nc);
+  if (fresh.stages != -1) nc = fresh;
+}
+
 }  // namespace sextant

@@ -134,6 +134,17 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
     }
   }
   const double radius = sc.real("beam.transverse.radius");
+  const double ex = sc.real("beam.transverse.emittance_x"), ey = sc.real("beam.transverse.emittance_y");
+  double bx = 0, ax = 0, by = 0, ay = 0;
+  if (ex > 0 || ey > 0) {
+    const OpticsResult o = compute_optics(ring, true);
+    bx = o.twiss.front().beta_x;
+    ax = o.twiss.front().alpha_x;
+    by = o.twiss.front().beta_y;
+    ay = o.twiss.front().alpha_y;
+  }
+  std::mt19937_64 grng(seed ^ 0x5851F42D4C957F2Dull);
+  std::normal_distribution<double> gauss(0.0, 1.0);
   std::mt19937_64 trng(seed ^ 0x9E3779B97F4A7C15ull);  // its own stream: deltas do not move when radius changes
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Kinematics k = ring.kinematics();
@@ -152,11 +163,73 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
       p.x += r * std::cos(th);
       p.y += r * std::sin(th);
     }
+    // Gaussian in normalised phase space: x = sqrt(eps beta) u, px = -sqrt(eps/beta)(alpha u + v).
+    if (ex > 0) {
+      const double a = gauss(grng), b = gauss(grng);
+      p.x += std::sqrt(ex * bx) * a;
+      p.px += -std::sqrt(ex / bx) * (ax * a + b);
+    }
+    if (ey > 0) {
+      const double a = gauss(grng), b = gauss(grng);
+      p.y += std::sqrt(ey * by) * a;
+      p.py += -std::sqrt(ey / by) * (ay * a + b);
+    }
     p.sx = spin == "radial" ? 1.0 : 0.0;
     p.sy = spin == "vertical" ? 1.0 : 0.0;
     p.ss = spin == "longitudinal" ? 1.0 : 0.0;
     beam.set(i, p);
   }
   return beam;
+}
+}  // namespace sextant
+
+namespace sextant {
+std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
+  PolarimeterSettings pol;
+  pol.turns_per_period = std::max<int64_t>(1, std::llround(sc.real("control.pid.period") * ring.revolution_frequency()));
+  pol.cumulative = sc.str("control.polarimeter.window") == "cumulative";
+  pol.noise = sc.real("control.polarimeter.noise");
+  pol.seed = static_cast<uint64_t>(sc.integer("beam.seed"));
+  const double period = static_cast<double>(pol.turns_per_period) * ring.revolution_period();
+  ActuatorSettings act;
+  act.delay_periods = static_cast<int>(std::llround(sc.real("control.actuator.delay") / period));
+  act.slew_rate = sc.real("control.actuator.slew_rate");
+  act.hysteresis.width = sc.real("control.actuator.hysteresis_width");
+  act.hysteresis.saturation = sc.real("control.actuator.saturation");
+  act.ripple_amplitude = sc.real("control.actuator.ripple_amplitude");
+  act.ripple_frequency = sc.real("control.actuator.ripple_frequency");
+  std::vector<FamilySettings> fams;
+  auto family = [&](const std::string& prefix, const std::string& enabled_key) {
+    FamilySettings f;
+    f.knob = sc.str(prefix + ".knob");
+    if (!ring.has_knob(f.knob))
+      throw InputError(sc.origin(prefix + ".knob") + ": key '" + prefix + ".knob': the ring has no knob '" + f.knob +
+                       "'");
+    f.enabled = sc.boolean(enabled_key);
+    f.pid.kp = sc.real(prefix + ".kp");
+    f.pid.ki = sc.real(prefix + ".ki");
+    f.pid.kd = sc.real(prefix + ".kd");
+    f.pid.incremental = sc.str("control.pid.form") == "incremental";
+    f.pid.derivative_on_measurement = sc.str("control.pid.derivative") == "measurement";
+    f.pid.derivative_per_period = sc.str("control.pid.derivative_form") == "difference";
+    f.pid.out_min = sc.real("control.pid.output_min");
+    f.pid.out_max = sc.real("control.pid.output_max");
+    f.pid.anti_windup = sc.boolean("control.pid.anti_windup");
+    f.actuator = act;
+    return f;
+  };
+  if (!(sc.real("control.pid.output_min") < sc.real("control.pid.output_max")))
+    throw InputError(sc.origin("control.pid.output_min") +
+                     ": key 'control.pid.output_min' must be below control.pid.output_max");
+  fams.push_back(family("control.pid", "control.pid.enabled"));
+  if (sc.boolean("control.pid2.enabled")) {
+    fams.push_back(family("control.pid2", "control.pid2.enabled"));
+    if (fams[1].knob == fams[0].knob)
+      throw InputError(sc.origin("control.pid2.knob") + ": key 'control.pid2.knob' must differ from control.pid.knob");
+  }
+  StrayFieldSettings stray;
+  stray.base = sc.real("ring.imperfections.vertical_field");
+  stray.spread = sc.real("ring.imperfections.vertical_field_spread");
+  return std::make_unique<ControlSystem>(ring, pol, std::move(fams), stray);
 }
 }  // namespace sextant

@@ -1,4 +1,7 @@
 #pragma once
+#include <memory>
+
+#include "sextant/control/control_system.hpp"
 #include "sextant/core/particles.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/lattice/ring.hpp"
@@ -17,4 +20,8 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
 
 /// delta_i = sigma * Phi^-1(Phi(-c) + (i + 1/2)/N (Phi(c) - Phi(-c))), i = 0..N-1.
 std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, double cut);
+
+/// The polarimeter and sextupole loops of a scenario (control.*, the stray-field
+/// keys). With control.pid.enabled = false it only measures.
+std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring);
 }  // namespace sextant

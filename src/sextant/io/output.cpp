@@ -12,7 +12,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/io/hdf5_writer.hpp"
 
 namespace sextant {
 
@@ -46,10 +48,20 @@ nlohmann::json provenance(const Scenario& sc, int threads) {
           {"created", buf}};
 }
 
-void write_run_outputs(const std::string& dir, const Scenario& sc, const Ring& ring, const RunResult& r) {
+namespace {
+void make_dir(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(dir + ": cannot create output folder (" + ec.message() + ")");
+}
+}  // namespace
+
+void write_run_outputs(const std::string& dir, const RunOutcome& run) {
+  const Scenario& sc = run.scenario;
+  const Ring& ring = run.ring;
+  const RunResult& r = run.result;
+  const RunSummary& sm = run.summary;
+  make_dir(dir);
   nlohmann::json s;
   s["spin_rate_mean"] = r.spin_rate_mean;
   s["spin_rate_rms"] = r.spin_rate_rms;
@@ -64,11 +76,40 @@ void write_run_outputs(const std::string& dir, const Scenario& sc, const Ring& r
   s["polarization"] = r.polarization;
   s["inplane_polarization"] = r.inplane_polarization;
   s["revolution_frequency"] = ring.revolution_frequency();
-  s["units"] = {{"spin_rate_mean", "rad/s"},           {"spin_rate_rms", "rad/s"}, {"spin_coherence_time", "s"},
-                {"final_sextupole_strength", "T/m^2"}, {"duration", "s"},          {"wall_seconds", "s"}};
+  s["rate_fit"] = sm.rate_fit;
+  s["fit_start_time"] = sm.fit_start_time;
+  s["rate_vs_delta"] = {{"c0", sm.rate_vs_delta.c[0]},
+                        {"slope", sm.rate_vs_delta.c[1]},
+                        {"curvature", sm.rate_vs_delta.c[2]},
+                        {"r2", sm.rate_vs_delta.r2}};
+  s["sx_drift"] = sm.sx_drift;
+  s["final_mean_sx"] = sm.final_mean_sx;
+  s["pid_enabled"] = run.control && run.control->active();
+  if (run.control) {
+    s["controller_period"] = run.control->period();
+    nlohmann::json fams = nlohmann::json::array();
+    for (std::size_t f = 0; f < run.control->families().size(); ++f)
+      fams.push_back({{"knob", run.control->families()[f].knob},
+                      {"enabled", run.control->families()[f].enabled},
+                      {"final_applied", run.control->applied(f)}});
+    s["families"] = fams;
+  }
+  if (sm.loop_rate_slope != 0.0) s["loop_rate_slope"] = sm.loop_rate_slope;
+  s["warnings"] = run.warnings;
+  s["units"] = {{"spin_rate_mean", "rad/s"},
+                {"spin_rate_rms", "rad/s"},
+                {"spin_coherence_time", "s"},
+                {"final_sextupole_strength", "T/m^2"},
+                {"duration", "s"},
+                {"wall_seconds", "s"},
+                {"sx_drift", "rad/s"},
+                {"rate_vs_delta", "rad/s, rad/s per unit delta, rad/s per unit delta^2"},
+                {"controller_period", "s"},
+                {"loop_rate_slope", "rad/s per T/m^2"}};
   s["spin_rate_definition"] =
       "least-squares slope of the unwrapped in-plane angle atan2(s_x, s_s) at the polarimeter vs the particle's "
-      "arrival time; s_x radially outward (the paper's s_x points inward)";
+      "arrival time (rate_fit = synchrotron: with tau as a second regressor, removing the synchrotron oscillation); "
+      "s_x radially outward (the paper's s_x points inward)";
   write_file_atomic(dir + "/summary.json", s.dump(2) + "\n");
 
   std::ostringstream p;
@@ -84,11 +125,117 @@ void write_run_outputs(const std::string& dir, const Scenario& sc, const Ring& r
 
   std::ostringstream t;
   t.precision(12);
-  t << "time,mean_sx,mean_sy,mean_ss,polarization\n";
-  for (const auto& x : r.series)
-    t << x.time << ',' << x.mean_sx << ',' << x.mean_sy << ',' << x.mean_ss << ',' << x.polarization << '\n';
+  t << "time,mean_sx,measured_sx,noise,error,p_term,i_term,d_term,ks_set,ks_applied,mean_sy,mean_ss,polarization,"
+       "inplane_polarization,vertical_field";
+  const std::size_t nf = run.control ? run.control->families().size() : 0;
+  for (std::size_t f = 1; f < nf; ++f)
+    for (const char* c : {"error", "p_term", "i_term", "d_term", "ks_set", "ks_applied"})
+      t << ',' << c << '_' << (f + 1);
+  t << '\n';
+  if (run.control)
+    for (const auto& x : run.control->samples()) {
+      const auto& f0 = x.family.front();
+      t << x.time << ',' << x.mean_sx << ',' << x.measured << ',' << x.noise << ',' << f0.error << ',' << f0.p << ','
+        << f0.i << ',' << f0.d << ',' << f0.set << ',' << f0.applied << ',' << x.mean_sy << ',' << x.mean_ss << ','
+        << x.polarization << ',' << x.inplane_polarization << ',' << x.vertical_field;
+      for (std::size_t f = 1; f < nf; ++f) {
+        const auto& g = x.family[f];
+        t << ',' << g.error << ',' << g.p << ',' << g.i << ',' << g.d << ',' << g.set << ',' << g.applied;
+      }
+      t << '\n';
+    }
   write_file_atomic(dir + "/timeseries.csv", t.str());
+
+  if (sc.boolean("output.hdf5")) {
+    Hdf5File h(dir + "/run.h5");
+    h.attribute("/", "program", std::string("sextant ") + SEXTANT_VERSION + " (" + SEXTANT_GIT_REVISION + ")");
+    h.attribute("/", "s_x_sign", "s_x radially outward (the paper's s_x points to the ring centre)");
+    h.attribute("/", "revolution_period", ring.revolution_period());
+    h.group("/turn");
+    std::vector<double> tt, mx, my, ms;
+    for (const auto& m : r.turn_means) {
+      tt.push_back(m.time);
+      mx.push_back(m.mean_sx);
+      my.push_back(m.mean_sy);
+      ms.push_back(m.mean_ss);
+    }
+    h.write("/turn/time", tt, tt.size(), 1, "s");
+    h.write("/turn/mean_sx", mx, mx.size(), 1, "1");
+    h.write("/turn/mean_sy", my, my.size(), 1, "1");
+    h.write("/turn/mean_ss", ms, ms.size(), 1, "1");
+    h.group("/particles");
+    const std::size_t n = r.particles.size();
+    std::vector<double> d0, rate;
+    for (const auto& q : r.particles) {
+      d0.push_back(q.delta);
+      rate.push_back(q.spin_rate);
+    }
+    h.write("/particles/delta0", d0, n, 1, "1");
+    h.write("/particles/spin_rate", rate, n, 1, "rad/s");
+    const auto& rec = r.record;
+    if (rec.stride > 0) {
+      h.write("/particles/turns", rec.turns, "turn");
+      h.write("/particles/sx", rec.sx, rec.turns.size(), n, "1");
+      h.write("/particles/ss", rec.ss, rec.turns.size(), n, "1");
+      h.write("/particles/x", rec.x, rec.turns.size(), n, "m");
+      h.write("/particles/delta", rec.delta, rec.turns.size(), n, "1");
+      h.attribute("/particles/sx", "layout", "rows: recorded turns (/particles/turns), columns: particles");
+    }
+    if (run.control) {
+      h.group("/control");
+      std::vector<double> ct, cm, cn, ce, cp, ci, cd, ks, ka, bv;
+      for (const auto& x : run.control->samples()) {
+        ct.push_back(x.time);
+        cm.push_back(x.measured);
+        cn.push_back(x.noise);
+        ce.push_back(x.family.front().error);
+        cp.push_back(x.family.front().p);
+        ci.push_back(x.family.front().i);
+        cd.push_back(x.family.front().d);
+        ks.push_back(x.family.front().set);
+        ka.push_back(x.family.front().applied);
+        bv.push_back(x.vertical_field);
+      }
+      h.write("/control/time", ct, ct.size(), 1, "s");
+      h.write("/control/measured_sx", cm, cm.size(), 1, "rad");
+      h.write("/control/noise", cn, cn.size(), 1, "rad");
+      h.write("/control/error", ce, ce.size(), 1, "rad (paper sign)");
+      h.write("/control/p_term", cp, cp.size(), 1, "T/m^2");
+      h.write("/control/i_term", ci, ci.size(), 1, "T/m^2");
+      h.write("/control/d_term", cd, cd.size(), 1, "T/m^2");
+      h.write("/control/ks_set", ks, ks.size(), 1, "T/m^2");
+      h.write("/control/ks_applied", ka, ka.size(), 1, "T/m^2");
+      h.write("/control/vertical_field", bv, bv.size(), 1, "T");
+    }
+    h.close();
+  }
   write_file_atomic(dir + "/scenario.yaml", sc.to_yaml(true));
   write_file_atomic(dir + "/provenance.json", provenance(sc, r.threads).dump(2) + "\n");
+}
+
+void write_scan_outputs(const std::string& dir, const Scenario& base, const ScanResult& scan) {
+  make_dir(dir);
+  std::ostringstream c;
+  c.precision(12);
+  c << scan.key << ",spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time,final_sextupole_strength,"
+                   "polarization,sx_drift,lost,wall_seconds\n";
+  for (const auto& r : scan.rows)
+    c << r.value << ',' << r.spin_rate_mean << ',' << r.spin_rate_rms << ',' << r.slope << ',' << r.curvature << ','
+      << (std::isfinite(r.sct) ? r.sct : -1.0) << ',' << r.final_sextupole_strength << ',' << r.polarization << ','
+      << r.sx_drift << ',' << r.lost << ',' << r.wall_seconds << '\n';
+  write_file_atomic(dir + "/scan.csv", c.str());
+  nlohmann::json j = {{"parameter", scan.key},
+                      {"points", scan.rows.size()},
+                      {"fit", {{"intercept", scan.fit.c[0]}, {"slope", scan.fit.c[1]}, {"r2", scan.fit.r2}}},
+                      {"zero_crossing", number_or_null(scan.zero_crossing)},
+                      {"wall_seconds", scan.wall_seconds},
+                      {"threads", scan.threads},
+                      {"columns",
+                       {{"slope", "d(spin_rate)/d(delta) of a quadratic fit over the particles, rad/s"},
+                        {"curvature", "d2(spin_rate)/d(delta)^2 / 2 of that fit, rad/s"},
+                        {"spin_coherence_time", "1 rad / spin_rate_rms, s (-1 = infinite)"}}}};
+  write_file_atomic(dir + "/scan.json", j.dump(2) + "\n");
+  write_file_atomic(dir + "/scenario.yaml", base.to_yaml(true));
+  write_file_atomic(dir + "/provenance.json", provenance(base, scan.threads).dump(2) + "\n");
 }
 }  // namespace sextant

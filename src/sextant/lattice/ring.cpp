@@ -54,18 +54,18 @@ void Ring::prepare() {
             e.kq = e.gradient * to_norm;
             e.ks = e.sextupole * to_norm;
             e.uniform = u;
-            e.newton = make_newton(QuadSextField{e.kq, e.ks, e.uniform}, kin, 0.5 * e.length, e.length / e.stepper.steps,
+            update_newton(e.newton, QuadSextField{e.kq, e.ks, e.uniform}, kin, 0.5 * e.length, e.length / e.stepper.steps,
                                    e.stepper.stages);
           } else if constexpr (std::is_same_v<T, Deflector>) {
             const double E0 = std::isnan(e.field) ? reference.electric_rigidity() / e.radius : e.field;
             e.cache = bend_cache(reference, e.total_length(), e.radius, E0, e.field_index, 0.0,
                                  e.edge == EdgeModel::Soft ? e.fringe_length : 0.0, u);
             const double body = e.edge == EdgeModel::Soft ? e.length - e.fringe_length : e.length;
-            e.newton = make_newton(e.cache, kin, 0.5 * e.length, body / e.stepper.steps, e.stepper.stages);
+            update_newton(e.newton, e.cache, kin, 0.5 * e.length, body / e.stepper.steps, e.stepper.stages);
           } else if constexpr (std::is_same_v<T, SectorDipole>) {
             const double B = std::isnan(e.field) ? reference.rigidity() / e.radius : e.field;
             e.cache = bend_cache(reference, e.length, e.radius, e.electric_field, 1.0, B, 0.0, u);
-            e.newton = make_newton(e.cache, kin, 0.5 * e.length, e.length / e.stepper.steps, e.stepper.stages);
+            update_newton(e.newton, e.cache, kin, 0.5 * e.length, e.length / e.stepper.steps, e.stepper.stages);
           } else if constexpr (std::is_same_v<T, RFCavity>) {
             e.kick = q * e.voltage / pc;
             e.wave_number = constants::two_pi * e.harmonic * (1.0 + e.frequency_offset) * reference.beta0 / C;
@@ -193,6 +193,14 @@ Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
   ring.add_knob({"sextupole.strength", "T/m^2", opt.sextupole, [for_quads](Ring& r, double v) {
                    for_quads(r, [v](Quadrupole& q, double s) { q.sextupole = s * v; });
                  }});
+  // One family each: QF sextupoles at +v, QD sextupoles at -v (so sextupole.qf =
+  // sextupole.qd = k_s is the same as sextupole.strength = k_s).
+  auto for_family = [](Ring& r, char fam, double v) {
+    for (auto& el : r.elements)
+      if (auto* q = std::get_if<Quadrupole>(&el); q && q->name[1] == fam) q->sextupole = fam == 'F' ? v : -v;
+  };
+  ring.add_knob({"sextupole.qf", "T/m^2", opt.sextupole, [for_family](Ring& r, double v) { for_family(r, 'F', v); }});
+  ring.add_knob({"sextupole.qd", "T/m^2", opt.sextupole, [for_family](Ring& r, double v) { for_family(r, 'D', v); }});
   ring.prepare();
   return ring;
 }

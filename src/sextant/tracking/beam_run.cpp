@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "sextant/control/control_system.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
 #include "sextant/tracking/tracker.hpp"
@@ -39,7 +40,9 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     pr.y0 = beam.y[i];
     pr.py0 = beam.py[i];
   }
-  std::vector<OnlineLinearFit> angle_fit(n), sx_fit(n);
+  std::vector<OnlineRegression2> angle_fit(n);
+  std::vector<OnlineLinearFit> sx_fit(n);
+  const bool sync_fit = st.rate_fit == RateFit::Synchrotron;
   std::vector<double> angle(n), tau0(n);
   for (std::size_t i = 0; i < n; ++i) {
     angle[i] = std::atan2(beam.sx[i], beam.ss[i]);
@@ -54,8 +57,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
 #endif
   res.threads = threads;
   const auto wall0 = std::chrono::steady_clock::now();
-  double acc[4] = {0, 0, 0, 0};
-  int64_t acc_n = 0;
+  const Kinematics kin = ring.kinematics();
   auto observe = [&](std::size_t i, int64_t turn) {
     const double t = static_cast<double>(turn) * T0 - (beam.tau[i] - tau0[i]) / constants::c;
     const double th = std::atan2(beam.sx[i], beam.ss[i]);
@@ -64,7 +66,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     d = std::remainder(d, constants::two_pi);
     angle[i] += d;
     if (t >= st.fit_start) {
-      angle_fit[i].add(t, angle[i]);
+      angle_fit[i].add(t, sync_fit ? beam.tau[i] - tau0[i] : 0.0, angle[i]);
       sx_fit[i].add(t, beam.sx[i]);
     }
   };
@@ -78,18 +80,26 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
       s[2] += beam.ss[i];
       ++alive;
     }
-    if (alive == 0) return;
-    for (int j = 0; j < 3; ++j) acc[j] += s[j] / static_cast<double>(alive);
-    ++acc_n;
-    if (acc_n == st.turns_per_sample || turn == st.turns) {
-      const double a = static_cast<double>(acc_n);
-      const double mx = acc[0] / a, my = acc[1] / a, ms = acc[2] / a;
-      res.series.push_back({static_cast<double>(turn) * T0, mx, my, ms, std::sqrt(mx * mx + my * my + ms * ms)});
-      acc[0] = acc[1] = acc[2] = 0;
-      acc_n = 0;
+    const double t = static_cast<double>(turn) * T0;
+    if (alive > 0)
+      for (double& v : s) v /= static_cast<double>(alive);
+    res.turn_means.push_back({t, s[0], s[1], s[2]});
+    if (st.record_stride > 0 && turn % st.record_stride == 0) {
+      auto& r = res.record;
+      r.turns.push_back(turn);
+      for (std::size_t i = 0; i < n; ++i) {
+        r.sx.push_back(beam.sx[i]);
+        r.ss.push_back(beam.ss[i]);
+        r.x.push_back(beam.x[i]);
+        r.delta.push_back(delta_from_ptau(kin, beam.ptau[i]));
+      }
     }
+    if (turn > 0 && st.control) st.control->on_turn(turn, t, s, ring);
   };
+  res.record.stride = st.record_stride;
+  res.turn_means.reserve(static_cast<std::size_t>(st.turns) + 1);
   for (std::size_t i = 0; i < n; ++i) observe(i, 0);
+  beam_sample(0);
   const int64_t progress_every = std::max<int64_t>(1, st.turns / 200);
 #pragma omp parallel num_threads(threads)
   {
@@ -121,8 +131,8 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   double P[3] = {0, 0, 0};
   for (std::size_t i = 0; i < n; ++i) {
     auto& pr = res.particles[i];
-    pr.spin_rate = angle_fit[i].slope();
-    pr.spin_rate_error = angle_fit[i].slope_error();
+    pr.spin_rate = angle_fit[i].slope_t();
+    pr.spin_rate_error = angle_fit[i].slope_t_error();
     pr.sx_rate = sx_fit[i].slope();
     pr.sx = beam.sx[i];
     pr.sy = beam.sy[i];

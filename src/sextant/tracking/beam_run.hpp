@@ -9,11 +9,22 @@
 
 namespace sextant {
 
+class ControlSystem;
+
+/// How each particle's spin rate is fitted (SPEC 1.8, docs/theory.md "Spin rates").
+enum class RateFit {
+  Linear,      // theta(t) = a + w t
+  Synchrotron  // theta(t) = a + w t + c (tau(t) - tau(0)): the first-order synchrotron
+               // oscillation of theta follows tau, so w is the synchrotron-averaged rate
+};
+
 struct RunSettings {
   int64_t turns = 0;
   double fit_start = 0.0;                // s: samples before this time are not fitted
   int threads = 0;                       // 0 = OpenMP default
-  int64_t turns_per_sample = 1;          // timeseries: one row per this many turns (averaged)
+  RateFit rate_fit = RateFit::Linear;
+  int64_t record_stride = 0;             // per-particle spin every this many turns (0 = none)
+  ControlSystem* control = nullptr;      // polarimeter and feedback, driven every turn
   std::function<void(double)> progress;  // fraction done, called from the main thread
 };
 
@@ -28,13 +39,22 @@ struct ParticleResult {
   std::string lost_element;
 };
 
-struct TimeSample {
-  double time, mean_sx, mean_sy, mean_ss, polarization;
+/// Beam means at the polarimeter after a turn.
+struct TurnSample {
+  double time, mean_sx, mean_sy, mean_ss;
+};
+
+/// Per-particle data every record_stride turns (row-major: record r, particle i).
+struct ParticleRecord {
+  int64_t stride = 0;
+  std::vector<int64_t> turns;
+  std::vector<double> sx, ss, x, delta;  // delta = dp/p0 where the potential is zero
 };
 
 struct RunResult {
   std::vector<ParticleResult> particles;
-  std::vector<TimeSample> series;
+  std::vector<TurnSample> turn_means;  // every turn, turn 0 (injection) first
+  ParticleRecord record;
   int64_t turns = 0;
   double duration = 0, wall_seconds = 0;
   int threads = 1;
@@ -47,7 +67,9 @@ struct RunResult {
 /// Tracks the beam for settings.turns turns, observing every particle at the
 /// polarimeter (s = 0) after every turn at the particle's own arrival time
 /// t = n T0 - tau/c. Threads over particles; results do not depend on the thread count
-/// (each particle is independent, the beam sums are made in a fixed order).
+/// (each particle is independent, the beam sums are made in a fixed order). After every
+/// turn the control system (if any) gets the beam means and may change the ring's knobs
+/// for the next turn.
 RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& deltas, const RunSettings& settings);
 
 /// Spin coherence time from a set of rates: 1 rad over their rms spread (s).

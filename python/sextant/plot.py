@@ -1,0 +1,185 @@
+#!/usr/bin/python3
+"""Standard figures of a sextant run or scan directory (PNG, matplotlib).
+
+Usage: /usr/bin/python3 python/sextant/plot.py DIR      (what `sextant plot DIR` runs)
+       from sextant.plot import plot_dir; plot_dir("DIR")
+
+Run directory:  spin_rate_vs_delta.png, mean_sx.png, sx_per_particle.png (needs run.h5
+                and python3-h5py), ks.png (controlled runs)
+Scan directory: rate_vs_param.png (with the linear fit and its zero crossing),
+                rate_vs_delta_points.png (each point's rates vs delta)
+Signs: sextant's s_x points radially outward; the paper's s_x points to the ring centre.
+Figures are in sextant's signs; the axis labels say so.
+"""
+import csv
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+__all__ = ["plot_dir", "plot_run", "plot_scan", "read_csv"]
+
+
+def _value(text):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_csv(path):
+    """A CSV file as a dict of column name -> list of values (numbers where possible)."""
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return {}
+    return {k: [_value(r[k]) for r in rows] for k in rows[0]}
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return os.path.basename(path)
+
+
+def plot_run(run_dir):
+    """Figures of one run directory; returns the file names written."""
+    summary = json.load(open(os.path.join(run_dir, "summary.json")))
+    out = []
+    p = read_csv(os.path.join(run_dir, "particles.csv"))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    d = [x * 1e4 for x in p["delta"]]
+    ax.plot(d, [r * 1e3 for r in p["spin_rate"]], "o", ms=4, label="particles")
+    c = summary.get("rate_vs_delta")
+    if c and len(d) > 2:
+        lo, hi = min(p["delta"]), max(p["delta"])
+        xs = [lo + (hi - lo) * i / 100 for i in range(101)]
+        ax.plot([x * 1e4 for x in xs], [1e3 * (c["c0"] + c["slope"] * x + c["curvature"] * x * x) for x in xs], "-",
+                lw=1, label="quadratic fit")
+        ax.legend(fontsize=8)
+    ax.set_xlabel(r"$\Delta p/p_0$ [$10^{-4}$]")
+    ax.set_ylabel(r"$d\theta/dt$ [mrad/s] ($\theta$ = atan2($s_x$, $s_s$), $s_x$ outward)")
+    ax.set_title(f"mean {summary['spin_rate_mean']:.3g} rad/s, rms {summary['spin_rate_rms']:.3g} rad/s "
+                 f"({summary.get('rate_fit', 'linear')} fit)", fontsize=9)
+    ax.grid(alpha=0.3)
+    out.append(_save(fig, os.path.join(run_dir, "spin_rate_vs_delta.png")))
+
+    t = read_csv(os.path.join(run_dir, "timeseries.csv"))
+    if t:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ms = [x * 1e3 for x in t["time"]]
+        ax.plot(ms, [s * 1e6 for s in t["mean_sx"]], lw=1, label=r"$\langle s_x\rangle$ per period")
+        if any(v != 0 for v in t["noise"]):
+            ax.plot(ms, [s * 1e6 for s in t["measured_sx"]], ".", ms=2, alpha=0.5, label="measured (with noise)")
+        ax.set_xlabel("t [ms]")
+        ax.set_ylabel(r"$\langle s_x \rangle$ [$\mu$rad] ($s_x$ outward)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        out.append(_save(fig, os.path.join(run_dir, "mean_sx.png")))
+        if summary.get("pid_enabled"):
+            fig, ax = plt.subplots(figsize=(6, 4))
+            ax.plot(ms, [k * 1e3 for k in t["ks_set"]], lw=1, label="set")
+            ax.plot(ms, [k * 1e3 for k in t["ks_applied"]], lw=1, ls="--", label="applied")
+            ax.set_xlabel("t [ms]")
+            ax.set_ylabel(r"$k_s$ [$10^{-3}$ T/m$^2$] (sextant sign)")
+            ax.set_title(f"final k_s = {summary['final_sextupole_strength']:.5g} T/m^2", fontsize=9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+            out.append(_save(fig, os.path.join(run_dir, "ks.png")))
+
+    h5 = os.path.join(run_dir, "run.h5")
+    if os.path.exists(h5):
+        try:
+            import h5py
+        except ImportError:
+            h5py = None
+            print("note: python3-h5py missing: no sx_per_particle.png", file=sys.stderr)
+        if h5py is not None:
+            with h5py.File(h5, "r") as f:
+                if "particles/sx" in f:
+                    turns = f["particles/turns"][:]
+                    sx = f["particles/sx"][:]
+                    d0 = f["particles/delta0"][:]
+                    T = f.attrs["revolution_period"]
+                    fig, ax = plt.subplots(figsize=(6, 4))
+                    cmap = plt.get_cmap("coolwarm")
+                    span = max(abs(d0).max(), 1e-30)
+                    step = max(1, sx.shape[0] // 2000)
+                    for i in range(sx.shape[1]):
+                        ax.plot(turns[::step] * T * 1e3, sx[::step, i] * 1e3, lw=0.6,
+                                color=cmap(0.5 + 0.5 * d0[i] / span))
+                    ax.set_xlabel("t [ms]")
+                    ax.set_ylabel(r"$s_x$ [mrad] ($s_x$ outward); colour: $\Delta p/p_0$")
+                    ax.grid(alpha=0.3)
+                    out.append(_save(fig, os.path.join(run_dir, "sx_per_particle.png")))
+    return out
+
+
+def plot_scan(scan_dir):
+    """Figures of a scan directory; returns the file names written."""
+    meta = json.load(open(os.path.join(scan_dir, "scan.json")))
+    key = meta["parameter"]
+    s = read_csv(os.path.join(scan_dir, "scan.csv"))
+    out = []
+    fig, ax = plt.subplots(figsize=(6, 4))
+    x = s[key]
+    ax.errorbar(x, [v * 1e3 for v in s["spin_rate_mean"]], yerr=[v * 1e3 for v in s["spin_rate_rms"]], fmt="o",
+                ms=4, capsize=2, label="beam mean (bars: rms over particles)")
+    f = meta["fit"]
+    lo, hi = min(x), max(x)
+    ax.plot([lo, hi], [1e3 * (f["intercept"] + f["slope"] * v) for v in (lo, hi)], "-", lw=1,
+            label=f"linear fit, R$^2$ = {f['r2']:.4f}")
+    zc = meta.get("zero_crossing")
+    if zc is not None:
+        ax.axvline(zc, color="gray", lw=0.8, ls=":")
+        ax.set_title(f"zero crossing at {key} = {zc:.5g}", fontsize=9)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel(key)
+    ax.set_ylabel(r"$d\theta/dt$ [mrad/s] ($s_x$ outward)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    out.append(_save(fig, os.path.join(scan_dir, "rate_vs_param.png")))
+    pts = os.path.join(scan_dir, "points")
+    if os.path.isdir(pts):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for name, val in zip(sorted(os.listdir(pts)), x):
+            p = read_csv(os.path.join(pts, name, "particles.csv"))
+            ax.plot([d * 1e4 for d in p["delta"]], [r * 1e3 for r in p["spin_rate"]], "o-", ms=2, lw=0.7,
+                    label=f"{val:.4g}")
+        ax.set_xlabel(r"$\Delta p/p_0$ [$10^{-4}$]")
+        ax.set_ylabel(r"$d\theta/dt$ [mrad/s] ($s_x$ outward)")
+        ax.legend(title=key, fontsize=7, ncol=2)
+        ax.grid(alpha=0.3)
+        out.append(_save(fig, os.path.join(scan_dir, "rate_vs_delta_points.png")))
+    return out
+
+
+def plot_dir(path):
+    """Figures of a run or scan directory (decided by scan.json / summary.json)."""
+    if os.path.exists(os.path.join(path, "scan.json")):
+        return plot_scan(path)
+    if os.path.exists(os.path.join(path, "summary.json")):
+        return plot_run(path)
+    raise FileNotFoundError(f"{path}: neither a run directory (summary.json) nor a scan directory (scan.json)")
+
+
+def main(argv):
+    if len(argv) != 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    try:
+        files = plot_dir(argv[1])
+    except (FileNotFoundError, KeyError, json.JSONDecodeError) as e:
+        print(f"sextant plot: error: {e}", file=sys.stderr)
+        return 2
+    print(f"figures in {argv[1]}/: {', '.join(files)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

@@ -1,0 +1,228 @@
+#include "sextant/app/runner.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "sextant/core/constants.hpp"
+#include "sextant/core/error.hpp"
+#include "sextant/diagnostics/linear_fit.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/io/output.hpp"
+#include "sextant/optics/optics.hpp"
+#include "sextant/tracking/tracker.hpp"
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace sextant {
+
+int64_t turns_for(const Scenario& sc, const Ring& ring) {
+  return std::max<int64_t>(1,
+                           std::llround(std::ceil(sc.real("tracking.duration") * ring.revolution_frequency() - 1e-9)));
+}
+
+namespace {
+// Rate of the in-plane angle of a closed-orbit particle: one-turn advance over its own
+// revolution time.
+double closed_orbit_rate(const Ring& ring, double delta) {
+  ParticleState p = to_state(closed_orbit(ring, delta));
+  const double tau0 = p.tau;
+  double total = 0.0;
+  for (std::size_t i = 0; i < ring.elements.size(); ++i) {
+    const double before = std::atan2(p.sx, p.ss);
+    track_elements(ring, p, i, i + 1, 0, TrackOptions{true, false});
+    total += std::remainder(std::atan2(p.sx, p.ss) - before, constants::two_pi);
+  }
+  const double period = ring.revolution_period() - (p.tau - tau0) / constants::c;
+  return total / period;
+}
+}  // namespace
+
+double knob_rate_slope(const Ring& ring0, const std::string& knob, double delta, double dk) {
+  Ring ring = ring0;
+  const double k0 = ring.knob(knob);
+  auto even = [&](double k) {
+    ring.set_knob(knob, k);
+    return 0.5 * (closed_orbit_rate(ring, delta) + closed_orbit_rate(ring, -delta));
+  };
+  return (even(k0 + dk) - even(k0 - dk)) / (2.0 * dk);
+}
+
+RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
+  RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}};
+  Ring& ring = out.ring;
+  auto warn = [&](const std::string& w) {
+    out.warnings.push_back(w);
+    if (opt.warn) opt.warn(w);
+  };
+  std::vector<double> deltas;
+  Particles beam = build_beam(sc, ring, deltas);
+  out.control = build_control(sc, ring);
+  const bool pid = out.control->active();
+  if (pid && sc.boolean("control.pid.check_sign")) {
+    // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
+    // negative feedback needs S K > 0 for K = K_P and K_D, S = d(rate)/dk_s.
+    const auto& f = out.control->families().front();
+    const double sigma = sc.integer("beam.particles") == 1 ? sc.real("beam.momentum.delta") : sc.real("beam.momentum.sigma");
+    const double S = knob_rate_slope(ring, f.knob, sigma != 0.0 ? sigma : 1e-4, 1e-3);
+    out.summary.loop_rate_slope = S;
+    if (S * f.pid.kp < 0 || S * f.pid.kd < 0) {
+      std::ostringstream w;
+      w << "control.pid: the gains give positive feedback: d(rate)/dk_s = " << S
+        << " rad/s per T/m^2 at delta = +-" << sigma << ", so K_P and K_D need the sign of " << (S > 0 ? "+" : "-")
+        << "1 for <s_x> to be driven to zero (K_P = " << f.pid.kp << ", K_D = " << f.pid.kd << ")";
+      warn(w.str());
+    }
+  }
+  RunSettings st;
+  st.turns = turns_for(sc, ring);
+  double fs = sc.real("tracking.fit_start");
+  if (fs < 0) fs = pid ? 0.5 : 0.0;
+  st.fit_start = fs * static_cast<double>(st.turns) * ring.revolution_period();
+  st.threads = opt.threads >= 0 ? opt.threads : static_cast<int>(sc.integer("tracking.threads"));
+  const std::string rf = sc.str("tracking.rate_fit");
+  bool rf_on = false;
+  for (const auto& el : ring.elements)
+    if (const auto* c = std::get_if<RFCavity>(&el); c && c->enabled && c->voltage > 0) rf_on = true;
+  st.rate_fit = rf == "synchrotron" || (rf == "auto" && rf_on) ? RateFit::Synchrotron : RateFit::Linear;
+  st.record_stride = opt.record && sc.boolean("output.hdf5") ? sc.integer("output.record_stride") : 0;
+  st.control = out.control.get();
+  st.progress = opt.progress;
+  out.result = run_beam(ring, beam, deltas, st);
+  RunResult& r = out.result;
+  if (!out.control->families().empty()) r.final_sextupole_strength = out.control->applied(0);
+  if (r.lost > 0) warn(std::to_string(r.lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
+
+  RunSummary& s = out.summary;
+  s.fit_start_time = st.fit_start;
+  s.rate_fit = st.rate_fit == RateFit::Synchrotron ? "synchrotron" : "linear";
+  std::vector<double> d, w;
+  for (const auto& p : r.particles)
+    if (!p.lost) {
+      d.push_back(p.delta);
+      w.push_back(p.spin_rate);
+    }
+  s.rate_vs_delta = polyfit(d, w, 2);
+  OnlineLinearFit drift;
+  for (const auto& m : r.turn_means)
+    if (m.time >= st.fit_start) drift.add(m.time, m.mean_sx);
+  s.sx_drift = drift.slope();
+  const auto& cs = out.control->samples();
+  s.final_mean_sx = cs.empty() ? (r.turn_means.empty() ? 0.0 : r.turn_means.back().mean_sx) : cs.back().mean_sx;
+  return out;
+}
+
+std::vector<std::string> parse_scan_values(const std::string& text) {
+  std::vector<std::string> v;
+  auto number = [&](const std::string& t) {
+    try {
+      std::size_t pos = 0;
+      const double x = std::stod(t, &pos);
+      if (pos != t.size() || !std::isfinite(x)) throw std::invalid_argument(t);
+      return x;
+    } catch (const std::exception&) {
+      throw InputError("--values: '" + t + "' is not a number (expected v1,v2,... or start:stop:count)");
+    }
+  };
+  if (text.find(':') != std::string::npos) {
+    std::vector<std::string> parts;
+    std::stringstream ss(text);
+    for (std::string p; std::getline(ss, p, ':');) parts.push_back(p);
+    if (parts.size() != 3) throw InputError("--values: a range is start:stop:count, got '" + text + "'");
+    const double a = number(parts[0]), b = number(parts[1]), c = number(parts[2]);
+    if (c < 2 || c != std::floor(c) || c > 100000)
+      throw InputError("--values: the count of a range must be an integer from 2 to 100000, got '" + parts[2] + "'");
+    const int n = static_cast<int>(c);
+    for (int i = 0; i < n; ++i) {
+      std::ostringstream o;
+      o.precision(12);
+      o << (a + (b - a) * i / (n - 1));
+      v.push_back(o.str());
+    }
+    return v;
+  }
+  std::stringstream ss(text);
+  for (std::string p; std::getline(ss, p, ',');) {
+    if (p.empty()) throw InputError("--values: empty value in '" + text + "'");
+    v.push_back(p);
+  }
+  if (v.empty()) throw InputError("--values: no values given");
+  return v;
+}
+
+ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
+                    const std::string& out_dir, int threads, const std::function<void(double)>& progress) {
+  ScanResult res;
+  res.key = key;
+  // Validate every point before running any (bad input loses nothing).
+  std::vector<Scenario> points;
+  for (const auto& v : values) {
+    Scenario sc = base;
+    sc.set(key, v, "--values");
+    points.push_back(sc);
+  }
+  {
+    const Scenario& first = points.front();
+    build_ring(first);  // throws InputError early for an unstable first point
+  }
+#ifdef _OPENMP
+  if (threads <= 0) threads = omp_get_max_threads();
+#else
+  threads = 1;
+#endif
+  res.threads = threads;
+  res.rows.resize(points.size());
+  std::vector<std::string> errors(points.size());
+  std::atomic<int> done{0};
+  const auto wall0 = std::chrono::steady_clock::now();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    try {
+      RunOptions o;
+      o.threads = 1;
+      o.record = !out_dir.empty();
+      RunOutcome r = run_scenario(points[i], o);
+      ScanRow& row = res.rows[i];
+      row.text = values[i];
+      row.value = points[i].real(key);
+      row.spin_rate_mean = r.result.spin_rate_mean;
+      row.spin_rate_rms = r.result.spin_rate_rms;
+      row.slope = r.summary.rate_vs_delta.c[1];
+      row.curvature = r.summary.rate_vs_delta.c[2];
+      row.sct = r.result.spin_coherence_time;
+      row.final_sextupole_strength = r.result.final_sextupole_strength;
+      row.polarization = r.result.polarization;
+      row.sx_drift = r.summary.sx_drift;
+      row.wall_seconds = r.result.wall_seconds;
+      row.lost = r.result.lost;
+      if (!out_dir.empty()) {
+        char name[64];
+        std::snprintf(name, sizeof name, "%03zu", i);
+        write_run_outputs(out_dir + "/points/" + name, r);
+      }
+    } catch (const std::exception& e) {
+      errors[i] = "scan point " + key + " = " + values[i] + ": " + e.what();
+    }
+    const int k = ++done;
+    if (progress) {
+#pragma omp critical(scan_progress)
+      progress(static_cast<double>(k) / static_cast<double>(points.size()));
+    }
+  }
+  for (const auto& e : errors)
+    if (!e.empty()) throw InputError(e);
+  res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  std::vector<double> x, y;
+  for (const auto& r : res.rows) {
+    x.push_back(r.value);
+    y.push_back(r.spin_rate_mean);
+  }
+  res.fit = polyfit(x, y, 1);
+  res.zero_crossing = res.fit.c[1] != 0.0 ? -res.fit.c[0] / res.fit.c[1] : std::numeric_limits<double>::quiet_NaN();
+  return res;
+}
+}  // namespace sextant

@@ -1,0 +1,78 @@
+#pragma once
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sextant/control/control_system.hpp"
+#include "sextant/diagnostics/polyfit.hpp"
+#include "sextant/io/scenario.hpp"
+#include "sextant/lattice/ring.hpp"
+#include "sextant/tracking/beam_run.hpp"
+
+namespace sextant {
+
+/// Derived numbers of a run, shared by summary.json, scans and Python.
+struct RunSummary {
+  Poly2 rate_vs_delta;         // spin_rate = c0 + c1 delta + c2 delta^2 over the particles (rad/s)
+  double sx_drift = 0;         // d<s_x>/dt over the fit window, from the per-turn beam mean (rad/s)
+  double final_mean_sx = 0;    // beam <s_x> over the last controller period
+  double fit_start_time = 0;   // s
+  std::string rate_fit;        // "linear" or "synchrotron"
+  double loop_rate_slope = 0;  // d(rate)/dk_s of the sign check (rad/s per T/m^2), 0 if not run
+};
+
+/// Everything a run produced.
+struct RunOutcome {
+  Scenario scenario;
+  Ring ring;
+  RunResult result;
+  std::unique_ptr<ControlSystem> control;
+  RunSummary summary;
+  std::vector<std::string> warnings;
+};
+
+struct RunOptions {
+  int threads = -1;  // -1: tracking.threads
+  bool record = true;
+  std::function<void(double)> progress;
+  std::function<void(const std::string&)> warn;  // warnings as they arise (also kept in RunOutcome)
+};
+
+/// Number of turns for tracking.duration.
+int64_t turns_for(const Scenario& sc, const Ring& ring);
+
+/// Builds the ring, beam and control loops of a scenario, checks the loop sign, tracks,
+/// and summarises.
+RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt = {});
+
+/// Slope d(rate)/dk of the even (second-order) part of the spin rate of closed-orbit
+/// particles at +-delta, RF off, by a central difference in the knob (+-dk): the sign of
+/// the sextupoles' effect that the loop acts on (rad/s per knob unit).
+double knob_rate_slope(const Ring& ring, const std::string& knob, double delta, double dk);
+
+struct ScanRow {
+  std::string text;  // the value as given
+  double value = 0;
+  double spin_rate_mean = 0, spin_rate_rms = 0, slope = 0, curvature = 0, sct = 0;
+  double final_sextupole_strength = 0, polarization = 0, sx_drift = 0, wall_seconds = 0;
+  std::size_t lost = 0;
+};
+struct ScanResult {
+  std::string key;
+  std::vector<ScanRow> rows;
+  Poly2 fit;                   // spin_rate_mean = c0 + c1 value (linear)
+  double zero_crossing = 0;    // -c0/c1 (NaN if c1 = 0)
+  double wall_seconds = 0;
+  int threads = 1;
+};
+
+/// "v1,v2,..." or "start:stop:count" (count >= 2 values, both ends included).
+std::vector<std::string> parse_scan_values(const std::string& text);
+
+/// Runs one point per value (key set to it), points in parallel over `threads` (each
+/// point single-threaded, so the result does not depend on the thread count), writing
+/// each point's run directory under out_dir/points/NNN_value when out_dir is not empty.
+ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
+                    const std::string& out_dir, int threads, const std::function<void(double)>& progress = {});
+}  // namespace sextant

@@ -1,0 +1,98 @@
+#include "sextant/control/control_system.hpp"
+
+#include <cmath>
+
+#include "sextant/core/error.hpp"
+
+namespace sextant {
+
+ControlSystem::ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::vector<FamilySettings> families,
+                             const StrayFieldSettings& stray)
+    : pol_(pol),
+      fam_(std::move(families)),
+      stray_(stray),
+      noise_rng_(pol.seed ^ 0xA5A5A5A55A5A5A5Aull),
+      field_rng_(pol.seed ^ 0x0123456789ABCDEFull) {
+  if (pol_.turns_per_period < 1) throw InputError("controller period must be at least one turn");
+  period_ = static_cast<double>(pol_.turns_per_period) * ring.revolution_period();
+  for (auto& f : fam_) {
+    if (!ring.has_knob(f.knob)) throw InputError("control: the ring has no knob '" + f.knob + "'");
+    // The family starts from the knob's value: in the positional form that is the PID's
+    // offset (its initial guess), in the incremental form its first output.
+    const double k0 = ring.knob(f.knob);
+    f.pid.period = period_;
+    f.pid.offset = k0;
+    pid_.emplace_back(f.pid);
+    act_.emplace_back(f.actuator, k0);
+    if (f.actuator.ripple_amplitude != 0.0) ripple_ = true;
+    if (f.enabled || act_.back().static_value() != k0) ring.set_knob(f.knob, act_.back().applied(0.0));
+  }
+  if (stray_.spread > 0.0) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    ring.set_knob("imperfections.vertical_field", stray_.base + stray_.spread * u(field_rng_));
+  }
+}
+
+bool ControlSystem::active() const {
+  for (const auto& f : fam_)
+    if (f.enabled) return true;
+  return false;
+}
+
+void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s[3], Ring& ring) {
+  for (int j = 0; j < 3; ++j) {
+    acc_[j] += mean_s[j];
+    cum_[j] += mean_s[j];
+  }
+  ++acc_n_;
+  ++cum_n_;
+  const bool period_end = turns_done % pol_.turns_per_period == 0;
+  if (period_end) {
+    const double* a = pol_.cumulative ? cum_ : acc_;
+    const double n = static_cast<double>(pol_.cumulative ? cum_n_ : acc_n_);
+    ControlSample s;
+    s.time = time;
+    s.mean_sx = a[0] / n;
+    s.mean_sy = a[1] / n;
+    s.mean_ss = a[2] / n;
+    s.polarization = std::sqrt(s.mean_sx * s.mean_sx + s.mean_sy * s.mean_sy + s.mean_ss * s.mean_ss);
+    s.inplane_polarization = std::sqrt(s.mean_sx * s.mean_sx + s.mean_ss * s.mean_ss);
+    if (pol_.noise > 0.0) {
+      std::normal_distribution<double> g(0.0, pol_.noise);
+      s.noise = g(noise_rng_);
+    }
+    s.measured = s.mean_sx + s.noise;
+    s.family.resize(fam_.size());
+    for (std::size_t f = 0; f < fam_.size(); ++f) {
+      auto& out = s.family[f];
+      if (fam_[f].enabled) {
+        const PidTerms t = pid_[f].update(s.measured);
+        out.error = t.error;
+        out.p = t.p;
+        out.i = t.i;
+        out.d = t.d;
+        out.set = t.output;
+        act_[f].set(out.set, period_);
+        ring.set_knob(fam_[f].knob, act_[f].applied(time));
+      } else {
+        out.set = ring.knob(fam_[f].knob);
+      }
+      out.applied = act_[f].static_value();
+    }
+    s.vertical_field = ring.vertical_field;  // the field during this period
+    if (stray_.spread > 0.0) {
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      ring.set_knob("imperfections.vertical_field", stray_.base + stray_.spread * u(field_rng_));
+    }
+    samples_.push_back(std::move(s));
+    acc_[0] = acc_[1] = acc_[2] = 0.0;
+    acc_n_ = 0;
+  }
+  if (ripple_) {
+    // Ripple is applied continuously in time, resolved turn by turn: the value for the
+    // next turn is taken at its start.
+    for (std::size_t f = 0; f < fam_.size(); ++f)
+      if (fam_[f].actuator.ripple_amplitude != 0.0) ring.set_knob(fam_[f].knob, act_[f].applied(time));
+  }
+}
+}  // namespace sextant

@@ -1,0 +1,88 @@
+#pragma once
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "sextant/control/actuator.hpp"
+#include "sextant/control/pid.hpp"
+#include "sextant/lattice/ring.hpp"
+
+namespace sextant {
+
+/// Sign of the loop (docs/theory.md, "Control"): the PID works in sextant's signs,
+/// e = target - <s_x> with s_x radially outward and k_s (+k_s at QF) as in the ring.
+/// With d(rate)/dk_s > 0 on this ring (examples/fixed-sextupole-scan) that is negative
+/// feedback for positive K_P and K_D, so the paper's gains work as printed
+/// (K_P = 300, K_D = 300 s). The zero crossing puts the paper's k_s in sextant's sign;
+/// the paper's "s_x towards the centre" then needs e = <s_x>(paper) - target for its
+/// loop to be stable, which is the same loop.
+/// Polarimeter at s = 0 (SPEC 1.7): the beam-average spin every turn, averaged over each
+/// controller period (or cumulatively since injection), plus Gaussian noise of rms
+/// `noise` (rad) on each period's <s_x>, from its own seeded generator.
+struct PolarimeterSettings {
+  int64_t turns_per_period = 26;  // tau = turns_per_period * T_rev
+  bool cumulative = false;
+  double noise = 0.0;
+  uint64_t seed = 1;
+};
+
+/// One sextupole family with its own loop: the knob it drives, the PID, the actuator.
+struct FamilySettings {
+  std::string knob = "sextupole.strength";
+  bool enabled = true;  // false: the knob stays at its initial value (open loop)
+  PidSettings pid;
+  ActuatorSettings actuator;
+};
+
+/// Stray vertical field redrawn uniformly in [base, base + spread] at every controller
+/// period (the paper's random 0-20 pT case); spread = 0: constant.
+struct StrayFieldSettings {
+  double base = 0.0, spread = 0.0;  // T
+};
+
+struct ControlSample {
+  double time = 0;        // end of the period, s
+  double mean_sx = 0;     // true period average <s_x> (sextant sign), rad
+  double measured = 0;    // what the polarimeter reports: mean_sx (+ noise) (sextant sign)
+  double noise = 0;       // the noise drawn for this period
+  double mean_sy = 0, mean_ss = 0, polarization = 0, inplane_polarization = 0;
+  double vertical_field = 0;
+  struct Family {
+    double error = 0, p = 0, i = 0, d = 0, set = 0, applied = 0;
+  };
+  std::vector<Family> family;
+};
+
+/// The measurement-and-control loop driven by the tracker once per turn. Without any
+/// enabled family it is a pure polarimeter (records <s_x> per period, changes nothing).
+class ControlSystem {
+ public:
+  ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::vector<FamilySettings> families,
+                const StrayFieldSettings& stray);
+
+  /// Called after every turn with the beam means of the spin at the polarimeter.
+  /// `time` = turns_done * T_rev.
+  void on_turn(int64_t turns_done, double time, const double mean_s[3], Ring& ring);
+
+  const std::vector<ControlSample>& samples() const { return samples_; }
+  const std::vector<FamilySettings>& families() const { return fam_; }
+  double period() const { return period_; }
+  /// The k_s the family's magnet has now (without ripple).
+  double applied(std::size_t family) const { return act_[family].static_value(); }
+  bool active() const;
+
+ private:
+  PolarimeterSettings pol_;
+  std::vector<FamilySettings> fam_;
+  std::vector<Pid> pid_;
+  std::vector<Actuator> act_;
+  StrayFieldSettings stray_;
+  double period_ = 0.0;
+  double acc_[3] = {0, 0, 0}, cum_[3] = {0, 0, 0};
+  int64_t acc_n_ = 0, cum_n_ = 0;
+  std::mt19937_64 noise_rng_, field_rng_;
+  std::vector<ControlSample> samples_;
+  bool ripple_ = false;
+};
+}  // namespace sextant

@@ -1,0 +1,122 @@
+#include "sextant/io/hdf5_writer.hpp"
+
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "sextant/core/error.hpp"
+
+namespace sextant {
+namespace {
+void check(herr_t rc, const std::string& what) {
+  if (rc < 0) throw InputError("HDF5: " + what + " failed");
+}
+hid_t compressed_plist(int rank, const hsize_t* dims) {
+  hid_t plist = H5Pcreate(H5P_DATASET_CREATE);
+  hsize_t chunk[2] = {std::max<hsize_t>(1, std::min<hsize_t>(dims[0], 4096)), rank > 1 ? dims[1] : 1};
+  if (rank > 1) chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(dims[0], 1u << 20) / std::max<hsize_t>(1, dims[1]));
+  if (dims[0] > 0 && (rank == 1 || dims[1] > 0)) {
+    H5Pset_chunk(plist, rank, chunk);
+    H5Pset_deflate(plist, 4);
+  }
+  return plist;
+}
+}  // namespace
+
+Hdf5File::Hdf5File(const std::string& path) : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by return codes
+  const hid_t f = H5Fcreate(tmp_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (f < 0) throw InputError(path + ": cannot create HDF5 file");
+  file_ = f;
+}
+
+Hdf5File::~Hdf5File() {
+  if (file_ >= 0) {
+    H5Fclose(static_cast<hid_t>(file_));
+    std::remove(tmp_.c_str());
+  }
+}
+
+void Hdf5File::group(const std::string& name) {
+  const hid_t g = H5Gcreate2(static_cast<hid_t>(file_), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  if (g < 0) throw InputError("HDF5: cannot create group " + name);
+  H5Gclose(g);
+}
+
+void Hdf5File::write(const std::string& name, const std::vector<double>& data, std::size_t rows, std::size_t cols,
+                     const std::string& unit) {
+  const int rank = cols > 1 ? 2 : 1;
+  const hsize_t dims[2] = {rows, cols};
+  const hid_t space = H5Screate_simple(rank, dims, nullptr);
+  const hid_t plist = compressed_plist(rank, dims);
+  const hid_t ds =
+      H5Dcreate2(static_cast<hid_t>(file_), name.c_str(), H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, plist, H5P_DEFAULT);
+  H5Pclose(plist);
+  H5Sclose(space);
+  if (ds < 0) throw InputError("HDF5: cannot create dataset " + name);
+  const herr_t rc = data.empty() ? 0 : H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
+  H5Dclose(ds);
+  check(rc, "writing " + name);
+  if (!unit.empty()) attribute(name, "unit", unit);
+}
+
+void Hdf5File::write(const std::string& name, const std::vector<int64_t>& data, const std::string& unit) {
+  const hsize_t dims[1] = {data.size()};
+  const hid_t space = H5Screate_simple(1, dims, nullptr);
+  const hid_t plist = compressed_plist(1, dims);
+  const hid_t ds =
+      H5Dcreate2(static_cast<hid_t>(file_), name.c_str(), H5T_NATIVE_INT64, space, H5P_DEFAULT, plist, H5P_DEFAULT);
+  H5Pclose(plist);
+  H5Sclose(space);
+  if (ds < 0) throw InputError("HDF5: cannot create dataset " + name);
+  const herr_t rc = data.empty() ? 0 : H5Dwrite(ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
+  H5Dclose(ds);
+  check(rc, "writing " + name);
+  if (!unit.empty()) attribute(name, "unit", unit);
+}
+
+void Hdf5File::attribute(const std::string& object, const std::string& name, const std::string& value) {
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, std::max<std::size_t>(1, value.size()));
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t a = H5Acreate_by_name(static_cast<hid_t>(file_), object.c_str(), name.c_str(), type, space, H5P_DEFAULT,
+                                    H5P_DEFAULT, H5P_DEFAULT);
+  herr_t rc = -1;
+  if (a >= 0) {
+    rc = H5Awrite(a, type, value.c_str());
+    H5Aclose(a);
+  }
+  H5Sclose(space);
+  H5Tclose(type);
+  check(rc, "attribute " + object + "@" + name);
+}
+
+void Hdf5File::attribute(const std::string& object, const std::string& name, double value) {
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t a = H5Acreate_by_name(static_cast<hid_t>(file_), object.c_str(), name.c_str(), H5T_NATIVE_DOUBLE, space,
+                                    H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  herr_t rc = -1;
+  if (a >= 0) {
+    rc = H5Awrite(a, H5T_NATIVE_DOUBLE, &value);
+    H5Aclose(a);
+  }
+  H5Sclose(space);
+  check(rc, "attribute " + object + "@" + name);
+}
+
+void Hdf5File::close() {
+  if (file_ < 0) return;
+  const herr_t rc = H5Fclose(static_cast<hid_t>(file_));
+  file_ = -1;
+  if (rc < 0) {
+    std::remove(tmp_.c_str());
+    throw InputError(path_ + ": closing the HDF5 file failed");
+  }
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+    std::remove(tmp_.c_str());
+    throw InputError(path_ + ": cannot rename into place");
+  }
+}
+}  // namespace sextant

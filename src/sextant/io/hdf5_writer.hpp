@@ -1,0 +1,31 @@
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace sextant {
+/// Minimal HDF5 writer over the C library: a file of named groups and double/int64
+/// datasets (1-D or 2-D), gzip-compressed and chunked, plus string and number
+/// attributes. The file is written under a temporary name and renamed on close(), so
+/// a reader never sees half a file.
+class Hdf5File {
+ public:
+  explicit Hdf5File(const std::string& path);
+  ~Hdf5File();
+  Hdf5File(const Hdf5File&) = delete;
+  Hdf5File& operator=(const Hdf5File&) = delete;
+  void group(const std::string& name);
+  /// rows x cols (cols = 1: a 1-D dataset), row-major.
+  void write(const std::string& name, const std::vector<double>& data, std::size_t rows, std::size_t cols,
+             const std::string& unit);
+  void write(const std::string& name, const std::vector<int64_t>& data, const std::string& unit);
+  void attribute(const std::string& object, const std::string& name, const std::string& value);
+  void attribute(const std::string& object, const std::string& name, double value);
+  /// Closes the file and moves it into place.
+  void close();
+
+ private:
+  std::string path_, tmp_;
+  long long file_ = -1;
+};
+}  // namespace sextant
