@@ -3,11 +3,13 @@ add_executable(sextant_tests
   unit/test_rotation.cpp
   unit/test_scenario.cpp
   unit/test_beam.cpp
+  unit/test_control.cpp
   physics/test_spin_tune.cpp
   physics/test_hybrid696.cpp
   physics/test_edges.cpp
   physics/test_convergence.cpp
   physics/test_optics.cpp
+  physics/test_control_loop.cpp
 )
 target_link_libraries(sextant_tests PRIVATE sextant_core GTest::gtest_main)
 target_compile_options(sextant_tests PRIVATE -Wall -Wextra)

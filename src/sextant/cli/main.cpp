@@ -47,7 +47,7 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   std::printf("sextant run: %zu particles, %lld turns (%.6g s of storage) in %.2f s wall on %d threads\n",
               r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads);
   if (run.control->active())
-    std::printf("  PID (K_P = %g, K_I = %g, K_D = %g s, tau = %.4g s): k_s converged to %.6g T/m^2 (sextant sign)\n",
+    std::printf("  PID (K_P = %g, K_I = %g, K_D = %g, tau = %.4g s): final k_s %.6g T/m^2 (+k_s at QF)\n",
                 sc.real("control.pid.kp"), sc.real("control.pid.ki"), sc.real("control.pid.kd"), run.control->period(),
                 r.final_sextupole_strength);
   std::printf("  spin rate (d theta/dt, theta = atan2(s_x, s_s), %s fit from t = %.4g s): mean %.6e rad/s, rms %.6e "
@@ -56,6 +56,17 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   std::printf("  d<s_x>/dt over the fit window %.4e rad/s; spin coherence time (1 rad / rms) %.6g s; lost %zu\n",
               run.summary.sx_drift, r.spin_coherence_time, r.lost);
   std::printf("  outputs in %s/ (figures: sextant plot %s)\n", out.c_str(), out.c_str());
+  if (r.lost == r.particles.size()) {
+    const ParticleResult* first = &r.particles.front();
+    for (const auto& p : r.particles)
+      if (p.lost_turn < first->lost_turn) first = &p;
+    std::fprintf(stderr,
+                 "sextant: error: all %zu particles lost (the first at turn %lld in %s, the last k_s %.6g T/m^2); "
+                 "the partial run is in %s/\n",
+                 r.particles.size(), static_cast<long long>(first->lost_turn), first->lost_element.c_str(),
+                 r.final_sextupole_strength, out.c_str());
+    return 2;
+  }
   return 0;
 }
 

@@ -48,20 +48,20 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
   ++cum_n_;
   const bool period_end = turns_done % pol_.turns_per_period == 0;
   if (period_end) {
-    const double* a = pol_.cumulative ? cum_ : acc_;
-    const double n = static_cast<double>(pol_.cumulative ? cum_n_ : acc_n_);
+    const double n = static_cast<double>(acc_n_);
     ControlSample s;
     s.time = time;
-    s.mean_sx = a[0] / n;
-    s.mean_sy = a[1] / n;
-    s.mean_ss = a[2] / n;
+    s.mean_sx = acc_[0] / n;
+    s.mean_sy = acc_[1] / n;
+    s.mean_ss = acc_[2] / n;
+    s.window_sx = pol_.cumulative ? cum_[0] / static_cast<double>(cum_n_) : s.mean_sx;
     s.polarization = std::sqrt(s.mean_sx * s.mean_sx + s.mean_sy * s.mean_sy + s.mean_ss * s.mean_ss);
     s.inplane_polarization = std::sqrt(s.mean_sx * s.mean_sx + s.mean_ss * s.mean_ss);
     if (pol_.noise > 0.0) {
       std::normal_distribution<double> g(0.0, pol_.noise);
       s.noise = g(noise_rng_);
     }
-    s.measured = s.mean_sx + s.noise;
+    s.measured = s.window_sx + s.noise;
     s.family.resize(fam_.size());
     for (std::size_t f = 0; f < fam_.size(); ++f) {
       auto& out = s.family[f];

@@ -16,6 +16,8 @@ namespace sextant {
 ///   + K_D (e_n - 2 e_{n-1} + e_{n-2}) / tau, which is the difference of the positional law,
 ///   so the two agree exactly until a limit is hit.
 /// e_diff per period (option, derivative_per_period): e_n - e_{n-1} without the 1/tau.
+/// Accumulating form (one reading of the paper's "k_s was updated by eq. 4"):
+///   output_n = output_{n-1} + R_n, a different law (the loop gains one integrator).
 /// Derivative on the measurement (option): e_diff = -(m_n - m_{n-1}) / tau (no kick when
 /// the target changes). The first update has no previous error: e_diff = 0.
 /// Output limits clamp the output; anti-windup (conditional integration) stops the
@@ -26,6 +28,7 @@ struct PidSettings {
   double target = 0.0;
   double offset = 0.0;  // positional form: output = offset + R (initial guess of k_s)
   bool incremental = false;
+  bool accumulate = false;  // k_n = k_{n-1} + R_n ("k_s updated by R"): an extra integrator
   bool derivative_on_measurement = false;
   bool derivative_per_period = false;  // e_diff = e_n - e_{n-1} (no 1/tau): K_D then in T/m^2/rad
   double out_min = -std::numeric_limits<double>::infinity();
@@ -55,7 +58,16 @@ class Pid {
     double diff = 0.0;
     if (n_ > 0) diff = s_.derivative_on_measurement ? -(measurement - m1_) : e - e1_;
     if (!s_.derivative_per_period) diff /= tau;
-    if (!s_.incremental) {
+    if (s_.accumulate) {
+      t.p = s_.kp * e;
+      t.i = s_.ki * (e_tot_ + e * tau);
+      t.d = s_.kd * diff;
+      double out = output_ + t.p + t.i + t.d;
+      clamp(out);
+      t.clamped = out != output_ + t.p + t.i + t.d;
+      e_tot_ += e * tau;
+      output_ = out;
+    } else if (!s_.incremental) {
       t.p = s_.kp * e;
       t.d = s_.kd * diff;
       const double trial = e_tot_ + e * tau;

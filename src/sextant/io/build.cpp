@@ -210,6 +210,7 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
     f.pid.ki = sc.real(prefix + ".ki");
     f.pid.kd = sc.real(prefix + ".kd");
     f.pid.incremental = sc.str("control.pid.form") == "incremental";
+    f.pid.accumulate = sc.str("control.pid.form") == "accumulate";
     f.pid.derivative_on_measurement = sc.str("control.pid.derivative") == "measurement";
     f.pid.derivative_per_period = sc.str("control.pid.derivative_form") == "difference";
     f.pid.out_min = sc.real("control.pid.output_min");

@@ -125,7 +125,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
 
   std::ostringstream t;
   t.precision(12);
-  t << "time,mean_sx,measured_sx,noise,error,p_term,i_term,d_term,ks_set,ks_applied,mean_sy,mean_ss,polarization,"
+  t << "time,mean_sx,window_sx,measured_sx,noise,error,p_term,i_term,d_term,ks_set,ks_applied,mean_sy,mean_ss,polarization,"
        "inplane_polarization,vertical_field";
   const std::size_t nf = run.control ? run.control->families().size() : 0;
   for (std::size_t f = 1; f < nf; ++f)
@@ -135,7 +135,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   if (run.control)
     for (const auto& x : run.control->samples()) {
       const auto& f0 = x.family.front();
-      t << x.time << ',' << x.mean_sx << ',' << x.measured << ',' << x.noise << ',' << f0.error << ',' << f0.p << ','
+      t << x.time << ',' << x.mean_sx << ',' << x.window_sx << ',' << x.measured << ',' << x.noise << ',' << f0.error << ',' << f0.p << ','
         << f0.i << ',' << f0.d << ',' << f0.set << ',' << f0.applied << ',' << x.mean_sy << ',' << x.mean_ss << ','
         << x.polarization << ',' << x.inplane_polarization << ',' << x.vertical_field;
       for (std::size_t f = 1; f < nf; ++f) {

@@ -58,6 +58,8 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   res.threads = threads;
   const auto wall0 = std::chrono::steady_clock::now();
   const Kinematics kin = ring.kinematics();
+  bool all_lost = false;
+  int64_t turns_done = st.turns;
   auto observe = [&](std::size_t i, int64_t turn) {
     const double t = static_cast<double>(turn) * T0 - (beam.tau[i] - tau0[i]) / constants::c;
     const double th = std::atan2(beam.sx[i], beam.ss[i]);
@@ -94,7 +96,8 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
         r.delta.push_back(delta_from_ptau(kin, beam.ptau[i]));
       }
     }
-    if (turn > 0 && st.control) st.control->on_turn(turn, t, s, ring);
+    if (turn > 0 && st.control && alive > 0) st.control->on_turn(turn, t, s, ring);
+    if (alive == 0) all_lost = true;
   };
   res.record.stride = st.record_stride;
   res.turn_means.reserve(static_cast<std::size_t>(st.turns) + 1);
@@ -104,6 +107,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
 #pragma omp parallel num_threads(threads)
   {
     for (int64_t turn = 0; turn < st.turns; ++turn) {
+      if (all_lost) break;  // every thread reads it after the same barrier
 #pragma omp for schedule(static)
       for (std::size_t i = 0; i < n; ++i) {
         if (beam.lost[i]) continue;
@@ -121,12 +125,15 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
 #pragma omp single
       {
         beam_sample(turn + 1);
+        if (all_lost) turns_done = turn + 1;
         if (st.progress && (turn + 1) % progress_every == 0)
           st.progress(static_cast<double>(turn + 1) / static_cast<double>(st.turns));
       }
     }
   }
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  res.turns = turns_done;
+  res.duration = static_cast<double>(turns_done) * T0;
   std::vector<double> rates;
   double P[3] = {0, 0, 0};
   for (std::size_t i = 0; i < n; ++i) {

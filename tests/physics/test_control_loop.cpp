@@ -1,0 +1,106 @@
+// The sextupole loop closed on the tracked ring (short runs), the loop-sign check,
+// noise reproducibility, and the synchrotron-averaged rate estimator.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "sextant/app/runner.hpp"
+#include "sextant/diagnostics/linear_fit.hpp"
+#include "sextant/io/scenario.hpp"
+
+using namespace sextant;
+
+namespace {
+RunOutcome run(std::vector<std::string> sets) {
+  RunOptions o;
+  o.record = false;
+  return run_scenario(load_scenario("", sets), o);
+}
+}  // namespace
+
+TEST(RateFit, SynchrotronRegressionRemovesTheOscillation) {
+  // theta = w t + A sin(ws t) with tau ~ -cos-like companion: a straight-line fit over a
+  // non-integer number of periods is biased by ~A ws/N; the (t, tau) regression is exact.
+  const double w = 1e-3, A = 0.014, ws = 3625.0;
+  OnlineRegression2 two;
+  OnlineLinearFit one;
+  for (int n = 0; n <= 5000; ++n) {
+    const double t = n * 3.88e-6;
+    const double theta = w * t + A * std::sin(ws * t + 0.3);
+    const double tau = 2e-3 * std::sin(ws * t + 0.3);  // tau follows the integral of delta
+    two.add(t, tau, theta);
+    one.add(t, theta);
+  }
+  EXPECT_NEAR(two.slope_t(), w, 1e-12);
+  EXPECT_GT(std::abs(one.slope() - w), 1e-2);  // the plain line is off by more than 10 w
+}
+
+TEST(ControlLoop, SingleParticleLandsOnTheFixedScanOptimum) {
+  // One delta = 1e-4 particle with RF. Fixed-sextupole zero crossing from two runs (the
+  // rate is linear in k_s: R^2 = 1 in the scans of examples/), then the PID from k_s = 0.
+  // The controller period is one synchrotron period (447 turns) so that the particle's
+  // first-order synchrotron oscillation of s_x averages out of each measurement; gains
+  // give a loop factor tau S K ~ 0.5 per update (S ~ 22 rad/s per T/m^2).
+  const std::vector<std::string> one = {"beam.particles=1", "beam.momentum.delta=1e-4", "tracking.duration=0.02",
+                                        "tracking.threads=1"};
+  auto fixed = [&](double ks) {
+    auto s = one;
+    s.push_back("control.pid.enabled=false");
+    s.push_back("ring.sextupole.strength=" + std::to_string(ks));
+    return run(s).result.spin_rate_mean;
+  };
+  const double r0 = fixed(0.0), r1 = fixed(-0.004);
+  const double k_opt = -0.004 * r0 / (r0 - r1);
+  auto s = one;
+  for (const char* x : {"control.pid.enabled=true", "control.pid.period=1.7342e-3", "control.pid.kp=13",
+                        "control.pid.kd=13", "control.polarimeter.window=period"})
+    s.push_back(x);
+  const RunOutcome pid = run(s);
+  EXPECT_EQ(pid.result.lost, 0u);
+  EXPECT_TRUE(pid.warnings.empty());
+  EXPECT_NEAR(pid.result.final_sextupole_strength, k_opt, 0.1 * std::abs(k_opt))
+      << "fixed-scan optimum " << k_opt;
+}
+
+TEST(ControlLoop, BeamSpreadTenTimesBelowNoSextupoles) {
+  // The paper's loop (K_P = 300, K_D = 300, tau = 0.1 ms, cumulative window) on a
+  // 24-particle beam for 15 ms, against the same beam without sextupoles.
+  const std::vector<std::string> b = {"beam.particles=24", "tracking.duration=0.015"};
+  auto off = b;
+  off.push_back("control.pid.enabled=false");
+  const RunOutcome none = run(off), pid = run(b);
+  EXPECT_EQ(pid.result.lost, 0u);
+  EXPECT_LT(pid.result.spin_rate_rms * 10.0, none.result.spin_rate_rms)
+      << pid.result.spin_rate_rms << " vs " << none.result.spin_rate_rms;
+}
+
+TEST(ControlLoop, WrongGainSignIsDetected) {
+  const RunOutcome r = run({"control.pid.kp=-300", "control.pid.kd=-300", "tracking.duration=1e-5"});
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.front().find("positive feedback"), std::string::npos) << r.warnings.front();
+  EXPECT_GT(r.summary.loop_rate_slope, 0.0);
+  const RunOutcome ok = run({"tracking.duration=1e-5"});
+  EXPECT_TRUE(ok.warnings.empty());
+}
+
+TEST(ControlLoop, NoiseIsReproducibleWithTheSeedAndChangesWithIt) {
+  auto noisy = [](int seed) {
+    return run({"beam.particles=2", "tracking.duration=1e-3", "control.polarimeter.noise=1e-4", "control.pid.kp=5",
+                "control.pid.kd=0", "beam.seed=" + std::to_string(seed)});
+  };
+  const RunOutcome a = noisy(7), b = noisy(7), c = noisy(8);
+  const auto &sa = a.control->samples(), &sb = b.control->samples(), &sc = c.control->samples();
+  ASSERT_EQ(sa.size(), 9u);  // 1 ms / (26 turns)
+  double rms = 0;
+  for (std::size_t i = 0; i < sa.size(); ++i) {
+    EXPECT_EQ(sa[i].noise, sb[i].noise);
+    EXPECT_EQ(sa[i].family[0].set, sb[i].family[0].set);
+    EXPECT_NE(sa[i].noise, sc[i].noise);
+    rms += sa[i].noise * sa[i].noise;
+  }
+  rms = std::sqrt(rms / static_cast<double>(sa.size()));
+  EXPECT_GT(rms, 0.3e-4);  // 9 draws of N(0, 1e-4): rms within a factor 3 (chi^2_9 bounds ~ 0.4-1.6)
+  EXPECT_LT(rms, 3e-4);
+}
