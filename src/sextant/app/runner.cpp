@@ -89,6 +89,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   for (const auto& el : ring.elements)
     if (const auto* c = std::get_if<RFCavity>(&el); c && c->enabled && c->voltage > 0) rf_on = true;
   st.rate_fit = rf == "synchrotron" || (rf == "auto" && rf_on) ? RateFit::Synchrotron : RateFit::Linear;
+  st.tau_drift_per_turn = ring.rf_bucket_drift_per_turn();
   st.record_stride = opt.record && sc.boolean("output.hdf5") ? sc.integer("output.record_stride") : 0;
   st.control = out.control.get();
   st.progress = opt.progress;
@@ -160,9 +161,17 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
   res.key = key;
   // Validate every point before running any (bad input loses nothing).
   std::vector<Scenario> points;
+  // Several keys (comma-separated) all take each value: a sweep at a fixed ratio.
+  std::vector<std::string> keys;
+  {
+    std::stringstream ks(key);
+    for (std::string k; std::getline(ks, k, ',');)
+      if (!k.empty()) keys.push_back(k);
+  }
+  if (keys.empty()) throw InputError("--param: no key given");
   for (const auto& v : values) {
     Scenario sc = base;
-    sc.set(key, v, "--values");
+    for (const auto& k : keys) sc.set(k, v, "--values");
     points.push_back(sc);
   }
   {
@@ -188,7 +197,11 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
       RunOutcome r = run_scenario(points[i], o);
       ScanRow& row = res.rows[i];
       row.text = values[i];
-      row.value = points[i].real(key);
+      try {
+        row.value = std::stod(points[i].str(keys.front()));
+      } catch (const std::exception&) {
+        row.value = static_cast<double>(i);  // a non-numeric key: the point's index
+      }
       row.spin_rate_mean = r.result.spin_rate_mean;
       row.spin_rate_rms = r.result.spin_rate_rms;
       row.slope = r.summary.rate_vs_delta.c[1];

@@ -70,7 +70,8 @@ struct ScanResult {
 /// "v1,v2,..." or "start:stop:count" (count >= 2 values, both ends included).
 std::vector<std::string> parse_scan_values(const std::string& text);
 
-/// Runs one point per value (key set to it), points in parallel over `threads` (each
+/// Runs one point per value (key set to it; several comma-separated keys all take the
+/// value, for sweeps at a fixed ratio such as control.pid.kp,control.pid.kd), points in parallel over `threads` (each
 /// point single-threaded, so the result does not depend on the thread count), writing
 /// each point's run directory under out_dir/points/NNN_value when out_dir is not empty.
 ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,

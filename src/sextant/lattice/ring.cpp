@@ -83,6 +83,13 @@ void Ring::set_rf_stable_phase(double slip_factor) {
   prepare();
 }
 
+double Ring::rf_bucket_drift_per_turn() const {
+  for (const auto& el : elements)
+    if (const auto* rf = std::get_if<RFCavity>(&el); rf && rf->enabled && rf->voltage > 0)
+      return rf->frequency_offset * circumference() / ((1.0 + rf->frequency_offset) * reference.beta0);
+  return 0.0;
+}
+
 void Ring::add_knob(Knob k) {
   for (auto& existing : knobs_)
     if (existing.name == k.name) {

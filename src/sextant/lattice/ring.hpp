@@ -46,6 +46,10 @@ class Ring {
   /// Sets the stable RF phase of every cavity whose phase is unset (NaN) from the sign
   /// of the slip factor: pi above transition, 0 below.
   void set_rf_stable_phase(double slip_factor);
+  /// How far the RF bucket centre moves in tau per turn when the RF frequency is off by
+  /// df/f: the phase 2 pi h (df/f) n - k tau is stationary for
+  /// tau = n (df/f) C / ((1 + df/f) beta0) (first enabled cavity; 0 without RF).
+  double rf_bucket_drift_per_turn() const;
 
  private:
   std::vector<Knob> knobs_;

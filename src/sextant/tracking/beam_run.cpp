@@ -68,7 +68,8 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     d = std::remainder(d, constants::two_pi);
     angle[i] += d;
     if (t >= st.fit_start) {
-      angle_fit[i].add(t, sync_fit ? beam.tau[i] - tau0[i] : 0.0, angle[i]);
+      const double z = beam.tau[i] - tau0[i] - static_cast<double>(turn) * st.tau_drift_per_turn;
+      angle_fit[i].add(t, sync_fit ? z : 0.0, angle[i]);
       sx_fit[i].add(t, beam.sx[i]);
     }
   };

@@ -14,8 +14,10 @@ class ControlSystem;
 /// How each particle's spin rate is fitted (SPEC 1.8, docs/theory.md "Spin rates").
 enum class RateFit {
   Linear,      // theta(t) = a + w t
-  Synchrotron  // theta(t) = a + w t + c (tau(t) - tau(0)): the first-order synchrotron
-               // oscillation of theta follows tau, so w is the synchrotron-averaged rate
+  Synchrotron  // theta(t) = a + w t + c (tau(t) - tau(0) - n d_tau): the first-order
+               // synchrotron oscillation of theta follows tau about the bucket centre (which
+               // moves by d_tau per turn with an RF frequency offset), so w is the
+               // synchrotron-averaged rate
 };
 
 struct RunSettings {
@@ -23,6 +25,7 @@ struct RunSettings {
   double fit_start = 0.0;                // s: samples before this time are not fitted
   int threads = 0;                       // 0 = OpenMP default
   RateFit rate_fit = RateFit::Linear;
+  double tau_drift_per_turn = 0.0;       // motion of the RF bucket in tau per turn (RF frequency offset), m
   int64_t record_stride = 0;             // per-particle spin every this many turns (0 = none)
   ControlSystem* control = nullptr;      // polarimeter and feedback, driven every turn
   std::function<void(double)> progress;  // fraction done, called from the main thread
