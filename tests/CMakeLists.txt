@@ -11,9 +11,11 @@ add_executable(sextant_tests
   physics/test_optics.cpp
   physics/test_control_loop.cpp
   physics/test_rf.cpp
+  physics/test_examples.cpp
 )
 target_link_libraries(sextant_tests PRIVATE sextant_core GTest::gtest_main)
 target_compile_options(sextant_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(sextant_tests PRIVATE SEXTANT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 include(GoogleTest)
 gtest_discover_tests(sextant_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

@@ -11,8 +11,8 @@ from sextant.plot import plt, read_csv  # noqa: E402
 
 out, gq = sys.argv[1], float(sys.argv[2])
 cases = [("ks_plus_1pct", "k_s x 1.01", ("negligible", "-0.2", "-0.7")),
-         ("kq_minus_0p1pct", "|k_q| x 0.999 (Q_x -0.0063 %)", ("", "", "")),
-         ("qx_minus_0p1pct", f"Q_x x 0.999 (|k_q| = {gq:.6f} T/m)", ("negligible", "-0.3", "-1")),
+         ("kq_minus_0p1pct", "k_q x 0.999 (Q_x -0.0063 %)", ("", "", "")),
+         ("qx_minus_0p1pct", f"Q_x x 0.999 (k_q = {gq:.6f} T/m)", ("negligible", "-0.3", "-1")),
          ("rf_plus_1ppb", "RF frequency +1 ppb", ("all rates much higher", "", ""))]
 
 
