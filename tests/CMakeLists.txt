@@ -22,3 +22,10 @@ gtest_discover_tests(sextant_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 add_test(NAME cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:sextant>
          ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
+
+# Python tests (pytest from Debian's python3-pytest) against the module in build/python.
+if(TARGET _sextant)
+  add_test(NAME python COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python PROPERTIES TIMEOUT 600 ENVIRONMENT
+                       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>")
+endif()

@@ -74,6 +74,8 @@ def plot_run(run_dir):
         fig, ax = plt.subplots(figsize=(6, 4))
         ms = [x * 1e3 for x in t["time"]]
         ax.plot(ms, [s * 1e6 for s in t["mean_sx"]], lw=1, label=r"$\langle s_x\rangle$ per period")
+        if "window_sx" in t and t["window_sx"] != t["mean_sx"]:
+            ax.plot(ms, [s * 1e6 for s in t["window_sx"]], lw=1.2, label="polarimeter window (cumulative)")
         if any(v != 0 for v in t["noise"]):
             ax.plot(ms, [s * 1e6 for s in t["measured_sx"]], ".", ms=2, alpha=0.5, label="measured (with noise)")
         ax.set_xlabel("t [ms]")
@@ -123,7 +125,7 @@ def plot_run(run_dir):
 def plot_scan(scan_dir):
     """Figures of a scan directory; returns the file names written."""
     meta = json.load(open(os.path.join(scan_dir, "scan.json")))
-    key = meta["parameter"]
+    key = meta.get("column", meta["parameter"])
     s = read_csv(os.path.join(scan_dir, "scan.csv"))
     out = []
     fig, ax = plt.subplots(figsize=(6, 4))

@@ -46,8 +46,8 @@ void Hdf5File::group(const std::string& name) {
 }
 
 void Hdf5File::write(const std::string& name, const std::vector<double>& data, std::size_t rows, std::size_t cols,
-                     const std::string& unit) {
-  const int rank = cols > 1 ? 2 : 1;
+                     const std::string& unit, bool matrix) {
+  const int rank = cols > 1 || matrix ? 2 : 1;
   const hsize_t dims[2] = {rows, cols};
   const hid_t space = H5Screate_simple(rank, dims, nullptr);
   const hid_t plist = compressed_plist(rank, dims);

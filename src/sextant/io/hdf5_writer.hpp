@@ -15,9 +15,9 @@ class Hdf5File {
   Hdf5File(const Hdf5File&) = delete;
   Hdf5File& operator=(const Hdf5File&) = delete;
   void group(const std::string& name);
-  /// rows x cols (cols = 1: a 1-D dataset), row-major.
+  /// rows x cols, row-major; a 1-D dataset when cols = 1 unless matrix is set.
   void write(const std::string& name, const std::vector<double>& data, std::size_t rows, std::size_t cols,
-             const std::string& unit);
+             const std::string& unit, bool matrix = false);
   void write(const std::string& name, const std::vector<int64_t>& data, const std::string& unit);
   void attribute(const std::string& object, const std::string& name, const std::string& value);
   void attribute(const std::string& object, const std::string& name, double value);

@@ -10,6 +10,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <sstream>
 
 #include "sextant/app/runner.hpp"
@@ -175,10 +176,10 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     const auto& rec = r.record;
     if (rec.stride > 0) {
       h.write("/particles/turns", rec.turns, "turn");
-      h.write("/particles/sx", rec.sx, rec.turns.size(), n, "1");
-      h.write("/particles/ss", rec.ss, rec.turns.size(), n, "1");
-      h.write("/particles/x", rec.x, rec.turns.size(), n, "m");
-      h.write("/particles/delta", rec.delta, rec.turns.size(), n, "1");
+      h.write("/particles/sx", rec.sx, rec.turns.size(), n, "1", true);
+      h.write("/particles/ss", rec.ss, rec.turns.size(), n, "1", true);
+      h.write("/particles/x", rec.x, rec.turns.size(), n, "m", true);
+      h.write("/particles/delta", rec.delta, rec.turns.size(), n, "1", true);
       h.attribute("/particles/sx", "layout", "rows: recorded turns (/particles/turns), columns: particles");
     }
     if (run.control) {
@@ -217,7 +218,9 @@ void write_scan_outputs(const std::string& dir, const Scenario& base, const Scan
   make_dir(dir);
   std::ostringstream c;
   c.precision(12);
-  c << scan.key << ",spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time,final_sextupole_strength,"
+  std::string column = scan.key;  // several keys (a fixed-ratio sweep): "a+b", a valid CSV name
+  std::replace(column.begin(), column.end(), ',', '+');
+  c << column << ",spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time,final_sextupole_strength,"
                    "polarization,sx_drift,lost,wall_seconds\n";
   for (const auto& r : scan.rows)
     c << r.value << ',' << r.spin_rate_mean << ',' << r.spin_rate_rms << ',' << r.slope << ',' << r.curvature << ','
@@ -225,6 +228,7 @@ void write_scan_outputs(const std::string& dir, const Scenario& base, const Scan
       << r.sx_drift << ',' << r.lost << ',' << r.wall_seconds << '\n';
   write_file_atomic(dir + "/scan.csv", c.str());
   nlohmann::json j = {{"parameter", scan.key},
+                      {"column", column},
                       {"points", scan.rows.size()},
                       {"fit", {{"intercept", scan.fit.c[0]}, {"slope", scan.fit.c[1]}, {"r2", scan.fit.r2}}},
                       {"zero_crossing", number_or_null(scan.zero_crossing)},

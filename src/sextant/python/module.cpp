@@ -1,0 +1,382 @@
+// Python bindings (pybind11) over the C++ core: scenarios, runs, scans, optics, rings
+// built element by element, beams as numpy views, tracking. The pure-Python package
+// python/sextant wraps this module (_sextant); nothing here re-implements physics.
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <sstream>
+
+#include "sextant/app/runner.hpp"
+#include "sextant/core/error.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/io/output.hpp"
+#include "sextant/optics/optics.hpp"
+#include "sextant/tracking/beam_run.hpp"
+#include "sextant/tracking/tracker.hpp"
+
+namespace py = pybind11;
+using namespace sextant;
+
+namespace {
+// A numpy array that views a std::vector<double> owned by `owner` (zero copy).
+py::array_t<double> view(std::vector<double>& v, py::handle owner, std::vector<py::ssize_t> shape = {}) {
+  if (shape.empty()) shape = {static_cast<py::ssize_t>(v.size())};
+  std::vector<py::ssize_t> strides(shape.size());
+  py::ssize_t s = sizeof(double);
+  for (std::size_t i = shape.size(); i-- > 0;) {
+    strides[i] = s;
+    s *= shape[i];
+  }
+  return py::array_t<double>(shape, strides, v.data(), owner);
+}
+template <class T, class F>
+py::array_t<double> column(const std::vector<T>& rows, F f) {
+  py::array_t<double> a(static_cast<py::ssize_t>(rows.size()));
+  auto m = a.mutable_unchecked<1>();
+  for (std::size_t i = 0; i < rows.size(); ++i) m(static_cast<py::ssize_t>(i)) = f(rows[i]);
+  return a;
+}
+std::vector<std::string> to_sets(const std::map<std::string, py::object>& sets) {
+  std::vector<std::string> out;
+  for (const auto& [k, v] : sets) {
+    std::string text;
+    if (py::isinstance<py::bool_>(v))
+      text = v.cast<bool>() ? "true" : "false";
+    else if (py::isinstance<py::float_>(v)) {
+      std::ostringstream o;
+      o.precision(17);
+      o << v.cast<double>();
+      text = o.str();
+    } else
+      text = py::str(v).cast<std::string>();
+    out.push_back(k + "=" + text);
+  }
+  return out;
+}
+}  // namespace
+
+PYBIND11_MODULE(_sextant, m) {
+  m.doc() = "sextant C++ core (use the sextant package)";
+  py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+
+  py::class_<Scenario>(m, "Scenario", "A resolved scenario: every key of `sextant config` with a value.")
+      .def(py::init([](const std::string& path, const std::map<std::string, py::object>& sets) {
+             return load_scenario(path, to_sets(sets));
+           }),
+           py::arg("path") = "", py::arg("sets") = std::map<std::string, py::object>{})
+      .def("get", [](const Scenario& s, const std::string& k) { return s.str(k); }, "value of a key as text")
+      .def("real", &Scenario::real)
+      .def("integer", &Scenario::integer)
+      .def("boolean", &Scenario::boolean)
+      .def("origin", &Scenario::origin, "where a key's value came from (default, FILE:LINE, --set)")
+      .def(
+          "set", [](Scenario& s, const std::string& k, py::object v) {
+            const auto kv = to_sets({{k, v}}).front();
+            s.set(k, kv.substr(k.size() + 1), "python");
+          },
+          "set a key (validated like --set)")
+      .def("to_yaml", &Scenario::to_yaml, py::arg("with_comments") = true);
+
+  py::class_<RunOutcome>(m, "RunOutcome")
+      .def_property_readonly("spin_rate_mean", [](const RunOutcome& r) { return r.result.spin_rate_mean; })
+      .def_property_readonly("spin_rate_rms", [](const RunOutcome& r) { return r.result.spin_rate_rms; })
+      .def_property_readonly("spin_coherence_time", [](const RunOutcome& r) { return r.result.spin_coherence_time; })
+      .def_property_readonly("final_sextupole_strength",
+                             [](const RunOutcome& r) { return r.result.final_sextupole_strength; })
+      .def_property_readonly("turns", [](const RunOutcome& r) { return r.result.turns; })
+      .def_property_readonly("duration", [](const RunOutcome& r) { return r.result.duration; })
+      .def_property_readonly("wall_seconds", [](const RunOutcome& r) { return r.result.wall_seconds; })
+      .def_property_readonly("threads", [](const RunOutcome& r) { return r.result.threads; })
+      .def_property_readonly("lost", [](const RunOutcome& r) { return r.result.lost; })
+      .def_property_readonly("polarization", [](const RunOutcome& r) { return r.result.polarization; })
+      .def_property_readonly("sx_drift", [](const RunOutcome& r) { return r.summary.sx_drift; })
+      .def_property_readonly("rate_vs_delta", [](const RunOutcome& r) { return r.summary.rate_vs_delta.c; })
+      .def_property_readonly("rate_fit", [](const RunOutcome& r) { return r.summary.rate_fit; })
+      .def_property_readonly("warnings", [](const RunOutcome& r) { return r.warnings; })
+      .def_property_readonly("scenario", [](const RunOutcome& r) { return r.scenario; })
+      .def("particle_column",
+           [](const RunOutcome& r, const std::string& name) {
+             const auto& p = r.result.particles;
+             if (name == "delta") return column(p, [](const ParticleResult& q) { return q.delta; });
+             if (name == "x0") return column(p, [](const ParticleResult& q) { return q.x0; });
+             if (name == "px0") return column(p, [](const ParticleResult& q) { return q.px0; });
+             if (name == "y0") return column(p, [](const ParticleResult& q) { return q.y0; });
+             if (name == "py0") return column(p, [](const ParticleResult& q) { return q.py0; });
+             if (name == "spin_rate") return column(p, [](const ParticleResult& q) { return q.spin_rate; });
+             if (name == "spin_rate_error") return column(p, [](const ParticleResult& q) { return q.spin_rate_error; });
+             if (name == "sx") return column(p, [](const ParticleResult& q) { return q.sx; });
+             if (name == "sy") return column(p, [](const ParticleResult& q) { return q.sy; });
+             if (name == "ss") return column(p, [](const ParticleResult& q) { return q.ss; });
+             if (name == "lost") return column(p, [](const ParticleResult& q) { return q.lost ? 1.0 : 0.0; });
+             throw InputError("no particle column '" + name + "'");
+           })
+      .def("turn_column",
+           [](const RunOutcome& r, const std::string& name) {
+             const auto& t = r.result.turn_means;
+             if (name == "time") return column(t, [](const TurnSample& s) { return s.time; });
+             if (name == "mean_sx") return column(t, [](const TurnSample& s) { return s.mean_sx; });
+             if (name == "mean_sy") return column(t, [](const TurnSample& s) { return s.mean_sy; });
+             if (name == "mean_ss") return column(t, [](const TurnSample& s) { return s.mean_ss; });
+             throw InputError("no turn column '" + name + "'");
+           })
+      .def("control_column",
+           [](const RunOutcome& r, const std::string& name) {
+             const auto& c = r.control->samples();
+             using S = ControlSample;
+             if (name == "time") return column(c, [](const S& s) { return s.time; });
+             if (name == "mean_sx") return column(c, [](const S& s) { return s.mean_sx; });
+             if (name == "window_sx") return column(c, [](const S& s) { return s.window_sx; });
+             if (name == "measured_sx") return column(c, [](const S& s) { return s.measured; });
+             if (name == "noise") return column(c, [](const S& s) { return s.noise; });
+             if (name == "error") return column(c, [](const S& s) { return s.family[0].error; });
+             if (name == "p_term") return column(c, [](const S& s) { return s.family[0].p; });
+             if (name == "i_term") return column(c, [](const S& s) { return s.family[0].i; });
+             if (name == "d_term") return column(c, [](const S& s) { return s.family[0].d; });
+             if (name == "ks_set") return column(c, [](const S& s) { return s.family[0].set; });
+             if (name == "ks_applied") return column(c, [](const S& s) { return s.family[0].applied; });
+             if (name == "vertical_field") return column(c, [](const S& s) { return s.vertical_field; });
+             throw InputError("no control column '" + name + "'");
+           })
+      .def(
+          "record",
+          [](py::object self, const std::string& name) {
+            auto& r = self.cast<RunOutcome&>();
+            auto& rec = r.result.record;
+            const auto rows = static_cast<py::ssize_t>(rec.turns.size());
+            const auto cols = static_cast<py::ssize_t>(r.result.particles.size());
+            std::vector<double>* v = name == "sx"      ? &rec.sx
+                                     : name == "ss"    ? &rec.ss
+                                     : name == "x"     ? &rec.x
+                                     : name == "delta" ? &rec.delta
+                                                       : nullptr;
+            if (!v) throw InputError("no recorded quantity '" + name + "' (sx, ss, x, delta)");
+            return view(*v, self, {rows, cols});
+          },
+          "per-turn per-particle data (turns x particles), a view into the run (no copy)")
+      .def_property_readonly("record_turns", [](const RunOutcome& r) { return r.result.record.turns; })
+      .def("write", [](const RunOutcome& r, const std::string& dir) { write_run_outputs(dir, r); },
+           "write the run directory (the same files as `sextant run -o DIR`)");
+
+  m.def(
+      "run",
+      [](const Scenario& sc, int threads, bool record, const std::string& output) {
+        RunOptions o;
+        o.threads = threads;
+        o.record = record;
+        RunOutcome r;
+        {
+          py::gil_scoped_release release;
+          r = run_scenario(sc, o);
+        }
+        if (!output.empty()) write_run_outputs(output, r);
+        return r;
+      },
+      py::arg("scenario"), py::arg("threads") = -1, py::arg("record") = true, py::arg("output") = "");
+
+  py::class_<ScanRow>(m, "ScanRow")
+      .def_readonly("value", &ScanRow::value)
+      .def_readonly("spin_rate_mean", &ScanRow::spin_rate_mean)
+      .def_readonly("spin_rate_rms", &ScanRow::spin_rate_rms)
+      .def_readonly("slope", &ScanRow::slope)
+      .def_readonly("curvature", &ScanRow::curvature)
+      .def_readonly("spin_coherence_time", &ScanRow::sct)
+      .def_readonly("final_sextupole_strength", &ScanRow::final_sextupole_strength)
+      .def_readonly("lost", &ScanRow::lost);
+  py::class_<ScanResult>(m, "ScanResult")
+      .def_readonly("key", &ScanResult::key)
+      .def_readonly("rows", &ScanResult::rows)
+      .def_property_readonly("fit", [](const ScanResult& s) { return std::vector<double>{s.fit.c[0], s.fit.c[1]}; })
+      .def_property_readonly("r2", [](const ScanResult& s) { return s.fit.r2; })
+      .def_readonly("zero_crossing", &ScanResult::zero_crossing)
+      .def_readonly("wall_seconds", &ScanResult::wall_seconds);
+  m.def(
+      "scan",
+      [](const Scenario& sc, const std::string& key, const std::vector<std::string>& values, const std::string& out,
+         int threads) {
+        ScanResult r;
+        {
+          py::gil_scoped_release release;
+          r = run_scan(sc, key, values, out, threads);
+        }
+        if (!out.empty()) write_scan_outputs(out, sc, r);
+        return r;
+      },
+      py::arg("scenario"), py::arg("key"), py::arg("values"), py::arg("output") = "", py::arg("threads") = 0);
+  m.def("parse_scan_values", &parse_scan_values);
+
+  // Rings element by element.
+  py::class_<Drift>(m, "Drift", "Field-free straight. length in m.")
+      .def(py::init([](const std::string& name, double length) {
+             return Drift{name, length, {3, 1}, {}};
+           }),
+           py::arg("name"), py::arg("length"))
+      .def_readwrite("length", &Drift::length, "m");
+  py::class_<Quadrupole>(m, "Quadrupole", "Thick quadrupole with an overlapping sextupole.")
+      .def(py::init([](const std::string& name, double length, double gradient, double sextupole) {
+             Quadrupole q;
+             q.name = name;
+             q.length = length;
+             q.gradient = gradient;
+             q.sextupole = sextupole;
+             return q;
+           }),
+           py::arg("name"), py::arg("length"), py::arg("gradient"), py::arg("sextupole") = 0.0)
+      .def_readwrite("length", &Quadrupole::length, "m")
+      .def_readwrite("gradient", &Quadrupole::gradient, "T/m (> 0 focuses horizontally)")
+      .def_readwrite("sextupole", &Quadrupole::sextupole, "k_s in T/m^2");
+  py::class_<Deflector>(m, "Deflector", "Electrostatic sector deflector (exact potential, hard edges).")
+      .def(py::init([](const std::string& name, double length, double radius, double field_index) {
+             Deflector d;
+             d.name = name;
+             d.length = length;
+             d.radius = radius;
+             d.field_index = field_index;
+             return d;
+           }),
+           py::arg("name"), py::arg("length"), py::arg("radius"), py::arg("field_index") = 1.0)
+      .def_readwrite("length", &Deflector::length, "m (arc length)")
+      .def_readwrite("radius", &Deflector::radius, "m")
+      .def_readwrite("field", &Deflector::field, "E0 in V/m (NaN: the field that bends the reference)")
+      .def_readwrite("field_index", &Deflector::field_index, "n in E_r = -E0 (R/r)^n");
+  py::class_<SectorDipole>(m, "SectorDipole", "Magnetic sector dipole (uniform B, hard edges).")
+      .def(py::init([](const std::string& name, double length, double radius) {
+             SectorDipole d;
+             d.name = name;
+             d.length = length;
+             d.radius = radius;
+             return d;
+           }),
+           py::arg("name"), py::arg("length"), py::arg("radius"))
+      .def_readwrite("field", &SectorDipole::field, "B_y in T (NaN: the field that bends the reference)");
+  py::class_<RFCavity>(m, "RFCavity", "Thin RF cavity.")
+      .def(py::init([](const std::string& name, double voltage, double harmonic, double offset) {
+             RFCavity c;
+             c.name = name;
+             c.voltage = voltage;
+             c.harmonic = harmonic;
+             c.frequency_offset = offset;
+             return c;
+           }),
+           py::arg("name"), py::arg("voltage"), py::arg("harmonic"), py::arg("frequency_offset") = 0.0)
+      .def_readwrite("voltage", &RFCavity::voltage, "V")
+      .def_readwrite("harmonic", &RFCavity::harmonic)
+      .def_readwrite("frequency_offset", &RFCavity::frequency_offset, "df/f");
+  py::class_<Marker>(m, "Marker").def(py::init([](const std::string& name) { return Marker{name}; }));
+
+  py::class_<Ring>(m, "Ring", "A ring: reference, elements (s = 0 at the polarimeter), stray fields, knobs.")
+      .def(py::init([](const std::string& species, double p0_MeV) {
+             Species sp = species == "deuteron" ? Species::deuteron() : Species::proton();
+             Ring r;
+             r.reference = p0_MeV > 0 ? Reference::with_momentum(sp, p0_MeV) : Reference::magic(sp);
+             r.elements.push_back(Marker{"polarimeter"});
+             add_common_knobs(r);
+             return r;
+           }),
+           py::arg("species") = "proton", py::arg("momentum") = 0.0)
+      .def_static(
+          "from_scenario", [](const Scenario& sc) { return build_ring(sc); }, "the ring of a scenario")
+      .def(
+          "append",
+          [](Ring& r, py::object e) {
+            if (py::isinstance<Drift>(e)) r.elements.emplace_back(e.cast<Drift>());
+            else if (py::isinstance<Quadrupole>(e)) r.elements.emplace_back(e.cast<Quadrupole>());
+            else if (py::isinstance<Deflector>(e)) r.elements.emplace_back(e.cast<Deflector>());
+            else if (py::isinstance<SectorDipole>(e)) r.elements.emplace_back(e.cast<SectorDipole>());
+            else if (py::isinstance<RFCavity>(e)) r.elements.emplace_back(e.cast<RFCavity>());
+            else if (py::isinstance<Marker>(e)) r.elements.emplace_back(e.cast<Marker>());
+            else throw InputError("Ring.append: not an element (Drift, Quadrupole, Deflector, SectorDipole, RFCavity, Marker)");
+          },
+          "add an element at the end")
+      .def("prepare", [](Ring& r) {
+        r.prepare();
+        bool has_rf = false;
+        for (const auto& e : r.elements) has_rf = has_rf || std::holds_alternative<RFCavity>(e);
+        if (has_rf) r.set_rf_stable_phase(slip_factor(r));
+      }, "compute cached constants (and the RF stable phase); call after editing")
+      .def_property_readonly("circumference", &Ring::circumference, "m")
+      .def_property_readonly("revolution_frequency", &Ring::revolution_frequency, "Hz")
+      .def_property_readonly("element_names", [](const Ring& r) {
+        std::vector<std::string> n;
+        for (const auto& e : r.elements) n.push_back(element_name(e));
+        return n;
+      })
+      .def_property("vertical_field", [](const Ring& r) { return r.vertical_field; },
+                    [](Ring& r, double v) { r.set_knob("imperfections.vertical_field", v); }, "uniform B_y, T")
+      .def("set_knob", &Ring::set_knob)
+      .def("knob", &Ring::knob)
+      .def_property_readonly("knobs", [](const Ring& r) {
+        std::vector<std::string> n;
+        for (const auto& k : r.knobs()) n.push_back(k.name);
+        return n;
+      })
+      .def("optics", [](const Ring& r) {
+        const OpticsResult o = compute_optics(r, false);
+        py::dict d;
+        d["qx"] = o.qx;
+        d["qy"] = o.qy;
+        d["chromaticity_x"] = o.chromaticity_x;
+        d["chromaticity_y"] = o.chromaticity_y;
+        d["slip_factor"] = o.slip_factor;
+        d["circumference"] = o.circumference;
+        d["revolution_frequency"] = o.revolution_frequency;
+        d["synchrotron_tune"] = o.synchrotron_tune;
+        return d;
+      }, "linear optics from the tracker's own one-turn map")
+      .def("closed_orbit", [](const Ring& r, double delta) { return closed_orbit(r, delta); }, py::arg("delta"),
+           "(x, px, y, py, tau, ptau) at s = 0, RF off");
+
+  py::class_<Particles>(m, "Particles", "A beam as arrays (struct of arrays); columns are numpy views.")
+      .def(py::init([](std::size_t n) {
+             Particles p;
+             p.resize(n);
+             return p;
+           }),
+           py::arg("n"))
+      .def_static("from_scenario",
+                  [](const Scenario& sc, const Ring& ring) {
+                    std::vector<double> d;
+                    return build_beam(sc, ring, d);
+                  })
+      .def("__len__", &Particles::size)
+      .def_property_readonly("x", [](py::object s) { return view(s.cast<Particles&>().x, s); }, "m")
+      .def_property_readonly("px", [](py::object s) { return view(s.cast<Particles&>().px, s); }, "P_x/p0")
+      .def_property_readonly("y", [](py::object s) { return view(s.cast<Particles&>().y, s); }, "m")
+      .def_property_readonly("py", [](py::object s) { return view(s.cast<Particles&>().py, s); }, "P_y/p0")
+      .def_property_readonly("tau", [](py::object s) { return view(s.cast<Particles&>().tau, s); }, "m")
+      .def_property_readonly("ptau", [](py::object s) { return view(s.cast<Particles&>().ptau, s); },
+                             "(E_total - E0)/(p0 c)")
+      .def_property_readonly("sx", [](py::object s) { return view(s.cast<Particles&>().sx, s); })
+      .def_property_readonly("sy", [](py::object s) { return view(s.cast<Particles&>().sy, s); })
+      .def_property_readonly("ss", [](py::object s) { return view(s.cast<Particles&>().ss, s); })
+      .def_property_readonly("lost", [](const Particles& p) {
+        return std::vector<bool>(p.lost.begin(), p.lost.end());
+      });
+
+  m.def(
+      "track",
+      [](Ring& ring, Particles& beam, int64_t turns, int threads) {
+        std::vector<double> d;
+        const Kinematics k = ring.kinematics();
+        for (std::size_t i = 0; i < beam.size(); ++i) d.push_back(delta_from_ptau(k, beam.ptau[i]));
+        RunSettings st;
+        st.turns = turns;
+        st.threads = threads;
+        RunResult r;
+        {
+          py::gil_scoped_release release;
+          r = run_beam(ring, beam, d, st);
+        }
+        py::dict out;
+        out["spin_rate_mean"] = r.spin_rate_mean;
+        out["spin_rate_rms"] = r.spin_rate_rms;
+        out["turns"] = r.turns;
+        out["spin_rate"] = column(r.particles, [](const ParticleResult& q) { return q.spin_rate; });
+        return out;
+      },
+      py::arg("ring"), py::arg("beam"), py::arg("turns"), py::arg("threads") = 0,
+      "track the beam in place for `turns` turns (linear spin-rate fit); returns the rates");
+  m.def("ptau_from_delta", [](const Ring& r, double d) { return ptau_from_delta(r.kinematics(), d); });
+  m.def("delta_from_ptau", [](const Ring& r, double p) { return delta_from_ptau(r.kinematics(), p); });
+}

@@ -1,0 +1,94 @@
+"""Python interface: same numbers as the command line, documented shapes, clear errors.
+Run by ctest (tests/CMakeLists.txt) with PYTHONPATH=build/python and SEXTANT_BIN set."""
+import json
+import math
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import sextant
+
+SX = os.environ.get("SEXTANT_BIN", "build/sextant")
+SHORT = {"beam.particles": 6, "tracking.duration": 2e-3}
+
+
+def test_run_equals_cli(tmp_path):
+    cli = tmp_path / "cli"
+    subprocess.run([SX, "run", "--set", "beam.particles=6", "--set", "tracking.duration=2e-3", "-o", str(cli)],
+                   check=True, capture_output=True)
+    s = json.load(open(cli / "summary.json"))
+    r = sextant.run(set=SHORT, output=tmp_path / "py")
+    for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"):
+        assert getattr(r, k) == s[k], k
+    p = json.load(open(tmp_path / "py" / "summary.json"))
+    assert p["spin_rate_mean"] == s["spin_rate_mean"]
+    assert (tmp_path / "py" / "run.h5").exists()
+
+
+def test_arrays_have_documented_shapes_and_units():
+    r = sextant.run(set=SHORT)
+    n, turns = 6, r.turns
+    assert turns == math.ceil(2e-3 * 257743.6)  # turns for 2 ms at f_rev = 257.74 kHz
+    for c in sextant.PARTICLE_COLUMNS:
+        assert r.particles[c].shape == (n,), c
+    assert r.turns_data["time"].shape == (turns + 1,)
+    assert r.turns_data["time"][1] == pytest.approx(1 / 257743.6, rel=1e-5)  # s
+    sx = r.record("sx")
+    assert sx.shape == (turns + 1, n)
+    assert not sx.flags.owndata  # a view into the C++ result
+    assert np.allclose(sx[-1], r.particles["sx"])
+    periods = turns // 26
+    assert r.control["ks_set"].shape == (periods,)
+    assert np.all(np.abs(r.particles["delta"]) <= 2e-4)
+    assert r.particles["delta"] == pytest.approx(-r.particles["delta"][::-1])  # symmetric quantiles
+
+
+def test_bad_input_raises_with_the_cli_message():
+    with pytest.raises(sextant.InputError, match="did you mean 'ring.sextupole.strength'"):
+        sextant.run(set={"ring.sextupole.strenght": 1.0})
+    with pytest.raises(ValueError, match="expects a finite number"):
+        sextant.scenario(set={"tracking.duration": "soon"})
+    with pytest.raises(sextant.InputError, match="cannot open"):
+        sextant.run("/nonexistent/scenario.yaml")
+    r = subprocess.run([SX, "run", "--set", "ring.sextupole.strenght=1"], capture_output=True, text=True)
+    assert r.returncode == 2
+    with pytest.raises(sextant.InputError) as e:
+        sextant.run(set={"ring.sextupole.strenght": 1})
+    assert str(e.value) in r.stderr
+
+
+def test_optics_matches_reference():
+    o = sextant.optics()
+    assert o["qx"] == pytest.approx(1.9246, abs=2e-4)  # REFERENCE.md
+    assert o["slip_factor"] == pytest.approx(0.0874, abs=2e-4)
+
+
+def test_ring_element_by_element_and_zero_copy_beam():
+    # A pure magnetic ring of 8 sector dipoles: the spin tune is G gamma, so a
+    # longitudinal spin turns by 2 pi G gamma in the frame per turn.
+    ring = sextant.Ring("proton", momentum=700.740)
+    R = 10.0
+    for i in range(8):
+        ring.append(sextant.SectorDipole(f"B{i}", length=2 * math.pi * R / 8, radius=R))
+    ring.prepare()
+    assert ring.circumference == pytest.approx(2 * math.pi * R)
+    beam = sextant.Particles(1)
+    beam.x[:] = 0.0  # writes into the C++ arrays
+    sextant.track(ring, beam, 1)
+    G, gamma = 1.792847356, 1.248107
+    angle = math.atan2(beam.sx[0], beam.ss[0])
+    expected = math.remainder(2 * math.pi * G * gamma, 2 * math.pi)  # 2 pi * 0.2377 per turn
+    assert abs(abs(angle) - abs(expected)) < 1e-5
+    x = beam.x
+    x[0] = 1e-3
+    assert beam.x[0] == 1e-3  # the same memory
+
+
+def test_scan_matches_cli(tmp_path):
+    s = sextant.scan(None, "ring.sextupole.strength", [-0.004, 0.0], set={"beam.particles": 4,
+                     "tracking.duration": 1e-3, "control.pid.enabled": False})
+    assert s.values.tolist() == [-0.004, 0.0]
+    assert s.spin_rate_mean.shape == (2,)
+    assert s.fit[1] > 0  # d(rate)/dk_s > 0 in sextant's signs
