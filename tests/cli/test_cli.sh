@@ -2,8 +2,8 @@
 # The command-line contract (SPEC 3 and issue 2): keys, outputs, exit codes.
 # Usage: test_cli.sh PATH/TO/sextant FIXTURE_DIR
 set -u
-SX=$1
-FIX=$2
+SX=$(realpath "$1")
+FIX=$(realpath "$2")
 PY=/usr/bin/python3
 [ -x "$PY" ] || PY=python3
 T=$(mktemp -d)
@@ -90,6 +90,48 @@ if "$SX" optics --json "$FIX/ring_from_file.yaml" > "$T/f.json"; then
     near "$(json "$T/f.json" $k)" "$(json "$T/p.json" $k)" 1e-8 && ok "file ring equals preset ($k)" || bad "file ring $k differs"
   done
 else bad "file ring optics"; fi
+
+# The default job: no arguments = the paper's headline PID study (74 particles, 20 ms).
+if (cd "$T" && "$SX" run > default.log 2>&1); then
+  for f in summary.json timeseries.csv run.h5; do
+    [ -s "$T/sextant-run/$f" ] && ok "default run writes $f" || bad "default run does not write $f"
+  done
+  for k in final_sextupole_strength spin_rate_mean spin_rate_rms spin_coherence_time turns wall_seconds; do
+    json "$T/sextant-run/summary.json" "$k" > /dev/null 2>&1 && ok "summary key $k" || bad "summary key $k missing"
+  done
+  head -1 "$T/sextant-run/timeseries.csv" | grep -q 'time,mean_sx,.*error,p_term,i_term,d_term,ks_set,ks_applied' \
+    && ok "timeseries.csv columns" || bad "timeseries.csv columns"
+  grep -q "final k_s" "$T/default.log" && ok "default run prints the final k_s" || bad "default run output"
+  if "$SX" plot "$T/sextant-run" > /dev/null; then
+    for f in ks.png mean_sx.png spin_rate_vs_delta.png sx_per_particle.png; do
+      [ -s "$T/sextant-run/$f" ] && ok "plot writes $f" || bad "plot does not write $f"
+    done
+  else bad "plot of a run"; fi
+else bad "default run exit code"; fi
+
+# The noisy case of issue 4 (short).
+"$SX" run --set control.polarimeter.noise=1e-4 --set control.pid.kp=5 --set control.pid.kd=0 \
+  --set beam.particles=4 --set tracking.duration=1e-3 -o "$T/noisy" > /dev/null \
+  && ok "noisy PID run" || bad "noisy PID run"
+# A deliberately wrong gain sign is warned about.
+"$SX" run --set control.pid.kp=-300 --set control.pid.kd=-300 --set tracking.duration=1e-5 -o "$T/wrong" 2> "$T/wrong.err" > /dev/null
+grep -q "positive feedback" "$T/wrong.err" && ok "wrong gain sign warned" || bad "no warning for a wrong gain sign"
+
+# scan: range syntax, scan.csv, scan.json, figure.
+if "$SX" scan "$FIX/../../examples/fixed-sextupole-scan/scenario.yaml" --set beam.particles=4 \
+    --set tracking.duration=1e-3 --param ring.sextupole.strength --values -0.004:0.002:4 -o "$T/scan" > /dev/null; then
+  n=$(($(wc -l < "$T/scan/scan.csv") - 1))
+  [ "$n" = 4 ] && ok "scan.csv has 4 rows" || bad "scan.csv has $n rows"
+  head -1 "$T/scan/scan.csv" | grep -q '^ring.sextupole.strength,spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time' \
+    && ok "scan.csv columns" || bad "scan.csv columns"
+  json "$T/scan/scan.json" zero_crossing > /dev/null && ok "scan.json zero crossing" || bad "scan.json"
+  "$SX" plot "$T/scan" > /dev/null && [ -s "$T/scan/rate_vs_param.png" ] && ok "plot of a scan" || bad "plot of a scan"
+else bad "scan exit code"; fi
+expect2 "scan bad range" "is not a number" "$SX" scan "$FIX/../../examples/fixed-sextupole-scan/scenario.yaml" --param ring.sextupole.strength --values 0:1:x -o "$T/y"
+expect2 "scan unknown key" "did you mean" "$SX" scan "$FIX/../../examples/fixed-sextupole-scan/scenario.yaml" \
+  --param ring.sextupole.strenght --values 0,1 -o "$T/y"
+expect2 "plot of no run" "neither a run directory" "$SX" plot "$T"
+[ ! -e "$T/y" ] && ok "failed scans leave no output folder" || bad "failed scan left $T/y"
 
 echo "$pass passed, $fail failed"
 [ $fail -eq 0 ]
