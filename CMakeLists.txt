@@ -61,10 +61,6 @@ target_compile_definitions(sextant PRIVATE SEXTANT_PYTHON_DIR="${CMAKE_SOURCE_DI
 target_link_libraries(sextant PRIVATE sextant_core CLI11::CLI11)
 target_compile_options(sextant PRIVATE -Wall -Wextra -Wpedantic)
 
-if(SEXTANT_BUILD_TESTS)
-  enable_testing()
-  add_subdirectory(tests)
-endif()
 
 # Python module (issue 6): pybind11 over the core, built against /usr/bin/python3 (Debian's
 # numpy lives there), into build/python/sextant/ next to a copy of the pure-Python package.
@@ -91,4 +87,9 @@ if(SEXTANT_PYTHON)
   else()
     message(STATUS "pybind11 not found: no Python module")
   endif()
+endif()
+
+if(SEXTANT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
 endif()

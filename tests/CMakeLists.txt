@@ -29,3 +29,6 @@ if(TARGET _sextant)
   set_tests_properties(python PROPERTIES TIMEOUT 600 ENVIRONMENT
                        "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>")
 endif()
+
+add_test(NAME checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_resume.sh $<TARGET_FILE:sextant>)
+set_tests_properties(checkpoint_resume PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

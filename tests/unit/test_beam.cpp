@@ -13,7 +13,9 @@ TEST(Beam, QuantilesAreSymmetricTruncatedAndGaussian) {
   for (std::size_t i = 0; i < d.size(); ++i) {
     EXPECT_NEAR(d[i], -d[d.size() - 1 - i], 1e-18);
     EXPECT_LT(std::abs(d[i]), 2e-4);
-    if (i) EXPECT_GT(d[i], d[i - 1]);
+    if (i) {
+      EXPECT_GT(d[i], d[i - 1]);
+    }
   }
   // rms of a Gaussian truncated at 2 sigma: sigma * sqrt(1 - 2*2*phi(2)/(2 Phi(2) - 1)) = 0.8796 sigma.
   double v = 0;

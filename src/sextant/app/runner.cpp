@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <sstream>
 
@@ -93,6 +94,26 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.record_stride = opt.record && sc.boolean("output.hdf5") ? sc.integer("output.record_stride") : 0;
   st.control = out.control.get();
   st.progress = opt.progress;
+  st.stop = opt.stop;
+  st.resume = opt.resume;
+  if (!opt.checkpoint_dir.empty()) {
+    st.checkpoint_interval = sc.real("output.checkpoint_interval");
+    const std::string dir = opt.checkpoint_dir;
+    auto first = std::make_shared<bool>(true);
+    st.write_checkpoint = [dir, first, &sc, &warn](const std::string& blob) {
+      // Called between turns on one thread: never let an exception escape.
+      try {
+        if (*first) {
+          std::filesystem::create_directories(dir);
+          write_file_atomic(dir + "/scenario.yaml", sc.to_yaml(true));
+          *first = false;
+        }
+        write_file_atomic(dir + "/checkpoint.bin", blob);
+      } catch (const std::exception& e) {
+        warn(std::string("checkpoint not written: ") + e.what());
+      }
+    };
+  }
   out.result = run_beam(ring, beam, deltas, st);
   RunResult& r = out.result;
   if (!out.control->families().empty()) r.final_sextupole_strength = out.control->applied(0);

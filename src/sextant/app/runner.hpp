@@ -37,6 +37,12 @@ struct RunOptions {
   bool record = true;
   std::function<void(double)> progress;
   std::function<void(const std::string&)> warn;  // warnings as they arise (also kept in RunOutcome)
+  // Checkpoints: with checkpoint_dir set, DIR/scenario.yaml and DIR/checkpoint.bin are
+  // written (atomically) every output.checkpoint_interval s of wall time and when *stop
+  // becomes non-zero; `resume` is the content of a checkpoint.bin to continue from.
+  std::string checkpoint_dir;
+  const std::atomic<int>* stop = nullptr;
+  const std::string* resume = nullptr;
 };
 
 /// Number of turns for tracking.duration.

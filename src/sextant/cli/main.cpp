@@ -1,5 +1,8 @@
 // sextant: beam and spin dynamics in frozen-spin storage rings.
 #include <sys/wait.h>
+#include <csignal>
+#include <atomic>
+#include <sstream>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -36,13 +39,47 @@ std::function<void(double)> progress_bar() {
   };
 }
 
-int cmd_run(const std::string& file, const std::vector<std::string>& sets, const std::string& out) {
-  Scenario sc = load_scenario(file, sets);
+std::atomic<int> g_stop{0};
+extern "C" void on_signal(int sig) { g_stop.store(sig); }
+
+int cmd_run(const std::string& file, const std::vector<std::string>& sets, const std::string& out_arg,
+            const std::string& resume_dir) {
+  std::string out = out_arg;
+  std::string blob;
+  Scenario sc;
+  if (!resume_dir.empty()) {
+    if (!file.empty() || !sets.empty())
+      throw InputError("--resume DIR continues DIR/scenario.yaml as it was: give no scenario file or --set");
+    std::ifstream in(resume_dir + "/checkpoint.bin", std::ios::binary);
+    if (!in) throw InputError(resume_dir + "/checkpoint.bin: cannot open (no checkpoint to resume from)");
+    std::stringstream b;
+    b << in.rdbuf();
+    blob = b.str();
+    sc = load_scenario(resume_dir + "/scenario.yaml", {});
+    out = resume_dir;
+  } else {
+    sc = load_scenario(file, sets);
+  }
   RunOptions opt;
   opt.progress = progress_bar();
   opt.warn = [](const std::string& w) { std::fprintf(stderr, "sextant: warning: %s\n", w.c_str()); };
+  opt.checkpoint_dir = out;
+  opt.stop = &g_stop;
+  if (!blob.empty()) opt.resume = &blob;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   RunOutcome run = run_scenario(sc, opt);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   write_run_outputs(out, run);
+  if (run.result.interrupted) {
+    std::fprintf(stderr, "sextant: interrupted at turn %lld of %lld: checkpoint and partial outputs in %s/; "
+                 "continue with: sextant run --resume %s\n",
+                 static_cast<long long>(run.result.turns), static_cast<long long>(turns_for(sc, run.ring)),
+                 out.c_str(), out.c_str());
+    return 128 + g_stop.load();
+  }
+  std::remove((out + "/checkpoint.bin").c_str());  // complete: nothing to resume
   const RunResult& r = run.result;
   std::printf("sextant run: %zu particles, %lld turns (%.6g s of storage) in %.2f s wall on %d threads\n",
               r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads);
@@ -209,6 +246,8 @@ int main(int argc, char** argv) {
   run->add_option("scenario", file, "scenario YAML (default: the built-in default scenario)");
   run->add_option("--set", sets, "override a key: --set a.b.c=value (repeatable)");
   run->add_option("-o,--output", out, "output directory")->capture_default_str();
+  std::string resume_dir;
+  run->add_option("--resume", resume_dir, "continue the interrupted or killed run in this directory");
 
   auto* scan = app.add_subcommand("scan", "run a scenario for each value of one key; scan.csv, scan.json, points/");
   scan->add_option("scenario", file, "scenario YAML")->required();
@@ -245,7 +284,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   try {
-    if (*run) return cmd_run(file, sets, out);
+    if (*run) return cmd_run(file, sets, out, resume_dir);
     if (*scan) return cmd_scan(file, sets, scan_key, scan_values, out);
     if (*plot) return cmd_plot(plot_dir);
     if (*optics) return cmd_optics(file, sets, json, twiss);

@@ -27,6 +27,7 @@ class Hysteresis {
   }
   double curve(double k) const { return s_.saturation > 0 ? s_.saturation * std::tanh(k / s_.saturation) : k; }
   double state() const { return eff_; }
+  void set_state(double e) { eff_ = e; }
 
  private:
   HysteresisSettings s_;
@@ -74,6 +75,20 @@ class Actuator {
   }
   double static_value() const { return static_value_; }
   bool has_ripple() const { return s_.ripple_amplitude != 0.0; }
+  template <class W>
+  void save(W& w) const {
+    w.pod(hyst_.state());
+    w.deq(queue_);
+    for (double v : {target_, moving_, static_value_}) w.pod(v);
+  }
+  template <class R>
+  void load(R& r) {
+    double e = 0;
+    r.pod(e);
+    hyst_.set_state(e);
+    r.deq(queue_);
+    for (double* v : {&target_, &moving_, &static_value_}) r.pod(*v);
+  }
 
  private:
   ActuatorSettings s_;

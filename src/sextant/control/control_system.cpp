@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "sextant/core/error.hpp"
+#include "sextant/core/serialize.hpp"
 
 namespace sextant {
 
@@ -93,6 +94,49 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
     // next turn is taken at its start.
     for (std::size_t f = 0; f < fam_.size(); ++f)
       if (fam_[f].actuator.ripple_amplitude != 0.0) ring.set_knob(fam_[f].knob, act_[f].applied(time));
+  }
+}
+}  // namespace sextant
+
+namespace sextant {
+void ControlSystem::save(Writer& w) const {
+  w.pod<uint64_t>(pid_.size());
+  for (const auto& p : pid_) p.save(w);
+  for (const auto& a : act_) a.save(w);
+  for (double v : acc_) w.pod(v);
+  for (double v : cum_) w.pod(v);
+  w.pod(acc_n_);
+  w.pod(cum_n_);
+  w.text(noise_rng_);
+  w.text(field_rng_);
+  w.pod<uint64_t>(samples_.size());
+  for (const auto& s : samples_) {
+    for (double v : {s.time, s.mean_sx, s.window_sx, s.measured, s.noise, s.mean_sy, s.mean_ss, s.polarization,
+                     s.inplane_polarization, s.vertical_field})
+      w.pod(v);
+    w.vec(s.family);
+  }
+}
+
+void ControlSystem::load(Reader& r) {
+  uint64_t n = 0;
+  r.pod(n);
+  if (n != pid_.size()) throw InputError("checkpoint: the number of sextupole loops differs from the scenario's");
+  for (auto& p : pid_) p.load(r);
+  for (auto& a : act_) a.load(r);
+  for (double& v : acc_) r.pod(v);
+  for (double& v : cum_) r.pod(v);
+  r.pod(acc_n_);
+  r.pod(cum_n_);
+  r.text(noise_rng_);
+  r.text(field_rng_);
+  r.pod(n);
+  samples_.resize(n);
+  for (auto& s : samples_) {
+    for (double* v : {&s.time, &s.mean_sx, &s.window_sx, &s.measured, &s.noise, &s.mean_sy, &s.mean_ss,
+                      &s.polarization, &s.inplane_polarization, &s.vertical_field})
+      r.pod(*v);
+    r.vec(s.family);
   }
 }
 }  // namespace sextant

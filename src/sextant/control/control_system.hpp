@@ -72,6 +72,9 @@ class ControlSystem {
   /// The k_s the family's magnet has now (without ripple).
   double applied(std::size_t family) const { return act_[family].static_value(); }
   bool active() const;
+  /// Checkpoint state: loops, actuators, polarimeter sums, generators, recorded samples.
+  void save(class Writer& w) const;
+  void load(class Reader& r);
 
  private:
   PolarimeterSettings pol_;

@@ -48,6 +48,17 @@ class Pid {
   double output() const { return output_; }
   double integral() const { return e_tot_; }
   int64_t updates() const { return n_; }
+  /// Checkpoint state (the settings come from the scenario).
+  template <class W>
+  void save(W& w) const {
+    for (double v : {output_, e_tot_, e1_, m1_, d1_}) w.pod(v);
+    w.pod(n_);
+  }
+  template <class R>
+  void load(R& r) {
+    for (double* v : {&output_, &e_tot_, &e1_, &m1_, &d1_}) r.pod(*v);
+    r.pod(n_);
+  }
 
   /// One controller update with the measurement of this period.
   PidTerms update(double measurement) {

@@ -69,6 +69,9 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   s["spin_coherence_time"] = number_or_null(r.spin_coherence_time);
   s["final_sextupole_strength"] = r.final_sextupole_strength;
   s["turns"] = r.turns;
+  s["complete"] = !r.interrupted && r.lost < r.particles.size();
+  s["interrupted"] = r.interrupted;
+  if (r.resumed_from >= 0) s["resumed_from_turn"] = r.resumed_from;
   s["duration"] = r.duration;
   s["wall_seconds"] = r.wall_seconds;
   s["threads"] = r.threads;

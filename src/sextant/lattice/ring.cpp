@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "sextant/core/constants.hpp"
+#include "sextant/core/serialize.hpp"
 
 namespace sextant {
 
@@ -88,6 +89,44 @@ double Ring::rf_bucket_drift_per_turn() const {
     if (const auto* rf = std::get_if<RFCavity>(&el); rf && rf->enabled && rf->voltage > 0)
       return rf->frequency_offset * circumference() / ((1.0 + rf->frequency_offset) * reference.beta0);
   return 0.0;
+}
+
+void Ring::save_state(Writer& w) const {
+  w.pod(vertical_field);
+  w.pod(radial_field);
+  w.pod<uint64_t>(elements.size());
+  for (const auto& el : elements) {
+    if (const auto* q = std::get_if<Quadrupole>(&el)) {
+      w.pod(q->gradient);
+      w.pod(q->sextupole);
+    } else if (const auto* rf = std::get_if<RFCavity>(&el)) {
+      w.pod(rf->voltage);
+      w.pod(rf->frequency_offset);
+    }
+  }
+  w.pod<uint64_t>(knobs_.size());
+  for (const auto& k : knobs_) w.pod(k.value);
+}
+
+void Ring::load_state(Reader& r) {
+  r.pod(vertical_field);
+  r.pod(radial_field);
+  uint64_t n = 0;
+  r.pod(n);
+  if (n != elements.size()) throw InputError("checkpoint: the ring differs from the scenario's");
+  for (auto& el : elements) {
+    if (auto* q = std::get_if<Quadrupole>(&el)) {
+      r.pod(q->gradient);
+      r.pod(q->sextupole);
+    } else if (auto* rf = std::get_if<RFCavity>(&el)) {
+      r.pod(rf->voltage);
+      r.pod(rf->frequency_offset);
+    }
+  }
+  r.pod(n);
+  if (n != knobs_.size()) throw InputError("checkpoint: the ring's knobs differ from the scenario's");
+  for (auto& k : knobs_) r.pod(k.value);
+  prepare();
 }
 
 void Ring::add_knob(Knob k) {

@@ -6,6 +6,7 @@
 
 #include "sextant/control/control_system.hpp"
 #include "sextant/core/constants.hpp"
+#include "sextant/core/serialize.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
 #include "sextant/tracking/tracker.hpp"
 #ifdef _OPENMP
@@ -102,13 +103,67 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   };
   res.record.stride = st.record_stride;
   res.turn_means.reserve(static_cast<std::size_t>(st.turns) + 1);
-  for (std::size_t i = 0; i < n; ++i) observe(i, 0);
-  beam_sample(0);
+  static constexpr uint64_t kMagic = 0x31304B4354584553ull;  // "SEXTCK01"
+  auto save = [&](int64_t turn) {
+    Writer w;
+    w.pod(kMagic);
+    w.pod(turn);
+    w.pod<uint64_t>(n);
+    for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss}) w.vec(*v);
+    w.vec(beam.lost);
+    w.vec(beam.lost_turn);
+    w.vec(beam.lost_element);
+    w.vec(angle);
+    w.vec(tau0);
+    w.vec(angle_fit);
+    w.vec(sx_fit);
+    w.vec(res.turn_means);
+    w.vec(res.record.turns);
+    for (auto* v : {&res.record.sx, &res.record.ss, &res.record.x, &res.record.delta}) w.vec(*v);
+    w.pod<uint8_t>(st.control ? 1 : 0);
+    if (st.control) st.control->save(w);
+    ring.save_state(w);
+    return w.data();
+  };
+  int64_t start_turn = 0;
+  if (st.resume) {
+    Reader r(*st.resume);
+    uint64_t magic = 0, nn = 0;
+    r.pod(magic);
+    if (magic != kMagic) throw InputError("not a sextant checkpoint (or from another version)");
+    r.pod(start_turn);
+    r.pod(nn);
+    if (nn != n || start_turn < 0 || start_turn > st.turns)
+      throw InputError("checkpoint: the beam or the run length differs from the scenario's");
+    for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss}) r.vec(*v);
+    r.vec(beam.lost);
+    r.vec(beam.lost_turn);
+    r.vec(beam.lost_element);
+    r.vec(angle);
+    r.vec(tau0);
+    r.vec(angle_fit);
+    r.vec(sx_fit);
+    r.vec(res.turn_means);
+    r.vec(res.record.turns);
+    for (auto* v : {&res.record.sx, &res.record.ss, &res.record.x, &res.record.delta}) r.vec(*v);
+    uint8_t has_control = 0;
+    r.pod(has_control);
+    if ((has_control != 0) != (st.control != nullptr)) throw InputError("checkpoint: control system mismatch");
+    if (st.control) st.control->load(r);
+    ring.load_state(r);
+    if (!r.done()) throw InputError("checkpoint: trailing data");
+    res.resumed_from = start_turn;
+  } else {
+    for (std::size_t i = 0; i < n; ++i) observe(i, 0);
+    beam_sample(0);
+  }
+  bool stop_loop = false;
+  auto last_checkpoint = std::chrono::steady_clock::now();
   const int64_t progress_every = std::max<int64_t>(1, st.turns / 200);
 #pragma omp parallel num_threads(threads)
   {
-    for (int64_t turn = 0; turn < st.turns; ++turn) {
-      if (all_lost) break;  // every thread reads it after the same barrier
+    for (int64_t turn = start_turn; turn < st.turns; ++turn) {
+      if (all_lost || stop_loop) break;  // every thread reads them after the same barrier
 #pragma omp for schedule(static)
       for (std::size_t i = 0; i < n; ++i) {
         if (beam.lost[i]) continue;
@@ -127,6 +182,20 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
       {
         beam_sample(turn + 1);
         if (all_lost) turns_done = turn + 1;
+        const bool signalled = st.stop && st.stop->load() != 0;
+        if (st.write_checkpoint && turn + 1 < st.turns) {
+          const auto now = std::chrono::steady_clock::now();
+          if (signalled || (st.checkpoint_interval > 0 &&
+                            std::chrono::duration<double>(now - last_checkpoint).count() >= st.checkpoint_interval)) {
+            st.write_checkpoint(save(turn + 1));
+            last_checkpoint = now;
+          }
+        }
+        if (signalled && turn + 1 < st.turns) {
+          stop_loop = true;
+          res.interrupted = true;
+          turns_done = turn + 1;
+        }
         if (st.progress && (turn + 1) % progress_every == 0)
           st.progress(static_cast<double>(turn + 1) / static_cast<double>(st.turns));
       }

@@ -1,4 +1,5 @@
 #pragma once
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -28,6 +29,13 @@ struct RunSettings {
   double tau_drift_per_turn = 0.0;       // motion of the RF bucket in tau per turn (RF frequency offset), m
   int64_t record_stride = 0;             // per-particle spin every this many turns (0 = none)
   ControlSystem* control = nullptr;      // polarimeter and feedback, driven every turn
+  // Checkpoints: every checkpoint_interval s of wall time (0 = never) and when *stop
+  // becomes non-zero (a signal), the full state after a turn is handed to
+  // write_checkpoint; with *stop set the run then ends (RunResult::interrupted).
+  double checkpoint_interval = 0.0;
+  std::function<void(const std::string&)> write_checkpoint;
+  const std::atomic<int>* stop = nullptr;
+  const std::string* resume = nullptr;  // a checkpoint to continue from (same scenario)
   std::function<void(double)> progress;  // fraction done, called from the main thread
 };
 
@@ -65,6 +73,8 @@ struct RunResult {
   double polarization = 0, inplane_polarization = 0;
   double final_sextupole_strength = 0;
   std::size_t lost = 0;
+  bool interrupted = false;   // stopped by a signal before the last turn
+  int64_t resumed_from = -1;  // the checkpoint's turn when resumed
 };
 
 /// Tracks the beam for settings.turns turns, observing every particle at the

@@ -1,0 +1,97 @@
+#pragma once
+// Binary (de)serialisation of plain state for checkpoints: trivially copyable values,
+// vectors and deques of them, strings. Same machine and build only (a checkpoint is not
+// an exchange format); the header carries a magic number and a format version.
+#include <cstdint>
+#include <cstring>
+#include <deque>
+#include <sstream>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "sextant/core/error.hpp"
+
+namespace sextant {
+class Writer {
+ public:
+  template <class T>
+  void pod(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    pod<uint64_t>(v.size());
+    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), sizeof(T) * v.size());
+  }
+  template <class T>
+  void deq(const std::deque<T>& v) {
+    vec(std::vector<T>(v.begin(), v.end()));
+  }
+  void str(const std::string& s) {
+    pod<uint64_t>(s.size());
+    buf_ += s;
+  }
+  /// Any object with operator<< (random engines).
+  template <class T>
+  void text(const T& v) {
+    std::ostringstream o;
+    o << v;
+    str(o.str());
+  }
+  const std::string& data() const { return buf_; }
+
+ private:
+  std::string buf_;
+};
+
+class Reader {
+ public:
+  explicit Reader(std::string data) : buf_(std::move(data)) {}
+  template <class T>
+  void pod(T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    need(sizeof(T));
+    std::memcpy(&v, buf_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+  }
+  template <class T>
+  void vec(std::vector<T>& v) {
+    uint64_t n = 0;
+    pod(n);
+    need(n * sizeof(T));
+    v.resize(n);
+    if (n) std::memcpy(v.data(), buf_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+  }
+  template <class T>
+  void deq(std::deque<T>& d) {
+    std::vector<T> v;
+    vec(v);
+    d.assign(v.begin(), v.end());
+  }
+  void str(std::string& s) {
+    uint64_t n = 0;
+    pod(n);
+    need(n);
+    s.assign(buf_.data() + pos_, n);
+    pos_ += n;
+  }
+  template <class T>
+  void text(T& v) {
+    std::string s;
+    str(s);
+    std::istringstream i(s);
+    i >> v;
+  }
+  bool done() const { return pos_ == buf_.size(); }
+
+ private:
+  void need(uint64_t n) const {
+    if (pos_ + n > buf_.size()) throw InputError("checkpoint is truncated or corrupt");
+  }
+  std::string buf_;
+  std::size_t pos_ = 0;
+};
+}  // namespace sextant

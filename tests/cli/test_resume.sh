@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# A run killed (kill -9) at a random point and resumed with --resume equals the
+# uninterrupted run; SIGTERM writes a checkpoint and partial outputs, exit 143.
+# Usage: test_resume.sh SEXTANT
+set -u
+SX=$(realpath "$1")
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0 fail=0
+ok() { echo "ok   $1"; pass=$((pass + 1)); }
+bad() { echo "FAIL $1"; fail=$((fail + 1)); }
+# Every piece of state: PID with noise, ripple, hysteresis, a delay, a redrawn stray field.
+ARGS=(--set beam.particles=16 --set tracking.duration=0.02 --set tracking.threads=2
+      --set control.polarimeter.noise=1e-5 --set control.actuator.ripple_amplitude=1e-4
+      --set control.actuator.hysteresis_width=1e-4 --set control.actuator.delay=2e-4
+      --set ring.imperfections.vertical_field_spread=1e-11 --set output.checkpoint_interval=0.05)
+same() {  # name, dir1, dir2
+  local d=0
+  for f in particles.csv timeseries.csv; do cmp -s "$2/$f" "$3/$f" || d=1; done
+  for k in spin_rate_mean spin_rate_rms final_sextupole_strength turns; do
+    a=$(/usr/bin/python3 -c "import json,sys; print(repr(json.load(open(sys.argv[1]))['$k']))" "$2/summary.json")
+    b=$(/usr/bin/python3 -c "import json,sys; print(repr(json.load(open(sys.argv[1]))['$k']))" "$3/summary.json")
+    [ "$a" = "$b" ] || d=1
+  done
+  [ $d -eq 0 ] && ok "$1" || bad "$1"
+}
+"$SX" run "${ARGS[@]}" -o "$T/ref" > /dev/null || bad "reference run"
+[ ! -e "$T/ref/checkpoint.bin" ] && ok "a complete run leaves no checkpoint" || bad "checkpoint left after a complete run"
+
+# kill -9 at a random time within the run
+"$SX" run "${ARGS[@]}" -o "$T/killed" > /dev/null 2>&1 &
+pid=$!
+sleep "$(/usr/bin/python3 -c 'import random; print(round(random.uniform(0.6, 1.8), 2))')"
+kill -9 $pid 2> /dev/null
+wait $pid 2> /dev/null
+if [ -e "$T/killed/checkpoint.bin" ]; then
+  ok "checkpoint written before the kill"
+  "$SX" run --resume "$T/killed" > "$T/resume.log" 2>&1 && ok "resume exit code" || bad "resume: $(cat "$T/resume.log")"
+  grep -q '"resumed_from_turn"' "$T/killed/summary.json" && ok "summary says where it resumed" || bad "no resumed_from_turn"
+  same "resumed run equals the uninterrupted run" "$T/ref" "$T/killed"
+else
+  bad "no checkpoint after the kill (run too fast?)"
+fi
+
+# SIGTERM: checkpoint, partial outputs, exit 143; then resume
+"$SX" run "${ARGS[@]}" -o "$T/term" > /dev/null 2> "$T/term.err" &
+pid=$!
+sleep 0.8
+kill -TERM $pid
+wait $pid
+rc=$?
+[ $rc -eq 143 ] && ok "SIGTERM exit code 143" || bad "SIGTERM exit code $rc"
+grep -q '"complete": false' "$T/term/summary.json" 2> /dev/null && ok "partial summary.json" || bad "no partial summary"
+grep -q "resume" "$T/term.err" && ok "SIGTERM message names --resume" || bad "SIGTERM message"
+"$SX" run --resume "$T/term" > /dev/null 2>&1 && same "resumed after SIGTERM equals the uninterrupted run" "$T/ref" "$T/term" \
+  || bad "resume after SIGTERM"
+echo "$pass passed, $fail failed"
+[ $fail -eq 0 ]
