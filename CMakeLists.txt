@@ -17,6 +17,13 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+option(SEXTANT_MPI "Build with MPI (OpenMPI) for mpirun -np N sextant scan|run" ON)
+if(SEXTANT_MPI)
+  find_package(MPI COMPONENTS C)
+  if(NOT MPI_C_FOUND)
+    message(STATUS "MPI not found: building without MPI")
+  endif()
+endif()
 
 execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                 OUTPUT_VARIABLE SEXTANT_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
@@ -36,6 +43,7 @@ add_library(sextant_core
   src/sextant/io/hdf5_writer.cpp
   src/sextant/control/control_system.cpp
   src/sextant/app/runner.cpp
+  src/sextant/parallel/comm.cpp
 )
 target_include_directories(sextant_core PUBLIC src)
 # The schema table lists only the KeySpec fields each key needs; the rest keep their defaults.
@@ -54,6 +62,10 @@ if(SEXTANT_NATIVE)
   target_compile_options(sextant_core PUBLIC -march=native)
 endif()
 set_target_properties(sextant_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(SEXTANT_MPI AND MPI_C_FOUND)
+  target_compile_definitions(sextant_core PRIVATE SEXTANT_HAVE_MPI)
+  target_link_libraries(sextant_core PUBLIC MPI::MPI_C)
+endif()
 
 add_executable(sextant src/sextant/cli/main.cpp)
 # `sextant plot` runs the plotting module of the Python package in this source tree.

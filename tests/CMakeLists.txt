@@ -32,3 +32,9 @@ endif()
 
 add_test(NAME checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_resume.sh $<TARGET_FILE:sextant>)
 set_tests_properties(checkpoint_resume PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+if(SEXTANT_MPI AND MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
+  add_test(NAME mpi_np2 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_mpi.sh $<TARGET_FILE:sextant>
+           ${MPIEXEC_EXECUTABLE} ${CMAKE_SOURCE_DIR}/examples)
+  set_tests_properties(mpi_np2 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+endif()

@@ -14,6 +14,7 @@
 #include "sextant/io/build.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
+#include "sextant/parallel/comm.hpp"
 #include "sextant/tracking/tracker.hpp"
 #ifdef _OPENMP
 #include <omp.h>
@@ -96,7 +97,10 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.progress = opt.progress;
   st.stop = opt.stop;
   st.resume = opt.resume;
-  if (!opt.checkpoint_dir.empty()) {
+  st.comm = opt.comm;
+  const bool multi = opt.comm && opt.comm->size() > 1;
+  if (multi && opt.resume) throw InputError("--resume runs on one rank (checkpoints are written by single-rank runs)");
+  if (!opt.checkpoint_dir.empty() && !multi) {
     st.checkpoint_interval = sc.real("output.checkpoint_interval");
     const std::string dir = opt.checkpoint_dir;
     auto first = std::make_shared<bool>(true);
@@ -177,7 +181,8 @@ std::vector<std::string> parse_scan_values(const std::string& text) {
 }
 
 ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
-                    const std::string& out_dir, int threads, const std::function<void(double)>& progress) {
+                    const std::string& out_dir, int threads, const std::function<void(double)>& progress,
+                    const Comm* opt_comm) {
   ScanResult res;
   res.key = key;
   // Validate every point before running any (bad input loses nothing).
@@ -209,8 +214,11 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
   std::vector<std::string> errors(points.size());
   std::atomic<int> done{0};
   const auto wall0 = std::chrono::steady_clock::now();
+  const Comm* comm = opt_comm;
+  const int rank = comm ? comm->rank() : 0, ranks = comm ? comm->size() : 1;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (std::size_t i = 0; i < points.size(); ++i) {
+    if (static_cast<int>(i % static_cast<std::size_t>(ranks)) != rank) continue;  // another rank's point
     try {
       RunOptions o;
       o.threads = 1;
@@ -247,8 +255,43 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
       progress(static_cast<double>(k) / static_cast<double>(points.size()));
     }
   }
+  int failed = 0;
+  for (const auto& e : errors)
+    if (!e.empty()) failed = 1;
+  if (ranks > 1) {
+    // Each point's numbers live on its rank: sum over ranks (the others hold zeros).
+    constexpr std::size_t K = 11;
+    std::vector<double> packed(points.size() * K, 0.0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (static_cast<int>(i % static_cast<std::size_t>(ranks)) != rank) continue;
+      const ScanRow& r = res.rows[i];
+      const double v[K] = {r.value, r.spin_rate_mean, r.spin_rate_rms, r.slope, r.curvature, r.sct,
+                           r.final_sextupole_strength, r.polarization, r.sx_drift, r.wall_seconds,
+                           static_cast<double>(r.lost)};
+      for (std::size_t k = 0; k < K; ++k) packed[i * K + k] = v[k];
+    }
+    comm->allreduce_sum(packed);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      ScanRow& r = res.rows[i];
+      const double* v = &packed[i * K];
+      r.text = values[i];
+      r.value = v[0];
+      r.spin_rate_mean = v[1];
+      r.spin_rate_rms = v[2];
+      r.slope = v[3];
+      r.curvature = v[4];
+      r.sct = v[5];
+      r.final_sextupole_strength = v[6];
+      r.polarization = v[7];
+      r.sx_drift = v[8];
+      r.wall_seconds = v[9];
+      r.lost = static_cast<std::size_t>(v[10]);
+    }
+    failed = comm->allreduce_max(failed);
+  }
   for (const auto& e : errors)
     if (!e.empty()) throw InputError(e);
+  if (failed) throw InputError("a scan point failed on another rank (see its message above)");
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::vector<double> x, y;
   for (const auto& r : res.rows) {

@@ -43,6 +43,7 @@ struct RunOptions {
   std::string checkpoint_dir;
   const std::atomic<int>* stop = nullptr;
   const std::string* resume = nullptr;
+  const class Comm* comm = nullptr;  // MPI: the beam's particles are split over its ranks
 };
 
 /// Number of turns for tracking.duration.
@@ -77,9 +78,11 @@ struct ScanResult {
 std::vector<std::string> parse_scan_values(const std::string& text);
 
 /// Runs one point per value (key set to it; several comma-separated keys all take the
-/// value, for sweeps at a fixed ratio such as control.pid.kp,control.pid.kd), points in parallel over `threads` (each
+/// value, for sweeps at a fixed ratio such as control.pid.kp,control.pid.kd); with MPI
+/// ranks, point i runs on rank i mod size and every rank gets all rows, points in parallel over `threads` (each
 /// point single-threaded, so the result does not depend on the thread count), writing
 /// each point's run directory under out_dir/points/NNN_value when out_dir is not empty.
 ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
-                    const std::string& out_dir, int threads, const std::function<void(double)>& progress = {});
+                    const std::string& out_dir, int threads, const std::function<void(double)>& progress = {},
+                    const class Comm* comm = nullptr);
 }  // namespace sextant

@@ -18,6 +18,7 @@
 #include "sextant/io/build.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
+#include "sextant/parallel/comm.hpp"
 #include "sextant/tracking/beam_run.hpp"
 #ifdef _OPENMP
 #include <omp.h>
@@ -63,6 +64,9 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   RunOptions opt;
   opt.progress = progress_bar();
   opt.warn = [](const std::string& w) { std::fprintf(stderr, "sextant: warning: %s\n", w.c_str()); };
+  const Comm& comm = Comm::world();
+  opt.comm = &comm;
+  if (!comm.root()) opt.progress = {};
   opt.checkpoint_dir = out;
   opt.stop = &g_stop;
   if (!blob.empty()) opt.resume = &blob;
@@ -71,6 +75,7 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   RunOutcome run = run_scenario(sc, opt);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
+  if (!comm.root()) return run.result.interrupted ? 128 + g_stop.load() : 0;  // rank 0 writes and reports
   write_run_outputs(out, run);
   if (run.result.interrupted) {
     std::fprintf(stderr, "sextant: interrupted at turn %lld of %lld: checkpoint and partial outputs in %s/; "
@@ -81,8 +86,9 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   }
   std::remove((out + "/checkpoint.bin").c_str());  // complete: nothing to resume
   const RunResult& r = run.result;
-  std::printf("sextant run: %zu particles, %lld turns (%.6g s of storage) in %.2f s wall on %d threads\n",
-              r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads);
+  std::printf("sextant run: %zu particles, %lld turns (%.6g s of storage) in %.2f s wall on %d threads x %d ranks\n",
+              r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads,
+              comm.size());
   if (run.control->active())
     std::printf("  PID (K_P = %g, K_I = %g, K_D = %g, tau = %.4g s): final k_s %.6g T/m^2 (+k_s at QF)\n",
                 sc.real("control.pid.kp"), sc.real("control.pid.ki"), sc.real("control.pid.kd"), run.control->period(),
@@ -111,10 +117,13 @@ int cmd_scan(const std::string& file, const std::vector<std::string>& sets, cons
              const std::string& values, const std::string& out) {
   Scenario sc = load_scenario(file, sets);
   const std::vector<std::string> v = parse_scan_values(values);
-  ScanResult scan = run_scan(sc, key, v, out, static_cast<int>(sc.integer("tracking.threads")), progress_bar());
+  const Comm& comm = Comm::world();
+  ScanResult scan = run_scan(sc, key, v, out, static_cast<int>(sc.integer("tracking.threads")),
+                             comm.root() ? progress_bar() : std::function<void(double)>{}, &comm);
+  if (!comm.root()) return 0;
   write_scan_outputs(out, sc, scan);
-  std::printf("sextant scan: %s over %zu points in %.2f s wall on %d threads\n", key.c_str(), scan.rows.size(),
-              scan.wall_seconds, scan.threads);
+  std::printf("sextant scan: %s over %zu points in %.2f s wall on %d threads x %d ranks\n", key.c_str(),
+              scan.rows.size(), scan.wall_seconds, scan.threads, comm.size());
   std::printf("  %-22s %-14s %-14s %-14s\n", key.c_str(), "rate_mean", "rate_rms", "SCT");
   for (const auto& r : scan.rows)
     std::printf("  %-22.8g %-14.6e %-14.6e %-14.6g\n", r.value, r.spin_rate_mean, r.spin_rate_rms, r.sct);
@@ -234,7 +243,16 @@ int cmd_bench(bool json, int64_t turns) {
 }
 }  // namespace
 
+int run_main(int argc, char** argv);
+
 int main(int argc, char** argv) {
+  Comm::init(&argc, &argv);
+  const int rc = run_main(argc, argv);
+  Comm::finalize();
+  return rc;
+}
+
+int run_main(int argc, char** argv) {
   CLI::App app{"sextant: beam and spin dynamics in frozen-spin storage rings"};
   app.require_subcommand(1);
   std::string file, out = "sextant-run", twiss, scan_key, scan_values, plot_dir;

@@ -3,10 +3,12 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "sextant/control/control_system.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/core/serialize.hpp"
+#include "sextant/parallel/comm.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
 #include "sextant/tracking/tracker.hpp"
 #ifdef _OPENMP
@@ -74,7 +76,19 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
       sx_fit[i].add(t, beam.sx[i]);
     }
   };
+  const bool multi = st.comm && st.comm->size() > 1;
+  std::size_t lo = 0, hi = n;
+  if (multi) std::tie(lo, hi) = st.comm->block(n);
   auto beam_sample = [&](int64_t turn) {
+    if (multi && turn > 0) {
+      // Every rank gets every particle's spin (and what the record needs), so the sums
+      // below run over all particles in index order on every rank: the same bits as
+      // one rank, and the same control-system inputs everywhere.
+      for (auto* v : {&beam.sx, &beam.sy, &beam.ss}) st.comm->allgather_blocks(*v);
+      st.comm->allgather_blocks(beam.lost);
+      if (st.record_stride > 0 && turn % st.record_stride == 0)
+        for (auto* v : {&beam.x, &beam.ptau}) st.comm->allgather_blocks(*v);
+    }
     double s[3] = {0, 0, 0};
     std::size_t alive = 0;
     for (std::size_t i = 0; i < n; ++i) {
@@ -165,7 +179,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     for (int64_t turn = start_turn; turn < st.turns; ++turn) {
       if (all_lost || stop_loop) break;  // every thread reads them after the same barrier
 #pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t i = lo; i < hi; ++i) {
         if (beam.lost[i]) continue;
         ParticleState p = beam.get(i);
         const int where = track_turn(ring, p, turn, opt);
@@ -201,6 +215,20 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
       }
     }
   }
+  std::vector<double> fit_rate(n), fit_error(n), fit_sx(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    fit_rate[i] = angle_fit[i].slope_t();
+    fit_error[i] = angle_fit[i].slope_t_error();
+    fit_sx[i] = sx_fit[i].slope();
+  }
+  if (multi) {
+    for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss,
+                    &fit_rate, &fit_error, &fit_sx})
+      st.comm->allgather_blocks(*v);
+    st.comm->allgather_blocks(beam.lost);
+    st.comm->allgather_blocks(beam.lost_turn);
+    st.comm->allgather_blocks(beam.lost_element);
+  }
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   res.turns = turns_done;
   res.duration = static_cast<double>(turns_done) * T0;
@@ -208,9 +236,9 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   double P[3] = {0, 0, 0};
   for (std::size_t i = 0; i < n; ++i) {
     auto& pr = res.particles[i];
-    pr.spin_rate = angle_fit[i].slope_t();
-    pr.spin_rate_error = angle_fit[i].slope_t_error();
-    pr.sx_rate = sx_fit[i].slope();
+    pr.spin_rate = fit_rate[i];
+    pr.spin_rate_error = fit_error[i];
+    pr.sx_rate = fit_sx[i];
     pr.sx = beam.sx[i];
     pr.sy = beam.sy[i];
     pr.ss = beam.ss[i];

@@ -36,6 +36,7 @@ struct RunSettings {
   std::function<void(const std::string&)> write_checkpoint;
   const std::atomic<int>* stop = nullptr;
   const std::string* resume = nullptr;  // a checkpoint to continue from (same scenario)
+  const class Comm* comm = nullptr;     // MPI ranks: each tracks its block of particles
   std::function<void(double)> progress;  // fraction done, called from the main thread
 };
 
