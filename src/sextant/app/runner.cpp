@@ -27,9 +27,6 @@ int64_t turns_for(const Scenario& sc, const Ring& ring) {
                            std::llround(std::ceil(sc.real("tracking.duration") * ring.revolution_frequency() - 1e-9)));
 }
 
-namespace {
-// Rate of the in-plane angle of a closed-orbit particle: one-turn advance over its own
-// revolution time.
 double closed_orbit_rate(const Ring& ring, double delta) {
   ParticleState p = to_state(closed_orbit(ring, delta));
   const double tau0 = p.tau;
@@ -42,7 +39,6 @@ double closed_orbit_rate(const Ring& ring, double delta) {
   const double period = ring.revolution_period() - (p.tau - tau0) / constants::c;
   return total / period;
 }
-}  // namespace
 
 double knob_rate_slope(const Ring& ring0, const std::string& knob, double delta, double dk) {
   Ring ring = ring0;

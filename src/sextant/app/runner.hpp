@@ -53,6 +53,10 @@ int64_t turns_for(const Scenario& sc, const Ring& ring);
 /// and summarises.
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt = {});
 
+/// In-plane spin rate of a particle on its closed orbit at delta, RF off: the one-turn
+/// angle advance over its own revolution time (rad/s).
+double closed_orbit_rate(const Ring& ring, double delta);
+
 /// Slope d(rate)/dk of the even (second-order) part of the spin rate of closed-orbit
 /// particles at +-delta, RF off, by a central difference in the knob (+-dk): the sign of
 /// the sextupoles' effect that the loop acts on (rad/s per knob unit).

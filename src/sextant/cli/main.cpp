@@ -196,8 +196,8 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   return 0;
 }
 
-int cmd_bench(bool json, int64_t turns) {
-  Scenario sc = load_scenario("", {});
+int cmd_bench(bool json, int64_t turns, const std::vector<std::string>& sets) {
+  Scenario sc = load_scenario("", sets);
   Ring ring = build_ring(sc);
   std::vector<double> deltas;
   const Particles beam0 = build_beam(sc, ring, deltas);
@@ -220,7 +220,24 @@ int cmd_bench(bool json, int64_t turns) {
     if (max_threads == 1) break;
   }
   const double f0 = ring.revolution_frequency();
+  // The accuracy these settings give: the spin rate of delta = +-1e-4 closed-orbit
+  // particles (RF off) against a tightly converged ring (3 stages, 8 steps everywhere).
+  std::vector<std::string> tight = sets;
+  for (const char* k : {"integrator.stages=3", "integrator.deflector_steps=8", "integrator.magnet_steps=8"})
+    tight.push_back(k);
+  const Ring fine = build_ring(load_scenario("", tight));
+  const double rp = closed_orbit_rate(ring, 1e-4), rm = closed_orbit_rate(ring, -1e-4);
+  const double fp = closed_orbit_rate(fine, 1e-4), fm = closed_orbit_rate(fine, -1e-4);
+  const nlohmann::json accuracy = {
+      {"delta", 1e-4},
+      {"spin_rate", rp},
+      {"reference_spin_rate", fp},
+      {"odd_part_relative_error", std::abs((rp - rm) - (fp - fm)) / std::abs(fp - fm)},
+      {"even_part_error", std::abs(0.5 * (rp + rm) - 0.5 * (fp + fm))},
+      {"reference", "integrator.stages = 3, deflector_steps = 8, magnet_steps = 8"},
+      {"units", "rad/s; odd part relative"}};
   nlohmann::json j = {{"particle_turns_per_second", best},
+                      {"accuracy", accuracy},
                       {"threads", max_threads},
                       {"seconds_per_storage_second_74", 74.0 * f0 / best},
                       {"particles", beam0.size()},
@@ -238,6 +255,9 @@ int cmd_bench(bool json, int64_t turns) {
       std::printf("%d thread(s): %.4g particle-turns/s\n", r["threads"].get<int>(),
                   r["particle_turns_per_second"].get<double>());
     std::printf("1 s of storage, 74 particles: %.1f s wall\n", 74.0 * f0 / best);
+    std::printf("accuracy (delta = +-1e-4 closed orbits vs 3 stages, 8 steps): odd part %.2e relative, even part "
+                "%.2e rad/s\n",
+                accuracy["odd_part_relative_error"].get<double>(), accuracy["even_part_error"].get<double>());
   }
   return 0;
 }
@@ -294,6 +314,7 @@ int run_main(int argc, char** argv) {
   auto* bench = app.add_subcommand("bench", "measure tracking throughput with spin on the default ring");
   bench->add_flag("--json", json, "print JSON");
   bench->add_option("--turns", bench_turns, "turns per measurement")->capture_default_str();
+  bench->add_option("--set", sets, "override a key, e.g. integrator.deflector_steps=2 (repeatable)");
 
   try {
     app.parse(argc, argv);
@@ -319,7 +340,7 @@ int run_main(int argc, char** argv) {
                   ring.elements.size(), ring.circumference());
       return 0;
     }
-    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns));
+    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), sets);
   } catch (const InputError& e) {
     std::fprintf(stderr, "sextant: error: %s\n", e.what());
     return 2;
