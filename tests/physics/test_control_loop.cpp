@@ -104,3 +104,21 @@ TEST(ControlLoop, NoiseIsReproducibleWithTheSeedAndChangesWithIt) {
   EXPECT_GT(rms, 0.3e-4);  // 9 draws of N(0, 1e-4): rms within a factor 3 (chi^2_9 bounds ~ 0.4-1.6)
   EXPECT_LT(rms, 3e-4);
 }
+
+TEST(ControlLoop, TwoFamiliesEachWithItsOwnLoop) {
+  // QF and QD sextupoles as separate families (knobs sextupole.qf, sextupole.qd), each
+  // driven by its own PID on the measured <s_x>, gains split between them.
+  const RunOutcome r = run({"beam.particles=8", "tracking.duration=2e-3", "control.pid.knob=sextupole.qf",
+                            "control.pid.kp=150", "control.pid.kd=150", "control.pid2.enabled=true",
+                            "control.pid2.knob=sextupole.qd", "control.pid2.kp=150", "control.pid2.kd=150"});
+  ASSERT_EQ(r.control->families().size(), 2u);
+  const auto& last = r.control->samples().back();
+  ASSERT_EQ(last.family.size(), 2u);
+  EXPECT_NE(last.family[0].set, 0.0);
+  EXPECT_NE(last.family[1].set, 0.0);
+  // Same error and the same gains: the two loops set the same value.
+  EXPECT_DOUBLE_EQ(last.family[0].set, last.family[1].set);
+  EXPECT_DOUBLE_EQ(r.ring.knob("sextupole.qf"), last.family[0].applied);
+  EXPECT_DOUBLE_EQ(r.ring.knob("sextupole.qd"), last.family[1].applied);
+  EXPECT_EQ(r.result.lost, 0u);
+}

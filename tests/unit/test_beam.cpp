@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "sextant/io/build.hpp"
+#include "sextant/optics/optics.hpp"
 #include "sextant/tracking/beam_run.hpp"
 
 using namespace sextant;
@@ -59,4 +60,29 @@ TEST(SpinCoherence, SyntheticRatesGiveOneRadianOverRms) {
   for (double& r : rates) r += 1.0;  // a common rate does not decohere
   EXPECT_NEAR(spin_coherence_time(rates), 500.0, 1e-6);
   EXPECT_TRUE(std::isinf(spin_coherence_time({3.0})));
+}
+
+TEST(Beam, GaussianPhaseSpaceFromEmittancesHasTheTwissSizes) {
+  // x = sqrt(eps beta) u, px = -sqrt(eps/beta)(alpha u + v): <x^2> = eps beta,
+  // <x px> = -eps alpha, <px^2> = eps gamma. 4000 draws: ~2 % statistical error on an rms.
+  Scenario sc = load_scenario("", {"beam.particles=4000", "beam.transverse.emittance_x=1e-6",
+                                   "beam.transverse.emittance_y=2e-6", "control.pid.enabled=false"});
+  Ring ring = build_ring(sc);
+  std::vector<double> d;
+  const Particles b = build_beam(sc, ring, d);
+  const TwissPoint t = compute_optics(ring, true).twiss.front();
+  double xx = 0, xp = 0, pp = 0, yy = 0;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    xx += b.x[i] * b.x[i];
+    xp += b.x[i] * b.px[i];
+    pp += b.px[i] * b.px[i];
+    yy += b.y[i] * b.y[i];
+  }
+  const double n = static_cast<double>(b.size());
+  EXPECT_NEAR(std::sqrt(xx / n) / std::sqrt(1e-6 * t.beta_x), 1.0, 0.05);
+  EXPECT_NEAR(std::sqrt(yy / n) / std::sqrt(2e-6 * t.beta_y), 1.0, 0.05);
+  const double gx = (1.0 + t.alpha_x * t.alpha_x) / t.beta_x;
+  EXPECT_NEAR(std::sqrt(pp / n) / std::sqrt(1e-6 * gx), 1.0, 0.05);
+  // Emittance from the second moments: sqrt(<x^2><px^2> - <x px>^2) = eps.
+  EXPECT_NEAR(std::sqrt(xx * pp - xp * xp) / n / 1e-6, 1.0, 0.07);
 }

@@ -88,7 +88,9 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     if (const auto* c = std::get_if<RFCavity>(&el); c && c->enabled && c->voltage > 0) rf_on = true;
   st.rate_fit = rf == "synchrotron" || (rf == "auto" && rf_on) ? RateFit::Synchrotron : RateFit::Linear;
   st.tau_drift_per_turn = ring.rf_bucket_drift_per_turn();
-  st.record_stride = opt.record && sc.boolean("output.hdf5") ? sc.integer("output.record_stride") : 0;
+  int64_t stride = sc.integer("output.record_stride");
+  if (stride == 0) stride = std::max<int64_t>(1, (st.turns + 19999) / 20000);  // auto: at most 20000 records
+  st.record_stride = opt.record && sc.boolean("output.hdf5") ? stride : 0;
   st.control = out.control.get();
   st.progress = opt.progress;
   st.stop = opt.stop;
@@ -200,11 +202,7 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
     const Scenario& first = points.front();
     build_ring(first);  // throws InputError early for an unstable first point
   }
-#ifdef _OPENMP
-  if (threads <= 0) threads = omp_get_max_threads();
-#else
-  threads = 1;
-#endif
+  threads = resolve_threads(threads);
   res.threads = threads;
   res.rows.resize(points.size());
   std::vector<std::string> errors(points.size());

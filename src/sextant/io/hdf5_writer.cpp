@@ -45,35 +45,32 @@ void Hdf5File::group(const std::string& name) {
   H5Gclose(g);
 }
 
-void Hdf5File::write(const std::string& name, const std::vector<double>& data, std::size_t rows, std::size_t cols,
-                     const std::string& unit, bool matrix) {
-  const int rank = cols > 1 || matrix ? 2 : 1;
-  const hsize_t dims[2] = {rows, cols};
+namespace {
+// One compressed dataset of `type` from contiguous data.
+void write_dataset(hid_t file, const std::string& name, hid_t type, const void* data, int rank, const hsize_t* dims) {
   const hid_t space = H5Screate_simple(rank, dims, nullptr);
   const hid_t plist = compressed_plist(rank, dims);
-  const hid_t ds =
-      H5Dcreate2(static_cast<hid_t>(file_), name.c_str(), H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, plist, H5P_DEFAULT);
+  const hid_t ds = H5Dcreate2(file, name.c_str(), type, space, H5P_DEFAULT, plist, H5P_DEFAULT);
   H5Pclose(plist);
   H5Sclose(space);
   if (ds < 0) throw InputError("HDF5: cannot create dataset " + name);
-  const herr_t rc = data.empty() ? 0 : H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
+  const bool empty = dims[0] == 0 || (rank > 1 && dims[1] == 0);
+  const herr_t rc = empty ? 0 : H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
   H5Dclose(ds);
   check(rc, "writing " + name);
+}
+}  // namespace
+
+void Hdf5File::write(const std::string& name, const std::vector<double>& data, std::size_t rows, std::size_t cols,
+                     const std::string& unit, bool matrix) {
+  const hsize_t dims[2] = {rows, cols};
+  write_dataset(static_cast<hid_t>(file_), name, H5T_NATIVE_DOUBLE, data.data(), cols > 1 || matrix ? 2 : 1, dims);
   if (!unit.empty()) attribute(name, "unit", unit);
 }
 
 void Hdf5File::write(const std::string& name, const std::vector<int64_t>& data, const std::string& unit) {
   const hsize_t dims[1] = {data.size()};
-  const hid_t space = H5Screate_simple(1, dims, nullptr);
-  const hid_t plist = compressed_plist(1, dims);
-  const hid_t ds =
-      H5Dcreate2(static_cast<hid_t>(file_), name.c_str(), H5T_NATIVE_INT64, space, H5P_DEFAULT, plist, H5P_DEFAULT);
-  H5Pclose(plist);
-  H5Sclose(space);
-  if (ds < 0) throw InputError("HDF5: cannot create dataset " + name);
-  const herr_t rc = data.empty() ? 0 : H5Dwrite(ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
-  H5Dclose(ds);
-  check(rc, "writing " + name);
+  write_dataset(static_cast<hid_t>(file_), name, H5T_NATIVE_INT64, data.data(), 1, dims);
   if (!unit.empty()) attribute(name, "unit", unit);
 }
 

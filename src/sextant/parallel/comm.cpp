@@ -1,5 +1,7 @@
 #include "sextant/parallel/comm.hpp"
 
+#include <cstdlib>
+
 #ifdef SEXTANT_HAVE_MPI
 #define OMPI_SKIP_MPICXX 1  // the C API only
 #define MPICH_SKIP_MPICXX 1
@@ -24,6 +26,12 @@ bool Comm::built_with_mpi() {
 
 void Comm::init(int* argc, char*** argv) {
 #ifdef SEXTANT_HAVE_MPI
+  // Only under a launcher: a singleton MPI_Init would start a daemon (OpenMPI's orted)
+  // for every plain `sextant config` or `sextant run`.
+  bool launched = false;
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"})
+    if (std::getenv(v)) launched = true;
+  if (!launched) return;
   int provided = 0;
   MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided);
   MPI_Comm_rank(MPI_COMM_WORLD, &g_world.rank_);

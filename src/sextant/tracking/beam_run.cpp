@@ -28,6 +28,15 @@ double spin_coherence_time(const std::vector<double>& rates) {
   return rms > 0 ? 1.0 / rms : std::numeric_limits<double>::infinity();
 }
 
+int resolve_threads(int threads) {
+#ifdef _OPENMP
+  return threads <= 0 ? omp_get_max_threads() : threads;
+#else
+  (void)threads;
+  return 1;
+#endif
+}
+
 RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& deltas, const RunSettings& st) {
   const std::size_t n = beam.size();
   RunResult res;
@@ -52,12 +61,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     tau0[i] = beam.tau[i];
   }
   const TrackOptions opt{true, true};
-  int threads = st.threads;
-#ifdef _OPENMP
-  if (threads <= 0) threads = omp_get_max_threads();
-#else
-  threads = 1;
-#endif
+  const int threads = resolve_threads(st.threads);
   res.threads = threads;
   const auto wall0 = std::chrono::steady_clock::now();
   const Kinematics kin = ring.kinematics();

@@ -86,6 +86,9 @@ struct RunResult {
 /// for the next turn.
 RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& deltas, const RunSettings& settings);
 
+/// The thread count a setting means: <= 0 is every OpenMP thread; 1 without OpenMP.
+int resolve_threads(int threads);
+
 /// Spin coherence time from a set of rates: 1 rad over their rms spread (s).
 double spin_coherence_time(const std::vector<double>& rates);
 }  // namespace sextant
