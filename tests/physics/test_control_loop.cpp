@@ -60,8 +60,7 @@ TEST(ControlLoop, SingleParticleLandsOnTheFixedScanOptimum) {
   const RunOutcome pid = run(s);
   EXPECT_EQ(pid.result.lost, 0u);
   EXPECT_TRUE(pid.warnings.empty());
-  EXPECT_NEAR(pid.result.final_sextupole_strength, k_opt, 0.1 * std::abs(k_opt))
-      << "fixed-scan optimum " << k_opt;
+  EXPECT_NEAR(pid.result.final_sextupole_strength, k_opt, 0.1 * std::abs(k_opt)) << "fixed-scan optimum " << k_opt;
 }
 
 TEST(ControlLoop, BeamSpreadTenTimesBelowNoSextupoles) {

@@ -109,7 +109,7 @@ TEST(Convergence, SpinRateOfClosedOrbitParticlesConvergesWhenStepIsHalved) {
     }
     return std::make_pair(0.5 * (r[0] - r[1]), 0.5 * (r[0] + r[1]));
   };
-    // Default steps (1 per deflector, 1 per quad) against all steps halved.
+  // Default steps (1 per deflector, 1 per quad) against all steps halved.
   const auto coarse = rates(1, 1), fine = rates(2, 2);
   EXPECT_LT(std::abs(fine.first - coarse.first), 1e-7 * std::abs(fine.first));
   EXPECT_LT(std::abs(fine.second - coarse.second), 1e-6);

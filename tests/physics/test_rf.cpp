@@ -43,8 +43,7 @@ TEST(RF, SynchrotronTuneMatchesSmallAmplitudeFormula) {
   for (std::size_t n = 1; n < d.size(); ++n)
     if (d[n - 1] > 0 && d[n] <= 0) crossings.push_back(static_cast<double>(n - 1) + d[n - 1] / (d[n - 1] - d[n]));
   ASSERT_GE(crossings.size(), 10u);
-  const double qs_tracked =
-      static_cast<double>(crossings.size() - 1) / (crossings.back() - crossings.front());
+  const double qs_tracked = static_cast<double>(crossings.size() - 1) / (crossings.back() - crossings.front());
   // The amplitude-dependent tune shift at 1e-5 of a 6.4e-4 bucket is ~(1/16)(phi_max)^2 ~ 1e-5 relative.
   EXPECT_NEAR(qs_tracked / qs_formula, 1.0, 2e-3) << qs_tracked;
   EXPECT_NEAR(qs_tracked / compute_optics(ring, false).synchrotron_tune, 1.0, 2e-3);

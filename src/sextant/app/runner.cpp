@@ -65,13 +65,14 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
     // negative feedback needs S K > 0 for K = K_P and K_D, S = d(rate)/dk_s.
     const auto& f = out.control->families().front();
-    const double sigma = sc.integer("beam.particles") == 1 ? sc.real("beam.momentum.delta") : sc.real("beam.momentum.sigma");
+    const double sigma =
+        sc.integer("beam.particles") == 1 ? sc.real("beam.momentum.delta") : sc.real("beam.momentum.sigma");
     const double S = knob_rate_slope(ring, f.knob, sigma != 0.0 ? sigma : 1e-4, 1e-3);
     out.summary.loop_rate_slope = S;
     if (S * f.pid.kp < 0 || S * f.pid.kd < 0) {
       std::ostringstream w;
-      w << "control.pid: the gains give positive feedback: d(rate)/dk_s = " << S
-        << " rad/s per T/m^2 at delta = +-" << sigma << ", so K_P and K_D need the sign of " << (S > 0 ? "+" : "-")
+      w << "control.pid: the gains give positive feedback: d(rate)/dk_s = " << S << " rad/s per T/m^2 at delta = +-"
+        << sigma << ", so K_P and K_D need the sign of " << (S > 0 ? "+" : "-")
         << "1 for <s_x> to be driven to zero (K_P = " << f.pid.kp << ", K_D = " << f.pid.kd << ")";
       warn(w.str());
     }
@@ -259,8 +260,16 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
     for (std::size_t i = 0; i < points.size(); ++i) {
       if (static_cast<int>(i % static_cast<std::size_t>(ranks)) != rank) continue;
       const ScanRow& r = res.rows[i];
-      const double v[K] = {r.value, r.spin_rate_mean, r.spin_rate_rms, r.slope, r.curvature, r.sct,
-                           r.final_sextupole_strength, r.polarization, r.sx_drift, r.wall_seconds,
+      const double v[K] = {r.value,
+                           r.spin_rate_mean,
+                           r.spin_rate_rms,
+                           r.slope,
+                           r.curvature,
+                           r.sct,
+                           r.final_sextupole_strength,
+                           r.polarization,
+                           r.sx_drift,
+                           r.wall_seconds,
                            static_cast<double>(r.lost)};
       for (std::size_t k = 0; k < K; ++k) packed[i * K + k] = v[k];
     }

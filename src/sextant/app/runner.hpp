@@ -72,8 +72,8 @@ struct ScanRow {
 struct ScanResult {
   std::string key;
   std::vector<ScanRow> rows;
-  Poly2 fit;                   // spin_rate_mean = c0 + c1 value (linear)
-  double zero_crossing = 0;    // -c0/c1 (NaN if c1 = 0)
+  Poly2 fit;                 // spin_rate_mean = c0 + c1 value (linear)
+  double zero_crossing = 0;  // -c0/c1 (NaN if c1 = 0)
   double wall_seconds = 0;
   int threads = 1;
 };

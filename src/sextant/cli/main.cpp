@@ -1,17 +1,17 @@
 // sextant: beam and spin dynamics in frozen-spin storage rings.
 #include <sys/wait.h>
-#include <csignal>
-#include <atomic>
-#include <sstream>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
@@ -78,24 +78,25 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   if (!comm.root()) return run.result.interrupted ? 128 + g_stop.load() : 0;  // rank 0 writes and reports
   write_run_outputs(out, run);
   if (run.result.interrupted) {
-    std::fprintf(stderr, "sextant: interrupted at turn %lld of %lld: checkpoint and partial outputs in %s/; "
+    std::fprintf(stderr,
+                 "sextant: interrupted at turn %lld of %lld: checkpoint and partial outputs in %s/; "
                  "continue with: sextant run --resume %s\n",
-                 static_cast<long long>(run.result.turns), static_cast<long long>(turns_for(sc, run.ring)),
-                 out.c_str(), out.c_str());
+                 static_cast<long long>(run.result.turns), static_cast<long long>(turns_for(sc, run.ring)), out.c_str(),
+                 out.c_str());
     return 128 + g_stop.load();
   }
   std::remove((out + "/checkpoint.bin").c_str());  // complete: nothing to resume
   const RunResult& r = run.result;
   std::printf("sextant run: %zu particles, %lld turns (%.6g s of storage) in %.2f s wall on %d threads x %d ranks\n",
-              r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads,
-              comm.size());
+              r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads, comm.size());
   if (run.control->active())
     std::printf("  PID (K_P = %g, K_I = %g, K_D = %g, tau = %.4g s): final k_s %.6g T/m^2 (+k_s at QF)\n",
                 sc.real("control.pid.kp"), sc.real("control.pid.ki"), sc.real("control.pid.kd"), run.control->period(),
                 r.final_sextupole_strength);
-  std::printf("  spin rate (d theta/dt, theta = atan2(s_x, s_s), %s fit from t = %.4g s): mean %.6e rad/s, rms %.6e "
-              "rad/s\n",
-              run.summary.rate_fit.c_str(), run.summary.fit_start_time, r.spin_rate_mean, r.spin_rate_rms);
+  std::printf(
+      "  spin rate (d theta/dt, theta = atan2(s_x, s_s), %s fit from t = %.4g s): mean %.6e rad/s, rms %.6e "
+      "rad/s\n",
+      run.summary.rate_fit.c_str(), run.summary.fit_start_time, r.spin_rate_mean, r.spin_rate_rms);
   std::printf("  d<s_x>/dt over the fit window %.4e rad/s; spin coherence time (1 rad / rms) %.6g s; lost %zu\n",
               run.summary.sx_drift, r.spin_coherence_time, r.lost);
   std::printf("  outputs in %s/ (figures: sextant plot %s)\n", out.c_str(), out.c_str());
@@ -228,14 +229,13 @@ int cmd_bench(bool json, int64_t turns, const std::vector<std::string>& sets) {
   const Ring fine = build_ring(load_scenario("", tight));
   const double rp = closed_orbit_rate(ring, 1e-4), rm = closed_orbit_rate(ring, -1e-4);
   const double fp = closed_orbit_rate(fine, 1e-4), fm = closed_orbit_rate(fine, -1e-4);
-  const nlohmann::json accuracy = {
-      {"delta", 1e-4},
-      {"spin_rate", rp},
-      {"reference_spin_rate", fp},
-      {"odd_part_relative_error", std::abs((rp - rm) - (fp - fm)) / std::abs(fp - fm)},
-      {"even_part_error", std::abs(0.5 * (rp + rm) - 0.5 * (fp + fm))},
-      {"reference", "integrator.stages = 3, deflector_steps = 8, magnet_steps = 8"},
-      {"units", "rad/s; odd part relative"}};
+  const nlohmann::json accuracy = {{"delta", 1e-4},
+                                   {"spin_rate", rp},
+                                   {"reference_spin_rate", fp},
+                                   {"odd_part_relative_error", std::abs((rp - rm) - (fp - fm)) / std::abs(fp - fm)},
+                                   {"even_part_error", std::abs(0.5 * (rp + rm) - 0.5 * (fp + fm))},
+                                   {"reference", "integrator.stages = 3, deflector_steps = 8, magnet_steps = 8"},
+                                   {"units", "rad/s; odd part relative"}};
   nlohmann::json j = {{"particle_turns_per_second", best},
                       {"accuracy", accuracy},
                       {"threads", max_threads},
@@ -255,9 +255,10 @@ int cmd_bench(bool json, int64_t turns, const std::vector<std::string>& sets) {
       std::printf("%d thread(s): %.4g particle-turns/s\n", r["threads"].get<int>(),
                   r["particle_turns_per_second"].get<double>());
     std::printf("1 s of storage, 74 particles: %.1f s wall\n", 74.0 * f0 / best);
-    std::printf("accuracy (delta = +-1e-4 closed orbits vs 3 stages, 8 steps): odd part %.2e relative, even part "
-                "%.2e rad/s\n",
-                accuracy["odd_part_relative_error"].get<double>(), accuracy["even_part_error"].get<double>());
+    std::printf(
+        "accuracy (delta = +-1e-4 closed orbits vs 3 stages, 8 steps): odd part %.2e relative, even part "
+        "%.2e rad/s\n",
+        accuracy["odd_part_relative_error"].get<double>(), accuracy["even_part_error"].get<double>());
   }
   return 0;
 }

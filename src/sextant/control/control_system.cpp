@@ -133,8 +133,8 @@ void ControlSystem::load(Reader& r) {
   r.pod(n);
   samples_.resize(n);
   for (auto& s : samples_) {
-    for (double* v : {&s.time, &s.mean_sx, &s.window_sx, &s.measured, &s.noise, &s.mean_sy, &s.mean_ss,
-                      &s.polarization, &s.inplane_polarization, &s.vertical_field})
+    for (double* v : {&s.time, &s.mean_sx, &s.window_sx, &s.measured, &s.noise, &s.mean_sy, &s.mean_ss, &s.polarization,
+                      &s.inplane_polarization, &s.vertical_field})
       r.pod(*v);
     r.vec(s.family);
   }

@@ -42,11 +42,11 @@ struct StrayFieldSettings {
 };
 
 struct ControlSample {
-  double time = 0;        // end of the period, s
-  double mean_sx = 0;     // <s_x> averaged over this period (sextant sign), rad
-  double window_sx = 0;   // over the polarimeter's window (this period, or since injection)
-  double measured = 0;    // what the polarimeter reports: window_sx + noise
-  double noise = 0;       // the noise drawn for this period
+  double time = 0;       // end of the period, s
+  double mean_sx = 0;    // <s_x> averaged over this period (sextant sign), rad
+  double window_sx = 0;  // over the polarimeter's window (this period, or since injection)
+  double measured = 0;   // what the polarimeter reports: window_sx + noise
+  double noise = 0;      // the noise drawn for this period
   double mean_sy = 0, mean_ss = 0, polarization = 0, inplane_polarization = 0;
   double vertical_field = 0;
   struct Family {

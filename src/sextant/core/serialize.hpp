@@ -7,6 +7,7 @@
 #include <deque>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
@@ -48,7 +49,8 @@ class Writer {
 
 class Reader {
  public:
-  explicit Reader(std::string data) : buf_(std::move(data)) {}
+  /// Reads from `data`, which must outlive the reader (no copy of a large checkpoint).
+  explicit Reader(std::string_view data) : buf_(data) {}
   template <class T>
   void pod(T& v) {
     static_assert(std::is_trivially_copyable_v<T>);
@@ -91,7 +93,7 @@ class Reader {
   void need(uint64_t n) const {
     if (pos_ + n > buf_.size()) throw InputError("checkpoint is truncated or corrupt");
   }
-  std::string buf_;
+  std::string_view buf_;
   std::size_t pos_ = 0;
 };
 }  // namespace sextant

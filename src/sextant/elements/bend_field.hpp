@@ -108,7 +108,6 @@ inline void hard_edge_spin_kick(const BendField& f, const Kinematics& k, Particl
   f.potential(p.x, p.y, u, ex, ey);
   const double outside = mechanical_energy(k, p.ptau, 0.0);
   const double inside = outside - u;
-  rotate_spin(p, longitudinal_field_spin_kick(k, p.px, p.py, entering ? outside : inside,
-                                              entering ? inside : outside));
+  rotate_spin(p, longitudinal_field_spin_kick(k, p.px, p.py, entering ? outside : inside, entering ? inside : outside));
 }
 }  // namespace sextant

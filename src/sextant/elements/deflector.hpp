@@ -36,8 +36,8 @@ struct Deflector {
   double fringe_length = 0.0;
   int fringe_steps = 16;
   StepperSettings stepper{3, 1};
-  BendField cache;      // by Ring::prepare
-  NewtonCache newton;   // by Ring::prepare, for the body steps
+  BendField cache;     // by Ring::prepare
+  NewtonCache newton;  // by Ring::prepare, for the body steps
   double total_length() const { return edge == EdgeModel::Soft ? length + fringe_length : length; }
 };
 

@@ -3,10 +3,9 @@
 // non-paraxial Hamiltonian equations in s; symplectic for any number of stages) and a
 // Magnus integrator of the same order for the spin, using the orbit at the Gauss nodes.
 // Elements supply only a Field (curvature h and the normalised fields at a point).
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Dense>
 
 #include "sextant/integrators/kinematics.hpp"
 

@@ -186,7 +186,8 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
 namespace sextant {
 std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   PolarimeterSettings pol;
-  pol.turns_per_period = std::max<int64_t>(1, std::llround(sc.real("control.pid.period") * ring.revolution_frequency()));
+  pol.turns_per_period =
+      std::max<int64_t>(1, std::llround(sc.real("control.pid.period") * ring.revolution_frequency()));
   pol.cumulative = sc.str("control.polarimeter.window") == "cumulative";
   pol.noise = sc.real("control.polarimeter.noise");
   pol.seed = static_cast<uint64_t>(sc.integer("beam.seed"));

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -10,7 +11,6 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
-#include <algorithm>
 #include <sstream>
 
 #include "sextant/app/runner.hpp"
@@ -129,7 +129,8 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
 
   std::ostringstream t;
   t.precision(12);
-  t << "time,mean_sx,window_sx,measured_sx,noise,error,p_term,i_term,d_term,ks_set,ks_applied,mean_sy,mean_ss,polarization,"
+  t << "time,mean_sx,window_sx,measured_sx,noise,error,p_term,i_term,d_term,ks_set,ks_applied,mean_sy,mean_ss,"
+       "polarization,"
        "inplane_polarization,vertical_field";
   const std::size_t nf = run.control ? run.control->families().size() : 0;
   for (std::size_t f = 1; f < nf; ++f)
@@ -139,9 +140,9 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   if (run.control)
     for (const auto& x : run.control->samples()) {
       const auto& f0 = x.family.front();
-      t << x.time << ',' << x.mean_sx << ',' << x.window_sx << ',' << x.measured << ',' << x.noise << ',' << f0.error << ',' << f0.p << ','
-        << f0.i << ',' << f0.d << ',' << f0.set << ',' << f0.applied << ',' << x.mean_sy << ',' << x.mean_ss << ','
-        << x.polarization << ',' << x.inplane_polarization << ',' << x.vertical_field;
+      t << x.time << ',' << x.mean_sx << ',' << x.window_sx << ',' << x.measured << ',' << x.noise << ',' << f0.error
+        << ',' << f0.p << ',' << f0.i << ',' << f0.d << ',' << f0.set << ',' << f0.applied << ',' << x.mean_sy << ','
+        << x.mean_ss << ',' << x.polarization << ',' << x.inplane_polarization << ',' << x.vertical_field;
       for (std::size_t f = 1; f < nf; ++f) {
         const auto& g = x.family[f];
         t << ',' << g.error << ',' << g.p << ',' << g.i << ',' << g.d << ',' << g.set << ',' << g.applied;
@@ -223,8 +224,9 @@ void write_scan_outputs(const std::string& dir, const Scenario& base, const Scan
   c.precision(12);
   std::string column = scan.key;  // several keys (a fixed-ratio sweep): "a+b", a valid CSV name
   std::replace(column.begin(), column.end(), ',', '+');
-  c << column << ",spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time,final_sextupole_strength,"
-                   "polarization,sx_drift,lost,wall_seconds\n";
+  c << column
+    << ",spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time,final_sextupole_strength,"
+       "polarization,sx_drift,lost,wall_seconds\n";
   for (const auto& r : scan.rows)
     c << r.value << ',' << r.spin_rate_mean << ',' << r.spin_rate_rms << ',' << r.slope << ',' << r.curvature << ','
       << (std::isfinite(r.sct) ? r.sct : -1.0) << ',' << r.final_sextupole_strength << ',' << r.polarization << ','

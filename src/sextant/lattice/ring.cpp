@@ -55,8 +55,8 @@ void Ring::prepare() {
             e.kq = e.gradient * to_norm;
             e.ks = e.sextupole * to_norm;
             e.uniform = u;
-            update_newton(e.newton, QuadSextField{e.kq, e.ks, e.uniform}, kin, 0.5 * e.length, e.length / e.stepper.steps,
-                                   e.stepper.stages);
+            update_newton(e.newton, QuadSextField{e.kq, e.ks, e.uniform}, kin, 0.5 * e.length,
+                          e.length / e.stepper.steps, e.stepper.stages);
           } else if constexpr (std::is_same_v<T, Deflector>) {
             const double E0 = std::isnan(e.field) ? reference.electric_rigidity() / e.radius : e.field;
             e.cache = bend_cache(reference, e.total_length(), e.radius, E0, e.field_index, 0.0,

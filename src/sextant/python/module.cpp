@@ -66,13 +66,15 @@ PYBIND11_MODULE(_sextant, m) {
              return load_scenario(path, to_sets(sets));
            }),
            py::arg("path") = "", py::arg("sets") = std::map<std::string, py::object>{})
-      .def("get", [](const Scenario& s, const std::string& k) { return s.str(k); }, "value of a key as text")
+      .def(
+          "get", [](const Scenario& s, const std::string& k) { return s.str(k); }, "value of a key as text")
       .def("real", &Scenario::real)
       .def("integer", &Scenario::integer)
       .def("boolean", &Scenario::boolean)
       .def("origin", &Scenario::origin, "where a key's value came from (default, FILE:LINE, --set)")
       .def(
-          "set", [](Scenario& s, const std::string& k, py::object v) {
+          "set",
+          [](Scenario& s, const std::string& k, py::object v) {
             const auto kv = to_sets({{k, v}}).front();
             s.set(k, kv.substr(k.size() + 1), "python");
           },
@@ -156,8 +158,9 @@ PYBIND11_MODULE(_sextant, m) {
           },
           "per-turn per-particle data (turns x particles), a view into the run (no copy)")
       .def_property_readonly("record_turns", [](const RunOutcome& r) { return r.result.record.turns; })
-      .def("write", [](const RunOutcome& r, const std::string& dir) { write_run_outputs(dir, r); },
-           "write the run directory (the same files as `sextant run -o DIR`)");
+      .def(
+          "write", [](const RunOutcome& r, const std::string& dir) { write_run_outputs(dir, r); },
+          "write the run directory (the same files as `sextant run -o DIR`)");
 
   m.def(
       "run",
@@ -187,7 +190,10 @@ PYBIND11_MODULE(_sextant, m) {
   py::class_<ScanResult>(m, "ScanResult")
       .def_readonly("key", &ScanResult::key)
       .def_readonly("rows", &ScanResult::rows)
-      .def_property_readonly("fit", [](const ScanResult& s) { return std::vector<double>{s.fit.c[0], s.fit.c[1]}; })
+      .def_property_readonly("fit",
+                             [](const ScanResult& s) {
+                               return std::vector<double>{s.fit.c[0], s.fit.c[1]};
+                             })
       .def_property_readonly("r2", [](const ScanResult& s) { return s.fit.r2; })
       .def_readonly("zero_crossing", &ScanResult::zero_crossing)
       .def_readonly("wall_seconds", &ScanResult::wall_seconds);
@@ -280,52 +286,70 @@ PYBIND11_MODULE(_sextant, m) {
       .def(
           "append",
           [](Ring& r, py::object e) {
-            if (py::isinstance<Drift>(e)) r.elements.emplace_back(e.cast<Drift>());
-            else if (py::isinstance<Quadrupole>(e)) r.elements.emplace_back(e.cast<Quadrupole>());
-            else if (py::isinstance<Deflector>(e)) r.elements.emplace_back(e.cast<Deflector>());
-            else if (py::isinstance<SectorDipole>(e)) r.elements.emplace_back(e.cast<SectorDipole>());
-            else if (py::isinstance<RFCavity>(e)) r.elements.emplace_back(e.cast<RFCavity>());
-            else if (py::isinstance<Marker>(e)) r.elements.emplace_back(e.cast<Marker>());
-            else throw InputError("Ring.append: not an element (Drift, Quadrupole, Deflector, SectorDipole, RFCavity, Marker)");
+            if (py::isinstance<Drift>(e))
+              r.elements.emplace_back(e.cast<Drift>());
+            else if (py::isinstance<Quadrupole>(e))
+              r.elements.emplace_back(e.cast<Quadrupole>());
+            else if (py::isinstance<Deflector>(e))
+              r.elements.emplace_back(e.cast<Deflector>());
+            else if (py::isinstance<SectorDipole>(e))
+              r.elements.emplace_back(e.cast<SectorDipole>());
+            else if (py::isinstance<RFCavity>(e))
+              r.elements.emplace_back(e.cast<RFCavity>());
+            else if (py::isinstance<Marker>(e))
+              r.elements.emplace_back(e.cast<Marker>());
+            else
+              throw InputError(
+                  "Ring.append: not an element (Drift, Quadrupole, Deflector, SectorDipole, RFCavity, Marker)");
           },
           "add an element at the end")
-      .def("prepare", [](Ring& r) {
-        r.prepare();
-        bool has_rf = false;
-        for (const auto& e : r.elements) has_rf = has_rf || std::holds_alternative<RFCavity>(e);
-        if (has_rf) r.set_rf_stable_phase(slip_factor(r));
-      }, "compute cached constants (and the RF stable phase); call after editing")
+      .def(
+          "prepare",
+          [](Ring& r) {
+            r.prepare();
+            bool has_rf = false;
+            for (const auto& e : r.elements) has_rf = has_rf || std::holds_alternative<RFCavity>(e);
+            if (has_rf) r.set_rf_stable_phase(slip_factor(r));
+          },
+          "compute cached constants (and the RF stable phase); call after editing")
       .def_property_readonly("circumference", &Ring::circumference, "m")
       .def_property_readonly("revolution_frequency", &Ring::revolution_frequency, "Hz")
-      .def_property_readonly("element_names", [](const Ring& r) {
-        std::vector<std::string> n;
-        for (const auto& e : r.elements) n.push_back(element_name(e));
-        return n;
-      })
-      .def_property("vertical_field", [](const Ring& r) { return r.vertical_field; },
-                    [](Ring& r, double v) { r.set_knob("imperfections.vertical_field", v); }, "uniform B_y, T")
+      .def_property_readonly("element_names",
+                             [](const Ring& r) {
+                               std::vector<std::string> n;
+                               for (const auto& e : r.elements) n.push_back(element_name(e));
+                               return n;
+                             })
+      .def_property(
+          "vertical_field", [](const Ring& r) { return r.vertical_field; },
+          [](Ring& r, double v) { r.set_knob("imperfections.vertical_field", v); }, "uniform B_y, T")
       .def("set_knob", &Ring::set_knob)
       .def("knob", &Ring::knob)
-      .def_property_readonly("knobs", [](const Ring& r) {
-        std::vector<std::string> n;
-        for (const auto& k : r.knobs()) n.push_back(k.name);
-        return n;
-      })
-      .def("optics", [](const Ring& r) {
-        const OpticsResult o = compute_optics(r, false);
-        py::dict d;
-        d["qx"] = o.qx;
-        d["qy"] = o.qy;
-        d["chromaticity_x"] = o.chromaticity_x;
-        d["chromaticity_y"] = o.chromaticity_y;
-        d["slip_factor"] = o.slip_factor;
-        d["circumference"] = o.circumference;
-        d["revolution_frequency"] = o.revolution_frequency;
-        d["synchrotron_tune"] = o.synchrotron_tune;
-        return d;
-      }, "linear optics from the tracker's own one-turn map")
-      .def("closed_orbit", [](const Ring& r, double delta) { return closed_orbit(r, delta); }, py::arg("delta"),
-           "(x, px, y, py, tau, ptau) at s = 0, RF off");
+      .def_property_readonly("knobs",
+                             [](const Ring& r) {
+                               std::vector<std::string> n;
+                               for (const auto& k : r.knobs()) n.push_back(k.name);
+                               return n;
+                             })
+      .def(
+          "optics",
+          [](const Ring& r) {
+            const OpticsResult o = compute_optics(r, false);
+            py::dict d;
+            d["qx"] = o.qx;
+            d["qy"] = o.qy;
+            d["chromaticity_x"] = o.chromaticity_x;
+            d["chromaticity_y"] = o.chromaticity_y;
+            d["slip_factor"] = o.slip_factor;
+            d["circumference"] = o.circumference;
+            d["revolution_frequency"] = o.revolution_frequency;
+            d["synchrotron_tune"] = o.synchrotron_tune;
+            return d;
+          },
+          "linear optics from the tracker's own one-turn map")
+      .def(
+          "closed_orbit", [](const Ring& r, double delta) { return closed_orbit(r, delta); }, py::arg("delta"),
+          "(x, px, y, py, tau, ptau) at s = 0, RF off");
 
   py::class_<Particles>(m, "Particles", "A beam as arrays (struct of arrays); columns are numpy views.")
       .def(py::init([](std::size_t n) {
@@ -340,19 +364,23 @@ PYBIND11_MODULE(_sextant, m) {
                     return build_beam(sc, ring, d);
                   })
       .def("__len__", &Particles::size)
-      .def_property_readonly("x", [](py::object s) { return view(s.cast<Particles&>().x, s); }, "m")
-      .def_property_readonly("px", [](py::object s) { return view(s.cast<Particles&>().px, s); }, "P_x/p0")
-      .def_property_readonly("y", [](py::object s) { return view(s.cast<Particles&>().y, s); }, "m")
-      .def_property_readonly("py", [](py::object s) { return view(s.cast<Particles&>().py, s); }, "P_y/p0")
-      .def_property_readonly("tau", [](py::object s) { return view(s.cast<Particles&>().tau, s); }, "m")
-      .def_property_readonly("ptau", [](py::object s) { return view(s.cast<Particles&>().ptau, s); },
-                             "(E_total - E0)/(p0 c)")
+      .def_property_readonly(
+          "x", [](py::object s) { return view(s.cast<Particles&>().x, s); }, "m")
+      .def_property_readonly(
+          "px", [](py::object s) { return view(s.cast<Particles&>().px, s); }, "P_x/p0")
+      .def_property_readonly(
+          "y", [](py::object s) { return view(s.cast<Particles&>().y, s); }, "m")
+      .def_property_readonly(
+          "py", [](py::object s) { return view(s.cast<Particles&>().py, s); }, "P_y/p0")
+      .def_property_readonly(
+          "tau", [](py::object s) { return view(s.cast<Particles&>().tau, s); }, "m")
+      .def_property_readonly(
+          "ptau", [](py::object s) { return view(s.cast<Particles&>().ptau, s); }, "(E_total - E0)/(p0 c)")
       .def_property_readonly("sx", [](py::object s) { return view(s.cast<Particles&>().sx, s); })
       .def_property_readonly("sy", [](py::object s) { return view(s.cast<Particles&>().sy, s); })
       .def_property_readonly("ss", [](py::object s) { return view(s.cast<Particles&>().ss, s); })
-      .def_property_readonly("lost", [](const Particles& p) {
-        return std::vector<bool>(p.lost.begin(), p.lost.end());
-      });
+      .def_property_readonly("lost",
+                             [](const Particles& p) { return std::vector<bool>(p.lost.begin(), p.lost.end()); });
 
   m.def(
       "track",

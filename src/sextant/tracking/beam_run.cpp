@@ -8,8 +8,8 @@
 #include "sextant/control/control_system.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/core/serialize.hpp"
-#include "sextant/parallel/comm.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
+#include "sextant/parallel/comm.hpp"
 #include "sextant/tracking/tracker.hpp"
 #ifdef _OPENMP
 #include <omp.h>
@@ -122,22 +122,27 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   res.record.stride = st.record_stride;
   res.turn_means.reserve(static_cast<std::size_t>(st.turns) + 1);
   static constexpr uint64_t kMagic = 0x31304B4354584553ull;  // "SEXTCK01"
+  // The per-particle and per-turn state, in one order for writing and reading.
+  auto transfer = [&](auto& io) {
+    for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
+      io.vec(*v);
+    io.vec(beam.lost);
+    io.vec(beam.lost_turn);
+    io.vec(beam.lost_element);
+    io.vec(angle);
+    io.vec(tau0);
+    io.vec(angle_fit);
+    io.vec(sx_fit);
+    io.vec(res.turn_means);
+    io.vec(res.record.turns);
+    for (auto* v : {&res.record.sx, &res.record.ss, &res.record.x, &res.record.delta}) io.vec(*v);
+  };
   auto save = [&](int64_t turn) {
     Writer w;
     w.pod(kMagic);
     w.pod(turn);
     w.pod<uint64_t>(n);
-    for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss}) w.vec(*v);
-    w.vec(beam.lost);
-    w.vec(beam.lost_turn);
-    w.vec(beam.lost_element);
-    w.vec(angle);
-    w.vec(tau0);
-    w.vec(angle_fit);
-    w.vec(sx_fit);
-    w.vec(res.turn_means);
-    w.vec(res.record.turns);
-    for (auto* v : {&res.record.sx, &res.record.ss, &res.record.x, &res.record.delta}) w.vec(*v);
+    transfer(w);
     w.pod<uint8_t>(st.control ? 1 : 0);
     if (st.control) st.control->save(w);
     ring.save_state(w);
@@ -153,17 +158,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     r.pod(nn);
     if (nn != n || start_turn < 0 || start_turn > st.turns)
       throw InputError("checkpoint: the beam or the run length differs from the scenario's");
-    for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss}) r.vec(*v);
-    r.vec(beam.lost);
-    r.vec(beam.lost_turn);
-    r.vec(beam.lost_element);
-    r.vec(angle);
-    r.vec(tau0);
-    r.vec(angle_fit);
-    r.vec(sx_fit);
-    r.vec(res.turn_means);
-    r.vec(res.record.turns);
-    for (auto* v : {&res.record.sx, &res.record.ss, &res.record.x, &res.record.delta}) r.vec(*v);
+    transfer(r);
     uint8_t has_control = 0;
     r.pod(has_control);
     if ((has_control != 0) != (st.control != nullptr)) throw InputError("checkpoint: control system mismatch");

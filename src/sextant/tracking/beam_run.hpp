@@ -23,20 +23,20 @@ enum class RateFit {
 
 struct RunSettings {
   int64_t turns = 0;
-  double fit_start = 0.0;                // s: samples before this time are not fitted
-  int threads = 0;                       // 0 = OpenMP default
+  double fit_start = 0.0;  // s: samples before this time are not fitted
+  int threads = 0;         // 0 = OpenMP default
   RateFit rate_fit = RateFit::Linear;
-  double tau_drift_per_turn = 0.0;       // motion of the RF bucket in tau per turn (RF frequency offset), m
-  int64_t record_stride = 0;             // per-particle spin every this many turns (0 = none)
-  ControlSystem* control = nullptr;      // polarimeter and feedback, driven every turn
+  double tau_drift_per_turn = 0.0;   // motion of the RF bucket in tau per turn (RF frequency offset), m
+  int64_t record_stride = 0;         // per-particle spin every this many turns (0 = none)
+  ControlSystem* control = nullptr;  // polarimeter and feedback, driven every turn
   // Checkpoints: every checkpoint_interval s of wall time (0 = never) and when *stop
   // becomes non-zero (a signal), the full state after a turn is handed to
   // write_checkpoint; with *stop set the run then ends (RunResult::interrupted).
   double checkpoint_interval = 0.0;
   std::function<void(const std::string&)> write_checkpoint;
   const std::atomic<int>* stop = nullptr;
-  const std::string* resume = nullptr;  // a checkpoint to continue from (same scenario)
-  const class Comm* comm = nullptr;     // MPI ranks: each tracks its block of particles
+  const std::string* resume = nullptr;   // a checkpoint to continue from (same scenario)
+  const class Comm* comm = nullptr;      // MPI ranks: each tracks its block of particles
   std::function<void(double)> progress;  // fraction done, called from the main thread
 };
 
