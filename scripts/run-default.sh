@@ -6,4 +6,3 @@ bash scripts/install-deps.sh
 bash scripts/build.sh
 out=${1:-runs/default}
 build/sextant run -o "$out"
-build/sextant plot "$out"

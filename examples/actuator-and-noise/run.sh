@@ -8,7 +8,6 @@ run() {
   local name=$1
   shift
   build/sextant run $EX/scenario.yaml "$@" -o "$OUT/$name"
-  build/sextant plot "$OUT/$name"
 }
 run ideal
 # Play of +-2e-4 T/m^2 (12 % of the optimum) and saturation at 5e-3 T/m^2: the loop's

@@ -5,7 +5,5 @@ cd "$(dirname "$0")/../.."
 OUT=${1:-runs/beam-size}
 EX=examples/beam-size
 build/sextant scan $EX/scenario.yaml --param beam.transverse.radius --values 0.002,0.005,0.01 -o "$OUT/pid"
-build/sextant plot "$OUT/pid"
 build/sextant scan $EX/scenario.yaml --set control.pid.enabled=false --param beam.transverse.radius \
   --values 0.002,0.005,0.01 -o "$OUT/no_sextupoles"
-build/sextant plot "$OUT/no_sextupoles"

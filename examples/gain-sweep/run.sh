@@ -5,4 +5,3 @@ cd "$(dirname "$0")/../.."
 OUT=${1:-runs/gain-sweep}
 build/sextant scan examples/gain-sweep/scenario.yaml --param control.pid.kp,control.pid.kd \
   --values 10,30,100,300,1000,3000 -o "$OUT"
-build/sextant plot "$OUT"

@@ -6,5 +6,4 @@ cd "$(dirname "$0")/../.."
 OUT=${1:-runs/long-storage}
 for s in slow_loop paper_loop; do
   build/sextant run examples/long-storage/$s.yaml -o "$OUT/$s"
-  build/sextant plot "$OUT/$s"
 done

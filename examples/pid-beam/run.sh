@@ -8,9 +8,6 @@ OUT=${1:-runs/pid-beam}
 KS=${2:--0.00164862}
 EX=examples/pid-beam
 build/sextant run $EX/scenario.yaml -o "$OUT/headline"
-build/sextant plot "$OUT/headline"
 build/sextant scan $EX/scenario.yaml --param ring.quadrupole.gradient --values 0.04,0.05,0.06 -o "$OUT/tuned"
-build/sextant plot "$OUT/tuned"
 build/sextant scan $EX/scenario.yaml --set control.pid.enabled=false --set ring.sextupole.strength="$KS" \
   --param ring.quadrupole.gradient --values 0.04,0.05,0.06 -o "$OUT/fixed"
-build/sextant plot "$OUT/fixed"

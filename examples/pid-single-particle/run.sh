@@ -7,7 +7,6 @@ OUT=${1:-runs/pid-single-particle}
 EX=examples/pid-single-particle
 for s in paper synchrotron_window; do
   build/sextant run $EX/$s.yaml -o "$OUT/$s"
-  build/sextant plot "$OUT/$s"
 done
 # The fixed-sextupole optimum of this particle, for comparison (PID off, two k_s).
 build/sextant scan $EX/synchrotron_window.yaml --set control.pid.enabled=false --param ring.sextupole.strength \

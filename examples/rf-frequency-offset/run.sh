@@ -5,7 +5,5 @@ cd "$(dirname "$0")/../.."
 OUT=${1:-runs/rf-frequency-offset}
 EX=examples/rf-frequency-offset
 build/sextant scan $EX/scenario.yaml --param ring.rf.frequency_offset --values 0,1e-9,1e-8 -o "$OUT/pid"
-build/sextant plot "$OUT/pid"
 build/sextant scan $EX/scenario.yaml --set control.pid.enabled=false --param ring.rf.frequency_offset \
   --values 0,1e-9,1e-8 -o "$OUT/no_sextupoles"
-build/sextant plot "$OUT/no_sextupoles"

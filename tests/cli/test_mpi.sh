@@ -13,7 +13,7 @@ ok() { echo "ok   $1"; pass=$((pass + 1)); }
 bad() { echo "FAIL $1"; fail=$((fail + 1)); }
 FLAGS=(--oversubscribe)
 [ "$(id -u)" -eq 0 ] && FLAGS+=(--allow-run-as-root)
-RUN=(--set beam.particles=9 --set tracking.duration=4e-3 --set control.polarimeter.noise=1e-5)
+RUN=(--set beam.particles=9 --set tracking.duration=4e-3 --set control.polarimeter.noise=1e-5 --set output.figures=false)
 "$SX" run "${RUN[@]}" -o "$T/one" > /dev/null || bad "serial run"
 if "$MPI" "${FLAGS[@]}" -np 2 "$SX" run "${RUN[@]}" -o "$T/two" > "$T/two.log" 2>&1; then
   grep -q "x 2 ranks" "$T/two.log" && ok "run on 2 ranks" || bad "run did not use 2 ranks: $(cat "$T/two.log")"
@@ -21,7 +21,7 @@ if "$MPI" "${FLAGS[@]}" -np 2 "$SX" run "${RUN[@]}" -o "$T/two" > "$T/two.log" 2
     cmp -s "$T/one/$f" "$T/two/$f" && ok "run: $f identical to one rank" || bad "run: $f differs from one rank"
   done
 else bad "mpirun run: $(cat "$T/two.log")"; fi
-SCAN=("$EX/fixed-sextupole-scan/scenario.yaml" --set beam.particles=4 --set tracking.duration=1e-3
+SCAN=("$EX/fixed-sextupole-scan/scenario.yaml" --set beam.particles=4 --set tracking.duration=1e-3 --set output.figures=false
       --param ring.sextupole.strength --values=-0.004:0.002:5)
 "$SX" scan "${SCAN[@]}" -o "$T/s1" > /dev/null || bad "serial scan"
 if "$MPI" "${FLAGS[@]}" -np 2 "$SX" scan "${SCAN[@]}" -o "$T/s2" > "$T/s2.log" 2>&1; then

@@ -40,6 +40,18 @@ std::function<void(double)> progress_bar() {
   };
 }
 
+int cmd_plot(const std::string& dir);
+
+// The standard figures of a finished run or scan (output.figures): a missing matplotlib
+// is a warning, never a failed run.
+void draw_figures(const Scenario& sc, const std::string& dir) {
+  if (!sc.boolean("output.figures")) return;
+  if (cmd_plot(dir) != 0)
+    std::fprintf(stderr, "sextant: warning: figures not drawn (needs /usr/bin/python3 with matplotlib); the data are "
+                         "in %s/, retry with: sextant plot %s\n",
+                 dir.c_str(), dir.c_str());
+}
+
 std::atomic<int> g_stop{0};
 extern "C" void on_signal(int sig) { g_stop.store(sig); }
 
@@ -99,7 +111,8 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
       run.summary.rate_fit.c_str(), run.summary.fit_start_time, r.spin_rate_mean, r.spin_rate_rms);
   std::printf("  d<s_x>/dt over the fit window %.4e rad/s; spin coherence time (1 rad / rms) %.6g s; lost %zu\n",
               run.summary.sx_drift, r.spin_coherence_time, r.lost);
-  std::printf("  outputs in %s/ (figures: sextant plot %s)\n", out.c_str(), out.c_str());
+  std::printf("  outputs in %s/\n", out.c_str());
+  draw_figures(sc, out);
   if (r.lost == r.particles.size()) {
     const ParticleResult* first = &r.particles.front();
     for (const auto& p : r.particles)
@@ -131,6 +144,7 @@ int cmd_scan(const std::string& file, const std::vector<std::string>& sets, cons
   std::printf("  linear fit: rate_mean = %.6e + %.6e * %s (R^2 = %.6f); zero crossing at %.6g\n", scan.fit.c[0],
               scan.fit.c[1], key.c_str(), scan.fit.r2, scan.zero_crossing);
   std::printf("  outputs in %s/ (scan.csv, scan.json, points/)\n", out.c_str());
+  draw_figures(sc, out);
   return 0;
 }
 

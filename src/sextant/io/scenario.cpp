@@ -188,6 +188,8 @@ const std::vector<KeySpec>& scenario_schema() {
       {"control.actuator.slew_rate", K::Real, "0", "T/m^2/s", "slew-rate limit of k_s (0 = none)", 0, 1e308},
       {"output.checkpoint_interval", K::Real, "600", "s", "wall time between checkpoints", 0, 1e9, true},
       {"output.hdf5", K::Boolean, "true", "", "write run.h5 with the per-turn data"},
+      {"output.figures", K::Boolean, "true", "",
+       "draw the standard figures (sextant plot) when a run or scan finishes (needs python3-matplotlib)"},
       {"output.record_stride", K::Integer, "0", "turns",
        "per-particle spin, x and delta in run.h5 every this many turns; 0 = auto (every turn up to 20000 turns, "
        "else at most 20000 records)",
