@@ -121,3 +121,24 @@ TEST(ControlLoop, TwoFamiliesEachWithItsOwnLoop) {
   EXPECT_DOUBLE_EQ(r.ring.knob("sextupole.qd"), last.family[1].applied);
   EXPECT_EQ(r.result.lost, 0u);
 }
+
+TEST(ControlLoop, ResultsAreBitwiseTheSameForAnyThreadCount) {
+  // Each particle is tracked independently and the beam sums run in index order, so the
+  // control loop sees the same inputs: 1, 2 and 3 threads give the same bits.
+  auto go = [](int threads) {
+    return run({"beam.particles=7", "tracking.duration=2e-3", "control.polarimeter.noise=1e-5",
+                "tracking.threads=" + std::to_string(threads)});
+  };
+  const RunOutcome a = go(1), b = go(2), c = go(3);
+  ASSERT_EQ(a.result.particles.size(), 7u);
+  for (const RunOutcome* o : {&b, &c}) {
+    for (std::size_t i = 0; i < 7; ++i) {
+      EXPECT_EQ(a.result.particles[i].spin_rate, o->result.particles[i].spin_rate);
+      EXPECT_EQ(a.result.particles[i].sx, o->result.particles[i].sx);
+    }
+    ASSERT_EQ(a.control->samples().size(), o->control->samples().size());
+    for (std::size_t k = 0; k < a.control->samples().size(); ++k)
+      EXPECT_EQ(a.control->samples()[k].family[0].set, o->control->samples()[k].family[0].set);
+    EXPECT_EQ(a.result.final_sextupole_strength, o->result.final_sextupole_strength);
+  }
+}
