@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "helpers.hpp"
+#include "sextant/app/runner.hpp"
 #include "sextant/core/species.hpp"
 #include "sextant/io/build.hpp"
 #include "sextant/optics/optics.hpp"
@@ -94,20 +95,10 @@ TEST(Convergence, SpinRateOfClosedOrbitParticlesConvergesWhenStepIsHalved) {
         load_scenario("", {"ring.rf.enabled=false", "integrator.deflector_steps=" + std::to_string(defl_steps),
                            "integrator.magnet_steps=" + std::to_string(mag_steps)});
     Ring ring = build_ring(sc);
-    std::array<double, 2> r{};
-    for (int s = 0; s < 2; ++s) {
-      const Vector6 co = closed_orbit(ring, s == 0 ? 1e-4 : -1e-4);
-      ParticleState p = to_state(co);
-      // On the closed orbit the angle advances by the same amount every turn: the
-      // rate is the one-turn advance over the particle's own revolution time.
-      const double tau0 = p.tau;
-      const double angle = test_helpers::turn_spin_angle(ring, p);
-      ParticleState q = p;
-      track_turn(ring, q, 0, {false, false});
-      const double period = ring.revolution_period() - (q.tau - tau0) / constants::c;
-      r[s] = angle / period;
-    }
-    return std::make_pair(0.5 * (r[0] - r[1]), 0.5 * (r[0] + r[1]));
+    // On the closed orbit the angle advances by the same amount every turn: the rate is
+    // the one-turn advance over the particle's own revolution time.
+    const double rp = closed_orbit_rate(ring, 1e-4), rm = closed_orbit_rate(ring, -1e-4);
+    return std::make_pair(0.5 * (rp - rm), 0.5 * (rp + rm));
   };
   // Default steps (1 per deflector, 1 per quad) against all steps halved.
   const auto coarse = rates(1, 1), fine = rates(2, 2);

@@ -8,7 +8,9 @@
 #include <vector>
 
 #include "sextant/app/runner.hpp"
+#include "sextant/io/build.hpp"
 #include "sextant/io/scenario.hpp"
+#include "sextant/optics/optics.hpp"
 
 using namespace sextant;
 
@@ -72,8 +74,13 @@ TEST(Examples, SensitivityToKsIsSecondOrderAndToTheRFFrequencyFirstOrder) {
   EXPECT_LT(std::abs(at(ks1, 0) - at(base, 0)), 0.05 * std::abs(k2));
   EXPECT_LT(k2, 0.0);
   EXPECT_NEAR(k2 / k1, 4.0, 0.6);
-  // 1 ppb of RF frequency shifts the mean momentum by -1.14e-8, which moves every rate
-  // by the first-order coefficient (-51 rad/s per 1e-4): +5.8 mrad/s at all delta.
-  EXPECT_NEAR(at(rf, 0) - at(base, 0), 5.8e-3, 0.6e-3);
-  EXPECT_NEAR(at(rf, 2e-4) - at(base, 2e-4), 5.8e-3, 0.6e-3);
+  // 1 ppb of RF frequency shifts the mean momentum by -(df/f)/eta = -1.14e-8, which moves
+  // every rate by the first-order coefficient d(rate)/d(delta) of the closed orbits
+  // (-51 rad/s per 1e-4): +5.84 mrad/s. The second-order term adds 2 c2 delta ddelta
+  // = 2 * 3.6e6 * 2e-4 * 1.1e-8 = 1.6e-5 rad/s (0.3 %) at 2e-4: 1 % tolerance.
+  const Ring ring = build_ring(short_scenario("fixed-sextupole-sensitivity", {"ring.sextupole.strength=" + num(ks)}));
+  const double first_order = (closed_orbit_rate(ring, 1e-4) - closed_orbit_rate(ring, -1e-4)) / 2e-4;
+  const double expected = first_order * (-1e-9 / slip_factor(ring));
+  EXPECT_NEAR(at(rf, 0) - at(base, 0), expected, 0.01 * std::abs(expected));
+  EXPECT_NEAR(at(rf, 2e-4) - at(base, 2e-4), expected, 0.01 * std::abs(expected));
 }

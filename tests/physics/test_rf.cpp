@@ -44,9 +44,13 @@ TEST(RF, SynchrotronTuneMatchesSmallAmplitudeFormula) {
     if (d[n - 1] > 0 && d[n] <= 0) crossings.push_back(static_cast<double>(n - 1) + d[n - 1] / (d[n - 1] - d[n]));
   ASSERT_GE(crossings.size(), 10u);
   const double qs_tracked = static_cast<double>(crossings.size() - 1) / (crossings.back() - crossings.front());
-  // The amplitude-dependent tune shift at 1e-5 of a 6.4e-4 bucket is ~(1/16)(phi_max)^2 ~ 1e-5 relative.
-  EXPECT_NEAR(qs_tracked / qs_formula, 1.0, 2e-3) << qs_tracked;
-  EXPECT_NEAR(qs_tracked / compute_optics(ring, false).synchrotron_tune, 1.0, 2e-3);
+  // Against the zero-amplitude tune of the 6D one-turn map: the amplitude-dependent shift
+  // -phi_max^2/16 at phi_max = 2 asin(1e-5 / 6.4e-4) = 0.031 rad is -6e-5 relative
+  // (measured -6.1e-5); the crossing count over 20 periods resolves ~1e-6.
+  EXPECT_NEAR(qs_tracked / compute_optics(ring, false).synchrotron_tune, 1.0 - 6e-5, 3e-5);
+  // The small-amplitude formula is the smooth approximation of one thin cavity per turn
+  // with a constant eta: it agrees to a few 1e-4 (measured 1.9e-4 above the tracking).
+  EXPECT_NEAR(qs_tracked / qs_formula, 1.0, 5e-4) << qs_tracked;
 }
 
 TEST(RF, ParticleInsideTheBucketStaysBunchedFor1e5Turns) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <limits>
 #include <sstream>
 
@@ -16,9 +17,6 @@
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/tracking/tracker.hpp"
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace sextant {
 
@@ -84,10 +82,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.fit_start = fs * static_cast<double>(st.turns) * ring.revolution_period();
   st.threads = opt.threads >= 0 ? opt.threads : static_cast<int>(sc.integer("tracking.threads"));
   const std::string rf = sc.str("tracking.rate_fit");
-  bool rf_on = false;
-  for (const auto& el : ring.elements)
-    if (const auto* c = std::get_if<RFCavity>(&el); c && c->enabled && c->voltage > 0) rf_on = true;
-  st.rate_fit = rf == "synchrotron" || (rf == "auto" && rf_on) ? RateFit::Synchrotron : RateFit::Linear;
+  st.rate_fit = rf == "synchrotron" || (rf == "auto" && ring.active_rf()) ? RateFit::Synchrotron : RateFit::Linear;
   st.tau_drift_per_turn = ring.rf_bucket_drift_per_turn();
   int64_t stride = sc.integer("output.record_stride");
   if (stride == 0) stride = std::max<int64_t>(1, (st.turns + 19999) / 20000);  // auto: at most 20000 records
@@ -255,40 +250,29 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
     if (!e.empty()) failed = 1;
   if (ranks > 1) {
     // Each point's numbers live on its rank: sum over ranks (the others hold zeros).
-    constexpr std::size_t K = 11;
+    static constexpr double ScanRow::*fields[] = {&ScanRow::value,
+                                                  &ScanRow::spin_rate_mean,
+                                                  &ScanRow::spin_rate_rms,
+                                                  &ScanRow::slope,
+                                                  &ScanRow::curvature,
+                                                  &ScanRow::sct,
+                                                  &ScanRow::final_sextupole_strength,
+                                                  &ScanRow::polarization,
+                                                  &ScanRow::sx_drift,
+                                                  &ScanRow::wall_seconds};
+    constexpr std::size_t K = std::size(fields) + 1;  // + lost
     std::vector<double> packed(points.size() * K, 0.0);
     for (std::size_t i = 0; i < points.size(); ++i) {
       if (static_cast<int>(i % static_cast<std::size_t>(ranks)) != rank) continue;
-      const ScanRow& r = res.rows[i];
-      const double v[K] = {r.value,
-                           r.spin_rate_mean,
-                           r.spin_rate_rms,
-                           r.slope,
-                           r.curvature,
-                           r.sct,
-                           r.final_sextupole_strength,
-                           r.polarization,
-                           r.sx_drift,
-                           r.wall_seconds,
-                           static_cast<double>(r.lost)};
-      for (std::size_t k = 0; k < K; ++k) packed[i * K + k] = v[k];
+      for (std::size_t k = 0; k + 1 < K; ++k) packed[i * K + k] = res.rows[i].*fields[k];
+      packed[i * K + K - 1] = static_cast<double>(res.rows[i].lost);
     }
     comm->allreduce_sum(packed);
     for (std::size_t i = 0; i < points.size(); ++i) {
       ScanRow& r = res.rows[i];
-      const double* v = &packed[i * K];
       r.text = values[i];
-      r.value = v[0];
-      r.spin_rate_mean = v[1];
-      r.spin_rate_rms = v[2];
-      r.slope = v[3];
-      r.curvature = v[4];
-      r.sct = v[5];
-      r.final_sextupole_strength = v[6];
-      r.polarization = v[7];
-      r.sx_drift = v[8];
-      r.wall_seconds = v[9];
-      r.lost = static_cast<std::size_t>(v[10]);
+      for (std::size_t k = 0; k + 1 < K; ++k) r.*fields[k] = packed[i * K + k];
+      r.lost = static_cast<std::size_t>(packed[i * K + K - 1]);
     }
     failed = comm->allreduce_max(failed);
   }

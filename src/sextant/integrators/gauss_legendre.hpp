@@ -242,13 +242,13 @@ inline bool integrate(const Field& field, const Kinematics& k, double s_begin, d
   return true;
 }
 
-/// Builds the simplified-Newton matrix for steps of length hs through `field` with the
-/// given stages, from a central-difference Jacobian on the design orbit at s_mid.
+/// Makes `nc` the simplified-Newton matrix for steps of length hs through `field` with
+/// the given stages, from a central-difference Jacobian on the design orbit at s_mid.
+/// Keeps it when the Jacobian, step and stages are unchanged (knob changes that do not
+/// touch the linear optics, such as sextupoles, cost no inversion).
 template <class Field>
-inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s_mid, double hs, int stages,
-                               const NewtonCache* previous) {
-  NewtonCache nc;
-  const int S = std::clamp(stages, 1, 3);
+inline void update_newton(NewtonCache& nc, const Field& field, const Kinematics& k, double s_mid, double hs,
+                          int stages) {
   double J[4][4];
   constexpr double d = 1e-7;
   for (int c = 0; c < 4; ++c) {
@@ -256,21 +256,15 @@ inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s
     zp[c] = d;
     zm[c] = -d;
     FieldValue fv;
-    if (!orbit_rhs(field, k, s_mid, zp, 0.0, fp, fv, e, q) || !orbit_rhs(field, k, s_mid, zm, 0.0, fm, fv, e, q))
-      return nc;
+    if (!orbit_rhs(field, k, s_mid, zp, 0.0, fp, fv, e, q) || !orbit_rhs(field, k, s_mid, zm, 0.0, fm, fv, e, q)) {
+      nc = NewtonCache{};  // no forward momentum on the design orbit: plain fixed-point iteration
+      return;
+    }
     for (int r = 0; r < 4; ++r) J[r][c] = (fp[r] - fm[r]) / (2.0 * d);
   }
-  if (previous && previous->stages == stages && previous->hs == hs) {
-    bool same = true;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) same = same && previous->jacobian[r][c] == J[r][c];
-    if (same) {
-      nc.stages = -1;  // unchanged
-      return nc;
-    }
-  }
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) nc.jacobian[r][c] = J[r][c];
+  if (nc.stages == stages && nc.hs == hs && std::equal(&J[0][0], &J[0][0] + 16, &nc.jacobian[0][0])) return;
+  std::copy(&J[0][0], &J[0][0] + 16, &nc.jacobian[0][0]);
+  const int S = std::clamp(stages, 1, 3);
   const double* a = S == 1 ? &gl::Tableau<1>::a[0][0] : S == 2 ? &gl::Tableau<2>::a[0][0] : &gl::Tableau<3>::a[0][0];
   Eigen::MatrixXd M = Eigen::MatrixXd::Identity(4 * S, 4 * S);
   for (int j = 0; j < S; ++j)
@@ -282,15 +276,6 @@ inline NewtonCache make_newton(const Field& field, const Kinematics& k, double s
     for (int c = 0; c < 4 * S; ++c) nc.m[r][c] = Mi(r, c);
   nc.stages = stages;
   nc.hs = hs;
-  return nc;
-}
-/// Keeps `nc` when its Jacobian, step and stages are unchanged (knob changes that do
-/// not touch the linear optics, such as sextupoles, cost no inversion).
-template <class Field>
-inline void update_newton(NewtonCache& nc, const Field& field, const Kinematics& k, double s_mid, double hs,
-                          int stages) {
-  const NewtonCache fresh = make_newton(field, k, s_mid, hs, stages, &nc);
-  if (fresh.stages != -1) nc = fresh;
 }
 
 }  // namespace sextant

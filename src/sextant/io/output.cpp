@@ -157,26 +157,29 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     h.attribute("/", "s_x_sign", "s_x radially outward (the paper's s_x points to the ring centre)");
     h.attribute("/", "revolution_period", ring.revolution_period());
     h.group("/turn");
-    std::vector<double> tt, mx, my, ms;
-    for (const auto& m : r.turn_means) {
-      tt.push_back(m.time);
-      mx.push_back(m.mean_sx);
-      my.push_back(m.mean_sy);
-      ms.push_back(m.mean_ss);
-    }
-    h.write("/turn/time", tt, tt.size(), 1, "s");
-    h.write("/turn/mean_sx", mx, mx.size(), 1, "1");
-    h.write("/turn/mean_sy", my, my.size(), 1, "1");
-    h.write("/turn/mean_ss", ms, ms.size(), 1, "1");
+    // One 1-D dataset from a field of each row.
+    auto column = [&h](const std::string& name, const auto& rows, auto field, const std::string& unit) {
+      std::vector<double> v;
+      v.reserve(rows.size());
+      for (const auto& x : rows) v.push_back(field(x));
+      h.write(name, v, v.size(), 1, unit);
+    };
+    using TS = TurnSample;
+    column(
+        "/turn/time", r.turn_means, [](const TS& m) { return m.time; }, "s");
+    column(
+        "/turn/mean_sx", r.turn_means, [](const TS& m) { return m.mean_sx; }, "1");
+    column(
+        "/turn/mean_sy", r.turn_means, [](const TS& m) { return m.mean_sy; }, "1");
+    column(
+        "/turn/mean_ss", r.turn_means, [](const TS& m) { return m.mean_ss; }, "1");
     h.group("/particles");
     const std::size_t n = r.particles.size();
-    std::vector<double> d0, rate;
-    for (const auto& q : r.particles) {
-      d0.push_back(q.delta);
-      rate.push_back(q.spin_rate);
-    }
-    h.write("/particles/delta0", d0, n, 1, "1");
-    h.write("/particles/spin_rate", rate, n, 1, "rad/s");
+    using PR = ParticleResult;
+    column(
+        "/particles/delta0", r.particles, [](const PR& q) { return q.delta; }, "1");
+    column(
+        "/particles/spin_rate", r.particles, [](const PR& q) { return q.spin_rate; }, "rad/s");
     const auto& rec = r.record;
     if (rec.stride > 0) {
       h.write("/particles/turns", rec.turns, "turn");
@@ -188,29 +191,28 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     }
     if (run.control) {
       h.group("/control");
-      std::vector<double> ct, cm, cn, ce, cp, ci, cd, ks, ka, bv;
-      for (const auto& x : run.control->samples()) {
-        ct.push_back(x.time);
-        cm.push_back(x.measured);
-        cn.push_back(x.noise);
-        ce.push_back(x.family.front().error);
-        cp.push_back(x.family.front().p);
-        ci.push_back(x.family.front().i);
-        cd.push_back(x.family.front().d);
-        ks.push_back(x.family.front().set);
-        ka.push_back(x.family.front().applied);
-        bv.push_back(x.vertical_field);
-      }
-      h.write("/control/time", ct, ct.size(), 1, "s");
-      h.write("/control/measured_sx", cm, cm.size(), 1, "rad");
-      h.write("/control/noise", cn, cn.size(), 1, "rad");
-      h.write("/control/error", ce, ce.size(), 1, "rad (paper sign)");
-      h.write("/control/p_term", cp, cp.size(), 1, "T/m^2");
-      h.write("/control/i_term", ci, ci.size(), 1, "T/m^2");
-      h.write("/control/d_term", cd, cd.size(), 1, "T/m^2");
-      h.write("/control/ks_set", ks, ks.size(), 1, "T/m^2");
-      h.write("/control/ks_applied", ka, ka.size(), 1, "T/m^2");
-      h.write("/control/vertical_field", bv, bv.size(), 1, "T");
+      const auto& cs = run.control->samples();
+      using CS = ControlSample;
+      column(
+          "/control/time", cs, [](const CS& x) { return x.time; }, "s");
+      column(
+          "/control/measured_sx", cs, [](const CS& x) { return x.measured; }, "rad");
+      column(
+          "/control/noise", cs, [](const CS& x) { return x.noise; }, "rad");
+      column(
+          "/control/error", cs, [](const CS& x) { return x.family.front().error; }, "rad");
+      column(
+          "/control/p_term", cs, [](const CS& x) { return x.family.front().p; }, "T/m^2");
+      column(
+          "/control/i_term", cs, [](const CS& x) { return x.family.front().i; }, "T/m^2");
+      column(
+          "/control/d_term", cs, [](const CS& x) { return x.family.front().d; }, "T/m^2");
+      column(
+          "/control/ks_set", cs, [](const CS& x) { return x.family.front().set; }, "T/m^2");
+      column(
+          "/control/ks_applied", cs, [](const CS& x) { return x.family.front().applied; }, "T/m^2");
+      column(
+          "/control/vertical_field", cs, [](const CS& x) { return x.vertical_field; }, "T");
     }
     h.close();
   }

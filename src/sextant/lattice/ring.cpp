@@ -84,11 +84,16 @@ void Ring::set_rf_stable_phase(double slip_factor) {
   prepare();
 }
 
-double Ring::rf_bucket_drift_per_turn() const {
+const RFCavity* Ring::active_rf() const {
   for (const auto& el : elements)
-    if (const auto* rf = std::get_if<RFCavity>(&el); rf && rf->enabled && rf->voltage > 0)
-      return rf->frequency_offset * circumference() / ((1.0 + rf->frequency_offset) * reference.beta0);
-  return 0.0;
+    if (const auto* rf = std::get_if<RFCavity>(&el); rf && rf->enabled && rf->voltage > 0) return rf;
+  return nullptr;
+}
+
+double Ring::rf_bucket_drift_per_turn() const {
+  const RFCavity* rf = active_rf();
+  if (!rf) return 0.0;
+  return rf->frequency_offset * circumference() / ((1.0 + rf->frequency_offset) * reference.beta0);
 }
 
 void Ring::save_state(Writer& w) const {

@@ -50,6 +50,8 @@ class Ring {
   /// df/f: the phase 2 pi h (df/f) n - k tau is stationary for
   /// tau = n (df/f) C / ((1 + df/f) beta0) (first enabled cavity; 0 without RF).
   double rf_bucket_drift_per_turn() const;
+  /// The first enabled cavity with a voltage (the one that bunches), or nullptr.
+  const RFCavity* active_rf() const;
   /// Checkpoint state: every strength a knob or controller may change (quadrupole and
   /// sextupole strengths, RF settings, stray fields, knob values); load() re-prepares.
   void save_state(class Writer& w) const;

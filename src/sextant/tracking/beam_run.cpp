@@ -66,7 +66,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   const auto wall0 = std::chrono::steady_clock::now();
   const Kinematics kin = ring.kinematics();
   bool all_lost = false;
-  int64_t turns_done = st.turns;
+  int64_t turns_done = 0;  // turns tracked so far (a resume starts from its checkpoint's)
   auto observe = [&](std::size_t i, int64_t turn) {
     const double t = static_cast<double>(turn) * T0 - (beam.tau[i] - tau0[i]) / constants::c;
     const double th = std::atan2(beam.sx[i], beam.ss[i]);
@@ -166,6 +166,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     ring.load_state(r);
     if (!r.done()) throw InputError("checkpoint: trailing data");
     res.resumed_from = start_turn;
+    turns_done = start_turn;
   } else {
     for (std::size_t i = 0; i < n; ++i) observe(i, 0);
     beam_sample(0);
@@ -194,7 +195,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
 #pragma omp single
       {
         beam_sample(turn + 1);
-        if (all_lost) turns_done = turn + 1;
+        turns_done = turn + 1;
         const bool signalled = st.stop && st.stop->load() != 0;
         if (st.write_checkpoint && turn + 1 < st.turns) {
           const auto now = std::chrono::steady_clock::now();
@@ -207,7 +208,6 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
         if (signalled && turn + 1 < st.turns) {
           stop_loop = true;
           res.interrupted = true;
-          turns_done = turn + 1;
         }
         if (st.progress && (turn + 1) % progress_every == 0)
           st.progress(static_cast<double>(turn + 1) / static_cast<double>(st.turns));
