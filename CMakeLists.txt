@@ -8,7 +8,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3")
-option(SEXTANT_NATIVE "Tune for this machine's CPU (-march=native)" OFF)
+# -march=native gives the tracker its widest SIMD lanes (8 doubles with AVX-512, 4 with
+# AVX2; 2 with the baseline SSE2): the binary is then for CPUs like the build machine's.
+option(SEXTANT_NATIVE "Tune for this machine's CPU (-march=native)" ON)
 option(SEXTANT_BUILD_TESTS "Build the tests" ON)
 
 find_package(OpenMP)
@@ -60,6 +62,14 @@ if(OpenMP_CXX_FOUND)
 endif()
 if(SEXTANT_NATIVE)
   target_compile_options(sextant_core PUBLIC -march=native)
+endif()
+# No fused multiply-adds formed by the compiler: every operation is rounded as written,
+# so a particle tracked alone (double) and in a SIMD lane gives the same bits (the
+# compiler may contract a scalar and a vector expression differently otherwise).
+target_compile_options(sextant_core PUBLIC -ffp-contract=off)
+# GCC 12 warns falsely on _mm512_undefined_pd() inside the AVX-512 sqrt intrinsic (GCC bug 105593).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(sextant_core PUBLIC -Wno-maybe-uninitialized -Wno-uninitialized)
 endif()
 set_target_properties(sextant_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(SEXTANT_MPI AND MPI_C_FOUND)

@@ -1,6 +1,7 @@
 find_package(GTest REQUIRED)
 add_executable(sextant_tests
   unit/test_rotation.cpp
+  unit/test_lanes.cpp
   unit/test_scenario.cpp
   unit/test_beam.cpp
   unit/test_control.cpp

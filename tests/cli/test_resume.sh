@@ -10,7 +10,7 @@ pass=0 fail=0
 ok() { echo "ok   $1"; pass=$((pass + 1)); }
 bad() { echo "FAIL $1"; fail=$((fail + 1)); }
 # Every piece of state: PID with noise, ripple, hysteresis, a delay, a redrawn stray field.
-ARGS=(--set beam.particles=16 --set tracking.duration=0.02 --set tracking.threads=2 --set output.figures=false
+ARGS=(--set beam.particles=16 --set tracking.duration=0.1 --set tracking.threads=2 --set output.figures=false
       --set control.polarimeter.noise=1e-5 --set control.actuator.ripple_amplitude=1e-4
       --set control.actuator.hysteresis_width=1e-4 --set control.actuator.delay=2e-4
       --set ring.imperfections.vertical_field_spread=1e-11 --set output.checkpoint_interval=0.05)

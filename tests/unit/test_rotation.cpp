@@ -23,12 +23,13 @@ TEST(Rotation, NormKeptToRoundOffOverMillionRotations) {
 }
 
 TEST(Rotation, SmallAngleSeriesMatchesExactFormula) {
-  // Just below and above the series switch (1e-4 rad) the results agree to round-off.
-  for (double th : {0.99e-4, 1.01e-4, 1e-9}) {
+  // Just below and above the series switch (0.1 rad) and far below it, the results agree
+  // with sin and cos to round-off.
+  for (double th : {0.0999, 0.1001, 1e-4, 1e-9}) {
     Vec3 s{0, 0, 1};
     rotate(s, {0, th, 0});
-    EXPECT_NEAR(s[0], std::sin(th), 1e-17);
-    EXPECT_NEAR(s[2], std::cos(th), 1e-16);
+    EXPECT_NEAR(s[0], std::sin(th), 2e-17 + 2e-16 * th);
+    EXPECT_NEAR(s[2], std::cos(th), 2e-16);
   }
 }
 

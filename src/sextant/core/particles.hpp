@@ -2,6 +2,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "sextant/core/simd.hpp"
+
 namespace sextant {
 
 /// One particle's full state as the steppers see it (held in registers inside the
@@ -13,10 +15,13 @@ namespace sextant {
 ///   s          spin unit vector (s_x, s_y, s_s) in the local frame
 /// t_ref is the absolute time offset of the reference particle is not stored: the
 /// tracker knows the turn.
-struct ParticleState {
-  double x = 0, px = 0, y = 0, py = 0, tau = 0, ptau = 0;
-  double sx = 0, sy = 0, ss = 1;
+/// ParticleStateT<Lanes> holds kLanes particles, one per SIMD lane (core/simd.hpp).
+template <class V>
+struct ParticleStateT {
+  V x = 0, px = 0, y = 0, py = 0, tau = 0, ptau = 0;
+  V sx = 0, sy = 0, ss = 1;
 };
+using ParticleState = ParticleStateT<double>;
 
 /// Beam as a struct of arrays (one contiguous column per coordinate), the layout for
 /// SIMD and for threads over particles. Lost particles keep their last state and are

@@ -1,6 +1,8 @@
 #pragma once
 #include <cmath>
+#include <type_traits>
 
+#include "sextant/core/simd.hpp"
 #include "sextant/integrators/kinematics.hpp"
 
 namespace sextant {
@@ -33,39 +35,58 @@ struct BendField {
 
   double curvature() const { return frame_h; }
 
-  void potential(double x, double y, double& u, double& ex, double& ey) const {
-    const double R = radius, r = R + x;
+  template <class V>
+  SEXTANT_INLINE void potential(const V& x, const V& y, V& u, V& ex, V& ey) const {
+    const double R = radius;
     switch (kind) {
-      case Cylindrical:
-        u = e0 * R * std::log1p(h * x);
-        ex = -e0 * R / r;
+      case Cylindrical: {
+        // ln(r/R) = 2 atanh(x/(2R + x)) and E_r = -E0 R/(R + x), from one division.
+        const V a = 2.0 * R + x, b = R + x;
+        const V inv_ab = 1.0 / (a * b);
+        u = e0 * R * log1p_from_atanh_argument(x * b * inv_ab, h * x);
+        ex = -e0 * R * (a * inv_ab);
         ey = 0.0;
         return;
+      }
       case Spherical: {
-        const double rho2 = r * r + y * y, rho = std::sqrt(rho2);
-        const double f = e0 * R * R / (rho2 * rho);
+        const V r = R + x;
+        const V rho2 = r * r + y * y, rho = vsqrt(rho2);
+        const V f = e0 * R * R / (rho2 * rho);
         // 1 - R/rho = (rho - R)/rho with rho - R = (2 R x + x^2 + y^2)/(rho + R): no cancellation.
         u = e0 * R * ((2.0 * R * x + x * x + y * y) / (rho + R)) / rho;
         ex = -f * r;
         ey = -f * y;
         return;
       }
-      case General: {
-        const double q = R / r;
-        const double qn = std::pow(q, n);
-        // (r/R)^(1-n) - 1 written with expm1/log1p: no cancellation near the orbit.
-        const double u0 = e0 * R / (1.0 - n) * std::expm1((1.0 - n) * std::log1p(h * x));
-        const double u2 = 0.5 * (n - 1.0) * e0 * qn / r;
-        const double u4 = -(n - 1.0) * (n + 1.0) * (n + 1.0) * e0 * qn / (24.0 * r * r * r);
-        const double y2 = y * y;
-        u = u0 + y2 * (u2 + y2 * u4);
-        ex = -(e0 * qn - y2 * ((n + 1.0) * u2 + y2 * (n + 3.0) * u4) / r);
-        ey = -(2.0 * y * u2 + 4.0 * y * y2 * u4);
+      case General:
+        if constexpr (std::is_same_v<V, double>) {
+          general_potential(x, y, u, ex, ey);
+        } else {
+          for (int l = 0; l < kLanes; ++l) {  // pow and expm1: one lane at a time
+            double ul, exl, eyl;
+            general_potential(x[l], y[l], ul, exl, eyl);
+            u[l] = ul;
+            ex[l] = exl;
+            ey[l] = eyl;
+          }
+        }
         return;
-      }
       default:
         u = ex = ey = 0.0;
     }
+  }
+  void general_potential(double x, double y, double& u, double& ex, double& ey) const {
+    const double R = radius, r = R + x;
+    const double q = R / r;
+    const double qn = std::pow(q, n);
+    // (r/R)^(1-n) - 1 written with expm1/log1p: no cancellation near the orbit.
+    const double u0 = e0 * R / (1.0 - n) * std::expm1((1.0 - n) * std::log1p(h * x));
+    const double u2 = 0.5 * (n - 1.0) * e0 * qn / r;
+    const double u4 = -(n - 1.0) * (n + 1.0) * (n + 1.0) * e0 * qn / (24.0 * r * r * r);
+    const double y2 = y * y;
+    u = u0 + y2 * (u2 + y2 * u4);
+    ex = -(e0 * qn - y2 * ((n + 1.0) * u2 + y2 * (n + 3.0) * u4) / r);
+    ey = -(2.0 * y * u2 + 4.0 * y * y2 * u4);
   }
 
   /// Ramp value f and slope f' (1/m) at s in [0, length].
@@ -85,29 +106,36 @@ struct BendField {
     }
   }
 
-  void eval(double x, double y, double s, FieldValue& fv) const {
-    double u, ex, ey;
+  template <class V>
+  SEXTANT_INLINE void eval(const V& x, const V& y, double s, FieldValueT<V>& fv) const {
+    V u, ex, ey;
     potential(x, y, u, ex, ey);
     double f, df;
     profile(s, f, df);
-    const double g = 1.0 + frame_h * x;
     fv.u = f * u;
     fv.ex = f * ex;
     fv.ey = f * ey;
-    fv.es = -df * u / g;
     // A_s with (1+hx) A_s = -B_y0 (x + h x^2/2) + B_x0 y (1+hx): uniform B_y, and B_x with
     // the small companion B_y = -h B_x0 y/(1+hx) that keeps it a curl-free field here.
     fv.bx = ubx;
-    fv.by = bdip + uby - frame_h * ubx * y / g;
+    fv.by = bdip + uby;
+    if (df != 0.0 || (frame_h != 0.0 && ubx != 0.0)) {
+      const V inv_g = 1.0 / (1.0 + frame_h * x);
+      fv.es = -df * u * inv_g;
+      fv.by -= frame_h * ubx * y * inv_g;
+    } else {
+      fv.es = 0.0;
+    }
   }
 };
 /// Spin kick of a hard electrostatic edge of `f` at the particle's position (entering:
 /// kinetic energy from the straight's to the value inside; leaving: back).
-inline void hard_edge_spin_kick(const BendField& f, const Kinematics& k, ParticleState& p, bool entering) {
-  double u, ex, ey;
+template <class V>
+inline void hard_edge_spin_kick(const BendField& f, const Kinematics& k, ParticleStateT<V>& p, bool entering) {
+  V u, ex, ey;
   f.potential(p.x, p.y, u, ex, ey);
-  const double outside = mechanical_energy(k, p.ptau, 0.0);
-  const double inside = outside - u;
+  const V outside = mechanical_energy(k, p.ptau, V(0.0));
+  const V inside = outside - u;
   rotate_spin(p, longitudinal_field_spin_kick(k, p.px, p.py, entering ? outside : inside, entering ? inside : outside));
 }
 }  // namespace sextant

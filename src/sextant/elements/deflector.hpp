@@ -41,22 +41,23 @@ struct Deflector {
   double total_length() const { return edge == EdgeModel::Soft ? length + fringe_length : length; }
 };
 
-inline bool push(const Deflector& d, const TrackContext& c, ParticleState& p) {
+template <class V>
+inline mask_t<V> push(const Deflector& d, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
   const BendField& f = d.cache;
   if (d.edge == EdgeModel::Hard) {
     if (c.spin) hard_edge_spin_kick(f, c.kin, p, true);
-    if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin, &d.newton)) return false;
+    active = integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin, &d.newton, active);
     if (c.spin) hard_edge_spin_kick(f, c.kin, p, false);
-    return true;
+    return active;
   }
   const double l = f.fringe, half = 0.5 * l, L = d.length;
   BendField straight = f;
   straight.frame_h = 0.0;
   const int st = d.stepper.stages;
-  return integrate(straight, c.kin, 0.0, half, st, d.fringe_steps, p, c.spin) &&
-         integrate(f, c.kin, half, l, st, d.fringe_steps, p, c.spin) &&
-         integrate(f, c.kin, l, L, st, d.stepper.steps, p, c.spin, &d.newton) &&
-         integrate(f, c.kin, L, L + half, st, d.fringe_steps, p, c.spin) &&
-         integrate(straight, c.kin, L + half, L + l, st, d.fringe_steps, p, c.spin);
+  active = integrate(straight, c.kin, 0.0, half, st, d.fringe_steps, p, c.spin, nullptr, active);
+  active = integrate(f, c.kin, half, l, st, d.fringe_steps, p, c.spin, nullptr, active);
+  active = integrate(f, c.kin, l, L, st, d.stepper.steps, p, c.spin, &d.newton, active);
+  active = integrate(f, c.kin, L, L + half, st, d.fringe_steps, p, c.spin, nullptr, active);
+  return integrate(straight, c.kin, L + half, L + l, st, d.fringe_steps, p, c.spin, nullptr, active);
 }
 }  // namespace sextant

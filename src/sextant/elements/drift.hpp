@@ -19,15 +19,18 @@ struct Drift {
 struct StraightUniformField {
   UniformField u;
   double curvature() const { return 0.0; }
-  void eval(double, double, double, FieldValue& f) const {
-    f = FieldValue{};
+  template <class V>
+  void eval(const V&, const V&, double, FieldValueT<V>& f) const {
+    f = FieldValueT<V>{};
     f.bx = u.bx;
     f.by = u.by;
   }
 };
 
-inline bool push(const Drift& d, const TrackContext& c, ParticleState& p) {
-  if (d.uniform.zero()) return exact_drift(c.kin, d.length, p);
-  return integrate(StraightUniformField{d.uniform}, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin);
+template <class V>
+inline mask_t<V> push(const Drift& d, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
+  if (d.uniform.zero()) return active && exact_drift(c.kin, d.length, p);
+  return integrate(StraightUniformField{d.uniform}, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin,
+                   nullptr, active);
 }
 }  // namespace sextant

@@ -9,5 +9,8 @@ struct Marker {
   std::string name;
   double length = 0.0;
 };
-inline bool push(const Marker&, const TrackContext&, ParticleState&) { return true; }
+template <class V>
+inline mask_t<V> push(const Marker&, const TrackContext&, ParticleStateT<V>&, mask_t<V> active) {
+  return active;
+}
 }  // namespace sextant

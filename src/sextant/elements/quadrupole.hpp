@@ -27,15 +27,17 @@ struct QuadSextField {
   double kq, ks;
   UniformField u;
   double curvature() const { return 0.0; }
-  void eval(double x, double y, double, FieldValue& f) const {
-    f = FieldValue{};
+  template <class V>
+  SEXTANT_INLINE void eval(const V& x, const V& y, double, FieldValueT<V>& f) const {
+    f = FieldValueT<V>{};
     f.bx = kq * y - 2.0 * ks * x * y + u.bx;
     f.by = kq * x - ks * (x * x - y * y) + u.by;
   }
 };
 
-inline bool push(const Quadrupole& q, const TrackContext& c, ParticleState& p) {
+template <class V>
+inline mask_t<V> push(const Quadrupole& q, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
   return integrate(QuadSextField{q.kq, q.ks, q.uniform}, c.kin, 0.0, q.length, q.stepper.stages, q.stepper.steps, p,
-                   c.spin, &q.newton);
+                   c.spin, &q.newton, active);
 }
 }  // namespace sextant

@@ -1,6 +1,7 @@
 #pragma once
 #include <cmath>
 #include <string>
+#include <type_traits>
 
 #include "sextant/elements/track_context.hpp"
 
@@ -29,16 +30,24 @@ struct RFCavity {
   double phase_s = 0.0;
 };
 
-inline bool push(const RFCavity& rf, const TrackContext& c, ParticleState& p) {
-  if (!rf.enabled || rf.kick == 0.0) return true;
+template <class V>
+inline mask_t<V> push(const RFCavity& rf, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
+  if (!rf.enabled || rf.kick == 0.0) return active;
   // 2 pi h (df/f) n reduced modulo 2 pi before use so that long runs keep precision.
   const double cycles = rf.harmonic * rf.frequency_offset * static_cast<double>(c.turn);
   const double drift_phase = 6.283185307179586477 * (cycles - std::floor(cycles));
-  const double phi = rf.phase_s + drift_phase - rf.wave_number * p.tau;
-  const double eps_before = mechanical_energy(c.kin, p.ptau, 0.0);
-  p.ptau += rf.kick * std::sin(phi);
+  const V phi = rf.phase_s + drift_phase - rf.wave_number * p.tau;
+  V sin_phi;
+  if constexpr (std::is_same_v<V, double>) {
+    sin_phi = std::sin(phi);
+  } else {
+    for (int l = 0; l < kLanes; ++l) sin_phi[l] = std::sin(static_cast<double>(phi[l]));
+  }
+  const V eps_before = mechanical_energy(c.kin, p.ptau, V(0.0));
+  p.ptau += rf.kick * sin_phi;
   if (c.spin)
-    rotate_spin(p, longitudinal_field_spin_kick(c.kin, p.px, p.py, eps_before, mechanical_energy(c.kin, p.ptau, 0.0)));
-  return true;
+    rotate_spin(p,
+                longitudinal_field_spin_kick(c.kin, p.px, p.py, eps_before, mechanical_energy(c.kin, p.ptau, V(0.0))));
+  return active;
 }
 }  // namespace sextant

@@ -26,12 +26,13 @@ struct SectorDipole {
   NewtonCache newton;
 };
 
-inline bool push(const SectorDipole& d, const TrackContext& c, ParticleState& p) {
+template <class V>
+inline mask_t<V> push(const SectorDipole& d, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
   const BendField& f = d.cache;
   const bool has_e = f.kind != BendField::None;
   if (has_e && c.spin) hard_edge_spin_kick(f, c.kin, p, true);
-  if (!integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin, &d.newton)) return false;
+  active = integrate(f, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin, &d.newton, active);
   if (has_e && c.spin) hard_edge_spin_kick(f, c.kin, p, false);
-  return true;
+  return active;
 }
 }  // namespace sextant

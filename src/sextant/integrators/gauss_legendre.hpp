@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sextant/core/simd.hpp"
 #include "sextant/integrators/kinematics.hpp"
 
 namespace sextant {
@@ -27,6 +28,7 @@ struct StepperSettings {
 /// never what it converges to. stages = 0: none (plain fixed-point iteration).
 struct NewtonCache {
   int stages = 0;
+  bool decoupled = false;  // J has no (x, px) <-> (y, py) terms: m is two blocks
   double hs = 0.0;
   double jacobian[4][4] = {};
   double m[12][12] = {};
@@ -64,182 +66,266 @@ struct Tableau<3> {
 /// Orbit right-hand side from K = -(1+hx) P_s + ptau/beta0 - (1+hx) q A_s/p0:
 ///   x' = (1+hx) px/P_s, y' = (1+hx) py/P_s, tau' = 1/beta0 - (1+hx) eps/P_s,
 ///   px' = h P_s + (1+hx)(eps e_x/P_s - b_y), py' = (1+hx)(eps e_y/P_s + b_x).
-/// Returns false when P_s^2 <= 0 (the particle turns back: lost).
-template <class Field>
-inline bool orbit_rhs(const Field& field, const Kinematics& k, double s, const double* z, double ptau, double* dz,
-                      FieldValue& fv, double& eps, double& ps) {
+/// Returns false (per lane) where P_s^2 <= 0 (the particle turns back: lost). With
+/// WithTau = false, dz[4] (tau', which never feeds back) is not computed.
+template <bool WithTau = true, class V, class Field>
+SEXTANT_INLINE mask_t<V> orbit_rhs(const Field& field, const Kinematics& k, double s, const V* z, const V& ptau, V* dz,
+                                   FieldValueT<V>& fv, V& eps, V& ps) {
   field.eval(z[0], z[2], s, fv);
   // Everything from the small quantities d_eps = ptau - u and dps = P_s - 1, so that
   // tau' (a difference of O(1) numbers) keeps full relative precision:
   //   P_s^2 - 1 = d_eps (2/beta0 + d_eps) - px^2 - py^2   (since 1 + b^2 = 1/beta0^2).
-  const double d_eps = ptau - fv.u;
+  const V d_eps = ptau - fv.u;
   eps = k.inv_beta0 + d_eps;
-  const double ps2m1 = d_eps * (2.0 * k.inv_beta0 + d_eps) - z[1] * z[1] - z[3] * z[3];
-  if (!(ps2m1 > -1.0)) return false;
-  ps = std::sqrt(1.0 + ps2m1);
-  const double dps = ps2m1 / (ps + 1.0);
+  const V ps2m1 = d_eps * (2.0 * k.inv_beta0 + d_eps) - z[1] * z[1] - z[3] * z[3];
+  const mask_t<V> ok = ps2m1 > -1.0;
+  if (!any(ok)) return ok;
+  ps = vsqrt(1.0 + ps2m1);
   const double h = field.curvature();
-  const double hx = h * z[0];
-  const double g = 1.0 + hx;
-  const double inv_ps = 1.0 / ps;
-  dz[0] = g * z[1] * inv_ps;
+  const V hx = h * z[0];
+  const V g = 1.0 + hx;
+  const V inv_ps = 1.0 / ps;
+  const V g_ps = g * inv_ps;
+  dz[0] = g_ps * z[1];
   dz[1] = h * ps + g * (eps * fv.ex * inv_ps - fv.by);
-  dz[2] = g * z[3] * inv_ps;
+  dz[2] = g_ps * z[3];
   dz[3] = g * (eps * fv.ey * inv_ps + fv.bx);
-  dz[4] = (dps * k.inv_beta0 - d_eps - hx * eps) * inv_ps;  // = 1/beta0 - (1+hx) eps/P_s
-  return true;
+  if constexpr (WithTau) {
+    const V dps = ps2m1 / (ps + 1.0);
+    dz[4] = (dps * k.inv_beta0 - d_eps - hx * eps) * inv_ps;  // = 1/beta0 - (1+hx) eps/P_s
+  }
+  return ok;
 }
 
 /// Spin rotation over one step from the generators w_j at the Gauss nodes (rotation
 /// vectors per unit s). Magnus expansions truncated at the order of the orbit method
 /// (Blanes, Casas, Oteo, Ros, Phys. Rep. 470 (2009) 151, sec. 5.1; for so(3) the
 /// commutator [A, B] is the cross product a x b).
-template <int S>
-inline Vec3 magnus(const Vec3 (&w)[S], double hs);
-template <>
-inline Vec3 magnus<1>(const Vec3 (&w)[1], double hs) {
+template <class V>
+SEXTANT_INLINE Vec3T<V> magnus(const Vec3T<V> (&w)[1], double hs) {
   return {hs * w[0][0], hs * w[0][1], hs * w[0][2]};
 }
-template <>
-inline Vec3 magnus<2>(const Vec3 (&w)[2], double hs) {
+template <class V>
+SEXTANT_INLINE Vec3T<V> magnus(const Vec3T<V> (&w)[2], double hs) {
   // Omega = h/2 (w1 + w2) - sqrt(3)/12 h^2 [w1, w2]
-  const Vec3 c = cross(w[0], w[1]);
+  const Vec3T<V> c = cross(w[0], w[1]);
   constexpr double k = 0.14433756729740644113;  // sqrt(3)/12
-  Vec3 o;
+  Vec3T<V> o;
   for (int i = 0; i < 3; ++i) o[i] = 0.5 * hs * (w[0][i] + w[1][i]) - k * hs * hs * c[i];
   return o;
 }
-template <>
-inline Vec3 magnus<3>(const Vec3 (&w)[3], double hs) {
+template <class V>
+SEXTANT_INLINE Vec3T<V> magnus(const Vec3T<V> (&w)[3], double hs) {
   // a1 = h w2, a2 = sqrt(15) h/3 (w3 - w1), a3 = 10 h/3 (w3 - 2 w2 + w1),
   // C1 = [a1, a2], C2 = -1/60 [a1, 2 a3 + C1],
   // Omega = a1 + a3/12 + 1/240 [-20 a1 - a3 + C1, a2 + C2].
   constexpr double s15 = 3.87298334620741688518;
-  Vec3 a1, a2, a3;
+  Vec3T<V> a1, a2, a3;
   for (int i = 0; i < 3; ++i) {
     a1[i] = hs * w[1][i];
     a2[i] = s15 * hs / 3.0 * (w[2][i] - w[0][i]);
     a3[i] = 10.0 * hs / 3.0 * (w[2][i] - 2.0 * w[1][i] + w[0][i]);
   }
-  const Vec3 c1 = cross(a1, a2);
-  Vec3 t;
+  const Vec3T<V> c1 = cross(a1, a2);
+  Vec3T<V> t;
   for (int i = 0; i < 3; ++i) t[i] = 2.0 * a3[i] + c1[i];
-  Vec3 c2 = cross(a1, t);
+  Vec3T<V> c2 = cross(a1, t);
   for (int i = 0; i < 3; ++i) c2[i] *= -1.0 / 60.0;
-  Vec3 l, r;
+  Vec3T<V> l, r;
   for (int i = 0; i < 3; ++i) {
     l[i] = -20.0 * a1[i] - a3[i] + c1[i];
     r[i] = a2[i] + c2[i];
   }
-  const Vec3 lr = cross(l, r);
-  Vec3 o;
+  const Vec3T<V> lr = cross(l, r);
+  Vec3T<V> o;
   for (int i = 0; i < 3; ++i) o[i] = a1[i] + a3[i] / 12.0 + lr[i] / 240.0;
   return o;
 }
 
-/// One Gauss-Legendre step of length hs from s0. The stage equations are solved by
-/// fixed-point iteration to round-off (the orbit map is then symplectic to round-off);
-/// the contraction per iteration is about hs/R, so a few iterations suffice.
-template <int S, class Field>
-inline bool gl_step(const Field& field, const Kinematics& k, double s0, double hs, ParticleState& p, bool track_spin,
-                    const NewtonCache* newton) {
+/// One Gauss-Legendre step of length hs from s0, for the lanes in `active`; returns the
+/// lanes that took it (the others, lost here or inactive, are left as they were). The
+/// stage equations are solved by simplified-Newton (or fixed-point) iteration to
+/// round-off, so the orbit map is symplectic to round-off. Each lane stops iterating at
+/// its own convergence: its result is that of tracking it alone.
+template <int S, class Field, class V>
+inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, double hs, ParticleStateT<V>& p,
+                         bool track_spin, const NewtonCache* newton, mask_t<V> active) {
   using T = gl::Tableau<S>;
-  const double y0[5] = {p.x, p.px, p.y, p.py, p.tau};
-  double K[S][5], Z[S][5];
-  FieldValue fv[S];
-  double eps[S], ps[S];
+  using M = mask_t<V>;
+  const V y0[4] = {p.x, p.px, p.y, p.py};
+  // K: stage slopes of (x, px, y, py); Z, fv, eps, ps: each lane's stage points and
+  // fields at its last evaluation. tau never feeds back: its slopes come at the end.
+  V K[S][4], Z[S][4];
+  FieldValueT<V> fv[S];
+  V eps[S], ps[S];
   {
-    double d0[5];
-    FieldValue f0;
-    double e0, p0;
-    if (!orbit_rhs(field, k, s0 + 0.5 * hs, y0, p.ptau, d0, f0, e0, p0)) return false;
+    V d0[5];
+    FieldValueT<V> f0;
+    V e0, p0;
+    active = active && orbit_rhs<false>(field, k, s0 + 0.5 * hs, y0, p.ptau, d0, f0, e0, p0);
+    if (!any(active)) return active;
     for (int j = 0; j < S; ++j)
-      for (int i = 0; i < 5; ++i) K[j][i] = d0[i];
+      for (int i = 0; i < 4; ++i) K[j][i] = d0[i];
   }
+  M ok = active;
   constexpr int max_iterations = 40;
-  double previous = 1e300;
+  constexpr double tolerance = 2e-16;
+  V previous = 1e300;
   for (int it = 0; it < max_iterations; ++it) {
-    double change = 0.0, scale = 0.0;
+    V Zn[S][4];
     for (int j = 0; j < S; ++j)
-      for (int i = 0; i < 5; ++i) {
-        double acc = 0.0;
-        for (int l = 0; l < S; ++l) acc += T::a[j][l] * K[l][i];
-        Z[j][i] = y0[i] + hs * acc;
+      for (int i = 0; i < 4; ++i) {
+        V acc = T::a[j][0] * K[0][i];
+        for (int l = 1; l < S; ++l) acc += T::a[j][l] * K[l][i];
+        Zn[j][i] = y0[i] + hs * acc;
       }
-    double R[S][4];
+    V R[S][4], epsn[S], psn[S];
+    FieldValueT<V> fvn[S];
+    V scale = 0.0;
     for (int j = 0; j < S; ++j) {
-      double d[5];
-      if (!orbit_rhs(field, k, s0 + T::c[j] * hs, Z[j], p.ptau, d, fv[j], eps[j], ps[j])) return false;
+      V d[5];
+      const M o = orbit_rhs<false>(field, k, s0 + T::c[j] * hs, Zn[j], p.ptau, d, fvn[j], epsn[j], psn[j]);
+      if (!all(o)) {
+        ok = ok && !(active && !o);
+        active = active && o;
+        if (!any(active)) return ok;
+      }
       for (int i = 0; i < 4; ++i) {
         R[j][i] = d[i] - K[j][i];
-        scale = std::max(scale, std::abs(d[i]));
+        scale = vmax(scale, vabs(d[i]));
       }
-      K[j][4] = d[4];  // tau' does not feed back: explicit
     }
-    if (newton) {
-      const double* r = &R[0][0];
+    // The lanes still iterating take this evaluation and its correction.
+    const bool every = all(active);
+    for (int j = 0; j < S; ++j) {
+      if (every) {
+        for (int i = 0; i < 4; ++i) Z[j][i] = Zn[j][i];
+        fv[j] = fvn[j];
+        eps[j] = epsn[j];
+        ps[j] = psn[j];
+      } else {
+        for (int i = 0; i < 4; ++i) assign_where(active, Z[j][i], Zn[j][i]);
+        assign_where(active, fv[j].u, fvn[j].u);
+        assign_where(active, fv[j].ex, fvn[j].ex);
+        assign_where(active, fv[j].ey, fvn[j].ey);
+        assign_where(active, fv[j].es, fvn[j].es);
+        assign_where(active, fv[j].bx, fvn[j].bx);
+        assign_where(active, fv[j].by, fvn[j].by);
+        assign_where(active, eps[j], epsn[j]);
+        assign_where(active, ps[j], psn[j]);
+      }
+    }
+    V change = 0.0;
+    const V* r = &R[0][0];
+    auto correct = [&](int a, const V& acc) {
+      V& kk = K[a / 4][a % 4];
+      if (every)
+        kk += acc;
+      else
+        assign_where(active, kk, kk + acc);
+      change = vmax(change, vabs(acc));
+    };
+    if (!newton) {
+      for (int a = 0; a < 4 * S; ++a) correct(a, r[a]);
+    } else if (newton->decoupled) {
+      // (x, px) and (y, py) do not couple on the design orbit: two 2S x 2S blocks.
       for (int a = 0; a < 4 * S; ++a) {
-        double acc = 0.0;
-        for (int b = 0; b < 4 * S; ++b) acc += newton->m[a][b] * r[b];
-        K[a / 4][a % 4] += acc;
-        change = std::max(change, std::abs(acc));
+        const int plane = (a % 4) / 2 * 2;  // 0: horizontal, 2: vertical
+        V acc = newton->m[a][plane] * r[plane];
+        acc += newton->m[a][plane + 1] * r[plane + 1];
+        for (int l = 1; l < S; ++l) {
+          acc += newton->m[a][4 * l + plane] * r[4 * l + plane];
+          acc += newton->m[a][4 * l + plane + 1] * r[4 * l + plane + 1];
+        }
+        correct(a, acc);
       }
     } else {
-      for (int j = 0; j < S; ++j)
-        for (int i = 0; i < 4; ++i) {
-          K[j][i] += R[j][i];
-          change = std::max(change, std::abs(R[j][i]));
-        }
+      for (int a = 0; a < 4 * S; ++a) {
+        V acc = newton->m[a][0] * r[0];
+        for (int b = 1; b < 4 * S; ++b) acc += newton->m[a][b] * r[b];
+        correct(a, acc);
+      }
     }
     // Converged to round-off, relative to the size of the stage slopes (an absolute
     // tolerance would stop early for the tiny offsets of a finite-difference map and
-    // break symplecticity); or no longer improving.
-    if (change <= 2e-16 * scale || (it >= 2 && change >= previous)) break;
+    // break symplecticity): the correction just applied, or the next one predicted from
+    // the contraction rate theta = change/previous (theta/(1-theta) change, Hairer &
+    // Wanner, Solving ODEs II, IV.8), is below round-off; or no longer improving.
+    const V tol = tolerance * scale;
+    M done = change <= tol;
+    if (it >= 1) {
+      const V theta = change / previous;
+      done = done || (theta < 0.5 && change * theta <= tol * (1.0 - theta));
+    }
+    if (it >= 2) done = done || change >= previous;
+    active = active && !done;
+    if (!any(active)) break;
     previous = change;
   }
-  double y1[5];
-  for (int i = 0; i < 5; ++i) {
-    double acc = 0.0;
-    for (int j = 0; j < S; ++j) acc += T::b[j] * K[j][i];
+  ParticleStateT<V> q = p;
+  V tau_slope[S];
+  const double h = field.curvature();
+  for (int j = 0; j < S; ++j) {
+    // tau' = 1/beta0 - (1+hx) eps/P_s at the final stage points, from the same small
+    // quantities as orbit_rhs.
+    const V d_eps = p.ptau - fv[j].u;
+    const V ps2m1 = d_eps * (2.0 * k.inv_beta0 + d_eps) - Z[j][1] * Z[j][1] - Z[j][3] * Z[j][3];
+    const V dps = ps2m1 / (ps[j] + 1.0);
+    tau_slope[j] = (dps * k.inv_beta0 - d_eps - h * Z[j][0] * eps[j]) / ps[j];
+  }
+  {
+    V acc = T::b[0] * tau_slope[0];
+    for (int j = 1; j < S; ++j) acc += T::b[j] * tau_slope[j];
+    q.tau = p.tau + hs * acc;
+  }
+  V y1[4];
+  for (int i = 0; i < 4; ++i) {
+    V acc = T::b[0] * K[0][i];
+    for (int j = 1; j < S; ++j) acc += T::b[j] * K[j][i];
     y1[i] = y0[i] + hs * acc;
   }
   if (track_spin) {
-    Vec3 w[S];
-    const double h = field.curvature();
+    Vec3T<V> w[S];
     for (int j = 0; j < S; ++j) w[j] = spin_generator(k, h, Z[j][0], Z[j][1], Z[j][3], eps[j], ps[j], fv[j]);
-    rotate_spin(p, magnus<S>(w, hs));
+    rotate_spin(q, magnus(w, hs));
   }
-  p.x = y1[0];
-  p.px = y1[1];
-  p.y = y1[2];
-  p.py = y1[3];
-  p.tau = y1[4];
-  return true;
+  q.x = y1[0];
+  q.px = y1[1];
+  q.y = y1[2];
+  q.py = y1[3];
+  if (all(ok)) {
+    p = q;
+  } else {
+    for (auto m : {&ParticleStateT<V>::x, &ParticleStateT<V>::px, &ParticleStateT<V>::y, &ParticleStateT<V>::py,
+                   &ParticleStateT<V>::tau, &ParticleStateT<V>::sx, &ParticleStateT<V>::sy, &ParticleStateT<V>::ss})
+      assign_where(ok, p.*m, q.*m);
+  }
+  return ok;
 }
 
 /// Integrates through [s_begin, s_end] in `steps` equal steps with the chosen stages.
-template <class Field>
-inline bool integrate(const Field& field, const Kinematics& k, double s_begin, double s_end, int stages, int steps,
-                      ParticleState& p, bool track_spin, const NewtonCache* newton = nullptr) {
+/// Returns the lanes that made it through (a lane lost at a step keeps its state there).
+template <class Field, class V>
+inline mask_t<V> integrate(const Field& field, const Kinematics& k, double s_begin, double s_end, int stages, int steps,
+                           ParticleStateT<V>& p, bool track_spin, const NewtonCache* newton = nullptr,
+                           mask_t<V> active = mask_t<V>(true)) {
   if (newton && (newton->stages != stages || newton->hs != (s_end - s_begin) / steps)) newton = nullptr;
   const double hs = (s_end - s_begin) / steps;
-  for (int n = 0; n < steps; ++n) {
+  for (int n = 0; n < steps && any(active); ++n) {
     const double s0 = s_begin + n * hs;
-    bool ok = false;
     switch (stages) {
       case 1:
-        ok = gl_step<1>(field, k, s0, hs, p, track_spin, newton);
+        active = gl_step<1>(field, k, s0, hs, p, track_spin, newton, active);
         break;
       case 2:
-        ok = gl_step<2>(field, k, s0, hs, p, track_spin, newton);
+        active = gl_step<2>(field, k, s0, hs, p, track_spin, newton, active);
         break;
       default:
-        ok = gl_step<3>(field, k, s0, hs, p, track_spin, newton);
+        active = gl_step<3>(field, k, s0, hs, p, track_spin, newton, active);
         break;
     }
-    if (!ok) return false;
   }
-  return true;
+  return active;
 }
 
 /// Makes `nc` the simplified-Newton matrix for steps of length hs through `field` with
@@ -276,6 +362,10 @@ inline void update_newton(NewtonCache& nc, const Field& field, const Kinematics&
     for (int c = 0; c < 4 * S; ++c) nc.m[r][c] = Mi(r, c);
   nc.stages = stages;
   nc.hs = hs;
+  nc.decoupled = true;
+  for (int r = 0; r < 4 * S; ++r)
+    for (int c = 0; c < 4 * S; ++c)
+      if ((r % 4) / 2 != (c % 4) / 2 && nc.m[r][c] != 0.0) nc.decoupled = false;
 }
 
 }  // namespace sextant

@@ -172,6 +172,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     beam_sample(0);
   }
   bool stop_loop = false;
+  const std::size_t groups = (hi - lo + kLanes - 1) / kLanes;
   auto last_checkpoint = std::chrono::steady_clock::now();
   const int64_t progress_every = std::max<int64_t>(1, st.turns / 200);
 #pragma omp parallel num_threads(threads)
@@ -179,18 +180,42 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     for (int64_t turn = start_turn; turn < st.turns; ++turn) {
       if (all_lost || stop_loop) break;  // every thread reads them after the same barrier
 #pragma omp for schedule(static)
-      for (std::size_t i = lo; i < hi; ++i) {
-        if (beam.lost[i]) continue;
-        ParticleState p = beam.get(i);
-        const int where = track_turn(ring, p, turn, opt);
-        beam.set(i, p);
-        if (where >= 0) {
-          beam.lost[i] = 1;
-          beam.lost_turn[i] = turn;
-          beam.lost_element[i] = where;
-          continue;
+      for (std::size_t g = 0; g < groups; ++g) {
+        // kLanes consecutive particles in SIMD lanes; each lane's result is that of
+        // tracking the particle alone, so neither the grouping nor the thread matters.
+        const std::size_t first = lo + g * kLanes;
+        ParticleStateT<Lanes> p;
+        LaneMask alive(false);
+        int32_t where[kLanes];
+        for (int l = 0; l < kLanes; ++l) {
+          const std::size_t i = first + static_cast<std::size_t>(l);
+          where[l] = -1;
+          if (i >= hi || beam.lost[i]) continue;
+          alive[l] = true;
+          p.x[l] = beam.x[i];
+          p.px[l] = beam.px[i];
+          p.y[l] = beam.y[i];
+          p.py[l] = beam.py[i];
+          p.tau[l] = beam.tau[i];
+          p.ptau[l] = beam.ptau[i];
+          p.sx[l] = beam.sx[i];
+          p.sy[l] = beam.sy[i];
+          p.ss[l] = beam.ss[i];
         }
-        observe(i, turn + 1);
+        const LaneMask tracked = alive;
+        track_turn_lanes(ring, p, alive, turn, opt, where);
+        for (int l = 0; l < kLanes; ++l) {
+          if (!tracked[l]) continue;
+          const std::size_t i = first + static_cast<std::size_t>(l);
+          beam.set(i, {p.x[l], p.px[l], p.y[l], p.py[l], p.tau[l], p.ptau[l], p.sx[l], p.sy[l], p.ss[l]});
+          if (!alive[l]) {
+            beam.lost[i] = 1;
+            beam.lost_turn[i] = turn;
+            beam.lost_element[i] = where[l];
+            continue;
+          }
+          observe(i, turn + 1);
+        }
       }
 #pragma omp single
       {
@@ -202,7 +227,9 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
           if (signalled || (st.checkpoint_interval > 0 &&
                             std::chrono::duration<double>(now - last_checkpoint).count() >= st.checkpoint_interval)) {
             st.write_checkpoint(save(turn + 1));
-            last_checkpoint = now;
+            // The interval counts tracking time: from the end of this write, so that a
+            // write slower than the interval cannot starve the tracking.
+            last_checkpoint = std::chrono::steady_clock::now();
           }
         }
         if (signalled && turn + 1 < st.turns) {

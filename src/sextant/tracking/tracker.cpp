@@ -3,19 +3,54 @@
 #include <cmath>
 
 namespace sextant {
+namespace {
+template <class V>
+void commit(const mask_t<V>& m, ParticleStateT<V>& p, const ParticleStateT<V>& q) {
+  if (all(m)) {
+    p = q;
+    return;
+  }
+  using P = ParticleStateT<V>;
+  for (auto f : {&P::x, &P::px, &P::y, &P::py, &P::tau, &P::ptau, &P::sx, &P::sy, &P::ss}) assign_where(m, p.*f, q.*f);
+}
 
-int track_elements(const Ring& ring, ParticleState& p, std::size_t first, std::size_t last, int64_t turn,
-                   const TrackOptions& opt) {
+template <class V>
+void track_range(const Ring& ring, ParticleStateT<V>& p, mask_t<V>& alive, std::size_t first, std::size_t last,
+                 int64_t turn, const TrackOptions& opt, int32_t* lost_element) {
   TrackContext ctx{ring.kinematics(), opt.spin, turn};
   const double ap = ring.aperture;
   for (std::size_t i = first; i < last; ++i) {
     const Element& el = ring.elements[i];
     if (!opt.rf && std::holds_alternative<RFCavity>(el)) continue;
-    const bool ok = std::visit([&](const auto& e) { return push(e, ctx, p); }, el);
-    if (!ok || !(std::abs(p.x) <= ap) || !(std::abs(p.y) <= ap) || !std::isfinite(p.tau) || !std::isfinite(p.px) ||
-        !std::isfinite(p.py))
-      return static_cast<int>(i);
+    ParticleStateT<V> q = p;
+    const mask_t<V> ok = std::visit([&](const auto& e) { return push(e, ctx, q, alive); }, el);
+    commit(ok, p, q);
+    const mask_t<V> good = ok && vabs(q.x) <= ap && vabs(q.y) <= ap && vfinite(q.tau) && vfinite(q.px) && vfinite(q.py);
+    const mask_t<V> lost = alive && !good;
+    if (any(lost)) {
+      if constexpr (std::is_same_v<V, double>) {
+        lost_element[0] = static_cast<int32_t>(i);
+      } else {
+        for (int l = 0; l < kLanes; ++l)
+          if (lost[l]) lost_element[l] = static_cast<int32_t>(i);
+      }
+      alive = good;
+      if (!any(alive)) return;
+    }
   }
-  return -1;
+}
+}  // namespace
+
+int track_elements(const Ring& ring, ParticleState& p, std::size_t first, std::size_t last, int64_t turn,
+                   const TrackOptions& opt) {
+  bool alive = true;
+  int32_t where = -1;
+  track_range(ring, p, alive, first, last, turn, opt, &where);
+  return alive ? -1 : where;
+}
+
+void track_turn_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, int64_t turn,
+                      const TrackOptions& opt, int32_t* lost_element) {
+  track_range(ring, p, alive, 0, ring.elements.size(), turn, opt, lost_element);
 }
 }  // namespace sextant

@@ -12,7 +12,9 @@ struct TrackOptions {
 
 /// Tracks one particle through elements [first, last) of the ring. Returns -1, or the
 /// index of the element where the particle was lost (no forward momentum, non-finite
-/// coordinates, or outside the aperture).
+/// coordinates, or outside the aperture). A particle lost inside an element (no forward
+/// momentum) keeps its state at that element's entrance; one outside the aperture its
+/// state at the exit.
 int track_elements(const Ring& ring, ParticleState& p, std::size_t first, std::size_t last, int64_t turn,
                    const TrackOptions& opt);
 
@@ -20,4 +22,10 @@ int track_elements(const Ring& ring, ParticleState& p, std::size_t first, std::s
 inline int track_turn(const Ring& ring, ParticleState& p, int64_t turn, const TrackOptions& opt) {
   return track_elements(ring, p, 0, ring.elements.size(), turn, opt);
 }
+
+/// One full turn of kLanes particles in SIMD lanes: the lanes in `alive` are tracked
+/// (each exactly as track_turn would track it alone); a lane lost on the way leaves
+/// `alive` and gets the element index in lost_element[lane].
+void track_turn_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, int64_t turn,
+                      const TrackOptions& opt, int32_t* lost_element);
 }  // namespace sextant
