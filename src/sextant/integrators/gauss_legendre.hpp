@@ -32,6 +32,7 @@ struct NewtonCache {
   double hs = 0.0;
   double jacobian[4][4] = {};
   double m[12][12] = {};
+  double predictor[12][4] = {};  // m (1 (x) I4): the stage slopes of the linearised equations from f
 };
 
 namespace gl {
@@ -164,8 +165,18 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
     V e0, p0;
     active = active && orbit_rhs<false>(field, k, s0 + 0.5 * hs, y0, p.ptau, d0, f0, e0, p0);
     if (!any(active)) return active;
-    for (int j = 0; j < S; ++j)
-      for (int i = 0; i < 4; ++i) K[j][i] = d0[i];
+    if (newton) {
+      // First guess from the linearised stage equations, K = (I - hs A (x) J)^-1 (1 (x) f0):
+      // off by the non-linear part only, which saves an iteration.
+      for (int a = 0; a < 4 * S; ++a) {
+        V acc = newton->predictor[a][0] * d0[0];
+        for (int c = 1; c < 4; ++c) acc += newton->predictor[a][c] * d0[c];
+        K[a / 4][a % 4] = acc;
+      }
+    } else {
+      for (int j = 0; j < S; ++j)
+        for (int i = 0; i < 4; ++i) K[j][i] = d0[i];
+    }
   }
   M ok = active;
   constexpr int max_iterations = 40;
@@ -362,6 +373,12 @@ inline void update_newton(NewtonCache& nc, const Field& field, const Kinematics&
     for (int c = 0; c < 4 * S; ++c) nc.m[r][c] = Mi(r, c);
   nc.stages = stages;
   nc.hs = hs;
+  for (int r = 0; r < 4 * S; ++r)
+    for (int c = 0; c < 4; ++c) {
+      double acc = 0.0;
+      for (int l = 0; l < S; ++l) acc += nc.m[r][4 * l + c];
+      nc.predictor[r][c] = acc;
+    }
   nc.decoupled = true;
   for (int r = 0; r < 4 * S; ++r)
     for (int c = 0; c < 4 * S; ++c)
