@@ -55,7 +55,7 @@ else bad "beam run exit code"; fi
 "$SX" check "$T/c.yaml" > /dev/null && ok "config output passes check" || bad "config output fails check"
 
 # bench
-if "$SX" bench --json --turns 5 > "$T/b.json"; then
+if "$SX" bench --json --turns 5 --repeat 1 > "$T/b.json"; then
   for k in particle_turns_per_second threads seconds_per_storage_second_74; do
     json "$T/b.json" "$k" > /dev/null 2>&1 && ok "bench key $k" || bad "bench key $k missing"
   done

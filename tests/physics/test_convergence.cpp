@@ -143,3 +143,29 @@ TEST(Convergence, SimplifiedNewtonAndFixedPointSolveTheSameStageEquations) {
   EXPECT_NEAR(a.sx, b.sx, 1e-15);
   EXPECT_NEAR(a.ss, b.ss, 1e-15);
 }
+
+TEST(Convergence, FieldFreeStepperIsTheExactDrift) {
+  // With no field the collocation stepper must reproduce the exact drift map, path
+  // length (tau) included, for a steep, off-momentum particle: tau' = 1/beta0 - eps/P_s
+  // is evaluated at the stage points separately from the iterated slopes.
+  const Reference ref = Reference::magic(Species::proton());
+  const Kinematics k = Kinematics::from(ref);
+  ParticleState p0;
+  p0.x = 1e-2;
+  p0.px = 3e-2;
+  p0.y = -5e-3;
+  p0.py = -2e-2;
+  p0.tau = 0.1;
+  p0.ptau = ptau_from_delta(k, -3e-2);
+  const double L = 2.5;
+  ParticleState exact = p0;
+  ASSERT_TRUE(exact_drift(k, L, exact));
+  for (int stages : {1, 2, 3}) {
+    ParticleState p = p0;
+    ASSERT_TRUE(integrate(QuadSextField{0.0, 0.0, {}}, k, 0.0, L, stages, 1, p, false));
+    EXPECT_NEAR(p.x, exact.x, 1e-16) << stages;
+    EXPECT_NEAR(p.y, exact.y, 1e-16) << stages;
+    EXPECT_NEAR(p.px, exact.px, 1e-18) << stages;
+    EXPECT_NEAR(p.tau - p0.tau, exact.tau - p0.tau, 1e-15 * std::abs(exact.tau - p0.tau)) << stages;
+  }
+}

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -47,8 +48,9 @@ int cmd_plot(const std::string& dir);
 void draw_figures(const Scenario& sc, const std::string& dir) {
   if (!sc.boolean("output.figures")) return;
   if (cmd_plot(dir) != 0)
-    std::fprintf(stderr, "sextant: warning: figures not drawn (needs /usr/bin/python3 with matplotlib); the data are "
-                         "in %s/, retry with: sextant plot %s\n",
+    std::fprintf(stderr,
+                 "sextant: warning: figures not drawn (needs /usr/bin/python3 with matplotlib); the data are "
+                 "in %s/, retry with: sextant plot %s\n",
                  dir.c_str(), dir.c_str());
 }
 
@@ -211,7 +213,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   return 0;
 }
 
-int cmd_bench(bool json, int64_t turns, const std::vector<std::string>& sets) {
+int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::string>& sets) {
   Scenario sc = load_scenario("", sets);
   Ring ring = build_ring(sc);
   std::vector<double> deltas;
@@ -220,18 +222,28 @@ int cmd_bench(bool json, int64_t turns, const std::vector<std::string>& sets) {
 #ifdef _OPENMP
   max_threads = omp_get_max_threads();
 #endif
+  // Each thread count `repeats` times; the median is reported (the machine may be shared).
   nlohmann::json runs = nlohmann::json::array();
   double best = 0;
   for (int th : {1, max_threads}) {
-    if (th == 1 && max_threads == 1 && !runs.empty()) break;
-    Particles beam = beam0;
-    RunSettings st;
-    st.turns = turns;
-    st.threads = th;
-    const RunResult r = run_beam(ring, beam, deltas, st);
-    const double pts = static_cast<double>(beam.size()) * static_cast<double>(turns) / r.wall_seconds;
-    runs.push_back({{"threads", th}, {"particle_turns_per_second", pts}, {"wall_seconds", r.wall_seconds}});
-    if (th == max_threads) best = pts;
+    std::vector<double> rates, walls;
+    for (int rep = 0; rep < repeats; ++rep) {
+      Particles beam = beam0;
+      RunSettings st;
+      st.turns = turns;
+      st.threads = th;
+      const RunResult r = run_beam(ring, beam, deltas, st);
+      rates.push_back(static_cast<double>(beam.size()) * static_cast<double>(turns) / r.wall_seconds);
+      walls.push_back(r.wall_seconds);
+    }
+    std::vector<double> sorted = rates;
+    std::sort(sorted.begin(), sorted.end());
+    const double median = sorted[sorted.size() / 2];
+    runs.push_back({{"threads", th},
+                    {"particle_turns_per_second", median},
+                    {"samples_particle_turns_per_second", rates},
+                    {"samples_wall_seconds", walls}});
+    if (th == max_threads) best = median;
     if (max_threads == 1) break;
   }
   const double f0 = ring.revolution_frequency();
@@ -256,6 +268,8 @@ int cmd_bench(bool json, int64_t turns, const std::vector<std::string>& sets) {
                       {"seconds_per_storage_second_74", 74.0 * f0 / best},
                       {"particles", beam0.size()},
                       {"turns", turns},
+                      {"repeats", repeats},
+                      {"lanes", kLanes},
                       {"spin", true},
                       {"integrator",
                        {{"stages", sc.integer("integrator.stages")},
@@ -266,8 +280,8 @@ int cmd_bench(bool json, int64_t turns, const std::vector<std::string>& sets) {
     std::cout << j.dump(2) << "\n";
   } else {
     for (const auto& r : runs)
-      std::printf("%d thread(s): %.4g particle-turns/s\n", r["threads"].get<int>(),
-                  r["particle_turns_per_second"].get<double>());
+      std::printf("%d thread(s): %.4g particle-turns/s (median of %d; %d SIMD lanes)\n", r["threads"].get<int>(),
+                  r["particle_turns_per_second"].get<double>(), repeats, kLanes);
     std::printf("1 s of storage, 74 particles: %.1f s wall\n", 74.0 * f0 / best);
     std::printf(
         "accuracy (delta = +-1e-4 closed orbits vs 3 stages, 8 steps): odd part %.2e relative, even part "
@@ -293,7 +307,8 @@ int run_main(int argc, char** argv) {
   std::string file, out = "sextant-run", twiss, scan_key, scan_values, plot_dir;
   std::vector<std::string> sets;
   bool json = false;
-  int64_t bench_turns = 100;
+  int64_t bench_turns = 1000;
+  int bench_repeats = 3;
 
   auto* run = app.add_subcommand("run", "track a beam for tracking.duration and write the run directory");
   run->add_option("scenario", file, "scenario YAML (default: the built-in default scenario)");
@@ -329,6 +344,9 @@ int run_main(int argc, char** argv) {
   auto* bench = app.add_subcommand("bench", "measure tracking throughput with spin on the default ring");
   bench->add_flag("--json", json, "print JSON");
   bench->add_option("--turns", bench_turns, "turns per measurement")->capture_default_str();
+  bench->add_option("--repeat", bench_repeats, "measurements per thread count (the median is reported)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   bench->add_option("--set", sets, "override a key, e.g. integrator.deflector_steps=2 (repeatable)");
 
   try {
@@ -355,7 +373,7 @@ int run_main(int argc, char** argv) {
                   ring.elements.size(), ring.circumference());
       return 0;
     }
-    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), sets);
+    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), bench_repeats, sets);
   } catch (const InputError& e) {
     std::fprintf(stderr, "sextant: error: %s\n", e.what());
     return 2;

@@ -33,6 +33,11 @@ struct NewtonCache {
   double jacobian[4][4] = {};
   double m[12][12] = {};
   double predictor[12][4] = {};  // m (1 (x) I4): the stage slopes of the linearised equations from f
+  // d/d(ptau) of m and predictor (central difference over +-1e-4): the design-orbit
+  // Jacobian changes with the energy offset, and m + ptau m_ptau follows it per particle.
+  double m_ptau[12][12] = {};
+  double predictor_ptau[12][4] = {};
+  double jacobian_pm[2][4][4] = {};  // J at ptau = +-1e-4 (to tell when to rebuild)
 };
 
 namespace gl {
@@ -170,13 +175,26 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
       // off by the non-linear part only, which saves an iteration.
       for (int a = 0; a < 4 * S; ++a) {
         V acc = newton->predictor[a][0] * d0[0];
-        for (int c = 1; c < 4; ++c) acc += newton->predictor[a][c] * d0[c];
-        K[a / 4][a % 4] = acc;
+        V acc1 = newton->predictor_ptau[a][0] * d0[0];
+        for (int c = 1; c < 4; ++c) {
+          acc += newton->predictor[a][c] * d0[c];
+          acc1 += newton->predictor_ptau[a][c] * d0[c];
+        }
+        K[a / 4][a % 4] = acc + p.ptau * acc1;
       }
     } else {
       for (int j = 0; j < S; ++j)
         for (int i = 0; i < 4; ++i) K[j][i] = d0[i];
     }
+  }
+  // This particle's Newton matrix, m + ptau m_ptau (only the blocks that are not zero).
+  constexpr int N = 4 * S;
+  V mat[N][N];
+  if (newton) {
+    for (int a = 0; a < N; ++a)
+      for (int b = 0; b < N; ++b)
+        if (!newton->decoupled || (a % 4) / 2 == (b % 4) / 2)
+          mat[a][b] = newton->m[a][b] + p.ptau * newton->m_ptau[a][b];
   }
   M ok = active;
   constexpr int max_iterations = 40;
@@ -240,20 +258,20 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
       for (int a = 0; a < 4 * S; ++a) correct(a, r[a]);
     } else if (newton->decoupled) {
       // (x, px) and (y, py) do not couple on the design orbit: two 2S x 2S blocks.
-      for (int a = 0; a < 4 * S; ++a) {
+      for (int a = 0; a < N; ++a) {
         const int plane = (a % 4) / 2 * 2;  // 0: horizontal, 2: vertical
-        V acc = newton->m[a][plane] * r[plane];
-        acc += newton->m[a][plane + 1] * r[plane + 1];
+        V acc = mat[a][plane] * r[plane];
+        acc += mat[a][plane + 1] * r[plane + 1];
         for (int l = 1; l < S; ++l) {
-          acc += newton->m[a][4 * l + plane] * r[4 * l + plane];
-          acc += newton->m[a][4 * l + plane + 1] * r[4 * l + plane + 1];
+          acc += mat[a][4 * l + plane] * r[4 * l + plane];
+          acc += mat[a][4 * l + plane + 1] * r[4 * l + plane + 1];
         }
         correct(a, acc);
       }
     } else {
-      for (int a = 0; a < 4 * S; ++a) {
-        V acc = newton->m[a][0] * r[0];
-        for (int b = 1; b < 4 * S; ++b) acc += newton->m[a][b] * r[b];
+      for (int a = 0; a < N; ++a) {
+        V acc = mat[a][0] * r[0];
+        for (int b = 1; b < N; ++b) acc += mat[a][b] * r[b];
         correct(a, acc);
       }
     }
@@ -281,8 +299,9 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
     // quantities as orbit_rhs.
     const V d_eps = p.ptau - fv[j].u;
     const V ps2m1 = d_eps * (2.0 * k.inv_beta0 + d_eps) - Z[j][1] * Z[j][1] - Z[j][3] * Z[j][3];
-    const V dps = ps2m1 / (ps[j] + 1.0);
-    tau_slope[j] = (dps * k.inv_beta0 - d_eps - h * Z[j][0] * eps[j]) / ps[j];
+    const V ps1 = ps[j] + 1.0;
+    const V r = 1.0 / (ps1 * ps[j]);  // dps = ps2m1/(P_s+1) and 1/P_s from one division
+    tau_slope[j] = ps2m1 * r * k.inv_beta0 - (d_eps + h * Z[j][0] * eps[j]) * (ps1 * r);
   }
   {
     V acc = T::b[0] * tau_slope[0];
@@ -346,43 +365,64 @@ inline mask_t<V> integrate(const Field& field, const Kinematics& k, double s_beg
 template <class Field>
 inline void update_newton(NewtonCache& nc, const Field& field, const Kinematics& k, double s_mid, double hs,
                           int stages) {
-  double J[4][4];
-  constexpr double d = 1e-7;
-  for (int c = 0; c < 4; ++c) {
-    double zp[5] = {0, 0, 0, 0, 0}, zm[5] = {0, 0, 0, 0, 0}, fp[5], fm[5], e, q;
-    zp[c] = d;
-    zm[c] = -d;
-    FieldValue fv;
-    if (!orbit_rhs(field, k, s_mid, zp, 0.0, fp, fv, e, q) || !orbit_rhs(field, k, s_mid, zm, 0.0, fm, fv, e, q)) {
-      nc = NewtonCache{};  // no forward momentum on the design orbit: plain fixed-point iteration
-      return;
+  // Central-difference Jacobian of the transverse slopes on the design orbit at energy offset ptau.
+  auto jacobian = [&](double ptau, double(&J)[4][4]) {
+    constexpr double d = 1e-7;
+    for (int c = 0; c < 4; ++c) {
+      double zp[5] = {0, 0, 0, 0, 0}, zm[5] = {0, 0, 0, 0, 0}, fp[5], fm[5], e, q;
+      zp[c] = d;
+      zm[c] = -d;
+      FieldValue fv;
+      if (!orbit_rhs(field, k, s_mid, zp, ptau, fp, fv, e, q) || !orbit_rhs(field, k, s_mid, zm, ptau, fm, fv, e, q))
+        return false;
+      for (int r = 0; r < 4; ++r) J[r][c] = (fp[r] - fm[r]) / (2.0 * d);
     }
-    for (int r = 0; r < 4; ++r) J[r][c] = (fp[r] - fm[r]) / (2.0 * d);
+    return true;
+  };
+  constexpr double dp = 1e-4;
+  double J[4][4], Jpm[2][4][4];
+  if (!jacobian(0.0, J) || !jacobian(dp, Jpm[0]) || !jacobian(-dp, Jpm[1])) {
+    nc = NewtonCache{};  // no forward momentum on the design orbit: plain fixed-point iteration
+    return;
   }
-  if (nc.stages == stages && nc.hs == hs && std::equal(&J[0][0], &J[0][0] + 16, &nc.jacobian[0][0])) return;
+  if (nc.stages == stages && nc.hs == hs && std::equal(&J[0][0], &J[0][0] + 16, &nc.jacobian[0][0]) &&
+      std::equal(&Jpm[0][0][0], &Jpm[0][0][0] + 32, &nc.jacobian_pm[0][0][0]))
+    return;
   std::copy(&J[0][0], &J[0][0] + 16, &nc.jacobian[0][0]);
+  std::copy(&Jpm[0][0][0], &Jpm[0][0][0] + 32, &nc.jacobian_pm[0][0][0]);
   const int S = std::clamp(stages, 1, 3);
   const double* a = S == 1 ? &gl::Tableau<1>::a[0][0] : S == 2 ? &gl::Tableau<2>::a[0][0] : &gl::Tableau<3>::a[0][0];
-  Eigen::MatrixXd M = Eigen::MatrixXd::Identity(4 * S, 4 * S);
-  for (int j = 0; j < S; ++j)
-    for (int l = 0; l < S; ++l)
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) M(4 * j + r, 4 * l + c) -= hs * a[j * S + l] * J[r][c];
-  const Eigen::MatrixXd Mi = M.inverse();
+  auto newton_matrix = [&](const double(&Jx)[4][4]) {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Identity(4 * S, 4 * S);
+    for (int j = 0; j < S; ++j)
+      for (int l = 0; l < S; ++l)
+        for (int r = 0; r < 4; ++r)
+          for (int c = 0; c < 4; ++c) M(4 * j + r, 4 * l + c) -= hs * a[j * S + l] * Jx[r][c];
+    return Eigen::MatrixXd(M.inverse());
+  };
+  const Eigen::MatrixXd M0 = newton_matrix(J);
+  const Eigen::MatrixXd M1 = (newton_matrix(Jpm[0]) - newton_matrix(Jpm[1])) / (2.0 * dp);
   for (int r = 0; r < 4 * S; ++r)
-    for (int c = 0; c < 4 * S; ++c) nc.m[r][c] = Mi(r, c);
+    for (int c = 0; c < 4 * S; ++c) {
+      nc.m[r][c] = M0(r, c);
+      nc.m_ptau[r][c] = M1(r, c);
+    }
   nc.stages = stages;
   nc.hs = hs;
   for (int r = 0; r < 4 * S; ++r)
     for (int c = 0; c < 4; ++c) {
-      double acc = 0.0;
-      for (int l = 0; l < S; ++l) acc += nc.m[r][4 * l + c];
+      double acc = 0.0, acc1 = 0.0;
+      for (int l = 0; l < S; ++l) {
+        acc += nc.m[r][4 * l + c];
+        acc1 += nc.m_ptau[r][4 * l + c];
+      }
       nc.predictor[r][c] = acc;
+      nc.predictor_ptau[r][c] = acc1;
     }
   nc.decoupled = true;
   for (int r = 0; r < 4 * S; ++r)
     for (int c = 0; c < 4 * S; ++c)
-      if ((r % 4) / 2 != (c % 4) / 2 && nc.m[r][c] != 0.0) nc.decoupled = false;
+      if ((r % 4) / 2 != (c % 4) / 2 && (nc.m[r][c] != 0.0 || nc.m_ptau[r][c] != 0.0)) nc.decoupled = false;
 }
 
 }  // namespace sextant

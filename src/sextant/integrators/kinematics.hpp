@@ -46,15 +46,19 @@ inline V mechanical_energy(const Kinematics& k, const V& ptau, const V& u) {
 template <class V>
 SEXTANT_INLINE Vec3T<V> spin_generator(const Kinematics& k, double h, const V& x, const V& px, const V& py,
                                        const V& eps, const V& ps, const FieldValueT<V>& f) {
-  const V inv_eps = 1.0 / eps;
+  // One division for 1/eps, 1/(gamma+1) = b/(eps+b) and 1/P_s.
+  const V epb = eps + k.b;
+  const V e_epb = eps * epb;
+  const V r = 1.0 / (e_epb * ps);
+  const V inv_eps = epb * ps * r;
   const V gamma = eps * (1.0 / k.b);
   const Vec3T<V> beta{px * inv_eps, py * inv_eps, ps * inv_eps};
   const Vec3T<V> bf{f.bx, f.by, V(0.0)};
   const Vec3T<V> ef{f.ex, f.ey, f.es};
   const Vec3T<V> bxe = cross(beta, ef);
   const V bdotb = dot(beta, bf);
-  const V inv_gp1 = 1.0 / (gamma + 1.0);
-  const V c_b = k.G + 1.0 / gamma;
+  const V inv_gp1 = k.b * eps * ps * r;
+  const V c_b = k.G + k.b * inv_eps;
   const V c_bb = k.G * gamma * inv_gp1;
   const V c_e = k.G + inv_gp1;
   Vec3T<V> om;
@@ -66,7 +70,7 @@ SEXTANT_INLINE Vec3T<V> spin_generator(const Kinematics& k, double h, const V& x
     for (int i = 0; i < 3; ++i) om[i] -= 0.5 * k.eta * (ef[i] - g1 * bdote * beta[i] + bxb[i]);
   }
   // om is Omega / c times b (since q/(m c) B = (qB/p0) p0/(m c) = b_field / b).
-  const V factor = (1.0 + h * x) * eps / (ps * k.b);
+  const V factor = (1.0 + h * x) * eps * (e_epb * r) * (1.0 / k.b);  // (1+hx) eps/(P_s b)
   return {om[0] * factor, om[1] * factor + h, om[2] * factor};
 }
 
@@ -88,7 +92,8 @@ SEXTANT_INLINE Vec3T<V> longitudinal_field_spin_kick(const Kinematics& k, const 
   for (int i = 0; i < 3; ++i) {
     const V eps = mid + half * nodes[i];
     const V ps = vsqrt(eps * eps - k.b * k.b - p2);
-    integral += wts[i] * (k.G + k.b / (eps + k.b)) / ps;
+    const V epb = eps + k.b;
+    integral += wts[i] * ((k.G * epb + k.b) / (epb * ps));  // (G + b/(eps+b))/P_s
   }
   integral *= half * (1.0 / k.b);  // d(gamma) = d(eps)/b; zero when the energy does not change
   return {py * integral, -px * integral, V(0.0)};
