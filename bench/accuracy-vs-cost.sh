@@ -15,7 +15,7 @@ for cfg in "3 1 1" "3 2 2" "3 4 4" "2 1 1" "2 2 1" "2 4 2" "1 4 2" "1 16 4"; do
     /usr/bin/python3 -c '
 import json, sys
 j = json.load(sys.stdin); r = j["runs"]; a = j["accuracy"]; i = j["integrator"]
-one = r[0]["particle_turns_per_second"]; two = r[-1]["particle_turns_per_second"]
-print(f"| {i[\"stages\"]} | {i[\"deflector_steps\"]} | {i[\"magnet_steps\"]} | {one:.3g} | {two:.3g} | "
-      f"{a[\"odd_part_relative_error\"]:.2g} | {a[\"even_part_error\"]:.2g} |")'
+print("| %d | %d | %d | %.3g | %.3g | %.2g | %.2g |" % (i["stages"], i["deflector_steps"], i["magnet_steps"],
+      r[0]["particle_turns_per_second"], r[-1]["particle_turns_per_second"],
+      a["odd_part_relative_error"], a["even_part_error"]))'
 done

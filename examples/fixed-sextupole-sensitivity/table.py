@@ -6,7 +6,8 @@ import json
 import os
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "python"))
+# The package as built (with its C++ module) by the README's set-up.
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "build", "python"))
 from sextant.plot import plt, read_csv  # noqa: E402
 
 out, gq = sys.argv[1], float(sys.argv[2])

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One second of storage, two loops (about 12 minutes each on 2 cores).
+# One second of storage, two loops (about 100 s each on 2 cores).
 # Usage: bash examples/long-storage/run.sh [OUT]   (kill it and continue with: build/sextant run --resume OUT/NAME)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
