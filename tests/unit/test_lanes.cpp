@@ -76,8 +76,10 @@ TEST(Lanes, RotationSeriesMatchesSinCosOnBothSidesOfTheSwitch) {
   }
 }
 
-TEST(Lanes, ParticleInALaneTracksExactlyAsAlone) {
-  const Ring ring = build_ring(load_scenario("", {}));  // default ring, RF on
+namespace {
+// kLanes - 1 particles in lanes (the last lane empty, as past the end of the beam) against
+// the same particles tracked alone, over `turns` turns with RF: the same bits.
+void expect_lanes_track_as_alone(const Ring& ring, int turns) {
   ParticleStateT<Lanes> b;
   std::vector<ParticleState> alone(kLanes);
   for (int l = 0; l < kLanes; ++l) {
@@ -92,12 +94,11 @@ TEST(Lanes, ParticleInALaneTracksExactlyAsAlone) {
     b.sy[l] = alone[l].sy;
     b.ss[l] = alone[l].ss;
   }
-  // The last lane is empty (as past the end of the beam): it must stay untouched.
   LaneMask alive(true);
   if (kLanes > 1) alive[kLanes - 1] = false;
   const ParticleState empty = lane(b, kLanes - 1);
   int32_t where[kLanes];
-  for (int64_t turn = 0; turn < 20; ++turn) {
+  for (int64_t turn = 0; turn < turns; ++turn) {
     for (int l = 0; l < kLanes - 1; ++l) ASSERT_LT(track_turn(ring, alone[l], turn, {true, true}), 0);
     track_turn_lanes(ring, b, alive, turn, {true, true}, where);
   }
@@ -108,6 +109,31 @@ TEST(Lanes, ParticleInALaneTracksExactlyAsAlone) {
   if (kLanes > 1) {
     EXPECT_FALSE(alive[kLanes - 1]);
     expect_same_state(lane(b, kLanes - 1), empty, "empty lane");
+  }
+}
+}  // namespace
+
+TEST(Lanes, ParticleInALaneTracksExactlyAsAlone) {
+  expect_lanes_track_as_alone(build_ring(load_scenario("", {})), 20);  // default ring, RF on
+}
+
+TEST(Lanes, SameBitsWithSoftEdgesOtherFieldIndicesAndStrayFields) {
+  // Soft edges (plain fixed-point iteration, s-dependent field), the spherical and a
+  // general field index (pow/expm1 one lane at a time), and stray fields (drifts through
+  // the field stepper; a radial field couples the planes: the full Newton matrix).
+  const std::vector<std::vector<std::string>> variants = {
+      {"ring.deflector.edge=soft", "ring.deflector.field_index=2"},
+      {"ring.deflector.field_index=1.3", "ring.imperfections.radial_field=1e-9",
+       "ring.imperfections.vertical_field=1e-9"}};
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    SCOPED_TRACE(variants[v][0]);
+    const Ring ring = build_ring(load_scenario("", variants[v]));
+    for (const auto& e : ring.elements)
+      if (const auto* d = std::get_if<Deflector>(&e)) {
+        EXPECT_EQ(d->newton.decoupled, v == 0);  // the radial field takes the full-matrix path
+        break;
+      }
+    expect_lanes_track_as_alone(ring, 3);
   }
 }
 
