@@ -6,12 +6,7 @@ SX=$(realpath "$1")
 FIX=$(realpath "$2")
 PY=/usr/bin/python3
 [ -x "$PY" ] || PY=python3
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0
-fail=0
-ok() { pass=$((pass + 1)); echo "ok   $1"; }
-bad() { fail=$((fail + 1)); echo "FAIL $1"; }
+source "$(dirname "$0")/harness.sh"
 json() { "$PY" -c "import json,sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])" "$@"; }
 near() { "$PY" -c "import sys; a,b,t=map(float,sys.argv[1:]); sys.exit(0 if abs(a-b)<=t else 1)" "$@"; }
 
@@ -133,5 +128,4 @@ expect2 "scan unknown key" "did you mean" "$SX" scan "$FIX/../../examples/fixed-
 expect2 "plot of no run" "neither a run directory" "$SX" plot "$T"
 [ ! -e "$T/y" ] && ok "failed scans leave no output folder" || bad "failed scan left $T/y"
 
-echo "$pass passed, $fail failed"
-[ $fail -eq 0 ]
+finish

@@ -6,11 +6,7 @@ set -u
 SX=$(realpath "$1")
 MPI=$2
 EX=$(realpath "$3")
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0 fail=0
-ok() { echo "ok   $1"; pass=$((pass + 1)); }
-bad() { echo "FAIL $1"; fail=$((fail + 1)); }
+source "$(dirname "$0")/harness.sh"
 FLAGS=(--oversubscribe)
 [ "$(id -u)" -eq 0 ] && FLAGS+=(--allow-run-as-root)
 RUN=(--set beam.particles=9 --set tracking.duration=4e-3 --set control.polarimeter.noise=1e-5 --set output.figures=false)
@@ -32,5 +28,4 @@ if "$MPI" "${FLAGS[@]}" -np 2 "$SX" scan "${SCAN[@]}" -o "$T/s2" > "$T/s2.log" 2
   else bad "scan.csv differs from one rank"; fi
   [ "$(ls "$T/s2/points" | wc -l)" = 5 ] && ok "every point's run directory written" || bad "points missing"
 else bad "mpirun scan: $(cat "$T/s2.log")"; fi
-echo "$pass passed, $fail failed"
-[ $fail -eq 0 ]
+finish

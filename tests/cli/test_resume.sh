@@ -4,11 +4,7 @@
 # Usage: test_resume.sh SEXTANT
 set -u
 SX=$(realpath "$1")
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0 fail=0
-ok() { echo "ok   $1"; pass=$((pass + 1)); }
-bad() { echo "FAIL $1"; fail=$((fail + 1)); }
+source "$(dirname "$0")/harness.sh"
 # Every piece of state: PID with noise, ripple, hysteresis, a delay, a redrawn stray field.
 ARGS=(--set beam.particles=16 --set tracking.duration=0.1 --set tracking.threads=2 --set output.figures=false
       --set control.polarimeter.noise=1e-5 --set control.actuator.ripple_amplitude=1e-4
@@ -54,5 +50,4 @@ grep -q '"complete": false' "$T/term/summary.json" 2> /dev/null && ok "partial s
 grep -q "resume" "$T/term.err" && ok "SIGTERM message names --resume" || bad "SIGTERM message"
 "$SX" run --resume "$T/term" > /dev/null 2>&1 && same "resumed after SIGTERM equals the uninterrupted run" "$T/ref" "$T/term" \
   || bad "resume after SIGTERM"
-echo "$pass passed, $fail failed"
-[ $fail -eq 0 ]
+finish

@@ -19,10 +19,6 @@ using namespace sextant;
 namespace {
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-ParticleState lane(const ParticleStateT<Lanes>& p, int l) {
-  return {p.x[l], p.px[l], p.y[l], p.py[l], p.tau[l], p.ptau[l], p.sx[l], p.sy[l], p.ss[l]};
-}
-
 void expect_same_state(const ParticleState& a, const ParticleState& b, const std::string& what) {
   const double va[9] = {a.x, a.px, a.y, a.py, a.tau, a.ptau, a.sx, a.sy, a.ss};
   const double vb[9] = {b.x, b.px, b.y, b.py, b.tau, b.ptau, b.sx, b.sy, b.ss};
@@ -45,19 +41,19 @@ ParticleState test_particle(const Ring& ring, int i) {
 }
 }  // namespace
 
-TEST(Lanes, Log1pSeriesWithinFourUlpOfLibrary) {
+TEST(Lanes, Log1pFromAtanhSeriesWithinFourUlpOfLibrary) {
   // Both sides of the series switch at |z| = 1/64 and the deflector's range |z| ~ 1e-3.
   double worst = 0.0;
   for (int i = -20000; i <= 20000; ++i) {
     const double z = 0.05 * i / 20000.0 + 1e-7;
     const double ref = std::log1p(z);
-    const double got = log1p_series(z);
+    const double got = log1p_from_atanh_argument(z / (2.0 + z), z);
     worst = std::max(worst, std::abs(got - ref) / std::abs(ref));
-    Lanes zl(z);
-    EXPECT_TRUE(same_bits(log1p_series(zl)[0], got));
+    const Lanes zl(z);
+    EXPECT_TRUE(same_bits(log1p_from_atanh_argument(zl / (2.0 + zl), zl)[0], got));
   }
   EXPECT_LT(worst, 4.0 * std::numeric_limits<double>::epsilon());
-  EXPECT_EQ(log1p_series(0.0), 0.0);
+  EXPECT_EQ(log1p_from_atanh_argument(0.0, 0.0), 0.0);
 }
 
 TEST(Lanes, RotationSeriesMatchesSinCosOnBothSidesOfTheSwitch) {
@@ -84,15 +80,7 @@ void expect_lanes_track_as_alone(const Ring& ring, int turns) {
   std::vector<ParticleState> alone(kLanes);
   for (int l = 0; l < kLanes; ++l) {
     alone[l] = test_particle(ring, l);
-    b.x[l] = alone[l].x;
-    b.px[l] = alone[l].px;
-    b.y[l] = alone[l].y;
-    b.py[l] = alone[l].py;
-    b.tau[l] = alone[l].tau;
-    b.ptau[l] = alone[l].ptau;
-    b.sx[l] = alone[l].sx;
-    b.sy[l] = alone[l].sy;
-    b.ss[l] = alone[l].ss;
+    set_lane(b, l, alone[l]);
   }
   LaneMask alive(true);
   if (kLanes > 1) alive[kLanes - 1] = false;
@@ -144,18 +132,7 @@ TEST(Lanes, LostLaneRecordsItsElementAndLeavesTheOthersAlone) {
   ParticleState bad = good;
   bad.x = 0.5 * ring.aperture;
   bad.px = 0.05;  // leaves the aperture within the first cells
-  for (int l = 0; l < kLanes; ++l) {
-    const ParticleState& p = l == 0 ? bad : good;
-    b.x[l] = p.x;
-    b.px[l] = p.px;
-    b.y[l] = p.y;
-    b.py[l] = p.py;
-    b.tau[l] = p.tau;
-    b.ptau[l] = p.ptau;
-    b.sx[l] = p.sx;
-    b.sy[l] = p.sy;
-    b.ss[l] = p.ss;
-  }
+  for (int l = 0; l < kLanes; ++l) set_lane(b, l, l == 0 ? bad : good);
   LaneMask alive(true);
   int32_t where[kLanes];
   for (int l = 0; l < kLanes; ++l) where[l] = -1;

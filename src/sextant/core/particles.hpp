@@ -23,6 +23,33 @@ struct ParticleStateT {
 };
 using ParticleState = ParticleStateT<double>;
 
+/// p = q in the lanes where m holds.
+template <class V>
+inline void assign_where(const mask_t<V>& m, ParticleStateT<V>& p, const ParticleStateT<V>& q) {
+  if (all(m)) {
+    p = q;
+    return;
+  }
+  using P = ParticleStateT<V>;
+  for (auto f : {&P::x, &P::px, &P::y, &P::py, &P::tau, &P::ptau, &P::sx, &P::sy, &P::ss}) assign_where(m, p.*f, q.*f);
+}
+
+/// One lane of a ParticleStateT<Lanes>, read and written as a particle.
+inline ParticleState lane(const ParticleStateT<Lanes>& p, int l) {
+  return {p.x[l], p.px[l], p.y[l], p.py[l], p.tau[l], p.ptau[l], p.sx[l], p.sy[l], p.ss[l]};
+}
+inline void set_lane(ParticleStateT<Lanes>& p, int l, const ParticleState& s) {
+  p.x[l] = s.x;
+  p.px[l] = s.px;
+  p.y[l] = s.y;
+  p.py[l] = s.py;
+  p.tau[l] = s.tau;
+  p.ptau[l] = s.ptau;
+  p.sx[l] = s.sx;
+  p.sy[l] = s.sy;
+  p.ss[l] = s.ss;
+}
+
 /// Beam as a struct of arrays (one contiguous column per coordinate), the layout for
 /// SIMD and for threads over particles. Lost particles keep their last state and are
 /// flagged with the turn and element index where they were lost.

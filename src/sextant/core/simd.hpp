@@ -89,8 +89,4 @@ SEXTANT_INLINE V log1p_from_atanh_argument(const V& w, const V& z) {
   if (any(big)) r = apply_where(big, z, r, [](double a) { return std::log1p(a); });
   return r;
 }
-template <class V>
-SEXTANT_INLINE V log1p_series(const V& z) {
-  return log1p_from_atanh_argument(z / (2.0 + z), z);
-}
 }  // namespace sextant

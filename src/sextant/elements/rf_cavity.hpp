@@ -1,7 +1,6 @@
 #pragma once
 #include <cmath>
 #include <string>
-#include <type_traits>
 
 #include "sextant/elements/track_context.hpp"
 
@@ -37,12 +36,7 @@ inline mask_t<V> push(const RFCavity& rf, const TrackContext& c, ParticleStateT<
   const double cycles = rf.harmonic * rf.frequency_offset * static_cast<double>(c.turn);
   const double drift_phase = 6.283185307179586477 * (cycles - std::floor(cycles));
   const V phi = rf.phase_s + drift_phase - rf.wave_number * p.tau;
-  V sin_phi;
-  if constexpr (std::is_same_v<V, double>) {
-    sin_phi = std::sin(phi);
-  } else {
-    for (int l = 0; l < kLanes; ++l) sin_phi[l] = std::sin(static_cast<double>(phi[l]));
-  }
+  const V sin_phi = apply_where(mask_t<V>(true), phi, phi, [](double a) { return std::sin(a); });
   const V eps_before = mechanical_energy(c.kin, p.ptau, V(0.0));
   p.ptau += rf.kick * sin_phi;
   if (c.spin)

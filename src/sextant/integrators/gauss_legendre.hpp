@@ -214,9 +214,10 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
     for (int j = 0; j < S; ++j) {
       V d[5];
       const M o = orbit_rhs<false>(field, k, s0 + T::c[j] * hs, Zn[j], p.ptau, d, fvn[j], epsn[j], psn[j]);
-      if (!all(o)) {
-        ok = ok && !(active && !o);
-        active = active && o;
+      if (!all(o)) {  // lost here: no forward momentum at a stage point
+        const M lost = active && !o;
+        ok = ok && !lost;
+        active = active && !lost;
         if (!any(active)) return ok;
       }
       for (int i = 0; i < 4; ++i) {
@@ -234,12 +235,7 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
         ps[j] = psn[j];
       } else {
         for (int i = 0; i < 4; ++i) assign_where(active, Z[j][i], Zn[j][i]);
-        assign_where(active, fv[j].u, fvn[j].u);
-        assign_where(active, fv[j].ex, fvn[j].ex);
-        assign_where(active, fv[j].ey, fvn[j].ey);
-        assign_where(active, fv[j].es, fvn[j].es);
-        assign_where(active, fv[j].bx, fvn[j].bx);
-        assign_where(active, fv[j].by, fvn[j].by);
+        assign_where(active, fv[j], fvn[j]);
         assign_where(active, eps[j], epsn[j]);
         assign_where(active, ps[j], psn[j]);
       }
@@ -323,13 +319,7 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
   q.px = y1[1];
   q.y = y1[2];
   q.py = y1[3];
-  if (all(ok)) {
-    p = q;
-  } else {
-    for (auto m : {&ParticleStateT<V>::x, &ParticleStateT<V>::px, &ParticleStateT<V>::y, &ParticleStateT<V>::py,
-                   &ParticleStateT<V>::tau, &ParticleStateT<V>::sx, &ParticleStateT<V>::sy, &ParticleStateT<V>::ss})
-      assign_where(ok, p.*m, q.*m);
-  }
+  assign_where(ok, p, q);
   return ok;
 }
 

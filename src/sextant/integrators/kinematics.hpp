@@ -31,6 +31,13 @@ struct FieldValueT {
 };
 using FieldValue = FieldValueT<double>;
 
+/// f = g in the lanes where m holds.
+template <class V>
+inline void assign_where(const mask_t<V>& m, FieldValueT<V>& f, const FieldValueT<V>& g) {
+  using F = FieldValueT<V>;
+  for (auto c : {&F::u, &F::ex, &F::ey, &F::es, &F::bx, &F::by}) assign_where(m, f.*c, g.*c);
+}
+
 /// Mechanical energy over p0 c: eps = 1/beta0 + ptau - u (the potential has taken its
 /// share of the total energy), so gamma = eps / b.
 template <class V>

@@ -192,22 +192,14 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
           where[l] = -1;
           if (i >= hi || beam.lost[i]) continue;
           alive[l] = true;
-          p.x[l] = beam.x[i];
-          p.px[l] = beam.px[i];
-          p.y[l] = beam.y[i];
-          p.py[l] = beam.py[i];
-          p.tau[l] = beam.tau[i];
-          p.ptau[l] = beam.ptau[i];
-          p.sx[l] = beam.sx[i];
-          p.sy[l] = beam.sy[i];
-          p.ss[l] = beam.ss[i];
+          set_lane(p, l, beam.get(i));
         }
         const LaneMask tracked = alive;
         track_turn_lanes(ring, p, alive, turn, opt, where);
         for (int l = 0; l < kLanes; ++l) {
           if (!tracked[l]) continue;
           const std::size_t i = first + static_cast<std::size_t>(l);
-          beam.set(i, {p.x[l], p.px[l], p.y[l], p.py[l], p.tau[l], p.ptau[l], p.sx[l], p.sy[l], p.ss[l]});
+          beam.set(i, lane(p, l));
           if (!alive[l]) {
             beam.lost[i] = 1;
             beam.lost_turn[i] = turn;

@@ -5,16 +5,6 @@
 namespace sextant {
 namespace {
 template <class V>
-void commit(const mask_t<V>& m, ParticleStateT<V>& p, const ParticleStateT<V>& q) {
-  if (all(m)) {
-    p = q;
-    return;
-  }
-  using P = ParticleStateT<V>;
-  for (auto f : {&P::x, &P::px, &P::y, &P::py, &P::tau, &P::ptau, &P::sx, &P::sy, &P::ss}) assign_where(m, p.*f, q.*f);
-}
-
-template <class V>
 void track_range(const Ring& ring, ParticleStateT<V>& p, mask_t<V>& alive, std::size_t first, std::size_t last,
                  int64_t turn, const TrackOptions& opt, int32_t* lost_element) {
   TrackContext ctx{ring.kinematics(), opt.spin, turn};
@@ -24,7 +14,7 @@ void track_range(const Ring& ring, ParticleStateT<V>& p, mask_t<V>& alive, std::
     if (!opt.rf && std::holds_alternative<RFCavity>(el)) continue;
     ParticleStateT<V> q = p;
     const mask_t<V> ok = std::visit([&](const auto& e) { return push(e, ctx, q, alive); }, el);
-    commit(ok, p, q);
+    assign_where(ok, p, q);
     const mask_t<V> good = ok && vabs(q.x) <= ap && vabs(q.y) <= ap && vfinite(q.tau) && vfinite(q.px) && vfinite(q.py);
     const mask_t<V> lost = alive && !good;
     if (any(lost)) {
