@@ -37,7 +37,10 @@ add_library(sextant_core
   src/sextant/lattice/ring.cpp
   src/sextant/lattice/ring_file.cpp
   src/sextant/tracking/tracker.cpp
-  src/sextant/tracking/beam_run.cpp
+  src/sextant/tracking/turn_loop.cpp
+  src/sextant/diagnostics/spin_rate_fit.cpp
+  src/sextant/diagnostics/turn_record.cpp
+  src/sextant/run/beam_run.cpp
   src/sextant/optics/optics.cpp
   src/sextant/io/scenario.cpp
   src/sextant/io/build.cpp
@@ -45,6 +48,7 @@ add_library(sextant_core
   src/sextant/io/hdf5_writer.cpp
   src/sextant/control/control_system.cpp
   src/sextant/app/runner.cpp
+  src/sextant/app/run_outputs.cpp
   src/sextant/parallel/comm.cpp
 )
 target_include_directories(sextant_core PUBLIC src)

@@ -4,7 +4,7 @@
 
 #include "sextant/io/build.hpp"
 #include "sextant/optics/optics.hpp"
-#include "sextant/tracking/beam_run.hpp"
+#include "sextant/run/beam_run.hpp"
 
 using namespace sextant;
 

@@ -13,6 +13,7 @@
 #include "sextant/core/error.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
 #include "sextant/io/build.hpp"
+#include "sextant/app/run_outputs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
@@ -87,7 +88,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   int64_t stride = sc.integer("output.record_stride");
   if (stride == 0) stride = std::max<int64_t>(1, (st.turns + 19999) / 20000);  // auto: at most 20000 records
   st.record_stride = opt.record && sc.boolean("output.hdf5") ? stride : 0;
-  st.control = out.control.get();
+  st.observers.push_back(out.control.get());
   st.progress = opt.progress;
   st.stop = opt.stop;
   st.resume = opt.resume;

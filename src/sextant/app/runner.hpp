@@ -8,7 +8,7 @@
 #include "sextant/diagnostics/polyfit.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/lattice/ring.hpp"
-#include "sextant/tracking/beam_run.hpp"
+#include "sextant/run/beam_run.hpp"
 
 namespace sextant {
 

@@ -17,10 +17,11 @@
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
+#include "sextant/app/run_outputs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
-#include "sextant/tracking/beam_run.hpp"
+#include "sextant/run/beam_run.hpp"
 #ifdef _OPENMP
 #include <omp.h>
 #endif

@@ -75,19 +75,14 @@ class Actuator {
   }
   double static_value() const { return static_value_; }
   bool has_ripple() const { return s_.ripple_amplitude != 0.0; }
-  template <class W>
-  void save(W& w) const {
-    w.pod(hyst_.state());
-    w.deq(queue_);
-    for (double v : {target_, moving_, static_value_}) w.pod(v);
-  }
-  template <class R>
-  void load(R& r) {
-    double e = 0;
-    r.pod(e);
-    hyst_.set_state(e);
-    r.deq(queue_);
-    for (double* v : {&target_, &moving_, &static_value_}) r.pod(*v);
+  /// Checkpoint state, one routine for write and read (core/serialize.hpp Archive).
+  template <class A>
+  void transfer(A& a) {
+    double e = hyst_.state();
+    a.pod(e);
+    if (a.reading()) hyst_.set_state(e);
+    a.deq(queue_);
+    for (double* v : {&target_, &moving_, &static_value_}) a.pod(*v);
   }
 
  private:

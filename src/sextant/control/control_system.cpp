@@ -64,15 +64,40 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
     }
     s.measured = s.window_sx + s.noise;
     s.family.resize(fam_.size());
+    std::vector<double> user;
+    if (controller_) {
+      ControllerInput in;
+      in.time = time;
+      in.mean_sx = s.mean_sx;
+      in.window_sx = s.window_sx;
+      in.measured = s.measured;
+      in.noise = s.noise;
+      in.period = period_;
+      for (std::size_t f = 0; f < fam_.size(); ++f) {
+        in.knobs.push_back(fam_[f].knob);
+        in.knob_values.push_back(act_[f].static_value());
+      }
+      user = controller_(in);
+      if (user.size() != fam_.size())
+        throw InputError("controller: returned " + std::to_string(user.size()) + " knob value(s) for " +
+                         std::to_string(fam_.size()) + " famil" + (fam_.size() == 1 ? "y" : "ies"));
+      for (double v : user)
+        if (!std::isfinite(v)) throw InputError("controller: returned a non-finite knob value");
+    }
     for (std::size_t f = 0; f < fam_.size(); ++f) {
       auto& out = s.family[f];
       if (fam_[f].enabled) {
-        const PidTerms t = pid_[f].update(s.measured);
-        out.error = t.error;
-        out.p = t.p;
-        out.i = t.i;
-        out.d = t.d;
-        out.set = t.output;
+        if (controller_) {
+          out.error = fam_[f].pid.target - s.measured;
+          out.set = user[f];
+        } else {
+          const PidTerms t = pid_[f].update(s.measured);
+          out.error = t.error;
+          out.p = t.p;
+          out.i = t.i;
+          out.d = t.d;
+          out.set = t.output;
+        }
         act_[f].set(out.set, period_);
         ring.set_knob(fam_[f].knob, act_[f].applied(time));
       } else {
@@ -99,44 +124,28 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
 }  // namespace sextant
 
 namespace sextant {
-void ControlSystem::save(Writer& w) const {
-  w.pod<uint64_t>(pid_.size());
-  for (const auto& p : pid_) p.save(w);
-  for (const auto& a : act_) a.save(w);
-  for (double v : acc_) w.pod(v);
-  for (double v : cum_) w.pod(v);
-  w.pod(acc_n_);
-  w.pod(cum_n_);
-  w.text(noise_rng_);
-  w.text(field_rng_);
-  w.pod<uint64_t>(samples_.size());
-  for (const auto& s : samples_) {
-    for (double v : {s.time, s.mean_sx, s.window_sx, s.measured, s.noise, s.mean_sy, s.mean_ss, s.polarization,
-                     s.inplane_polarization, s.vertical_field})
-      w.pod(v);
-    w.vec(s.family);
-  }
+void ControlSystem::turn(TurnContext& ctx) {
+  if (ctx.alive() > 0) on_turn(ctx.turn, ctx.time, ctx.mean_spin(), ctx.ring());
 }
 
-void ControlSystem::load(Reader& r) {
-  uint64_t n = 0;
-  r.pod(n);
-  if (n != pid_.size()) throw InputError("checkpoint: the number of sextupole loops differs from the scenario's");
-  for (auto& p : pid_) p.load(r);
-  for (auto& a : act_) a.load(r);
-  for (double& v : acc_) r.pod(v);
-  for (double& v : cum_) r.pod(v);
-  r.pod(acc_n_);
-  r.pod(cum_n_);
-  r.text(noise_rng_);
-  r.text(field_rng_);
-  r.pod(n);
-  samples_.resize(n);
+void ControlSystem::transfer(Archive& a) {
+  a.expect(pid_.size(), "the number of sextupole loops");
+  for (auto& p : pid_) p.transfer(a);
+  for (auto& x : act_) x.transfer(a);
+  for (double& v : acc_) a.pod(v);
+  for (double& v : cum_) a.pod(v);
+  a.pod(acc_n_);
+  a.pod(cum_n_);
+  a.text(noise_rng_);
+  a.text(field_rng_);
+  uint64_t n = samples_.size();
+  a.pod(n);
+  if (a.reading()) samples_.resize(n);
   for (auto& s : samples_) {
     for (double* v : {&s.time, &s.mean_sx, &s.window_sx, &s.measured, &s.noise, &s.mean_sy, &s.mean_ss, &s.polarization,
                       &s.inplane_polarization, &s.vertical_field})
-      r.pod(*v);
-    r.vec(s.family);
+      a.pod(*v);
+    a.vec(s.family);
   }
 }
 }  // namespace sextant

@@ -1,5 +1,6 @@
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
@@ -7,6 +8,7 @@
 #include "sextant/control/actuator.hpp"
 #include "sextant/control/pid.hpp"
 #include "sextant/lattice/ring.hpp"
+#include "sextant/tracking/observer.hpp"
 
 namespace sextant {
 
@@ -55,9 +57,25 @@ struct ControlSample {
   std::vector<Family> family;
 };
 
-/// The measurement-and-control loop driven by the tracker once per turn. Without any
-/// enabled family it is a pure polarimeter (records <s_x> per period, changes nothing).
-class ControlSystem {
+/// What a controller sees at the end of a period (the inputs of a user controller).
+struct ControllerInput {
+  double time = 0;       // end of the period, s
+  double mean_sx = 0;    // <s_x> over this period, rad
+  double window_sx = 0;  // over the polarimeter's window
+  double measured = 0;   // window_sx + noise: what the polarimeter reports
+  double noise = 0;
+  double period = 0;                // controller period, s
+  std::vector<std::string> knobs;   // the families' knobs
+  std::vector<double> knob_values;  // their values now (as applied, without ripple)
+};
+/// A controller in place of the built-in PIDs: returns the new set value of each
+/// family's knob (one per family, in order), handed to each family's actuator.
+using Controller = std::function<std::vector<double>(const ControllerInput&)>;
+
+/// The measurement-and-control loop, an observer of the turn loop (called after every
+/// turn). Without any enabled family it is a pure polarimeter (records <s_x> per period,
+/// changes nothing).
+class ControlSystem : public Observer {
  public:
   ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::vector<FamilySettings> families,
                 const StrayFieldSettings& stray);
@@ -65,6 +83,10 @@ class ControlSystem {
   /// Called after every turn with the beam means of the spin at the polarimeter.
   /// `time` = turns_done * T_rev.
   void on_turn(int64_t turns_done, double time, const double mean_s[3], Ring& ring);
+  /// Observer: on_turn with the turn's beam means (while any particle is left).
+  void turn(TurnContext& ctx) override;
+  /// Replaces the PIDs of the enabled families by `c` (called once per period).
+  void set_controller(Controller c) { controller_ = std::move(c); }
 
   const std::vector<ControlSample>& samples() const { return samples_; }
   const std::vector<FamilySettings>& families() const { return fam_; }
@@ -73,8 +95,7 @@ class ControlSystem {
   double applied(std::size_t family) const { return act_[family].static_value(); }
   bool active() const;
   /// Checkpoint state: loops, actuators, polarimeter sums, generators, recorded samples.
-  void save(class Writer& w) const;
-  void load(class Reader& r);
+  void transfer(Archive& a) override;
 
  private:
   PolarimeterSettings pol_;
@@ -88,5 +109,6 @@ class ControlSystem {
   std::mt19937_64 noise_rng_, field_rng_;
   std::vector<ControlSample> samples_;
   bool ripple_ = false;
+  Controller controller_;
 };
 }  // namespace sextant

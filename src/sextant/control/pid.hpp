@@ -48,16 +48,11 @@ class Pid {
   double output() const { return output_; }
   double integral() const { return e_tot_; }
   int64_t updates() const { return n_; }
-  /// Checkpoint state (the settings come from the scenario).
-  template <class W>
-  void save(W& w) const {
-    for (double v : {output_, e_tot_, e1_, m1_, d1_}) w.pod(v);
-    w.pod(n_);
-  }
-  template <class R>
-  void load(R& r) {
-    for (double* v : {&output_, &e_tot_, &e1_, &m1_, &d1_}) r.pod(*v);
-    r.pod(n_);
+  /// Checkpoint state (the settings come from the scenario), one routine for write and read.
+  template <class A>
+  void transfer(A& a) {
+    for (double* v : {&output_, &e_tot_, &e1_, &m1_, &d1_}) a.pod(*v);
+    a.pod(n_);
   }
 
   /// One controller update with the measurement of this period.

@@ -96,4 +96,44 @@ class Reader {
   std::string_view buf_;
   std::size_t pos_ = 0;
 };
+
+/// One routine for both directions of a checkpoint: a state's `transfer(Archive&)`
+/// lists its fields once, and the archive either writes them or reads them back, so
+/// the write and the read cannot drift apart.
+class Archive {
+ public:
+  explicit Archive(Writer& w) : w_(&w) {}
+  explicit Archive(Reader& r) : r_(&r) {}
+  bool reading() const { return r_ != nullptr; }
+  template <class T>
+  void pod(T& v) {
+    if (r_) r_->pod(v); else w_->pod(v);
+  }
+  template <class T>
+  void vec(std::vector<T>& v) {
+    if (r_) r_->vec(v); else w_->vec(v);
+  }
+  template <class T>
+  void deq(std::deque<T>& v) {
+    if (r_) r_->deq(v); else w_->deq(v);
+  }
+  void str(std::string& s) {
+    if (r_) r_->str(s); else w_->str(s);
+  }
+  template <class T>
+  void text(T& v) {
+    if (r_) r_->text(v); else w_->text(v);
+  }
+  /// A count that must match on reading (the scenario fixes it): written as is, checked
+  /// when read, with `what` in the error.
+  void expect(uint64_t n, const char* what) {
+    uint64_t m = n;
+    pod(m);
+    if (m != n) throw InputError(std::string("checkpoint: ") + what + " differs from the scenario's");
+  }
+
+ private:
+  Writer* w_ = nullptr;
+  Reader* r_ = nullptr;
+};
 }  // namespace sextant

@@ -11,9 +11,10 @@
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
+#include "sextant/app/run_outputs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
-#include "sextant/tracking/beam_run.hpp"
+#include "sextant/run/beam_run.hpp"
 #include "sextant/tracking/tracker.hpp"
 
 namespace py = pybind11;

@@ -43,4 +43,9 @@ void track_turn_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& aliv
                       const TrackOptions& opt, int32_t* lost_element) {
   track_range(ring, p, alive, 0, ring.elements.size(), turn, opt, lost_element);
 }
+
+void track_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
+                 int64_t turn, const TrackOptions& opt, int32_t* lost_element) {
+  track_range(ring, p, alive, first, last, turn, opt, lost_element);
+}
 }  // namespace sextant

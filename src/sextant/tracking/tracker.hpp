@@ -28,4 +28,7 @@ inline int track_turn(const Ring& ring, ParticleState& p, int64_t turn, const Tr
 /// `alive` and gets the element index in lost_element[lane].
 void track_turn_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, int64_t turn,
                       const TrackOptions& opt, int32_t* lost_element);
+/// The same through elements [first, last) only.
+void track_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
+                 int64_t turn, const TrackOptions& opt, int32_t* lost_element);
 }  // namespace sextant

@@ -6,20 +6,12 @@
 #include <vector>
 
 #include "sextant/core/particles.hpp"
+#include "sextant/diagnostics/spin_rate_fit.hpp"
+#include "sextant/diagnostics/turn_record.hpp"
 #include "sextant/lattice/ring.hpp"
+#include "sextant/tracking/observer.hpp"
 
 namespace sextant {
-
-class ControlSystem;
-
-/// How each particle's spin rate is fitted (SPEC 1.8, docs/theory.md "Spin rates").
-enum class RateFit {
-  Linear,      // theta(t) = a + w t
-  Synchrotron  // theta(t) = a + w t + c (tau(t) - tau(0) - n d_tau): the first-order
-               // synchrotron oscillation of theta follows tau about the bucket centre (which
-               // moves by d_tau per turn with an RF frequency offset), so w is the
-               // synchrotron-averaged rate
-};
 
 struct RunSettings {
   int64_t turns = 0;
@@ -28,7 +20,10 @@ struct RunSettings {
   RateFit rate_fit = RateFit::Linear;
   double tau_drift_per_turn = 0.0;   // motion of the RF bucket in tau per turn (RF frequency offset), m
   int64_t record_stride = 0;         // per-particle spin every this many turns (0 = none)
-  ControlSystem* control = nullptr;  // polarimeter and feedback, driven every turn
+  // Observers of the run's own (control system, ramps, monitors, user code), called
+  // after every turn in this order, after the built-in spin-rate fit and record and
+  // before the checkpoint and progress observers; their state is in the checkpoints.
+  std::vector<Observer*> observers;
   // Checkpoints: every checkpoint_interval s of wall time (0 = never) and when *stop
   // becomes non-zero (a signal), the full state after a turn is handed to
   // write_checkpoint; with *stop set the run then ends (RunResult::interrupted).
@@ -51,18 +46,6 @@ struct ParticleResult {
   std::string lost_element;
 };
 
-/// Beam means at the polarimeter after a turn.
-struct TurnSample {
-  double time, mean_sx, mean_sy, mean_ss;
-};
-
-/// Per-particle data every record_stride turns (row-major: record r, particle i).
-struct ParticleRecord {
-  int64_t stride = 0;
-  std::vector<int64_t> turns;
-  std::vector<double> sx, ss, x, delta;  // delta = dp/p0 where the potential is zero
-};
-
 struct RunResult {
   std::vector<ParticleResult> particles;
   std::vector<TurnSample> turn_means;  // every turn, turn 0 (injection) first
@@ -78,12 +61,12 @@ struct RunResult {
   int64_t resumed_from = -1;  // the checkpoint's turn when resumed
 };
 
-/// Tracks the beam for settings.turns turns, observing every particle at the
-/// polarimeter (s = 0) after every turn at the particle's own arrival time
-/// t = n T0 - tau/c. Threads over particles; results do not depend on the thread count
-/// (each particle is independent, the beam sums are made in a fixed order). After every
-/// turn the control system (if any) gets the beam means and may change the ring's knobs
-/// for the next turn.
+/// Tracks the beam for settings.turns turns with the turn loop (tracking/observer.hpp)
+/// and the standard observers: under MPI the beam gather, the spin-rate fit, the turn
+/// record, then settings.observers (which may change the ring's knobs for the next
+/// turn), then checkpoints and progress. Threads over particles; results do not depend
+/// on the thread or rank count (each particle is independent, the beam sums are made in
+/// a fixed order).
 RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& deltas, const RunSettings& settings);
 
 /// The thread count a setting means: <= 0 is every OpenMP thread; 1 without OpenMP.

@@ -1,0 +1,205 @@
+#include "sextant/app/run_outputs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "sextant/app/runner.hpp"
+#include "sextant/io/hdf5_writer.hpp"
+#include "sextant/io/output.hpp"
+
+namespace sextant {
+
+void write_run_outputs(const std::string& dir, const RunOutcome& run) {
+  const Scenario& sc = run.scenario;
+  const Ring& ring = run.ring;
+  const RunResult& r = run.result;
+  const RunSummary& sm = run.summary;
+  make_dir(dir);
+  nlohmann::json s;
+  s["spin_rate_mean"] = r.spin_rate_mean;
+  s["spin_rate_rms"] = r.spin_rate_rms;
+  s["spin_coherence_time"] = number_or_null(r.spin_coherence_time);
+  s["final_sextupole_strength"] = r.final_sextupole_strength;
+  s["turns"] = r.turns;
+  s["complete"] = !r.interrupted && r.lost < r.particles.size();
+  s["interrupted"] = r.interrupted;
+  if (r.resumed_from >= 0) s["resumed_from_turn"] = r.resumed_from;
+  s["duration"] = r.duration;
+  s["wall_seconds"] = r.wall_seconds;
+  s["threads"] = r.threads;
+  s["particles"] = r.particles.size();
+  s["lost"] = r.lost;
+  s["polarization"] = r.polarization;
+  s["inplane_polarization"] = r.inplane_polarization;
+  s["revolution_frequency"] = ring.revolution_frequency();
+  s["rate_fit"] = sm.rate_fit;
+  s["fit_start_time"] = sm.fit_start_time;
+  s["rate_vs_delta"] = {{"c0", sm.rate_vs_delta.c[0]},
+                        {"slope", sm.rate_vs_delta.c[1]},
+                        {"curvature", sm.rate_vs_delta.c[2]},
+                        {"r2", sm.rate_vs_delta.r2}};
+  s["sx_drift"] = sm.sx_drift;
+  s["final_mean_sx"] = sm.final_mean_sx;
+  s["pid_enabled"] = run.control && run.control->active();
+  if (run.control) {
+    s["controller_period"] = run.control->period();
+    nlohmann::json fams = nlohmann::json::array();
+    for (std::size_t f = 0; f < run.control->families().size(); ++f)
+      fams.push_back({{"knob", run.control->families()[f].knob},
+                      {"enabled", run.control->families()[f].enabled},
+                      {"final_applied", run.control->applied(f)}});
+    s["families"] = fams;
+  }
+  if (sm.loop_rate_slope != 0.0) s["loop_rate_slope"] = sm.loop_rate_slope;
+  s["warnings"] = run.warnings;
+  s["units"] = {{"spin_rate_mean", "rad/s"},
+                {"spin_rate_rms", "rad/s"},
+                {"spin_coherence_time", "s"},
+                {"final_sextupole_strength", "T/m^2"},
+                {"duration", "s"},
+                {"wall_seconds", "s"},
+                {"sx_drift", "rad/s"},
+                {"rate_vs_delta", "rad/s, rad/s per unit delta, rad/s per unit delta^2"},
+                {"controller_period", "s"},
+                {"loop_rate_slope", "rad/s per T/m^2"}};
+  s["spin_rate_definition"] =
+      "least-squares slope of the unwrapped in-plane angle atan2(s_x, s_s) at the polarimeter vs the particle's "
+      "arrival time (rate_fit = synchrotron: with tau as a second regressor, removing the synchrotron oscillation); "
+      "s_x radially outward (the paper's s_x points inward)";
+  write_file_atomic(dir + "/summary.json", s.dump(2) + "\n");
+
+  std::ostringstream p;
+  p.precision(12);
+  p << "index,delta,x0,px0,y0,py0,spin_rate,spin_rate_error,sx_rate,sx,sy,ss,lost,lost_turn,lost_element\n";
+  for (std::size_t i = 0; i < r.particles.size(); ++i) {
+    const auto& q = r.particles[i];
+    p << i << ',' << q.delta << ',' << q.x0 << ',' << q.px0 << ',' << q.y0 << ',' << q.py0 << ',' << q.spin_rate << ','
+      << q.spin_rate_error << ',' << q.sx_rate << ',' << q.sx << ',' << q.sy << ',' << q.ss << ',' << (q.lost ? 1 : 0)
+      << ',' << q.lost_turn << ',' << q.lost_element << '\n';
+  }
+  write_file_atomic(dir + "/particles.csv", p.str());
+
+  std::ostringstream t;
+  t.precision(12);
+  t << "time,mean_sx,window_sx,measured_sx,noise,error,p_term,i_term,d_term,ks_set,ks_applied,mean_sy,mean_ss,"
+       "polarization,"
+       "inplane_polarization,vertical_field";
+  const std::size_t nf = run.control ? run.control->families().size() : 0;
+  for (std::size_t f = 1; f < nf; ++f)
+    for (const char* c : {"error", "p_term", "i_term", "d_term", "ks_set", "ks_applied"})
+      t << ',' << c << '_' << (f + 1);
+  t << '\n';
+  if (run.control)
+    for (const auto& x : run.control->samples()) {
+      const auto& f0 = x.family.front();
+      t << x.time << ',' << x.mean_sx << ',' << x.window_sx << ',' << x.measured << ',' << x.noise << ',' << f0.error
+        << ',' << f0.p << ',' << f0.i << ',' << f0.d << ',' << f0.set << ',' << f0.applied << ',' << x.mean_sy << ','
+        << x.mean_ss << ',' << x.polarization << ',' << x.inplane_polarization << ',' << x.vertical_field;
+      for (std::size_t f = 1; f < nf; ++f) {
+        const auto& g = x.family[f];
+        t << ',' << g.error << ',' << g.p << ',' << g.i << ',' << g.d << ',' << g.set << ',' << g.applied;
+      }
+      t << '\n';
+    }
+  write_file_atomic(dir + "/timeseries.csv", t.str());
+
+  if (sc.boolean("output.hdf5")) {
+    Hdf5File h(dir + "/run.h5");
+    h.attribute("/", "program", std::string("sextant ") + SEXTANT_VERSION + " (" + SEXTANT_GIT_REVISION + ")");
+    h.attribute("/", "s_x_sign", "s_x radially outward (the paper's s_x points to the ring centre)");
+    h.attribute("/", "revolution_period", ring.revolution_period());
+    h.group("/turn");
+    // One 1-D dataset from a field of each row.
+    auto column = [&h](const std::string& name, const auto& rows, auto field, const std::string& unit) {
+      std::vector<double> v;
+      v.reserve(rows.size());
+      for (const auto& x : rows) v.push_back(field(x));
+      h.write(name, v, v.size(), 1, unit);
+    };
+    using TS = TurnSample;
+    column(
+        "/turn/time", r.turn_means, [](const TS& m) { return m.time; }, "s");
+    column(
+        "/turn/mean_sx", r.turn_means, [](const TS& m) { return m.mean_sx; }, "1");
+    column(
+        "/turn/mean_sy", r.turn_means, [](const TS& m) { return m.mean_sy; }, "1");
+    column(
+        "/turn/mean_ss", r.turn_means, [](const TS& m) { return m.mean_ss; }, "1");
+    h.group("/particles");
+    const std::size_t n = r.particles.size();
+    using PR = ParticleResult;
+    column(
+        "/particles/delta0", r.particles, [](const PR& q) { return q.delta; }, "1");
+    column(
+        "/particles/spin_rate", r.particles, [](const PR& q) { return q.spin_rate; }, "rad/s");
+    const auto& rec = r.record;
+    if (rec.stride > 0) {
+      h.write("/particles/turns", rec.turns, "turn");
+      h.write("/particles/sx", rec.sx, rec.turns.size(), n, "1", true);
+      h.write("/particles/ss", rec.ss, rec.turns.size(), n, "1", true);
+      h.write("/particles/x", rec.x, rec.turns.size(), n, "m", true);
+      h.write("/particles/delta", rec.delta, rec.turns.size(), n, "1", true);
+      h.attribute("/particles/sx", "layout", "rows: recorded turns (/particles/turns), columns: particles");
+    }
+    if (run.control) {
+      h.group("/control");
+      const auto& cs = run.control->samples();
+      using CS = ControlSample;
+      column(
+          "/control/time", cs, [](const CS& x) { return x.time; }, "s");
+      column(
+          "/control/measured_sx", cs, [](const CS& x) { return x.measured; }, "rad");
+      column(
+          "/control/noise", cs, [](const CS& x) { return x.noise; }, "rad");
+      column(
+          "/control/error", cs, [](const CS& x) { return x.family.front().error; }, "rad");
+      column(
+          "/control/p_term", cs, [](const CS& x) { return x.family.front().p; }, "T/m^2");
+      column(
+          "/control/i_term", cs, [](const CS& x) { return x.family.front().i; }, "T/m^2");
+      column(
+          "/control/d_term", cs, [](const CS& x) { return x.family.front().d; }, "T/m^2");
+      column(
+          "/control/ks_set", cs, [](const CS& x) { return x.family.front().set; }, "T/m^2");
+      column(
+          "/control/ks_applied", cs, [](const CS& x) { return x.family.front().applied; }, "T/m^2");
+      column(
+          "/control/vertical_field", cs, [](const CS& x) { return x.vertical_field; }, "T");
+    }
+    h.close();
+  }
+  write_file_atomic(dir + "/scenario.yaml", sc.to_yaml(true));
+  write_file_atomic(dir + "/provenance.json", provenance(sc, r.threads).dump(2) + "\n");
+}
+
+void write_scan_outputs(const std::string& dir, const Scenario& base, const ScanResult& scan) {
+  make_dir(dir);
+  std::ostringstream c;
+  c.precision(12);
+  std::string column = scan.key;  // several keys (a fixed-ratio sweep): "a+b", a valid CSV name
+  std::replace(column.begin(), column.end(), ',', '+');
+  c << column
+    << ",spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time,final_sextupole_strength,"
+       "polarization,sx_drift,lost,wall_seconds\n";
+  for (const auto& r : scan.rows)
+    c << r.value << ',' << r.spin_rate_mean << ',' << r.spin_rate_rms << ',' << r.slope << ',' << r.curvature << ','
+      << (std::isfinite(r.sct) ? r.sct : -1.0) << ',' << r.final_sextupole_strength << ',' << r.polarization << ','
+      << r.sx_drift << ',' << r.lost << ',' << r.wall_seconds << '\n';
+  write_file_atomic(dir + "/scan.csv", c.str());
+  nlohmann::json j = {{"parameter", scan.key},
+                      {"column", column},
+                      {"points", scan.rows.size()},
+                      {"fit", {{"intercept", scan.fit.c[0]}, {"slope", scan.fit.c[1]}, {"r2", scan.fit.r2}}},
+                      {"zero_crossing", number_or_null(scan.zero_crossing)},
+                      {"wall_seconds", scan.wall_seconds},
+                      {"threads", scan.threads},
+                      {"columns",
+                       {{"slope", "d(spin_rate)/d(delta) of a quadratic fit over the particles, rad/s"},
+                        {"curvature", "d2(spin_rate)/d(delta)^2 / 2 of that fit, rad/s"},
+                        {"spin_coherence_time", "1 rad / spin_rate_rms, s (-1 = infinite)"}}}};
+  write_file_atomic(dir + "/scan.json", j.dump(2) + "\n");
+  write_file_atomic(dir + "/scenario.yaml", base.to_yaml(true));
+  write_file_atomic(dir + "/provenance.json", provenance(base, scan.threads).dump(2) + "\n");
+}
+}  // namespace sextant

@@ -1,0 +1,69 @@
+#include "sextant/diagnostics/spin_rate_fit.hpp"
+
+#include <cmath>
+
+#include "sextant/core/error.hpp"
+
+#include "sextant/core/constants.hpp"
+#include "sextant/core/serialize.hpp"
+#include "sextant/parallel/comm.hpp"
+
+namespace sextant {
+
+SpinRateFit::SpinRateFit(const Particles& beam, double revolution_period, double fit_start, RateFit fit,
+                         double tau_drift_per_turn)
+    : n_(beam.size()),
+      T0_(revolution_period), fit_start_(fit_start), tau_drift_(tau_drift_per_turn), sync_(fit == RateFit::Synchrotron) {
+  const std::size_t n = beam.size();
+  angle_.resize(n);
+  tau0_.resize(n);
+  angle_fit_.resize(n);
+  sx_fit_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    angle_[i] = std::atan2(beam.sx[i], beam.ss[i]);
+    tau0_[i] = beam.tau[i];
+  }
+}
+
+void SpinRateFit::observe(std::size_t i, int64_t turn, const Particles& beam) {
+  const double t = static_cast<double>(turn) * T0_ - (beam.tau[i] - tau0_[i]) / constants::c;
+  const double th = std::atan2(beam.sx[i], beam.ss[i]);
+  // Unwrap: the in-plane angle changes by far less than pi per turn.
+  double d = th - std::remainder(angle_[i], constants::two_pi);
+  d = std::remainder(d, constants::two_pi);
+  angle_[i] += d;
+  if (t >= fit_start_) {
+    const double z = beam.tau[i] - tau0_[i] - static_cast<double>(turn) * tau_drift_;
+    angle_fit_[i].add(t, sync_ ? z : 0.0, angle_[i]);
+    sx_fit_[i].add(t, beam.sx[i]);
+  }
+}
+
+void SpinRateFit::start(TurnContext& ctx) {
+  for (std::size_t i = 0; i < ctx.beam().size(); ++i) observe(i, 0, ctx.beam());
+}
+
+void SpinRateFit::finish(TurnContext& ctx) {
+  const std::size_t n = angle_.size();
+  rate.resize(n);
+  rate_error.resize(n);
+  sx_rate.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    rate[i] = angle_fit_[i].slope_t();
+    rate_error[i] = angle_fit_[i].slope_t_error();
+    sx_rate[i] = sx_fit_[i].slope();
+  }
+  if (ctx.comm() && ctx.comm()->size() > 1)
+    for (auto* v : {&rate, &rate_error, &sx_rate}) ctx.comm()->allgather_blocks(*v);
+}
+
+void SpinRateFit::transfer(Archive& a) {
+  a.vec(angle_);
+  a.vec(tau0_);
+  a.vec(angle_fit_);
+  a.vec(sx_fit_);
+  const std::size_t n = rate_size();
+  if (angle_.size() != n || tau0_.size() != n || angle_fit_.size() != n || sx_fit_.size() != n)
+    throw InputError("checkpoint: the spin-rate fits do not match the beam");
+}
+}  // namespace sextant

@@ -1,0 +1,32 @@
+#include "sextant/diagnostics/turn_record.hpp"
+
+#include "sextant/core/serialize.hpp"
+
+namespace sextant {
+
+TurnRecord::TurnRecord(const Kinematics& kin, int64_t stride, int64_t turns) : kin_(kin) {
+  record.stride = stride;
+  turn_means.reserve(static_cast<std::size_t>(turns) + 1);
+}
+
+void TurnRecord::sample(TurnContext& ctx) {
+  const double* s = ctx.mean_spin();
+  turn_means.push_back({ctx.time, s[0], s[1], s[2]});
+  if (record.stride > 0 && ctx.turn % record.stride == 0) {
+    const Particles& beam = ctx.beam();
+    record.turns.push_back(ctx.turn);
+    for (std::size_t i = 0; i < beam.size(); ++i) {
+      record.sx.push_back(beam.sx[i]);
+      record.ss.push_back(beam.ss[i]);
+      record.x.push_back(beam.x[i]);
+      record.delta.push_back(delta_from_ptau(kin_, beam.ptau[i]));
+    }
+  }
+}
+
+void TurnRecord::transfer(Archive& a) {
+  a.vec(turn_means);
+  a.vec(record.turns);
+  for (auto* v : {&record.sx, &record.ss, &record.x, &record.delta}) a.vec(*v);
+}
+}  // namespace sextant

@@ -1,0 +1,97 @@
+#pragma once
+// The turn loop's seams: everything a run measures, records, controls or writes is an
+// Observer that the loop calls; the loop itself only tracks (lanes, threads, losses).
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sextant/core/particles.hpp"
+#include "sextant/lattice/ring.hpp"
+
+namespace sextant {
+
+class Archive;
+class Comm;
+
+/// What observers see between turns. `beam` holds every particle when observers run
+/// (under MPI the gather observer, which runs first, makes it so); `turn` is the number
+/// of turns done (0 = injection) and `time` = turn * T_rev.
+class TurnContext {
+ public:
+  TurnContext(Ring& ring, Particles& beam, const Comm* comm) : ring_(ring), beam_(beam), comm_(comm) {}
+  Ring& ring() { return ring_; }
+  const Ring& ring() const { return ring_; }
+  Particles& beam() { return beam_; }
+  const Comm* comm() const { return comm_; }
+  int64_t turn = 0;
+  double time = 0.0;
+  int64_t total_turns = 0;
+
+  /// Beam means of (s_x, s_y, s_s) over the particles not lost, summed in index order
+  /// (the same bits for any thread or rank count); computed once per turn on first use.
+  const double* mean_spin();
+  /// Particles not lost (after the gather).
+  std::size_t alive();
+  /// An observer asks the loop to end after this turn (a signal, a stop condition).
+  void request_stop() { stop_ = true; }
+  bool stop_requested() const { return stop_; }
+  /// The full state after this turn as a checkpoint (set by the loop).
+  std::string snapshot() const;
+
+  // Loop internals (set by run_turns).
+  void new_turn(int64_t t, double time_s);
+  std::function<std::string()> snapshot_fn;
+
+ private:
+  void compute_means();
+  Ring& ring_;
+  Particles& beam_;
+  const Comm* comm_;
+  bool have_means_ = false, stop_ = false;
+  double means_[3] = {0, 0, 0};
+  std::size_t alive_ = 0;
+};
+
+/// An observer of the turn loop. Every hook but `particle` runs on one thread with the
+/// beam complete; `particle` runs inside the parallel loop, once for each particle that
+/// survived the turn, and may touch only that particle's own state.
+class Observer {
+ public:
+  virtual ~Observer() = default;
+  /// Before the first turn (not on resume): the injected beam, turn 0.
+  virtual void start(TurnContext&) {}
+  /// Particle i after turn `turn` (i.e. turns done), from a worker thread.
+  virtual void particle(std::size_t, int64_t, const Particles&) {}
+  /// After every turn.
+  virtual void turn(TurnContext&) {}
+  /// Element indices after which the loop stops the beam to call `at_element` (a beam
+  /// position monitor, a second polarimeter). Asked once, before the first turn.
+  virtual std::vector<std::size_t> elements() const { return {}; }
+  /// After element `element` of turn ctx.turn (0-based turn being tracked).
+  virtual void at_element(std::size_t, TurnContext&) {}
+  /// After the last turn (or the stop).
+  virtual void finish(TurnContext&) {}
+  /// Checkpoint state: one routine for write and read (Archive).
+  virtual void transfer(Archive&) {}
+};
+
+struct LoopSettings {
+  int64_t turns = 0;  // the run's length
+  int64_t start = 0;  // first turn to track (a resume's checkpoint turn)
+  int threads = 1;    // resolved thread count
+  // The particles this process tracks, [first, last) (MPI: its rank's block); last = 0: all.
+  std::size_t first = 0, last = 0;
+  bool spin = true, rf = true;
+};
+
+/// The turn loop: tracks the beam (this rank's block of particles, in SIMD lanes, over
+/// threads) from settings.start to settings.turns, calling the observers in their order.
+/// Ends early when every particle is lost or an observer asks for a stop. Returns the
+/// number of turns done.
+int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& settings, const std::vector<Observer*>& observers,
+                  TurnContext& ctx);
+}  // namespace sextant
