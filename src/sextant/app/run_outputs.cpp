@@ -52,6 +52,9 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     s["families"] = fams;
   }
   if (sm.loop_rate_slope != 0.0) s["loop_rate_slope"] = sm.loop_rate_slope;
+  s["numerics"] = {{"nonconverged_steps", r.numerics.nonconverged_steps},
+                   {"stalled_steps", r.numerics.stalled_steps},
+                   {"newton_fallbacks", r.numerics.newton_fallbacks}};
   s["warnings"] = run.warnings;
   s["units"] = {{"spin_rate_mean", "rad/s"},
                 {"spin_rate_rms", "rad/s"},
@@ -62,7 +65,8 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                 {"sx_drift", "rad/s"},
                 {"rate_vs_delta", "rad/s, rad/s per unit delta, rad/s per unit delta^2"},
                 {"controller_period", "s"},
-                {"loop_rate_slope", "rad/s per T/m^2"}};
+                {"loop_rate_slope", "rad/s per T/m^2"},
+                {"numerics", "integrator steps, counted per particle"}};
   s["spin_rate_definition"] =
       "least-squares slope of the unwrapped in-plane angle atan2(s_x, s_s) at the polarimeter vs the particle's "
       "arrival time (rate_fit = synchrotron: with tau as a second regressor, removing the synchrotron oscillation); "

@@ -116,6 +116,11 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   out.result = run_beam(ring, beam, deltas, st);
   RunResult& r = out.result;
   if (!out.control->families().empty()) r.final_sextupole_strength = out.control->applied(0);
+  if (r.numerics.total() > 0)
+    warn("integrator: " + std::to_string(r.numerics.nonconverged_steps) + " step(s) did not converge, " +
+         std::to_string(r.numerics.stalled_steps) + " stalled above round-off, " +
+         std::to_string(r.numerics.newton_fallbacks) +
+         " ran without their Newton matrix (summary.json numerics): refine integrator.*_steps");
   if (r.lost > 0) warn(std::to_string(r.lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
 
   RunSummary& s = out.summary;

@@ -39,6 +39,8 @@ inline bool any(bool m) { return m; }
 inline bool any(const LaneMask& m) { return stdx::any_of(m); }
 inline bool all(bool m) { return m; }
 inline bool all(const LaneMask& m) { return stdx::all_of(m); }
+inline int count(bool m) { return m ? 1 : 0; }
+inline int count(const LaneMask& m) { return stdx::popcount(m); }
 
 /// m ? a : b per lane.
 inline double select(bool m, double a, double b) { return m ? a : b; }

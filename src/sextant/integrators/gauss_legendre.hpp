@@ -9,6 +9,7 @@
 
 #include "sextant/core/simd.hpp"
 #include "sextant/integrators/kinematics.hpp"
+#include "sextant/integrators/numerics.hpp"
 
 namespace sextant {
 
@@ -282,11 +283,19 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
       const V theta = change / previous;
       done = done || (theta < 0.5 && change * theta <= tol * (1.0 - theta));
     }
-    if (it >= 2) done = done || change >= previous;
+    if (it >= 2) {
+      const M stall = change >= previous;
+      // Round-off in the slopes is relative to the terms that cancel in them: the
+      // centripetal and field terms of size |h| in a bend, the slopes themselves elsewhere.
+      const M bad = active && stall && !done && change > kStallTolerance * (scale + std::abs(field.curvature()));
+      if (any(bad)) numerics_counters.stalled_steps += static_cast<uint64_t>(count(bad));
+      done = done || stall;
+    }
     active = active && !done;
     if (!any(active)) break;
     previous = change;
   }
+  if (any(active)) numerics_counters.nonconverged_steps += static_cast<uint64_t>(count(active));
   ParticleStateT<V> q = p;
   V tau_slope[S];
   const double h = field.curvature();
@@ -329,7 +338,12 @@ template <class Field, class V>
 inline mask_t<V> integrate(const Field& field, const Kinematics& k, double s_begin, double s_end, int stages, int steps,
                            ParticleStateT<V>& p, bool track_spin, const NewtonCache* newton = nullptr,
                            mask_t<V> active = mask_t<V>(true)) {
-  if (newton && (newton->stages != stages || newton->hs != (s_end - s_begin) / steps)) newton = nullptr;
+  if (newton && (newton->stages != stages || newton->hs != (s_end - s_begin) / steps)) {
+    // A stale or missing Newton matrix: the iteration still converges (more slowly, or
+    // not at all for long strong steps, which is counted there), but say so.
+    numerics_counters.newton_fallbacks += static_cast<uint64_t>(count(active)) * static_cast<uint64_t>(steps);
+    newton = nullptr;
+  }
   const double hs = (s_end - s_begin) / steps;
   for (int n = 0; n < steps && any(active); ++n) {
     const double s0 = s_begin + n * hs;

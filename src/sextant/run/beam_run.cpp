@@ -9,6 +9,7 @@
 #include "sextant/core/serialize.hpp"
 #include "sextant/io/checkpoint.hpp"
 #include "sextant/parallel/beam_gather.hpp"
+#include "sextant/parallel/comm.hpp"
 #include "sextant/tracking/progress.hpp"
 #ifdef _OPENMP
 #include <omp.h>
@@ -88,6 +89,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
       if (beam.lost.size() != n || beam.lost_turn.size() != n || beam.lost_element.size() != n)
         throw InputError("checkpoint: the beam differs from the scenario's");
     }
+    a.pod(ctx.numerics);
     a.expect(observers.size(), "the set of observers (control, monitors, ramps)");
     for (Observer* o : observers) o->transfer(a);
   };
@@ -129,6 +131,14 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   const int64_t turns_done = ctx.alive() == 0 ? start_turn : run_turns(ring, beam, loop, observers, ctx);
   for (Observer* o : observers) o->finish(ctx);
   res.interrupted = checkpoint.interrupted;
+  res.numerics = ctx.numerics;
+  if (multi) {
+    std::vector<double> c = {static_cast<double>(res.numerics.nonconverged_steps),
+                             static_cast<double>(res.numerics.stalled_steps),
+                             static_cast<double>(res.numerics.newton_fallbacks)};
+    st.comm->allreduce_sum(c);
+    res.numerics = {static_cast<uint64_t>(c[0]), static_cast<uint64_t>(c[1]), static_cast<uint64_t>(c[2])};
+  }
   res.turn_means = std::move(record.turn_means);
   res.record = std::move(record.record);
   const std::vector<double>&fit_rate = fit.rate, &fit_error = fit.rate_error, &fit_sx = fit.sx_rate;

@@ -57,6 +57,7 @@ struct RunResult {
   double polarization = 0, inplane_polarization = 0;
   double final_sextupole_strength = 0;
   std::size_t lost = 0;
+  NumericsCounters numerics;  // non-converged steps and fallbacks over the run (every rank)
   bool interrupted = false;   // stopped by a signal before the last turn
   int64_t resumed_from = -1;  // the checkpoint's turn when resumed
 };

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "sextant/core/particles.hpp"
+#include "sextant/integrators/numerics.hpp"
 #include "sextant/lattice/ring.hpp"
 
 namespace sextant {
@@ -30,6 +31,8 @@ class TurnContext {
   int64_t turn = 0;
   double time = 0.0;
   int64_t total_turns = 0;
+  /// The steppers' non-converged steps and fallbacks during this process's turns (all threads).
+  NumericsCounters numerics;
 
   /// Beam means of (s_x, s_y, s_s) over the particles not lost, summed in index order
   /// (the same bits for any thread or rank count); computed once per turn on first use.

@@ -67,6 +67,7 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
   bool stop_loop = false;
 #pragma omp parallel num_threads(st.threads)
   {
+    const NumericsCounters before = numerics_counters;
     for (int64_t turn = st.start; turn < st.turns; ++turn) {
       if (stop_loop) break;  // every thread reads it after the same barrier
       for (std::size_t seg = 0; seg + 1 < cuts.size(); ++seg) {
@@ -121,6 +122,9 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
         if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
       }
     }
+    const NumericsCounters mine = numerics_counters - before;
+#pragma omp critical(sextant_numerics)
+    ctx.numerics += mine;
   }
   return turns_done;
 }
