@@ -34,6 +34,7 @@ if(NOT SEXTANT_GIT_REVISION)
 endif()
 
 add_library(sextant_core
+  src/sextant/elements/element.cpp
   src/sextant/lattice/ring.cpp
   src/sextant/lattice/ring_file.cpp
   src/sextant/tracking/tracker.cpp

@@ -15,11 +15,11 @@ radially outward (the paper's s_x points to the ring centre). Errors in the inpu
 ``sextant.InputError`` (a ValueError) with the same message as the command line.
 """
 from . import _sextant
-from ._sextant import (Deflector, Drift, InputError, Marker, Particles, Quadrupole, RFCavity, Ring, Scenario,
-                       SectorDipole, track)
+from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles, Quadrupole, RFCavity, Ring,
+                       Scenario, SectorDipole, track)
 
 __all__ = ["Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", "SectorDipole", "RFCavity",
-           "Marker", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan"]
+           "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan"]
 
 PARTICLE_COLUMNS = ("delta", "x0", "px0", "y0", "py0", "spin_rate", "spin_rate_error", "sx", "sy", "ss", "lost")
 TURN_COLUMNS = ("time", "mean_sx", "mean_sy", "mean_ss")

@@ -2,7 +2,7 @@
 elements:
   D:  {type: deflector, length: 6.85, radius: 52.33014528, field_index: 1}
   O:  {type: drift, length: 3.625}
-  QF: {type: quadrupole, length: 0.4, gradient: 0.05}
-  QD: {type: quadrupole, length: 0.4, gradient: -0.05}
+  QF: {type: quadrupole, length: 0.4, gradient: 0.05, family: F}
+  QD: {type: quadrupole, length: 0.4, gradient: -0.05, family: D}
 sequence:
   - {repeat: 24, sequence: [D, O, QF, O, D, O, QD, O]}

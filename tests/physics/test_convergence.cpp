@@ -116,14 +116,14 @@ TEST(Convergence, SimplifiedNewtonAndFixedPointSolveTheSameStageEquations) {
   const Reference ref = Reference::magic(Species::proton());
   const Kinematics k = Kinematics::from(ref);
   Ring ring = make_hybrid696(ref, Hybrid696Options{});
-  const Deflector* d = nullptr;
-  for (const auto& e : ring.elements)
-    if (const auto* p = std::get_if<Deflector>(&e)) {
+  const Prepared<Deflector>* d = nullptr;
+  for (const auto& e : ring.prepared())
+    if (const auto* p = std::get_if<Prepared<Deflector>>(&e)) {
       d = p;
       break;
     }
   ASSERT_NE(d, nullptr);
-  ASSERT_EQ(d->newton.stages, 3);
+  ASSERT_EQ(d->c.newton.stages, 3);
   ParticleState a;
   a.x = 3e-3;
   a.px = -2e-4;
@@ -133,8 +133,8 @@ TEST(Convergence, SimplifiedNewtonAndFixedPointSolveTheSameStageEquations) {
   a.sx = 0.1;
   a.ss = std::sqrt(1.0 - 0.01);
   ParticleState b = a;
-  ASSERT_TRUE(integrate(d->cache, k, 0.0, d->length, 3, 1, a, true, &d->newton));
-  ASSERT_TRUE(integrate(d->cache, k, 0.0, d->length, 3, 1, b, true, nullptr));
+  ASSERT_TRUE(integrate(d->c.field, k, 0.0, d->e.length, 3, 1, a, true, &d->c.newton));
+  ASSERT_TRUE(integrate(d->c.field, k, 0.0, d->e.length, 3, 1, b, true, nullptr));
   EXPECT_NEAR(a.x, b.x, 1e-17);
   EXPECT_NEAR(a.px, b.px, 1e-18);
   EXPECT_NEAR(a.y, b.y, 1e-17);

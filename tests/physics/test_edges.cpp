@@ -27,9 +27,9 @@ ParticleState through(double fringe, double reach, const ParticleState& p0, int 
   Ring ring;
   ring.reference = ref;
   const double pad = 0.5 * reach;
-  if (fringe == 0 && pad > 0) ring.elements.push_back(Drift{"pad", pad, {3, 1}, {}});
+  if (fringe == 0 && pad > 0) ring.elements.push_back(Drift{"pad", pad, {3, 1}});
   ring.elements.push_back(d);
-  if (fringe == 0 && pad > 0) ring.elements.push_back(Drift{"pad", pad, {3, 1}, {}});
+  if (fringe == 0 && pad > 0) ring.elements.push_back(Drift{"pad", pad, {3, 1}});
   ring.prepare();
   ParticleState p = p0;
   track_elements(ring, p, 0, ring.elements.size(), 0, {true, false});

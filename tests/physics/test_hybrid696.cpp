@@ -81,7 +81,7 @@ TEST(Fields, WorkOfTheSoftEdgeFieldEqualsThePotentialStep) {
   ring.reference = ref;
   ring.elements.push_back(d);
   ring.prepare();
-  const BendField& f = std::get<Deflector>(ring.elements[0]).cache;
+  const BendField& f = std::get<Prepared<Deflector>>(ring.prepared()[0]).c.field;
   const Kinematics k = ring.kinematics();
   ParticleState p;
   p.x = 5e-3;

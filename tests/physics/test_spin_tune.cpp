@@ -122,13 +122,14 @@ TEST(SpinTune, ClosedOrbitRateInHybrid696MatchesFirstOrderEstimate) {
     const double x_in = p.x;
     track_elements(ring, p, i, i + 1, 0, {false, false});
     const double xm = 0.5 * (x_in + p.x);
-    if (const auto* q = std::get_if<Quadrupole>(&ring.elements[i])) {
-      estimate += G * g0 * (-q->kq * xm * q->length);
-    } else if (const auto* d = std::get_if<Deflector>(&ring.elements[i])) {
+    const PreparedElement& pe = ring.prepared()[i];
+    if (const auto* q = std::get_if<Prepared<Quadrupole>>(&pe)) {
+      estimate += G * g0 * (-q->c.kq * xm * q->e.length);
+    } else if (const auto* d = std::get_if<Prepared<Deflector>>(&pe)) {
       double u, ex, ey;
-      d->cache.potential(xm, 0.0, u, ex, ey);
+      d->c.field.potential(xm, 0.0, u, ex, ey);
       const double dgamma = (p.ptau - u) / k.b;
-      estimate += (G + (G + 1) / (g0 * g0)) * dgamma * (-d->length / d->radius);
+      estimate += (G + (G + 1) / (g0 * g0)) * dgamma * (-d->e.length / d->e.radius);
     }
   }
   const double tracked = turn_spin_angle(ring, start);

@@ -116,9 +116,9 @@ TEST(Lanes, SameBitsWithSoftEdgesOtherFieldIndicesAndStrayFields) {
   for (std::size_t v = 0; v < variants.size(); ++v) {
     SCOPED_TRACE(variants[v][0]);
     const Ring ring = build_ring(load_scenario("", variants[v]));
-    for (const auto& e : ring.elements)
-      if (const auto* d = std::get_if<Deflector>(&e)) {
-        EXPECT_EQ(d->newton.decoupled, v == 0);  // the radial field takes the full-matrix path
+    for (const auto& e : ring.prepared())
+      if (const auto* d = std::get_if<Prepared<Deflector>>(&e)) {
+        EXPECT_EQ(d->c.newton.decoupled, v == 0);  // the radial field takes the full-matrix path
         break;
       }
     expect_lanes_track_as_alone(ring, 3);

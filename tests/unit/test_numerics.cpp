@@ -74,12 +74,33 @@ TEST(Numerics, AStepBuiltToFailIsCountedPerParticle) {
   EXPECT_EQ(res.numerics.nonconverged_steps + res.numerics.stalled_steps, 3u);
 }
 
-TEST(Numerics, AStaleNewtonMatrixIsAFallback) {
+TEST(Numerics, AStaleRingIsNeverTracked) {
+  // An element changed after prepare(): its cached constants (here the Newton matrix
+  // for 1 step) no longer match it, and tracking refuses rather than use them.
   Ring ring = strong_sextupole_ring(0.0);
-  std::get<Quadrupole>(ring.elements[1]).stepper.steps = 4;  // changed after prepare
+  std::get<Quadrupole>(ring.elements[1]).stepper.steps = 4;
+  ParticleState p;
+  p.x = 1e-3;
+  EXPECT_THROW(track_turn(ring, p, 0, TrackOptions{true, true}), InputError);
+  Particles beam;
+  beam.resize(1);
+  RunSettings st;
+  st.turns = 1;
+  st.threads = 1;
+  EXPECT_THROW(run_beam(ring, beam, {0.0}, st), InputError);
+  ring.prepare();
+  EXPECT_EQ(track_turn(ring, p, 0, TrackOptions{true, true}), -1);
+}
+
+TEST(Numerics, AMismatchedNewtonMatrixIsAFallback) {
+  // The stepper given a Newton matrix made for other steps integrates without it, and
+  // counts each step that did so.
+  Ring ring = strong_sextupole_ring(0.0);
+  const auto& q = std::get<Prepared<Quadrupole>>(ring.prepared()[1]);
   const NumericsCounters before = numerics_counters;
   ParticleState p;
   p.x = 1e-3;
-  track_turn(ring, p, 0, TrackOptions{true, true});
+  integrate(QuadSextField{q.c.kq, q.c.ks, q.c.uniform}, ring.kinematics(), 0.0, q.e.length, 3, 4, p, true,
+            &q.c.newton);
   EXPECT_EQ((numerics_counters - before).newton_fallbacks, 4u);  // one per step
 }

@@ -1,36 +1,45 @@
 #pragma once
 #include <string>
+#include <vector>
 
+#include "sextant/elements/params.hpp"
 #include "sextant/elements/track_context.hpp"
+#include "sextant/fields/uniform_field.hpp"
 #include "sextant/integrators/gauss_legendre.hpp"
 
 namespace sextant {
-/// Field-free straight section.
-/// @param length  in m (> 0)
-/// With a uniform imperfection field present the drift is integrated by the field
-/// stepper (straight frame, uniform B); otherwise it is the exact drift map.
+/// Field-free straight section. With a uniform imperfection field present the drift is
+/// integrated by the field stepper (straight frame, uniform B); otherwise it is the
+/// exact drift map.
 struct Drift {
+  static constexpr const char* kind = "drift";
+  static constexpr const char* doc = "field-free straight section (exact drift; the stepper with stray fields)";
   std::string name;
-  double length = 0.0;
+  double length = 0.0;  // m
   StepperSettings stepper{3, 1};
-  UniformField uniform;  // cached by Ring::prepare
-};
 
-struct StraightUniformField {
-  UniformField u;
-  double curvature() const { return 0.0; }
-  template <class V>
-  void eval(const V&, const V&, double, FieldValueT<V>& f) const {
-    f = FieldValueT<V>{};
-    f.bx = u.bx;
-    f.by = u.by;
+  static const std::vector<Param<Drift>>& params() {
+    static const std::vector<Param<Drift>> p = {
+        {{"length", "m", "length", ParamSpec::Real, 0.0, 0.0, 1e6, true, true},
+         [](const Drift& e) { return e.length; }, [](Drift& e, double v) { e.length = v; }},
+        {{"steps", "1", "integrator steps (with stray fields)", ParamSpec::Integer, 1, 1, 100000},
+         [](const Drift& e) { return double(e.stepper.steps); }, [](Drift& e, double v) { e.stepper.steps = int(v); }},
+        {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
+         [](const Drift& e) { return double(e.stepper.stages); },
+         [](Drift& e, double v) { e.stepper.stages = int(v); }},
+    };
+    return p;
   }
+  struct Cache {
+    UniformField uniform;
+  };
+  void prepare(const PrepareContext& c, Cache& k) const { k.uniform = {c.bx, c.by}; }
 };
 
 template <class V>
-inline mask_t<V> push(const Drift& d, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
-  if (d.uniform.zero()) return active && exact_drift(c.kin, d.length, p);
-  return integrate(StraightUniformField{d.uniform}, c.kin, 0.0, d.length, d.stepper.stages, d.stepper.steps, p, c.spin,
-                   nullptr, active);
+inline mask_t<V> push(const Prepared<Drift>& d, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
+  if (d.c.uniform.zero()) return active && exact_drift(c.kin, d.e.length, p);
+  return integrate(StraightUniformField{d.c.uniform}, c.kin, 0.0, d.e.length, d.e.stepper.stages, d.e.stepper.steps, p,
+                   c.spin, nullptr, active);
 }
 }  // namespace sextant

@@ -1,43 +1,68 @@
 #pragma once
 #include <string>
+#include <vector>
 
+#include "sextant/elements/params.hpp"
 #include "sextant/elements/track_context.hpp"
+#include "sextant/fields/multipole_field.hpp"
 #include "sextant/integrators/gauss_legendre.hpp"
 
 namespace sextant {
+/// Magnet family of a quadrupole (and its sextupole): the family knobs
+/// (quadrupole.gradient, sextupole.strength, sextupole.qf, sextupole.qd) bind the
+/// quadrupoles by this attribute, +value at F and -value at D. None: bound by no knob.
+enum class Family { None = 0, F = 1, D = 2 };
+
 /// Thick magnetic quadrupole with an optional overlapping sextupole field (the paper's
 /// sextupoles sit inside the quads), exact kinematics:
 ///   B_x = g y - 2 k_s x y,   B_y = g x - k_s (x^2 - y^2).
-/// @param length     in m (> 0)
-/// @param gradient   g in T/m; g > 0 focuses a positive particle horizontally
-/// @param sextupole  k_s in T/m^2 (the paper's definition of k_s)
 struct Quadrupole {
+  static constexpr const char* kind = "quadrupole";
+  static constexpr const char* doc = "thick quadrupole with an overlapping sextupole (exact kinematics)";
   std::string name;
-  double length = 0.0;
-  double gradient = 0.0;
-  double sextupole = 0.0;
+  double length = 0.0;     // m (> 0)
+  double gradient = 0.0;   // g in T/m; g > 0 focuses a positive particle horizontally
+  double sextupole = 0.0;  // k_s in T/m^2 (the paper's definition of k_s)
+  Family family = Family::None;
   StepperSettings stepper{3, 1};
-  // cached by Ring::prepare: normalised strengths q g/p0 (1/m^2), q k_s/p0 (1/m^3)
-  double kq = 0.0, ks = 0.0;
-  UniformField uniform;
-  NewtonCache newton;
-};
 
-struct QuadSextField {
-  double kq, ks;
-  UniformField u;
-  double curvature() const { return 0.0; }
-  template <class V>
-  SEXTANT_INLINE void eval(const V& x, const V& y, double, FieldValueT<V>& f) const {
-    f = FieldValueT<V>{};
-    f.bx = kq * y - 2.0 * ks * x * y + u.bx;
-    f.by = kq * x - ks * (x * x - y * y) + u.by;
+  static const std::vector<Param<Quadrupole>>& params() {
+    using Q = Quadrupole;
+    static const std::vector<Param<Q>> p = {
+        {{"length", "m", "length", ParamSpec::Real, 0.0, 0.0, 1e6, true, true}, [](const Q& e) { return e.length; },
+         [](Q& e, double v) { e.length = v; }},
+        {{"gradient", "T/m", "quadrupole gradient g (> 0 focuses horizontally)"},
+         [](const Q& e) { return e.gradient; }, [](Q& e, double v) { e.gradient = v; }},
+        {{"sextupole", "T/m^2", "sextupole strength k_s: B_y = -k_s (x^2 - y^2) on top of g x"},
+         [](const Q& e) { return e.sextupole; }, [](Q& e, double v) { e.sextupole = v; }},
+        {{"family", "", "magnet family for the family knobs: +value at F, -value at D", ParamSpec::Choice, 0, 0, 2,
+          false, false, {"none", "F", "D"}},
+         [](const Q& e) { return double(static_cast<int>(e.family)); },
+         [](Q& e, double v) { e.family = static_cast<Family>(int(v)); }},
+        {{"steps", "1", "integrator steps", ParamSpec::Integer, 1, 1, 100000},
+         [](const Q& e) { return double(e.stepper.steps); }, [](Q& e, double v) { e.stepper.steps = int(v); }},
+        {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
+         [](const Q& e) { return double(e.stepper.stages); }, [](Q& e, double v) { e.stepper.stages = int(v); }},
+    };
+    return p;
+  }
+  struct Cache {
+    double kq = 0.0, ks = 0.0;  // normalised strengths q g/p0 (1/m^2), q k_s/p0 (1/m^3)
+    UniformField uniform;
+    NewtonCache newton;
+  };
+  void prepare(const PrepareContext& c, Cache& k) const {
+    k.kq = gradient * c.to_norm;
+    k.ks = sextupole * c.to_norm;
+    k.uniform = {c.bx, c.by};
+    update_newton(k.newton, QuadSextField{k.kq, k.ks, k.uniform}, c.kin, 0.5 * length, length / stepper.steps,
+                  stepper.stages);
   }
 };
 
 template <class V>
-inline mask_t<V> push(const Quadrupole& q, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
-  return integrate(QuadSextField{q.kq, q.ks, q.uniform}, c.kin, 0.0, q.length, q.stepper.stages, q.stepper.steps, p,
-                   c.spin, &q.newton, active);
+inline mask_t<V> push(const Prepared<Quadrupole>& q, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
+  return integrate(QuadSextField{q.c.kq, q.c.ks, q.c.uniform}, c.kin, 0.0, q.e.length, q.e.stepper.stages,
+                   q.e.stepper.steps, p, c.spin, &q.c.newton, active);
 }
 }  // namespace sextant

@@ -64,6 +64,7 @@ Ring build_ring(const Scenario& sc) {
     o.rf_frequency_offset = sc.real("ring.rf.frequency_offset");
     o.deflector_stepper = defl;
     o.magnet_stepper = mag;
+    o.monitors = sc.boolean("ring.monitors");
     const double cell = o.circumference / o.cells;
     if (!(o.quad_length < 0.5 * cell - (o.literal_layout ? 0.0 : o.quad_length)))
       throw InputError(sc.origin("ring.quadrupole.length") +

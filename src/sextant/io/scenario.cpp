@@ -66,6 +66,8 @@ const std::vector<KeySpec>& scenario_schema() {
        "if > 0: the vertical field is redrawn uniformly in [vertical_field, vertical_field + spread] every controller "
        "period",
        0, 1e308},
+      {"ring.monitors", K::Boolean, "false", "",
+       "hybrid696: a beam monitor at the end of every cell (beam means of orbit and spin per turn in run.h5)"},
       {"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true},
       {"integrator.stages", K::Integer, "3", "1", "Gauss-Legendre stages: 1, 2, 3 = orbit and spin order 2, 4, 6", 1,
        3},

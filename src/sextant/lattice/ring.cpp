@@ -1,6 +1,8 @@
 #include "sextant/lattice/ring.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/serialize.hpp"
@@ -8,28 +10,7 @@
 namespace sextant {
 
 namespace {
-BendField bend_cache(const Reference& ref, double length, double radius, double electric_field, double field_index,
-                     double magnetic_field, double fringe, const UniformField& u) {
-  BendField f;
-  f.h = 1.0 / radius;
-  f.frame_h = f.h;
-  f.radius = radius;
-  f.length = length;
-  f.fringe = fringe;
-  f.ubx = u.bx;
-  f.uby = u.by;
-  const double pc = ref.p0_MeV * 1e6;  // p0 c in eV
-  const double q = ref.species.charge;
-  if (electric_field != 0.0 && !std::isnan(electric_field)) {
-    f.e0 = q * electric_field / pc;
-    f.n = field_index;
-    f.kind = field_index == 1.0   ? BendField::Cylindrical
-             : field_index == 2.0 ? BendField::Spherical
-                                  : BendField::General;
-  }
-  f.bdip = std::isnan(magnetic_field) ? 0.0 : q * magnetic_field * constants::c / pc;
-  return f;
-}
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
 }  // namespace
 
 double Ring::circumference() const {
@@ -38,43 +19,108 @@ double Ring::circumference() const {
   return c;
 }
 
-void Ring::prepare() {
+PrepareContext Ring::prepare_context() const {
   const double pc = reference.p0_MeV * 1e6;  // eV
   const double q = reference.species.charge;
   const double to_norm = q * constants::c / pc;  // T -> 1/m (q B/p0)
-  const UniformField u{radial_field * to_norm, vertical_field * to_norm};
-  const double C = circumference();
-  const Kinematics kin = kinematics();
-  for (auto& el : elements) {
+  PrepareContext c{reference, kinematics(), radial_field * to_norm, vertical_field * to_norm, circumference(), to_norm};
+  return c;
+}
+
+void Ring::prepare_one(std::size_t i, const PrepareContext& c) {
+  const std::string why = element_problem(elements[i]);
+  if (!why.empty()) throw InputError("element " + std::to_string(i) + ": " + why);
+  std::visit(
+      [&](const auto& e) {
+        using T = std::decay_t<decltype(e)>;
+        if (!std::holds_alternative<Prepared<T>>(prepared_[i])) prepared_[i] = Prepared<T>{};
+        auto& p = std::get<Prepared<T>>(prepared_[i]);
+        p.e = e;
+        e.prepare(c, p.c);  // in place: solver caches keep what has not changed
+      },
+      elements[i]);
+  fingerprint_[i].clear();
+  param_values(elements[i], fingerprint_[i]);
+  ++element_prepares_;
+}
+
+void Ring::prepare() {
+  prepared_.resize(elements.size());
+  fingerprint_.resize(elements.size());
+  const PrepareContext c = prepare_context();
+  for (std::size_t i = 0; i < elements.size(); ++i) prepare_one(i, c);
+  prepared_fields_[0] = radial_field;
+  prepared_fields_[1] = vertical_field;
+  prepared_fields_[2] = reference.p0_MeV;
+  prepared_fields_[3] = reference.species.charge;
+  prepared_fields_[4] = reference.species.mass_MeV;
+  prepared_circumference_ = c.circumference;
+  is_prepared_ = true;
+}
+
+void Ring::prepare_elements(const std::vector<std::size_t>& which) {
+  const bool everything = !is_prepared_ || prepared_.size() != elements.size() ||
+                          !same_bits(prepared_fields_[0], radial_field) ||
+                          !same_bits(prepared_fields_[1], vertical_field) ||
+                          !same_bits(prepared_circumference_, circumference());
+  if (everything) return prepare();
+  const PrepareContext c = prepare_context();
+  for (std::size_t i : which) prepare_one(i, c);
+}
+
+std::string Ring::stale(std::size_t first, std::size_t last) const {
+  if (!is_prepared_) return "the ring was never prepared";
+  if (prepared_.size() != elements.size())
+    return "elements were added or removed since prepare() (" + std::to_string(prepared_.size()) + " then, " +
+           std::to_string(elements.size()) + " now)";
+  if (!same_bits(prepared_fields_[0], radial_field) || !same_bits(prepared_fields_[1], vertical_field))
+    return "the ring's uniform fields changed since prepare()";
+  if (!same_bits(prepared_fields_[2], reference.p0_MeV) || !same_bits(prepared_fields_[3], reference.species.charge) ||
+      !same_bits(prepared_fields_[4], reference.species.mass_MeV))
+    return "the reference particle changed since prepare()";
+  for (std::size_t i = first; i < last && i < elements.size(); ++i) {
+    const std::string* why = nullptr;
     std::visit(
-        [&](auto& e) {
+        [&](const auto& e) {
           using T = std::decay_t<decltype(e)>;
-          if constexpr (std::is_same_v<T, Drift>) {
-            e.uniform = u;
-          } else if constexpr (std::is_same_v<T, Quadrupole>) {
-            e.kq = e.gradient * to_norm;
-            e.ks = e.sextupole * to_norm;
-            e.uniform = u;
-            update_newton(e.newton, QuadSextField{e.kq, e.ks, e.uniform}, kin, 0.5 * e.length,
-                          e.length / e.stepper.steps, e.stepper.stages);
-          } else if constexpr (std::is_same_v<T, Deflector>) {
-            const double E0 = std::isnan(e.field) ? reference.electric_rigidity() / e.radius : e.field;
-            e.cache = bend_cache(reference, e.total_length(), e.radius, E0, e.field_index, 0.0,
-                                 e.edge == EdgeModel::Soft ? e.fringe_length : 0.0, u);
-            const double body = e.edge == EdgeModel::Soft ? e.length - e.fringe_length : e.length;
-            update_newton(e.newton, e.cache, kin, 0.5 * e.length, body / e.stepper.steps, e.stepper.stages);
-          } else if constexpr (std::is_same_v<T, SectorDipole>) {
-            const double B = std::isnan(e.field) ? reference.rigidity() / e.radius : e.field;
-            e.cache = bend_cache(reference, e.length, e.radius, e.electric_field, 1.0, B, 0.0, u);
-            update_newton(e.newton, e.cache, kin, 0.5 * e.length, e.length / e.stepper.steps, e.stepper.stages);
-          } else if constexpr (std::is_same_v<T, RFCavity>) {
-            e.kick = q * e.voltage / pc;
-            e.wave_number = constants::two_pi * e.harmonic * (1.0 + e.frequency_offset) * reference.beta0 / C;
-            e.phase_s = std::isnan(e.phase) ? constants::pi : e.phase;
+          if (!std::holds_alternative<Prepared<T>>(prepared_[i])) {
+            static const std::string s = "an element was replaced";
+            why = &s;
+            return;
           }
+          const auto& ps = T::params();
+          const auto& f = fingerprint_[i];
+          for (std::size_t j = 0; j < ps.size(); ++j)
+            if (!same_bits(ps[j].get(e), f[j])) {
+              why = &ps[j].spec.name;
+              return;
+            }
         },
-        el);
+        elements[i]);
+    if (why) return "element " + std::to_string(i) + " '" + element_name(elements[i]) + "' changed since prepare() (" + *why + ")";
   }
+  return "";
+}
+
+const std::vector<PreparedElement>& Ring::prepared(std::size_t first, std::size_t last) const {
+  const std::string why = stale(first, last);
+  if (!why.empty()) throw InputError("ring: " + why + ": call prepare() before tracking");
+  return prepared_;
+}
+
+double Ring::ring_param(const std::string& name) const {
+  if (name == "vertical_field") return vertical_field;
+  if (name == "radial_field") return radial_field;
+  throw InputError("ring: no ring-level parameter '" + name + "' (vertical_field, radial_field)");
+}
+void Ring::set_ring_param(const std::string& name, double value) {
+  if (!std::isfinite(value)) throw InputError("ring: parameter '" + name + "' expects a finite number");
+  if (name == "vertical_field")
+    vertical_field = value;
+  else if (name == "radial_field")
+    radial_field = value;
+  else
+    throw InputError("ring: no ring-level parameter '" + name + "' (vertical_field, radial_field)");
 }
 
 void Ring::set_rf_stable_phase(double slip_factor) {
@@ -100,14 +146,11 @@ void Ring::save_state(Writer& w) const {
   w.pod(vertical_field);
   w.pod(radial_field);
   w.pod<uint64_t>(elements.size());
+  std::vector<double> v;
   for (const auto& el : elements) {
-    if (const auto* q = std::get_if<Quadrupole>(&el)) {
-      w.pod(q->gradient);
-      w.pod(q->sextupole);
-    } else if (const auto* rf = std::get_if<RFCavity>(&el)) {
-      w.pod(rf->voltage);
-      w.pod(rf->frequency_offset);
-    }
+    v.clear();
+    param_values(el, v);
+    w.vec(v);
   }
   w.pod<uint64_t>(knobs_.size());
   for (const auto& k : knobs_) w.pod(k.value);
@@ -119,68 +162,129 @@ void Ring::load_state(Reader& r) {
   uint64_t n = 0;
   r.pod(n);
   if (n != elements.size()) throw InputError("checkpoint: the ring differs from the scenario's");
+  std::vector<double> v, mine;
   for (auto& el : elements) {
-    if (auto* q = std::get_if<Quadrupole>(&el)) {
-      r.pod(q->gradient);
-      r.pod(q->sextupole);
-    } else if (auto* rf = std::get_if<RFCavity>(&el)) {
-      r.pod(rf->voltage);
-      r.pod(rf->frequency_offset);
-    }
+    r.vec(v);
+    mine.clear();
+    param_values(el, mine);
+    if (v.size() != mine.size()) throw InputError("checkpoint: the ring differs from the scenario's");
+    std::visit(
+        [&](auto& e) {
+          const auto& ps = std::decay_t<decltype(e)>::params();
+          for (std::size_t j = 0; j < ps.size(); ++j) {
+            const std::string why = param_problem(ps[j].spec, v[j]);
+            if (!why.empty())
+              throw InputError("checkpoint: element '" + e.name + "' parameter '" + ps[j].spec.name + "' " + why);
+            ps[j].set(e, v[j]);
+          }
+        },
+        el);
   }
   r.pod(n);
   if (n != knobs_.size()) throw InputError("checkpoint: the ring's knobs differ from the scenario's");
-  for (auto& k : knobs_) r.pod(k.value);
+  for (auto& k : knobs_) {
+    r.pod(k.value);
+    if (!std::isfinite(k.value)) throw InputError("checkpoint: knob '" + k.name + "' is not finite");
+  }
+  if (!std::isfinite(vertical_field) || !std::isfinite(radial_field))
+    throw InputError("checkpoint: the ring's uniform fields are not finite");
   prepare();
 }
 
-void Ring::add_knob(Knob k) {
+void Ring::add_knob(const std::string& name, const std::string& unit, std::vector<KnobBinding> bindings) {
+  Knob k{name, unit, 0.0, std::move(bindings), true, ""};
+  auto read = [&](const KnobBinding& b) {
+    return b.element == kRingParameter ? ring_param(b.param) : get_param(elements.at(b.element), b.param);
+  };
+  if (!k.bindings.empty()) {
+    const KnobBinding& b0 = k.bindings.front();
+    k.value = read(b0) / b0.factor;
+    for (const auto& b : k.bindings) {
+      const double want = b.factor * k.value, have = read(b);
+      if (!same_bits(want, have) && !(want == have)) {
+        k.consistent = false;
+        const std::string where = b.element == kRingParameter ? "the ring" : "'" + element_name(elements[b.element]) + "'";
+        const std::string first =
+            b0.element == kRingParameter ? "the ring" : "'" + element_name(elements[b0.element]) + "'";
+        k.inconsistency = b.param + " of " + where + " is " + std::to_string(have) + ", of " + first + " " +
+                          std::to_string(read(b0));
+        break;
+      }
+    }
+  }
   for (auto& existing : knobs_)
-    if (existing.name == k.name) {
+    if (existing.name == name) {
       existing = std::move(k);
       return;
     }
   knobs_.push_back(std::move(k));
 }
+
 bool Ring::has_knob(const std::string& name) const {
   for (const auto& k : knobs_)
     if (k.name == name) return true;
   return false;
 }
-void Ring::set_knob(const std::string& name, double value) {
-  for (auto& k : knobs_)
-    if (k.name == name) {
-      k.value = value;
-      k.apply(*this, value);
-      prepare();
-      return;
-    }
-  throw InputError("unknown knob '" + name + "'");
-}
-double Ring::knob(const std::string& name) const {
+
+const Knob& Ring::knob_info(const std::string& name) const {
   for (const auto& k : knobs_)
-    if (k.name == name) return k.value;
-  throw InputError("unknown knob '" + name + "'");
+    if (k.name == name) return k;
+  std::string list;
+  for (const auto& k : knobs_) list += (list.empty() ? "" : ", ") + k.name;
+  throw InputError("unknown knob '" + name + "' (this ring has: " + (list.empty() ? "none" : list) + ")");
 }
 
-void add_common_knobs(Ring& ring) {
-  ring.add_knob(
-      {"imperfections.vertical_field", "T", ring.vertical_field, [](Ring& r, double v) { r.vertical_field = v; }});
-  ring.add_knob({"imperfections.radial_field", "T", ring.radial_field, [](Ring& r, double v) { r.radial_field = v; }});
-  auto for_rf = [](Ring& r, auto fn) {
-    for (auto& el : r.elements)
-      if (auto* rf = std::get_if<RFCavity>(&el)) fn(*rf);
-  };
-  double v0 = 0.0, off0 = 0.0;
-  for (const auto& el : ring.elements)
-    if (const auto* rf = std::get_if<RFCavity>(&el)) {
-      v0 = rf->voltage;
-      off0 = rf->frequency_offset;
+void Ring::set_knob(const std::string& name, double value) {
+  const Knob& info = knob_info(name);
+  Knob& k = knobs_[static_cast<std::size_t>(&info - knobs_.data())];
+  if (!k.consistent)
+    throw InputError("knob '" + name + "' binds parameters that differ (" + k.inconsistency +
+                     "): setting it would overwrite them all; make them equal (times their factors) or set the "
+                     "elements directly");
+  if (!std::isfinite(value)) throw InputError("knob '" + name + "': value must be finite");
+  std::vector<std::size_t> touched;
+  for (const auto& b : k.bindings) {
+    if (b.element == kRingParameter) {
+      set_ring_param(b.param, b.factor * value);
+    } else {
+      set_param(elements.at(b.element), b.param, b.factor * value);
+      touched.push_back(b.element);
     }
-  ring.add_knob(
-      {"rf.voltage", "V", v0, [for_rf](Ring& r, double v) { for_rf(r, [v](RFCavity& c) { c.voltage = v; }); }});
-  ring.add_knob({"rf.frequency_offset", "1", off0,
-                 [for_rf](Ring& r, double v) { for_rf(r, [v](RFCavity& c) { c.frequency_offset = v; }); }});
+  }
+  k.value = value;
+  std::sort(touched.begin(), touched.end());
+  touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+  prepare_elements(touched);
+}
+
+double Ring::knob(const std::string& name) const { return knob_info(name).value; }
+
+void add_standard_knobs(Ring& ring) {
+  ring.add_knob("imperfections.vertical_field", "T", {{kRingParameter, "vertical_field", 1.0}});
+  ring.add_knob("imperfections.radial_field", "T", {{kRingParameter, "radial_field", 1.0}});
+  std::vector<KnobBinding> volt, off, grad, sext, qf, qd;
+  for (std::size_t i = 0; i < ring.elements.size(); ++i) {
+    const Element& el = ring.elements[i];
+    if (std::holds_alternative<RFCavity>(el)) {
+      volt.push_back({i, "voltage", 1.0});
+      off.push_back({i, "frequency_offset", 1.0});
+    } else if (const auto* q = std::get_if<Quadrupole>(&el); q && q->family != Family::None) {
+      const double s = q->family == Family::F ? 1.0 : -1.0;
+      grad.push_back({i, "gradient", s});
+      sext.push_back({i, "sextupole", s});
+      (q->family == Family::F ? qf : qd).push_back({i, "sextupole", s});
+    }
+  }
+  if (!volt.empty()) {
+    ring.add_knob("rf.voltage", "V", volt);
+    ring.add_knob("rf.frequency_offset", "1", off);
+  }
+  if (!grad.empty()) {
+    ring.add_knob("quadrupole.gradient", "T/m", grad);
+    ring.add_knob("sextupole.strength", "T/m^2", sext);
+  }
+  if (!qf.empty()) ring.add_knob("sextupole.qf", "T/m^2", qf);
+  if (!qd.empty()) ring.add_knob("sextupole.qd", "T/m^2", qd);
 }
 
 Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
@@ -208,13 +312,14 @@ Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
     d.fringe_length = opt.fringe_length;
     d.stepper = opt.deflector_stepper;
     ring.elements.push_back(d);
-    ring.elements.push_back(Drift{"O" + index + "a", lo, opt.magnet_stepper, {}});
+    ring.elements.push_back(Drift{"O" + index + "a", lo, opt.magnet_stepper});
     Quadrupole q;
     q.name = focusing ? "QF" : "QD";
     q.name += index;
     q.length = lq;
     q.gradient = sign * opt.gradient;
     q.sextupole = sign * opt.sextupole;
+    q.family = focusing ? Family::F : Family::D;
     q.stepper = opt.magnet_stepper;
     if (i == 0) {
       // The RF cavity sits at the centre of this straight: split the quad around it.
@@ -231,27 +336,10 @@ Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
     } else {
       ring.elements.push_back(q);
     }
-    ring.elements.push_back(Drift{"O" + index + "b", lo, opt.magnet_stepper, {}});
+    ring.elements.push_back(Drift{"O" + index + "b", lo, opt.magnet_stepper});
+    if (opt.monitors) ring.elements.push_back(Monitor{"BPM" + index});
   }
-  add_common_knobs(ring);
-  auto for_quads = [](Ring& r, auto fn) {
-    for (auto& el : r.elements)
-      if (auto* q = std::get_if<Quadrupole>(&el)) fn(*q, q->name[1] == 'F' ? 1.0 : -1.0);
-  };
-  ring.add_knob({"quadrupole.gradient", "T/m", opt.gradient, [for_quads](Ring& r, double v) {
-                   for_quads(r, [v](Quadrupole& q, double s) { q.gradient = s * v; });
-                 }});
-  ring.add_knob({"sextupole.strength", "T/m^2", opt.sextupole, [for_quads](Ring& r, double v) {
-                   for_quads(r, [v](Quadrupole& q, double s) { q.sextupole = s * v; });
-                 }});
-  // One family each: QF sextupoles at +v, QD sextupoles at -v (so sextupole.qf =
-  // sextupole.qd = k_s is the same as sextupole.strength = k_s).
-  auto for_family = [](Ring& r, char fam, double v) {
-    for (auto& el : r.elements)
-      if (auto* q = std::get_if<Quadrupole>(&el); q && q->name[1] == fam) q->sextupole = fam == 'F' ? v : -v;
-  };
-  ring.add_knob({"sextupole.qf", "T/m^2", opt.sextupole, [for_family](Ring& r, double v) { for_family(r, 'F', v); }});
-  ring.add_knob({"sextupole.qd", "T/m^2", opt.sextupole, [for_family](Ring& r, double v) { for_family(r, 'D', v); }});
+  add_standard_knobs(ring);
   ring.prepare();
   return ring;
 }

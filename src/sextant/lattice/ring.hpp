@@ -1,5 +1,6 @@
 #pragma once
-#include <functional>
+#include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -8,19 +9,35 @@
 
 namespace sextant {
 
-/// A knob: a named strength that a scan or controller may change between turns.
-/// Setting it writes multiplier * value into each bound element parameter and
-/// refreshes the cached constants.
+/// The element index of a binding to a ring-level parameter (vertical_field, radial_field).
+inline constexpr std::size_t kRingParameter = std::numeric_limits<std::size_t>::max();
+
+/// One parameter a knob writes: element (or kRingParameter), parameter name, factor.
+struct KnobBinding {
+  std::size_t element = kRingParameter;
+  std::string param;
+  double factor = 1.0;
+};
+
+/// A knob as data: a named strength a scan, ramp or controller may change between
+/// turns. Setting it to v writes factor * v into each bound parameter and re-prepares
+/// only the bound elements. Its value starts as what its elements hold (first binding's
+/// value / factor); `consistent` is false when the bound parameters do not all equal
+/// factor * value, and setting such a knob is an error (it would wipe their differences).
 struct Knob {
   std::string name;
   std::string unit;
   double value = 0.0;
-  std::function<void(class Ring&, double)> apply;
+  std::vector<KnobBinding> bindings;
+  bool consistent = true;
+  std::string inconsistency;  // which parameters differ, when not consistent
 };
 
 /// A ring: reference particle, element sequence (s = 0 at the polarimeter, which is
 /// where the tracker observes at the end of every turn), uniform imperfection fields
-/// and knobs.
+/// and knobs. The elements are plain parameters; prepare() computes what the tracker
+/// needs from them (PreparedElement), and tracking a ring whose elements or fields
+/// changed since then is an error (no stale constants are ever used).
 class Ring {
  public:
   Reference reference;
@@ -29,20 +46,39 @@ class Ring {
   double radial_field = 0.0;    // uniform B_x over the whole ring, T
   double aperture = 0.1;        // |x| or |y| beyond this (m) counts as lost
 
-  /// Recomputes every element's cached constants from the reference and fields.
-  /// Call after changing any element parameter directly (knobs do it themselves).
+  /// Validates every element (InputError naming it) and computes every element's
+  /// constants from the reference and fields.
   void prepare();
+  /// Re-prepares the listed elements only (all of them when a length or a ring-level
+  /// field changed).
+  void prepare_elements(const std::vector<std::size_t>& which);
+  /// Why elements [first, last) cannot be tracked as prepared ("" if they can).
+  std::string stale(std::size_t first, std::size_t last) const;
+  /// The prepared elements, after checking that [first, last) are current (InputError
+  /// "call prepare()" otherwise).
+  const std::vector<PreparedElement>& prepared(std::size_t first, std::size_t last) const;
+  const std::vector<PreparedElement>& prepared() const { return prepared(0, elements.size()); }
+  /// Without the check, for the turn loop's workers (the loop checks once per turn).
+  const std::vector<PreparedElement>& prepared_unchecked() const { return prepared_; }
+  /// How many element prepares this ring has done (tests: a knob re-prepares only what
+  /// it binds).
+  uint64_t element_prepares() const { return element_prepares_; }
 
   double circumference() const;
   double revolution_period() const { return circumference() / reference.velocity(); }
   double revolution_frequency() const { return 1.0 / revolution_period(); }
   Kinematics kinematics() const { return Kinematics::from(reference); }
 
-  void add_knob(Knob k);
+  /// Adds (or replaces) a knob; its value is read from its bound parameters.
+  void add_knob(const std::string& name, const std::string& unit, std::vector<KnobBinding> bindings);
   bool has_knob(const std::string& name) const;
   void set_knob(const std::string& name, double value);
   double knob(const std::string& name) const;
+  const Knob& knob_info(const std::string& name) const;
   const std::vector<Knob>& knobs() const { return knobs_; }
+  /// A ring-level parameter (vertical_field, radial_field) by name.
+  double ring_param(const std::string& name) const;
+  void set_ring_param(const std::string& name, double value);
   /// Sets the stable RF phase of every cavity whose phase is unset (NaN) from the sign
   /// of the slip factor: pi above transition, 0 below.
   void set_rf_stable_phase(double slip_factor);
@@ -52,13 +88,21 @@ class Ring {
   double rf_bucket_drift_per_turn() const;
   /// The first enabled cavity with a voltage (the one that bunches), or nullptr.
   const RFCavity* active_rf() const;
-  /// Checkpoint state: every strength a knob or controller may change (quadrupole and
-  /// sextupole strengths, RF settings, stray fields, knob values); load() re-prepares.
+  /// Checkpoint state: every parameter of every element (from the parameter tables),
+  /// the ring-level fields and the knob values; load_state() re-prepares.
   void save_state(class Writer& w) const;
   void load_state(class Reader& r);
 
  private:
+  void prepare_one(std::size_t i, const PrepareContext& c);
+  PrepareContext prepare_context() const;
   std::vector<Knob> knobs_;
+  std::vector<PreparedElement> prepared_;
+  std::vector<std::vector<double>> fingerprint_;  // each element's parameters at prepare
+  double prepared_fields_[5] = {};                // B_x, B_y, p0, charge, mass at prepare
+  double prepared_circumference_ = 0.0;
+  bool is_prepared_ = false;
+  uint64_t element_prepares_ = 0;
 };
 
 /// Options of the paper's ring (SPEC 1.5). All lengths in m.
@@ -78,14 +122,21 @@ struct Hybrid696Options {
   double rf_frequency_offset = 0.0;
   StepperSettings deflector_stepper{3, 1};
   StepperSettings magnet_stepper{3, 1};
+  bool monitors = false;  // a beam monitor at the end of every cell
 };
 
-/// 48 cells [deflector | drift | quad+sextupole | drift], F and D alternating; one thin
-/// RF cavity at the centre of the first straight (splitting that QF in two halves);
-/// knobs quadrupole.gradient, sextupole.strength, rf.voltage, rf.frequency_offset,
-/// imperfections.vertical_field, imperfections.radial_field.
+/// 48 cells [deflector | drift | quad+sextupole | drift], F and D alternating (family
+/// F, D); one thin RF cavity at the centre of the first straight (splitting that QF in
+/// two halves); the standard knobs (add_standard_knobs).
 Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt);
 
-/// Adds the knobs every ring has (imperfection fields, RF) to a ring.
-void add_common_knobs(Ring& ring);
+/// The knobs every ring gets, by one rule for presets and ring files:
+///   imperfections.vertical_field, imperfections.radial_field (T): the ring's uniform fields;
+///   rf.voltage (V), rf.frequency_offset (1): every RF cavity (if there is one);
+///   quadrupole.gradient (T/m), sextupole.strength (T/m^2): every quadrupole with a
+///     family, factor +1 at F and -1 at D;
+///   sextupole.qf, sextupole.qd (T/m^2): the F family at +1, the D family at -1 (so
+///     sextupole.qf = sextupole.qd = k_s is sextupole.strength = k_s).
+/// A knob with nothing to bind is not created.
+void add_standard_knobs(Ring& ring);
 }  // namespace sextant

@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <map>
-#include <set>
 
 namespace sextant {
 namespace {
@@ -13,103 +12,83 @@ struct Ctx {
   std::string where(const YAML::Node& n) const { return path + ":" + std::to_string(n.Mark().line + 1); }
 };
 
-double num(const Ctx& c, const YAML::Node& def, const std::string& name, const std::string& key, double fallback,
-           bool required, bool positive) {
-  const YAML::Node v = def[key];
-  if (!v) {
-    if (required) throw InputError(c.where(def) + ": element '" + name + "' needs '" + key + "'");
-    return fallback;
-  }
-  double x;
-  try {
-    x = v.as<double>();
-  } catch (...) {
-    throw InputError(c.where(v) + ": element '" + name + "' key '" + key + "' expects a number, got '" +
-                     (v.IsScalar() ? v.Scalar() : std::string("a list or map")) + "'");
-  }
-  if (!std::isfinite(x) || (positive && !(x > 0.0)))
-    throw InputError(c.where(v) + ": element '" + name + "' key '" + key + "' expects " +
-                     (positive ? "a positive number" : "a finite number") + ", got '" + v.Scalar() + "'");
-  return x;
-}
-
-void check_keys(const Ctx& c, const YAML::Node& def, const std::string& name, const std::set<std::string>& allowed) {
-  for (auto it = def.begin(); it != def.end(); ++it) {
-    const std::string k = it->first.as<std::string>();
-    if (!allowed.count(k)) {
-      std::string list;
-      for (const auto& a : allowed) list += " " + a;
-      throw InputError(c.where(it->first) + ": element '" + name + "': unknown key '" + k + "' (allowed:" + list + ")");
-    }
-  }
-}
-
-Element make_element(const Ctx& c, const std::string& name, const YAML::Node& def, const StepperSettings& defl,
+// One element definition, read through its type's parameter table: every key is a
+// parameter of the type (unknown keys, wrong types, out-of-range and non-integer values
+// are errors naming file, line, element and the rule).
+Element read_element(const Ctx& c, const std::string& name, const YAML::Node& def, const StepperSettings& defl,
                      const StepperSettings& mag) {
   if (!def.IsMap() || !def["type"])
     throw InputError(c.where(def) + ": element '" + name + "' must be a map with a 'type'");
   const std::string type = def["type"].as<std::string>();
-  auto steps = [&](StepperSettings s) {
-    s.steps = static_cast<int>(num(c, def, name, "steps", s.steps, false, true));
-    return s;
+  Element e;
+  try {
+    e = make_element(type, name);
+  } catch (const InputError& err) {
+    throw InputError(c.where(def["type"]) + ": element '" + name + "': " + err.what());
+  }
+  const std::vector<ParamSpec> specs = element_params(e);
+  auto has = [&](const std::string& p) {
+    for (const auto& s : specs)
+      if (s.name == p) return true;
+    return false;
   };
-  if (type == "drift") {
-    check_keys(c, def, name, {"type", "length", "steps"});
-    return Drift{name, num(c, def, name, "length", 0, true, true), steps(mag), {}};
-  }
-  if (type == "quadrupole") {
-    check_keys(c, def, name, {"type", "length", "gradient", "sextupole", "steps"});
-    Quadrupole q;
-    q.name = name;
-    q.length = num(c, def, name, "length", 0, true, true);
-    q.gradient = num(c, def, name, "gradient", 0, false, false);
-    q.sextupole = num(c, def, name, "sextupole", 0, false, false);
-    q.stepper = steps(mag);
-    return q;
-  }
-  if (type == "deflector") {
-    check_keys(c, def, name, {"type", "length", "radius", "field", "field_index", "steps", "fringe_length"});
-    Deflector d;
-    d.name = name;
-    d.length = num(c, def, name, "length", 0, true, true);
-    d.radius = num(c, def, name, "radius", 0, true, true);
-    d.field = num(c, def, name, "field", std::nan(""), false, false);
-    d.field_index = num(c, def, name, "field_index", 1.0, false, false);
-    d.fringe_length = num(c, def, name, "fringe_length", 0.0, false, false);
-    if (d.fringe_length > 0) {
-      d.edge = EdgeModel::Soft;
-      if (d.fringe_length >= d.length)
-        throw InputError(c.where(def) + ": element '" + name + "': fringe_length must be below length");
+  // The scenario's integrator settings are the defaults of the steppers.
+  const bool bend = std::holds_alternative<Deflector>(e) || std::holds_alternative<SectorDipole>(e);
+  const StepperSettings& st = bend ? defl : mag;
+  if (has("steps")) set_param(e, "steps", st.steps);
+  if (has("stages")) set_param(e, "stages", st.stages);
+  for (auto it = def.begin(); it != def.end(); ++it) {
+    const std::string k = it->first.as<std::string>();
+    if (k == "type") continue;
+    const ParamSpec* spec = nullptr;
+    for (const auto& s : specs)
+      if (s.name == k) spec = &s;
+    if (!spec) {
+      std::string list;
+      for (const auto& s : specs) list += " " + s.name;
+      throw InputError(c.where(it->first) + ": element '" + name + "' (" + type + "): unknown key '" + k +
+                       "' (allowed: type" + list + ")");
     }
-    d.stepper = steps(defl);
-    return d;
+    const YAML::Node& v = it->second;
+    const std::string text = v.IsScalar() ? v.Scalar() : std::string("a list or map");
+    double x = 0;
+    try {
+      if (!v.IsScalar()) throw std::invalid_argument("not a scalar");
+      if (spec->kind == ParamSpec::Boolean) {
+        x = v.as<bool>() ? 1.0 : 0.0;
+      } else if (spec->kind == ParamSpec::Choice) {
+        x = -1;
+        for (std::size_t j = 0; j < spec->choices.size(); ++j)
+          if (spec->choices[j] == text) x = static_cast<double>(j);
+        if (x < 0) {
+          std::string list;
+          for (const auto& ch : spec->choices) list += " " + ch;
+          throw InputError(c.where(v) + ": element '" + name + "' key '" + k + "' expects one of" + list + ", got '" +
+                           text + "'");
+        }
+      } else {
+        x = v.as<double>();
+      }
+    } catch (const InputError&) {
+      throw;
+    } catch (...) {
+      throw InputError(c.where(v) + ": element '" + name + "' key '" + k + "' expects " +
+                       (spec->kind == ParamSpec::Boolean ? "true or false" : "a number") + ", got '" + text + "'");
+    }
+    try {
+      set_param(e, k, x);
+    } catch (const InputError& err) {
+      throw InputError(c.where(v) + ": " + err.what());
+    }
   }
-  if (type == "sector_dipole") {
-    check_keys(c, def, name, {"type", "length", "radius", "field", "electric_field", "steps"});
-    SectorDipole d;
-    d.name = name;
-    d.length = num(c, def, name, "length", 0, true, true);
-    d.radius = num(c, def, name, "radius", 0, true, true);
-    d.field = num(c, def, name, "field", std::nan(""), false, false);
-    d.electric_field = num(c, def, name, "electric_field", 0.0, false, false);
-    d.stepper = steps(defl);
-    return d;
-  }
-  if (type == "rf_cavity") {
-    check_keys(c, def, name, {"type", "voltage", "harmonic", "frequency_offset"});
-    RFCavity rf;
-    rf.name = name;
-    rf.voltage = num(c, def, name, "voltage", 0, true, false);
-    rf.harmonic = num(c, def, name, "harmonic", 1, true, true);
-    rf.frequency_offset = num(c, def, name, "frequency_offset", 0, false, false);
-    return rf;
-  }
-  if (type == "marker") {
-    check_keys(c, def, name, {"type"});
-    return Marker{name};
-  }
-  throw InputError(c.where(def["type"]) + ": element '" + name + "': unknown type '" + type +
-                   "' (drift, quadrupole, deflector, sector_dipole, rf_cavity, marker)");
+  for (const auto& s : specs)
+    if (s.required && !def[s.name])
+      throw InputError(c.where(def) + ": element '" + name + "' (" + type + ") needs '" + s.name + "'");
+  // A fringe length alone means a soft edge (the ramps have that length).
+  if (auto* d = std::get_if<Deflector>(&e); d && !def["edge"] && d->fringe_length > 0) d->edge = EdgeModel::Soft;
+  const std::string why = element_problem(e);
+  if (!why.empty()) throw InputError(c.where(def) + ": " + why);
+  return e;
 }
 
 void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Element>& defs, Ring& ring, int depth) {
@@ -159,24 +138,13 @@ Ring load_ring_file(const std::string& path, const Reference& ref, const Stepper
   std::map<std::string, Element> defs;
   for (auto it = root["elements"].begin(); it != root["elements"].end(); ++it)
     defs.emplace(it->first.as<std::string>(),
-                 make_element(c, it->first.as<std::string>(), it->second, deflector, magnet));
+                 read_element(c, it->first.as<std::string>(), it->second, deflector, magnet));
   Ring ring;
   ring.reference = ref;
   ring.elements.push_back(Marker{"polarimeter"});
   expand(c, root["sequence"], defs, ring, 0);
   if (ring.circumference() <= 0) throw InputError(path + ": the ring has zero length");
-  add_common_knobs(ring);
-  double g0 = 0;
-  for (const auto& el : ring.elements)
-    if (const auto* q = std::get_if<Quadrupole>(&el)) g0 = std::max(g0, std::abs(q->gradient));
-  ring.add_knob({"quadrupole.gradient", "T/m", g0, [](Ring& r, double v) {
-                   for (auto& el : r.elements)
-                     if (auto* q = std::get_if<Quadrupole>(&el)) q->gradient = (q->gradient < 0 ? -v : v);
-                 }});
-  ring.add_knob({"sextupole.strength", "T/m^2", 0.0, [](Ring& r, double v) {
-                   for (auto& el : r.elements)
-                     if (auto* q = std::get_if<Quadrupole>(&el)) q->sextupole = (q->gradient < 0 ? -v : v);
-                 }});
+  add_standard_knobs(ring);
   ring.prepare();
   return ring;
 }

@@ -198,10 +198,10 @@ OpticsResult compute_optics(const Ring& ring, bool with_twiss) {
   r.gamma_transition = alpha_c > 0 ? 1.0 / std::sqrt(alpha_c) : 0.0;
   // Synchrotron tune: the slowest eigen-rotation of the 6D one-turn map with RF on.
   bool has_rf = false;
-  for (const auto& el : ring.elements)
-    if (const auto* rf = std::get_if<RFCavity>(&el); rf && rf->enabled && rf->voltage != 0.0) {
+  for (const auto& el : ring.prepared())
+    if (const auto* rf = std::get_if<Prepared<RFCavity>>(&el); rf && rf->e.enabled && rf->e.voltage != 0.0) {
       has_rf = true;
-      r.rf_stable_phase = rf->phase_s;
+      r.rf_stable_phase = rf->c.phase_s;
     }
   if (has_rf) {
     const Matrix6 m = one_turn_matrix(ring, co, true);

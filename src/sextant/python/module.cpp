@@ -56,6 +56,92 @@ std::vector<std::string> to_sets(const std::map<std::string, py::object>& sets) 
   }
   return out;
 }
+// A Python ring is prepared again before it is tracked or its optics computed when its
+// elements changed (lazily, as Ring.prepare(): constants, then the RF stable phase).
+void prepare_ring(Ring& r) {
+  r.prepare();
+  bool has_rf = false;
+  for (const auto& e : r.elements) has_rf = has_rf || std::holds_alternative<RFCavity>(e);
+  if (has_rf) r.set_rf_stable_phase(slip_factor(r));
+}
+void ensure_prepared(Ring& r) {
+  if (r.elements.size() <= 1) throw InputError("Ring: no elements (append some before tracking)");
+  if (!r.stale(0, r.elements.size()).empty()) prepare_ring(r);
+}
+
+// Python value of a parameter (bool, choice name or float) and back.
+py::object param_to_py(const ParamSpec& p, double v) {
+  if (p.kind == ParamSpec::Boolean) return py::bool_(v != 0.0);
+  if (p.kind == ParamSpec::Choice) return py::str(p.choices.at(static_cast<std::size_t>(v)));
+  if (p.kind == ParamSpec::Integer) return py::int_(static_cast<long long>(v));
+  return py::float_(v);
+}
+double param_from_py(const ParamSpec& p, py::handle o) {
+  if (p.kind == ParamSpec::Choice) {
+    const std::string t = py::str(o).cast<std::string>();
+    for (std::size_t j = 0; j < p.choices.size(); ++j)
+      if (p.choices[j] == t) return static_cast<double>(j);
+    std::string list;
+    for (const auto& c : p.choices) list += " " + c;
+    throw InputError("parameter '" + p.name + "' expects one of" + list + ", got '" + t + "'");
+  }
+  if (p.kind == ParamSpec::Boolean) return o.cast<bool>() ? 1.0 : 0.0;
+  return o.cast<double>();
+}
+std::string param_doc(const ParamSpec& p) {
+  std::string d = p.doc;
+  if (!p.unit.empty() && p.unit != "1") d += " [" + p.unit + "]";
+  return d;
+}
+
+// One element type as a Python class: T(name, **parameters), a property per parameter.
+template <class T>
+void bind_element(py::module_& m) {
+  std::string cls;
+  for (const char* c = T::kind; *c; ++c) {
+    if (*c == '_') continue;
+    cls += (cls.empty() || *(c - 1) == '_') ? static_cast<char>(std::toupper(*c)) : *c;
+  }
+  if (cls == "RfCavity") cls = "RFCavity";
+  std::string doc = std::string(T::doc) + ".\n\nParameters (keywords):";
+  for (const auto& p : T::params()) doc += "\n  " + p.spec.name + ": " + param_doc(p.spec);
+  auto c = py::class_<T>(m, cls.c_str(), doc.c_str());
+  c.def(py::init([](const std::string& name, py::kwargs kw) {
+          Element e = make_element(T::kind, name);
+          for (auto item : kw) {
+            const std::string k = py::str(item.first).cast<std::string>();
+            double v = 0;
+            bool found = false;
+            for (const auto& p : T::params())
+              if (p.spec.name == k) {
+                v = param_from_py(p.spec, item.second);
+                found = true;
+              }
+            if (!found) (void)get_param(e, k);  // InputError listing the parameters
+            set_param(e, k, v);
+          }
+          for (const auto& p : T::params())
+            if (p.spec.required && !kw.contains(p.spec.name.c_str()))
+              throw InputError(std::string(T::kind) + " '" + name + "' needs '" + p.spec.name + "'");
+          const std::string why = element_problem(e);
+          if (!why.empty()) throw InputError(why);
+          return std::get<T>(e);
+        }),
+        py::arg("name"));
+  c.def_readonly("name", &T::name);
+  c.def_property_readonly_static("kind", [](py::object) { return std::string(T::kind); });
+  for (std::size_t j = 0; j < T::params().size(); ++j) {
+    const ParamSpec spec = T::params()[j].spec;
+    c.def_property(
+        spec.name.c_str(), [j](const T& e) { return param_to_py(T::params()[j].spec, T::params()[j].get(e)); },
+        [j](T& e, py::handle v) {
+          Element x = e;
+          set_param(x, T::params()[j].spec.name, param_from_py(T::params()[j].spec, v));
+          e = std::get<T>(x);
+        },
+        param_doc(spec).c_str());
+  }
+}
 }  // namespace
 
 PYBIND11_MODULE(_sextant, m) {
@@ -213,64 +299,10 @@ PYBIND11_MODULE(_sextant, m) {
       py::arg("scenario"), py::arg("key"), py::arg("values"), py::arg("output") = "", py::arg("threads") = 0);
   m.def("parse_scan_values", &parse_scan_values);
 
-  // Rings element by element.
-  py::class_<Drift>(m, "Drift", "Field-free straight. length in m.")
-      .def(py::init([](const std::string& name, double length) {
-             return Drift{name, length, {3, 1}, {}};
-           }),
-           py::arg("name"), py::arg("length"))
-      .def_readwrite("length", &Drift::length, "m");
-  py::class_<Quadrupole>(m, "Quadrupole", "Thick quadrupole with an overlapping sextupole.")
-      .def(py::init([](const std::string& name, double length, double gradient, double sextupole) {
-             Quadrupole q;
-             q.name = name;
-             q.length = length;
-             q.gradient = gradient;
-             q.sextupole = sextupole;
-             return q;
-           }),
-           py::arg("name"), py::arg("length"), py::arg("gradient"), py::arg("sextupole") = 0.0)
-      .def_readwrite("length", &Quadrupole::length, "m")
-      .def_readwrite("gradient", &Quadrupole::gradient, "T/m (> 0 focuses horizontally)")
-      .def_readwrite("sextupole", &Quadrupole::sextupole, "k_s in T/m^2");
-  py::class_<Deflector>(m, "Deflector", "Electrostatic sector deflector (exact potential, hard edges).")
-      .def(py::init([](const std::string& name, double length, double radius, double field_index) {
-             Deflector d;
-             d.name = name;
-             d.length = length;
-             d.radius = radius;
-             d.field_index = field_index;
-             return d;
-           }),
-           py::arg("name"), py::arg("length"), py::arg("radius"), py::arg("field_index") = 1.0)
-      .def_readwrite("length", &Deflector::length, "m (arc length)")
-      .def_readwrite("radius", &Deflector::radius, "m")
-      .def_readwrite("field", &Deflector::field, "E0 in V/m (NaN: the field that bends the reference)")
-      .def_readwrite("field_index", &Deflector::field_index, "n in E_r = -E0 (R/r)^n");
-  py::class_<SectorDipole>(m, "SectorDipole", "Magnetic sector dipole (uniform B, hard edges).")
-      .def(py::init([](const std::string& name, double length, double radius) {
-             SectorDipole d;
-             d.name = name;
-             d.length = length;
-             d.radius = radius;
-             return d;
-           }),
-           py::arg("name"), py::arg("length"), py::arg("radius"))
-      .def_readwrite("field", &SectorDipole::field, "B_y in T (NaN: the field that bends the reference)");
-  py::class_<RFCavity>(m, "RFCavity", "Thin RF cavity.")
-      .def(py::init([](const std::string& name, double voltage, double harmonic, double offset) {
-             RFCavity c;
-             c.name = name;
-             c.voltage = voltage;
-             c.harmonic = harmonic;
-             c.frequency_offset = offset;
-             return c;
-           }),
-           py::arg("name"), py::arg("voltage"), py::arg("harmonic"), py::arg("frequency_offset") = 0.0)
-      .def_readwrite("voltage", &RFCavity::voltage, "V")
-      .def_readwrite("harmonic", &RFCavity::harmonic)
-      .def_readwrite("frequency_offset", &RFCavity::frequency_offset, "df/f");
-  py::class_<Marker>(m, "Marker").def(py::init([](const std::string& name) { return Marker{name}; }));
+  // Rings element by element: one Python class per element type, its constructor
+  // keywords and properties generated from the type's parameter table (units in the
+  // docstrings), every value validated as in ring files.
+  for_each_element_type([&](auto tag) { bind_element<decltype(tag)>(m); });
 
   py::class_<Ring>(m, "Ring", "A ring: reference, elements (s = 0 at the polarimeter), stray fields, knobs.")
       .def(py::init([](const std::string& species, double p0_MeV) {
@@ -278,7 +310,8 @@ PYBIND11_MODULE(_sextant, m) {
              Ring r;
              r.reference = p0_MeV > 0 ? Reference::with_momentum(sp, p0_MeV) : Reference::magic(sp);
              r.elements.push_back(Marker{"polarimeter"});
-             add_common_knobs(r);
+             add_standard_knobs(r);
+             r.prepare();
              return r;
            }),
            py::arg("species") = "proton", py::arg("momentum") = 0.0)
@@ -287,31 +320,24 @@ PYBIND11_MODULE(_sextant, m) {
       .def(
           "append",
           [](Ring& r, py::object e) {
-            if (py::isinstance<Drift>(e))
-              r.elements.emplace_back(e.cast<Drift>());
-            else if (py::isinstance<Quadrupole>(e))
-              r.elements.emplace_back(e.cast<Quadrupole>());
-            else if (py::isinstance<Deflector>(e))
-              r.elements.emplace_back(e.cast<Deflector>());
-            else if (py::isinstance<SectorDipole>(e))
-              r.elements.emplace_back(e.cast<SectorDipole>());
-            else if (py::isinstance<RFCavity>(e))
-              r.elements.emplace_back(e.cast<RFCavity>());
-            else if (py::isinstance<Marker>(e))
-              r.elements.emplace_back(e.cast<Marker>());
-            else
-              throw InputError(
-                  "Ring.append: not an element (Drift, Quadrupole, Deflector, SectorDipole, RFCavity, Marker)");
+            bool done = false;
+            for_each_element_type([&](auto tag) {
+              using T = decltype(tag);
+              if (!done && py::isinstance<T>(e)) {
+                r.elements.emplace_back(e.cast<T>());
+                done = true;
+              }
+            });
+            if (!done) {
+              std::string kinds;
+              for (const auto& k : element_kinds()) kinds += " " + k;
+              throw InputError("Ring.append: not an element (types:" + kinds + ")");
+            }
           },
-          "add an element at the end")
+          "add an element at the end (the ring is prepared again before it is next tracked)")
       .def(
           "prepare",
-          [](Ring& r) {
-            r.prepare();
-            bool has_rf = false;
-            for (const auto& e : r.elements) has_rf = has_rf || std::holds_alternative<RFCavity>(e);
-            if (has_rf) r.set_rf_stable_phase(slip_factor(r));
-          },
+          [](Ring& r) { prepare_ring(r); },
           "compute cached constants (and the RF stable phase); call after editing")
       .def_property_readonly("circumference", &Ring::circumference, "m")
       .def_property_readonly("revolution_frequency", &Ring::revolution_frequency, "Hz")
@@ -334,7 +360,8 @@ PYBIND11_MODULE(_sextant, m) {
                              })
       .def(
           "optics",
-          [](const Ring& r) {
+          [](Ring& r) {
+            ensure_prepared(r);
             const OpticsResult o = compute_optics(r, false);
             py::dict d;
             d["qx"] = o.qx;
@@ -349,7 +376,12 @@ PYBIND11_MODULE(_sextant, m) {
           },
           "linear optics from the tracker's own one-turn map")
       .def(
-          "closed_orbit", [](const Ring& r, double delta) { return closed_orbit(r, delta); }, py::arg("delta"),
+          "closed_orbit",
+          [](Ring& r, double delta) {
+            ensure_prepared(r);
+            return closed_orbit(r, delta);
+          },
+          py::arg("delta"),
           "(x, px, y, py, tau, ptau) at s = 0, RF off");
 
   py::class_<Particles>(m, "Particles", "A beam as arrays (struct of arrays); columns are numpy views.")
@@ -386,6 +418,7 @@ PYBIND11_MODULE(_sextant, m) {
   m.def(
       "track",
       [](Ring& ring, Particles& beam, int64_t turns, int threads) {
+        ensure_prepared(ring);
         std::vector<double> d;
         const Kinematics k = ring.kinematics();
         for (std::size_t i = 0; i < beam.size(); ++i) d.push_back(delta_from_ptau(k, beam.ptau[i]));

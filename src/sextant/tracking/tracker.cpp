@@ -5,13 +5,14 @@
 namespace sextant {
 namespace {
 template <class V>
-void track_range(const Ring& ring, ParticleStateT<V>& p, mask_t<V>& alive, std::size_t first, std::size_t last,
-                 int64_t turn, const TrackOptions& opt, int32_t* lost_element) {
+void track_range(const Ring& ring, const std::vector<PreparedElement>& elements, ParticleStateT<V>& p,
+                 mask_t<V>& alive, std::size_t first, std::size_t last, int64_t turn, const TrackOptions& opt,
+                 int32_t* lost_element) {
   TrackContext ctx{ring.kinematics(), opt.spin, turn};
   const double ap = ring.aperture;
   for (std::size_t i = first; i < last; ++i) {
-    const Element& el = ring.elements[i];
-    if (!opt.rf && std::holds_alternative<RFCavity>(el)) continue;
+    const PreparedElement& el = elements[i];
+    if (!opt.rf && std::holds_alternative<Prepared<RFCavity>>(el)) continue;
     ParticleStateT<V> q = p;
     const mask_t<V> ok = std::visit([&](const auto& e) { return push(e, ctx, q, alive); }, el);
     assign_where(ok, p, q);
@@ -35,17 +36,18 @@ int track_elements(const Ring& ring, ParticleState& p, std::size_t first, std::s
                    const TrackOptions& opt) {
   bool alive = true;
   int32_t where = -1;
-  track_range(ring, p, alive, first, last, turn, opt, &where);
+  if (last > ring.elements.size() || first > last) throw InputError("track_elements: element range beyond the ring");
+  track_range(ring, ring.prepared(first, last), p, alive, first, last, turn, opt, &where);
   return alive ? -1 : where;
 }
 
 void track_turn_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, int64_t turn,
                       const TrackOptions& opt, int32_t* lost_element) {
-  track_range(ring, p, alive, 0, ring.elements.size(), turn, opt, lost_element);
+  track_range(ring, ring.prepared_unchecked(), p, alive, 0, ring.elements.size(), turn, opt, lost_element);
 }
 
 void track_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
                  int64_t turn, const TrackOptions& opt, int32_t* lost_element) {
-  track_range(ring, p, alive, first, last, turn, opt, lost_element);
+  track_range(ring, ring.prepared_unchecked(), p, alive, first, last, turn, opt, lost_element);
 }
 }  // namespace sextant

@@ -23,12 +23,15 @@ inline int track_turn(const Ring& ring, ParticleState& p, int64_t turn, const Tr
   return track_elements(ring, p, 0, ring.elements.size(), turn, opt);
 }
 
+/// (Throws InputError when the ring changed since prepare(): Ring::stale.)
+
 /// One full turn of kLanes particles in SIMD lanes: the lanes in `alive` are tracked
 /// (each exactly as track_turn would track it alone); a lane lost on the way leaves
 /// `alive` and gets the element index in lost_element[lane].
 void track_turn_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, int64_t turn,
                       const TrackOptions& opt, int32_t* lost_element);
-/// The same through elements [first, last) only.
+/// The same through elements [first, last) only. These two do not check that the ring
+/// is prepared (the turn loop checks it once per turn).
 void track_lanes(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
                  int64_t turn, const TrackOptions& opt, int32_t* lost_element);
 }  // namespace sextant

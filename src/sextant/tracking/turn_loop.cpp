@@ -1,4 +1,6 @@
 #include <algorithm>
+#include <exception>
+#include <string>
 
 #include "sextant/core/error.hpp"
 
@@ -63,8 +65,10 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
     if (w.first + 1 > cuts.back()) cuts.push_back(w.first + 1);
   if (cuts.back() != ring.elements.size()) cuts.push_back(ring.elements.size());
   const std::size_t groups = (hi - lo + kLanes - 1) / kLanes;
+  ring.prepared();  // throws when the ring changed since prepare()
   int64_t turns_done = st.start;
   bool stop_loop = false;
+  std::exception_ptr failure;
 #pragma omp parallel num_threads(st.threads)
   {
     const NumericsCounters before = numerics_counters;
@@ -106,26 +110,44 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
         }
         if (!turn_end) {
 #pragma omp single
-          {
-            ctx.new_turn(turn, static_cast<double>(turn) * T0);
-            for (const auto& w : watch)
-              if (w.first + 1 == last_el) w.second->at_element(w.first, ctx);
+          if (!failure) {
+            try {
+              ctx.new_turn(turn, static_cast<double>(turn) * T0);
+              for (const auto& w : watch)
+                if (w.first + 1 == last_el) w.second->at_element(w.first, ctx);
+            } catch (...) {
+              failure = std::current_exception();
+            }
           }
         }
       }
 #pragma omp single
       {
-        ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
-        ctx.total_turns = st.turns;
-        for (Observer* o : observers) o->turn(ctx);
-        turns_done = turn + 1;
-        if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
+        try {
+          if (failure) std::rethrow_exception(failure);
+          ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
+          ctx.total_turns = st.turns;
+          for (Observer* o : observers) o->turn(ctx);
+          turns_done = turn + 1;
+          // An observer that edited elements without prepare() (knobs re-prepare) would
+          // leave stale constants for the next turn: never track them.
+          const std::string why = ring.stale(0, ring.elements.size());
+          if (!why.empty())
+            throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
+                             "): call prepare()");
+          if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
+        } catch (...) {
+          // An exception must not leave the parallel region: end the loop, rethrow after.
+          if (!failure) failure = std::current_exception();
+          stop_loop = true;
+        }
       }
     }
     const NumericsCounters mine = numerics_counters - before;
 #pragma omp critical(sextant_numerics)
     ctx.numerics += mine;
   }
+  if (failure) std::rethrow_exception(failure);
   return turns_done;
 }
 }  // namespace sextant

@@ -35,44 +35,55 @@ struct BendField {
 
   double curvature() const { return frame_h; }
 
-  template <class V>
-  SEXTANT_INLINE void potential(const V& x, const V& y, V& u, V& ex, V& ey) const {
+  /// The potential and its field for a kind K fixed at compile time (the element
+  /// resolves its kind once, at prepare: BendFieldOf<K> below).
+  template <int K, class V>
+  SEXTANT_INLINE void potential_of(const V& x, const V& y, V& u, V& ex, V& ey) const {
     const double R = radius;
-    switch (kind) {
-      case Cylindrical: {
-        // ln(r/R) = 2 atanh(x/(2R + x)) and E_r = -E0 R/(R + x), from one division.
-        const V a = 2.0 * R + x, b = R + x;
-        const V inv_ab = 1.0 / (a * b);
-        u = e0 * R * log1p_from_atanh_argument(x * b * inv_ab, h * x);
-        ex = -e0 * R * (a * inv_ab);
-        ey = 0.0;
-        return;
-      }
-      case Spherical: {
-        const V r = R + x;
-        const V rho2 = r * r + y * y, rho = vsqrt(rho2);
-        const V f = e0 * R * R / (rho2 * rho);
-        // 1 - R/rho = (rho - R)/rho with rho - R = (2 R x + x^2 + y^2)/(rho + R): no cancellation.
-        u = e0 * R * ((2.0 * R * x + x * x + y * y) / (rho + R)) / rho;
-        ex = -f * r;
-        ey = -f * y;
-        return;
-      }
-      case General:
-        if constexpr (std::is_same_v<V, double>) {
-          general_potential(x, y, u, ex, ey);
-        } else {
-          for (int l = 0; l < kLanes; ++l) {  // pow and expm1: one lane at a time
-            double ul, exl, eyl;
-            general_potential(x[l], y[l], ul, exl, eyl);
-            u[l] = ul;
-            ex[l] = exl;
-            ey[l] = eyl;
-          }
+    if constexpr (K == Cylindrical) {
+      // ln(r/R) = 2 atanh(x/(2R + x)) and E_r = -E0 R/(R + x), from one division.
+      const V a = 2.0 * R + x, b = R + x;
+      const V inv_ab = 1.0 / (a * b);
+      u = e0 * R * log1p_from_atanh_argument(x * b * inv_ab, h * x);
+      ex = -e0 * R * (a * inv_ab);
+      ey = 0.0;
+    } else if constexpr (K == Spherical) {
+      const V r = R + x;
+      const V rho2 = r * r + y * y, rho = vsqrt(rho2);
+      const V f = e0 * R * R / (rho2 * rho);
+      // 1 - R/rho = (rho - R)/rho with rho - R = (2 R x + x^2 + y^2)/(rho + R): no cancellation.
+      u = e0 * R * ((2.0 * R * x + x * x + y * y) / (rho + R)) / rho;
+      ex = -f * r;
+      ey = -f * y;
+    } else if constexpr (K == General) {
+      if constexpr (std::is_same_v<V, double>) {
+        general_potential(x, y, u, ex, ey);
+      } else {
+        for (int l = 0; l < kLanes; ++l) {  // pow and expm1: one lane at a time
+          double ul, exl, eyl;
+          general_potential(x[l], y[l], ul, exl, eyl);
+          u[l] = ul;
+          ex[l] = exl;
+          ey[l] = eyl;
         }
-        return;
+      }
+    } else {
+      (void)R;
+      u = ex = ey = 0.0;
+    }
+  }
+  /// The same with the kind chosen at run time (edge kicks: once per edge).
+  template <class V>
+  void potential(const V& x, const V& y, V& u, V& ex, V& ey) const {
+    switch (kind) {
+      case Cylindrical:
+        return potential_of<Cylindrical>(x, y, u, ex, ey);
+      case Spherical:
+        return potential_of<Spherical>(x, y, u, ex, ey);
+      case General:
+        return potential_of<General>(x, y, u, ex, ey);
       default:
-        u = ex = ey = 0.0;
+        return potential_of<None>(x, y, u, ex, ey);
     }
   }
   void general_potential(double x, double y, double& u, double& ex, double& ey) const {
@@ -106,10 +117,25 @@ struct BendField {
     }
   }
 
+  /// The field with the kind chosen per call (tests, one-off evaluations); the steppers
+  /// use BendFieldOf<K>, resolved once per element.
   template <class V>
-  SEXTANT_INLINE void eval(const V& x, const V& y, double s, FieldValueT<V>& fv) const {
+  void eval(const V& x, const V& y, double s, FieldValueT<V>& fv) const {
+    switch (kind) {
+      case Cylindrical:
+        return eval_of<Cylindrical>(x, y, s, fv);
+      case Spherical:
+        return eval_of<Spherical>(x, y, s, fv);
+      case General:
+        return eval_of<General>(x, y, s, fv);
+      default:
+        return eval_of<None>(x, y, s, fv);
+    }
+  }
+  template <int K, class V>
+  SEXTANT_INLINE void eval_of(const V& x, const V& y, double s, FieldValueT<V>& fv) const {
     V u, ex, ey;
-    potential(x, y, u, ex, ey);
+    potential_of<K>(x, y, u, ex, ey);
     double f, df;
     profile(s, f, df);
     fv.u = f * u;
@@ -128,6 +154,32 @@ struct BendField {
     }
   }
 };
+/// A bend field whose kind is a compile-time constant: the stepper's field.
+template <int K>
+struct BendFieldOf {
+  const BendField& f;
+  double curvature() const { return f.frame_h; }
+  template <class V>
+  SEXTANT_INLINE void eval(const V& x, const V& y, double s, FieldValueT<V>& fv) const {
+    f.eval_of<K>(x, y, s, fv);
+  }
+};
+
+/// Calls fn(BendFieldOf<kind>{f}): one switch per element, none per field evaluation.
+template <class Fn>
+SEXTANT_INLINE decltype(auto) with_bend_kind(const BendField& f, Fn&& fn) {
+  switch (f.kind) {
+    case BendField::Cylindrical:
+      return fn(BendFieldOf<BendField::Cylindrical>{f});
+    case BendField::Spherical:
+      return fn(BendFieldOf<BendField::Spherical>{f});
+    case BendField::General:
+      return fn(BendFieldOf<BendField::General>{f});
+    default:
+      return fn(BendFieldOf<BendField::None>{f});
+  }
+}
+
 /// Spin kick of a hard electrostatic edge of `f` at the particle's position (entering:
 /// kinetic energy from the straight's to the value inside; leaving: back).
 template <class V>

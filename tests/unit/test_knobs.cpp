@@ -1,0 +1,148 @@
+// Knobs as data (bindings to element parameters, families as an explicit attribute)
+// and elements that own their parameters (one table per type).
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "sextant/control/control_system.hpp"
+#include "sextant/core/serialize.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/lattice/ring.hpp"
+
+using namespace sextant;
+
+namespace {
+std::string write_tmp(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+// The paper's cell as a ring file with sextupoles in it (k_s = 0.002 T/m^2, +at QF, -at QD).
+std::string sextupole_ring(double qf2 = 0.002) {
+  return write_tmp("sext_ring.yaml",
+                   "elements:\n"
+                   "  D:  {type: deflector, length: 6.85, radius: 52.33014528}\n"
+                   "  O:  {type: drift, length: 3.625}\n"
+                   "  QF: {type: quadrupole, length: 0.4, gradient: 0.05, sextupole: 0.002, family: F}\n"
+                   "  QF2: {type: quadrupole, length: 0.4, gradient: 0.05, sextupole: " +
+                       std::to_string(qf2) +
+                       ", family: F}\n"
+                       "  QD: {type: quadrupole, length: 0.4, gradient: -0.05, sextupole: -0.002, family: D}\n"
+                       "sequence:\n"
+                       "  - {sequence: [D, O, QF2, O, D, O, QD, O]}\n"
+                       "  - {repeat: 23, sequence: [D, O, QF, O, D, O, QD, O]}\n");
+}
+std::vector<double> sextupoles(const Ring& r) {
+  std::vector<double> v;
+  for (const auto& e : r.elements)
+    if (const auto* q = std::get_if<Quadrupole>(&e)) v.push_back(q->sextupole);
+  return v;
+}
+}  // namespace
+
+TEST(Knobs, ARingFileKeepsItsSextupolesWithThePidOn) {
+  // The family knob starts from what the elements hold, so the control system (which
+  // sets its knob to the actuator's initial value) changes nothing before it acts.
+  const std::string ring_file = sextupole_ring();
+  const Scenario sc = load_scenario(write_tmp("sext_sc.yaml", "ring:\n  preset: file\n  lattice_file: " + ring_file +
+                                                                  "\ncontrol:\n  pid:\n    enabled: true\n"),
+                                    {});
+  Ring ring = build_ring(sc);
+  const std::vector<double> before = sextupoles(ring);
+  ASSERT_EQ(before.size(), 48u);
+  EXPECT_DOUBLE_EQ(before[0], 0.002);
+  EXPECT_DOUBLE_EQ(before[1], -0.002);
+  EXPECT_DOUBLE_EQ(ring.knob("sextupole.strength"), 0.002);
+  EXPECT_DOUBLE_EQ(ring.knob("quadrupole.gradient"), 0.05);
+  auto control = build_control(sc, ring);
+  EXPECT_TRUE(control->active());
+  EXPECT_EQ(sextupoles(ring), before);
+  EXPECT_DOUBLE_EQ(control->applied(0), 0.002);
+}
+
+TEST(Knobs, AKnobOverDifferingParametersRefusesToWipeThem) {
+  const std::string ring_file = sextupole_ring(0.003);
+  const Scenario sc =
+      load_scenario(write_tmp("sext_sc2.yaml", "ring:\n  preset: file\n  lattice_file: " + ring_file + "\n"), {});
+  Ring ring = build_ring(sc);
+  EXPECT_FALSE(ring.knob_info("sextupole.strength").consistent);
+  EXPECT_THROW(ring.set_knob("sextupole.strength", 0.001), InputError);
+  EXPECT_THROW(build_control(sc, ring), InputError);  // the PID would set it every period
+  EXPECT_DOUBLE_EQ(sextupoles(ring)[0], 0.003);       // nothing was changed
+}
+
+TEST(Knobs, FamiliesAreAnAttributeNotANameAndKnobsAreData) {
+  Ring ring = make_hybrid696(Reference::magic(Species::proton()), Hybrid696Options{});
+  // Renaming every element changes nothing: the knobs bind by index and family.
+  for (auto& e : ring.elements) std::visit([](auto& x) { x.name = "X"; }, e);
+  ring.set_knob("sextupole.qd", 0.004);
+  for (const auto& e : ring.elements)
+    if (const auto* q = std::get_if<Quadrupole>(&e)) EXPECT_DOUBLE_EQ(q->sextupole, q->family == Family::D ? -0.004 : 0.0);
+  const Knob& k = ring.knob_info("sextupole.strength");
+  EXPECT_EQ(k.unit, "T/m^2");
+  EXPECT_EQ(k.bindings.size(), 49u);  // 48 quadrupoles, the first split around the RF cavity
+  for (const auto& b : k.bindings) EXPECT_EQ(b.param, "sextupole");
+}
+
+TEST(Knobs, SettingAKnobPreparesOnlyWhatItBinds) {
+  Ring ring = make_hybrid696(Reference::magic(Species::proton()), Hybrid696Options{});
+  const std::size_t n = ring.elements.size();
+  uint64_t c0 = ring.element_prepares();
+  ring.set_knob("sextupole.qf", 0.001);
+  EXPECT_EQ(ring.element_prepares() - c0, 25u);  // 24 QF + the second half of QF0
+  c0 = ring.element_prepares();
+  ring.set_knob("sextupole.strength", 0.001);
+  EXPECT_EQ(ring.element_prepares() - c0, 49u);
+  c0 = ring.element_prepares();
+  ring.set_knob("imperfections.vertical_field", 1e-12);  // a field every element adds
+  EXPECT_EQ(ring.element_prepares() - c0, n);
+  EXPECT_TRUE(ring.stale(0, n).empty());
+}
+
+TEST(Elements, TheTableValidatesEveryParameter) {
+  Element q = make_element("quadrupole", "Q");
+  EXPECT_THROW(set_param(q, "length", -1.0), InputError);
+  EXPECT_THROW(set_param(q, "steps", 0.5), InputError);  // an integer, never truncated
+  EXPECT_THROW(set_param(q, "steps", 0.0), InputError);
+  EXPECT_THROW(set_param(q, "family", 3.0), InputError);
+  EXPECT_THROW(set_param(q, "no_such", 1.0), InputError);
+  set_param(q, "steps", 4.0);
+  EXPECT_EQ(std::get<Quadrupole>(q).stepper.steps, 4);
+  EXPECT_THROW(make_element("wiggler", "W"), InputError);
+  // Every kind has a table and can be made by name.
+  for (const auto& kind : element_kinds()) {
+    const Element e = make_element(kind, "E");
+    EXPECT_EQ(element_kind(e), kind);
+    for (const auto& p : element_params(e)) {
+      EXPECT_FALSE(p.name.empty());
+      EXPECT_FALSE(p.doc.empty()) << kind << "." << p.name;
+    }
+  }
+}
+
+TEST(Elements, AnElementThatCannotBeTrackedIsRefusedAtPrepare) {
+  Ring ring;
+  ring.reference = Reference::magic(Species::proton());
+  Deflector d;
+  d.name = "D";
+  d.length = 1.0;
+  d.radius = -5.0;  // set directly, not through the table
+  ring.elements.push_back(d);
+  EXPECT_THROW(ring.prepare(), InputError);
+}
+
+TEST(Elements, CheckpointsCarryEveryParameterOfTheTable) {
+  Ring a = make_hybrid696(Reference::magic(Species::proton()), Hybrid696Options{});
+  a.set_knob("sextupole.strength", -0.0016);
+  a.set_knob("rf.frequency_offset", 1e-9);
+  Writer w;
+  a.save_state(w);
+  Ring b = make_hybrid696(Reference::magic(Species::proton()), Hybrid696Options{});
+  Reader r(w.data());
+  b.load_state(r);
+  EXPECT_TRUE(r.done());
+  EXPECT_EQ(sextupoles(a), sextupoles(b));
+  EXPECT_DOUBLE_EQ(b.knob("sextupole.strength"), -0.0016);
+  EXPECT_DOUBLE_EQ(std::get<RFCavity>(b.elements[4]).frequency_offset, 1e-9);
+  EXPECT_TRUE(b.stale(0, b.elements.size()).empty());
+}
