@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
 #include "sextant/tracking/observer.hpp"
 
 namespace sextant {

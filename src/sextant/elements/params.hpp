@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "sextant/core/reference.hpp"
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
 
 namespace sextant {
 

@@ -6,7 +6,8 @@
 #include "sextant/core/constants.hpp"
 #include "sextant/elements/params.hpp"
 #include "sextant/elements/track_context.hpp"
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
+#include "sextant/physics/thomas_bmt.hpp"
 
 namespace sextant {
 /// Thin RF cavity: delta(ptau) = (q V/(p0 c)) sin(phi),

@@ -1,7 +1,7 @@
 #pragma once
 #include <cstdint>
 
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
 
 namespace sextant {
 /// What an element's push needs besides its own constants.

@@ -3,7 +3,8 @@
 #include <type_traits>
 
 #include "sextant/core/simd.hpp"
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
+#include "sextant/physics/thomas_bmt.hpp"
 
 namespace sextant {
 /// Field in a curved sector (deflector or magnetic dipole) in the frame with curvature

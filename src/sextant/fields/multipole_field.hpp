@@ -1,6 +1,6 @@
 #pragma once
 #include "sextant/fields/uniform_field.hpp"
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
 
 namespace sextant {
 /// Quadrupole with an overlapping sextupole in a straight frame, normalised

@@ -1,5 +1,5 @@
 #pragma once
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
 
 namespace sextant {
 /// Uniform magnetic field over the ring (the paper's stray vertical field B_V and an

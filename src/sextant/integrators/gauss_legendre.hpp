@@ -8,7 +8,9 @@
 #include <cmath>
 
 #include "sextant/core/simd.hpp"
-#include "sextant/integrators/kinematics.hpp"
+#include "sextant/physics/kinematics.hpp"
+#include "sextant/physics/orbit_equations.hpp"
+#include "sextant/physics/thomas_bmt.hpp"
 #include "sextant/integrators/numerics.hpp"
 
 namespace sextant {
@@ -69,40 +71,6 @@ struct Tableau<3> {
   static constexpr double b[3] = {5.0 / 18.0, 4.0 / 9.0, 5.0 / 18.0};
 };
 }  // namespace gl
-
-/// Orbit right-hand side from K = -(1+hx) P_s + ptau/beta0 - (1+hx) q A_s/p0:
-///   x' = (1+hx) px/P_s, y' = (1+hx) py/P_s, tau' = 1/beta0 - (1+hx) eps/P_s,
-///   px' = h P_s + (1+hx)(eps e_x/P_s - b_y), py' = (1+hx)(eps e_y/P_s + b_x).
-/// Returns false (per lane) where P_s^2 <= 0 (the particle turns back: lost). With
-/// WithTau = false, dz[4] (tau', which never feeds back) is not computed.
-template <bool WithTau = true, class V, class Field>
-SEXTANT_INLINE mask_t<V> orbit_rhs(const Field& field, const Kinematics& k, double s, const V* z, const V& ptau, V* dz,
-                                   FieldValueT<V>& fv, V& eps, V& ps) {
-  field.eval(z[0], z[2], s, fv);
-  // Everything from the small quantities d_eps = ptau - u and dps = P_s - 1, so that
-  // tau' (a difference of O(1) numbers) keeps full relative precision:
-  //   P_s^2 - 1 = d_eps (2/beta0 + d_eps) - px^2 - py^2   (since 1 + b^2 = 1/beta0^2).
-  const V d_eps = ptau - fv.u;
-  eps = k.inv_beta0 + d_eps;
-  const V ps2m1 = d_eps * (2.0 * k.inv_beta0 + d_eps) - z[1] * z[1] - z[3] * z[3];
-  const mask_t<V> ok = ps2m1 > -1.0;
-  if (!any(ok)) return ok;
-  ps = vsqrt(1.0 + ps2m1);
-  const double h = field.curvature();
-  const V hx = h * z[0];
-  const V g = 1.0 + hx;
-  const V inv_ps = 1.0 / ps;
-  const V g_ps = g * inv_ps;
-  dz[0] = g_ps * z[1];
-  dz[1] = h * ps + g * (eps * fv.ex * inv_ps - fv.by);
-  dz[2] = g_ps * z[3];
-  dz[3] = g * (eps * fv.ey * inv_ps + fv.bx);
-  if constexpr (WithTau) {
-    const V dps = ps2m1 / (ps + 1.0);
-    dz[4] = (dps * k.inv_beta0 - d_eps - hx * eps) * inv_ps;  // = 1/beta0 - (1+hx) eps/P_s
-  }
-  return ok;
-}
 
 /// Spin rotation over one step from the generators w_j at the Gauss nodes (rotation
 /// vectors per unit s). Magnus expansions truncated at the order of the orbit method
