@@ -30,7 +30,7 @@ set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
 if(TARGET _sextant)
   add_test(NAME python COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python PROPERTIES TIMEOUT 600 ENVIRONMENT
-                       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>")
+                       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
 endif()
 
 add_test(NAME checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_resume.sh $<TARGET_FILE:sextant>)

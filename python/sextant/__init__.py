@@ -14,6 +14,9 @@ Units are SI (m, s, T, V) with spin rates in rad/s and k_s in T/m^2; s_x points
 radially outward (the paper's s_x points to the ring centre). Errors in the input raise
 ``sextant.InputError`` (a ValueError) with the same message as the command line.
 """
+import os
+import types
+
 from . import _sextant
 from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles, Quadrupole, RFCavity, Ring,
                        Scenario, SectorDipole, track)
@@ -81,11 +84,47 @@ class Run:
                 f"{self.final_sextupole_strength:.5g} T/m^2>")
 
 
-def run(path=None, set=None, output=None, threads=None, record=True):
+def _under_mpi_launcher():
+    return any(v in os.environ for v in ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"))
+
+
+def _controller_adapter(controller):
+    """Wraps a user controller: it gets a Measurement (attributes time [s], mean_sx,
+    window_sx, measured, noise [rad], period [s], knobs {name: value}) and returns the new
+    knob values: a float (one family), a sequence (one per family, in order) or a dict
+    {knob: value}."""
+    def call(d):
+        m = types.SimpleNamespace(**d)
+        out = controller(m)
+        names = list(d["knobs"])
+        if isinstance(out, dict):
+            missing = [k for k in names if k not in out]
+            if missing:
+                raise ValueError(f"controller: no value for knob(s) {missing}")
+            return [float(out[k]) for k in names]
+        if isinstance(out, (int, float)):
+            return [float(out)]
+        return [float(v) for v in out]
+    return call
+
+
+def run(path=None, set=None, output=None, threads=None, record=True, controller=None):
     """Run a scenario (file, Scenario or None for the default) with overrides `set`;
-    writes the run directory when `output` is given. Returns a Run."""
+    writes the run directory when `output` is given. Returns a Run.
+
+    controller: a callable in place of the built-in PID, called once per controller
+    period (control.pid.period) with what the polarimeter measured (a Measurement: time
+    in s, mean_sx, window_sx, measured and noise in rad, period in s, knobs {name: value
+    in the knob's unit}) and returning the new set values of the loop's knobs (a float,
+    a sequence or a dict). The actuator model (delay, slew, hysteresis, ripple) still
+    applies. Under mpirun the particles are split over the ranks as with the CLI; the
+    controller runs on rank 0 and its answer is broadcast."""
     sc = scenario(path, set)
-    return Run(_sextant.run(sc, -1 if threads is None else int(threads), bool(record), str(output or "")))
+    mpi = _under_mpi_launcher() and _sextant.built_with_mpi
+    if mpi:
+        _sextant.mpi_init()
+    ctl = None if controller is None else _controller_adapter(controller)
+    return Run(_sextant.run(sc, -1 if threads is None else int(threads), bool(record), str(output or ""), ctl, mpi))
 
 
 class Scan:

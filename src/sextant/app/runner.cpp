@@ -60,7 +60,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   Particles beam = build_beam(sc, ring, deltas);
   out.control = build_control(sc, ring);
   const bool pid = out.control->active();
-  if (pid && sc.boolean("control.pid.check_sign")) {
+  if (pid && !opt.controller && sc.boolean("control.pid.check_sign")) {
     // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
     // negative feedback needs S K > 0 for K = K_P and K_D, S = d(rate)/dk_s.
     const auto& f = out.control->families().front();
@@ -88,7 +88,9 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   int64_t stride = sc.integer("output.record_stride");
   if (stride == 0) stride = std::max<int64_t>(1, (st.turns + 19999) / 20000);  // auto: at most 20000 records
   st.record_stride = opt.record && sc.boolean("output.hdf5") ? stride : 0;
+  if (opt.controller) out.control->set_controller(opt.controller, opt.comm);
   st.observers.push_back(out.control.get());
+  for (Observer* o : opt.observers) st.observers.push_back(o);
   st.progress = opt.progress;
   st.stop = opt.stop;
   st.resume = opt.resume;

@@ -44,6 +44,11 @@ struct RunOptions {
   const std::atomic<int>* stop = nullptr;
   const std::string* resume = nullptr;
   const class Comm* comm = nullptr;  // MPI: the beam's particles are split over its ranks
+  // A controller in place of the built-in PIDs (control.pid.enabled and the families
+  // stay as the scenario says; called once per controller period on rank 0).
+  Controller controller;
+  // Observers of the caller's own, after the control system (e.g. Python callbacks).
+  std::vector<Observer*> observers;
 };
 
 /// Number of turns for tracking.duration.

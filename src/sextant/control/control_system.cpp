@@ -1,9 +1,11 @@
 #include "sextant/control/control_system.hpp"
 
 #include <cmath>
+#include <cstring>
 
 #include "sextant/core/error.hpp"
 #include "sextant/core/serialize.hpp"
+#include "sextant/parallel/comm.hpp"
 
 namespace sextant {
 
@@ -77,7 +79,7 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
         in.knobs.push_back(fam_[f].knob);
         in.knob_values.push_back(act_[f].static_value());
       }
-      user = controller_(in);
+      user = call_controller(in);
       if (user.size() != fam_.size())
         throw InputError("controller: returned " + std::to_string(user.size()) + " knob value(s) for " +
                          std::to_string(fam_.size()) + " famil" + (fam_.size() == 1 ? "y" : "ies"));
@@ -124,6 +126,26 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
 }  // namespace sextant
 
 namespace sextant {
+std::vector<double> ControlSystem::call_controller(const ControllerInput& in) {
+  if (!comm_ || comm_->size() == 1) return controller_(in);
+  // Rank 0 asks the controller; every rank gets its answer (or its error) as bytes.
+  std::string msg;
+  std::vector<double> v;
+  if (comm_->root()) {
+    try {
+      v = controller_(in);
+      msg = "V" + std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+    } catch (const std::exception& e) {
+      msg = std::string("E") + e.what();
+    }
+  }
+  comm_->broadcast(msg, 0);
+  if (msg.empty() || msg[0] == 'E') throw InputError(msg.empty() ? "controller: no answer from rank 0" : msg.substr(1));
+  v.resize((msg.size() - 1) / sizeof(double));
+  std::memcpy(v.data(), msg.data() + 1, v.size() * sizeof(double));
+  return v;
+}
+
 void ControlSystem::turn(TurnContext& ctx) {
   if (ctx.alive() > 0) on_turn(ctx.turn, ctx.time, ctx.mean_spin(), ctx.ring());
 }

@@ -85,8 +85,13 @@ class ControlSystem : public Observer {
   void on_turn(int64_t turns_done, double time, const double mean_s[3], Ring& ring);
   /// Observer: on_turn with the turn's beam means (while any particle is left).
   void turn(TurnContext& ctx) override;
-  /// Replaces the PIDs of the enabled families by `c` (called once per period).
-  void set_controller(Controller c) { controller_ = std::move(c); }
+  /// Replaces the PIDs of the enabled families by `c`, called once per period. With MPI
+  /// ranks (`comm`) it is called on rank 0 only and its output broadcast, so every rank
+  /// applies the same values (and an exception on rank 0 ends every rank's run).
+  void set_controller(Controller c, const class Comm* comm = nullptr) {
+    controller_ = std::move(c);
+    comm_ = comm;
+  }
 
   const std::vector<ControlSample>& samples() const { return samples_; }
   const std::vector<FamilySettings>& families() const { return fam_; }
@@ -110,5 +115,7 @@ class ControlSystem : public Observer {
   std::vector<ControlSample> samples_;
   bool ripple_ = false;
   Controller controller_;
+  const class Comm* comm_ = nullptr;
+  std::vector<double> call_controller(const ControllerInput& in);
 };
 }  // namespace sextant

@@ -14,6 +14,7 @@
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
+#include "sextant/parallel/comm.hpp"
 #include "sextant/run/beam_run.hpp"
 #include "sextant/tracking/tracker.hpp"
 
@@ -251,19 +252,61 @@ PYBIND11_MODULE(_sextant, m) {
 
   m.def(
       "run",
-      [](const Scenario& sc, int threads, bool record, const std::string& output) {
+      [](const Scenario& sc, int threads, bool record, const std::string& output, py::object controller,
+         bool mpi) {
         RunOptions o;
         o.threads = threads;
         o.record = record;
+        if (mpi) o.comm = &Comm::world();
+        if (!controller.is_none()) {
+          // Called from the tracking thread with the GIL released: take it for the call.
+          // A Python exception becomes an InputError (the run ends, nothing is reported
+          // complete) with the Python message.
+          o.controller = [controller](const ControllerInput& in) {
+            py::gil_scoped_acquire gil;
+            try {
+              py::dict knobs;
+              for (std::size_t f = 0; f < in.knobs.size(); ++f) knobs[py::str(in.knobs[f])] = in.knob_values[f];
+              py::dict d;
+              d["time"] = in.time;
+              d["mean_sx"] = in.mean_sx;
+              d["window_sx"] = in.window_sx;
+              d["measured"] = in.measured;
+              d["noise"] = in.noise;
+              d["period"] = in.period;
+              d["knobs"] = knobs;
+              py::object r = controller(d);
+              return r.cast<std::vector<double>>();
+            } catch (py::error_already_set& e) {
+              throw InputError(std::string("controller raised ") + e.what());
+            } catch (const py::cast_error&) {
+              throw InputError("controller: must return a list of floats, one per sextupole family");
+            }
+          };
+        }
         RunOutcome r;
         {
           py::gil_scoped_release release;
           r = run_scenario(sc, o);
         }
-        if (!output.empty()) write_run_outputs(output, r);
+        if (!output.empty() && (!o.comm || o.comm->root())) write_run_outputs(output, r);
         return r;
       },
-      py::arg("scenario"), py::arg("threads") = -1, py::arg("record") = true, py::arg("output") = "");
+      py::arg("scenario"), py::arg("threads") = -1, py::arg("record") = true, py::arg("output") = "",
+      py::arg("controller") = py::none(), py::arg("mpi") = false);
+  m.def(
+      "mpi_init",
+      []() {
+        static bool done = false;
+        if (!done) {
+          Comm::init(nullptr, nullptr);
+          done = true;
+          py::module_::import("atexit").attr("register")(py::cpp_function([]() { Comm::finalize(); }));
+        }
+        return std::make_pair(Comm::world().rank(), Comm::world().size());
+      },
+      "initialise MPI when started by a launcher (mpirun); returns (rank, size)");
+  m.attr("built_with_mpi") = Comm::built_with_mpi();
 
   py::class_<ScanRow>(m, "ScanRow")
       .def_readonly("value", &ScanRow::value)

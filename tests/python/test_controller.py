@@ -1,0 +1,125 @@
+"""User controllers: a Python callable in place of the built-in PID. A Python copy of the
+built-in PID (positional form, e_diff = e_n - e_{n-1} per period, the paper's eq. 4 as
+sextant reproduces it; control/pid.hpp) must give the built-in run's bits, on 1 and 2
+threads and under mpirun -np 2 (the callback on rank 0, its output broadcast)."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import sextant
+
+# The paper's headline PID beam (the default study), shortened to 2 ms: 19 periods.
+SHORT = {"tracking.duration": 2e-3, "output.hdf5": False}
+
+
+class PythonPid:
+    """Positional PID, K_I = 0, as control/pid.hpp computes it, operation for operation:
+    output = offset + K_P e + K_I e_tot + K_D (e_n - e_{n-1}), offset = the knob's
+    initial value, e = 0 - measured."""
+
+    def __init__(self, kp=300.0, ki=0.0, kd=300.0):
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.offset = None
+        self.e1 = 0.0
+        self.e_tot = 0.0
+        self.n = 0
+        self.calls = 0
+
+    def __call__(self, m):
+        self.calls += 1
+        if self.offset is None:
+            self.offset = m.knobs["sextupole.strength"]
+        e = 0.0 - m.measured
+        diff = e - self.e1 if self.n > 0 else 0.0
+        p = self.kp * e
+        d = self.kd * diff
+        self.e_tot = self.e_tot + e * m.period
+        out = self.offset + p + self.ki * self.e_tot + d
+        self.e1 = e
+        self.n += 1
+        return {"sextupole.strength": out}
+
+
+def same_bits(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_python_pid_gives_the_builtin_bits(threads):
+    builtin = sextant.run(set=SHORT, threads=threads)
+    pid = PythonPid()
+    user = sextant.run(set=SHORT, threads=threads, controller=pid)
+    assert pid.calls == len(builtin.control["time"]) == 19
+    for c in sextant.PARTICLE_COLUMNS:
+        assert same_bits(builtin.particles[c], user.particles[c]), c
+    for c in ("mean_sx", "ks_set", "ks_applied"):
+        assert same_bits(builtin.control[c], user.control[c]), c
+    assert user.final_sextupole_strength == builtin.final_sextupole_strength
+    assert user.final_sextupole_strength != 0.0  # the loop acted
+
+
+def test_controller_sees_the_measurement_and_can_hold_a_knob():
+    seen = []
+
+    def hold(m):
+        seen.append((m.time, m.measured, m.window_sx, m.noise, m.period, dict(m.knobs)))
+        return 0.0015
+
+    r = sextant.run(set=SHORT, controller=hold)
+    assert len(seen) == 19
+    t, measured, window, noise, period, knobs = seen[-1]
+    assert period == pytest.approx(1e-4, rel=0.02)  # 26 turns of 3.88 us
+    assert t == pytest.approx(19 * period)
+    assert measured == window and noise == 0.0
+    assert list(knobs) == ["sextupole.strength"]
+    assert r.final_sextupole_strength == 0.0015
+
+
+def test_a_controller_error_ends_the_run_with_its_message():
+    def broken(m):
+        raise RuntimeError("polarimeter offline")
+
+    with pytest.raises(sextant.InputError, match="polarimeter offline"):
+        sextant.run(set=SHORT, controller=broken)
+    with pytest.raises(sextant.InputError, match="list of floats|no value|float"):
+        sextant.run(set=SHORT, controller=lambda m: "fast")
+
+
+MPI_SCRIPT = r"""
+import json, sys
+sys.path.insert(0, {test_dir!r})
+import sextant
+from test_controller import PythonPid, SHORT
+r = sextant.run(set=SHORT, threads=1, controller=PythonPid())
+assert sextant._sextant.mpi_init()[1] == 2  # the run was split over two ranks
+if {rank_var!r} and __import__("os").environ.get({rank_var!r}, "0") == "0":
+    json.dump({{"spin_rate": r.particles["spin_rate"].tobytes().hex(),
+               "ks": r.control["ks_set"].tobytes().hex(),
+               "final": r.final_sextupole_strength.hex()}}, open({out!r}, "w"))
+"""
+
+
+def test_python_pid_under_mpirun_np2_gives_the_single_process_bits(tmp_path):
+    mpirun = os.environ.get("MPIEXEC") or shutil.which("mpirun")
+    if not mpirun or not sextant._sextant.built_with_mpi:
+        pytest.skip("no MPI in this build")
+    out = tmp_path / "rank0.json"
+    script = tmp_path / "mpi_controller.py"
+    script.write_text(MPI_SCRIPT.format(test_dir=os.path.dirname(__file__), rank_var="OMPI_COMM_WORLD_RANK",
+                                        out=str(out)))
+    cmd = [mpirun, "--oversubscribe", "-np", "2"]
+    if os.geteuid() == 0:
+        cmd.append("--allow-run-as-root")
+    p = subprocess.run(cmd + [sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.load(open(out))
+    ref = sextant.run(set=SHORT, threads=1)
+    assert got["spin_rate"] == ref.particles["spin_rate"].tobytes().hex()
+    assert got["ks"] == ref.control["ks_set"].tobytes().hex()
+    assert got["final"] == ref.final_sextupole_strength.hex()
