@@ -41,6 +41,7 @@ add_library(sextant_core
   src/sextant/tracking/turn_loop.cpp
   src/sextant/diagnostics/spin_rate_fit.cpp
   src/sextant/diagnostics/turn_record.cpp
+  src/sextant/diagnostics/monitor_record.cpp
   src/sextant/run/beam_run.cpp
   src/sextant/optics/optics.cpp
   src/sextant/io/scenario.cpp
@@ -48,6 +49,7 @@ add_library(sextant_core
   src/sextant/io/output.cpp
   src/sextant/io/hdf5_writer.cpp
   src/sextant/control/control_system.cpp
+  src/sextant/control/knob_ramp.cpp
   src/sextant/app/runner.cpp
   src/sextant/app/run_outputs.cpp
   src/sextant/parallel/comm.cpp

@@ -7,6 +7,7 @@ add_executable(sextant_tests
   unit/test_control.cpp
   unit/test_numerics.cpp
   unit/test_knobs.cpp
+  unit/test_observers.cpp
   physics/test_spin_tune.cpp
   physics/test_hybrid696.cpp
   physics/test_edges.cpp

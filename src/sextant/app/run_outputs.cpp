@@ -171,6 +171,20 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
       column(
           "/control/vertical_field", cs, [](const CS& x) { return x.vertical_field; }, "T");
     }
+    if (!r.monitors.empty()) {
+      h.group("/monitors");
+      for (const auto& m : r.monitors) {
+        const std::string g = "/monitors/" + m.name;
+        h.group(g);
+        h.attribute(g, "element_index", static_cast<double>(m.element));
+        const std::pair<const char*, const std::vector<double>*> cols[] = {
+            {"turn", &m.turn}, {"x", &m.x},   {"px", &m.px}, {"y", &m.y},   {"py", &m.py},
+            {"delta", &m.delta}, {"sx", &m.sx}, {"sy", &m.sy}, {"ss", &m.ss}, {"alive", &m.alive}};
+        const char* units[] = {"turn", "m", "1", "m", "1", "1", "1", "1", "1", "1"};
+        for (std::size_t k = 0; k < std::size(cols); ++k)
+          h.write(g + "/" + cols[k].first, *cols[k].second, cols[k].second->size(), 1, units[k]);
+      }
+    }
     h.close();
   }
   write_file_atomic(dir + "/scenario.yaml", sc.to_yaml(true));

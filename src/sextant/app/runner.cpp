@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "sextant/core/constants.hpp"
+#include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
 #include "sextant/io/build.hpp"
@@ -90,6 +91,16 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.record_stride = opt.record && sc.boolean("output.hdf5") ? stride : 0;
   if (opt.controller) out.control->set_controller(opt.controller, opt.comm);
   st.observers.push_back(out.control.get());
+  std::unique_ptr<KnobRamp> ramp;
+  if (std::string file = sc.str("control.ramp.file"); !file.empty()) {
+    if (file[0] != '/' && !sc.source_dir.empty()) file = sc.source_dir + "/" + file;
+    const std::string where = sc.origin("control.ramp.file") + ": key 'control.ramp.file'";
+    ramp = std::make_unique<KnobRamp>(read_ramp_file(file), ring, where);
+    for (const auto& f : out.control->families())
+      if (f.enabled && ramp->ramps().count(f.knob))
+        throw InputError(where + ": knob '" + f.knob + "' is driven by a sextupole loop and cannot also be ramped");
+    st.observers.push_back(ramp.get());
+  }
   for (Observer* o : opt.observers) st.observers.push_back(o);
   st.progress = opt.progress;
   st.stop = opt.stop;

@@ -187,6 +187,9 @@ const std::vector<KeySpec>& scenario_schema() {
       {"control.actuator.ripple_amplitude", K::Real, "0", "T/m^2", "power-supply ripple amplitude on k_s", 0, 1e308},
       {"control.actuator.ripple_frequency", K::Real, "5000", "Hz", "ripple frequency", 0, 1e308},
       {"control.actuator.delay", K::Real, "0", "s", "delay of the set value (rounded to whole periods)", 0, 1e308},
+      {"control.ramp.file", K::String, "", "",
+       "CSV time,knob,value (s, knob unit): piecewise-linear ramps of any knobs not driven by a loop, relative to "
+       "the scenario"},
       {"control.actuator.slew_rate", K::Real, "0", "T/m^2/s", "slew-rate limit of k_s (0 = none)", 0, 1e308},
       {"output.checkpoint_interval", K::Real, "600", "s", "wall time between checkpoints", 0, 1e9, true},
       {"output.hdf5", K::Boolean, "true", "", "write run.h5 with the per-turn data"},

@@ -62,12 +62,14 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   if (multi) gather = std::make_unique<BeamGather>(*st.comm, st.record_stride);
   SpinRateFit fit(beam, T0, st.fit_start, st.rate_fit, st.tau_drift_per_turn);
   TurnRecord record(ring.kinematics(), st.record_stride, st.turns);
+  MonitorRecord monitors(ring);
   CheckpointObserver checkpoint(st.checkpoint_interval, st.write_checkpoint, st.stop);
   ProgressObserver progress(st.progress, st.turns);
   std::vector<Observer*> observers;
   if (gather) observers.push_back(gather.get());
   observers.push_back(&fit);
   observers.push_back(&record);
+  if (!monitors.empty()) observers.push_back(&monitors);
   for (Observer* o : st.observers) observers.push_back(o);
   observers.push_back(&checkpoint);
   observers.push_back(&progress);
@@ -141,6 +143,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   }
   res.turn_means = std::move(record.turn_means);
   res.record = std::move(record.record);
+  res.monitors = std::move(monitors.series);
   const std::vector<double>&fit_rate = fit.rate, &fit_error = fit.rate_error, &fit_sx = fit.sx_rate;
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   res.turns = turns_done;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "sextant/core/particles.hpp"
+#include "sextant/diagnostics/monitor_record.hpp"
 #include "sextant/diagnostics/spin_rate_fit.hpp"
 #include "sextant/diagnostics/turn_record.hpp"
 #include "sextant/lattice/ring.hpp"
@@ -50,6 +51,7 @@ struct RunResult {
   std::vector<ParticleResult> particles;
   std::vector<TurnSample> turn_means;  // every turn, turn 0 (injection) first
   ParticleRecord record;
+  std::vector<MonitorSeries> monitors;  // one per Monitor element, per turn
   int64_t turns = 0;
   double duration = 0, wall_seconds = 0;
   int threads = 1;

@@ -125,6 +125,10 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
       {
         try {
           if (failure) std::rethrow_exception(failure);
+          // Watchers of the last element see the beam before the turn's observers.
+          ctx.new_turn(turn, static_cast<double>(turn) * T0);
+          for (const auto& w : watch)
+            if (w.first + 1 == ring.elements.size()) w.second->at_element(w.first, ctx);
           ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
           ctx.total_turns = st.turns;
           for (Observer* o : observers) o->turn(ctx);

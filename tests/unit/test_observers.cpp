@@ -1,0 +1,117 @@
+// Observers of the turn loop a user sets up from a scenario: knob ramps and beam monitors.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "sextant/app/runner.hpp"
+#include "sextant/control/knob_ramp.hpp"
+
+using namespace sextant;
+
+namespace {
+std::string write_tmp(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+}  // namespace
+
+TEST(Ramp, PiecewiseLinearAndHeldAtTheEnds) {
+  RampFunction r{{1.0, 2.0, 4.0}, {10.0, 20.0, 0.0}};
+  EXPECT_DOUBLE_EQ(r.at(0.0), 10.0);
+  EXPECT_DOUBLE_EQ(r.at(1.5), 15.0);
+  EXPECT_DOUBLE_EQ(r.at(3.0), 10.0);
+  EXPECT_DOUBLE_EQ(r.at(9.0), 0.0);
+}
+
+TEST(Ramp, BadFilesNameFileAndLine) {
+  auto error = [](const std::string& text) {
+    try {
+      read_ramp_file(write_tmp("ramp_bad.csv", text));
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error("t,k,v\n0,a,1\n").find(":1: a ramp file starts with the header"), std::string::npos);
+  EXPECT_NE(error("time,knob,value\n0,a,1\n0,a,2\n").find(":3: times of knob 'a' must increase"), std::string::npos);
+  EXPECT_NE(error("time,knob,value\n0,a,x\n").find(":2: value expects a finite number"), std::string::npos);
+  EXPECT_NE(error("time,knob,value\n").find("no rows"), std::string::npos);
+}
+
+TEST(Ramp, AQuadrupoleRampWhileThePidHoldsTheSpin) {
+  const std::string ramp = write_tmp("ramp_q.csv",
+                                     "time,knob,value\n"
+                                     "0,quadrupole.gradient,0.05\n"
+                                     "0.0015,quadrupole.gradient,0.0505\n");
+  const Scenario sc = load_scenario("", {"tracking.duration=0.002", "output.hdf5=false", "control.ramp.file=" + ramp});
+  const RunOutcome r = run_scenario(sc);
+  EXPECT_DOUBLE_EQ(r.ring.knob("quadrupole.gradient"), 0.0505);  // held after 1.5 ms
+  for (const auto& e : r.ring.elements)
+    if (const auto* q = std::get_if<Quadrupole>(&e)) EXPECT_DOUBLE_EQ(std::abs(q->gradient), 0.0505);
+  EXPECT_TRUE(r.control->active());
+  const Scenario plain = load_scenario("", {"tracking.duration=0.002", "output.hdf5=false"});
+  const RunOutcome p = run_scenario(plain);
+  // The loop acted on the ramped ring: a different k_s history than without the ramp.
+  EXPECT_NE(r.result.final_sextupole_strength, p.result.final_sextupole_strength);
+  EXPECT_EQ(r.result.lost, 0u);
+}
+
+TEST(Ramp, AKnobALoopDrivesCannotBeRamped) {
+  const std::string ramp = write_tmp("ramp_s.csv", "time,knob,value\n0,sextupole.strength,0.001\n");
+  const Scenario sc = load_scenario("", {"tracking.duration=0.0002", "control.ramp.file=" + ramp});
+  EXPECT_THROW(run_scenario(sc), InputError);
+  const Scenario unknown =
+      load_scenario("", {"tracking.duration=0.0002", "control.ramp.file=" + write_tmp("ramp_u.csv",
+                                                                                       "time,knob,value\n0,nope,1\n")});
+  EXPECT_THROW(run_scenario(unknown), InputError);
+}
+
+TEST(Monitors, BeamMeansAtEveryCellAndTheLastOneIsThePolarimeter) {
+  const std::vector<std::string> sets = {"tracking.duration=0.0005", "output.hdf5=false", "beam.particles=12"};
+  std::vector<std::string> with = sets;
+  with.push_back("ring.monitors=true");
+  const RunOutcome plain = run_scenario(load_scenario("", sets));
+  const RunOutcome mon = run_scenario(load_scenario("", with));
+  // Monitors change nothing: the same bits for every particle.
+  ASSERT_EQ(plain.result.particles.size(), mon.result.particles.size());
+  for (std::size_t i = 0; i < plain.result.particles.size(); ++i) {
+    EXPECT_EQ(plain.result.particles[i].spin_rate, mon.result.particles[i].spin_rate);
+    EXPECT_EQ(plain.result.particles[i].sx, mon.result.particles[i].sx);
+  }
+  const auto& ms = mon.result.monitors;
+  ASSERT_EQ(ms.size(), 48u);
+  const int64_t turns = mon.result.turns;
+  for (const auto& m : ms) ASSERT_EQ(static_cast<int64_t>(m.turn.size()), turns);
+  // BPM47 closes the last cell, at s = C: the polarimeter's place, so its <s_x> is the
+  // turn record's, bit for bit, turn by turn.
+  const MonitorSeries& last = ms.back();
+  EXPECT_EQ(last.name, "BPM47");
+  for (int64_t n = 0; n < turns; ++n) {
+    EXPECT_EQ(last.sx[static_cast<std::size_t>(n)], mon.result.turn_means[static_cast<std::size_t>(n + 1)].mean_sx);
+    EXPECT_EQ(last.turn[static_cast<std::size_t>(n)], static_cast<double>(n + 1));
+  }
+  // The beam's mean delta is conserved to the synchrotron oscillation: ~0 for the
+  // symmetric quantile beam (|<delta>| << sigma = 1e-4).
+  EXPECT_LT(std::abs(ms[10].delta.back()), 1e-6);
+}
+
+TEST(Monitors, AMonitorInARingFile) {
+  const std::string ring = write_tmp("mon_ring.yaml",
+                                     "elements:\n"
+                                     "  D:  {type: deflector, length: 6.85, radius: 52.33014528}\n"
+                                     "  O:  {type: drift, length: 3.625}\n"
+                                     "  QF: {type: quadrupole, length: 0.4, gradient: 0.05, family: F}\n"
+                                     "  QD: {type: quadrupole, length: 0.4, gradient: -0.05, family: D}\n"
+                                     "  BPM: {type: monitor}\n"
+                                     "sequence:\n"
+                                     "  - {repeat: 24, sequence: [D, O, QF, O, D, O, QD, O]}\n"
+                                     "  - BPM\n");
+  const Scenario sc = load_scenario(write_tmp("mon_sc.yaml", "ring:\n  preset: file\n  lattice_file: " + ring +
+                                                                 "\n  rf:\n    enabled: false\n"),
+                                    {"tracking.duration=0.0002", "output.hdf5=false", "control.pid.enabled=false"});
+  const RunOutcome r = run_scenario(sc);
+  ASSERT_EQ(r.result.monitors.size(), 1u);
+  EXPECT_EQ(r.result.monitors[0].name, "BPM");
+  EXPECT_EQ(static_cast<int64_t>(r.result.monitors[0].sx.size()), r.result.turns);
+}
