@@ -42,3 +42,37 @@ if(SEXTANT_MPI AND MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
            ${MPIEXEC_EXECUTABLE} ${CMAKE_SOURCE_DIR}/examples)
   set_tests_properties(mpi_np2 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
+
+# Examples are tests: each example's run.sh (the command its README gives), into
+# build/examples/NAME, then its check.py, which asserts the numbers its README prints
+# (tests/examples/readme_check.py says how close, and why). The 1 s storage example
+# (about 200 s) carries the label `long` (ctest -LE long leaves it out). Each example's
+# example.py (the same study from Python) runs too, from a scratch folder.
+set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
+    beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep long-storage)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/examples ${CMAKE_BINARY_DIR}/example-py/examples SYMBOLIC)
+foreach(ex ${SEXTANT_EXAMPLES})
+  set(out ${CMAKE_BINARY_DIR}/examples/${ex})
+  set(extra "")
+  if(ex STREQUAL "fixed-sextupole-sensitivity")
+    set(extra " -0.00164862")  # study 1's zero crossing, as the README uses
+  endif()
+  add_test(NAME example:${ex}
+           COMMAND bash -c "rm -rf '${out}' && bash '${CMAKE_SOURCE_DIR}/examples/${ex}/run.sh' '${out}'${extra}")
+  add_test(NAME example:${ex}:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/${ex}/check.py ${out})
+  set(labels example)
+  if(ex STREQUAL "long-storage")
+    list(APPEND labels long)
+  endif()
+  # Each example tracks on both cores: run them one at a time.
+  set_tests_properties(example:${ex} PROPERTIES FIXTURES_SETUP example_${ex} TIMEOUT 1200 RUN_SERIAL TRUE
+                       LABELS "${labels}")
+  set_tests_properties(example:${ex}:check PROPERTIES FIXTURES_REQUIRED example_${ex} TIMEOUT 60 LABELS "${labels}")
+  if(TARGET _sextant AND EXISTS ${CMAKE_SOURCE_DIR}/examples/${ex}/example.py)
+    add_test(NAME example:${ex}:python COMMAND /usr/bin/python3 examples/${ex}/example.py
+             WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
+    set_tests_properties(example:${ex}:python PROPERTIES TIMEOUT 1200 RUN_SERIAL TRUE LABELS "example;python"
+                         ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MPLBACKEND=Agg")
+  endif()
+endforeach()

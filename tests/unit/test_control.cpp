@@ -16,6 +16,7 @@ PidSettings base() {
   s.kp = 2.0;
   s.ki = 10.0;
   s.kd = 0.5;
+  s.derivative_per_period = false;  // e_diff = (e_n - e_n-1)/tau, as the hand computation
   s.period = 0.1;
   return s;
 }
@@ -71,6 +72,7 @@ TEST(Pid, DifferenceDerivativeAndAccumulatingForm) {
 
 TEST(Pid, OutputLimitsAndAntiWindup) {
   PidSettings s;
+  s.kp = s.kd = 0.0;
   s.ki = 1.0;
   s.period = 0.1;
   s.out_max = 0.5;
@@ -93,6 +95,7 @@ TEST(Pid, OutputLimitsAndAntiWindup) {
 
 TEST(Pid, DerivativeOnMeasurementIgnoresTargetSteps) {
   PidSettings s;
+  s.kp = 0.0;
   s.kd = 1.0;
   s.period = 1.0;
   s.derivative_on_measurement = true;

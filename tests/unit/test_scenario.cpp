@@ -115,3 +115,51 @@ TEST(Scenario, RingFileErrorsNameFileLineAndElement) {
   EXPECT_NE(e.find(ring + ":2"), std::string::npos) << e;
   EXPECT_NE(e.find("element 'O' key 'length' expects a positive number"), std::string::npos) << e;
 }
+
+TEST(Scenario, SettingsStructDefaultsAreTheSchemas) {
+  // The C++ settings structs default to what the scenario schema defaults to, so a run
+  // set up in C++ from default-constructed settings is the default scenario's run.
+  const Scenario sc = load_scenario("", {});
+  Ring ring = build_ring(sc);
+  auto control = build_control(sc, ring);
+  const FamilySettings& f = control->families().front();
+  const PidSettings d;
+  EXPECT_EQ(f.pid.kp, d.kp);
+  EXPECT_EQ(f.pid.ki, d.ki);
+  EXPECT_EQ(f.pid.kd, d.kd);
+  EXPECT_EQ(f.pid.target, d.target);
+  EXPECT_EQ(f.pid.incremental, d.incremental);
+  EXPECT_EQ(f.pid.accumulate, d.accumulate);
+  EXPECT_EQ(f.pid.derivative_on_measurement, d.derivative_on_measurement);
+  EXPECT_EQ(f.pid.derivative_per_period, d.derivative_per_period);
+  EXPECT_EQ(f.pid.out_min, d.out_min);
+  EXPECT_EQ(f.pid.out_max, d.out_max);
+  EXPECT_EQ(f.pid.anti_windup, d.anti_windup);
+  const ActuatorSettings a;
+  EXPECT_EQ(f.actuator.delay_periods, a.delay_periods);
+  EXPECT_EQ(f.actuator.slew_rate, a.slew_rate);
+  EXPECT_EQ(f.actuator.hysteresis.width, a.hysteresis.width);
+  EXPECT_EQ(f.actuator.hysteresis.saturation, a.hysteresis.saturation);
+  EXPECT_EQ(f.actuator.ripple_amplitude, a.ripple_amplitude);
+  EXPECT_EQ(f.actuator.ripple_frequency, a.ripple_frequency);
+  const PolarimeterSettings p;
+  EXPECT_EQ(control->polarimeter().turns_per_period, p.turns_per_period);
+  EXPECT_EQ(control->polarimeter().cumulative, p.cumulative);
+  EXPECT_EQ(control->polarimeter().noise, p.noise);
+  const Hybrid696Options o = hybrid696_options(sc, {3, 1}, {3, 1});
+  const Hybrid696Options h;
+  EXPECT_EQ(o.literal_layout, h.literal_layout);
+  EXPECT_EQ(o.gradient, h.gradient);
+  EXPECT_EQ(o.sextupole, h.sextupole);
+  EXPECT_EQ(o.quad_length, h.quad_length);
+  EXPECT_EQ(o.cells, h.cells);
+  EXPECT_EQ(o.circumference, h.circumference);
+  EXPECT_EQ(o.field_index, h.field_index);
+  EXPECT_EQ(o.edge, h.edge);
+  EXPECT_EQ(o.fringe_length, h.fringe_length);
+  EXPECT_EQ(o.rf_enabled, h.rf_enabled);
+  EXPECT_EQ(o.rf_voltage, h.rf_voltage);
+  EXPECT_EQ(o.rf_harmonic, h.rf_harmonic);
+  EXPECT_EQ(o.rf_frequency_offset, h.rf_frequency_offset);
+  EXPECT_EQ(o.monitors, h.monitors);
+}

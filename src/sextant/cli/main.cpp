@@ -342,6 +342,8 @@ int run_main(int argc, char** argv) {
   check->add_option("scenario", file, "scenario YAML")->required();
   check->add_option("--set", sets, "override a key (repeatable)");
 
+  auto* elements = app.add_subcommand("elements", "list every element type and its parameters (the ring-file keys)");
+
   auto* bench = app.add_subcommand("bench", "measure tracking throughput with spin on the default ring");
   bench->add_flag("--json", json, "print JSON");
   bench->add_option("--turns", bench_turns, "turns per measurement")->capture_default_str();
@@ -372,6 +374,37 @@ int run_main(int argc, char** argv) {
       const OpticsResult o = compute_optics(ring, false);
       std::printf("%s: OK (Qx = %.4f, Qy = %.4f, %zu elements, %.3f m)\n", file.c_str(), o.qx, o.qy,
                   ring.elements.size(), ring.circumference());
+      return 0;
+    }
+    if (*elements) {
+      // From the parameter tables: what a ring file (and Python) accepts.
+      for (const auto& kind : element_kinds()) {
+        const Element e = make_element(kind, "");
+        std::printf("%s\n", kind.c_str());
+        for (const auto& p : element_params(e)) {
+          std::string range;
+          if (p.kind == ParamSpec::Choice) {
+            for (const auto& c : p.choices) range += (range.empty() ? "" : "|") + c;
+            range += ", default " + p.choices.at(static_cast<std::size_t>(p.def));
+          } else if (p.kind == ParamSpec::Boolean) {
+            range = std::string("true|false, default ") + (p.def != 0 ? "true" : "false");
+          } else {
+            char b[160];
+            std::snprintf(b, sizeof b, "%s%s%.6g .. %.6g%s", p.required ? "required, " : "",
+                          p.min_exclusive ? "(" : "[", p.min, p.max, "]");
+            range = b;
+            if (!p.required) {
+              if (std::isnan(p.def)) {
+                range += ", default automatic";
+              } else {
+                std::snprintf(b, sizeof b, ", default %.6g", p.def);
+                range += b;
+              }
+            }
+          }
+          std::printf("  %-16s %-6s %s (%s)\n", p.name.c_str(), p.unit.c_str(), p.doc.c_str(), range.c_str());
+        }
+      }
       return 0;
     }
     if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), bench_repeats, sets);

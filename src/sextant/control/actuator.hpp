@@ -43,7 +43,7 @@ struct ActuatorSettings {
   double slew_rate = 0.0;  // T/m^2 per s; 0 = unlimited
   HysteresisSettings hysteresis;
   double ripple_amplitude = 0.0;  // T/m^2
-  double ripple_frequency = 0.0;  // Hz
+  double ripple_frequency = 5000.0;  // Hz (the schema's default)
   double ripple_phase = 0.0;      // rad
 };
 

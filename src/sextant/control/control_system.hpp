@@ -22,9 +22,11 @@ namespace sextant {
 /// Polarimeter at s = 0 (SPEC 1.7): the beam-average spin every turn, averaged over each
 /// controller period (or cumulatively since injection), plus Gaussian noise of rms
 /// `noise` (rad) on each period's <s_x>, from its own seeded generator.
+/// Defaults: the scenario schema's (control.polarimeter.*, control.pid.period at the
+/// paper's ring's revolution period).
 struct PolarimeterSettings {
   int64_t turns_per_period = 26;  // tau = turns_per_period * T_rev
-  bool cumulative = false;
+  bool cumulative = true;
   double noise = 0.0;
   uint64_t seed = 1;
 };
@@ -96,6 +98,7 @@ class ControlSystem : public Observer {
   const std::vector<ControlSample>& samples() const { return samples_; }
   const std::vector<FamilySettings>& families() const { return fam_; }
   double period() const { return period_; }
+  const PolarimeterSettings& polarimeter() const { return pol_; }
   /// The k_s the family's magnet has now (without ripple).
   double applied(std::size_t family) const { return act_[family].static_value(); }
   bool active() const;

@@ -22,17 +22,19 @@ namespace sextant {
 /// the target changes). The first update has no previous error: e_diff = 0.
 /// Output limits clamp the output; anti-windup (conditional integration) stops the
 /// integral from growing while the output is clamped in the direction of e.
+/// The defaults are the scenario schema's (control.pid.*: the paper's loop), checked by
+/// Scenario.SettingsStructDefaultsAreTheSchemas.
 struct PidSettings {
-  double kp = 0, ki = 0, kd = 0;
+  double kp = 300, ki = 0, kd = 300;
   double period = 1e-4;  // tau, s
   double target = 0.0;
   double offset = 0.0;  // positional form: output = offset + R (initial guess of k_s)
   bool incremental = false;
   bool accumulate = false;  // k_n = k_{n-1} + R_n ("k_s updated by R"): an extra integrator
   bool derivative_on_measurement = false;
-  bool derivative_per_period = false;  // e_diff = e_n - e_{n-1} (no 1/tau): K_D then in T/m^2/rad
-  double out_min = -std::numeric_limits<double>::infinity();
-  double out_max = std::numeric_limits<double>::infinity();
+  bool derivative_per_period = true;  // e_diff = e_n - e_{n-1} (no 1/tau): K_D then in T/m^2/rad
+  double out_min = -1e300;  // the schema's "no limit"
+  double out_max = 1e300;
   bool anti_windup = true;
 };
 

@@ -23,6 +23,29 @@ Reference build_reference(const Scenario& sc) {
   return p0 > 0 ? Reference::with_momentum(sp, p0) : Reference::magic(sp);
 }
 
+Hybrid696Options hybrid696_options(const Scenario& sc, const StepperSettings& defl, const StepperSettings& mag) {
+  Hybrid696Options o;
+  o.literal_layout = sc.str("ring.layout") == "literal";
+  o.cells = static_cast<int>(sc.integer("ring.cells"));
+  if (o.cells % 2 != 0)
+    throw InputError(sc.origin("ring.cells") + ": key 'ring.cells' must be even (F and D alternate)");
+  o.circumference = sc.real("ring.circumference");
+  o.gradient = sc.real("ring.quadrupole.gradient");
+  o.quad_length = sc.real("ring.quadrupole.length");
+  o.sextupole = sc.real("ring.sextupole.strength");
+  o.field_index = sc.real("ring.deflector.field_index");
+  o.edge = sc.str("ring.deflector.edge") == "soft" ? EdgeModel::Soft : EdgeModel::Hard;
+  o.fringe_length = sc.real("ring.deflector.fringe_length");
+  o.rf_enabled = sc.boolean("ring.rf.enabled");
+  o.rf_voltage = sc.real("ring.rf.voltage");
+  o.rf_harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
+  o.rf_frequency_offset = sc.real("ring.rf.frequency_offset");
+  o.deflector_stepper = defl;
+  o.magnet_stepper = mag;
+  o.monitors = sc.boolean("ring.monitors");
+  return o;
+}
+
 Ring build_ring(const Scenario& sc) {
   const Reference ref = build_reference(sc);
   const StepperSettings defl{static_cast<int>(sc.integer("integrator.stages")),
@@ -46,25 +69,7 @@ Ring build_ring(const Scenario& sc) {
         rf->frequency_offset = sc.real("ring.rf.frequency_offset");
       }
   } else {
-    Hybrid696Options o;
-    o.literal_layout = sc.str("ring.layout") == "literal";
-    o.cells = static_cast<int>(sc.integer("ring.cells"));
-    if (o.cells % 2 != 0)
-      throw InputError(sc.origin("ring.cells") + ": key 'ring.cells' must be even (F and D alternate)");
-    o.circumference = sc.real("ring.circumference");
-    o.gradient = sc.real("ring.quadrupole.gradient");
-    o.quad_length = sc.real("ring.quadrupole.length");
-    o.sextupole = sc.real("ring.sextupole.strength");
-    o.field_index = sc.real("ring.deflector.field_index");
-    o.edge = sc.str("ring.deflector.edge") == "soft" ? EdgeModel::Soft : EdgeModel::Hard;
-    o.fringe_length = sc.real("ring.deflector.fringe_length");
-    o.rf_enabled = sc.boolean("ring.rf.enabled");
-    o.rf_voltage = sc.real("ring.rf.voltage");
-    o.rf_harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
-    o.rf_frequency_offset = sc.real("ring.rf.frequency_offset");
-    o.deflector_stepper = defl;
-    o.magnet_stepper = mag;
-    o.monitors = sc.boolean("ring.monitors");
+    const Hybrid696Options o = hybrid696_options(sc, defl, mag);
     const double cell = o.circumference / o.cells;
     if (!(o.quad_length < 0.5 * cell - (o.literal_layout ? 0.0 : o.quad_length)))
       throw InputError(sc.origin("ring.quadrupole.length") +

@@ -9,6 +9,8 @@
 namespace sextant {
 /// The reference particle of a scenario (species.*, reference.momentum).
 Reference build_reference(const Scenario& sc);
+/// The hybrid696 options of a scenario's ring.* and integrator.* keys.
+Hybrid696Options hybrid696_options(const Scenario& sc, const StepperSettings& deflector, const StepperSettings& magnet);
 /// The ring of a scenario, knobs set, RF stable phase chosen from the tracker's own slip
 /// factor. Throws InputError (naming the keys) for an unstable lattice.
 Ring build_ring(const Scenario& sc);

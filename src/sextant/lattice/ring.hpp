@@ -105,7 +105,8 @@ class Ring {
   uint64_t element_prepares_ = 0;
 };
 
-/// Options of the paper's ring (SPEC 1.5). All lengths in m.
+/// Options of the paper's ring (SPEC 1.5). All lengths in m. Defaults: the scenario
+/// schema's ring.* keys (Scenario.SettingsStructDefaultsAreTheSchemas).
 struct Hybrid696Options {
   bool literal_layout = false;  // false: deflector 6.85 m / straight 7.65 m (tune-matched)
   double gradient = 0.05;       // |k_q|, T/m; +g at QF, -g at QD
@@ -115,7 +116,7 @@ struct Hybrid696Options {
   double circumference = 696.0;
   double field_index = 1.0;
   EdgeModel edge = EdgeModel::Hard;
-  double fringe_length = 0.0;
+  double fringe_length = 0.05;
   bool rf_enabled = true;
   double rf_voltage = 1890.0;
   double rf_harmonic = 80.0;
