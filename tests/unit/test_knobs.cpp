@@ -2,6 +2,8 @@
 // and elements that own their parameters (one table per type).
 #include <gtest/gtest.h>
 
+#include "tmp_file.hpp"
+
 #include <fstream>
 
 #include "sextant/control/control_system.hpp"
@@ -12,11 +14,7 @@
 using namespace sextant;
 
 namespace {
-std::string write_tmp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
-  std::ofstream(path) << text;
-  return path;
-}
+using test_helpers::write_tmp;
 // The paper's cell as a ring file with sextupoles in it (k_s = 0.002 T/m^2, +at QF, -at QD).
 std::string sextupole_ring(double qf2 = 0.002) {
   return write_tmp("sext_ring.yaml",

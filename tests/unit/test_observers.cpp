@@ -1,6 +1,8 @@
 // Observers of the turn loop a user sets up from a scenario: knob ramps and beam monitors.
 #include <gtest/gtest.h>
 
+#include "tmp_file.hpp"
+
 #include <fstream>
 
 #include "sextant/app/runner.hpp"
@@ -9,11 +11,7 @@
 using namespace sextant;
 
 namespace {
-std::string write_tmp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
-  std::ofstream(path) << text;
-  return path;
-}
+using test_helpers::write_tmp;
 }  // namespace
 
 TEST(Ramp, PiecewiseLinearAndHeldAtTheEnds) {

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "tmp_file.hpp"
+
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -11,11 +13,7 @@
 using namespace sextant;
 
 namespace {
-std::string write_tmp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
-  std::ofstream(path) << text;
-  return path;
-}
+using test_helpers::write_tmp;
 std::string error_of(const std::string& path, const std::vector<std::string>& sets = {}) {
   try {
     Scenario sc = load_scenario(path, sets);
@@ -162,4 +160,34 @@ TEST(Scenario, SettingsStructDefaultsAreTheSchemas) {
   EXPECT_EQ(o.rf_harmonic, h.rf_harmonic);
   EXPECT_EQ(o.rf_frequency_offset, h.rf_frequency_offset);
   EXPECT_EQ(o.monitors, h.monitors);
+}
+
+TEST(Scenario, TypedSettingsAreTheScenarioAndGiveTheSameRun) {
+  // Every key is a typed field (the schema points at it); settings built in C++ become
+  // the scenario --set would have given, validated the same way.
+  Scenario cli = load_scenario("", {"ring.sextupole.strength=-0.0012", "beam.particles=5", "control.pid.form=incremental",
+                                    "ring.rf.enabled=false"});
+  EXPECT_EQ(cli.settings().ring.sextupole.strength, -0.0012);
+  EXPECT_EQ(cli.settings().beam.particles, 5);
+  EXPECT_EQ(cli.settings().control.pid.form, "incremental");
+  EXPECT_FALSE(cli.settings().ring.rf.enabled);
+  Settings s = load_scenario("", {}).settings();
+  EXPECT_EQ(s.ring.quadrupole.gradient, 0.05);  // the schema's default
+  s.ring.sextupole.strength = -0.0012;
+  s.beam.particles = 5;
+  s.control.pid.form = "incremental";
+  s.ring.rf.enabled = false;
+  const Scenario built = Scenario::from_settings(s);
+  EXPECT_EQ(built.to_yaml(false), cli.to_yaml(false));
+  EXPECT_EQ(built.origin("beam.particles"), "settings");
+  EXPECT_EQ(built.origin("ring.cells"), "default");
+  // Validated like --set: out of range or not a choice is an InputError naming the key.
+  s.beam.particles = 0;
+  EXPECT_THROW(Scenario::from_settings(s), InputError);
+  s.beam.particles = 5;
+  s.control.pid.form = "fast";
+  EXPECT_THROW(Scenario::from_settings(s), InputError);
+  // Messages name the key a field belongs to.
+  EXPECT_EQ(cli.key_of(&cli.settings().ring.deflector.fringe_length), "ring.deflector.fringe_length");
+  EXPECT_EQ(cli.where(&cli.settings().beam.particles), "--set: key 'beam.particles'");
 }

@@ -108,7 +108,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     }
   write_file_atomic(dir + "/timeseries.csv", t.str());
 
-  if (sc.boolean("output.hdf5")) {
+  if (sc.settings().output.hdf5) {
     Hdf5File h(dir + "/run.h5");
     h.attribute("/", "program", std::string("sextant ") + SEXTANT_VERSION + " (" + SEXTANT_GIT_REVISION + ")");
     h.attribute("/", "s_x_sign", "s_x radially outward (the paper's s_x points to the ring centre)");

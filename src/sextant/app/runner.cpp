@@ -23,8 +23,9 @@
 namespace sextant {
 
 int64_t turns_for(const Scenario& sc, const Ring& ring) {
+  const Settings& s = sc.settings();
   return std::max<int64_t>(1,
-                           std::llround(std::ceil(sc.real("tracking.duration") * ring.revolution_frequency() - 1e-9)));
+                           std::llround(std::ceil(s.tracking.duration * ring.revolution_frequency() - 1e-9)));
 }
 
 double closed_orbit_rate(const Ring& ring, double delta) {
@@ -51,6 +52,7 @@ double knob_rate_slope(const Ring& ring0, const std::string& knob, double delta,
 }
 
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
+  const Settings& s = sc.settings();
   RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}};
   Ring& ring = out.ring;
   auto warn = [&](const std::string& w) {
@@ -61,12 +63,12 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   Particles beam = build_beam(sc, ring, deltas);
   out.control = build_control(sc, ring);
   const bool pid = out.control->active();
-  if (pid && !opt.controller && sc.boolean("control.pid.check_sign")) {
+  if (pid && !opt.controller && s.control.pid.check_sign) {
     // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
     // negative feedback needs S K > 0 for K = K_P and K_D, S = d(rate)/dk_s.
     const auto& f = out.control->families().front();
     const double sigma =
-        sc.integer("beam.particles") == 1 ? sc.real("beam.momentum.delta") : sc.real("beam.momentum.sigma");
+        s.beam.particles == 1 ? s.beam.momentum.delta : s.beam.momentum.sigma;
     const double S = knob_rate_slope(ring, f.knob, sigma != 0.0 ? sigma : 1e-4, 1e-3);
     out.summary.loop_rate_slope = S;
     if (S * f.pid.kp < 0 || S * f.pid.kd < 0) {
@@ -79,22 +81,22 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   }
   RunSettings st;
   st.turns = turns_for(sc, ring);
-  double fs = sc.real("tracking.fit_start");
+  double fs = s.tracking.fit_start;
   if (fs < 0) fs = pid ? 0.5 : 0.0;
   st.fit_start = fs * static_cast<double>(st.turns) * ring.revolution_period();
-  st.threads = opt.threads >= 0 ? opt.threads : static_cast<int>(sc.integer("tracking.threads"));
-  const std::string rf = sc.str("tracking.rate_fit");
+  st.threads = opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads);
+  const std::string rf = s.tracking.rate_fit;
   st.rate_fit = rf == "synchrotron" || (rf == "auto" && ring.active_rf()) ? RateFit::Synchrotron : RateFit::Linear;
   st.tau_drift_per_turn = ring.rf_bucket_drift_per_turn();
-  int64_t stride = sc.integer("output.record_stride");
+  int64_t stride = s.output.record_stride;
   if (stride == 0) stride = std::max<int64_t>(1, (st.turns + 19999) / 20000);  // auto: at most 20000 records
-  st.record_stride = opt.record && sc.boolean("output.hdf5") ? stride : 0;
+  st.record_stride = opt.record && s.output.hdf5 ? stride : 0;
   if (opt.controller) out.control->set_controller(opt.controller, opt.comm);
   st.observers.push_back(out.control.get());
   std::unique_ptr<KnobRamp> ramp;
-  if (std::string file = sc.str("control.ramp.file"); !file.empty()) {
+  if (std::string file = s.control.ramp.file; !file.empty()) {
     if (file[0] != '/' && !sc.source_dir.empty()) file = sc.source_dir + "/" + file;
-    const std::string where = sc.origin("control.ramp.file") + ": key 'control.ramp.file'";
+    const std::string where = sc.where(&s.control.ramp.file);
     ramp = std::make_unique<KnobRamp>(read_ramp_file(file), ring, where);
     for (const auto& f : out.control->families())
       if (f.enabled && ramp->ramps().count(f.knob))
@@ -109,7 +111,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   const bool multi = opt.comm && opt.comm->size() > 1;
   if (multi && opt.resume) throw InputError("--resume runs on one rank (checkpoints are written by single-rank runs)");
   if (!opt.checkpoint_dir.empty() && !multi) {
-    st.checkpoint_interval = sc.real("output.checkpoint_interval");
+    st.checkpoint_interval = s.output.checkpoint_interval;
     const std::string dir = opt.checkpoint_dir;
     auto first = std::make_shared<bool>(true);
     st.write_checkpoint = [dir, first, &sc, &warn](const std::string& blob) {
@@ -136,22 +138,22 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
          " ran without their Newton matrix (summary.json numerics): refine integrator.*_steps");
   if (r.lost > 0) warn(std::to_string(r.lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
 
-  RunSummary& s = out.summary;
-  s.fit_start_time = st.fit_start;
-  s.rate_fit = st.rate_fit == RateFit::Synchrotron ? "synchrotron" : "linear";
+  RunSummary& sum = out.summary;
+  sum.fit_start_time = st.fit_start;
+  sum.rate_fit = st.rate_fit == RateFit::Synchrotron ? "synchrotron" : "linear";
   std::vector<double> d, w;
   for (const auto& p : r.particles)
     if (!p.lost) {
       d.push_back(p.delta);
       w.push_back(p.spin_rate);
     }
-  s.rate_vs_delta = polyfit(d, w, 2);
+  sum.rate_vs_delta = polyfit(d, w, 2);
   OnlineLinearFit drift;
   for (const auto& m : r.turn_means)
     if (m.time >= st.fit_start) drift.add(m.time, m.mean_sx);
-  s.sx_drift = drift.slope();
+  sum.sx_drift = drift.slope();
   const auto& cs = out.control->samples();
-  s.final_mean_sx = cs.empty() ? (r.turn_means.empty() ? 0.0 : r.turn_means.back().mean_sx) : cs.back().mean_sx;
+  sum.final_mean_sx = cs.empty() ? (r.turn_means.empty() ? 0.0 : r.turn_means.back().mean_sx) : cs.back().mean_sx;
   return out;
 }
 

@@ -47,7 +47,8 @@ int cmd_plot(const std::string& dir);
 // The standard figures of a finished run or scan (output.figures): a missing matplotlib
 // is a warning, never a failed run.
 void draw_figures(const Scenario& sc, const std::string& dir) {
-  if (!sc.boolean("output.figures")) return;
+  const Settings& s = sc.settings();
+  if (!s.output.figures) return;
   if (cmd_plot(dir) != 0)
     std::fprintf(stderr,
                  "sextant: warning: figures not drawn (needs /usr/bin/python3 with matplotlib); the data are "
@@ -106,7 +107,8 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
               r.particles.size(), static_cast<long long>(r.turns), r.duration, r.wall_seconds, r.threads, comm.size());
   if (run.control->active())
     std::printf("  PID (K_P = %g, K_I = %g, K_D = %g, tau = %.4g s): final k_s %.6g T/m^2 (+k_s at QF)\n",
-                sc.real("control.pid.kp"), sc.real("control.pid.ki"), sc.real("control.pid.kd"), run.control->period(),
+                sc.settings().control.pid.kp, sc.settings().control.pid.ki, sc.settings().control.pid.kd,
+                run.control->period(),
                 r.final_sextupole_strength);
   std::printf(
       "  spin rate (d theta/dt, theta = atan2(s_x, s_s), %s fit from t = %.4g s): mean %.6e rad/s, rms %.6e "
@@ -135,7 +137,7 @@ int cmd_scan(const std::string& file, const std::vector<std::string>& sets, cons
   Scenario sc = load_scenario(file, sets);
   const std::vector<std::string> v = parse_scan_values(values);
   const Comm& comm = Comm::world();
-  ScanResult scan = run_scan(sc, key, v, out, static_cast<int>(sc.integer("tracking.threads")),
+  ScanResult scan = run_scan(sc, key, v, out, static_cast<int>(sc.settings().tracking.threads),
                              comm.root() ? progress_bar() : std::function<void(double)>{}, &comm);
   if (!comm.root()) return 0;
   write_scan_outputs(out, sc, scan);
@@ -216,6 +218,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
 
 int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::string>& sets) {
   Scenario sc = load_scenario("", sets);
+  const Settings& s = sc.settings();
   Ring ring = build_ring(sc);
   std::vector<double> deltas;
   const Particles beam0 = build_beam(sc, ring, deltas);
@@ -273,9 +276,9 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                       {"lanes", kLanes},
                       {"spin", true},
                       {"integrator",
-                       {{"stages", sc.integer("integrator.stages")},
-                        {"deflector_steps", sc.integer("integrator.deflector_steps")},
-                        {"magnet_steps", sc.integer("integrator.magnet_steps")}}},
+                       {{"stages", s.integrator.stages},
+                        {"deflector_steps", s.integrator.deflector_steps},
+                        {"magnet_steps", s.integrator.magnet_steps}}},
                       {"runs", runs}};
   if (json) {
     std::cout << j.dump(2) << "\n";

@@ -10,93 +10,97 @@
 namespace sextant {
 
 Reference build_reference(const Scenario& sc) {
+  const Settings& s = sc.settings();
   Species sp;
-  const std::string name = sc.str("species.name");
+  const std::string name = s.species.name;
   if (name == "deuteron") {
     sp = Species::deuteron();
   } else if (name == "custom") {
-    sp = {"custom", sc.real("species.mass"), sc.real("species.charge"), sc.real("species.anomaly"), 0.0};
-    if (sp.charge == 0.0) throw InputError(sc.origin("species.charge") + ": key 'species.charge' must be non-zero");
+    sp = {"custom", s.species.mass, s.species.charge, s.species.anomaly, 0.0};
+    if (sp.charge == 0.0) throw InputError(sc.where(&s.species.charge) + " must be non-zero");
   }
-  sp.edm_eta = sc.real("species.edm_eta");
-  const double p0 = sc.real("reference.momentum");
+  sp.edm_eta = s.species.edm_eta;
+  const double p0 = s.reference.momentum;
   return p0 > 0 ? Reference::with_momentum(sp, p0) : Reference::magic(sp);
 }
 
 Hybrid696Options hybrid696_options(const Scenario& sc, const StepperSettings& defl, const StepperSettings& mag) {
+  const Settings& s = sc.settings();
   Hybrid696Options o;
-  o.literal_layout = sc.str("ring.layout") == "literal";
-  o.cells = static_cast<int>(sc.integer("ring.cells"));
+  o.literal_layout = s.ring.layout == "literal";
+  o.cells = static_cast<int>(s.ring.cells);
   if (o.cells % 2 != 0)
-    throw InputError(sc.origin("ring.cells") + ": key 'ring.cells' must be even (F and D alternate)");
-  o.circumference = sc.real("ring.circumference");
-  o.gradient = sc.real("ring.quadrupole.gradient");
-  o.quad_length = sc.real("ring.quadrupole.length");
-  o.sextupole = sc.real("ring.sextupole.strength");
-  o.field_index = sc.real("ring.deflector.field_index");
-  o.edge = sc.str("ring.deflector.edge") == "soft" ? EdgeModel::Soft : EdgeModel::Hard;
-  o.fringe_length = sc.real("ring.deflector.fringe_length");
-  o.rf_enabled = sc.boolean("ring.rf.enabled");
-  o.rf_voltage = sc.real("ring.rf.voltage");
-  o.rf_harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
-  o.rf_frequency_offset = sc.real("ring.rf.frequency_offset");
+    throw InputError(sc.where(&s.ring.cells) + " must be even (F and D alternate)");
+  o.circumference = s.ring.circumference;
+  o.gradient = s.ring.quadrupole.gradient;
+  o.quad_length = s.ring.quadrupole.length;
+  o.sextupole = s.ring.sextupole.strength;
+  o.field_index = s.ring.deflector.field_index;
+  o.edge = s.ring.deflector.edge == "soft" ? EdgeModel::Soft : EdgeModel::Hard;
+  o.fringe_length = s.ring.deflector.fringe_length;
+  o.rf_enabled = s.ring.rf.enabled;
+  o.rf_voltage = s.ring.rf.voltage;
+  o.rf_harmonic = static_cast<double>(s.ring.rf.harmonic);
+  o.rf_frequency_offset = s.ring.rf.frequency_offset;
   o.deflector_stepper = defl;
   o.magnet_stepper = mag;
-  o.monitors = sc.boolean("ring.monitors");
+  o.monitors = s.ring.monitors;
   return o;
 }
 
 Ring build_ring(const Scenario& sc) {
+  const Settings& s = sc.settings();
   const Reference ref = build_reference(sc);
-  const StepperSettings defl{static_cast<int>(sc.integer("integrator.stages")),
-                             static_cast<int>(sc.integer("integrator.deflector_steps"))};
-  const StepperSettings mag{static_cast<int>(sc.integer("integrator.stages")),
-                            static_cast<int>(sc.integer("integrator.magnet_steps"))};
+  const StepperSettings defl{static_cast<int>(s.integrator.stages),
+                             static_cast<int>(s.integrator.deflector_steps)};
+  const StepperSettings mag{static_cast<int>(s.integrator.stages),
+                            static_cast<int>(s.integrator.magnet_steps)};
   Ring ring;
-  if (sc.str("ring.preset") == "file") {
-    std::string file = sc.str("ring.lattice_file");
-    if (file.empty()) throw InputError(sc.origin("ring.preset") + ": ring.preset = file needs key 'ring.lattice_file'");
+  if (s.ring.preset == "file") {
+    std::string file = s.ring.lattice_file;
+    if (file.empty()) throw InputError(sc.where(&s.ring.preset) + ": 'file' needs key 'ring.lattice_file'");
     if (file[0] != '/' && !sc.source_dir.empty()) file = sc.source_dir + "/" + file;
     ring = load_ring_file(file, ref, defl, mag);
-    for (const char* k : {"ring.quadrupole.gradient", "ring.sextupole.strength"})
-      if (sc.origin(k) != "default") ring.set_knob(std::string(k).substr(5), sc.real(k));
+    // The scenario's family strengths, when given, override the file's.
+    if (!sc.is_default(&s.ring.quadrupole.gradient)) ring.set_knob("quadrupole.gradient", s.ring.quadrupole.gradient);
+    if (!sc.is_default(&s.ring.sextupole.strength)) ring.set_knob("sextupole.strength", s.ring.sextupole.strength);
     for (auto& el : ring.elements)
       if (auto* rf = std::get_if<RFCavity>(&el)) {
-        rf->enabled = sc.boolean("ring.rf.enabled");
-        if (sc.origin("ring.rf.voltage") != "default") rf->voltage = sc.real("ring.rf.voltage");
-        if (sc.origin("ring.rf.harmonic") != "default")
-          rf->harmonic = static_cast<double>(sc.integer("ring.rf.harmonic"));
-        rf->frequency_offset = sc.real("ring.rf.frequency_offset");
+        rf->enabled = s.ring.rf.enabled;
+        if (!sc.is_default(&s.ring.rf.voltage)) rf->voltage = s.ring.rf.voltage;
+        if (!sc.is_default(&s.ring.rf.harmonic))
+          rf->harmonic = static_cast<double>(s.ring.rf.harmonic);
+        rf->frequency_offset = s.ring.rf.frequency_offset;
       }
   } else {
     const Hybrid696Options o = hybrid696_options(sc, defl, mag);
     const double cell = o.circumference / o.cells;
     if (!(o.quad_length < 0.5 * cell - (o.literal_layout ? 0.0 : o.quad_length)))
-      throw InputError(sc.origin("ring.quadrupole.length") +
-                       ": key 'ring.quadrupole.length' leaves no room for the drifts in a " + std::to_string(cell) +
+      throw InputError(sc.where(&s.ring.quadrupole.length) +
+                       " leaves no room for the drifts in a " + std::to_string(cell) +
                        " m cell");
     ring = make_hybrid696(ref, o);
     if (o.edge == EdgeModel::Soft) {
       const auto* d = std::get_if<Deflector>(&ring.elements[1]);
       const auto* o1 = std::get_if<Drift>(&ring.elements[2]);
       if ((d && o.fringe_length >= d->length) || (o1 && !(o1->length > 0)))
-        throw InputError(sc.origin("ring.deflector.fringe_length") +
-                         ": key 'ring.deflector.fringe_length' must be below the deflector length and leave room "
+        throw InputError(sc.where(&s.ring.deflector.fringe_length) +
+                         " must be below the deflector length and leave room "
                          "in the drifts");
     }
   }
   for (auto& el : ring.elements)
     if (auto* d = std::get_if<Deflector>(&el))
-      d->fringe_steps = static_cast<int>(sc.integer("integrator.fringe_steps"));
-  ring.aperture = sc.real("ring.aperture");
-  ring.set_knob("imperfections.vertical_field", sc.real("ring.imperfections.vertical_field"));
-  ring.set_knob("imperfections.radial_field", sc.real("ring.imperfections.radial_field"));
+      d->fringe_steps = static_cast<int>(s.integrator.fringe_steps);
+  ring.aperture = s.ring.aperture;
+  ring.set_knob("imperfections.vertical_field", s.ring.imperfections.vertical_field);
+  ring.set_knob("imperfections.radial_field", s.ring.imperfections.radial_field);
   try {
     ring.set_rf_stable_phase(slip_factor(ring));
   } catch (const InputError& e) {
     throw InputError(std::string(e.what()) +
-                     " [ring.quadrupole.gradient = " + std::to_string(sc.real("ring.quadrupole.gradient")) +
-                     " T/m from " + sc.origin("ring.quadrupole.gradient") + "]");
+                     " [ring.quadrupole.gradient = " + std::to_string(s.ring.quadrupole.gradient) +
+                     " T/m from " + sc.origin(sc.key_of(&s.ring.quadrupole.gradient)) + "]");
   }
   return ring;
 }
@@ -123,12 +127,13 @@ std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, do
 }
 
 Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas) {
-  const auto n = static_cast<std::size_t>(sc.integer("beam.particles"));
-  const double sigma = sc.real("beam.momentum.sigma"), cut = sc.real("beam.momentum.cut");
-  const uint64_t seed = static_cast<uint64_t>(sc.integer("beam.seed"));
+  const Settings& s = sc.settings();
+  const auto n = static_cast<std::size_t>(s.beam.particles);
+  const double sigma = s.beam.momentum.sigma, cut = s.beam.momentum.cut;
+  const uint64_t seed = static_cast<uint64_t>(s.beam.seed);
   if (n == 1) {
-    deltas = {sc.real("beam.momentum.delta")};
-  } else if (sc.str("beam.momentum.distribution") == "quantile") {
+    deltas = {s.beam.momentum.delta};
+  } else if (s.beam.momentum.distribution == "quantile") {
     deltas = truncated_gaussian_quantiles(n, sigma, cut);
   } else {
     std::mt19937_64 rng(seed);
@@ -139,8 +144,8 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
       if (std::abs(z) <= cut) deltas.push_back(sigma * z);
     }
   }
-  const double radius = sc.real("beam.transverse.radius");
-  const double ex = sc.real("beam.transverse.emittance_x"), ey = sc.real("beam.transverse.emittance_y");
+  const double radius = s.beam.transverse.radius;
+  const double ex = s.beam.transverse.emittance_x, ey = s.beam.transverse.emittance_y;
   double bx = 0, ax = 0, by = 0, ay = 0;
   if (ex > 0 || ey > 0) {
     const OpticsResult o = compute_optics(ring, true);
@@ -154,8 +159,8 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
   std::mt19937_64 trng(seed ^ 0x9E3779B97F4A7C15ull);  // its own stream: deltas do not move when radius changes
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Kinematics k = ring.kinematics();
-  const bool closed = sc.str("beam.launch") == "closed_orbit";
-  const std::string spin = sc.str("beam.spin");
+  const bool closed = s.beam.launch == "closed_orbit";
+  const std::string spin = s.beam.spin;
   Particles beam;
   beam.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -191,53 +196,56 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
 
 namespace sextant {
 std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
+  const Settings& s = sc.settings();
   PolarimeterSettings pol;
   pol.turns_per_period =
-      std::max<int64_t>(1, std::llround(sc.real("control.pid.period") * ring.revolution_frequency()));
-  pol.cumulative = sc.str("control.polarimeter.window") == "cumulative";
-  pol.noise = sc.real("control.polarimeter.noise");
-  pol.seed = static_cast<uint64_t>(sc.integer("beam.seed"));
+      std::max<int64_t>(1, std::llround(s.control.pid.period * ring.revolution_frequency()));
+  pol.cumulative = s.control.polarimeter.window == "cumulative";
+  pol.noise = s.control.polarimeter.noise;
+  pol.seed = static_cast<uint64_t>(s.beam.seed);
   const double period = static_cast<double>(pol.turns_per_period) * ring.revolution_period();
   ActuatorSettings act;
-  act.delay_periods = static_cast<int>(std::llround(sc.real("control.actuator.delay") / period));
-  act.slew_rate = sc.real("control.actuator.slew_rate");
-  act.hysteresis.width = sc.real("control.actuator.hysteresis_width");
-  act.hysteresis.saturation = sc.real("control.actuator.saturation");
-  act.ripple_amplitude = sc.real("control.actuator.ripple_amplitude");
-  act.ripple_frequency = sc.real("control.actuator.ripple_frequency");
+  act.delay_periods = static_cast<int>(std::llround(s.control.actuator.delay / period));
+  act.slew_rate = s.control.actuator.slew_rate;
+  act.hysteresis.width = s.control.actuator.hysteresis_width;
+  act.hysteresis.saturation = s.control.actuator.saturation;
+  act.ripple_amplitude = s.control.actuator.ripple_amplitude;
+  act.ripple_frequency = s.control.actuator.ripple_frequency;
   std::vector<FamilySettings> fams;
-  auto family = [&](const std::string& prefix, const std::string& enabled_key) {
+  // One family from control.pid or control.pid2 (the loop's form, limits and actuator
+  // are control.pid's for both).
+  auto family = [&](const auto& loop) {
     FamilySettings f;
-    f.knob = sc.str(prefix + ".knob");
-    if (!ring.has_knob(f.knob))
-      throw InputError(sc.origin(prefix + ".knob") + ": key '" + prefix + ".knob': the ring has no knob '" + f.knob +
-                       "'");
-    f.enabled = sc.boolean(enabled_key);
-    f.pid.kp = sc.real(prefix + ".kp");
-    f.pid.ki = sc.real(prefix + ".ki");
-    f.pid.kd = sc.real(prefix + ".kd");
-    f.pid.incremental = sc.str("control.pid.form") == "incremental";
-    f.pid.accumulate = sc.str("control.pid.form") == "accumulate";
-    f.pid.derivative_on_measurement = sc.str("control.pid.derivative") == "measurement";
-    f.pid.derivative_per_period = sc.str("control.pid.derivative_form") == "difference";
-    f.pid.out_min = sc.real("control.pid.output_min");
-    f.pid.out_max = sc.real("control.pid.output_max");
-    f.pid.anti_windup = sc.boolean("control.pid.anti_windup");
+    f.knob = loop.knob;
+    if (!ring.has_knob(f.knob)) {
+      std::string list;
+      for (const auto& k : ring.knobs()) list += (list.empty() ? "" : ", ") + k.name;
+      throw InputError(sc.where(&loop.knob) + ": the ring has no knob '" + f.knob + "' (knobs: " + list + ")");
+    }
+    f.enabled = loop.enabled;
+    f.pid.kp = loop.kp;
+    f.pid.ki = loop.ki;
+    f.pid.kd = loop.kd;
+    f.pid.incremental = s.control.pid.form == "incremental";
+    f.pid.accumulate = s.control.pid.form == "accumulate";
+    f.pid.derivative_on_measurement = s.control.pid.derivative == "measurement";
+    f.pid.derivative_per_period = s.control.pid.derivative_form == "difference";
+    f.pid.out_min = s.control.pid.output_min;
+    f.pid.out_max = s.control.pid.output_max;
+    f.pid.anti_windup = s.control.pid.anti_windup;
     f.actuator = act;
     return f;
   };
-  if (!(sc.real("control.pid.output_min") < sc.real("control.pid.output_max")))
-    throw InputError(sc.origin("control.pid.output_min") +
-                     ": key 'control.pid.output_min' must be below control.pid.output_max");
-  fams.push_back(family("control.pid", "control.pid.enabled"));
-  if (sc.boolean("control.pid2.enabled")) {
-    fams.push_back(family("control.pid2", "control.pid2.enabled"));
-    if (fams[1].knob == fams[0].knob)
-      throw InputError(sc.origin("control.pid2.knob") + ": key 'control.pid2.knob' must differ from control.pid.knob");
+  if (!(s.control.pid.output_min < s.control.pid.output_max))
+    throw InputError(sc.where(&s.control.pid.output_min) + " must be below control.pid.output_max");
+  fams.push_back(family(s.control.pid));
+  if (s.control.pid2.enabled) {
+    fams.push_back(family(s.control.pid2));
+    if (fams[1].knob == fams[0].knob) throw InputError(sc.where(&s.control.pid2.knob) + " must differ from control.pid.knob");
   }
   StrayFieldSettings stray;
-  stray.base = sc.real("ring.imperfections.vertical_field");
-  stray.spread = sc.real("ring.imperfections.vertical_field_spread");
+  stray.base = s.ring.imperfections.vertical_field;
+  stray.spread = s.ring.imperfections.vertical_field_spread;
   return std::make_unique<ControlSystem>(ring, pol, std::move(fams), stray);
 }
 }  // namespace sextant

@@ -41,7 +41,7 @@ nlohmann::json provenance(const Scenario& sc, int threads) {
   return {{"program", "sextant"},
           {"version", SEXTANT_VERSION},
           {"git_revision", SEXTANT_GIT_REVISION},
-          {"seed", sc.integer("beam.seed")},
+          {"seed", sc.settings().beam.seed},
           {"threads", threads},
           {"scenario_file", sc.source_file},
           {"created", buf}};

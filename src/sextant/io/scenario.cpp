@@ -6,15 +6,27 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
+#include <type_traits>
+#include <variant>
 
 #include "sextant/core/error.hpp"
 
 namespace sextant {
 
+namespace {
+// A schema entry with its field in Settings (the lambda's + makes it a plain function).
+template <class F>
+KeySpec at(KeySpec k, F f) {
+  k.field = +f;
+  return k;
+}
+}  // namespace
+
 const std::vector<KeySpec>& scenario_schema() {
   using K = KeySpec;
   static const std::vector<KeySpec> s = {
-      {"species.name",
+      at({"species.name",
        K::Choice,
        "proton",
        "",
@@ -22,13 +34,13 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"proton", "deuteron", "custom"}},
-      {"species.mass", K::Real, "938.27208816", "MeV", "rest energy (species.name = custom)", 0, 1e308, true},
-      {"species.charge", K::Real, "1", "e", "charge (species.name = custom)"},
-      {"species.anomaly", K::Real, "1.792847356", "1", "magnetic anomaly G (species.name = custom)"},
-      {"species.edm_eta", K::Real, "0", "1", "EDM coefficient eta of the Thomas-BMT equation (paper eq. 1)"},
-      {"reference.momentum", K::Real, "0", "MeV/c", "design momentum p0; 0 = magic momentum m c/sqrt(G)", 0, 1e308},
-      {"ring.preset",
+       {"proton", "deuteron", "custom"}}, [](Settings& x) -> auto& { return x.species.name; }),
+      at({"species.mass", K::Real, "938.27208816", "MeV", "rest energy (species.name = custom)", 0, 1e308, true}, [](Settings& x) -> auto& { return x.species.mass; }),
+      at({"species.charge", K::Real, "1", "e", "charge (species.name = custom)"}, [](Settings& x) -> auto& { return x.species.charge; }),
+      at({"species.anomaly", K::Real, "1.792847356", "1", "magnetic anomaly G (species.name = custom)"}, [](Settings& x) -> auto& { return x.species.anomaly; }),
+      at({"species.edm_eta", K::Real, "0", "1", "EDM coefficient eta of the Thomas-BMT equation (paper eq. 1)"}, [](Settings& x) -> auto& { return x.species.edm_eta; }),
+      at({"reference.momentum", K::Real, "0", "MeV/c", "design momentum p0; 0 = magic momentum m c/sqrt(G)", 0, 1e308}, [](Settings& x) -> auto& { return x.reference.momentum; }),
+      at({"ring.preset",
        K::Choice,
        "hybrid696",
        "",
@@ -36,9 +48,9 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"hybrid696", "file"}},
-      {"ring.lattice_file", K::String, "", "", "YAML ring description (ring.preset = file), relative to the scenario"},
-      {"ring.layout",
+       {"hybrid696", "file"}}, [](Settings& x) -> auto& { return x.ring.preset; }),
+      at({"ring.lattice_file", K::String, "", "", "YAML ring description (ring.preset = file), relative to the scenario"}, [](Settings& x) -> auto& { return x.ring.lattice_file; }),
+      at({"ring.layout",
        K::Choice,
        "tune_matched",
        "",
@@ -46,39 +58,39 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"tune_matched", "literal"}},
-      {"ring.cells", K::Integer, "48", "1", "hybrid696: number of cells (even)", 2, 1e6},
-      {"ring.circumference", K::Real, "696", "m", "hybrid696: circumference", 0, 1e308, true},
-      {"ring.quadrupole.gradient", K::Real, "0.05", "T/m", "|k_q|: +g at QF, -g at QD", 0, 1e308},
-      {"ring.quadrupole.length", K::Real, "0.4", "m", "quadrupole length", 0, 1e308, true},
-      {"ring.sextupole.strength", K::Real, "0", "T/m^2", "k_s: +k_s at QF, -k_s at QD (B_y = -k_s (x^2 - y^2))"},
-      {"ring.deflector.field_index", K::Real, "1", "1", "n in E_r = -E0 (R/r)^n: 1 cylindrical, 2 spherical", -10, 10},
-      {"ring.deflector.edge", K::Choice, "hard", "", "deflector edge model", -1e308, 1e308, false, {"hard", "soft"}},
-      {"ring.deflector.fringe_length", K::Real, "0.05", "m", "length of each soft-edge ramp (edge = soft)", 0, 1e308,
-       true},
-      {"ring.rf.enabled", K::Boolean, "true", "", "RF cavity on"},
-      {"ring.rf.voltage", K::Real, "1890", "V", "RF peak voltage (assumption: the paper gives none)", 0, 1e308},
-      {"ring.rf.harmonic", K::Integer, "80", "1", "RF harmonic number h", 1, 1e9},
-      {"ring.rf.frequency_offset", K::Real, "0", "1", "relative RF frequency error df/f"},
-      {"ring.imperfections.vertical_field", K::Real, "0", "T", "uniform vertical magnetic field over the ring"},
-      {"ring.imperfections.radial_field", K::Real, "0", "T", "uniform radial magnetic field over the ring"},
-      {"ring.imperfections.vertical_field_spread", K::Real, "0", "T",
+       {"tune_matched", "literal"}}, [](Settings& x) -> auto& { return x.ring.layout; }),
+      at({"ring.cells", K::Integer, "48", "1", "hybrid696: number of cells (even)", 2, 1e6}, [](Settings& x) -> auto& { return x.ring.cells; }),
+      at({"ring.circumference", K::Real, "696", "m", "hybrid696: circumference", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.circumference; }),
+      at({"ring.quadrupole.gradient", K::Real, "0.05", "T/m", "|k_q|: +g at QF, -g at QD", 0, 1e308}, [](Settings& x) -> auto& { return x.ring.quadrupole.gradient; }),
+      at({"ring.quadrupole.length", K::Real, "0.4", "m", "quadrupole length", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.quadrupole.length; }),
+      at({"ring.sextupole.strength", K::Real, "0", "T/m^2", "k_s: +k_s at QF, -k_s at QD (B_y = -k_s (x^2 - y^2))"}, [](Settings& x) -> auto& { return x.ring.sextupole.strength; }),
+      at({"ring.deflector.field_index", K::Real, "1", "1", "n in E_r = -E0 (R/r)^n: 1 cylindrical, 2 spherical", -10, 10}, [](Settings& x) -> auto& { return x.ring.deflector.field_index; }),
+      at({"ring.deflector.edge", K::Choice, "hard", "", "deflector edge model", -1e308, 1e308, false, {"hard", "soft"}}, [](Settings& x) -> auto& { return x.ring.deflector.edge; }),
+      at({"ring.deflector.fringe_length", K::Real, "0.05", "m", "length of each soft-edge ramp (edge = soft)", 0, 1e308,
+       true}, [](Settings& x) -> auto& { return x.ring.deflector.fringe_length; }),
+      at({"ring.rf.enabled", K::Boolean, "true", "", "RF cavity on"}, [](Settings& x) -> auto& { return x.ring.rf.enabled; }),
+      at({"ring.rf.voltage", K::Real, "1890", "V", "RF peak voltage (assumption: the paper gives none)", 0, 1e308}, [](Settings& x) -> auto& { return x.ring.rf.voltage; }),
+      at({"ring.rf.harmonic", K::Integer, "80", "1", "RF harmonic number h", 1, 1e9}, [](Settings& x) -> auto& { return x.ring.rf.harmonic; }),
+      at({"ring.rf.frequency_offset", K::Real, "0", "1", "relative RF frequency error df/f"}, [](Settings& x) -> auto& { return x.ring.rf.frequency_offset; }),
+      at({"ring.imperfections.vertical_field", K::Real, "0", "T", "uniform vertical magnetic field over the ring"}, [](Settings& x) -> auto& { return x.ring.imperfections.vertical_field; }),
+      at({"ring.imperfections.radial_field", K::Real, "0", "T", "uniform radial magnetic field over the ring"}, [](Settings& x) -> auto& { return x.ring.imperfections.radial_field; }),
+      at({"ring.imperfections.vertical_field_spread", K::Real, "0", "T",
        "if > 0: the vertical field is redrawn uniformly in [vertical_field, vertical_field + spread] every controller "
        "period",
-       0, 1e308},
-      {"ring.monitors", K::Boolean, "false", "",
-       "hybrid696: a beam monitor at the end of every cell (beam means of orbit and spin per turn in run.h5)"},
-      {"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true},
-      {"integrator.stages", K::Integer, "3", "1", "Gauss-Legendre stages: 1, 2, 3 = orbit and spin order 2, 4, 6", 1,
-       3},
-      {"integrator.deflector_steps", K::Integer, "1", "1", "steps per deflector", 1, 100000},
-      {"integrator.magnet_steps", K::Integer, "1", "1", "steps per quadrupole (and per drift with stray fields)", 1,
-       100000},
-      {"integrator.fringe_steps", K::Integer, "16", "1", "steps per soft-edge ramp", 1, 100000},
-      {"beam.particles", K::Integer, "74", "1", "number of particles", 1, 1e9},
-      {"beam.momentum.sigma", K::Real, "1e-4", "1", "rms of the Gaussian delta = dp/p0", 0, 1},
-      {"beam.momentum.cut", K::Real, "2", "sigma", "truncation of the Gaussian", 0, 1e3, true},
-      {"beam.momentum.distribution",
+       0, 1e308}, [](Settings& x) -> auto& { return x.ring.imperfections.vertical_field_spread; }),
+      at({"ring.monitors", K::Boolean, "false", "",
+       "hybrid696: a beam monitor at the end of every cell (beam means of orbit and spin per turn in run.h5)"}, [](Settings& x) -> auto& { return x.ring.monitors; }),
+      at({"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.aperture; }),
+      at({"integrator.stages", K::Integer, "3", "1", "Gauss-Legendre stages: 1, 2, 3 = orbit and spin order 2, 4, 6", 1,
+       3}, [](Settings& x) -> auto& { return x.integrator.stages; }),
+      at({"integrator.deflector_steps", K::Integer, "1", "1", "steps per deflector", 1, 100000}, [](Settings& x) -> auto& { return x.integrator.deflector_steps; }),
+      at({"integrator.magnet_steps", K::Integer, "1", "1", "steps per quadrupole (and per drift with stray fields)", 1,
+       100000}, [](Settings& x) -> auto& { return x.integrator.magnet_steps; }),
+      at({"integrator.fringe_steps", K::Integer, "16", "1", "steps per soft-edge ramp", 1, 100000}, [](Settings& x) -> auto& { return x.integrator.fringe_steps; }),
+      at({"beam.particles", K::Integer, "74", "1", "number of particles", 1, 1e9}, [](Settings& x) -> auto& { return x.beam.particles; }),
+      at({"beam.momentum.sigma", K::Real, "1e-4", "1", "rms of the Gaussian delta = dp/p0", 0, 1}, [](Settings& x) -> auto& { return x.beam.momentum.sigma; }),
+      at({"beam.momentum.cut", K::Real, "2", "sigma", "truncation of the Gaussian", 0, 1e3, true}, [](Settings& x) -> auto& { return x.beam.momentum.cut; }),
+      at({"beam.momentum.distribution",
        K::Choice,
        "quantile",
        "",
@@ -86,14 +98,14 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"quantile", "random"}},
-      {"beam.momentum.delta", K::Real, "1e-4", "1", "delta of the single particle when beam.particles = 1", -0.1, 0.1},
-      {"beam.transverse.radius", K::Real, "0", "m", "uniform-disk radius of random initial (x, y); 0 = on the orbit", 0,
-       1},
-      {"beam.transverse.emittance_x", K::Real, "0", "m rad",
-       "rms geometric emittance of a Gaussian (x, px) from the Twiss functions at s = 0 (0 = none)", 0, 1},
-      {"beam.transverse.emittance_y", K::Real, "0", "m rad", "same for (y, py)", 0, 1},
-      {"beam.launch",
+       {"quantile", "random"}}, [](Settings& x) -> auto& { return x.beam.momentum.distribution; }),
+      at({"beam.momentum.delta", K::Real, "1e-4", "1", "delta of the single particle when beam.particles = 1", -0.1, 0.1}, [](Settings& x) -> auto& { return x.beam.momentum.delta; }),
+      at({"beam.transverse.radius", K::Real, "0", "m", "uniform-disk radius of random initial (x, y); 0 = on the orbit", 0,
+       1}, [](Settings& x) -> auto& { return x.beam.transverse.radius; }),
+      at({"beam.transverse.emittance_x", K::Real, "0", "m rad",
+       "rms geometric emittance of a Gaussian (x, px) from the Twiss functions at s = 0 (0 = none)", 0, 1}, [](Settings& x) -> auto& { return x.beam.transverse.emittance_x; }),
+      at({"beam.transverse.emittance_y", K::Real, "0", "m rad", "same for (y, py)", 0, 1}, [](Settings& x) -> auto& { return x.beam.transverse.emittance_y; }),
+      at({"beam.launch",
        K::Choice,
        "design",
        "",
@@ -101,8 +113,8 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"design", "closed_orbit"}},
-      {"beam.spin",
+       {"design", "closed_orbit"}}, [](Settings& x) -> auto& { return x.beam.launch; }),
+      at({"beam.spin",
        K::Choice,
        "longitudinal",
        "",
@@ -110,13 +122,13 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"longitudinal", "radial", "vertical"}},
-      {"beam.seed", K::Integer, "1", "1", "seed of every random draw", 0, 9.2e18},
-      {"tracking.duration", K::Real, "0.02", "s", "storage time to simulate", 0, 1e6, true},
-      {"tracking.threads", K::Integer, "0", "1", "OpenMP threads (0 = all cores)", 0, 4096},
-      {"tracking.fit_start", K::Real, "-1", "1",
-       "fraction of the run before the spin-rate fit starts; -1 = auto (0, or 0.5 with the PID on)", -1, 0.99},
-      {"tracking.rate_fit",
+       {"longitudinal", "radial", "vertical"}}, [](Settings& x) -> auto& { return x.beam.spin; }),
+      at({"beam.seed", K::Integer, "1", "1", "seed of every random draw", 0, 9.2e18}, [](Settings& x) -> auto& { return x.beam.seed; }),
+      at({"tracking.duration", K::Real, "0.02", "s", "storage time to simulate", 0, 1e6, true}, [](Settings& x) -> auto& { return x.tracking.duration; }),
+      at({"tracking.threads", K::Integer, "0", "1", "OpenMP threads (0 = all cores)", 0, 4096}, [](Settings& x) -> auto& { return x.tracking.threads; }),
+      at({"tracking.fit_start", K::Real, "-1", "1",
+       "fraction of the run before the spin-rate fit starts; -1 = auto (0, or 0.5 with the PID on)", -1, 0.99}, [](Settings& x) -> auto& { return x.tracking.fit_start; }),
+      at({"tracking.rate_fit",
        K::Choice,
        "auto",
        "",
@@ -125,15 +137,15 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"auto", "linear", "synchrotron"}},
-      {"control.pid.enabled", K::Boolean, "true", "", "PID sextupole feedback (the paper's headline study)"},
-      {"control.pid.knob", K::String, "sextupole.strength", "",
-       "knob the loop drives (hybrid696: sextupole.strength, sextupole.qf, sextupole.qd)"},
-      {"control.pid.kp", K::Real, "300", "T/m^2/rad", "proportional gain K_P"},
-      {"control.pid.ki", K::Real, "0", "T/m^2/(rad s)", "integral gain K_I"},
-      {"control.pid.kd", K::Real, "300", "T/m^2 s/rad", "derivative gain K_D"},
-      {"control.pid.period", K::Real, "1e-4", "s", "controller period tau (rounded to whole turns)", 0, 1e6, true},
-      {"control.pid.form",
+       {"auto", "linear", "synchrotron"}}, [](Settings& x) -> auto& { return x.tracking.rate_fit; }),
+      at({"control.pid.enabled", K::Boolean, "true", "", "PID sextupole feedback (the paper's headline study)"}, [](Settings& x) -> auto& { return x.control.pid.enabled; }),
+      at({"control.pid.knob", K::String, "sextupole.strength", "",
+       "knob the loop drives (hybrid696: sextupole.strength, sextupole.qf, sextupole.qd)"}, [](Settings& x) -> auto& { return x.control.pid.knob; }),
+      at({"control.pid.kp", K::Real, "300", "T/m^2/rad", "proportional gain K_P"}, [](Settings& x) -> auto& { return x.control.pid.kp; }),
+      at({"control.pid.ki", K::Real, "0", "T/m^2/(rad s)", "integral gain K_I"}, [](Settings& x) -> auto& { return x.control.pid.ki; }),
+      at({"control.pid.kd", K::Real, "300", "T/m^2 s/rad", "derivative gain K_D"}, [](Settings& x) -> auto& { return x.control.pid.kd; }),
+      at({"control.pid.period", K::Real, "1e-4", "s", "controller period tau (rounded to whole turns)", 0, 1e6, true}, [](Settings& x) -> auto& { return x.control.pid.period; }),
+      at({"control.pid.form",
        K::Choice,
        "positional",
        "",
@@ -141,8 +153,8 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"positional", "incremental", "accumulate"}},
-      {"control.pid.derivative",
+       {"positional", "incremental", "accumulate"}}, [](Settings& x) -> auto& { return x.control.pid.form; }),
+      at({"control.pid.derivative",
        K::Choice,
        "error",
        "",
@@ -150,8 +162,8 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"error", "measurement"}},
-      {"control.pid.derivative_form",
+       {"error", "measurement"}}, [](Settings& x) -> auto& { return x.control.pid.derivative; }),
+      at({"control.pid.derivative_form",
        K::Choice,
        "difference",
        "",
@@ -160,19 +172,19 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"rate", "difference"}},
-      {"control.pid.output_min", K::Real, "-1e300", "T/m^2", "lower limit of the set k_s (paper sign)"},
-      {"control.pid.output_max", K::Real, "1e300", "T/m^2", "upper limit of the set k_s (paper sign)"},
-      {"control.pid.anti_windup", K::Boolean, "true", "", "stop integrating into an output limit"},
-      {"control.pid.check_sign", K::Boolean, "true", "",
-       "estimate d(rate)/dk_s at start and warn when the gains give positive feedback"},
-      {"control.pid2.enabled", K::Boolean, "false", "", "a second sextupole family with its own loop"},
-      {"control.pid2.knob", K::String, "sextupole.qd", "", "knob of the second family"},
-      {"control.pid2.kp", K::Real, "0", "T/m^2/rad", "K_P of the second family"},
-      {"control.pid2.ki", K::Real, "0", "T/m^2/(rad s)", "K_I of the second family"},
-      {"control.pid2.kd", K::Real, "0", "T/m^2 s/rad", "K_D of the second family"},
-      {"control.polarimeter.noise", K::Real, "0", "rad", "rms Gaussian noise on each <s_x> measurement", 0, 1},
-      {"control.polarimeter.window",
+       {"rate", "difference"}}, [](Settings& x) -> auto& { return x.control.pid.derivative_form; }),
+      at({"control.pid.output_min", K::Real, "-1e300", "T/m^2", "lower limit of the set k_s (paper sign)"}, [](Settings& x) -> auto& { return x.control.pid.output_min; }),
+      at({"control.pid.output_max", K::Real, "1e300", "T/m^2", "upper limit of the set k_s (paper sign)"}, [](Settings& x) -> auto& { return x.control.pid.output_max; }),
+      at({"control.pid.anti_windup", K::Boolean, "true", "", "stop integrating into an output limit"}, [](Settings& x) -> auto& { return x.control.pid.anti_windup; }),
+      at({"control.pid.check_sign", K::Boolean, "true", "",
+       "estimate d(rate)/dk_s at start and warn when the gains give positive feedback"}, [](Settings& x) -> auto& { return x.control.pid.check_sign; }),
+      at({"control.pid2.enabled", K::Boolean, "false", "", "a second sextupole family with its own loop"}, [](Settings& x) -> auto& { return x.control.pid2.enabled; }),
+      at({"control.pid2.knob", K::String, "sextupole.qd", "", "knob of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.knob; }),
+      at({"control.pid2.kp", K::Real, "0", "T/m^2/rad", "K_P of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.kp; }),
+      at({"control.pid2.ki", K::Real, "0", "T/m^2/(rad s)", "K_I of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.ki; }),
+      at({"control.pid2.kd", K::Real, "0", "T/m^2 s/rad", "K_D of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.kd; }),
+      at({"control.polarimeter.noise", K::Real, "0", "rad", "rms Gaussian noise on each <s_x> measurement", 0, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.noise; }),
+      at({"control.polarimeter.window",
        K::Choice,
        "cumulative",
        "",
@@ -180,25 +192,25 @@ const std::vector<KeySpec>& scenario_schema() {
        -1e308,
        1e308,
        false,
-       {"period", "cumulative"}},
-      {"control.actuator.hysteresis_width", K::Real, "0", "T/m^2", "half-width w of the hysteresis loop", 0, 1e308},
-      {"control.actuator.saturation", K::Real, "0", "T/m^2",
-       "k_sat of the saturating curve k_sat tanh(k/k_sat) (0 = linear)", 0, 1e308},
-      {"control.actuator.ripple_amplitude", K::Real, "0", "T/m^2", "power-supply ripple amplitude on k_s", 0, 1e308},
-      {"control.actuator.ripple_frequency", K::Real, "5000", "Hz", "ripple frequency", 0, 1e308},
-      {"control.actuator.delay", K::Real, "0", "s", "delay of the set value (rounded to whole periods)", 0, 1e308},
-      {"control.ramp.file", K::String, "", "",
+       {"period", "cumulative"}}, [](Settings& x) -> auto& { return x.control.polarimeter.window; }),
+      at({"control.actuator.hysteresis_width", K::Real, "0", "T/m^2", "half-width w of the hysteresis loop", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.hysteresis_width; }),
+      at({"control.actuator.saturation", K::Real, "0", "T/m^2",
+       "k_sat of the saturating curve k_sat tanh(k/k_sat) (0 = linear)", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.saturation; }),
+      at({"control.actuator.ripple_amplitude", K::Real, "0", "T/m^2", "power-supply ripple amplitude on k_s", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.ripple_amplitude; }),
+      at({"control.actuator.ripple_frequency", K::Real, "5000", "Hz", "ripple frequency", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.ripple_frequency; }),
+      at({"control.actuator.delay", K::Real, "0", "s", "delay of the set value (rounded to whole periods)", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.delay; }),
+      at({"control.ramp.file", K::String, "", "",
        "CSV time,knob,value (s, knob unit): piecewise-linear ramps of any knobs not driven by a loop, relative to "
-       "the scenario"},
-      {"control.actuator.slew_rate", K::Real, "0", "T/m^2/s", "slew-rate limit of k_s (0 = none)", 0, 1e308},
-      {"output.checkpoint_interval", K::Real, "600", "s", "wall time between checkpoints", 0, 1e9, true},
-      {"output.hdf5", K::Boolean, "true", "", "write run.h5 with the per-turn data"},
-      {"output.figures", K::Boolean, "true", "",
-       "draw the standard figures (sextant plot) when a run or scan finishes (needs python3-matplotlib)"},
-      {"output.record_stride", K::Integer, "0", "turns",
+       "the scenario"}, [](Settings& x) -> auto& { return x.control.ramp.file; }),
+      at({"control.actuator.slew_rate", K::Real, "0", "T/m^2/s", "slew-rate limit of k_s (0 = none)", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.slew_rate; }),
+      at({"output.checkpoint_interval", K::Real, "600", "s", "wall time between checkpoints", 0, 1e9, true}, [](Settings& x) -> auto& { return x.output.checkpoint_interval; }),
+      at({"output.hdf5", K::Boolean, "true", "", "write run.h5 with the per-turn data"}, [](Settings& x) -> auto& { return x.output.hdf5; }),
+      at({"output.figures", K::Boolean, "true", "",
+       "draw the standard figures (sextant plot) when a run or scan finishes (needs python3-matplotlib)"}, [](Settings& x) -> auto& { return x.output.figures; }),
+      at({"output.record_stride", K::Integer, "0", "turns",
        "per-particle spin, x and delta in run.h5 every this many turns; 0 = auto (every turn up to 20000 turns, "
        "else at most 20000 records)",
-       0, 1e12},
+       0, 1e12}, [](Settings& x) -> auto& { return x.output.record_stride; }),
   };
   return s;
 }
@@ -375,6 +387,7 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     const auto slash = path.rfind('/');
     sc.source_dir = slash == std::string::npos ? "." : path.substr(0, slash);
   }
+  for (const auto& k : scenario_schema()) sc.store(k);
   for (const auto& s : sets) {
     const auto eq = s.find('=');
     if (eq == std::string::npos || eq == 0)
@@ -382,6 +395,79 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     sc.set(s.substr(0, eq), s.substr(eq + 1), "--set");
   }
   return sc;
+}
+
+void Scenario::store(const KeySpec& k) {
+  const std::string& v = values_.at(k.key);
+  std::visit(
+      [&](auto f) {
+        using F = decltype(f);
+        if constexpr (std::is_same_v<F, std::monostate>) {
+          throw std::logic_error("scenario schema: key '" + k.key + "' has no field in Settings");
+        } else {
+          auto& x = f(settings_);
+          using T = std::decay_t<decltype(x)>;
+          if constexpr (std::is_same_v<T, double>)
+            x = std::stod(v);
+          else if constexpr (std::is_same_v<T, int64_t>)
+            x = std::stoll(v);
+          else if constexpr (std::is_same_v<T, bool>)
+            x = v == "true";
+          else
+            x = v;
+        }
+      },
+      k.field);
+}
+
+Scenario Scenario::from_settings(const Settings& st) {
+  Scenario sc = load_scenario("", {});
+  Settings copy = st;  // the accessors take a mutable Settings
+  for (const auto& k : scenario_schema()) {
+    std::string text;
+    std::visit(
+        [&](auto f) {
+          if constexpr (!std::is_same_v<decltype(f), std::monostate>) {
+            const auto& x = f(copy);
+            using T = std::decay_t<decltype(x)>;
+            std::ostringstream o;
+            if constexpr (std::is_same_v<T, double>) {
+              o.precision(17);
+              o << x;
+            } else if constexpr (std::is_same_v<T, bool>) {
+              o << (x ? "true" : "false");
+            } else {
+              o << x;
+            }
+            text = o.str();
+          }
+        },
+        k.field);
+    if (k.type == KeySpec::Real && std::stod(text) == std::stod(sc.values_.at(k.key))) continue;
+    if (text != sc.values_.at(k.key)) sc.set(k.key, text, "settings");
+  }
+  return sc;
+}
+
+const std::string& Scenario::key_of(const void* field) const {
+  Settings& s = const_cast<Settings&>(settings_);  // the accessors only take addresses here
+  for (const auto& k : scenario_schema()) {
+    const void* a = std::visit(
+        [&](auto f) -> const void* {
+          if constexpr (std::is_same_v<decltype(f), std::monostate>)
+            return nullptr;
+          else
+            return &f(s);
+        },
+        k.field);
+    if (a == field) return k.key;
+  }
+  throw std::logic_error("Scenario::key_of: not a field of this scenario's settings()");
+}
+
+std::string Scenario::where(const void* field) const {
+  const std::string& k = key_of(field);
+  return origin(k) + ": key '" + k + "'";
 }
 
 void Scenario::set(const std::string& key, const std::string& text, const std::string& origin) {
@@ -393,6 +479,7 @@ void Scenario::set(const std::string& key, const std::string& text, const std::s
   }
   values_[key] = validate(*spec, text, origin + " " + key);
   origins_[key] = origin;
+  store(*spec);
 }
 
 double Scenario::real(const std::string& key) const { return std::stod(values_.at(key)); }

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "sextant/io/settings.hpp"
+
 namespace sextant {
 
 /// One scenario key: its dotted name, type, default (as YAML text), unit and meaning.
@@ -16,6 +18,7 @@ struct KeySpec {
   double min = -1e308, max = 1e308;
   bool min_exclusive = false;
   std::vector<std::string> choices;
+  SettingsField field{};  // the key's field in Settings
 };
 
 /// The full list of scenario keys (the contract of SPEC 3 plus ours).
@@ -32,6 +35,17 @@ class Scenario {
   const std::string& origin(const std::string& key) const;
   /// Sets a value from text, validated against the schema (used by --set and scans).
   void set(const std::string& key, const std::string& text, const std::string& origin);
+  /// Every key's value, typed (the same values as real(), integer(), ... give).
+  const Settings& settings() const { return settings_; }
+  /// The scenario of typed settings, every value validated against the schema as a
+  /// --set would be (origin "settings" for the keys that differ from the default).
+  static Scenario from_settings(const Settings& s);
+  /// The key of a field of settings() (for messages: "FILE:LINE: key 'ring.cells' ...").
+  const std::string& key_of(const void* field) const;
+  /// Where that field's value came from, and its key: "FILE:LINE: key 'ring.cells'".
+  std::string where(const void* field) const;
+  /// Whether that field still has the schema's default (no file, --set or settings gave it).
+  bool is_default(const void* field) const { return origin(key_of(field)) == "default"; }
   /// The resolved scenario as YAML; with comments, each key's unit and meaning.
   std::string to_yaml(bool with_comments) const;
   std::string source_file;  // the scenario file, "" for the built-in default
@@ -39,8 +53,10 @@ class Scenario {
 
  private:
   friend Scenario load_scenario(const std::string&, const std::vector<std::string>&);
+  void store(const KeySpec& k);
   std::map<std::string, std::string> values_;
   std::map<std::string, std::string> origins_;
+  Settings settings_;
 };
 
 /// The built-in default scenario with `sets` ("a.b.c=value") applied; or the file at

@@ -1,0 +1,138 @@
+#pragma once
+// A scenario as typed settings: one field per scenario key, the nesting of the struct
+// that of the dotted key (ring.quadrupole.gradient is settings.ring.quadrupole.gradient).
+// The key names, types, units, ranges and defaults live once, in the schema
+// (io/scenario.cpp), whose every entry points at its field here; a Settings has no
+// defaults of its own: Scenario::settings() of the built-in default scenario is the
+// default. Build one in C++ from load_scenario("", {}).settings(), change fields, and
+// Scenario::from_settings() validates it into the scenario the CLI would have read.
+// Units: those of the schema (sextant config prints them).
+#include <cstdint>
+#include <string>
+#include <variant>
+
+namespace sextant {
+
+struct Settings {
+  struct Species {
+    std::string name{};
+    double mass{};
+    double charge{};
+    double anomaly{};
+    double edm_eta{};
+  } species;
+  struct Reference {
+    double momentum{};
+  } reference;
+  struct Ring {
+    std::string preset{};
+    std::string lattice_file{};
+    std::string layout{};
+    int64_t cells{};
+    double circumference{};
+    struct Quadrupole {
+      double gradient{};
+      double length{};
+    } quadrupole;
+    struct Sextupole {
+      double strength{};
+    } sextupole;
+    struct Deflector {
+      double field_index{};
+      std::string edge{};
+      double fringe_length{};
+    } deflector;
+    struct Rf {
+      bool enabled{};
+      double voltage{};
+      int64_t harmonic{};
+      double frequency_offset{};
+    } rf;
+    struct Imperfections {
+      double vertical_field{};
+      double radial_field{};
+      double vertical_field_spread{};
+    } imperfections;
+    bool monitors{};
+    double aperture{};
+  } ring;
+  struct Integrator {
+    int64_t stages{};
+    int64_t deflector_steps{};
+    int64_t magnet_steps{};
+    int64_t fringe_steps{};
+  } integrator;
+  struct Beam {
+    int64_t particles{};
+    struct Momentum {
+      double sigma{};
+      double cut{};
+      std::string distribution{};
+      double delta{};
+    } momentum;
+    struct Transverse {
+      double radius{};
+      double emittance_x{};
+      double emittance_y{};
+    } transverse;
+    std::string launch{};
+    std::string spin{};
+    int64_t seed{};
+  } beam;
+  struct Tracking {
+    double duration{};
+    int64_t threads{};
+    double fit_start{};
+    std::string rate_fit{};
+  } tracking;
+  struct Control {
+    struct Pid {
+      bool enabled{};
+      std::string knob{};
+      double kp{};
+      double ki{};
+      double kd{};
+      double period{};
+      std::string form{};
+      std::string derivative{};
+      std::string derivative_form{};
+      double output_min{};
+      double output_max{};
+      bool anti_windup{};
+      bool check_sign{};
+    } pid;
+    struct Pid2 {
+      bool enabled{};
+      std::string knob{};
+      double kp{};
+      double ki{};
+      double kd{};
+    } pid2;
+    struct Polarimeter {
+      double noise{};
+      std::string window{};
+    } polarimeter;
+    struct Actuator {
+      double hysteresis_width{};
+      double saturation{};
+      double ripple_amplitude{};
+      double ripple_frequency{};
+      double delay{};
+      double slew_rate{};
+    } actuator;
+    struct Ramp {
+      std::string file{};
+    } ramp;
+  } control;
+  struct Output {
+    double checkpoint_interval{};
+    bool hdf5{};
+    bool figures{};
+    int64_t record_stride{};
+  } output;
+};
+
+/// Where one key's value lives in a Settings (the schema's link to its field).
+using SettingsField = std::variant<std::monostate, double& (*)(Settings&), int64_t& (*)(Settings&),
+                                   bool& (*)(Settings&), std::string& (*)(Settings&)>;
+}  // namespace sextant
