@@ -92,3 +92,33 @@ def test_scan_matches_cli(tmp_path):
     assert s.values.tolist() == [-0.004, 0.0]
     assert s.spin_rate_mean.shape == (2,)
     assert s.fit[1] > 0  # d(rate)/dk_s > 0 in sextant's signs
+
+
+def test_elements_take_their_table_and_a_changed_ring_is_prepared_again():
+    # Keywords from each type's parameter table, validated as in ring files.
+    q = sextant.Quadrupole("Q", length=0.4, gradient=0.05, family="F")
+    assert q.family == "F" and q.length == 0.4 and q.steps == 1
+    with pytest.raises(sextant.InputError, match="length"):
+        sextant.Quadrupole("Q", length=-1.0)
+    with pytest.raises(sextant.InputError, match="steps"):
+        sextant.Quadrupole("Q", length=0.4, steps=0.5)  # an integer, never truncated
+    with pytest.raises(sextant.InputError, match="needs 'radius'"):
+        sextant.Deflector("D", length=1.0)
+    with pytest.raises(sextant.InputError, match="no elements"):
+        sextant.track(sextant.Ring(), sextant.Particles(1), 1)
+
+    def ring_of_bends():
+        ring = sextant.Ring("proton", momentum=700.740)
+        for i in range(8):
+            ring.append(sextant.SectorDipole(f"B{i}", length=2 * math.pi * 10.0 / 8, radius=10.0))
+        return ring
+
+    # Appended and never prepared: tracked as prepared (not as drifts).
+    a, b = ring_of_bends(), ring_of_bends()
+    b.prepare()
+    pa, pb = sextant.Particles(1), sextant.Particles(1)
+    pa.x[:] = pb.x[:] = 1e-3
+    sextant.track(a, pa, 3)
+    sextant.track(b, pb, 3)
+    assert pa.sx[0] == pb.sx[0] and pa.x[0] == pb.x[0]
+    assert pa.sx[0] != 0.0  # the spin turned by G gamma per turn
