@@ -144,3 +144,23 @@ TEST(Elements, CheckpointsCarryEveryParameterOfTheTable) {
   EXPECT_DOUBLE_EQ(std::get<RFCavity>(b.elements[4]).frequency_offset, 1e-9);
   EXPECT_TRUE(b.stale(0, b.elements.size()).empty());
 }
+
+TEST(Knobs, QuadrupolesWithoutAFamilyJoinNoFamilyKnobAndTheErrorSaysSo) {
+  const std::string ring = write_tmp("nofam_ring.yaml",
+                                     "elements:\n"
+                                     "  D:  {type: deflector, length: 6.85, radius: 52.33014528}\n"
+                                     "  O:  {type: drift, length: 3.625}\n"
+                                     "  QF: {type: quadrupole, length: 0.4, gradient: 0.05}\n"
+                                     "  QD: {type: quadrupole, length: 0.4, gradient: -0.05}\n"
+                                     "sequence:\n"
+                                     "  - {repeat: 24, sequence: [D, O, QF, O, D, O, QD, O]}\n");
+  const Scenario sc = load_scenario(write_tmp("nofam_sc.yaml", "ring:\n  preset: file\n  lattice_file: " + ring + "\n"), {});
+  Ring r = build_ring(sc);
+  EXPECT_FALSE(r.has_knob("sextupole.strength"));
+  try {
+    build_control(sc, r);
+    FAIL() << "the PID on sextupole.strength needs the family knob";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("family: F or D"), std::string::npos) << e.what();
+  }
+}

@@ -220,7 +220,13 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
     if (!ring.has_knob(f.knob)) {
       std::string list;
       for (const auto& k : ring.knobs()) list += (list.empty() ? "" : ", ") + k.name;
-      throw InputError(sc.where(&loop.knob) + ": the ring has no knob '" + f.knob + "' (knobs: " + list + ")");
+      bool unfamilied = false;
+      for (const auto& e : ring.elements)
+        if (const auto* q = std::get_if<Quadrupole>(&e); q && q->family == Family::None) unfamilied = true;
+      throw InputError(sc.where(&loop.knob) + ": the ring has no knob '" + f.knob + "' (knobs: " + list + ")" +
+                       (unfamilied ? "; its quadrupoles have no family: give them family: F or D in the ring file "
+                                     "to bind them to the family knobs"
+                                   : ""));
     }
     f.enabled = loop.enabled;
     f.pid.kp = loop.kp;
