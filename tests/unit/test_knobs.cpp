@@ -75,7 +75,9 @@ TEST(Knobs, FamiliesAreAnAttributeNotANameAndKnobsAreData) {
   for (auto& e : ring.elements) std::visit([](auto& x) { x.name = "X"; }, e);
   ring.set_knob("sextupole.qd", 0.004);
   for (const auto& e : ring.elements)
-    if (const auto* q = std::get_if<Quadrupole>(&e)) EXPECT_DOUBLE_EQ(q->sextupole, q->family == Family::D ? -0.004 : 0.0);
+    if (const auto* q = std::get_if<Quadrupole>(&e)) {
+      EXPECT_DOUBLE_EQ(q->sextupole, q->family == Family::D ? -0.004 : 0.0);
+    }
   const Knob& k = ring.knob_info("sextupole.strength");
   EXPECT_EQ(k.unit, "T/m^2");
   EXPECT_EQ(k.bindings.size(), 49u);  // 48 quadrupoles, the first split around the RF cavity

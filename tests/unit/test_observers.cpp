@@ -46,7 +46,9 @@ TEST(Ramp, AQuadrupoleRampWhileThePidHoldsTheSpin) {
   const RunOutcome r = run_scenario(sc);
   EXPECT_DOUBLE_EQ(r.ring.knob("quadrupole.gradient"), 0.0505);  // held after 1.5 ms
   for (const auto& e : r.ring.elements)
-    if (const auto* q = std::get_if<Quadrupole>(&e)) EXPECT_DOUBLE_EQ(std::abs(q->gradient), 0.0505);
+    if (const auto* q = std::get_if<Quadrupole>(&e)) {
+      EXPECT_DOUBLE_EQ(std::abs(q->gradient), 0.0505);
+    }
   EXPECT_TRUE(r.control->active());
   const Scenario plain = load_scenario("", {"tracking.duration=0.002", "output.hdf5=false"});
   const RunOutcome p = run_scenario(plain);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sextant/core/reference.hpp"
@@ -15,15 +16,28 @@ namespace sextant {
 
 struct ParamSpec {
   enum Kind { Real, Integer, Boolean, Choice };
+  ParamSpec(std::string name_, std::string unit_, std::string doc_, Kind kind_ = Real, double def_ = 0.0,
+            double min_ = -std::numeric_limits<double>::infinity(),
+            double max_ = std::numeric_limits<double>::infinity(), bool min_exclusive_ = false,
+            bool required_ = false, std::vector<std::string> choices_ = {})
+      : name(std::move(name_)),
+        unit(std::move(unit_)),
+        doc(std::move(doc_)),
+        kind(kind_),
+        def(def_),
+        min(min_),
+        max(max_),
+        min_exclusive(min_exclusive_),
+        required(required_),
+        choices(std::move(choices_)) {}
   std::string name;
   std::string unit;
   std::string doc;
-  Kind kind = Real;
-  double def = 0.0;  // NaN: "automatic" (the doc says what that means)
-  double min = -std::numeric_limits<double>::infinity();
-  double max = std::numeric_limits<double>::infinity();
-  bool min_exclusive = false;
-  bool required = false;             // a ring file must give it
+  Kind kind;
+  double def;  // NaN: "automatic" (the doc says what that means)
+  double min, max;
+  bool min_exclusive;
+  bool required;                     // a ring file must give it
   std::vector<std::string> choices;  // Choice: the value is the index
   bool nan_allowed() const { return std::isnan(def); }
 };

@@ -49,7 +49,7 @@ Element read_element(const Ctx& c, const std::string& name, const YAML::Node& de
       throw InputError(c.where(it->first) + ": element '" + name + "' (" + type + "): unknown key '" + k +
                        "' (allowed: type" + list + ")");
     }
-    const YAML::Node& v = it->second;
+    const YAML::Node v = it->second;  // a copy: the iterator yields a temporary
     const std::string text = v.IsScalar() ? v.Scalar() : std::string("a list or map");
     double x = 0;
     try {
