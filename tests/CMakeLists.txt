@@ -8,6 +8,7 @@ add_executable(sextant_tests
   unit/test_numerics.cpp
   unit/test_knobs.cpp
   unit/test_observers.cpp
+  unit/test_robustness.cpp
   physics/test_spin_tune.cpp
   physics/test_hybrid696.cpp
   physics/test_edges.cpp

@@ -122,3 +122,14 @@ def test_elements_take_their_table_and_a_changed_ring_is_prepared_again():
     sextant.track(b, pb, 3)
     assert pa.sx[0] == pb.sx[0] and pa.x[0] == pb.x[0]
     assert pa.sx[0] != 0.0  # the spin turned by G gamma per turn
+
+
+def test_misuse_is_an_input_error_not_a_crash():
+    # Each of these crashed the interpreter (SIGSEGV) before.
+    with pytest.raises(sextant.InputError, match="no values"):
+        sextant.scan(None, "ring.sextupole.strength", [])
+    with pytest.raises(sextant.InputError, match="threads"):
+        sextant.run(set=SHORT, threads=10**6)
+    ring = sextant.Ring.from_scenario(sextant.scenario(None, SHORT))
+    with pytest.raises(sextant.InputError, match="threads"):
+        sextant.track(ring, sextant.Particles(2), 1, threads=100000)

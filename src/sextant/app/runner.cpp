@@ -201,6 +201,7 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
   ScanResult res;
   res.key = key;
   // Validate every point before running any (bad input loses nothing).
+  if (values.empty()) throw InputError("scan: no values given");
   std::vector<Scenario> points;
   // Several keys (comma-separated) all take each value: a sweep at a fixed ratio.
   std::vector<std::string> keys;

@@ -134,9 +134,11 @@ std::vector<double> ControlSystem::call_controller(const ControllerInput& in) {
   if (comm_->root()) {
     try {
       v = controller_(in);
-      msg = "V" + std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+      msg.assign(1, 'V');
+      msg.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
     } catch (const std::exception& e) {
-      msg = std::string("E") + e.what();
+      msg.assign(1, 'E');
+      msg.append(e.what());
     }
   }
   comm_->broadcast(msg, 0);

@@ -1,5 +1,6 @@
 #include "sextant/io/build.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -205,7 +206,12 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   pol.seed = static_cast<uint64_t>(s.beam.seed);
   const double period = static_cast<double>(pol.turns_per_period) * ring.revolution_period();
   ActuatorSettings act;
-  act.delay_periods = static_cast<int>(std::llround(s.control.actuator.delay / period));
+  // Whole periods, in double first: a delay longer than the run means the set value
+  // never arrives within it, which a delay of one period more than the run already
+  // gives (and an int cannot hold 3e9 periods, nor memory their queue).
+  const double run_periods = std::ceil(s.tracking.duration / period) + 1.0;
+  act.delay_periods =
+      static_cast<int>(std::min({std::round(s.control.actuator.delay / period), run_periods + 1.0, 2e9}));
   act.slew_rate = s.control.actuator.slew_rate;
   act.hysteresis.width = s.control.actuator.hysteresis_width;
   act.hysteresis.saturation = s.control.actuator.saturation;

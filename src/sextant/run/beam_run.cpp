@@ -6,6 +6,7 @@
 #include <memory>
 #include <tuple>
 
+#include "sextant/core/error.hpp"
 #include "sextant/core/serialize.hpp"
 #include "sextant/io/checkpoint.hpp"
 #include "sextant/parallel/beam_gather.hpp"
@@ -29,6 +30,11 @@ double spin_coherence_time(const std::vector<double>& rates) {
 }
 
 int resolve_threads(int threads) {
+  // The schema's limit for tracking.threads; more would only exhaust the OpenMP runtime
+  // (it crashed at 1e5 threads).
+  if (threads > kMaxThreads)
+    throw InputError("threads: " + std::to_string(threads) + " is more than " + std::to_string(kMaxThreads) +
+                     " (0 = every core)");
 #ifdef _OPENMP
   return threads <= 0 ? omp_get_max_threads() : threads;
 #else

@@ -72,7 +72,10 @@ struct RunResult {
 /// a fixed order).
 RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& deltas, const RunSettings& settings);
 
+/// The most threads a run takes (the schema's limit of tracking.threads).
+inline constexpr int kMaxThreads = 4096;
 /// The thread count a setting means: <= 0 is every OpenMP thread; 1 without OpenMP.
+/// InputError above kMaxThreads.
 int resolve_threads(int threads);
 
 /// Spin coherence time from a set of rates: 1 rad over their rms spread (s).
