@@ -91,7 +91,7 @@ target_link_libraries(sextant PRIVATE sextant_core CLI11::CLI11)
 target_compile_options(sextant PRIVATE -Wall -Wextra -Wpedantic)
 
 
-# Python module (issue 6): pybind11 over the core, built against /usr/bin/python3 (Debian's
+# Python module: pybind11 over the core, built against /usr/bin/python3 (Debian's
 # numpy lives there), into build/python/sextant/ next to a copy of the pure-Python package.
 option(SEXTANT_PYTHON "Build the Python module (needs pybind11-dev)" ON)
 if(SEXTANT_PYTHON)

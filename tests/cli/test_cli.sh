@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The command-line contract (SPEC 3 and issue 2): keys, outputs, exit codes.
+# The command-line contract (README: Commands, Run directory, exit codes): keys, outputs, exit codes.
 # Usage: test_cli.sh PATH/TO/sextant FIXTURE_DIR
 set -u
 SX=$(realpath "$1")
@@ -10,7 +10,7 @@ source "$(dirname "$0")/harness.sh"
 json() { "$PY" -c "import json,sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])" "$@"; }
 near() { "$PY" -c "import sys; a,b,t=map(float,sys.argv[1:]); sys.exit(0 if abs(a-b)<=t else 1)" "$@"; }
 
-# optics --json: tunes against REFERENCE.md within 5e-4
+# optics --json: tunes against docs/reference-optics.md within 5e-4
 for pair in "0.05 1.9246" "0.04 1.9035" "0.06 1.9500"; do
   set -- $pair
   if "$SX" optics --json --set ring.quadrupole.gradient="$1" > "$T/o.json"; then
@@ -22,7 +22,7 @@ for k in qx qy chromaticity_x chromaticity_y slip_factor circumference revolutio
   json "$T/o.json" "$k" > /dev/null 2>&1 && ok "optics key $k" || bad "optics key $k missing"
 done
 
-# the single-particle run of issue 2
+# the single-particle reference run (README: one delta = 1e-4 proton, closed orbit, RF off)
 if "$SX" run --set beam.particles=1 --set beam.momentum.delta=1e-4 --set beam.launch=closed_orbit \
     --set ring.rf.enabled=false --set control.pid.enabled=false --set tracking.duration=2e-4 -o "$T/r1" > "$T/r1.log"; then
   r=$(json "$T/r1/summary.json" spin_rate_mean)
@@ -104,7 +104,7 @@ if (cd "$T" && "$SX" run > default.log 2>&1); then
   else bad "plot of a run"; fi
 else bad "default run exit code"; fi
 
-# The noisy case of issue 4 (short).
+# The noisy polarimeter case (100 urad, K_P = 5, K_D = 0; short).
 "$SX" run --set control.polarimeter.noise=1e-4 --set control.pid.kp=5 --set control.pid.kd=0 \
   --set beam.particles=4 --set tracking.duration=1e-3 -o "$T/noisy" > /dev/null \
   && ok "noisy PID run" || bad "noisy PID run"

@@ -1,5 +1,6 @@
 // Convergence order of every stepper (log-log slope of the error vs step), and the
-// spin-rate convergence on the paper's ring required by SPEC 5.
+// spin-rate convergence on the paper's ring (docs/performance.md: halving every step moves
+// the odd part by < 1e-7 relative and the even part by < 1e-6 rad/s).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -88,7 +89,7 @@ TEST(Convergence, QuadrupoleSextupoleStepperOrders) {
 }
 
 TEST(Convergence, SpinRateOfClosedOrbitParticlesConvergesWhenStepIsHalved) {
-  // SPEC 5: delta = +-1e-4 on their closed orbits, RF off; halving every step changes
+  // The accuracy requirement (docs/performance.md): delta = +-1e-4 on their closed orbits, RF off; halving every step changes
   // the odd part by < 1e-7 relative and the even part by < 1e-6 rad/s.
   auto rates = [](int defl_steps, int mag_steps) {
     Scenario sc =

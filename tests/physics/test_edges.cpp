@@ -1,5 +1,5 @@
 // The hard deflector edge is the zero-length limit of the soft edge, for the orbit and
-// for the spin (SPEC 1.4). The soft edge is integrated through its ramp where E_s turns
+// for the spin (docs/theory.md, "Deflector edges"). The soft edge is integrated through its ramp where E_s turns
 // the spin; the hard edge applies the analytic kick of that field.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// The design particle is an exact fixed point of the paper's ring (SPEC 5), |S| = 1 and
+// The design particle is an exact fixed point of the paper's ring (its design orbit is a solution of the exact equations), |S| = 1 and
 // energy are conserved, and the fields are consistent potentials.
 #include <gtest/gtest.h>
 

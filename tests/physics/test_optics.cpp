@@ -1,4 +1,4 @@
-// Linear optics from the tracker's own one-turn map against ../shared/REFERENCE.md
+// Linear optics from the tracker's own one-turn map against docs/reference-optics.md
 // (independent transfer-matrix model cross-checked by DOP853 tracking).
 #include <gtest/gtest.h>
 
@@ -12,7 +12,7 @@ struct Ref {
   const char* layout;
   double kq, qx, qy, eta;
 };
-// REFERENCE.md, "Linear optics".
+// docs/reference-optics.md, "Linear optics".
 const Ref table[] = {{"tune_matched", 0.04, 1.9035, 0.3758, 0.1034}, {"tune_matched", 0.05, 1.9246, 0.4698, 0.0874},
                      {"tune_matched", 0.06, 1.9500, 0.5639, 0.0687}, {"literal", 0.04, 1.8522, 0.3758, 0.1452},
                      {"literal", 0.05, 1.8738, 0.4698, 0.1273},      {"literal", 0.06, 1.8999, 0.5639, 0.1065}};
@@ -32,7 +32,7 @@ TEST(Optics, TunesAndSlipFactorMatchReference) {
 }
 
 TEST(Optics, NaturalChromaticitiesMatchReference) {
-  // REFERENCE.md "Natural chromaticities". It quotes 3 decimals, and its xi_x values
+  // docs/reference-optics.md "Natural chromaticities". It quotes 3 decimals, and its xi_x values
   // are not smooth in k_q: the second difference over 0.04/0.05/0.06 is 0.002, while a
   // smooth dependence (ours: 1e-4) would give ~0. We take its own scatter, 1.5e-3, as
   // its uncertainty in x; in y (smooth there) the rounding, 5e-4 plus our 1e-4.
@@ -51,7 +51,7 @@ TEST(Optics, NaturalChromaticitiesMatchReference) {
 }
 
 TEST(Optics, TwissAtFocusingQuadCentreAndSynchrotronTune) {
-  // The RF cavity sits at the centre of the first QF: Twiss there vs REFERENCE.md
+  // The RF cavity sits at the centre of the first QF: Twiss there vs docs/reference-optics.md
   // (61.06 / 221.90 / 50.74 m), and Q_s = 2.24e-3 for h = 80, 1.89 kV.
   const OpticsResult o = compute_optics(ring_for("tune_matched", 0.05), true);
   bool found = false;

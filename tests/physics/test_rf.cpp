@@ -35,7 +35,7 @@ TEST(RF, SynchrotronTuneMatchesSmallAmplitudeFormula) {
   // Q_s = sqrt(h q V |eta cos phi_s| / (2 pi beta^2 E)), phi_s = pi: |cos| = 1.
   const double E = r.gamma0 * r.species.mass_MeV * 1e6;  // eV
   const double qs_formula = std::sqrt(80.0 * 1890.0 * eta / (constants::two_pi * r.beta0 * r.beta0 * E));
-  EXPECT_NEAR(qs_formula, 2.24e-3, 0.005e-3);  // REFERENCE.md
+  EXPECT_NEAR(qs_formula, 2.24e-3, 0.005e-3);  // docs/reference-optics.md, "RF"
   // Tracked: delta(n) = A cos(2 pi Q_s n) for a small amplitude; count the turns
   // between the first and the last of many downward zero crossings.
   const auto d = delta_per_turn(ring, 1e-5, 9000);  // ~20 synchrotron periods

@@ -1,4 +1,4 @@
-// Spin tunes against the analytic Thomas-BMT results (SPEC 1.3; Jackson, Classical
+// Spin tunes against the analytic Thomas-BMT results (Jackson, Classical
 // Electrodynamics, 3rd ed., eq. 11.171): G gamma in a pure magnetic ring,
 // G gamma - (G+1)/gamma in a pure cylindrical electric ring (zero at the magic momentum),
 // and the EDM tilt ds_y/dt = -q eta E0 /(2 m c) for a frozen longitudinal spin.

@@ -61,7 +61,7 @@ def test_bad_input_raises_with_the_cli_message():
 
 def test_optics_matches_reference():
     o = sextant.optics()
-    assert o["qx"] == pytest.approx(1.9246, abs=2e-4)  # REFERENCE.md
+    assert o["qx"] == pytest.approx(1.9246, abs=2e-4)  # docs/reference-optics.md
     assert o["slip_factor"] == pytest.approx(0.0874, abs=2e-4)
 
 

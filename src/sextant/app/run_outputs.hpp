@@ -4,7 +4,7 @@
 #include "sextant/app/runner.hpp"
 
 namespace sextant {
-/// The run directory of SPEC 3: summary.json, particles.csv, timeseries.csv (per
+/// The run directory (README, "Run directory"): summary.json, particles.csv, timeseries.csv (per
 /// controller period), run.h5 (per-turn data), scenario.yaml (resolved), provenance.json.
 void write_run_outputs(const std::string& dir, const RunOutcome& run);
 

@@ -35,7 +35,7 @@ class Hysteresis {
 };
 
 /// The power supply and magnet between the controller's set value and the field the beam
-/// sees (SPEC 1.7): an optional delay (whole controller periods), a slew-rate limit, the
+/// sees (docs/theory.md, "Control"): an optional delay (whole controller periods), a slew-rate limit, the
 /// hysteresis, and a ripple added continuously in time,
 ///   k_applied(t) = H(slew(delay(k_set))) + A sin(2 pi f t + phase).
 struct ActuatorSettings {

@@ -19,7 +19,7 @@ namespace sextant {
 /// (K_P = 300, K_D = 300 s). The zero crossing puts the paper's k_s in sextant's sign;
 /// the paper's "s_x towards the centre" then needs e = <s_x>(paper) - target for its
 /// loop to be stable, which is the same loop.
-/// Polarimeter at s = 0 (SPEC 1.7): the beam-average spin every turn, averaged over each
+/// Polarimeter at s = 0 (docs/theory.md, "Control"): the beam-average spin every turn, averaged over each
 /// controller period (or cumulatively since injection), plus Gaussian noise of rms
 /// `noise` (rad) on each period's <s_x>, from its own seeded generator.
 /// Defaults: the scenario schema's (control.polarimeter.*, control.pid.period at the

@@ -7,7 +7,7 @@
 namespace sextant {
 
 /// Discrete PID of the paper's eq. 4, R = K_P e + K_I e_tot + K_D e_diff, updated once per
-/// controller period tau (SPEC 1.7 units):
+/// controller period tau (units as the scenario keys control.pid.*):
 ///   e      = target - measurement                          (rad)
 ///   e_tot  = sum over periods of e * tau                   (rad s)  -> K_I in T/m^2/(rad s)
 ///   e_diff = (e_n - e_{n-1}) / tau                         (rad/s)  -> K_D in T/m^2 s/rad

@@ -8,9 +8,10 @@ inline constexpr double two_pi = 2.0 * pi;
 // Rest energies in MeV (CODATA 2018).
 inline constexpr double proton_mass_MeV = 938.27208816;
 inline constexpr double deuteron_mass_MeV = 1875.61294257;
-// Magnetic anomalies G = (g-2)/2. The proton value is the one fixed by SPEC.md 1.1
-// (1.792847356); CODATA 2018 gives 1.79284734463, 1.1e-8 relative lower. The magic
-// momentum and every reference value in REFERENCE.md use the SPEC value.
+// Magnetic anomalies G = (g-2)/2. The proton value is CODATA 2006's (mu_p = 2.792847356(23)
+// nuclear magnetons, so G = 1.792847356); CODATA 2018 gives 1.79284734463, 1.1e-8
+// relative lower. The magic momentum and every reference value in
+// docs/reference-optics.md use the CODATA 2006 value.
 inline constexpr double proton_anomaly = 1.792847356;
 inline constexpr double deuteron_anomaly = -0.142987272;
 }  // namespace sextant::constants

@@ -1,5 +1,5 @@
 #pragma once
-// Per-particle spin-rate fits at the polarimeter (SPEC 1.8, docs/theory.md "Spin rates"):
+// Per-particle spin-rate fits at the polarimeter (docs/theory.md "Diagnostics"):
 // an observer of the turn loop.
 #include <cstddef>
 #include <cstdint>

@@ -16,7 +16,7 @@ enum class EdgeModel { Hard, Soft };
 BendField make_bend_field(const PrepareContext& c, double length, double radius, double electric_field,
                           double field_index, double magnetic_field, double fringe);
 
-/// Electrostatic sector deflector (SPEC 1.4), exact potential, curved frame.
+/// Electrostatic sector deflector, exact potential, curved frame (docs/theory.md).
 /// field: E0 on the design orbit in V/m, pointing to the centre for E0 > 0; NaN (the
 /// default) means "the field that bends the reference": E0 = p0 v0/(q R).
 /// field_index: n in E_r = -E0 (R/r)^n on the mid-plane (1 cylindrical, 2 spherical).

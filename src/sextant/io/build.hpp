@@ -15,7 +15,7 @@ Hybrid696Options hybrid696_options(const Scenario& sc, const StepperSettings& de
 /// factor. Throws InputError (naming the keys) for an unstable lattice.
 Ring build_ring(const Scenario& sc);
 
-/// Initial beam (SPEC 1.6): momentum offsets by quantiles of the truncated Gaussian
+/// Initial beam (the paper's section on the beam, docs/theory.md): momentum offsets by quantiles of the truncated Gaussian
 /// (or seeded random), transverse uniform disk, launch on the design orbit or on each
 /// particle's closed orbit; spin as beam.spin. `deltas` receives each particle's delta.
 Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas);

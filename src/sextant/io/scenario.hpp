@@ -21,7 +21,7 @@ struct KeySpec {
   SettingsField field{};  // the key's field in Settings
 };
 
-/// The full list of scenario keys (the contract of SPEC 3 plus ours).
+/// The full list of scenario keys (`sextant config` prints them; the README's contract).
 const std::vector<KeySpec>& scenario_schema();
 
 /// A fully resolved scenario: every schema key has a value; `origin` says where it came

@@ -105,7 +105,7 @@ class Ring {
   uint64_t element_prepares_ = 0;
 };
 
-/// Options of the paper's ring (SPEC 1.5). All lengths in m. Defaults: the scenario
+/// Options of the paper's ring (docs/theory.md, "Orbit"). All lengths in m. Defaults: the scenario
 /// schema's ring.* keys (Scenario.SettingsStructDefaultsAreTheSchemas).
 struct Hybrid696Options {
   bool literal_layout = false;  // false: deflector 6.85 m / straight 7.65 m (tune-matched)
