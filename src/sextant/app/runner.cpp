@@ -12,6 +12,7 @@
 #include "sextant/core/constants.hpp"
 #include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/core/parse.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
 #include "sextant/io/build.hpp"
 #include "sextant/app/run_outputs.hpp"
@@ -160,14 +161,9 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
 std::vector<std::string> parse_scan_values(const std::string& text) {
   std::vector<std::string> v;
   auto number = [&](const std::string& t) {
-    try {
-      std::size_t pos = 0;
-      const double x = std::stod(t, &pos);
-      if (pos != t.size() || !std::isfinite(x)) throw std::invalid_argument(t);
-      return x;
-    } catch (const std::exception&) {
-      throw InputError("--values: '" + t + "' is not a number (expected v1,v2,... or start:stop:count)");
-    }
+    const auto x = parse_finite(t);
+    if (!x) throw InputError("--values: '" + t + "' is not a number (expected v1,v2,... or start:stop:count)");
+    return *x;
   };
   if (text.find(':') != std::string::npos) {
     std::vector<std::string> parts;

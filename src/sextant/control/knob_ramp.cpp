@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "sextant/core/error.hpp"
+#include "sextant/core/parse.hpp"
 
 namespace sextant {
 
@@ -45,14 +46,9 @@ std::map<std::string, RampFunction> read_ramp_file(const std::string& path) {
     }
     if (f.size() != 3) throw InputError(where + "expected 3 columns (time,knob,value), got " + std::to_string(f.size()));
     auto number = [&](const std::string& s, const char* what) {
-      try {
-        std::size_t pos = 0;
-        const double x = std::stod(s, &pos);
-        if (pos != s.size() || !std::isfinite(x)) throw std::invalid_argument(s);
-        return x;
-      } catch (const std::exception&) {
-        throw InputError(where + what + " expects a finite number, got '" + s + "'");
-      }
+      const auto x = parse_finite(s);
+      if (!x) throw InputError(where + what + " expects a finite number, got '" + s + "'");
+      return *x;
     };
     const double t = number(f[0], "time"), v = number(f[2], "value");
     if (f[1].empty()) throw InputError(where + "empty knob name");

@@ -62,7 +62,7 @@ void SpinRateFit::transfer(Archive& a) {
   a.vec(tau0_);
   a.vec(angle_fit_);
   a.vec(sx_fit_);
-  const std::size_t n = rate_size();
+  const std::size_t n = n_;
   if (angle_.size() != n || tau0_.size() != n || angle_fit_.size() != n || sx_fit_.size() != n)
     throw InputError("checkpoint: the spin-rate fits do not match the beam");
 }

@@ -36,8 +36,7 @@ class SpinRateFit : public Observer {
 
  private:
   void observe(std::size_t i, int64_t turn, const Particles& beam);
-  std::size_t rate_size() const { return n_; }
-  std::size_t n_;
+  std::size_t n_;  // particles (a checkpoint must hold as many)
   double T0_, fit_start_, tau_drift_;
   bool sync_;
   std::vector<double> angle_, tau0_;

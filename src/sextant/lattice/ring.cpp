@@ -201,7 +201,7 @@ void Ring::add_knob(const std::string& name, const std::string& unit, std::vecto
     k.value = read(b0) / b0.factor;
     for (const auto& b : k.bindings) {
       const double want = b.factor * k.value, have = read(b);
-      if (!same_bits(want, have) && !(want == have)) {
+      if (want != have) {  // (+0 and -0 agree)
         k.consistent = false;
         const std::string where = b.element == kRingParameter ? "the ring" : "'" + element_name(elements[b.element]) + "'";
         const std::string first =

@@ -66,6 +66,7 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
   if (cuts.back() != ring.elements.size()) cuts.push_back(ring.elements.size());
   const std::size_t groups = (hi - lo + kLanes - 1) / kLanes;
   ring.prepared();  // throws when the ring changed since prepare()
+  ctx.total_turns = st.turns;
   int64_t turns_done = st.start;
   bool stop_loop = false;
   std::exception_ptr failure;
@@ -130,7 +131,6 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
           for (const auto& w : watch)
             if (w.first + 1 == ring.elements.size()) w.second->at_element(w.first, ctx);
           ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
-          ctx.total_turns = st.turns;
           for (Observer* o : observers) o->turn(ctx);
           turns_done = turn + 1;
           // An observer that edited elements without prepare() (knobs re-prepare) would
