@@ -12,6 +12,16 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3")
 # AVX2; 2 with the baseline SSE2): the binary is then for CPUs like the build machine's.
 option(SEXTANT_NATIVE "Tune for this machine's CPU (-march=native)" ON)
 option(SEXTANT_BUILD_TESTS "Build the tests" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer over everything (scripts/test-sanitizers.sh);
+# with clang also the libFuzzer harnesses in fuzz/.
+option(SEXTANT_SANITIZE "Build with ASan + UBSan (and, with clang, the libFuzzer harnesses)" OFF)
+if(SEXTANT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    add_compile_options(-fsanitize=fuzzer-no-link)
+  endif()
+endif()
 
 find_package(OpenMP)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -52,6 +62,9 @@ add_library(sextant_core
   src/sextant/control/knob_ramp.cpp
   src/sextant/app/runner.cpp
   src/sextant/app/run_outputs.cpp
+  src/sextant/app/run_directory.cpp
+  src/sextant/app/resources.cpp
+  src/sextant/core/yaml_document.cpp
   src/sextant/parallel/comm.cpp
 )
 target_include_directories(sextant_core PUBLIC src)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/io/hdf5_writer.hpp"
 #include "sextant/io/output.hpp"
@@ -17,12 +18,13 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   const RunSummary& sm = run.summary;
   make_dir(dir);
   nlohmann::json s;
-  s["spin_rate_mean"] = r.spin_rate_mean;
-  s["spin_rate_rms"] = r.spin_rate_rms;
+  s["spin_rate_mean"] = number_or_null(r.spin_rate_mean);  // null: no particle with a rate
+  s["spin_rate_rms"] = number_or_null(r.spin_rate_rms);
   s["spin_coherence_time"] = number_or_null(r.spin_coherence_time);
   s["final_sextupole_strength"] = r.final_sextupole_strength;
   s["turns"] = r.turns;
-  s["complete"] = !r.interrupted && r.lost < r.particles.size();
+  s["complete"] = !r.interrupted && r.lost < r.particles.size() && r.nonfinite == 0;
+  s["nonfinite_particles"] = r.nonfinite;
   s["interrupted"] = r.interrupted;
   if (r.resumed_from >= 0) s["resumed_from_turn"] = r.resumed_from;
   s["duration"] = r.duration;
@@ -71,7 +73,6 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
       "least-squares slope of the unwrapped in-plane angle atan2(s_x, s_s) at the polarimeter vs the particle's "
       "arrival time (rate_fit = synchrotron: with tau as a second regressor, removing the synchrotron oscillation); "
       "s_x radially outward (the paper's s_x points inward)";
-  write_file_atomic(dir + "/summary.json", s.dump(2) + "\n");
 
   std::ostringstream p;
   p.precision(12);
@@ -187,8 +188,11 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     }
     h.close();
   }
-  write_file_atomic(dir + "/scenario.yaml", sc.to_yaml(true));
+  save_run_scenario(dir, sc);
   write_file_atomic(dir + "/provenance.json", provenance(sc, r.threads).dump(2) + "\n");
+  // Last: a summary.json exists only when every other file was written, and says
+  // complete only for a run that tracked to its end with finite results.
+  write_file_atomic(dir + "/summary.json", s.dump(2) + "\n");
 }
 
 void write_scan_outputs(const std::string& dir, const Scenario& base, const ScanResult& scan) {
@@ -202,12 +206,13 @@ void write_scan_outputs(const std::string& dir, const Scenario& base, const Scan
        "polarization,sx_drift,lost,wall_seconds\n";
   for (const auto& r : scan.rows)
     c << r.value << ',' << r.spin_rate_mean << ',' << r.spin_rate_rms << ',' << r.slope << ',' << r.curvature << ','
-      << (std::isfinite(r.sct) ? r.sct : -1.0) << ',' << r.final_sextupole_strength << ',' << r.polarization << ','
+      << (std::isinf(r.sct) ? -1.0 : r.sct) << ',' << r.final_sextupole_strength << ',' << r.polarization << ','
       << r.sx_drift << ',' << r.lost << ',' << r.wall_seconds << '\n';
   write_file_atomic(dir + "/scan.csv", c.str());
   nlohmann::json j = {{"parameter", scan.key},
                       {"column", column},
                       {"points", scan.rows.size()},
+                      {"fitted_points", scan.fitted_points},
                       {"fit", {{"intercept", scan.fit.c[0]}, {"slope", scan.fit.c[1]}, {"r2", scan.fit.r2}}},
                       {"zero_crossing", number_or_null(scan.zero_crossing)},
                       {"wall_seconds", scan.wall_seconds},
@@ -216,8 +221,8 @@ void write_scan_outputs(const std::string& dir, const Scenario& base, const Scan
                        {{"slope", "d(spin_rate)/d(delta) of a quadratic fit over the particles, rad/s"},
                         {"curvature", "d2(spin_rate)/d(delta)^2 / 2 of that fit, rad/s"},
                         {"spin_coherence_time", "1 rad / spin_rate_rms, s (-1 = infinite)"}}}};
-  write_file_atomic(dir + "/scan.json", j.dump(2) + "\n");
-  write_file_atomic(dir + "/scenario.yaml", base.to_yaml(true));
+  save_run_scenario(dir, base);
   write_file_atomic(dir + "/provenance.json", provenance(base, scan.threads).dump(2) + "\n");
+  write_file_atomic(dir + "/scan.json", j.dump(2) + "\n");  // last, as summary.json of a run
 }
 }  // namespace sextant

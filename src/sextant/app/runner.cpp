@@ -9,7 +9,9 @@
 #include <limits>
 #include <sstream>
 
+#include "sextant/app/resources.hpp"
 #include "sextant/core/constants.hpp"
+#include "sextant/core/serialize.hpp"
 #include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/core/parse.hpp"
@@ -52,6 +54,33 @@ double knob_rate_slope(const Ring& ring0, const std::string& knob, double delta,
   return (even(k0 + dk) - even(k0 - dk)) / (2.0 * dk);
 }
 
+uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
+  // The scenario's physics (every key but outputs, threads, the memory limit and the
+  // names of files, whose contents enter through the ring and the ramp), then the ring.
+  std::string text;
+  for (const auto& k : scenario_schema()) {
+    if (k.key.rfind("output.", 0) == 0 || k.key == "tracking.threads" || k.key == "tracking.memory_limit") continue;
+    if (k.key == "ring.lattice_file" || k.key == "control.ramp.file") continue;
+    std::string v = sc.str(k.key);
+    if (k.type == KeySpec::Real) {  // by value: "0.05" and "0.050000000000000003" are one number
+      char b[40];
+      std::snprintf(b, sizeof b, "%.17g", sc.real(k.key));
+      v = b;
+    }
+    text += k.key + "=" + v + "\n";
+  }
+  Writer w;
+  ring.save_state(w);
+  return fnv1a(w.data(), fnv1a(text));
+}
+
+namespace {
+// A signal during set-up ends the run before any tracking (nothing to resume).
+void check_stop(const RunOptions& opt, const char* stage) {
+  if (opt.stop && opt.stop->load() != 0) throw Interrupted(opt.stop->load(), stage);
+}
+}  // namespace
+
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   const Settings& s = sc.settings();
   RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}};
@@ -60,8 +89,15 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     out.warnings.push_back(w);
     if (opt.warn) opt.warn(w);
   };
+  check_stop(opt, "building the ring");
+  const int64_t turns = turns_for(sc, ring);
+  check_resources(estimate_resources(sc, ring, turns, resolve_threads(opt.threads >= 0 ? opt.threads
+                                                                                        : static_cast<int>(s.tracking.threads))),
+                  sc);
+  const uint64_t fingerprint = run_fingerprint(sc, ring);
   std::vector<double> deltas;
   Particles beam = build_beam(sc, ring, deltas);
+  check_stop(opt, "building the beam");
   out.control = build_control(sc, ring);
   const bool pid = out.control->active();
   if (pid && !opt.controller && s.control.pid.check_sign) {
@@ -80,8 +116,10 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
       warn(w.str());
     }
   }
+  check_stop(opt, "checking the loop sign");
   RunSettings st;
-  st.turns = turns_for(sc, ring);
+  st.turns = turns;
+  st.fingerprint = fingerprint;
   double fs = s.tracking.fit_start;
   if (fs < 0) fs = pid ? 0.5 : 0.0;
   st.fit_start = fs * static_cast<double>(st.turns) * ring.revolution_period();
@@ -96,7 +134,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.observers.push_back(out.control.get());
   std::unique_ptr<KnobRamp> ramp;
   if (std::string file = s.control.ramp.file; !file.empty()) {
-    if (file[0] != '/' && !sc.source_dir.empty()) file = sc.source_dir + "/" + file;
+    file = sc.resolve(file);
     const std::string where = sc.where(&s.control.ramp.file);
     ramp = std::make_unique<KnobRamp>(read_ramp_file(file), ring, where);
     for (const auto& f : out.control->families())
@@ -114,18 +152,15 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   if (!opt.checkpoint_dir.empty() && !multi) {
     st.checkpoint_interval = s.output.checkpoint_interval;
     const std::string dir = opt.checkpoint_dir;
-    auto first = std::make_shared<bool>(true);
-    st.write_checkpoint = [dir, first, &sc, &warn](const std::string& blob) {
-      // Called between turns on one thread: never let an exception escape.
+    // The caller has saved DIR/scenario.yaml (RunDirectory, save_run_scenario). A
+    // checkpoint that cannot be written ends the run (OutputError, exit 2): the previous
+    // checkpoint, written atomically, stays and resumes.
+    st.write_checkpoint = [dir](const std::string& blob) {
       try {
-        if (*first) {
-          std::filesystem::create_directories(dir);
-          write_file_atomic(dir + "/scenario.yaml", sc.to_yaml(true));
-          *first = false;
-        }
         write_file_atomic(dir + "/checkpoint.bin", blob);
-      } catch (const std::exception& e) {
-        warn(std::string("checkpoint not written: ") + e.what());
+      } catch (const OutputError& e) {
+        throw OutputError(std::string("checkpoint not written, the run stops: ") + e.what() +
+                          " (the previous checkpoint, if any, resumes with --resume)");
       }
     };
   }
@@ -138,6 +173,10 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
          std::to_string(r.numerics.newton_fallbacks) +
          " ran without their Newton matrix (summary.json numerics): refine integrator.*_steps");
   if (r.lost > 0) warn(std::to_string(r.lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
+  if (r.nonfinite > 0)
+    warn(std::to_string(r.nonfinite) +
+         " particle(s) ended with a coordinate or spin that is not finite (a value outside what the integrator "
+         "resolves, e.g. species.edm_eta): the run is not complete");
 
   RunSummary& sum = out.summary;
   sum.fit_start_time = st.fit_start;
@@ -191,12 +230,8 @@ std::vector<std::string> parse_scan_values(const std::string& text) {
   return v;
 }
 
-ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
-                    const std::string& out_dir, int threads, const std::function<void(double)>& progress,
-                    const Comm* opt_comm) {
-  ScanResult res;
-  res.key = key;
-  // Validate every point before running any (bad input loses nothing).
+std::vector<Scenario> scan_points(const Scenario& base, const std::string& key,
+                                  const std::vector<std::string>& values) {
   if (values.empty()) throw InputError("scan: no values given");
   std::vector<Scenario> points;
   // Several keys (comma-separated) all take each value: a sweep at a fixed ratio.
@@ -212,9 +247,30 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
     for (const auto& k : keys) sc.set(k, v, "--values");
     points.push_back(sc);
   }
+  // Every point's ring is built (and its optics checked) before any point runs: an
+  // unstable point is bad input found in seconds, not after the others have run.
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    try {
+      build_ring(points[i]);
+    } catch (const InputError& e) {
+      throw InputError("scan point " + key + " = " + values[i] + ": " + e.what());
+    }
+  }
+  return points;
+}
+
+ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
+                    const std::string& out_dir, int threads, const std::function<void(double)>& progress,
+                    const Comm* opt_comm) {
+  ScanResult res;
+  res.key = key;
+  // Validate every point before running any (bad input loses nothing).
+  const std::vector<Scenario> points = scan_points(base, key, values);
+  std::vector<std::string> keys;
   {
-    const Scenario& first = points.front();
-    build_ring(first);  // throws InputError early for an unstable first point
+    std::stringstream ks(key);
+    for (std::string k; std::getline(ks, k, ',');)
+      if (!k.empty()) keys.push_back(k);
   }
   threads = resolve_threads(threads);
   res.threads = threads;
@@ -298,11 +354,15 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
     if (!e.empty()) throw InputError(e);
   if (failed) throw InputError("a scan point failed on another rank (see its message above)");
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  // The fit over the points with a rate: a point whose particles were all lost (or
+  // whose fit window held too few samples) has none and stays out of the fit.
   std::vector<double> x, y;
   for (const auto& r : res.rows) {
+    if (!std::isfinite(r.spin_rate_mean)) continue;
     x.push_back(r.value);
     y.push_back(r.spin_rate_mean);
   }
+  res.fitted_points = x.size();
   res.fit = polyfit(x, y, 1);
   res.zero_crossing = res.fit.c[1] != 0.0 ? -res.fit.c[0] / res.fit.c[1] : std::numeric_limits<double>::quiet_NaN();
   return res;

@@ -1,6 +1,7 @@
 #pragma once
 #include <functional>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -51,6 +52,19 @@ struct RunOptions {
   std::vector<Observer*> observers;
 };
 
+/// A signal (SIGINT, SIGTERM) arrived before the tracking began: nothing to resume.
+struct Interrupted : std::runtime_error {
+  Interrupted(int sig, const std::string& stage)
+      : std::runtime_error("interrupted by signal " + std::to_string(sig) + " while " + stage +
+                           " (before any tracking: nothing to resume)"),
+        signal(sig) {}
+  int signal;
+};
+
+/// What a checkpoint records of the run that wrote it: a hash of the scenario's
+/// physics keys and of the ring as built.
+uint64_t run_fingerprint(const Scenario& sc, const Ring& ring);
+
 /// Number of turns for tracking.duration.
 int64_t turns_for(const Scenario& sc, const Ring& ring);
 
@@ -77,7 +91,8 @@ struct ScanRow {
 struct ScanResult {
   std::string key;
   std::vector<ScanRow> rows;
-  Poly2 fit;                 // spin_rate_mean = c0 + c1 value (linear)
+  Poly2 fit;                 // spin_rate_mean = c0 + c1 value (linear), over the points with a rate
+  std::size_t fitted_points = 0;
   double zero_crossing = 0;  // -c0/c1 (NaN if c1 = 0)
   double wall_seconds = 0;
   int threads = 1;
@@ -91,6 +106,10 @@ std::vector<std::string> parse_scan_values(const std::string& text);
 /// ranks, point i runs on rank i mod size and every rank gets all rows, points in parallel over `threads` (each
 /// point single-threaded, so the result does not depend on the thread count), writing
 /// each point's run directory under out_dir/points/NNN_value when out_dir is not empty.
+/// The scenarios of a scan's points, each validated and its ring built (InputError
+/// naming the point otherwise): what run_scan checks before it runs any.
+std::vector<Scenario> scan_points(const Scenario& base, const std::string& key, const std::vector<std::string>& values);
+
 ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
                     const std::string& out_dir, int threads, const std::function<void(double)>& progress = {},
                     const class Comm* comm = nullptr);

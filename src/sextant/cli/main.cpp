@@ -14,6 +14,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "sextant/app/resources.hpp"
+#include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
@@ -61,9 +63,16 @@ extern "C" void on_signal(int sig) { g_stop.store(sig); }
 
 int cmd_run(const std::string& file, const std::vector<std::string>& sets, const std::string& out_arg,
             const std::string& resume_dir) {
+  // Signals from the start: a long set-up can be interrupted too (run_scenario checks).
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   std::string out = out_arg;
   std::string blob;
   Scenario sc;
+  const Comm& comm = Comm::world();
+  std::unique_ptr<RunDirectory> dir;
+  auto warn = [](const std::string& w) { std::fprintf(stderr, "sextant: warning: %s\n", w.c_str()); };
+  if (!resume_dir.empty() && comm.root()) dir = std::make_unique<RunDirectory>(resume_dir, RunDirectory::Mode::Resume);
   if (!resume_dir.empty()) {
     if (!file.empty() || !sets.empty())
       throw InputError("--resume DIR continues DIR/scenario.yaml as it was: give no scenario file or --set");
@@ -76,23 +85,33 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
     out = resume_dir;
   } else {
     sc = load_scenario(file, sets);
+    if (comm.root()) {
+      // Locked, checked writable and holding the scenario (and the files it names)
+      // before any tracking.
+      dir = std::make_unique<RunDirectory>(out, RunDirectory::Mode::Fresh, warn);
+      save_run_scenario(out, sc);
+    }
   }
   RunOptions opt;
   opt.progress = progress_bar();
-  opt.warn = [](const std::string& w) { std::fprintf(stderr, "sextant: warning: %s\n", w.c_str()); };
-  const Comm& comm = Comm::world();
+  opt.warn = warn;
   opt.comm = &comm;
   if (!comm.root()) opt.progress = {};
   opt.checkpoint_dir = out;
   opt.stop = &g_stop;
   if (!blob.empty()) opt.resume = &blob;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   RunOutcome run = run_scenario(sc, opt);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (!comm.root()) return run.result.interrupted ? 128 + g_stop.load() : 0;  // rank 0 writes and reports
   write_run_outputs(out, run);
+  if (run.result.interrupted && comm.size() > 1) {
+    std::fprintf(stderr,
+                 "sextant: interrupted at turn %lld of %lld: partial outputs in %s/ (runs on several MPI ranks write "
+                 "no checkpoint: run again to continue)\n",
+                 static_cast<long long>(run.result.turns), static_cast<long long>(turns_for(sc, run.ring)), out.c_str());
+    return 128 + g_stop.load();
+  }
   if (run.result.interrupted) {
     std::fprintf(stderr,
                  "sextant: interrupted at turn %lld of %lld: checkpoint and partial outputs in %s/; "
@@ -117,6 +136,13 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   std::printf("  d<s_x>/dt over the fit window %.4e rad/s; spin coherence time (1 rad / rms) %.6g s; lost %zu\n",
               run.summary.sx_drift, r.spin_coherence_time, r.lost);
   std::printf("  outputs in %s/\n", out.c_str());
+  if (r.nonfinite > 0) {
+    std::fprintf(stderr,
+                 "sextant: error: %zu particle(s) ended with coordinates or spins that are not finite: the results are "
+                 "not valid (summary.json says complete: false); check the scenario's values (sextant check)\n",
+                 r.nonfinite);
+    return 2;
+  }
   draw_figures(sc, out);
   if (r.lost == r.particles.size()) {
     const ParticleResult* first = &r.particles.front();
@@ -137,6 +163,9 @@ int cmd_scan(const std::string& file, const std::vector<std::string>& sets, cons
   Scenario sc = load_scenario(file, sets);
   const std::vector<std::string> v = parse_scan_values(values);
   const Comm& comm = Comm::world();
+  scan_points(sc, key, v);  // bad input leaves no folder behind
+  std::unique_ptr<RunDirectory> dir;
+  if (comm.root()) dir = std::make_unique<RunDirectory>(out, RunDirectory::Mode::Fresh);
   ScanResult scan = run_scan(sc, key, v, out, static_cast<int>(sc.settings().tracking.threads),
                              comm.root() ? progress_bar() : std::function<void(double)>{}, &comm);
   if (!comm.root()) return 0;
@@ -299,6 +328,9 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
 int run_main(int argc, char** argv);
 
 int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f) makes a write fail with EFBIG, reported like a full disk,
+  // instead of killing the process with SIGXFSZ.
+  std::signal(SIGXFSZ, SIG_IGN);
   Comm::init(&argc, &argv);
   const int rc = run_main(argc, argv);
   Comm::finalize();
@@ -349,7 +381,9 @@ int run_main(int argc, char** argv) {
 
   auto* bench = app.add_subcommand("bench", "measure tracking throughput with spin on the default ring");
   bench->add_flag("--json", json, "print JSON");
-  bench->add_option("--turns", bench_turns, "turns per measurement")->capture_default_str();
+  bench->add_option("--turns", bench_turns, "turns per measurement")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t{1}, int64_t{1000000000}));
   bench->add_option("--repeat", bench_repeats, "measurements per thread count (the median is reported)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
@@ -375,8 +409,11 @@ int run_main(int argc, char** argv) {
       Ring ring = build_ring(sc);
       build_control(sc, ring);
       const OpticsResult o = compute_optics(ring, false);
-      std::printf("%s: OK (Qx = %.4f, Qy = %.4f, %zu elements, %.3f m)\n", file.c_str(), o.qx, o.qy,
-                  ring.elements.size(), ring.circumference());
+      const ResourceEstimate est = estimate_resources(sc, ring, turns_for(sc, ring),
+                                                      resolve_threads(static_cast<int>(sc.settings().tracking.threads)));
+      check_resources(est, sc);
+      std::printf("%s: OK (Qx = %.4f, Qy = %.4f, %zu elements, %.3f m)\n  needs %s\n", file.c_str(), o.qx, o.qy,
+                  ring.elements.size(), ring.circumference(), est.describe().c_str());
       return 0;
     }
     if (*elements) {
@@ -411,9 +448,15 @@ int run_main(int argc, char** argv) {
       return 0;
     }
     if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), bench_repeats, sets);
+  } catch (const OutputError& e) {
+    std::fprintf(stderr, "sextant: error: output not written: %s\n", e.what());
+    return 2;
   } catch (const InputError& e) {
     std::fprintf(stderr, "sextant: error: %s\n", e.what());
     return 2;
+  } catch (const Interrupted& e) {
+    std::fprintf(stderr, "sextant: %s\n", e.what());
+    return 128 + e.signal;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sextant: internal error: %s\n", e.what());
     return 1;

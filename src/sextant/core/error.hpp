@@ -9,4 +9,12 @@ class InputError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// An output that could not be written (disk full, no permission, not a regular file):
+/// also exit code 2, with the path and the system's reason; what was written before
+/// stays, and a run is never reported complete without all its files.
+class OutputError : public InputError {
+ public:
+  using InputError::InputError;
+};
 }  // namespace sextant

@@ -14,6 +14,16 @@
 #include "sextant/core/error.hpp"
 
 namespace sextant {
+/// FNV-1a, 64 bits: the checksum of a checkpoint's payload and the hash behind the
+/// fingerprint of what wrote it (not cryptographic: it catches corruption, not forgery).
+inline uint64_t fnv1a(std::string_view data, uint64_t h = 0xcbf29ce484222325ull) {
+  for (const unsigned char c : data) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
 class Writer {
  public:
   template <class T>

@@ -1,6 +1,7 @@
 #include "sextant/diagnostics/spin_rate_fit.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "sextant/core/error.hpp"
 
@@ -48,10 +49,14 @@ void SpinRateFit::finish(TurnContext& ctx) {
   rate.resize(n);
   rate_error.resize(n);
   sx_rate.resize(n);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t i = 0; i < n; ++i) {
-    rate[i] = angle_fit_[i].slope_t();
-    rate_error[i] = angle_fit_[i].slope_t_error();
-    sx_rate[i] = sx_fit_[i].slope();
+    // Fewer than 2 samples in the fit window (or all at one time): no rate, NaN rather
+    // than a 0 that reads as a frozen spin.
+    const bool fitted = angle_fit_[i].n >= 2 && angle_fit_[i].ctt > 0;
+    rate[i] = fitted ? angle_fit_[i].slope_t() : nan;
+    rate_error[i] = fitted ? angle_fit_[i].slope_t_error() : nan;
+    sx_rate[i] = fitted ? sx_fit_[i].slope() : nan;
   }
   if (ctx.comm() && ctx.comm()->size() > 1)
     for (auto* v : {&rate, &rate_error, &sx_rate}) ctx.comm()->allgather_blocks(*v);

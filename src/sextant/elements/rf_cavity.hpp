@@ -33,7 +33,7 @@ struct RFCavity {
     static const std::vector<Param<R>> p = {
         {{"voltage", "V", "peak voltage", ParamSpec::Real, 0.0, 0.0, 1e12, false, true},
          [](const R& e) { return e.voltage; }, [](R& e, double v) { e.voltage = v; }},
-        {{"harmonic", "1", "harmonic number h: f_RF = h f_rev (1 + df/f)", ParamSpec::Real, 1.0, 0.0, 1e12, true, true},
+        {{"harmonic", "1", "harmonic number h: f_RF = h f_rev (1 + df/f)", ParamSpec::Integer, 1.0, 1.0, 1e9, false, true},
          [](const R& e) { return e.harmonic; }, [](R& e, double v) { e.harmonic = v; }},
         {{"frequency_offset", "1", "relative RF frequency error df/f", ParamSpec::Real, 0.0, -0.5, 0.5},
          [](const R& e) { return e.frequency_offset; }, [](R& e, double v) { e.frequency_offset = v; }},

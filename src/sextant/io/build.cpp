@@ -60,7 +60,7 @@ Ring build_ring(const Scenario& sc) {
   if (s.ring.preset == "file") {
     std::string file = s.ring.lattice_file;
     if (file.empty()) throw InputError(sc.where(&s.ring.preset) + ": 'file' needs key 'ring.lattice_file'");
-    if (file[0] != '/' && !sc.source_dir.empty()) file = sc.source_dir + "/" + file;
+    file = sc.resolve(file);
     ring = load_ring_file(file, ref, defl, mag);
     // The scenario's family strengths, when given, override the file's.
     if (!sc.is_default(&s.ring.quadrupole.gradient)) ring.set_knob("quadrupole.gradient", s.ring.quadrupole.gradient);

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "sextant/core/error.hpp"
+#include "sextant/io/output.hpp"
 
 namespace sextant {
 namespace {
@@ -25,18 +26,18 @@ hid_t compressed_plist(int rank, const hsize_t* dims) {
 }
 }  // namespace
 
-Hdf5File::Hdf5File(const std::string& path) : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())) {
+Hdf5File::Hdf5File(const std::string& path) : path_(path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by return codes
-  const hid_t f = H5Fcreate(tmp_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  if (f < 0) throw InputError(path + ": cannot create HDF5 file");
+  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_core(fapl, 1 << 20, 0);  // in memory, grown 1 MiB at a time, no backing store
+  const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  if (f < 0) throw OutputError(path + ": cannot create HDF5 file (in memory)");
   file_ = f;
 }
 
 Hdf5File::~Hdf5File() {
-  if (file_ >= 0) {
-    H5Fclose(static_cast<hid_t>(file_));
-    std::remove(tmp_.c_str());
-  }
+  if (file_ >= 0) H5Fclose(static_cast<hid_t>(file_));  // in memory: nothing on disk to clean up
 }
 
 void Hdf5File::group(const std::string& name) {
@@ -105,15 +106,14 @@ void Hdf5File::attribute(const std::string& object, const std::string& name, dou
 
 void Hdf5File::close() {
   if (file_ < 0) return;
-  const herr_t rc = H5Fclose(static_cast<hid_t>(file_));
+  const hid_t f = static_cast<hid_t>(file_);
+  check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flushing " + path_);
+  const ssize_t n = H5Fget_file_image(f, nullptr, 0);
+  if (n < 0) throw OutputError(path_ + ": HDF5 file image not available");
+  std::string image(static_cast<std::size_t>(n), '\0');
+  if (H5Fget_file_image(f, image.data(), image.size()) != n) throw OutputError(path_ + ": HDF5 file image incomplete");
   file_ = -1;
-  if (rc < 0) {
-    std::remove(tmp_.c_str());
-    throw InputError(path_ + ": closing the HDF5 file failed");
-  }
-  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
-    std::remove(tmp_.c_str());
-    throw InputError(path_ + ": cannot rename into place");
-  }
+  if (H5Fclose(f) < 0) throw OutputError(path_ + ": closing the HDF5 file (in memory) failed");
+  write_file_atomic(path_, image);
 }
 }  // namespace sextant

@@ -6,8 +6,10 @@
 namespace sextant {
 /// Minimal HDF5 writer over the C library: a file of named groups and double/int64
 /// datasets (1-D or 2-D), gzip-compressed and chunked, plus string and number
-/// attributes. The file is written under a temporary name and renamed on close(), so
-/// a reader never sees half a file.
+/// attributes. The file is built in memory (HDF5's core driver) and written on close()
+/// by write_file_atomic: a reader never sees half a file, and a full disk is an
+/// OutputError of sextant's own, never a half-closed file inside the HDF5 library
+/// (which the library then closed again at exit, and crashed).
 class Hdf5File {
  public:
   explicit Hdf5File(const std::string& path);
@@ -25,7 +27,7 @@ class Hdf5File {
   void close();
 
  private:
-  std::string path_, tmp_;
+  std::string path_;
   long long file_ = -1;
 };
 }  // namespace sextant

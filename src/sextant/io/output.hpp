@@ -7,7 +7,13 @@
 namespace sextant {
 /// Writes `text` to `path` atomically: a temporary file in the same folder, then rename,
 /// so that a reader never sees half a file.
+/// Every failure (disk full, permissions, a target that is a device node, a symbolic link
+/// or a directory, which are never replaced) is an OutputError naming the path and the
+/// reason, with the temporary removed.
 void write_file_atomic(const std::string& path, const std::string& text);
+
+/// A copy of the file `from` at `to`, written as write_file_atomic writes.
+void copy_file_atomic(const std::string& from, const std::string& to);
 
 /// Version, git revision, seed, threads, host time.
 nlohmann::json provenance(const Scenario& sc, int threads);

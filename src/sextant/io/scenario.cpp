@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -11,6 +12,7 @@
 #include <variant>
 
 #include "sextant/core/error.hpp"
+#include "sextant/core/yaml_document.hpp"
 
 namespace sextant {
 
@@ -59,7 +61,7 @@ const std::vector<KeySpec>& scenario_schema() {
        1e308,
        false,
        {"tune_matched", "literal"}}, [](Settings& x) -> auto& { return x.ring.layout; }),
-      at({"ring.cells", K::Integer, "48", "1", "hybrid696: number of cells (even)", 2, 1e6}, [](Settings& x) -> auto& { return x.ring.cells; }),
+      at({"ring.cells", K::Integer, "48", "1", "hybrid696: number of cells (even)", 2, 20000}, [](Settings& x) -> auto& { return x.ring.cells; }),
       at({"ring.circumference", K::Real, "696", "m", "hybrid696: circumference", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.circumference; }),
       at({"ring.quadrupole.gradient", K::Real, "0.05", "T/m", "|k_q|: +g at QF, -g at QD", 0, 1e308}, [](Settings& x) -> auto& { return x.ring.quadrupole.gradient; }),
       at({"ring.quadrupole.length", K::Real, "0.4", "m", "quadrupole length", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.quadrupole.length; }),
@@ -138,6 +140,9 @@ const std::vector<KeySpec>& scenario_schema() {
        1e308,
        false,
        {"auto", "linear", "synchrotron"}}, [](Settings& x) -> auto& { return x.tracking.rate_fit; }),
+      at({"tracking.memory_limit", K::Real, "0", "GiB",
+       "memory a run may use; a run estimated to need more is refused before it starts (0 = 80 % of the "
+       "machine's memory)", 0, 1e6}, [](Settings& x) -> auto& { return x.tracking.memory_limit; }),
       at({"control.pid.enabled", K::Boolean, "true", "", "PID sextupole feedback (the paper's headline study)"}, [](Settings& x) -> auto& { return x.control.pid.enabled; }),
       at({"control.pid.knob", K::String, "sextupole.strength", "",
        "knob the loop drives (hybrid696: sextupole.strength, sextupole.qf, sextupole.qd)"}, [](Settings& x) -> auto& { return x.control.pid.knob; }),
@@ -365,17 +370,7 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     sc.origins_[k.key] = "default";
   }
   if (!path.empty()) {
-    std::ifstream in(path);
-    if (!in) throw InputError(path + ": cannot open scenario file");
-    std::stringstream buf;
-    buf << in.rdbuf();
-    YAML::Node root;
-    try {
-      root = YAML::Load(buf.str());
-    } catch (const YAML::Exception& e) {
-      throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
-                       ": malformed YAML: " + e.msg);
-    }
+    const YAML::Node root = load_yaml_file(path, "scenario file");
     if (root.IsNull()) {
       // An empty file is the default scenario.
     } else if (!root.IsMap()) {
@@ -488,10 +483,60 @@ bool Scenario::boolean(const std::string& key) const { return values_.at(key) ==
 const std::string& Scenario::str(const std::string& key) const { return values_.at(key); }
 const std::string& Scenario::origin(const std::string& key) const { return origins_.at(key); }
 
+namespace {
+// A YAML double-quoted scalar that reads back as `v` (quotes, backslashes and control
+// characters escaped).
+std::string yaml_quoted(const std::string& v) {
+  std::string o = "\"";
+  for (const unsigned char c : v) {
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += static_cast<char>(c);
+    } else if (c == '\n') {
+      o += "\\n";
+    } else if (c == '\t') {
+      o += "\\t";
+    } else if (c < 0x20 || c == 0x7f) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02x", c);
+      o += b;
+    } else {
+      o += static_cast<char>(c);
+    }
+  }
+  return o + "\"";
+}
+}  // namespace
+
 std::string Scenario::to_yaml(bool with_comments) const {
+  // Keys grouped by section, sections in the order the schema first names them: a
+  // section written twice would read back with its second half dropped.
+  std::vector<const KeySpec*> order;
+  for (const auto& k : scenario_schema()) order.push_back(&k);
+  std::map<std::string, std::size_t> first;  // each section prefix's first position
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    const std::string& key = order[i]->key;
+    for (std::size_t d = key.find('.'); d != std::string::npos; d = key.find('.', d + 1))
+      first.emplace(key.substr(0, d), i);
+  }
+  auto rank = [&](const KeySpec* k) {
+    std::vector<std::size_t> r;
+    for (std::size_t d = k->key.find('.'); d != std::string::npos; d = k->key.find('.', d + 1))
+      r.push_back(first.at(k->key.substr(0, d)));
+    return r;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](const KeySpec* a, const KeySpec* b) {
+    const auto ra = rank(a), rb = rank(b);
+    // Compare the section path; a key directly in a section sorts with its siblings.
+    const std::size_t m = std::min(ra.size(), rb.size());
+    for (std::size_t i = 0; i < m; ++i)
+      if (ra[i] != rb[i]) return ra[i] < rb[i];
+    return false;
+  });
   std::ostringstream o;
   std::vector<std::string> open;  // current section path
-  for (const auto& k : scenario_schema()) {
+  for (const KeySpec* kp : order) {
+    const KeySpec& k = *kp;
     std::vector<std::string> parts;
     std::stringstream ss(k.key);
     for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
@@ -504,7 +549,7 @@ std::string Scenario::to_yaml(bool with_comments) const {
     }
     const std::string& v = values_.at(k.key);
     std::string shown = v;
-    if (k.type == KeySpec::String) shown = "\"" + v + "\"";
+    if (k.type == KeySpec::String) shown = yaml_quoted(v);
     o << std::string(2 * (parts.size() - 1), ' ') << parts.back() << ": " << shown;
     if (with_comments) {
       o << "  # ";

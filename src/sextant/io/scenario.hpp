@@ -48,6 +48,11 @@ class Scenario {
   bool is_default(const void* field) const { return origin(key_of(field)) == "default"; }
   /// The resolved scenario as YAML; with comments, each key's unit and meaning.
   std::string to_yaml(bool with_comments) const;
+  /// A file a key names, resolved: as given when absolute or without a scenario file,
+  /// else relative to the scenario file's folder.
+  std::string resolve(const std::string& file) const {
+    return file.empty() || file[0] == '/' || source_dir.empty() ? file : source_dir + "/" + file;
+  }
   std::string source_file;  // the scenario file, "" for the built-in default
   std::string source_dir;   // its folder (relative paths inside resolve from here)
 

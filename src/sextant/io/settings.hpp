@@ -84,6 +84,7 @@ struct Settings {
     int64_t threads{};
     double fit_start{};
     std::string rate_fit{};
+    double memory_limit{};
   } tracking;
   struct Control {
     struct Pid {

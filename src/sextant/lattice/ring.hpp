@@ -33,6 +33,10 @@ struct Knob {
   std::string inconsistency;  // which parameters differ, when not consistent
 };
 
+/// Most elements a ring may have (the paper's ring has 195): a larger one is refused
+/// before it is built, not allowed to exhaust the memory.
+inline constexpr std::size_t kMaxRingElements = 200000;
+
 /// A ring: reference particle, element sequence (s = 0 at the polarimeter, which is
 /// where the tracker observes at the end of every turn), uniform imperfection fields
 /// and knobs. The elements are plain parameters; prepare() computes what the tracker

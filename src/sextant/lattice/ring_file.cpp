@@ -3,7 +3,10 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <algorithm>
 #include <map>
+
+#include "sextant/core/yaml_document.hpp"
 
 namespace sextant {
 namespace {
@@ -91,6 +94,29 @@ Element read_element(const Ctx& c, const std::string& name, const YAML::Node& de
   return e;
 }
 
+// Elements a sequence expands to (saturating well above the limit; 0 for what expand rejects).
+double count_elements(const YAML::Node& seq, int depth) {
+  if (depth > 16 || !seq.IsSequence()) return 0;
+  double n = 0;
+  for (const auto& item : seq) {
+    if (item.IsScalar()) {
+      n += 1;
+    } else if (item.IsMap() && item["sequence"]) {
+      double r = 1;
+      if (item["repeat"]) {
+        try {
+          r = static_cast<double>(item["repeat"].as<long>());
+        } catch (...) {
+          r = 0;
+        }
+      }
+      n += std::max(0.0, r) * count_elements(item["sequence"], depth + 1);
+    }
+    if (n > 1e18) return 1e18;
+  }
+  return n;
+}
+
 void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Element>& defs, Ring& ring, int depth) {
   if (depth > 16) throw InputError(c.where(seq) + ": sequence nested too deeply");
   if (!seq.IsSequence()) throw InputError(c.where(seq) + ": 'sequence' must be a list");
@@ -100,6 +126,10 @@ void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Ele
       if (it == defs.end()) throw InputError(c.where(item) + ": unknown element '" + item.Scalar() + "' in sequence");
       ring.elements.push_back(it->second);
     } else if (item.IsMap() && item["sequence"]) {
+      for (auto k = item.begin(); k != item.end(); ++k)
+        if (k->first.Scalar() != "repeat" && k->first.Scalar() != "sequence")
+          throw InputError(c.where(k->first) + ": unknown key '" + k->first.Scalar() +
+                           "' in a sequence entry (it has 'repeat' and 'sequence')");
       long n = 1;
       if (item["repeat"]) {
         try {
@@ -107,8 +137,16 @@ void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Ele
         } catch (...) {
           n = -1;
         }
-        if (n < 1) throw InputError(c.where(item["repeat"]) + ": 'repeat' expects a positive integer");
+        if (n < 1 || n > static_cast<long>(kMaxRingElements))
+          throw InputError(c.where(item["repeat"]) + ": 'repeat' expects an integer from 1 to " +
+                           std::to_string(kMaxRingElements));
       }
+      // The count before the copies: a ring beyond the limit is refused, not built.
+      const double total = static_cast<double>(ring.elements.size()) +
+                           static_cast<double>(n) * static_cast<double>(count_elements(item["sequence"], 0));
+      if (total > static_cast<double>(kMaxRingElements))
+        throw InputError(c.where(item) + ": the ring would have more than " + std::to_string(kMaxRingElements) +
+                         " elements");
       for (long r = 0; r < n; ++r) expand(c, item["sequence"], defs, ring, depth + 1);
     } else {
       throw InputError(c.where(item) + ": a sequence entry is an element name or {repeat: N, sequence: [...]}");
@@ -120,14 +158,7 @@ void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Ele
 Ring load_ring_file(const std::string& path, const Reference& ref, const StepperSettings& deflector,
                     const StepperSettings& magnet) {
   Ctx c{path};
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw InputError(path + ": cannot open ring file");
-  } catch (const YAML::Exception& e) {
-    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
-  }
+  const YAML::Node root = load_yaml_file(path, "ring file");
   if (!root.IsMap() || !root["elements"] || !root["sequence"])
     throw InputError(path + ":1: a ring file needs 'elements' (a map) and 'sequence' (a list)");
   for (auto it = root.begin(); it != root.end(); ++it) {

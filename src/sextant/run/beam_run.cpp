@@ -19,6 +19,7 @@
 namespace sextant {
 
 double spin_coherence_time(const std::vector<double>& rates) {
+  if (rates.empty()) return std::numeric_limits<double>::quiet_NaN();  // no rate: undefined
   if (rates.size() < 2) return std::numeric_limits<double>::infinity();
   double m = 0;
   for (double r : rates) m += r;
@@ -82,9 +83,10 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
 
   TurnContext ctx(ring, beam, st.comm);
   ctx.total_turns = st.turns;
-  static constexpr uint64_t kMagic = 0x32304B4354584553ull;  // "SEXTCK02"
-  // The whole state after a turn, in one order for writing and reading: the beam, every
-  // observer's state, the ring's strengths.
+  // Layout: magic, fingerprint, payload size, payload checksum, then the payload (the
+  // turn, the particle count, the whole state after that turn in one order for writing
+  // and reading: the beam, every observer's state, the ring's strengths).
+  static constexpr uint64_t kMagic = 0x33304B4354584553ull;  // "SEXTCK03"
   auto transfer = [&](Archive& a) {
     for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
       a.vec(*v);
@@ -103,20 +105,35 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   };
   ctx.snapshot_fn = [&]() {
     Writer w;
-    w.pod(kMagic);
     w.pod(ctx.turn);
     w.pod<uint64_t>(n);
     Archive a(w);
     transfer(a);
     ring.save_state(w);
-    return w.data();
+    Writer h;
+    h.pod(kMagic);
+    h.pod(st.fingerprint);
+    h.pod<uint64_t>(w.data().size());
+    h.pod(fnv1a(w.data()));
+    return h.data() + w.data();
   };
   int64_t start_turn = 0;
   if (st.resume) {
-    Reader r(*st.resume);
-    uint64_t magic = 0, nn = 0;
-    r.pod(magic);
-    if (magic != kMagic) throw InputError("not a sextant checkpoint (or from another version)");
+    Reader head(*st.resume);
+    uint64_t magic = 0, fingerprint = 0, size = 0, sum = 0, nn = 0;
+    head.pod(magic);
+    if (magic != kMagic) throw InputError("checkpoint: not a sextant checkpoint (or from another version)");
+    head.pod(fingerprint);
+    head.pod(size);
+    head.pod(sum);
+    const std::string_view payload = std::string_view(*st.resume).substr(4 * sizeof(uint64_t));
+    if (size != payload.size() || fnv1a(payload) != sum)
+      throw InputError("checkpoint: corrupt (its checksum or size does not match its content)");
+    if (fingerprint != st.fingerprint)
+      throw InputError(
+          "checkpoint: written by a different scenario or ring (its fingerprint differs from the run directory's "
+          "scenario.yaml and ring): resume only with the files it was written with");
+    Reader r(payload);
     r.pod(start_turn);
     r.pod(nn);
     if (nn != n || start_turn < 0 || start_turn > st.turns)
@@ -125,6 +142,25 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     transfer(a);
     ring.load_state(r);
     if (!r.done()) throw InputError("checkpoint: trailing data");
+    // The beam must be a state the tracker could have written.
+    const auto ne = static_cast<int32_t>(ring.elements.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::string who = "checkpoint: particle " + std::to_string(i) + ": ";
+      if (beam.lost[i] > 1) throw InputError(who + "lost flag is neither 0 nor 1");
+      if (beam.lost[i]) {
+        if (beam.lost_element[i] < 0 || beam.lost_element[i] >= ne)
+          throw InputError(who + "lost at element " + std::to_string(beam.lost_element[i]) + ", not one of the ring's " +
+                           std::to_string(ne));
+        if (beam.lost_turn[i] < 0 || beam.lost_turn[i] > start_turn)
+          throw InputError(who + "lost at turn " + std::to_string(beam.lost_turn[i]) + ", outside 0.." +
+                           std::to_string(start_turn));
+        continue;
+      }
+      for (const auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
+        if (!std::isfinite((*v)[i])) throw InputError(who + "a coordinate or spin component is not finite");
+      const double s2 = beam.sx[i] * beam.sx[i] + beam.sy[i] * beam.sy[i] + beam.ss[i] * beam.ss[i];
+      if (std::abs(s2 - 1.0) > 1e-6) throw InputError(who + "the spin is not a unit vector");
+    }
     res.resumed_from = start_turn;
   } else {
     ctx.new_turn(0, 0.0);
@@ -156,6 +192,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   res.duration = static_cast<double>(turns_done) * T0;
   std::vector<double> rates;
   double P[3] = {0, 0, 0};
+  std::size_t alive = 0;
   for (std::size_t i = 0; i < n; ++i) {
     auto& pr = res.particles[i];
     pr.spin_rate = fit_rate[i];
@@ -167,14 +204,28 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     if (beam.lost[i]) {
       pr.lost = true;
       pr.lost_turn = beam.lost_turn[i];
-      pr.lost_element = element_name(ring.elements[static_cast<std::size_t>(beam.lost_element[i])]);
+      const auto e = static_cast<std::size_t>(beam.lost_element[i]);
+      pr.lost_element = e < ring.elements.size() ? element_name(ring.elements[e]) : "?";
       ++res.lost;
       continue;
     }
-    rates.push_back(pr.spin_rate);
+    bool finite = std::isfinite(pr.sx) && std::isfinite(pr.sy) && std::isfinite(pr.ss);
+    for (const auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau})
+      finite = finite && std::isfinite((*v)[i]);
+    if (!finite) {
+      ++res.nonfinite;
+      continue;
+    }
+    ++alive;
     P[0] += pr.sx;
     P[1] += pr.sy;
     P[2] += pr.ss;
+    if (std::isfinite(pr.spin_rate)) rates.push_back(pr.spin_rate);
+  }
+  if (alive > 0) {
+    const double a = static_cast<double>(alive);
+    res.polarization = std::sqrt(P[0] * P[0] + P[1] * P[1] + P[2] * P[2]) / a;
+    res.inplane_polarization = std::sqrt(P[0] * P[0] + P[2] * P[2]) / a;
   }
   if (!rates.empty()) {
     double m = 0;
@@ -184,9 +235,6 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     for (double r : rates) v += (r - m) * (r - m);
     res.spin_rate_mean = m;
     res.spin_rate_rms = std::sqrt(v / static_cast<double>(rates.size()));
-    const double a = static_cast<double>(rates.size());
-    res.polarization = std::sqrt(P[0] * P[0] + P[1] * P[1] + P[2] * P[2]) / a;
-    res.inplane_polarization = std::sqrt(P[0] * P[0] + P[2] * P[2]) / a;
   }
   res.spin_coherence_time = spin_coherence_time(rates);
   res.final_sextupole_strength = ring.has_knob("sextupole.strength") ? ring.knob("sextupole.strength") : 0.0;

@@ -1,4 +1,5 @@
 #pragma once
+#include <limits>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -32,6 +33,9 @@ struct RunSettings {
   std::function<void(const std::string&)> write_checkpoint;
   const std::atomic<int>* stop = nullptr;
   const std::string* resume = nullptr;   // a checkpoint to continue from (same scenario)
+  // What wrote a checkpoint (a hash of the scenario's physics and the ring as built): a
+  // checkpoint whose fingerprint differs is refused on resume.
+  uint64_t fingerprint = 0;
   const class Comm* comm = nullptr;      // MPI ranks: each tracks its block of particles
   std::function<void(double)> progress;  // fraction done, called from the main thread
 };
@@ -55,7 +59,14 @@ struct RunResult {
   int64_t turns = 0;
   double duration = 0, wall_seconds = 0;
   int threads = 1;
-  double spin_rate_mean = 0, spin_rate_rms = 0, spin_coherence_time = 0;  // SCT = 1 rad / rms (inf if rms = 0)
+  // Over the surviving particles with a fitted rate; NaN (null in summary.json) when
+  // there is none (every particle lost, or fewer than 2 samples in the fit window).
+  double spin_rate_mean = std::numeric_limits<double>::quiet_NaN();
+  double spin_rate_rms = std::numeric_limits<double>::quiet_NaN();
+  double spin_coherence_time = 0;  // SCT = 1 rad / rms (inf if rms = 0)
+  // Surviving particles whose coordinates or spin are not finite at the end (a numerical
+  // failure: the run is not complete and the CLI exits 2).
+  std::size_t nonfinite = 0;
   double polarization = 0, inplane_polarization = 0;
   double final_sextupole_strength = 0;
   std::size_t lost = 0;

@@ -1,0 +1,33 @@
+#pragma once
+// What a run will need, estimated from its scenario before anything is allocated: a run
+// that cannot fit is refused (exit 2, with the estimate) instead of growing until the
+// kernel kills it; `sextant check` prints the same estimate.
+#include <cstdint>
+#include <string>
+
+#include "sextant/io/scenario.hpp"
+#include "sextant/lattice/ring.hpp"
+
+namespace sextant {
+struct ResourceEstimate {
+  double memory_bytes = 0;  // peak resident memory, a deliberate over-estimate
+  double limit_bytes = 0;   // what the run may use
+  std::string limit_source; // where the limit comes from
+  double particle_turns = 0;
+  double seconds = 0;       // rough wall time at kPlanningRate per thread
+  std::string describe() const;
+};
+
+/// Particle-turns per second per thread assumed by the time estimate (the element-mode
+/// tracker does 1.2e5 to 2.4e5 on one core of the development machine; half of the lower).
+inline constexpr double kPlanningRate = 6e4;
+
+/// The machine's memory that a run may use by default: 80 % of the smaller of the
+/// physical memory and the control group's limit.
+double default_memory_limit_bytes();
+
+ResourceEstimate estimate_resources(const Scenario& sc, const Ring& ring, int64_t turns, int threads);
+
+/// InputError with the estimate when it exceeds the limit.
+void check_resources(const ResourceEstimate& e, const Scenario& sc);
+}  // namespace sextant

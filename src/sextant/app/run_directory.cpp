@@ -1,0 +1,83 @@
+#include "sextant/app/run_directory.hpp"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include "sextant/core/error.hpp"
+#include "sextant/io/output.hpp"
+
+namespace sextant {
+namespace {
+bool exists(const std::string& p) {
+  struct stat st {};
+  return ::lstat(p.c_str(), &st) == 0;
+}
+}  // namespace
+
+RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::function<void(const std::string&)>& warn)
+    : dir_(dir) {
+  if (mode == Mode::Fresh) make_dir(dir);
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+    throw InputError(dir + ": not a run directory (" + std::strerror(errno) + ")");
+  const std::string lock = dir + "/.lock";
+  lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0) throw OutputError(lock + ": cannot write in the run directory (" + std::strerror(errno) + ")");
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    throw InputError(dir + ": another sextant run is writing this directory (choose another -o)");
+  }
+  if (mode == Mode::Fresh) {
+    if (exists(dir + "/checkpoint.bin"))
+      throw InputError(dir +
+                       " holds an interrupted run (checkpoint.bin): continue it with `sextant run --resume " + dir +
+                       "`, or remove the directory, or write elsewhere with -o");
+    if (exists(dir + "/summary.json")) {
+      if (warn) warn("replacing the finished run in " + dir + "/");
+      if (::unlink((dir + "/summary.json").c_str()) != 0)
+        throw OutputError(dir + "/summary.json: cannot remove the previous run's summary (" +
+                          std::strerror(errno) + ")");
+    }
+  }
+}
+
+RunDirectory::~RunDirectory() {
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the lock (the file stays: removing it would race)
+}
+
+const std::vector<std::string>& file_keys() {
+  static const std::vector<std::string> k = {"ring.lattice_file", "control.ramp.file"};
+  return k;
+}
+
+Scenario scenario_for_run_dir(const std::string& dir, const Scenario& sc) {
+  Scenario out = sc;
+  for (const auto& key : file_keys()) {
+    const std::string& value = sc.str(key);
+    if (value.empty()) continue;
+    const std::string from = sc.resolve(value);
+    const std::string base = std::filesystem::path(value).filename().string();
+    std::error_code ec;
+    if (std::filesystem::equivalent(std::filesystem::path(from).parent_path(), dir + "/inputs", ec)) {
+      out.set(key, "inputs/" + base, "kept in the run directory");  // already here (a resumed run)
+      continue;
+    }
+    const std::string name = std::string("inputs/") + (key == "ring.lattice_file" ? "ring-" : "ramp-") + base;
+    make_dir(dir + "/inputs");
+    copy_file_atomic(from, dir + "/" + name);
+    out.set(key, name, "kept in the run directory");
+  }
+  return out;
+}
+
+void save_run_scenario(const std::string& dir, const Scenario& sc) {
+  write_file_atomic(dir + "/scenario.yaml", scenario_for_run_dir(dir, sc).to_yaml(true));
+}
+}  // namespace sextant

@@ -1,0 +1,39 @@
+#pragma once
+// The run directory: one run at a time writes it (a lock released when the process ends,
+// kill -9 included), an interrupted run's checkpoint is never overwritten by a new run,
+// its files are checked writable before any tracking, and the files a scenario names
+// are kept inside it so that DIR/scenario.yaml re-runs and resumes from DIR alone.
+#include <functional>
+#include <string>
+
+#include "sextant/io/scenario.hpp"
+
+namespace sextant {
+class RunDirectory {
+ public:
+  enum class Mode { Fresh, Resume };
+  /// Creates (Fresh) or opens (Resume) `dir` and locks it. Fresh refuses a directory
+  /// that holds an interrupted run (checkpoint.bin) and removes a finished run's
+  /// summary.json first (with a warning), so that nothing reads as complete until this
+  /// run is. OutputError when it cannot be created or written, InputError when in use.
+  RunDirectory(const std::string& dir, Mode mode, const std::function<void(const std::string&)>& warn = {});
+  ~RunDirectory();
+  RunDirectory(const RunDirectory&) = delete;
+  RunDirectory& operator=(const RunDirectory&) = delete;
+  const std::string& path() const { return dir_; }
+
+ private:
+  std::string dir_;
+  int lock_fd_ = -1;
+};
+
+/// The scenario keys that name files (resolved from the scenario's folder).
+const std::vector<std::string>& file_keys();
+
+/// Copies the files `sc` names into DIR/inputs/ and returns the scenario naming them
+/// there (relative to DIR): the scenario.yaml a run directory keeps.
+Scenario scenario_for_run_dir(const std::string& dir, const Scenario& sc);
+
+/// scenario_for_run_dir, written to DIR/scenario.yaml (atomically).
+void save_run_scenario(const std::string& dir, const Scenario& sc);
+}  // namespace sextant

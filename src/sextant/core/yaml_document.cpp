@@ -1,0 +1,76 @@
+#include "sextant/core/yaml_document.hpp"
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "sextant/core/error.hpp"
+
+namespace sextant {
+namespace {
+std::string line_of(const std::string& where, const YAML::Mark& m) {
+  return where + ":" + std::to_string(m.line + 1);
+}
+
+void check_keys(const YAML::Node& node, const std::string& where, int depth) {
+  if (depth > 64) throw InputError(line_of(where, node.Mark()) + ": nested too deeply");
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      const YAML::Node k = it->first;
+      if (!k.IsScalar())
+        throw InputError(line_of(where, k.Mark()) + ": a key must be a plain name, not a list or a map");
+      if (!seen.insert(k.Scalar()).second)
+        throw InputError(line_of(where, k.Mark()) + ": key '" + k.Scalar() + "' appears twice in the same section");
+      check_keys(it->second, where, depth + 1);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& item : node) check_keys(item, where, depth + 1);
+  }
+}
+}  // namespace
+
+std::string read_text_file(const std::string& path, const char* what) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    throw InputError(path + ": cannot open " + what + " (" + std::strerror(errno) + ")");
+  if (S_ISDIR(st.st_mode)) throw InputError(path + ": is a directory, not a " + what);
+  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file (a " + what + " is a YAML file)");
+  if (static_cast<std::size_t>(st.st_size) > kMaxYamlFileBytes)
+    throw InputError(path + ": " + std::to_string(st.st_size) + " bytes, more than a " + what + " may have (" +
+                     std::to_string(kMaxYamlFileBytes) + ")");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open " + what + " (" + std::strerror(errno) + ")");
+  std::string text;
+  char buf[65536];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    text.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxYamlFileBytes) throw InputError(path + ": larger than a " + std::string(what) + " may be");
+  }
+  if (in.bad()) throw InputError(path + ": cannot read " + what + " (" + std::strerror(errno) + ")");
+  return text;
+}
+
+YAML::Node parse_yaml_document(const std::string& text, const std::string& where) {
+  std::vector<YAML::Node> docs;
+  try {
+    docs = YAML::LoadAll(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(where + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
+                     ": malformed YAML: " + e.msg);
+  }
+  if (docs.size() > 1)
+    throw InputError(line_of(where, docs[1].Mark()) + ": a second YAML document ('---'): the file must hold one");
+  YAML::Node root = docs.empty() ? YAML::Node() : docs.front();
+  check_keys(root, where, 0);
+  return root;
+}
+
+YAML::Node load_yaml_file(const std::string& path, const char* what) {
+  return parse_yaml_document(read_text_file(path, what), path);
+}
+}  // namespace sextant
