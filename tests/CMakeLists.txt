@@ -35,6 +35,10 @@ if(TARGET _sextant)
                        "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
 endif()
 
+add_test(NAME faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_faults.sh $<TARGET_FILE:sextant>
+         ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+set_tests_properties(faults PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
 add_test(NAME checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_resume.sh $<TARGET_FILE:sextant>)
 set_tests_properties(checkpoint_resume PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 

@@ -28,4 +28,17 @@ if "$MPI" "${FLAGS[@]}" -np 2 "$SX" scan "${SCAN[@]}" -o "$T/s2" > "$T/s2.log" 2
   else bad "scan.csv differs from one rank"; fi
   [ "$(ls "$T/s2/points" | wc -l)" = 5 ] && ok "every point's run directory written" || bad "points missing"
 else bad "mpirun scan: $(cat "$T/s2.log")"; fi
+# SIGTERM under MPI: multi-rank runs write no checkpoint, so the message must not offer
+# --resume (it did), and the partial outputs say incomplete.
+"$MPI" "${FLAGS[@]}" -np 2 "$SX" run --set tracking.duration=1 --set output.figures=false -o "$T/term" \
+  > "$T/term.log" 2>&1 &
+pid=$!
+sleep 2.5
+kill -TERM $pid
+wait $pid
+if grep -q "write no checkpoint" "$T/term.log" && ! grep -q -- "--resume" "$T/term.log"; then
+  ok "SIGTERM under MPI: no --resume offered"
+else bad "SIGTERM under MPI: $(cat "$T/term.log")"; fi
+grep -q '"complete": false' "$T/term/summary.json" 2> /dev/null && ok "SIGTERM under MPI: partial summary incomplete" \
+  || bad "SIGTERM under MPI: no partial summary"
 finish

@@ -3,6 +3,9 @@ Run by ctest (tests/CMakeLists.txt) with PYTHONPATH=build/python and SEXTANT_BIN
 import json
 import math
 import os
+import signal
+import threading
+import time
 import subprocess
 
 import numpy as np
@@ -133,3 +136,24 @@ def test_misuse_is_an_input_error_not_a_crash():
     ring = sextant.Ring.from_scenario(sextant.scenario(None, SHORT))
     with pytest.raises(sextant.InputError, match="threads"):
         sextant.track(ring, sextant.Particles(2), 1, threads=100000)
+
+
+def test_ring_of_an_unknown_species_is_refused():
+    # Ring("electron") used to build a proton ring without a word.
+    with pytest.raises(sextant.InputError, match="electron"):
+        sextant.Ring("electron")
+
+
+def test_ctrl_c_stops_a_run_promptly_and_keeps_its_partial_outputs(tmp_path):
+    # Ctrl-C landed only after the whole run, and the run was discarded.
+    out = tmp_path / "run"
+    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    t0 = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        sextant.run(set={"tracking.duration": 5, "output.figures": False}, output=str(out))
+    timer.cancel()
+    assert time.monotonic() - t0 < 8  # 5 s of storage takes minutes
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and summary["interrupted"] is True
+    assert 0 < summary["turns"] < 5 * summary["revolution_frequency"]

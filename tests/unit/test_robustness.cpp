@@ -1,9 +1,37 @@
 // Regression tests for inputs that crashed or were silently wrong: each failed before its fix.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "sextant/app/run_directory.hpp"
+#include "sextant/app/run_outputs.hpp"
 #include "sextant/app/runner.hpp"
+#include "sextant/core/serialize.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/io/output.hpp"
+#include "sextant/lattice/ring_file.hpp"
+#include "tmp_file.hpp"
 
 using namespace sextant;
+using sextant::test_helpers::write_tmp;
+
+// The statement throws an InputError (or a subclass) whose message contains `text`.
+#define EXPECT_THROW_MSG(statement, text)                                                        \
+  do {                                                                                           \
+    try {                                                                                        \
+      statement;                                                                                 \
+      ADD_FAILURE() << #statement " did not throw";                                              \
+    } catch (const InputError& e_) {                                                             \
+      EXPECT_NE(std::string(e_.what()).find(text), std::string::npos) << e_.what();              \
+    }                                                                                            \
+  } while (0)
 
 TEST(Robustness, AnActuatorDelayLongerThanTheRunHoldsTheInitialValue) {
   // 3e5 s is 3e9 periods of 0.1 ms: it overflowed an int and acted as no delay. The set
@@ -25,4 +53,340 @@ TEST(Robustness, ThreadCountsBeyondTheLimitAreBadInput) {
 TEST(Robustness, AScanWithoutValuesIsBadInput) {
   // run_scan took front() of an empty list (SIGSEGV from Python).
   EXPECT_THROW(run_scan(load_scenario("", {}), "ring.sextupole.strength", {}, "", 1), InputError);
+}
+
+// ---------------------------------------------------------------------------------------
+// Outputs: every failure is an OutputError, nothing half-written, nothing replaced that is
+// not a regular file.
+
+namespace {
+std::string tmp_dir(const std::string& name) {
+  const std::string d = ::testing::TempDir() + "robust-" + name + "-" + std::to_string(::getpid());
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+std::string slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream b;
+  b << in.rdbuf();
+  return b.str();
+}
+bool has_temporaries(const std::string& dir) {
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp.") != std::string::npos) return true;
+  return false;
+}
+// A file-size limit for the duration of a scope: writes beyond it fail with EFBIG, as
+// on a full disk (SIGXFSZ ignored, as the CLI does).
+struct FileSizeLimit {
+  explicit FileSizeLimit(rlim_t bytes) {
+    ::getrlimit(RLIMIT_FSIZE, &old);
+    std::signal(SIGXFSZ, SIG_IGN);
+    rlimit r = old;
+    r.rlim_cur = bytes;
+    ::setrlimit(RLIMIT_FSIZE, &r);
+  }
+  ~FileSizeLimit() { ::setrlimit(RLIMIT_FSIZE, &old); }
+  rlimit old{};
+};
+}  // namespace
+
+TEST(Robustness, AtomicWritesNeverReplaceLinksPipesOrDirectories) {
+  // As root, rename() put a regular file in place of /dev/full and of symbolic links.
+  // A FIFO stands for a device node here (a test must never risk a real one).
+  const std::string d = tmp_dir("links");
+  const std::string target = d + "/target.txt", link = d + "/link.txt", fifo = d + "/fifo", sub = d + "/sub";
+  write_file_atomic(target, "original");
+  std::filesystem::create_symlink(target, link);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+  std::filesystem::create_directory(sub);
+  for (const auto& p : {link, fifo, sub}) EXPECT_THROW(write_file_atomic(p, "new"), OutputError) << p;
+  EXPECT_TRUE(std::filesystem::is_symlink(link));
+  EXPECT_EQ(std::filesystem::status(fifo).type(), std::filesystem::file_type::fifo);
+  EXPECT_EQ(slurp(target), "original");
+  EXPECT_FALSE(has_temporaries(d));
+}
+
+TEST(Robustness, AFullDiskIsAnOutputErrorThatKeepsThePreviousFile) {
+  const std::string d = tmp_dir("full");
+  const std::string p = d + "/big.txt";
+  write_file_atomic(p, "previous");
+  {
+    FileSizeLimit limit(4096);
+    try {
+      write_file_atomic(p, std::string(1 << 20, 'x'));
+      ADD_FAILURE() << "a write beyond the file-size limit succeeded";
+    } catch (const OutputError& e) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(slurp(p), "previous");
+  EXPECT_FALSE(has_temporaries(d));
+}
+
+TEST(Robustness, AFullDiskDuringRunOutputsLeavesNoCompleteSummary) {
+  // Disk full while writing run.h5 used to crash in HDF5's exit handler after the run
+  // directory already said "complete": true.
+  const RunOutcome r = run_scenario(load_scenario("", {"tracking.duration=0.002", "beam.particles=4"}));
+  const std::string d = tmp_dir("outputs");
+  {
+    FileSizeLimit limit(20000);  // particles.csv and timeseries.csv fit, run.h5 does not
+    EXPECT_THROW(write_run_outputs(d, r), OutputError);
+  }
+  EXPECT_FALSE(std::filesystem::exists(d + "/summary.json"));
+  EXPECT_FALSE(has_temporaries(d));
+  write_run_outputs(d, r);  // with room, the same run writes completely
+  EXPECT_NE(slurp(d + "/summary.json").find("\"complete\": true"), std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------
+// Checkpoints: checksum, fingerprint of what wrote them, a beam the tracker could have made.
+
+namespace {
+struct Checkpointed {
+  Ring ring;
+  Particles beam;
+  std::vector<double> deltas;
+  RunSettings st;
+  std::string blob;
+};
+Checkpointed checkpointed(const std::vector<std::string>& sets = {}) {
+  std::vector<std::string> all = {"beam.particles=3", "tracking.duration=0.001", "control.pid.enabled=false"};
+  all.insert(all.end(), sets.begin(), sets.end());
+  const Scenario sc = load_scenario("", all);
+  Checkpointed c{build_ring(sc), {}, {}, {}, {}};
+  c.beam = build_beam(sc, c.ring, c.deltas);
+  c.st.turns = turns_for(sc, c.ring);
+  c.st.fingerprint = run_fingerprint(sc, c.ring);
+  c.st.checkpoint_interval = 1e-9;  // after every turn: the last one is kept
+  auto* blob = &c.blob;
+  c.st.write_checkpoint = [blob](const std::string& b) {
+    if (blob->empty()) *blob = b;  // the first, after turn 1
+  };
+  Particles beam = c.beam;
+  Ring ring = c.ring;
+  run_beam(ring, beam, c.deltas, c.st);
+  c.st.write_checkpoint = {};
+  return c;
+}
+std::string resume_error(Checkpointed c, const std::string& blob) {
+  c.st.resume = &blob;
+  try {
+    run_beam(c.ring, c.beam, c.deltas, c.st);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+// The payload after the 32-byte header, with its checksum recomputed: a forged
+// checkpoint that only the content checks can refuse.
+std::string reseal(std::string blob) {
+  const uint64_t sum = fnv1a(std::string_view(blob).substr(32));
+  std::memcpy(blob.data() + 24, &sum, 8);
+  return blob;
+}
+}  // namespace
+
+TEST(Robustness, AnIntactCheckpointResumes) {
+  const Checkpointed c = checkpointed();
+  ASSERT_FALSE(c.blob.empty());
+  EXPECT_EQ(resume_error(c, c.blob), "");
+}
+
+TEST(Robustness, ACheckpointWithAFlippedBitIsRefused) {
+  const Checkpointed c = checkpointed();
+  for (std::size_t at : {std::size_t{40}, c.blob.size() / 2, c.blob.size() - 1}) {
+    std::string b = c.blob;
+    b[at] = static_cast<char>(b[at] ^ 0x10);
+    EXPECT_NE(resume_error(c, b).find("corrupt"), std::string::npos) << "byte " << at;
+  }
+  EXPECT_NE(resume_error(c, c.blob.substr(0, c.blob.size() - 8)).find("corrupt"), std::string::npos);
+}
+
+TEST(Robustness, ACheckpointFromAnotherScenarioIsRefused) {
+  // Other gains, seed, k_s or RF voltage used to resume silently.
+  const Checkpointed c = checkpointed();
+  for (const char* other : {"control.pid.kp=-5", "beam.seed=2", "ring.sextupole.strength=1e-3", "ring.rf.voltage=3000"}) {
+    const Checkpointed o = checkpointed({other});
+    EXPECT_NE(o.st.fingerprint, c.st.fingerprint) << other;
+    EXPECT_NE(resume_error(o, c.blob).find("different scenario"), std::string::npos) << other;
+  }
+}
+
+TEST(Robustness, ACheckpointWithAnImpossibleBeamIsRefused) {
+  // A lost particle at element index 1e8 or -1 read out of bounds (SIGSEGV); NaN and a
+  // turn counter beyond the run resumed.
+  const Checkpointed c = checkpointed();
+  const std::size_t n = c.beam.size();
+  const std::size_t payload = 32, turn_at = payload, first_vec = payload + 16;
+  const std::size_t lost_at = first_vec + 9 * (8 + 8 * n) + 8;  // the lost flags' data
+  const std::size_t lost_turn_at = lost_at + n + 8, lost_element_at = lost_turn_at + 8 * n + 8;
+  for (const int32_t bad : {100000000, -1}) {
+    std::string b = c.blob;
+    b[lost_at] = 1;
+    const int64_t zero = 0;
+    std::memcpy(b.data() + lost_turn_at, &zero, 8);
+    std::memcpy(b.data() + lost_element_at, &bad, 4);
+    EXPECT_NE(resume_error(c, reseal(b)).find("lost at element"), std::string::npos) << bad;
+  }
+  {
+    std::string b = c.blob;
+    const double nan = std::nan("");
+    std::memcpy(b.data() + first_vec + 8, &nan, 8);  // x of particle 0
+    EXPECT_NE(resume_error(c, reseal(b)).find("not finite"), std::string::npos);
+  }
+  {
+    std::string b = c.blob;
+    const int64_t turn = 1 << 30;
+    std::memcpy(b.data() + turn_at, &turn, 8);
+    EXPECT_NE(resume_error(c, reseal(b)).find("run length"), std::string::npos);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Input files: one YAML document, each key once, plain keys, regular files.
+
+TEST(Robustness, DuplicateKeysSecondDocumentsAndComplexKeysAreErrors) {
+  // yaml-cpp keeps the first of two equal keys and drops the second without a word.
+  const std::string dup = write_tmp("dup.yaml", "beam:\n  particles: 3\n  particles: 5\n");
+  EXPECT_THROW_MSG(load_scenario(dup, {}), dup + ":3: key 'particles' appears twice");
+  const std::string two = write_tmp("two.yaml", "beam:\n  particles: 3\n---\nbeam:\n  particles: 5\n");
+  EXPECT_THROW_MSG(load_scenario(two, {}), "a second YAML document");
+  const std::string cx = write_tmp("complex.yaml", "? [beam, particles]\n: 3\n");
+  EXPECT_THROW_MSG(load_scenario(cx, {}), "a key must be a plain name");
+  EXPECT_THROW_MSG(load_scenario(::testing::TempDir(), {}), "is a directory");
+  EXPECT_THROW_MSG(load_scenario("/proc/self/mem", {}), "cannot read");
+}
+
+TEST(Robustness, EveryKeyReadsBackFromTheResolvedScenario) {
+  // control.actuator.slew_rate was written in a second 'actuator' section after
+  // control.ramp and dropped on reading scenario.yaml back (a resumed or re-run run
+  // lost it). A string with a quote and a backslash broke the file.
+  const Scenario sc = load_scenario(
+      "", {"control.actuator.slew_rate=12.5", "control.actuator.delay=2e-4", "ring.lattice_file=a \"b\" c\\d.yaml"});
+  const Scenario back = load_scenario(write_tmp("back-all.yaml", sc.to_yaml(true)), {});
+  for (const auto& k : scenario_schema()) {
+    if (k.type == KeySpec::Real)
+      EXPECT_EQ(back.real(k.key), sc.real(k.key)) << k.key;  // the same number (its text may differ)
+    else
+      EXPECT_EQ(back.str(k.key), sc.str(k.key)) << k.key;
+  }
+  EXPECT_EQ(back.real("control.actuator.slew_rate"), 12.5);
+  EXPECT_EQ(back.str("ring.lattice_file"), "a \"b\" c\\d.yaml");
+}
+
+TEST(Robustness, RingFilesRefuseUnknownRepeatKeysHugeRepeatsAndFractionalHarmonics) {
+  const std::string head =
+      "elements:\n  D: {type: deflector, length: 6.85, radius: 52.33014528}\n  O: {type: drift, length: 3.625}\n";
+  auto err = [](const std::string& file) {
+    try {
+      load_ring_file(file, Reference::magic(Species::proton()), {}, {});
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(err(write_tmp("r1.yaml", head + "sequence:\n  - {repeat: 2, sequnce: [D, O], sequence: [D]}\n"))
+                .find("unknown key 'sequnce'"),
+            std::string::npos);
+  EXPECT_NE(err(write_tmp("r2.yaml", head + "sequence:\n  - {repeat: 1000, sequence: [{repeat: 1000, sequence: [D, O]}]}\n"))
+                .find("more than"),
+            std::string::npos);
+  EXPECT_NE(err(write_tmp("r3.yaml", head + "  RF: {type: rf_cavity, voltage: 1000, harmonic: 80.5}\nsequence: [D, O, RF]\n"))
+                .find("expects an integer"),
+            std::string::npos);
+  EXPECT_NE(err(write_tmp("r4.yaml", head + "  RF: {type: rf_cavity, voltage: -1000, harmonic: 80}\nsequence: [D, O, RF]\n"))
+                .find("voltage"),
+            std::string::npos);
+  EXPECT_NE(err(::testing::TempDir()).find("is a directory"), std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------
+// Results: no number where there is none, no finished run that is not.
+
+TEST(Robustness, AFitWithoutTwoSamplesGivesNoRate) {
+  // It reported spin_rate_mean 0.0, a perfectly frozen spin.
+  const RunOutcome r = run_scenario(load_scenario(
+      "", {"tracking.duration=1.5e-6", "tracking.fit_start=0.99", "output.hdf5=false", "control.pid.enabled=false"}));
+  ASSERT_EQ(r.result.turns, 1);
+  EXPECT_TRUE(std::isnan(r.result.spin_rate_mean));
+  EXPECT_TRUE(std::isnan(r.result.particles.front().spin_rate));
+  const std::string d = tmp_dir("norate");
+  write_run_outputs(d, r);
+  EXPECT_NE(slurp(d + "/summary.json").find("\"spin_rate_mean\": null"), std::string::npos);
+}
+
+TEST(Robustness, NonFiniteResultsAreNotAComplete) {
+  // species.edm_eta = 1e308 gave NaN in every output and "complete": true.
+  const RunOutcome r = run_scenario(load_scenario("", {"species.edm_eta=1e308", "tracking.duration=0.0005",
+                                                       "beam.particles=2", "output.hdf5=false"}));
+  EXPECT_EQ(r.result.nonfinite, 2u);
+  const std::string d = tmp_dir("nonfinite");
+  write_run_outputs(d, r);
+  EXPECT_NE(slurp(d + "/summary.json").find("\"complete\": false"), std::string::npos);
+}
+
+TEST(Robustness, AScanFitsOnlyPointsWithARate) {
+  // A point without a rate (here: too few samples; or every particle lost) entered the
+  // linear fit and the zero crossing as a rate of 0.
+  const Scenario base = load_scenario(
+      "", {"tracking.duration=2e-5", "beam.particles=2", "output.hdf5=false", "control.pid.enabled=false"});
+  const ScanResult s = run_scan(base, "tracking.fit_start", {"0", "0.3", "0.9"}, "", 1);
+  EXPECT_TRUE(std::isfinite(s.rows[0].spin_rate_mean));
+  EXPECT_TRUE(std::isnan(s.rows[2].spin_rate_mean));
+  EXPECT_EQ(s.fitted_points, 2u);
+  EXPECT_TRUE(std::isfinite(s.fit.c[0]));
+}
+
+TEST(Robustness, AScanWithAnUnstableLaterPointFailsBeforeRunningAny) {
+  // The first points ran, then the scan failed and wrote no scan.csv.
+  const Scenario base = load_scenario("", {"tracking.duration=0.001"});
+  EXPECT_THROW_MSG(scan_points(base, "ring.quadrupole.gradient", {"0.05", "0.06", "5"}),
+                   "scan point ring.quadrupole.gradient = 5");
+}
+
+// ---------------------------------------------------------------------------------------
+// Resources: what cannot fit is refused before it is allocated.
+
+TEST(Robustness, RunsThatCannotFitAreRefusedWithTheEstimate) {
+  // beam.particles = 1e8 grew to 24 GB and was OOM-killed; tracking.duration = 1e6 and
+  // beam.particles = 1e9 ended in bad_alloc (exit 1).
+  for (const char* big : {"beam.particles=100000000", "beam.particles=1000000000", "tracking.duration=1e6"})
+    EXPECT_THROW_MSG(run_scenario(load_scenario("", {big})), "of memory, more than its limit");
+  EXPECT_THROW_MSG(run_scenario(load_scenario("", {"tracking.memory_limit=0.01"})), "tracking.memory_limit");
+  EXPECT_THROW(load_scenario("", {"ring.cells=1000000"}), InputError);
+}
+
+// ---------------------------------------------------------------------------------------
+// Run directories: one writer, an interrupted run kept, the ring file kept with the run.
+
+TEST(Robustness, ARunDirectoryHasOneWriterAndKeepsAnInterruptedRun) {
+  const std::string d = tmp_dir("rundir");
+  {
+    RunDirectory a(d, RunDirectory::Mode::Fresh);
+    EXPECT_THROW_MSG(RunDirectory(d, RunDirectory::Mode::Fresh), "another sextant run");
+  }
+  RunDirectory{d, RunDirectory::Mode::Fresh};  // the lock went with its holder
+  write_file_atomic(d + "/checkpoint.bin", "state");
+  EXPECT_THROW_MSG(RunDirectory(d, RunDirectory::Mode::Fresh), "holds an interrupted run");
+  EXPECT_EQ(slurp(d + "/checkpoint.bin"), "state");
+  RunDirectory{d, RunDirectory::Mode::Resume};  // the refusal released the lock too
+}
+
+TEST(Robustness, ARunDirectoryKeepsItsRingFile) {
+  // A relative ring.lattice_file could not be resumed or re-run from the run directory,
+  // and a changed ring file resumed silently.
+  const std::string src = tmp_dir("ringsrc"), d = tmp_dir("ringrun");
+  std::filesystem::copy_file(std::string(SEXTANT_SOURCE_DIR) + "/tests/cli/hybrid696_ring.yaml", src + "/ring.yaml");
+  const std::string scen = src + "/scenario.yaml";
+  write_file_atomic(scen, "ring:\n  preset: file\n  lattice_file: ring.yaml\n");
+  const Scenario sc = load_scenario(scen, {});
+  save_run_scenario(d, sc);
+  std::filesystem::remove(src + "/ring.yaml");  // the original may go away
+  const Scenario kept = load_scenario(d + "/scenario.yaml", {});
+  EXPECT_EQ(kept.str("ring.lattice_file"), "inputs/ring-ring.yaml");
+  EXPECT_EQ(build_ring(kept).elements.size(), 193u);
+  save_run_scenario(d, kept);  // a resumed run keeps the same name
+  EXPECT_EQ(load_scenario(d + "/scenario.yaml", {}).str("ring.lattice_file"), "inputs/ring-ring.yaml");
 }

@@ -34,6 +34,17 @@ RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::functio
     lock_fd_ = -1;
     throw InputError(dir + ": another sextant run is writing this directory (choose another -o)");
   }
+  // A constructor that throws runs no destructor: release the lock here.
+  struct Release {
+    int& fd;
+    bool keep = false;
+    ~Release() {
+      if (!keep && fd >= 0) {
+        ::close(fd);
+        fd = -1;
+      }
+    }
+  } release{lock_fd_};
   if (mode == Mode::Fresh) {
     if (exists(dir + "/checkpoint.bin"))
       throw InputError(dir +
@@ -46,6 +57,7 @@ RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::functio
                           std::strerror(errno) + ")");
     }
   }
+  release.keep = true;
 }
 
 RunDirectory::~RunDirectory() {

@@ -69,8 +69,14 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
     }
     text += k.key + "=" + v + "\n";
   }
+  // The ring by value (+0.0 makes -0.0 and 0.0 one value: a knob set to 0 writes -0.0
+  // through a factor of -1, where a ring file wrote 0).
+  std::vector<double> v = {ring.vertical_field, ring.radial_field};
+  for (const auto& e : ring.elements) param_values(e, v);
+  for (const auto& k : ring.knobs()) v.push_back(k.value);
   Writer w;
-  ring.save_state(w);
+  for (double& x : v) x += 0.0;
+  w.vec(v);
   return fnv1a(w.data(), fnv1a(text));
 }
 

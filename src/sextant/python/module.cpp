@@ -6,8 +6,11 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
+#include <memory>
 #include <sstream>
 
+#include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
@@ -59,6 +62,30 @@ std::vector<std::string> to_sets(const std::map<std::string, py::object>& sets) 
 }
 // A Python ring is prepared again before it is tracked or its optics computed when its
 // elements changed (lazily, as Ring.prepare(): constants, then the RF stable phase).
+// Ctrl-C during a run from Python: every 50 ms of tracking the GIL is taken and Python's
+// signal handlers run; a KeyboardInterrupt (or any exception they raise) stops the run
+// after the current turn and is raised again once the run has returned (its partial
+// outputs written first when an output folder was given).
+class PythonSignals : public Observer {
+ public:
+  void turn(TurnContext& ctx) override {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(50)) return;
+    last_ = now;
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) {
+      error_ = std::make_unique<py::error_already_set>();
+      ctx.request_stop();
+    }
+  }
+  bool raised() const { return error_ != nullptr; }
+  [[noreturn]] void raise() { throw std::move(*error_); }
+
+ private:
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+  std::unique_ptr<py::error_already_set> error_;
+};
+
 void prepare_ring(Ring& r) {
   r.prepare();
   bool has_rf = false;
@@ -284,12 +311,19 @@ PYBIND11_MODULE(_sextant, m) {
             }
           };
         }
+        PythonSignals signals;
+        o.observers.push_back(&signals);
         RunOutcome r;
         {
           py::gil_scoped_release release;
           r = run_scenario(sc, o);
         }
-        if (!output.empty() && (!o.comm || o.comm->root())) write_run_outputs(output, r);
+        if (signals.raised()) r.result.interrupted = true;
+        if (!output.empty() && (!o.comm || o.comm->root())) {
+          RunDirectory dir(output, RunDirectory::Mode::Fresh);
+          write_run_outputs(output, r);
+        }
+        if (signals.raised()) signals.raise();
         return r;
       },
       py::arg("scenario"), py::arg("threads") = -1, py::arg("record") = true, py::arg("output") = "",
@@ -349,6 +383,9 @@ PYBIND11_MODULE(_sextant, m) {
 
   py::class_<Ring>(m, "Ring", "A ring: reference, elements (s = 0 at the polarimeter), stray fields, knobs.")
       .def(py::init([](const std::string& species, double p0_MeV) {
+             if (species != "proton" && species != "deuteron")
+               throw InputError("Ring: species '" + species + "' is not known (proton or deuteron; other species " +
+                                "through a scenario's species.name = custom)");
              Species sp = species == "deuteron" ? Species::deuteron() : Species::proton();
              Ring r;
              r.reference = p0_MeV > 0 ? Reference::with_momentum(sp, p0_MeV) : Reference::magic(sp);
@@ -468,11 +505,14 @@ PYBIND11_MODULE(_sextant, m) {
         RunSettings st;
         st.turns = turns;
         st.threads = threads;
+        PythonSignals signals;
+        st.observers.push_back(&signals);
         RunResult r;
         {
           py::gil_scoped_release release;
           r = run_beam(ring, beam, d, st);
         }
+        if (signals.raised()) signals.raise();
         py::dict out;
         out["spin_rate_mean"] = r.spin_rate_mean;
         out["spin_rate_rms"] = r.spin_rate_rms;
