@@ -135,3 +135,20 @@ if(SEXTANT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# libFuzzer harnesses (clang with SEXTANT_SANITIZE): the scenario loader, the ring-file
+# reader, --set parsing and the checkpoint reader, each run for a bounded time in ctest
+# (label `fuzz`) from the committed seeds in fuzz/corpus/.
+if(SEXTANT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND SEXTANT_BUILD_TESTS)
+  set(SEXTANT_FUZZ_SECONDS 60 CACHE STRING "seconds each fuzzer runs in ctest")
+  foreach(target scenario ring_file set checkpoint)
+    add_executable(fuzz_${target} fuzz/fuzz_${target}.cpp)
+    target_link_libraries(fuzz_${target} PRIVATE sextant_core)
+    target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+    set(work ${CMAKE_BINARY_DIR}/fuzz/${target})
+    add_test(NAME fuzz:${target}
+             COMMAND bash ${CMAKE_SOURCE_DIR}/fuzz/run.sh $<TARGET_FILE:fuzz_${target}> ${CMAKE_SOURCE_DIR}/fuzz/corpus/${target}
+                     ${work} ${SEXTANT_FUZZ_SECONDS})
+    set_tests_properties(fuzz:${target} PROPERTIES LABELS fuzz TIMEOUT 600)
+  endforeach()
+endif()

@@ -31,8 +31,15 @@ set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
 # Python tests (pytest from Debian's python3-pytest) against the module in build/python.
 if(TARGET _sextant)
   add_test(NAME python COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
-  set_tests_properties(python PROPERTIES TIMEOUT 600 ENVIRONMENT
-                       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  set(py_env "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  if(SEXTANT_SANITIZE)
+    # The interpreter is not instrumented: the sanitizer runtime comes first, leaks of the
+    # interpreter itself are not ours.
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libclang_rt.asan-x86_64.so
+                    OUTPUT_VARIABLE asan_rt OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND py_env "LD_PRELOAD=${asan_rt}" "ASAN_OPTIONS=detect_leaks=0")
+  endif()
+  set_tests_properties(python PROPERTIES TIMEOUT 900 ENVIRONMENT "${py_env}")
 endif()
 
 add_test(NAME faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_faults.sh $<TARGET_FILE:sextant>

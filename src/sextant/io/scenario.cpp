@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -364,13 +365,19 @@ std::string did_you_mean(const std::string& key) {
 }
 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {
+  return path.empty() ? load_scenario_text(std::nullopt, "", sets)
+                      : load_scenario_text(read_text_file(path, "scenario file"), path, sets);
+}
+
+Scenario load_scenario_text(const std::optional<std::string>& text, const std::string& path,
+                            const std::vector<std::string>& sets) {
   Scenario sc;
   for (const auto& k : scenario_schema()) {
     sc.values_[k.key] = k.default_value;
     sc.origins_[k.key] = "default";
   }
-  if (!path.empty()) {
-    const YAML::Node root = load_yaml_file(path, "scenario file");
+  if (text) {
+    const YAML::Node root = parse_yaml_document(*text, path);
     if (root.IsNull()) {
       // An empty file is the default scenario.
     } else if (!root.IsMap()) {

@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -57,7 +58,8 @@ class Scenario {
   std::string source_dir;   // its folder (relative paths inside resolve from here)
 
  private:
-  friend Scenario load_scenario(const std::string&, const std::vector<std::string>&);
+  friend Scenario load_scenario_text(const std::optional<std::string>&, const std::string&,
+                                     const std::vector<std::string>&);
   void store(const KeySpec& k);
   std::map<std::string, std::string> values_;
   std::map<std::string, std::string> origins_;
@@ -67,6 +69,11 @@ class Scenario {
 /// The built-in default scenario with `sets` ("a.b.c=value") applied; or the file at
 /// `path` (YAML), validated, then `sets`. Throws InputError naming file, line and key.
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets);
+
+/// The same from a file's text (`path` names it in messages and gives the folder that
+/// relative paths resolve from); no text is the built-in default.
+Scenario load_scenario_text(const std::optional<std::string>& text, const std::string& path,
+                            const std::vector<std::string>& sets);
 
 /// The closest schema key to a misspelt one ("" if none is close).
 std::string did_you_mean(const std::string& key);

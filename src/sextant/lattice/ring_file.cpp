@@ -157,8 +157,13 @@ void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Ele
 
 Ring load_ring_file(const std::string& path, const Reference& ref, const StepperSettings& deflector,
                     const StepperSettings& magnet) {
+  return load_ring_text(read_text_file(path, "ring file"), path, ref, deflector, magnet);
+}
+
+Ring load_ring_text(const std::string& text, const std::string& path, const Reference& ref,
+                    const StepperSettings& deflector, const StepperSettings& magnet) {
   Ctx c{path};
-  const YAML::Node root = load_yaml_file(path, "ring file");
+  const YAML::Node root = parse_yaml_document(text, path);
   if (!root.IsMap() || !root["elements"] || !root["sequence"])
     throw InputError(path + ":1: a ring file needs 'elements' (a map) and 'sequence' (a list)");
   for (auto it = root.begin(); it != root.end(); ++it) {

@@ -20,4 +20,8 @@ namespace sextant {
 /// `family`, and start from the values the elements hold.
 Ring load_ring_file(const std::string& path, const Reference& ref, const StepperSettings& deflector,
                     const StepperSettings& magnet);
+
+/// The same from a ring file's text (`path` names it in messages).
+Ring load_ring_text(const std::string& text, const std::string& path, const Reference& ref,
+                    const StepperSettings& deflector, const StepperSettings& magnet);
 }  // namespace sextant
