@@ -20,6 +20,13 @@ if(SEXTANT_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     add_compile_options(-fsanitize=fuzzer-no-link)
+    # One shared sanitizer runtime for the CLI, the tests and the Python module (which the
+    # uninstrumented interpreter loads with LD_PRELOAD): a CLI started from the Python
+    # tests inherits that LD_PRELOAD, and a static runtime would then be a second one.
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libclang_rt.asan-x86_64.so
+                    OUTPUT_VARIABLE SEXTANT_ASAN_RUNTIME OUTPUT_STRIP_TRAILING_WHITESPACE)
+    get_filename_component(asan_dir ${SEXTANT_ASAN_RUNTIME} DIRECTORY)
+    add_link_options(-shared-libsan -Wl,-rpath,${asan_dir})
   endif()
 endif()
 
@@ -148,7 +155,7 @@ if(SEXTANT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND SEXTANT_BUILD
     set(work ${CMAKE_BINARY_DIR}/fuzz/${target})
     add_test(NAME fuzz:${target}
              COMMAND bash ${CMAKE_SOURCE_DIR}/fuzz/run.sh $<TARGET_FILE:fuzz_${target}> ${CMAKE_SOURCE_DIR}/fuzz/corpus/${target}
-                     ${work} ${SEXTANT_FUZZ_SECONDS})
+                     ${work} ${SEXTANT_FUZZ_SECONDS} ${SEXTANT_ASAN_RUNTIME})
     set_tests_properties(fuzz:${target} PROPERTIES LABELS fuzz TIMEOUT 600)
   endforeach()
 endif()

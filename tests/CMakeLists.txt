@@ -35,9 +35,7 @@ if(TARGET _sextant)
   if(SEXTANT_SANITIZE)
     # The interpreter is not instrumented: the sanitizer runtime comes first, leaks of the
     # interpreter itself are not ours.
-    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libclang_rt.asan-x86_64.so
-                    OUTPUT_VARIABLE asan_rt OUTPUT_STRIP_TRAILING_WHITESPACE)
-    list(APPEND py_env "LD_PRELOAD=${asan_rt}" "ASAN_OPTIONS=detect_leaks=0")
+    list(APPEND py_env "LD_PRELOAD=${SEXTANT_ASAN_RUNTIME}" "ASAN_OPTIONS=detect_leaks=0")
   endif()
   set_tests_properties(python PROPERTIES TIMEOUT 900 ENVIRONMENT "${py_env}")
 endif()

@@ -80,12 +80,12 @@ expect2 "a scan whose last point is unstable" "scan point ring.quadrupole.gradie
 [ ! -e "$T/scan-bad" ] && ok "the unstable scan left no folder" || bad "unstable scan left $T/scan-bad"
 
 # --- run directories: a relative ring file kept with the run; one writer; an interrupted run kept
-RES=(--set tracking.duration=0.05 --set beam.particles=8 --set output.checkpoint_interval=0.05
+RES=(--set tracking.duration=0.03 --set beam.particles=4 --set output.checkpoint_interval=0.01
      --set output.figures=false --set tracking.threads=1)
 mkdir -p "$T/src" && cp "$FIX/ring_from_file.yaml" "$FIX/hybrid696_ring.yaml" "$T/src/"
 "$SX" run "$T/src/ring_from_file.yaml" "${RES[@]}" -o "$T/rel" > /dev/null 2>&1 &
 pid=$!
-sleep 0.6
+for _ in $(seq 300); do [ -e "$T/rel/checkpoint.bin" ] && break; sleep 0.02; done
 kill -TERM $pid
 wait $pid
 rc=$?
@@ -112,10 +112,10 @@ expect2 "a second run into a directory in use" "another sextant run" "$SX" run "
 kill -TERM $pid 2> /dev/null
 wait $pid 2> /dev/null
 
-# --- corrupted and mismatched checkpoints
-"$SX" run "${RES[@]}" --set tracking.duration=0.2 -o "$T/ck" > /dev/null 2>&1 &
+# --- corrupted and mismatched checkpoints (of a long run, stopped once it has written one)
+"$SX" run "${RES[@]}" --set tracking.duration=5 -o "$T/ck" > /dev/null 2>&1 &
 pid=$!
-sleep 0.8
+for _ in $(seq 300); do [ -e "$T/ck/checkpoint.bin" ] && break; sleep 0.1; done
 kill -TERM $pid
 wait $pid
 if [ -e "$T/ck/checkpoint.bin" ]; then
@@ -134,7 +134,7 @@ PYEOF
   cp -a "$T/ck" "$T/ck-trunc"
   truncate -s 100 "$T/ck-trunc/checkpoint.bin"
   expect2 "resume of a truncated checkpoint" "corrupt" "$SX" run --resume "$T/ck-trunc"
-  "$SX" run --resume "$T/ck" > /dev/null 2>&1 && ok "the intact checkpoint still resumes" || bad "intact resume failed"
+  # (an intact checkpoint resumes to the uninterrupted run's bits: test_resume.sh)
 else
   bad "no checkpoint to corrupt"
 fi
@@ -152,12 +152,17 @@ rc=$?
 complete_or_absent "SIGINT during set-up" "$T/setup"
 
 # --- kill -9 at random points of set-up, tracking and output writing: never a complete
-# summary without its files, and a checkpoint left behind always resumes.
+# summary without its files, and a checkpoint left behind always resumes. The kill times
+# are drawn over 1.3 times the length of an uninterrupted run on this build (the
+# sanitizer build is ten times slower).
+t0=$(date +%s.%N)
+"$SX" run "${RES[@]}" -o "$T/k9-ref" > /dev/null 2>&1 || bad "kill -9 reference run"
+span=$("$PY" -c "import sys; print(1.3 * (float(sys.argv[2]) - float(sys.argv[1])))" "$t0" "$(date +%s.%N)")
 for i in 1 2 3 4 5 6; do
   d="$T/k9-$i"
   "$SX" run "${RES[@]}" -o "$d" > /dev/null 2>&1 &
   pid=$!
-  sleep "$("$PY" -c 'import random; print(round(random.uniform(0.02, 1.2), 3))')"
+  sleep "$("$PY" -c 'import random, sys; print(round(random.uniform(0.01, float(sys.argv[1])), 3))' "$span")"
   kill -9 $pid 2> /dev/null
   wait $pid 2> /dev/null
   complete_or_absent "kill -9 #$i" "$d"

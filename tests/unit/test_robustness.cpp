@@ -14,6 +14,7 @@
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/serialize.hpp"
+#include "sextant/core/yaml_document.hpp"
 #include "sextant/io/build.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/lattice/ring_file.hpp"
@@ -389,4 +390,25 @@ TEST(Robustness, ARunDirectoryKeepsItsRingFile) {
   EXPECT_EQ(build_ring(kept).elements.size(), 193u);
   save_run_scenario(d, kept);  // a resumed run keeps the same name
   EXPECT_EQ(load_scenario(d + "/scenario.yaml", {}).str("ring.lattice_file"), "inputs/ring-ring.yaml");
+}
+
+TEST(Robustness, AnUnterminatedFlowMapEndsInAnErrorNotAHang) {
+  // Found by the ring-file fuzzer: yaml-cpp 0.7's LoadAll looped forever on this input,
+  // its memory growing (1.6 GB in 20 s). The reader must return or refuse it.
+  const std::string f = std::string(SEXTANT_SOURCE_DIR) + "/tests/unit/data/fuzz-ring-unterminated-flow-map.yaml";
+  EXPECT_THROW(load_ring_file(f, Reference::magic(Species::proton()), {}, {}), InputError);
+  EXPECT_THROW_MSG(parse_yaml_document("a: 1\n...\nb: 2\n", "docs.yaml"), "docs.yaml:3: a second YAML document");
+  EXPECT_THROW_MSG(parse_yaml_document("--- \na: 1\n---\nb: 2\n", "docs.yaml"), "docs.yaml:3: a second YAML document");
+  EXPECT_TRUE(parse_yaml_document("%YAML 1.2\n---\na: 1\n...\n# end\n", "one.yaml").IsMap());
+}
+
+TEST(Robustness, TheFingerprintCoversTheRampFilesContent) {
+  // The ramp file is kept in the run directory under its own name: a copy edited there
+  // must not resume silently.
+  const std::string ramp = write_tmp("fp_ramp.csv", "time,knob,value\n0,imperfections.vertical_field,0\n1,imperfections.vertical_field,1e-9\n");
+  const Scenario sc = load_scenario("", {"control.ramp.file=" + ramp});
+  const Ring ring = build_ring(sc);
+  const uint64_t before = run_fingerprint(sc, ring);
+  write_tmp("fp_ramp.csv", "time,knob,value\n0,imperfections.vertical_field,0\n1,imperfections.vertical_field,2e-9\n");
+  EXPECT_NE(run_fingerprint(sc, ring), before);
 }

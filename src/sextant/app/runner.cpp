@@ -12,6 +12,7 @@
 #include "sextant/app/resources.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/core/serialize.hpp"
+#include "sextant/core/yaml_document.hpp"
 #include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/core/parse.hpp"
@@ -77,6 +78,8 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
   Writer w;
   for (double& x : v) x += 0.0;
   w.vec(v);
+  if (const std::string& ramp = sc.settings().control.ramp.file; !ramp.empty())
+    w.str(read_text_file(sc.resolve(ramp), "ramp file"));  // the ramps' content, not their file's name
   return fnv1a(w.data(), fnv1a(text));
 }
 

@@ -62,7 +62,7 @@ struct Interrupted : std::runtime_error {
 };
 
 /// What a checkpoint records of the run that wrote it: a hash of the scenario's
-/// physics keys and of the ring as built.
+/// physics keys, of the ring as built and of the ramp file's content.
 uint64_t run_fingerprint(const Scenario& sc, const Ring& ring);
 
 /// Number of turns for tracking.duration.

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include "sextant/core/error.hpp"
 
@@ -39,7 +40,7 @@ std::string read_text_file(const std::string& path, const char* what) {
   if (::stat(path.c_str(), &st) != 0)
     throw InputError(path + ": cannot open " + what + " (" + std::strerror(errno) + ")");
   if (S_ISDIR(st.st_mode)) throw InputError(path + ": is a directory, not a " + what);
-  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file (a " + what + " is a YAML file)");
+  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file (a " + what + " must be one)");
   if (static_cast<std::size_t>(st.st_size) > kMaxYamlFileBytes)
     throw InputError(path + ": " + std::to_string(st.st_size) + " bytes, more than a " + what + " may have (" +
                      std::to_string(kMaxYamlFileBytes) + ")");
@@ -56,16 +57,46 @@ std::string read_text_file(const std::string& path, const char* what) {
 }
 
 YAML::Node parse_yaml_document(const std::string& text, const std::string& where) {
-  std::vector<YAML::Node> docs;
+  // A second document is found in the text: yaml-cpp 0.7's LoadAll loops forever (its
+  // memory growing) on some malformed input, an unterminated flow map among them (found
+  // by the ring-file fuzzer; fixed upstream after 0.8). A document starts with '---' and
+  // ends with '...' at the start of a line.
+  bool content = false, ended = false;
+  std::size_t line = 0;
+  for (std::size_t pos = 0; pos < text.size(); ++line) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    const std::string_view l(text.data() + pos, end - pos);
+    pos = end + 1;
+    auto marker = [&](const char* m) {
+      return l.substr(0, 3) == m && (l.size() == 3 || l[3] == ' ' || l[3] == '\t' || l[3] == '\r');
+    };
+    const std::size_t first = l.find_first_not_of(" \t\r");
+    const bool blank = first == std::string_view::npos || l[first] == '#';
+    if (marker("---") || (!blank && ended)) {
+      if (content || ended)
+        throw InputError(where + ":" + std::to_string(line + 1) +
+                         ": a second YAML document ('---'): the file must hold one");
+      if (marker("---")) {
+        const std::string_view rest = l.substr(3);
+        const std::size_t f = rest.find_first_not_of(" \t\r");
+        content = f != std::string_view::npos && rest[f] != '#';
+      }
+      continue;
+    }
+    if (marker("...")) {
+      ended = content;
+      continue;
+    }
+    if (!blank && l[first] != '%') content = true;
+  }
+  YAML::Node root;
   try {
-    docs = YAML::LoadAll(text);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InputError(where + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
                      ": malformed YAML: " + e.msg);
   }
-  if (docs.size() > 1)
-    throw InputError(line_of(where, docs[1].Mark()) + ": a second YAML document ('---'): the file must hold one");
-  YAML::Node root = docs.empty() ? YAML::Node() : docs.front();
   check_keys(root, where, 0);
   return root;
 }
