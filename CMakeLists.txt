@@ -78,8 +78,10 @@ target_include_directories(sextant_core PUBLIC src)
 # The schema table lists only the KeySpec fields each key needs; the rest keep their defaults.
 set_source_files_properties(src/sextant/io/scenario.cpp PROPERTIES COMPILE_OPTIONS -Wno-missing-field-initializers)
 target_compile_options(sextant_core PRIVATE -Wall -Wextra -Wpedantic)
-target_compile_definitions(sextant_core PUBLIC SEXTANT_VERSION="${PROJECT_VERSION}"
-                           SEXTANT_GIT_REVISION="${SEXTANT_GIT_REVISION}")
+# Only the two files that write provenance see the revision: a new commit then rebuilds
+# two files, not the whole tree.
+set_source_files_properties(src/sextant/io/output.cpp src/sextant/app/run_outputs.cpp PROPERTIES
+                            COMPILE_DEFINITIONS "SEXTANT_VERSION=\"${PROJECT_VERSION}\";SEXTANT_GIT_REVISION=\"${SEXTANT_GIT_REVISION}\"")
 target_link_libraries(sextant_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
 target_include_directories(sextant_core PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(sextant_core PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})

@@ -1,6 +1,7 @@
 // libFuzzer harness: the checkpoint reader (run_beam with `resume`) on a 3-particle run
 // of the default scenario. Inputs of 32 bytes or more get a valid header (magic,
-// fingerprint, size, checksum) so that the fuzzer reaches the content checks behind it.
+// fingerprint, size, checksum) and the last turn, so that the fuzzer reaches the content
+// checks behind the header and the results built from what was read.
 // SEXTANT_FUZZ_WRITE_SEED=FILE writes a valid checkpoint of that run (the seed corpus).
 #include <cstddef>
 #include <cstdint>
@@ -62,6 +63,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     std::memcpy(blob.data(), &magic, 8);
     std::memcpy(blob.data() + 8, &s.st.fingerprint, 8);
     std::memcpy(blob.data() + 16, &size_, 8);
+    std::memcpy(blob.data() + 24, &sum, 8);
+  }
+  // The turn counter (the payload's first field) at the end of the run, so that nothing
+  // is tracked after the resume: the fuzzer checks the reader and what is built from the
+  // state it read (results, outputs), not the tracking of arbitrary element strengths
+  // (an input with 1e5 steps per element would only be slow).
+  if (blob.size() >= 40) {
+    const int64_t end = s.st.turns;
+    std::memcpy(blob.data() + 32, &end, 8);
+    const uint64_t sum = fnv1a(std::string_view(blob).substr(32));
     std::memcpy(blob.data() + 24, &sum, 8);
   }
   Ring ring = s.ring;

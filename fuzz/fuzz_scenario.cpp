@@ -18,6 +18,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     const Settings& s = sc.settings();
     // Building a ring of thousands of cells is slow, not wrong: keep iterations fast.
     if (s.ring.cells > 200 || s.ring.preset == "file") return 0;
+    const auto& ig = s.integrator;
+    if (ig.deflector_steps > 16 || ig.magnet_steps > 16 || ig.fringe_steps > 16) return 0;
     Ring ring = build_ring(sc);
     build_control(sc, ring);
   } catch (const InputError&) {

@@ -15,7 +15,11 @@ CC=clang-14 CXX=clang++-14 cmake -S . -B build-san -G Ninja -DCMAKE_BUILD_TYPE=R
 cmake --build build-san -j2
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-# gtest suites of tests/physics (and the convergence study of test_numerics) left out.
-physics='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinTune)\.'
-physics+='|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$'
-ctest --test-dir build-san --output-on-failure -j2 -LE "example|long" -E "$physics"
+# Left out here: the gtest suites of tests/physics and the convergence study of
+# test_numerics (physics, run in the main build), and checkpoint_resume (three full runs
+# compared bit for bit, 6 minutes under the sanitizers; the resume paths run here in the
+# faults test and the Robustness checkpoint tests). Three kill -9 rounds instead of six.
+skip='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinTune)\.'
+skip+='|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$'
+export SEXTANT_KILL_ROUNDS=3
+ctest --test-dir build-san --output-on-failure -j2 -LE "example|long" -E "$skip"

@@ -158,7 +158,7 @@ complete_or_absent "SIGINT during set-up" "$T/setup"
 t0=$(date +%s.%N)
 "$SX" run "${RES[@]}" -o "$T/k9-ref" > /dev/null 2>&1 || bad "kill -9 reference run"
 span=$("$PY" -c "import sys; print(1.3 * (float(sys.argv[2]) - float(sys.argv[1])))" "$t0" "$(date +%s.%N)")
-for i in 1 2 3 4 5 6; do
+for i in $(seq "${SEXTANT_KILL_ROUNDS:-6}"); do
   d="$T/k9-$i"
   "$SX" run "${RES[@]}" -o "$d" > /dev/null 2>&1 &
   pid=$!
@@ -166,9 +166,11 @@ for i in 1 2 3 4 5 6; do
   kill -9 $pid 2> /dev/null
   wait $pid 2> /dev/null
   complete_or_absent "kill -9 #$i" "$d"
-  no_temporaries "kill -9 #$i" "$d"
+  # A temporary of the write the kill cut short may remain; the next run or resume in
+  # the directory removes it.
   if [ -e "$d/checkpoint.bin" ]; then
     "$SX" run --resume "$d" > /dev/null 2> "$d.err" && ok "kill -9 #$i: resumed" || bad "kill -9 #$i: $(cat "$d.err")"
+    no_temporaries "kill -9 #$i, resumed" "$d"
   fi
 done
 finish

@@ -370,7 +370,9 @@ TEST(Robustness, ARunDirectoryHasOneWriterAndKeepsAnInterruptedRun) {
   }
   RunDirectory{d, RunDirectory::Mode::Fresh};  // the lock went with its holder
   write_file_atomic(d + "/checkpoint.bin", "state");
+  write_file_atomic(d + "/checkpoint.bin.tmp.99999", "half a checkpoint (its writer was killed)");
   EXPECT_THROW_MSG(RunDirectory(d, RunDirectory::Mode::Fresh), "holds an interrupted run");
+  EXPECT_FALSE(has_temporaries(d));  // removed under the lock, even by a refusal
   EXPECT_EQ(slurp(d + "/checkpoint.bin"), "state");
   RunDirectory{d, RunDirectory::Mode::Resume};  // the refusal released the lock too
 }
@@ -400,6 +402,19 @@ TEST(Robustness, AnUnterminatedFlowMapEndsInAnErrorNotAHang) {
   EXPECT_THROW_MSG(parse_yaml_document("a: 1\n...\nb: 2\n", "docs.yaml"), "docs.yaml:3: a second YAML document");
   EXPECT_THROW_MSG(parse_yaml_document("--- \na: 1\n---\nb: 2\n", "docs.yaml"), "docs.yaml:3: a second YAML document");
   EXPECT_TRUE(parse_yaml_document("%YAML 1.2\n---\na: 1\n...\n# end\n", "one.yaml").IsMap());
+  // yaml-cpp's recursive parser overflows its stack on deep flow nesting.
+  EXPECT_THROW_MSG(parse_yaml_document("a: " + std::string(100000, '['), "deep.yaml"), "nested more than 64 deep");
+  EXPECT_TRUE(parse_yaml_document("a: \"[[[[\" # [[[[\nb: [[1], {c: 2}]\n", "ok.yaml").IsMap());
+}
+
+TEST(Robustness, ARingFileWhoseElementsAreAListIsAnError) {
+  // Found by the ring-file fuzzer: 'elements' given as a list was iterated as a map and
+  // ended in an uncaught YAML::TypedBadConversion (std::terminate, exit 134).
+  const std::string f = std::string(SEXTANT_SOURCE_DIR) + "/tests/unit/data/fuzz-ring-elements-as-a-list.yaml";
+  EXPECT_THROW_MSG(load_ring_file(f, Reference::magic(Species::proton()), {}, {}), "'elements' must be a map");
+  // Any node of an unexpected shape is bad input too, never an uncaught YAML exception.
+  const std::string list_type = write_tmp("list-type.yaml", "elements:\n  O: {type: [drift], length: 1}\nsequence: [O]\n");
+  EXPECT_THROW_MSG(load_ring_file(list_type, Reference::magic(Species::proton()), {}, {}), "list-type.yaml:2");
 }
 
 TEST(Robustness, TheFingerprintCoversTheRampFilesContent) {

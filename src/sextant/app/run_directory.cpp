@@ -45,6 +45,15 @@ RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::functio
       }
     }
   } release{lock_fd_};
+  // Temporaries of a writer that was killed (kill -9 mid-write leaves NAME.tmp.PID):
+  // with the lock held, no other sextant writes here, so every one of them is stale.
+  for (const std::string d : {dir, dir + "/inputs"}) {
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(d, ec)) {
+      const std::string name = e.path().filename().string();
+      if (name.find(".tmp.") != std::string::npos && e.is_regular_file(ec)) std::filesystem::remove(e.path(), ec);
+    }
+  }
   if (mode == Mode::Fresh) {
     if (exists(dir + "/checkpoint.bin"))
       throw InputError(dir +

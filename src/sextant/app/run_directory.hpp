@@ -12,7 +12,8 @@ namespace sextant {
 class RunDirectory {
  public:
   enum class Mode { Fresh, Resume };
-  /// Creates (Fresh) or opens (Resume) `dir` and locks it. Fresh refuses a directory
+  /// Creates (Fresh) or opens (Resume) `dir`, locks it and removes the temporaries a
+  /// killed writer left (NAME.tmp.PID). Fresh refuses a directory
   /// that holds an interrupted run (checkpoint.bin) and removes a finished run's
   /// summary.json first (with a warning), so that nothing reads as complete until this
   /// run is. OutputError when it cannot be created or written, InputError when in use.

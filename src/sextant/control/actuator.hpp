@@ -3,6 +3,8 @@
 #include <cmath>
 #include <deque>
 
+#include "sextant/core/error.hpp"
+
 namespace sextant {
 
 /// Hysteresis of a sextupole with an iron core: the field follows the set value through
@@ -82,6 +84,8 @@ class Actuator {
     a.pod(e);
     if (a.reading()) hyst_.set_state(e);
     a.deq(queue_);
+    if (a.reading() && queue_.size() > static_cast<std::size_t>(std::max(0, s_.delay_periods)))
+      throw InputError("checkpoint: the actuator holds more set values than its delay");
     for (double* v : {&target_, &moving_, &static_value_}) a.pod(*v);
   }
 

@@ -164,12 +164,15 @@ void ControlSystem::transfer(Archive& a) {
   a.text(field_rng_);
   uint64_t n = samples_.size();
   a.pod(n);
+  a.check_count(n, 11 * sizeof(double), "control samples");
   if (a.reading()) samples_.resize(n);
   for (auto& s : samples_) {
     for (double* v : {&s.time, &s.mean_sx, &s.window_sx, &s.measured, &s.noise, &s.mean_sy, &s.mean_ss, &s.polarization,
                       &s.inplane_polarization, &s.vertical_field})
       a.pod(*v);
     a.vec(s.family);
+    if (a.reading() && s.family.size() != pid_.size())
+      throw InputError("checkpoint: a control sample's families differ from the scenario's sextupole loops");
   }
 }
 }  // namespace sextant

@@ -2,6 +2,7 @@
 // Binary (de)serialisation of plain state for checkpoints: trivially copyable values,
 // vectors and deques of them, strings. Same machine and build only (a checkpoint is not
 // an exchange format); the header carries a magic number and a format version.
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <deque>
@@ -95,9 +96,10 @@ class Reader {
     std::string s;
     str(s);
     std::istringstream i(s);
-    i >> v;
+    if (!(i >> v)) throw InputError("checkpoint is corrupt (a random-number generator's state does not parse)");
   }
   bool done() const { return pos_ == buf_.size(); }
+  std::size_t remaining() const { return buf_.size() - pos_; }
 
  private:
   void need(uint64_t n) const {
@@ -136,6 +138,13 @@ class Archive {
   }
   /// A count that must match on reading (the scenario fixes it): written as is, checked
   /// when read, with `what` in the error.
+  /// A count read from the checkpoint of items that take at least `bytes_each` bytes
+  /// each: refused when the rest of the checkpoint cannot hold them (before anything is
+  /// allocated for them).
+  void check_count(uint64_t n, std::size_t bytes_each, const char* what) const {
+    if (r_ && n > r_->remaining() / std::max<std::size_t>(1, bytes_each))
+      throw InputError(std::string("checkpoint is corrupt (") + what + ": more than it holds)");
+  }
   void expect(uint64_t n, const char* what) {
     uint64_t m = n;
     pod(m);

@@ -90,6 +90,34 @@ YAML::Node parse_yaml_document(const std::string& text, const std::string& where
     }
     if (!blank && l[first] != '%') content = true;
   }
+  // Flow collections nested deeper than any scenario needs overflow yaml-cpp's recursive
+  // parser's stack ("[[[[..."): refused before parsing (quotes and comments skipped).
+  {
+    int depth = 0;
+    char quote = 0;
+    bool comment = false;
+    std::size_t at_line = 1;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+      const char ch = text[i];
+      if (ch == '\n') {
+        ++at_line;
+        comment = false;
+        continue;
+      }
+      if (comment) continue;
+      if (quote) {
+        if (ch == '\\' && quote == '"') ++i;
+        else if (ch == quote) quote = 0;
+        continue;
+      }
+      if (ch == '"' || ch == '\'') quote = ch;
+      else if (ch == '#' && (i == 0 || text[i - 1] == ' ' || text[i - 1] == '\t' || text[i - 1] == '\n')) comment = true;
+      else if (ch == '[' || ch == '{') {
+        if (++depth > 64)
+          throw InputError(where + ":" + std::to_string(at_line) + ": brackets nested more than 64 deep");
+      } else if ((ch == ']' || ch == '}') && depth > 0) --depth;
+    }
+  }
   YAML::Node root;
   try {
     root = YAML::Load(text);

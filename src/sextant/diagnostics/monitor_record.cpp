@@ -49,6 +49,10 @@ void MonitorRecord::at_element(std::size_t element, TurnContext& ctx) {
 void MonitorRecord::transfer(Archive& a) {
   a.expect(series.size(), "the number of monitors");
   for (auto& s : series)
-    for (auto* v : {&s.turn, &s.x, &s.px, &s.y, &s.py, &s.delta, &s.sx, &s.sy, &s.ss, &s.alive}) a.vec(*v);
+    for (auto* v : {&s.turn, &s.x, &s.px, &s.y, &s.py, &s.delta, &s.sx, &s.sy, &s.ss, &s.alive}) {
+      a.vec(*v);
+      if (a.reading() && v->size() != s.turn.size())
+        throw InputError("checkpoint: monitor '" + s.name + "' has columns of different lengths");
+    }
 }
 }  // namespace sextant

@@ -28,5 +28,11 @@ void TurnRecord::transfer(Archive& a) {
   a.vec(turn_means);
   a.vec(record.turns);
   for (auto* v : {&record.sx, &record.ss, &record.x, &record.delta}) a.vec(*v);
+  if (a.reading()) {
+    const std::size_t rows = record.turns.size(), cells = record.sx.size();
+    bool ok = record.ss.size() == cells && record.x.size() == cells && record.delta.size() == cells;
+    ok = ok && (rows == 0 ? cells == 0 : cells % rows == 0);
+    if (!ok) throw InputError("checkpoint: the per-particle record is inconsistent (rows and columns)");
+  }
 }
 }  // namespace sextant

@@ -383,7 +383,11 @@ Scenario load_scenario_text(const std::optional<std::string>& text, const std::s
     } else if (!root.IsMap()) {
       throw InputError(path + ":1: a scenario must be a mapping of sections (ring:, beam:, ...)");
     } else {
-      walk(root, "", path, sc.values_, sc.origins_);
+      try {
+        walk(root, "", path, sc.values_, sc.origins_);
+      } catch (const YAML::Exception& e) {  // a node of a shape no rule names: still bad input
+        throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": unexpected YAML structure: " + e.msg);
+      }
     }
     sc.source_file = path;
     const auto slash = path.rfind('/');

@@ -160,10 +160,9 @@ Ring load_ring_file(const std::string& path, const Reference& ref, const Stepper
   return load_ring_text(read_text_file(path, "ring file"), path, ref, deflector, magnet);
 }
 
-Ring load_ring_text(const std::string& text, const std::string& path, const Reference& ref,
+namespace {
+Ring ring_from_root(const Ctx& c, const YAML::Node& root, const std::string& path, const Reference& ref,
                     const StepperSettings& deflector, const StepperSettings& magnet) {
-  Ctx c{path};
-  const YAML::Node root = parse_yaml_document(text, path);
   if (!root.IsMap() || !root["elements"] || !root["sequence"])
     throw InputError(path + ":1: a ring file needs 'elements' (a map) and 'sequence' (a list)");
   for (auto it = root.begin(); it != root.end(); ++it) {
@@ -171,6 +170,8 @@ Ring load_ring_text(const std::string& text, const std::string& path, const Refe
     if (k != "elements" && k != "sequence")
       throw InputError(c.where(it->first) + ": unknown key '" + k + "' (a ring file has 'elements' and 'sequence')");
   }
+  if (!root["elements"].IsMap())
+    throw InputError(c.where(root["elements"]) + ": 'elements' must be a map of NAME: {type: ..., ...}");
   std::map<std::string, Element> defs;
   for (auto it = root["elements"].begin(); it != root["elements"].end(); ++it)
     defs.emplace(it->first.as<std::string>(),
@@ -183,5 +184,19 @@ Ring load_ring_text(const std::string& text, const std::string& path, const Refe
   add_standard_knobs(ring);
   ring.prepare();
   return ring;
+}
+}  // namespace
+
+Ring load_ring_text(const std::string& text, const std::string& path, const Reference& ref,
+                    const StepperSettings& deflector, const StepperSettings& magnet) {
+  const Ctx c{path};
+  const YAML::Node root = parse_yaml_document(text, path);
+  try {
+    return ring_from_root(c, root, path, ref, deflector, magnet);
+  } catch (const YAML::Exception& e) {
+    // A node of the wrong shape somewhere no rule above names (e.g. a list as a type):
+    // still bad input, with the line yaml-cpp gives.
+    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": unexpected YAML structure: " + e.msg);
+  }
 }
 }  // namespace sextant

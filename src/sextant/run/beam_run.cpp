@@ -142,6 +142,8 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     transfer(a);
     ring.load_state(r);
     if (!r.done()) throw InputError("checkpoint: trailing data");
+    if (record.record.sx.size() != record.record.turns.size() * n)
+      throw InputError("checkpoint: the per-particle record does not match the beam");
     // The beam must be a state the tracker could have written.
     const auto ne = static_cast<int32_t>(ring.elements.size());
     for (std::size_t i = 0; i < n; ++i) {
