@@ -427,3 +427,18 @@ TEST(Robustness, TheFingerprintCoversTheRampFilesContent) {
   write_tmp("fp_ramp.csv", "time,knob,value\n0,imperfections.vertical_field,0\n1,imperfections.vertical_field,2e-9\n");
   EXPECT_NE(run_fingerprint(sc, ring), before);
 }
+
+TEST(Robustness, AVectorLengthThatWrapsAroundIsACorruptCheckpoint) {
+  // Found by the checkpoint fuzzer: a length of 2^62 doubles made n * sizeof(double)
+  // wrap to 0, passed the size check and ended in std::length_error (exit 134).
+  Writer w;
+  w.pod<uint64_t>(uint64_t{1} << 62);
+  Reader r(w.data());
+  std::vector<double> v;
+  EXPECT_THROW_MSG(r.vec(v), "truncated or corrupt");
+  Writer s;
+  s.pod<uint64_t>(~uint64_t{0});
+  Reader rs(s.data());
+  std::string text;
+  EXPECT_THROW_MSG(rs.str(text), "truncated or corrupt");
+}

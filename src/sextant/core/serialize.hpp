@@ -73,7 +73,9 @@ class Reader {
   void vec(std::vector<T>& v) {
     uint64_t n = 0;
     pod(n);
-    need(n * sizeof(T));
+    // n * sizeof(T) may wrap around for a corrupt n (the checkpoint fuzzer's find: a
+    // vector of 2^62 doubles passed the size check and ended in std::length_error).
+    if (n > (buf_.size() - pos_) / sizeof(T)) throw InputError("checkpoint is truncated or corrupt");
     v.resize(n);
     if (n) std::memcpy(v.data(), buf_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
@@ -103,7 +105,7 @@ class Reader {
 
  private:
   void need(uint64_t n) const {
-    if (pos_ + n > buf_.size()) throw InputError("checkpoint is truncated or corrupt");
+    if (n > buf_.size() - pos_) throw InputError("checkpoint is truncated or corrupt");
   }
   std::string_view buf_;
   std::size_t pos_ = 0;
