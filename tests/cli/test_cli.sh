@@ -57,14 +57,6 @@ if "$SX" bench --json --turns 5 --repeat 1 > "$T/b.json"; then
 else bad "bench exit code"; fi
 
 # bad input: exit code 2, message naming file, line and key; never a crash
-expect2() {  # name, expected-substring, command...
-  local name=$1 want=$2
-  shift 2
-  "$@" > "$T/out" 2> "$T/err"
-  local rc=$?
-  if [ $rc -eq 2 ] && grep -q -- "$want" "$T/err"; then ok "$name (exit 2)"; else
-    bad "$name: rc=$rc, stderr: $(cat "$T/err")"; fi
-}
 expect2 "malformed YAML" "malformed.yaml:[0-9]*:[0-9]*: malformed YAML" "$SX" run "$FIX/malformed.yaml" -o "$T/x"
 expect2 "unknown key with did-you-mean" "did you mean 'ring.sextupole.strength'" "$SX" check "$FIX/typo.yaml"
 expect2 "wrong type" "typo.yaml" "$SX" check "$FIX/typo.yaml"

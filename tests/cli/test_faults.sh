@@ -9,14 +9,6 @@ FIX=$(realpath "$2")
 source "$(dirname "$0")/harness.sh"
 PY=/usr/bin/python3
 SHORT=(--set beam.particles=4 --set tracking.duration=0.002 --set output.figures=false)
-expect2() {  # name, expected-substring, command...
-  local name=$1 want=$2
-  shift 2
-  "$@" > "$T/out" 2> "$T/err"
-  local rc=$?
-  if [ $rc -eq 2 ] && grep -q -- "$want" "$T/err"; then ok "$name (exit 2)"; else
-    bad "$name: rc=$rc, stderr: $(cat "$T/err")"; fi
-}
 complete_or_absent() {  # name, run dir: summary.json either absent or complete with every file
   local d=$2
   if [ ! -e "$d/summary.json" ]; then ok "$1: no summary.json"; return; fi
