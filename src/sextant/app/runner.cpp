@@ -1,5 +1,6 @@
 #include "sextant/app/runner.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -10,6 +11,7 @@
 #include <sstream>
 
 #include "sextant/app/resources.hpp"
+#include "sextant/app/run_directory.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/core/serialize.hpp"
 #include "sextant/core/yaml_document.hpp"
@@ -61,7 +63,8 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
   std::string text;
   for (const auto& k : scenario_schema()) {
     if (k.key.rfind("output.", 0) == 0 || k.key == "tracking.threads" || k.key == "tracking.memory_limit") continue;
-    if (k.key == "ring.lattice_file" || k.key == "control.ramp.file") continue;
+    const auto& files = file_keys();
+    if (std::find(files.begin(), files.end(), k.key) != files.end()) continue;
     std::string v = sc.str(k.key);
     if (k.type == KeySpec::Real) {  // by value: "0.05" and "0.050000000000000003" are one number
       char b[40];
