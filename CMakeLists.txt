@@ -54,6 +54,8 @@ add_library(sextant_core
   src/sextant/elements/element.cpp
   src/sextant/lattice/ring.cpp
   src/sextant/lattice/ring_file.cpp
+  src/sextant/lattice/pals.cpp
+  src/sextant/lattice/lattice_export.cpp
   src/sextant/tracking/tracker.cpp
   src/sextant/tracking/turn_loop.cpp
   src/sextant/diagnostics/spin_rate_fit.cpp

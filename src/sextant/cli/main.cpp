@@ -23,6 +23,8 @@
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/io/tfs.hpp"
+#include "sextant/lattice/lattice_export.hpp"
+#include "sextant/lattice/pals.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/run/beam_run.hpp"
@@ -234,6 +236,25 @@ int cmd_plot(const std::string& dir) {
   return 1;
 }
 
+int cmd_lattice_export(const std::string& file, const std::vector<std::string>& sets, const std::string& format,
+                       const std::string& out) {
+  Scenario sc = load_scenario(file, sets);
+  Ring ring = build_ring(sc);
+  const Settings& s = sc.settings();
+  const StepperSettings defl{static_cast<int>(s.integrator.stages), static_cast<int>(s.integrator.deflector_steps)};
+  const StepperSettings mag{static_cast<int>(s.integrator.stages), static_cast<int>(s.integrator.magnet_steps)};
+  const std::string origin = file.empty() ? std::string("the built-in default scenario") : file;
+  std::string text;
+  if (format == "pals")
+    text = write_pals(ring, defl, mag, origin);
+  else if (format == "bmad")
+    text = write_bmad(ring, origin);
+  else
+    text = write_madx(ring, origin);
+  write_file_atomic(out, text);
+  return 0;
+}
+
 int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bool json, const std::string& twiss,
                const std::string& tfs) {
   Scenario sc = load_scenario(file, sets);
@@ -402,6 +423,18 @@ int run_main(int argc, char** argv) {
   optics->add_option("--twiss", twiss, "write Twiss and dispersion along s to this CSV file");
   optics->add_option("--tfs", tfs, "write the Twiss table as a MAD-X TFS file (header Q1, Q2, DQ1, DQ2, ALFA, GAMMATR, LENGTH...)");
 
+  auto* lattice = app.add_subcommand("lattice", "the resolved ring in other codes' formats");
+  lattice->require_subcommand(1);
+  auto* lexport = lattice->add_subcommand(
+      "export", "write the resolved ring as PALS (exact: it reads back to the same bits), Bmad or MAD-X (see its header)");
+  std::string lattice_format, lattice_out;
+  lexport->add_option("scenario", file, "scenario YAML (default: the built-in default)");
+  lexport->add_option("--set", sets, "override a key (repeatable)");
+  lexport->add_option("--format", lattice_format, "pals, bmad or madx")
+      ->required()
+      ->check(CLI::IsMember({"pals", "bmad", "madx"}));
+  lexport->add_option("-o,--output", lattice_out, "file to write")->required();
+
   auto* config = app.add_subcommand("config", "print the fully resolved scenario as YAML, with units");
   config->add_option("scenario", file, "scenario YAML (default: the built-in default)");
   config->add_option("--set", sets, "override a key (repeatable)");
@@ -432,6 +465,7 @@ int run_main(int argc, char** argv) {
     if (*run) return cmd_run(file, sets, out, resume_dir);
     if (*scan) return cmd_scan(file, sets, scan_key, scan_values, out);
     if (*plot) return cmd_plot(plot_dir);
+    if (*lexport) return cmd_lattice_export(file, sets, lattice_format, lattice_out);
     if (*optics) return cmd_optics(file, sets, json, twiss, tfs);
     if (*config) {
       std::cout << load_scenario(file, sets).to_yaml(true);

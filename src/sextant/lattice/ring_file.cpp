@@ -7,6 +7,7 @@
 #include <map>
 
 #include "sextant/core/yaml_document.hpp"
+#include "sextant/lattice/pals.hpp"
 
 namespace sextant {
 namespace {
@@ -155,6 +156,15 @@ void expand(const Ctx& c, const YAML::Node& seq, const std::map<std::string, Ele
 }
 }  // namespace
 
+Element read_element_definition(const std::string& path, const std::string& name, const YAML::Node& def,
+                                const StepperSettings& deflector, const StepperSettings& magnet) {
+  try {
+    return read_element(Ctx{path}, name, def, deflector, magnet);
+  } catch (const YAML::Exception& e) {
+    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": unexpected YAML structure: " + e.msg);
+  }
+}
+
 Ring load_ring_file(const std::string& path, const Reference& ref, const StepperSettings& deflector,
                     const StepperSettings& magnet) {
   return load_ring_text(read_text_file(path, "ring file"), path, ref, deflector, magnet);
@@ -192,6 +202,7 @@ Ring load_ring_text(const std::string& text, const std::string& path, const Refe
   const Ctx c{path};
   const YAML::Node root = parse_yaml_document(text, path);
   try {
+    if (is_pals_document(root)) return load_pals(root, path, ref, deflector, magnet);
     return ring_from_root(c, root, path, ref, deflector, magnet);
   } catch (const YAML::Exception& e) {
     // A node of the wrong shape somewhere no rule above names (e.g. a list as a type):

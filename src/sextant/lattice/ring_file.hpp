@@ -1,6 +1,8 @@
 #pragma once
 #include <string>
 
+#include <yaml-cpp/yaml.h>
+
 #include "sextant/lattice/ring.hpp"
 
 namespace sextant {
@@ -21,7 +23,15 @@ namespace sextant {
 Ring load_ring_file(const std::string& path, const Reference& ref, const StepperSettings& deflector,
                     const StepperSettings& magnet);
 
+/// A ring file also may be a PALS lattice (a document whose top key is `PALS`): it is
+/// read by load_pals (lattice/pals.hpp).
+///
 /// The same from a ring file's text (`path` names it in messages).
 Ring load_ring_text(const std::string& text, const std::string& path, const Reference& ref,
                     const StepperSettings& deflector, const StepperSettings& magnet);
+
+/// One element from its ring-file definition `def` (a map with `type` and the type's
+/// parameters), validated as a ring file's are; `path` and `name` name it in messages.
+Element read_element_definition(const std::string& path, const std::string& name, const YAML::Node& def,
+                                const StepperSettings& deflector, const StepperSettings& magnet);
 }  // namespace sextant
