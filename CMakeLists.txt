@@ -67,6 +67,7 @@ add_library(sextant_core
   src/sextant/io/build.cpp
   src/sextant/io/output.cpp
   src/sextant/io/tfs.cpp
+  src/sextant/io/openpmd.cpp
   src/sextant/io/hdf5_writer.cpp
   src/sextant/control/control_system.cpp
   src/sextant/control/knob_ramp.cpp

@@ -20,10 +20,11 @@ import types
 
 from . import _sextant
 from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles, Quadrupole, RFCavity, Ring,
-                       Scenario, SectorDipole, track)
+                       Scenario, SectorDipole, read_beam, track, write_beam)
 
 __all__ = ["Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", "SectorDipole", "RFCavity",
-           "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan"]
+           "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan",
+           "read_beam", "write_beam"]
 
 PARTICLE_COLUMNS = ("delta", "x0", "px0", "y0", "py0", "spin_rate", "spin_rate_error", "sx", "sy", "ss", "lost")
 TURN_COLUMNS = ("time", "mean_sx", "mean_sy", "mean_ss")

@@ -89,8 +89,10 @@ def test_hand_written_fodo_tunes():
 
 
 def test_hand_written_fodo_controller_is_a_knob(tmp_path):
-    """The Controller `focusing` is a knob: scanning it moves both quadrupoles."""
+    """The Controller `focusing` is a knob: setting it moves both quadrupoles (patterns with
+    '.*' and '|' select them)."""
     text = (HERE / "pals" / "fodo.pals.yaml").read_text().replace("k: 1.0", "k: 0.9")
+    text = text.replace("parameter: qf>MagneticMultipoleP.Kn1", "parameter: 'q.*f|nothing\\.here>MagneticMultipoleP.Kn1'")
     f = tmp_path / "fodo.pals.yaml"
     f.write_text(text)
     o = json.loads(sx("optics", "--json", "--set", "ring.preset=file", "--set", f"ring.lattice_file={f}",
@@ -189,6 +191,12 @@ ERRORS = [
         controls:
           - {parameter: "d>MagneticMultipoleP.Bn1", expression: v}
 """ + use_line("d"), r"Controller 'k': element 'd' \(drift\) has no MagneticMultipoleP.Bn1"),
+    ("controller pattern", FODO_HEAD + """    - k:
+        kind: Controller
+        variables: {v: 1}
+        controls:
+          - {parameter: "[d]>MagneticMultipoleP.Bn1", expression: v}
+""" + use_line("d"), r"pattern '\[d\]': sextant reads patterns of names with '.', '.\*', '\|'"),
     ("repeat", FODO_HEAD + use_line("d: {repeat: 0}"), r"'repeat' expects an integer from 1 to"),
 ]
 
@@ -229,6 +237,79 @@ def structure(path, code):
     line = re.search(r"line\s*=\s*\(([^)]*)\)", body, re.I | re.S).group(1)
     names = [n.strip().upper() for n in line.replace("&", " ").split(",") if n.strip()]
     return len(names), sum(defs[n][0] for n in names), sum(defs[n][1] for n in names)
+
+
+def madx_linear(path, gamma):
+    """Linear optics of an exported MAD-X file with MAD's thick-element matrices (sector
+    bends with K1, quadrupoles, drifts; thin elements are identities): Q1, Q2, ALFA, ETA."""
+    body = "\n".join(l.split("!")[0] for l in open(path).read().splitlines())
+    defs = {}
+    for m in re.finditer(r"^(\w+)[ \t]*:[ \t]*(\w+)[ \t]*,?([^;\n]*)", body, re.M):
+        a = dict((k.strip().upper(), v.strip()) for k, v in re.findall(r"(\w+)\s*=\s*([^,;{}]+)", m.group(3)))
+        defs[m.group(1).upper()] = (m.group(2).upper(), float(a.get("L", 0)), float(a.get("ANGLE", 0)), float(a.get("K1", 0)))
+    line = re.search(r"LINE\s*=\s*\(([^)]*)\)", body, re.S).group(1)
+    names = [n.strip().upper() for n in line.split(",") if n.strip()]
+    def block(k, L, h):
+        if abs(k) < 1e-300:
+            return np.array([[1, L, h * L * L / 2], [0, 1, h * L], [0, 0, 1]])
+        s = math.sqrt(abs(k))
+        if k > 0:
+            c, sn, d = math.cos(s * L), math.sin(s * L) / s, -s * math.sin(s * L)
+        else:
+            c, sn, d = math.cosh(s * L), math.sinh(s * L) / s, s * math.sinh(s * L)
+        return np.array([[c, sn, h * (1 - c) / k], [d, c, h * sn], [0, 0, 1]])
+    mx, my = np.eye(3), np.eye(3)
+    segs = []
+    for n in names:
+        kind, L, ang, k1 = defs[n]
+        h = ang / L if L else 0.0
+        kx, ky = (h * h + k1, -k1) if kind == "SBEND" else ((k1, -k1) if kind == "QUADRUPOLE" else (0.0, 0.0))
+        bx, by = block(kx, L, h), block(ky, L, 0.0)
+        segs.append((bx, kx, L, h))
+        mx, my = bx @ mx, by @ my
+    def tune(m1, plane):
+        # periodic Twiss, then the phase advance element by element (integer part included)
+        m = m1[:2, :2]
+        cmu = np.trace(m) / 2
+        smu = math.copysign(math.sqrt(1 - cmu * cmu), m[0, 1])
+        beta, alpha = m[0, 1] / smu, (m[0, 0] - m[1, 1]) / (2 * smu)
+        mu = 0.0
+        for n in names:
+            kind, L, ang, k1 = defs[n]
+            h = ang / L if L else 0.0
+            k = (h * h + k1 if plane == 0 else -k1) if kind == "SBEND" else ((k1 if plane == 0 else -k1) if kind == "QUADRUPOLE" else 0.0)
+            b = block(k, L, h if plane == 0 else 0.0)[:2, :2]
+            mu += math.atan2(b[0, 1], beta * b[0, 0] - alpha * b[0, 1])
+            gamma_t = (1 + alpha * alpha) / beta
+            beta, alpha = (b[0, 0] ** 2 * beta - 2 * b[0, 0] * b[0, 1] * alpha + b[0, 1] ** 2 * gamma_t,
+                           -b[0, 0] * b[1, 0] * beta + (b[0, 0] * b[1, 1] + b[0, 1] * b[1, 0]) * alpha - b[0, 1] * b[1, 1] * gamma_t)
+        return mu / (2 * math.pi)
+    q = [tune(mx, 0), tune(my, 1)]
+    # periodic dispersion, then alpha_c = (1/C) int h D ds
+    D = np.linalg.solve(np.eye(2) - mx[:2, :2], mx[:2, 2])
+    v = np.array([D[0], D[1], 1.0]); integral = 0.0; C = 0.0
+    for bx, kx, L, h in segs:
+        if h:
+            s = math.sqrt(kx); S = math.sin(s * L) / s; Cc = math.cos(s * L)
+            integral += h * (v[0] * S + v[1] * (1 - Cc) / kx + h * (L - S) / kx)
+        v = bx @ v; C += L
+    alfa = integral / C
+    return q, alfa, alfa - 1 / gamma ** 2
+
+
+def test_madx_stand_in_linear_optics():
+    """What MAD-X should show for the stand-in of the paper's ring, from MAD's thick-element
+    matrices applied to the golden file (MAD-X itself is not available here; the method
+    gives Q1 = 1 and ALFA = 1 for a ring of sector bends alone). Vertical: the stand-in's
+    K1 reproduces the deflectors' vertical focusing, so Q2 equals sextant's. Horizontal:
+    the electric bend's extra focusing and dispersion are gone, so Q1 and the slip factor
+    differ (numbers in docs/interchange.md)."""
+    o = json.loads(sx("optics", "--json").stdout)
+    (q1, q2), alfa, eta = madx_linear(HERE / "pals" / "hybrid696.madx", o["gamma"])
+    assert abs(q2 - o["qy"]) < 1e-9
+    assert abs(q1 - 1.5300) < 1e-4 and abs(o["qx"] - 1.9246) < 1e-4
+    assert abs(alfa - 0.4278) < 1e-4 and abs(eta - (-0.2141)) < 1e-4
+    assert o["slip_factor"] > 0 > eta  # the stand-in is below transition, the ring above
 
 
 @pytest.mark.parametrize("fmt,golden", [("bmad", "hybrid696.bmad"), ("madx", "hybrid696.madx")])

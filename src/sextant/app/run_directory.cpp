@@ -74,7 +74,7 @@ RunDirectory::~RunDirectory() {
 }
 
 const std::vector<std::string>& file_keys() {
-  static const std::vector<std::string> k = {"ring.lattice_file", "control.ramp.file"};
+  static const std::vector<std::string> k = {"ring.lattice_file", "control.ramp.file", "beam.file"};
   return k;
 }
 
@@ -90,7 +90,7 @@ Scenario scenario_for_run_dir(const std::string& dir, const Scenario& sc) {
       out.set(key, "inputs/" + base, "kept in the run directory");  // already here (a resumed run)
       continue;
     }
-    const std::string name = std::string("inputs/") + (key == "ring.lattice_file" ? "ring-" : "ramp-") + base;
+    const std::string name = std::string("inputs/") + (key == "ring.lattice_file" ? "ring-" : key == "beam.file" ? "beam-" : "ramp-") + base;
     make_dir(dir + "/inputs");
     copy_file_atomic(from, dir + "/" + name);
     out.set(key, name, "kept in the run directory");

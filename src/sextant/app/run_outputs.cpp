@@ -7,6 +7,7 @@
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/io/hdf5_writer.hpp"
+#include "sextant/io/openpmd.hpp"
 #include "sextant/io/output.hpp"
 
 namespace sextant {
@@ -111,6 +112,12 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     }
   write_file_atomic(dir + "/timeseries.csv", t.str());
 
+  if (run.snapshots) {
+    const auto& rs = sc.settings().ring;
+    write_openpmd_beam(dir + "/beam.h5", run.snapshots->snapshots(), ring.reference, ring.revolution_period(),
+                       rs.preset == "file" ? rs.lattice_file : rs.preset, std::string(SEXTANT_VERSION) + " (" +
+                       SEXTANT_GIT_REVISION + ")");
+  }
   if (sc.settings().output.hdf5) {
     Hdf5File h(dir + "/run.h5");
     h.attribute("/", "program", std::string("sextant ") + SEXTANT_VERSION + " (" + SEXTANT_GIT_REVISION + ")");

@@ -163,6 +163,17 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
         throw InputError(where + ": knob '" + f.knob + "' is driven by a sextupole loop and cannot also be ramped");
     st.observers.push_back(ramp.get());
   }
+  if (s.output.openpmd) {
+    const int64_t every = s.output.openpmd_every;
+    const double count = (every > 0 ? static_cast<double>(st.turns / every) : 0.0) + 2.0;
+    const double bytes = count * static_cast<double>(beam.size()) * 90.0;
+    if (bytes > static_cast<double>(1ull << 30))
+      throw InputError(sc.where(&s.output.openpmd_every) + ": " + std::to_string(static_cast<long long>(count)) +
+                       " beam snapshots of " + std::to_string(beam.size()) +
+                       " particles would hold more than 1 GiB until beam.h5 is written: snapshot less often");
+    out.snapshots = std::make_unique<BeamSnapshots>(every, deltas);
+    st.observers.push_back(out.snapshots.get());
+  }
   for (Observer* o : opt.observers) st.observers.push_back(o);
   st.progress = opt.progress;
   st.stop = opt.stop;

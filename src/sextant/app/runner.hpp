@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "sextant/control/control_system.hpp"
+#include "sextant/diagnostics/beam_snapshots.hpp"
 #include "sextant/diagnostics/polyfit.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/lattice/ring.hpp"
@@ -31,6 +32,7 @@ struct RunOutcome {
   std::unique_ptr<ControlSystem> control;
   RunSummary summary;
   std::vector<std::string> warnings;
+  std::unique_ptr<BeamSnapshots> snapshots;  // output.openpmd: the beam at chosen turns
 };
 
 struct RunOptions {

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "sextant/core/constants.hpp"
+#include "sextant/io/openpmd.hpp"
 #include "sextant/lattice/ring_file.hpp"
 #include "sextant/optics/optics.hpp"
 
@@ -130,6 +131,14 @@ std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, do
 Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas) {
   const Settings& s = sc.settings();
   const auto n = static_cast<std::size_t>(s.beam.particles);
+  if (!s.beam.file.empty()) {
+    Particles b = read_openpmd_beam(sc.resolve(s.beam.file), s.beam.file_iteration, ring.reference, deltas);
+    if (b.size() != n)
+      throw InputError(sc.where(&s.beam.file) + ": the file holds " + std::to_string(b.size()) +
+                       " particles, beam.particles is " + std::to_string(n) + " (set beam.particles = " +
+                       std::to_string(b.size()) + ")");
+    return b;
+  }
   const double sigma = s.beam.momentum.sigma, cut = s.beam.momentum.cut;
   const uint64_t seed = static_cast<uint64_t>(s.beam.seed);
   if (n == 1) {

@@ -104,6 +104,34 @@ void Hdf5File::attribute(const std::string& object, const std::string& name, dou
   check(rc, "attribute " + object + "@" + name);
 }
 
+namespace {
+void write_attribute(hid_t file, const std::string& object, const std::string& name, hid_t type, const void* data,
+                     hsize_t n, bool scalar) {
+  const hid_t space = scalar ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr);
+  const hid_t a = H5Acreate_by_name(file, object.c_str(), name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT,
+                                    H5P_DEFAULT);
+  herr_t rc = -1;
+  if (a >= 0) {
+    rc = H5Awrite(a, type, data);
+    H5Aclose(a);
+  }
+  H5Sclose(space);
+  check(rc, "attribute " + object + "@" + name);
+}
+}  // namespace
+
+void Hdf5File::attribute(const std::string& object, const std::string& name, int64_t value) {
+  write_attribute(static_cast<hid_t>(file_), object, name, H5T_NATIVE_INT64, &value, 1, true);
+}
+
+void Hdf5File::attribute(const std::string& object, const std::string& name, const std::vector<double>& value) {
+  write_attribute(static_cast<hid_t>(file_), object, name, H5T_NATIVE_DOUBLE, value.data(), value.size(), false);
+}
+
+void Hdf5File::attribute(const std::string& object, const std::string& name, const std::vector<uint64_t>& value) {
+  write_attribute(static_cast<hid_t>(file_), object, name, H5T_NATIVE_UINT64, value.data(), value.size(), false);
+}
+
 void Hdf5File::close() {
   if (file_ < 0) return;
   const hid_t f = static_cast<hid_t>(file_);

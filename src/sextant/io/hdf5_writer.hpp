@@ -23,6 +23,10 @@ class Hdf5File {
   void write(const std::string& name, const std::vector<int64_t>& data, const std::string& unit);
   void attribute(const std::string& object, const std::string& name, const std::string& value);
   void attribute(const std::string& object, const std::string& name, double value);
+  void attribute(const std::string& object, const std::string& name, int64_t value);
+  /// A 1-D array attribute (openPMD's unitDimension, a constant record's shape).
+  void attribute(const std::string& object, const std::string& name, const std::vector<double>& value);
+  void attribute(const std::string& object, const std::string& name, const std::vector<uint64_t>& value);
   /// Closes the file and moves it into place.
   void close();
 

@@ -52,7 +52,7 @@ const std::vector<KeySpec>& scenario_schema() {
        1e308,
        false,
        {"hybrid696", "file"}}, [](Settings& x) -> auto& { return x.ring.preset; }),
-      at({"ring.lattice_file", K::String, "", "", "YAML ring description (ring.preset = file), relative to the scenario"}, [](Settings& x) -> auto& { return x.ring.lattice_file; }),
+      at({"ring.lattice_file", K::String, "", "", "ring description (ring.preset = file), relative to the scenario: sextant's ring YAML or a PALS lattice (top-level key PALS)"}, [](Settings& x) -> auto& { return x.ring.lattice_file; }),
       at({"ring.layout",
        K::Choice,
        "tune_matched",
@@ -127,6 +127,10 @@ const std::vector<KeySpec>& scenario_schema() {
        false,
        {"longitudinal", "radial", "vertical"}}, [](Settings& x) -> auto& { return x.beam.spin; }),
       at({"beam.seed", K::Integer, "1", "1", "seed of every random draw", 0, 9.2e18}, [](Settings& x) -> auto& { return x.beam.seed; }),
+      at({"beam.file", K::String, "", "",
+       "openPMD particle file (BeamPhysics, e.g. a run's beam.h5, Bmad's or ImpactX's) to start from, relative to "
+       "the scenario: replaces the generated beam (beam.particles must equal its count)"}, [](Settings& x) -> auto& { return x.beam.file; }),
+      at({"beam.file_iteration", K::Integer, "-1", "1", "the iteration of beam.file to start from; -1 = its last", -1, 9.2e18}, [](Settings& x) -> auto& { return x.beam.file_iteration; }),
       at({"tracking.duration", K::Real, "0.02", "s", "storage time to simulate", 0, 1e6, true}, [](Settings& x) -> auto& { return x.tracking.duration; }),
       at({"tracking.threads", K::Integer, "0", "1", "OpenMP threads (0 = all cores)", 0, 4096}, [](Settings& x) -> auto& { return x.tracking.threads; }),
       at({"tracking.fit_start", K::Real, "-1", "1",
@@ -227,6 +231,10 @@ const std::vector<KeySpec>& scenario_schema() {
        "per-particle spin, x and delta in run.h5 every this many turns; 0 = auto (every turn up to 20000 turns, "
        "else at most 20000 records)",
        0, 1e12}, [](Settings& x) -> auto& { return x.output.record_stride; }),
+      at({"output.openpmd", K::Boolean, "false", "",
+       "write beam.h5: the beam (orbit and spin) as openPMD 2.0 with the BeamPhysics extension at injection, every "
+       "output.openpmd_every turns and at the end"}, [](Settings& x) -> auto& { return x.output.openpmd; }),
+      at({"output.openpmd_every", K::Integer, "0", "turns", "beam.h5 snapshots every this many turns; 0 = injection and end only", 0, 1e12}, [](Settings& x) -> auto& { return x.output.openpmd_every; }),
   };
   return s;
 }

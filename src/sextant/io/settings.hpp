@@ -78,6 +78,8 @@ struct Settings {
     std::string launch{};
     std::string spin{};
     int64_t seed{};
+    std::string file{};
+    int64_t file_iteration{};
   } beam;
   struct Tracking {
     double duration{};
@@ -131,6 +133,8 @@ struct Settings {
     bool hdf5{};
     bool figures{};
     int64_t record_stride{};
+    bool openpmd{};
+    int64_t openpmd_every{};
   } output;
 };
 

@@ -144,8 +144,10 @@ std::string write_madx(const Ring& ring, const std::string& origin) {
     << "! MAD-X HAS NO ELECTROSTATIC BEND. The " << deflectors << " deflectors are replaced by magnetic\n"
     << "! SBENDs of the same length and angle with K1 = -(n - 1)/R^2, which gives them the\n"
     << "! deflector's vertical focusing. The horizontal focusing then lacks 1/(gamma^2 R^2),\n"
-    << "! and the dispersion and the spin of an electric bend are not a magnetic one's: use this\n"
-    << "! file for the geometry and the magnetic elements only; its tunes are not sextant's.\n"
+    << "! and the dispersion, momentum compaction and spin of an electric bend are not a magnetic\n"
+    << "! one's (on the paper's ring the stand-in's Q1 is 1.530 against 1.925 and its slip factor\n"
+    << "! has the other sign: docs/interchange.md). Use this file for the geometry and the\n"
+    << "! magnetic elements only.\n"
     << "! A quadrupole with a sextupole component is written as half, thin multipole, half.\n"
     << "! Circumference " << num(ring.circumference()) << " m.\n\n";
   std::string particle = upper(ref.species.name);

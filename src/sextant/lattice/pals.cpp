@@ -9,7 +9,6 @@
 #include <functional>
 #include <map>
 #include <optional>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -45,6 +44,73 @@ struct PalsValues {
   std::optional<double> harmonic;    // RFP.harmon
   std::optional<double> phase;       // sextant's phi_s (rad)
   bool bn0_from_g = true;            // BendP.Kn0_from_g_ref
+};
+
+// A controller's element pattern: alternatives ('|') of names in which '.' is any
+// character and '.*' any run of them, '\\' escaping the next character; matched against
+// the whole name. (std::regex is not used: it recurses, and a pattern from a file must
+// not be able to exhaust the stack.)
+class NamePattern {
+ public:
+  static std::optional<NamePattern> parse(const std::string& p) {
+    NamePattern out;
+    out.alts_.emplace_back();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const char ch = p[i];
+      auto& alt = out.alts_.back();
+      if (ch == '\\') {
+        if (i + 1 >= p.size()) return std::nullopt;
+        alt.push_back({Lit, p[++i]});
+      } else if (ch == '|') {
+        out.alts_.emplace_back();
+      } else if (ch == '.') {
+        if (i + 1 < p.size() && p[i + 1] == '*') {
+          alt.push_back({Star, 0});
+          ++i;
+        } else {
+          alt.push_back({Any, 0});
+        }
+      } else if (std::string("[](){}+?^$*").find(ch) != std::string::npos) {
+        return std::nullopt;
+      } else {
+        alt.push_back({Lit, ch});
+      }
+    }
+    return out;
+  }
+  bool matches(const std::string& s) const {
+    for (const auto& a : alts_)
+      if (match(a, s)) return true;
+    return false;
+  }
+
+ private:
+  enum Kind { Lit, Any, Star };
+  struct Tok {
+    Kind kind;
+    char c;
+  };
+  // Iterative wildcard matching (one backtrack point: the last star).
+  static bool match(const std::vector<Tok>& t, const std::string& s) {
+    std::size_t i = 0, j = 0, star = std::string::npos, mark = 0;
+    while (i < s.size()) {
+      if (j < t.size() && t[j].kind != Star && (t[j].kind == Any || t[j].c == s[i])) {
+        ++i;
+        ++j;
+      } else if (j < t.size() && t[j].kind == Star) {
+        star = j++;
+        mark = i;
+      } else if (star != std::string::npos) {
+        j = star + 1;
+        i = ++mark;
+      } else {
+        return false;
+      }
+    }
+    while (j < t.size() && t[j].kind == Star) ++j;
+    return j == t.size();
+  }
+  std::vector<std::vector<Tok>> alts_;
 };
 
 const char* const kSupportedKinds =
@@ -628,16 +694,14 @@ struct PalsReader {
                                  list + ")");
       }
       std::tie(target, scale, integrated) = m->second;
-      std::regex re;
-      try {
-        re = std::regex(pattern);
-      } catch (const std::regex_error&) {
-        fail(c["parameter"], "Controller '" + name + "': '" + pattern + "' is not a valid pattern");
-      }
+      const std::optional<NamePattern> re = NamePattern::parse(pattern);
+      if (!re)
+        fail(c["parameter"], "Controller '" + name + "': pattern '" + pattern +
+                                 "': sextant reads patterns of names with '.', '.*', '|' and '\\' escapes");
       std::size_t matched = 0;
       for (std::size_t i = 0; i < ring.elements.size(); ++i) {
         const Element& e = ring.elements[i];
-        if (!std::regex_match(element_name(e), re)) continue;
+        if (!re->matches(element_name(e))) continue;
         bool has = false;
         for (const auto& s : element_params(e))
           if (s.name == target) {
@@ -773,7 +837,7 @@ std::string key_text(const std::string& s) {
   return q + "\"";
 }
 
-std::string regex_escape(const std::string& s) {
+std::string pattern_escape(const std::string& s) {
   std::string out;
   for (char ch : s) {
     if (std::string("\\^$.|?*+()[]{}").find(ch) != std::string::npos) out += '\\';
@@ -952,7 +1016,7 @@ std::string write_pals(const Ring& ring, const StepperSettings& deflector, const
       << exact_number(k.value) << "  # " << k.unit << "\n        controls:\n";
     for (const auto& [f, names] : by_factor) {
       std::string pat;
-      for (const auto& n : names) pat += (pat.empty() ? "" : "|") + regex_escape(n);
+      for (const auto& n : names) pat += (pat.empty() ? "" : "|") + pattern_escape(n);
       o << "          - parameter: " << key_text(pat + ">" + target) << "\n"
         << "            expression: \"" << exact_number(f) << " * value\"\n";
     }

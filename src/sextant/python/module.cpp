@@ -15,6 +15,7 @@
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
 #include "sextant/app/run_outputs.hpp"
+#include "sextant/io/openpmd.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
@@ -525,6 +526,24 @@ PYBIND11_MODULE(_sextant, m) {
       },
       py::arg("ring"), py::arg("beam"), py::arg("turns"), py::arg("threads") = 0,
       "track the beam in place for `turns` turns (linear spin-rate fit); returns the rates");
+  m.def(
+      "read_beam",
+      [](const std::string& path, const Ring& ring, int64_t iteration) {
+        std::vector<double> d;
+        return read_openpmd_beam(path, iteration, ring.reference, d);
+      },
+      py::arg("path"), py::arg("ring"), py::arg("iteration") = -1,
+      "the particles of an openPMD (BeamPhysics) file, iteration -1 = the last, in the coordinates of `ring`'s "
+      "reference (x, y in m; px, py = P/p0; tau in m; ptau = (E - E0)/(p0 c); unit spin)");
+  m.def(
+      "write_beam",
+      [](const std::string& path, const Ring& ring, const Particles& beam, int64_t turn) {
+        const double t = static_cast<double>(turn) * ring.revolution_period();
+        write_openpmd_beam(path, {BeamSnapshot{turn, t, beam, {}}}, ring.reference, ring.revolution_period(),
+                           "python", "python module");
+      },
+      py::arg("path"), py::arg("ring"), py::arg("beam"), py::arg("turn") = 0,
+      "write `beam` as openPMD 2.0 (BeamPhysics) to `path`, one iteration `turn` (its time turn * T_rev, s)");
   m.def("ptau_from_delta", [](const Ring& r, double d) { return ptau_from_delta(r.kinematics(), d); });
   m.def("delta_from_ptau", [](const Ring& r, double p) { return delta_from_ptau(r.kinematics(), p); });
 }

@@ -1,0 +1,46 @@
+#pragma once
+// Beams as openPMD particle files: openPMD 2.0.0 (openPMD-standard, branch
+// upcoming-2.0.0 at 754f595, 2024-02-27) with the BeamPhysics and SpeciesType
+// extensions, in HDF5, group-based (/data/TURN/particles/SPECIES/).
+//
+// Records (lattice coordinates at the polarimeter, s = 0; docs/interchange.md):
+//   position/{x,y,z}      m: x, y; z = 0 (the particles are at one s)
+//   positionOffset/{x,y,z} 0
+//   momentum/{x,y,z}      P_x, P_y, P_s, stored over p0 with unitSI = p0 in kg m/s
+//   spin/{x,y,z}          the unit polarization vector (s_x outward, s_y up, s_s along the beam)
+//   time                  t - t_ref = -tau/c (s): > 0 arrives after the reference particle
+//   timeOffset            the reference time, turn x T_rev (s)
+//   particleStatus        1 alive, 0 lost; weight 1; id 0..N-1
+//   sextantCoordinates/{x,px,y,py,tau,ptau,delta}  sextant's canonical coordinates exactly,
+//                         and the run's delta label of each particle
+// Reading takes any file with position, momentum and spin; with sextantCoordinates the
+// exact values are used after checking that the standard records agree (1e-12).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sextant/core/particles.hpp"
+#include "sextant/core/reference.hpp"
+
+namespace sextant {
+
+/// One snapshot of the beam: after `turn` turns (0 = injection), at time `time` (s).
+struct BeamSnapshot {
+  int64_t turn = 0;
+  double time = 0.0;
+  Particles beam;
+  std::vector<double> deltas;  // each particle's delta label (the run's), written when given
+};
+
+/// Writes the snapshots to `path` (atomically). `revolution_period` is written as dt.
+void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>& snapshots, const Reference& ref,
+                        double revolution_period, const std::string& lattice_name, const std::string& software_version);
+
+/// The particles of iteration `iteration` (-1: the last) of an openPMD file, in sextant's
+/// coordinates for reference `ref`; `deltas` gets each particle's delta. InputError
+/// naming the file and what is wrong: not openPMD, no such iteration, no species of
+/// `ref`'s kind, missing records, a lost particle, a spin that is not a unit vector,
+/// records that disagree.
+Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Reference& ref,
+                            std::vector<double>& deltas);
+}  // namespace sextant
