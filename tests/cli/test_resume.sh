@@ -10,7 +10,8 @@ ARGS=(--set beam.particles=16 --set tracking.duration=0.1 --set tracking.threads
       --set control.polarimeter.noise=1e-5 --set control.polarimeter.noise_placement=period
       --set control.actuator.ripple_amplitude=1e-4
       --set control.actuator.hysteresis_width=1e-4 --set control.actuator.delay=2e-4
-      --set ring.imperfections.vertical_field_spread=1e-11 --set output.checkpoint_interval=0.05)
+      --set ring.imperfections.vertical_field_spread=1e-11 --set output.checkpoint_interval=0.05
+      --set output.openpmd=true --set output.openpmd_every=2000)
 same() {  # name, dir1, dir2
   local d=0
   for f in particles.csv timeseries.csv; do cmp -s "$2/$f" "$3/$f" || d=1; done
@@ -19,6 +20,23 @@ same() {  # name, dir1, dir2
     b=$(/usr/bin/python3 -c "import json,sys; print(repr(json.load(open(sys.argv[1]))['$k']))" "$3/summary.json")
     [ "$a" = "$b" ] || d=1
   done
+  # beam.h5: every snapshot, datasets and attributes (the snapshots travel in the checkpoint)
+  /usr/bin/python3 - "$2/beam.h5" "$3/beam.h5" <<'PY' || d=1
+import sys, h5py, numpy as np
+a, b = h5py.File(sys.argv[1]), h5py.File(sys.argv[2])
+def items(f):
+    out = {}
+    f.visititems(lambda n, o: out.__setitem__(n, o))
+    return out
+ia, ib = items(a), items(b)
+assert sorted(ia) == sorted(ib), "different objects"
+assert len(a["data"]) > 2, "too few snapshots"
+for n, o in ia.items():
+    if isinstance(o, h5py.Dataset):
+        assert np.array_equal(o[()], ib[n][()]), n
+    for k, v in o.attrs.items():
+        assert np.array_equal(v, ib[n].attrs[k]), (n, k)
+PY
   [ $d -eq 0 ] && ok "$1" || bad "$1"
 }
 "$SX" run "${ARGS[@]}" -o "$T/ref" > /dev/null || bad "reference run"
