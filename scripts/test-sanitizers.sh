@@ -18,9 +18,9 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 # Left out here: the gtest suites of tests/physics and the convergence study of
 # test_numerics (physics, run in the main build), and checkpoint_resume (three full runs
 # compared bit for bit, 6 minutes under the sanitizers; the resume paths run here in the
-# faults test and the Robustness checkpoint tests), and install (an installed sanitizer
+# faults test and the Robustness checkpoint tests), and install and pip_install (an installed sanitizer
 # binary loses the rpath of its sanitizer runtime). Three kill -9 rounds instead of six.
 skip='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinTune)\.'
-skip+='|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$'
+skip+='|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$|^pip_install$'
 export SEXTANT_KILL_ROUNDS=3
 ctest --test-dir build-san --output-on-failure -j2 -LE "example|long|benchmarks" -E "$skip"

@@ -51,6 +51,11 @@ set_tests_properties(faults PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The installed binary draws its figures without the source tree.
 add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install.sh ${CMAKE_BINARY_DIR})
+if(TARGET _sextant)
+  add_test(NAME pip_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_pip_install.sh ${CMAKE_BINARY_DIR}
+           ${CMAKE_SOURCE_DIR})
+  set_tests_properties(pip_install PROPERTIES TIMEOUT 600)
+endif()
 set_tests_properties(install PROPERTIES TIMEOUT 300)
 
 add_test(NAME checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_resume.sh $<TARGET_FILE:sextant>)

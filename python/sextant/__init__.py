@@ -24,7 +24,7 @@ from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles,
 
 __all__ = ["Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", "SectorDipole", "RFCavity",
            "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan",
-           "read_beam", "write_beam"]
+           "read_beam", "write_beam", "Twiss", "TrackResult"]
 
 PARTICLE_COLUMNS = ("delta", "x0", "px0", "y0", "py0", "spin_rate", "spin_rate_error", "sx", "sy", "ss", "lost")
 TURN_COLUMNS = ("time", "mean_sx", "mean_sy", "mean_ss")
@@ -110,7 +110,33 @@ def _controller_adapter(controller):
     return call
 
 
-def run(path=None, set=None, output=None, threads=None, record=True, controller=None):
+def _progress(with_progress, desc):
+    """(callback, close) for a C++ progress report (fraction 0..1): a tqdm bar when asked
+    for (None: when stderr is a terminal) and tqdm is importable, else nothing."""
+    import sys
+    if with_progress is None:
+        with_progress = sys.stderr.isatty()
+    if not with_progress:
+        return None, lambda: None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None, lambda: None
+    bar = tqdm(total=1000, desc=desc, unit="‰", leave=True,
+               bar_format="{l_bar}{bar}| {percentage:3.0f}% [{elapsed}<{remaining}]")
+
+    def update(f):
+        n = int(round(1000 * min(max(f, 0.0), 1.0)))
+        if n > bar.n:
+            bar.update(n - bar.n)
+
+    def close():
+        bar.update(1000 - bar.n)
+        bar.close()
+    return update, close
+
+
+def run(path=None, set=None, output=None, threads=None, record=True, controller=None, with_progress=None):
     """Run a scenario (file, Scenario or None for the default) with overrides `set`;
     writes the run directory when `output` is given. Returns a Run.
 
@@ -120,13 +146,20 @@ def run(path=None, set=None, output=None, threads=None, record=True, controller=
     in the knob's unit}) and returning the new set values of the loop's knobs (a float,
     a sequence or a dict). The actuator model (delay, slew, hysteresis, ripple) still
     applies. Under mpirun the particles are split over the ranks as with the CLI; the
-    controller runs on rank 0 and its answer is broadcast."""
+    controller runs on rank 0 and its answer is broadcast.
+
+    with_progress: a tqdm bar with the time left (None: when stderr is a terminal)."""
     sc = scenario(path, set)
     mpi = _under_mpi_launcher() and _sextant.built_with_mpi
     if mpi:
         _sextant.mpi_init()
     ctl = None if controller is None else _controller_adapter(controller)
-    return Run(_sextant.run(sc, -1 if threads is None else int(threads), bool(record), str(output or ""), ctl, mpi))
+    cb, close = _progress(with_progress, "run")
+    try:
+        out = _sextant.run(sc, -1 if threads is None else int(threads), bool(record), str(output or ""), ctl, mpi, cb)
+    finally:
+        close()
+    return Run(out)
 
 
 class Scan:
@@ -144,16 +177,153 @@ class Scan:
         self.fit, self.r2, self.zero_crossing = tuple(res.fit), res.r2, res.zero_crossing
 
 
-def scan(path, param, values, set=None, output=None, threads=0):
-    """Run one point per value of `param` (values: a list, or "start:stop:count")."""
+def scan(path, param, values, set=None, output=None, threads=0, with_progress=None):
+    """Run one point per value of `param` (values: a list, or "start:stop:count");
+    with_progress: a tqdm bar over the points (None: when stderr is a terminal)."""
     sc = scenario(path, set)
     if isinstance(values, str):
         values = _sextant.parse_scan_values(values)
     values = [v if isinstance(v, str) else repr(float(v)) for v in values]
-    return Scan(_sextant.scan(sc, param, values, str(output or ""), int(threads)))
+    cb, close = _progress(with_progress, "scan")
+    try:
+        out = _sextant.scan(sc, param, values, str(output or ""), int(threads), cb)
+    finally:
+        close()
+    return Scan(out)
 
 
 def optics(path=None, set=None):
     """Linear optics of a scenario's ring (dict: qx, qy, chromaticity_x/y, slip_factor,
     circumference in m, revolution_frequency in Hz, synchrotron_tune)."""
     return Ring.from_scenario(scenario(path, set)).optics()
+
+
+# ---------------------------------------------------------------------------------
+# The ring-level API (in the shape of Xsuite's Line: twiss(), track()).
+
+TWISS_COLUMNS = ("s", "betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx")
+
+
+class Twiss:
+    """The Twiss table of a ring at s = 0 and every element exit, from the tracker's own
+    one-turn map. Columns (numpy arrays): name, s (m), betx, bety (m), alfx, alfy,
+    mux, muy (units of 2 pi), dx (m), dpx (1), dispersion with respect to delta = dp/p0.
+    Scalars: qx, qy (full tunes), dqx, dqy (dQ/d delta), slip_factor (dT/T per delta),
+    gamma_transition, circumference (m), synchrotron_tune."""
+
+    def __init__(self, d):
+        import numpy as np
+        self.name = np.array(d["name"])
+        for c in TWISS_COLUMNS:
+            setattr(self, c, np.asarray(d[c]))
+        for k in ("qx", "qy", "dqx", "dqy", "slip_factor", "gamma_transition", "circumference", "synchrotron_tune"):
+            setattr(self, k, d[k])
+        self._tfs = d["tfs"]
+
+    def __len__(self):
+        return len(self.s)
+
+    def __getitem__(self, column):
+        return getattr(self, column)
+
+    def to_pandas(self):
+        """The columns as a pandas DataFrame (name first); the scalars in df.attrs."""
+        import pandas as pd
+        df = pd.DataFrame({"name": self.name, **{c: getattr(self, c) for c in TWISS_COLUMNS}})
+        df.attrs.update({k: getattr(self, k) for k in ("qx", "qy", "dqx", "dqy", "slip_factor", "circumference")})
+        return df
+
+    def to_tfs(self, path=None):
+        """The table in MAD-X's TFS layout (the writer of `sextant optics --tfs`); written
+        to `path` when given. Returns the text."""
+        if path is not None:
+            with open(path, "w") as f:
+                f.write(self._tfs)
+        return self._tfs
+
+    def __repr__(self):
+        return (f"<sextant.Twiss {len(self)} rows: qx {self.qx:.6f}, qy {self.qy:.6f}, "
+                f"slip factor {self.slip_factor:.6g}>")
+
+
+class TrackResult:
+    """Turn-by-turn data of Ring.track: turn (int), time (s), and x, px, y, py, tau,
+    ptau, sx, sy, ss, lost as numpy arrays of shape (records, particles) -- the beam at
+    turn 0, every monitor_every turns and after the last turn, at s = 0; spin_rate
+    (rad/s, one per particle, linear fit)."""
+
+    def __init__(self, d):
+        for k, v in d.items():
+            setattr(self, k, v)
+
+    def __repr__(self):
+        return f"<sextant.TrackResult {len(self.turn)} records x {self.x.shape[1]} particles>"
+
+
+def _ring_from_file(path, set=None):
+    """The ring of a ring file: sextant's ring YAML or a PALS lattice (absolute or
+    relative to the current directory), with scenario overrides `set`."""
+    overrides = dict(set or {})
+    overrides.update({"ring.preset": "file", "ring.lattice_file": os.path.abspath(str(path))})
+    return Ring.from_scenario(scenario(None, overrides))
+
+
+def _ring_preset(name="hybrid696", set=None, **keys):
+    """A built-in ring (hybrid696: the paper's ring) with scenario overrides, given as
+    `set={"ring.quadrupole.gradient": 0.05}` or as keywords with '__' for '.'
+    (ring__quadrupole__gradient=0.05)."""
+    overrides = dict(set or {})
+    overrides.update({k.replace("__", "."): v for k, v in keys.items()})
+    overrides["ring.preset"] = name
+    return Ring.from_scenario(scenario(None, overrides))
+
+
+def _ring_twiss(self):
+    """The Twiss table (a Twiss: numpy columns, scalars, to_pandas(), to_tfs())."""
+    return Twiss(_sextant.twiss_table(self))
+
+
+_SPINS = {"longitudinal": (0.0, 0.0, 1.0), "radial": (1.0, 0.0, 0.0), "vertical": (0.0, 1.0, 0.0)}
+
+
+def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0, spin="longitudinal"):
+    """Particles at s = 0 from arrays or scalars (broadcast together): delta = dp/p0,
+    x, y (m), px, py (P/p0), tau (m); spin "longitudinal", "radial", "vertical" or
+    (sx, sy, ss) (each a scalar or an array; normalised to unit length)."""
+    import numpy as np
+    if isinstance(spin, str):
+        if spin not in _SPINS:
+            raise InputError(f"build_particles: spin '{spin}' (longitudinal, radial, vertical or (sx, sy, ss))")
+        spin = _SPINS[spin]
+    sxs, sys_, sss = (np.asarray(c, dtype=float) for c in spin)
+    cols = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (delta, x, px, y, py, tau, sxs, sys_, sss)))
+    cols = [np.atleast_1d(c) for c in cols]
+    n = cols[0].size
+    norm = np.sqrt(cols[6] ** 2 + cols[7] ** 2 + cols[8] ** 2)
+    if np.any(norm == 0) or not all(np.all(np.isfinite(c)) for c in cols):
+        raise InputError("build_particles: every value must be finite and the spin non-zero")
+    p = Particles(n)
+    p.x[:], p.px[:], p.y[:], p.py[:], p.tau[:] = (c.ravel() for c in cols[1:6])
+    p.ptau[:] = [_sextant.ptau_from_delta(self, float(d)) for d in cols[0].ravel()]
+    p.sx[:], p.sy[:], p.ss[:] = (c.ravel() / norm.ravel() for c in cols[6:9])
+    return p
+
+
+def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None, threads=0):
+    """Track `particles` in place for `num_turns` turns; returns a TrackResult with the
+    beam at turn 0, every `monitor_every` turns and at the end (numpy arrays, records x
+    particles). with_progress: a tqdm bar with the time left (None: when stderr is a
+    terminal)."""
+    cb, close = _progress(with_progress, "track")
+    try:
+        d = _sextant.track_record(self, particles, int(num_turns), int(monitor_every), int(threads), cb)
+    finally:
+        close()
+    return TrackResult(d)
+
+
+Ring.from_file = staticmethod(_ring_from_file)
+Ring.preset = staticmethod(_ring_preset)
+Ring.twiss = _ring_twiss
+Ring.build_particles = _ring_build_particles
+Ring.track = _ring_track

@@ -184,5 +184,10 @@ def main(argv):
     return 0
 
 
+def cli():
+    """The `sextant-plot DIR` console script (pip install)."""
+    sys.exit(main(sys.argv))
+
+
 if __name__ == "__main__":
     sys.exit(main(sys.argv))

@@ -36,8 +36,10 @@ using namespace sextant;
 
 namespace {
 
+bool g_quiet = false;  // --quiet: no progress bar
+
 std::function<void(double)> progress_bar() {
-  if (!::isatty(STDERR_FILENO)) return {};
+  if (g_quiet || !::isatty(STDERR_FILENO)) return {};
   auto start = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
   return [start](double f) {
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - *start).count();
@@ -204,6 +206,10 @@ std::string plot_script() {
     const std::filesystem::path installed = exe.parent_path().parent_path() / "share" / "sextant" / "plot.py";
     if (std::filesystem::is_regular_file(installed, ec)) return installed.string();
     tried.push_back(installed.string());
+    // pip install: the binary is PACKAGE/bin/sextant beside PACKAGE/plot.py
+    const std::filesystem::path package = exe.parent_path().parent_path() / "plot.py";
+    if (std::filesystem::is_regular_file(package, ec)) return package.string();
+    tried.push_back(package.string());
   }
   const std::string source = std::string(SEXTANT_PYTHON_DIR) + "/sextant/plot.py";
   if (std::filesystem::is_regular_file(source, ec)) return source;
@@ -405,6 +411,7 @@ int run_main(int argc, char** argv) {
   run->add_option("-o,--output", out, "output directory")->capture_default_str();
   std::string resume_dir;
   run->add_option("--resume", resume_dir, "continue the interrupted or killed run in this directory");
+  run->add_flag("-q,--quiet", g_quiet, "no progress bar (there is none when stderr is not a terminal either)");
 
   auto* scan = app.add_subcommand("scan", "run a scenario for each value of one key; scan.csv, scan.json, points/");
   scan->add_option("scenario", file, "scenario YAML")->required();
@@ -412,6 +419,7 @@ int run_main(int argc, char** argv) {
   scan->add_option("--values", scan_values, "v1,v2,... or start:stop:count")->required();
   scan->add_option("--set", sets, "override a key (repeatable)");
   scan->add_option("-o,--output", out, "output directory")->capture_default_str();
+  scan->add_flag("-q,--quiet", g_quiet, "no progress bar (there is none when stderr is not a terminal either)");
 
   auto* plot = app.add_subcommand("plot", "render the standard figures of a run or scan directory to PNG");
   plot->add_option("dir", plot_dir, "run or scan directory")->required();

@@ -15,7 +15,9 @@
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
 #include "sextant/app/run_outputs.hpp"
+#include "sextant/diagnostics/beam_snapshots.hpp"
 #include "sextant/io/openpmd.hpp"
+#include "sextant/io/tfs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
@@ -26,6 +28,20 @@ namespace py = pybind11;
 using namespace sextant;
 
 namespace {
+// A Python callable as a progress report (fraction done, 0..1), called from the tracking
+// thread: it takes the GIL for the call. None: no report.
+std::function<void(double)> python_progress(py::object cb) {
+  if (cb.is_none()) return {};
+  return [cb](double f) {
+    py::gil_scoped_acquire gil;
+    try {
+      cb(f);
+    } catch (py::error_already_set& e) {
+      throw InputError(std::string("progress callback raised ") + e.what());
+    }
+  };
+}
+
 // A numpy array that views a std::vector<double> owned by `owner` (zero copy).
 py::array_t<double> view(std::vector<double>& v, py::handle owner, std::vector<py::ssize_t> shape = {}) {
   if (shape.empty()) shape = {static_cast<py::ssize_t>(v.size())};
@@ -284,10 +300,11 @@ PYBIND11_MODULE(_sextant, m) {
   m.def(
       "run",
       [](const Scenario& sc, int threads, bool record, const std::string& output, py::object controller,
-         bool mpi) {
+         bool mpi, py::object progress) {
         RunOptions o;
         o.threads = threads;
         o.record = record;
+        o.progress = python_progress(progress);
         if (mpi) o.comm = &Comm::world();
         if (!controller.is_none()) {
           // Called from the tracking thread with the GIL released: take it for the call.
@@ -331,7 +348,7 @@ PYBIND11_MODULE(_sextant, m) {
         return r;
       },
       py::arg("scenario"), py::arg("threads") = -1, py::arg("record") = true, py::arg("output") = "",
-      py::arg("controller") = py::none(), py::arg("mpi") = false);
+      py::arg("controller") = py::none(), py::arg("mpi") = false, py::arg("progress") = py::none());
   m.def(
       "mpi_init",
       []() {
@@ -368,16 +385,18 @@ PYBIND11_MODULE(_sextant, m) {
   m.def(
       "scan",
       [](const Scenario& sc, const std::string& key, const std::vector<std::string>& values, const std::string& out,
-         int threads) {
+         int threads, py::object progress) {
         ScanResult r;
+        const auto report = python_progress(progress);
         {
           py::gil_scoped_release release;
-          r = run_scan(sc, key, values, out, threads);
+          r = run_scan(sc, key, values, out, threads, report);
         }
         if (!out.empty()) write_scan_outputs(out, sc, r);
         return r;
       },
-      py::arg("scenario"), py::arg("key"), py::arg("values"), py::arg("output") = "", py::arg("threads") = 0);
+      py::arg("scenario"), py::arg("key"), py::arg("values"), py::arg("output") = "", py::arg("threads") = 0,
+      py::arg("progress") = py::none());
   m.def("parse_scan_values", &parse_scan_values);
 
   // Rings element by element: one Python class per element type, its constructor
@@ -526,6 +545,114 @@ PYBIND11_MODULE(_sextant, m) {
       },
       py::arg("ring"), py::arg("beam"), py::arg("turns"), py::arg("threads") = 0,
       "track the beam in place for `turns` turns (linear spin-rate fit); returns the rates");
+  m.def(
+      "track_record",
+      [](Ring& ring, Particles& beam, int64_t turns, int64_t every, int threads, py::object progress) {
+        ensure_prepared(ring);
+        if (turns < 1) throw InputError("track: num_turns must be >= 1");
+        if (every < 1) throw InputError("track: monitor_every must be >= 1");
+        const double records = static_cast<double>(turns / every) + 2.0;
+        if (records * static_cast<double>(beam.size()) * 80.0 > static_cast<double>(1ull << 31))
+          throw InputError("track: " + std::to_string(static_cast<long long>(records)) + " records of " +
+                           std::to_string(beam.size()) + " particles exceed 2 GiB: raise monitor_every");
+        std::vector<double> d;
+        const Kinematics k = ring.kinematics();
+        for (std::size_t i = 0; i < beam.size(); ++i) d.push_back(delta_from_ptau(k, beam.ptau[i]));
+        RunSettings st;
+        st.turns = turns;
+        st.threads = threads;
+        st.progress = python_progress(progress);
+        PythonSignals signals;
+        BeamSnapshots snaps(every, {});
+        st.observers.push_back(&snaps);
+        st.observers.push_back(&signals);
+        RunResult r;
+        {
+          py::gil_scoped_release release;
+          r = run_beam(ring, beam, d, st);
+        }
+        if (signals.raised()) signals.raise();
+        const auto& sn = snaps.snapshots();
+        const auto rows = static_cast<py::ssize_t>(sn.size()), cols = static_cast<py::ssize_t>(beam.size());
+        py::dict out;
+        py::array_t<int64_t> t(rows);
+        py::array_t<double> time(rows);
+        for (py::ssize_t i = 0; i < rows; ++i) {
+          t.mutable_at(i) = sn[static_cast<std::size_t>(i)].turn;
+          time.mutable_at(i) = sn[static_cast<std::size_t>(i)].time;
+        }
+        out["turn"] = t;
+        out["time"] = time;
+        auto grid = [&](auto field) {
+          py::array_t<double> a({rows, cols});
+          auto m = a.mutable_unchecked<2>();
+          for (py::ssize_t i = 0; i < rows; ++i)
+            for (py::ssize_t j = 0; j < cols; ++j) m(i, j) = field(sn[static_cast<std::size_t>(i)].beam)[static_cast<std::size_t>(j)];
+          return a;
+        };
+        out["x"] = grid([](const Particles& b) -> const std::vector<double>& { return b.x; });
+        out["px"] = grid([](const Particles& b) -> const std::vector<double>& { return b.px; });
+        out["y"] = grid([](const Particles& b) -> const std::vector<double>& { return b.y; });
+        out["py"] = grid([](const Particles& b) -> const std::vector<double>& { return b.py; });
+        out["tau"] = grid([](const Particles& b) -> const std::vector<double>& { return b.tau; });
+        out["ptau"] = grid([](const Particles& b) -> const std::vector<double>& { return b.ptau; });
+        out["sx"] = grid([](const Particles& b) -> const std::vector<double>& { return b.sx; });
+        out["sy"] = grid([](const Particles& b) -> const std::vector<double>& { return b.sy; });
+        out["ss"] = grid([](const Particles& b) -> const std::vector<double>& { return b.ss; });
+        py::array_t<bool> lost({rows, cols});
+        auto lm = lost.mutable_unchecked<2>();
+        for (py::ssize_t i = 0; i < rows; ++i)
+          for (py::ssize_t j = 0; j < cols; ++j) lm(i, j) = sn[static_cast<std::size_t>(i)].beam.lost[static_cast<std::size_t>(j)] != 0;
+        out["lost"] = lost;
+        out["spin_rate"] = column(r.particles, [](const ParticleResult& q) { return q.spin_rate; });
+        out["turns"] = r.turns;
+        return out;
+      },
+      py::arg("ring"), py::arg("beam"), py::arg("turns"), py::arg("every") = 1, py::arg("threads") = 0,
+      py::arg("progress") = py::none(),
+      "track the beam in place; the beam at turn 0, every `every` turns and at the end (records x particles)");
+  m.def(
+      "twiss_table",
+      [](Ring& ring) {
+        ensure_prepared(ring);
+        const OpticsResult o = compute_optics(ring, true);
+        py::dict d;
+        std::vector<std::string> names;
+        std::vector<double> s, bx, ax, mx, by, ay, my, dx, dpx;
+        for (const auto& p : o.twiss) {
+          names.push_back(p.name);
+          s.push_back(p.s);
+          bx.push_back(p.beta_x);
+          ax.push_back(p.alpha_x);
+          mx.push_back(p.mu_x);
+          by.push_back(p.beta_y);
+          ay.push_back(p.alpha_y);
+          my.push_back(p.mu_y);
+          dx.push_back(p.dx);
+          dpx.push_back(p.dpx);
+        }
+        d["name"] = names;
+        d["s"] = py::array(py::cast(s));
+        d["betx"] = py::array(py::cast(bx));
+        d["alfx"] = py::array(py::cast(ax));
+        d["mux"] = py::array(py::cast(mx));
+        d["bety"] = py::array(py::cast(by));
+        d["alfy"] = py::array(py::cast(ay));
+        d["muy"] = py::array(py::cast(my));
+        d["dx"] = py::array(py::cast(dx));
+        d["dpx"] = py::array(py::cast(dpx));
+        d["qx"] = o.qx;
+        d["qy"] = o.qy;
+        d["dqx"] = o.chromaticity_x;
+        d["dqy"] = o.chromaticity_y;
+        d["slip_factor"] = o.slip_factor;
+        d["gamma_transition"] = o.gamma_transition;
+        d["circumference"] = o.circumference;
+        d["synchrotron_tune"] = o.synchrotron_tune;
+        d["tfs"] = tfs_twiss(ring, o);
+        return d;
+      },
+      "the Twiss table at every element exit (s = 0 first) with the optics scalars and its TFS text");
   m.def(
       "read_beam",
       [](const std::string& path, const Ring& ring, int64_t iteration) {

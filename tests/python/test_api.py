@@ -1,0 +1,87 @@
+"""The ring-level Python API (Xsuite-shaped): Ring.preset / Ring.from_file, ring.twiss()
+(numpy columns, scalars, to_pandas, to_tfs sharing the TFS writer of `sextant optics
+--tfs`), ring.build_particles, ring.track (turn-by-turn numpy arrays, tqdm progress).
+Run by ctest (the python test) with SEXTANT_BIN and PYTHONPATH set."""
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sextant
+
+SX = os.environ.get("SEXTANT_BIN", "build/sextant")
+HERE = Path(__file__).resolve().parent
+
+
+@pytest.fixture(scope="module")
+def ring():
+    return sextant.Ring.preset("hybrid696")
+
+
+def test_twiss_matches_the_command_line(ring, tmp_path):
+    t = ring.twiss()
+    o = json.loads(subprocess.run([SX, "optics", "--json"], check=True, capture_output=True, text=True).stdout)
+    assert t.qx == o["qx"] and t.qy == o["qy"] and t.slip_factor == o["slip_factor"]
+    assert t.dqx == o["chromaticity_x"] and t.circumference == o["circumference"]
+    assert len(t) == 196 and t.s[0] == 0.0 and t.s[-1] == pytest.approx(696.0)
+    for c in ("betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx"):
+        assert isinstance(t[c], np.ndarray) and t[c].shape == (196,)
+    # the phase advance over the ring is the tune (both from central-difference maps, steps 1e-6:
+    # they agree to 3.4e-9)
+    assert t.mux[-1] == pytest.approx(t.qx, abs=1e-8)
+    df = t.to_pandas()
+    assert list(df.columns) == ["name", "s", "betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx"]
+    assert df.attrs["qx"] == t.qx
+    subprocess.run([SX, "optics", "--tfs", str(tmp_path / "cli.tfs")], check=True)
+    assert t.to_tfs(tmp_path / "py.tfs") == (tmp_path / "cli.tfs").read_text()
+    assert (tmp_path / "py.tfs").read_text() == (tmp_path / "cli.tfs").read_text()
+
+
+def test_preset_keywords_and_from_file(tmp_path):
+    g = sextant.Ring.preset("hybrid696", ring__quadrupole__gradient=0.04)
+    assert g.twiss().qx == pytest.approx(1.9035, abs=5e-4)  # docs/reference-optics.md
+    fodo = sextant.Ring.from_file(HERE / "pals" / "fodo.pals.yaml", set={"ring.rf.enabled": False})
+    assert "focusing" in fodo.knobs
+    assert fodo.twiss().qx == pytest.approx(0.639047577, abs=1e-8)  # thick-lens value (test_interchange)
+    yaml_ring = sextant.Ring.from_file(HERE.parent / "cli" / "hybrid696_ring.yaml")
+    assert yaml_ring.twiss().qy == pytest.approx(sextant.Ring.preset().twiss().qy, abs=1e-9)
+
+
+def test_build_particles(ring):
+    p = ring.build_particles(delta=[-1e-4, 0.0, 1e-4], x=1e-3, spin=(1.0, 0.0, 1.0))
+    assert len(p) == 3
+    assert np.array_equal(p.x, [1e-3] * 3)
+    assert np.allclose(p.sx, 2 ** -0.5) and np.allclose(p.ss, 2 ** -0.5)
+    d = [sextant._sextant.delta_from_ptau(ring, v) for v in p.ptau]
+    assert np.allclose(d, [-1e-4, 0, 1e-4], rtol=0, atol=1e-15)  # round-off of the square roots
+    with pytest.raises(sextant.InputError, match="spin 'sideways'"):
+        ring.build_particles(spin="sideways")
+    with pytest.raises(sextant.InputError, match="finite"):
+        ring.build_particles(delta=float("nan"))
+
+
+def test_track_turn_by_turn(ring, capsys):
+    a = ring.build_particles(delta=[-1e-4, 1e-4])
+    b = ring.build_particles(delta=[-1e-4, 1e-4])
+    res = ring.track(a, 50, monitor_every=20, with_progress=True)
+    assert list(res.turn) == [0, 20, 40, 50]
+    assert res.x.shape == (4, 2) and res.sx.shape == (4, 2) and res.lost.shape == (4, 2)
+    assert res.time[1] == pytest.approx(20 / ring.revolution_frequency)
+    sextant.track(ring, b, 50)  # the older entry point tracks to the same bits
+    assert np.array_equal(res.sx[-1], b.sx) and np.array_equal(res.x[-1], b.x)
+    assert np.array_equal(res.sx[-1], a.sx)  # in place
+    assert res.ss[0][0] == 1.0 and abs(res.sx[-1][0]) > 0
+    err = capsys.readouterr().err
+    assert "track" in err and "100%" in err  # the tqdm bar
+    with pytest.raises(sextant.InputError, match="monitor_every"):
+        ring.track(a, 10, monitor_every=0)
+
+
+def test_progress_for_run_and_scan(capsys):
+    sextant.run(set={"tracking.duration": 5e-4, "output.figures": False}, with_progress=True)
+    assert "run" in capsys.readouterr().err
+    sextant.run(set={"tracking.duration": 5e-4, "output.figures": False}, with_progress=False)
+    assert "%" not in capsys.readouterr().err
