@@ -23,4 +23,4 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 skip='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinTune)\.'
 skip+='|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$|^pip_install$'
 export SEXTANT_KILL_ROUNDS=3
-ctest --test-dir build-san --output-on-failure -j2 -LE "example|long|benchmarks" -E "$skip"
+ctest --test-dir build-san --output-on-failure -j2 -LE "example|long|benchmarks|docs" -E "$skip"

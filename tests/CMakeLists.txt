@@ -45,6 +45,12 @@ if(TARGET _sextant)
   set_tests_properties(python PROPERTIES TIMEOUT 900 ENVIRONMENT "${py_env}")
 endif()
 
+# The documentation site, built with warnings as errors (scripts/build-docs.sh).
+if(TARGET _sextant)
+  add_test(NAME docs COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/build-docs.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(docs PROPERTIES TIMEOUT 300 LABELS docs)
+endif()
+
 add_test(NAME faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_faults.sh $<TARGET_FILE:sextant>
          ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 set_tests_properties(faults PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
@@ -72,6 +78,7 @@ endif()
 # (tests/examples/readme_check.py says how close, and why). The 1 s storage example
 # (about 200 s) carries the label `long` (ctest -LE long leaves it out). Each example's
 # example.py (the same study from Python) runs too, from a scratch folder.
+find_program(JUPYTER_NBCONVERT jupyter-nbconvert)
 set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
     beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep rf-voltage long-storage)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
@@ -93,6 +100,16 @@ foreach(ex ${SEXTANT_EXAMPLES})
   set_tests_properties(example:${ex} PROPERTIES FIXTURES_SETUP example_${ex} TIMEOUT 1200 RUN_SERIAL TRUE
                        LABELS "${labels}")
   set_tests_properties(example:${ex}:check PROPERTIES FIXTURES_REQUIRED example_${ex} TIMEOUT 60 LABELS "${labels}")
+  # Each study's notebook, executed (jupyter nbconvert) on the example's own output: its
+  # figures and the README's numbers, asserted.
+  if(JUPYTER_NBCONVERT AND EXISTS ${CMAKE_SOURCE_DIR}/examples/${ex}/${ex}.ipynb)
+    add_test(NAME notebook:${ex}
+             COMMAND ${JUPYTER_NBCONVERT} --to notebook --execute --ExecutePreprocessor.timeout=600
+                     --output-dir ${CMAKE_BINARY_DIR}/notebooks ${CMAKE_SOURCE_DIR}/examples/${ex}/${ex}.ipynb)
+    set_tests_properties(notebook:${ex} PROPERTIES FIXTURES_REQUIRED example_${ex} TIMEOUT 300
+                         LABELS "${labels};notebook"
+                         ENVIRONMENT "SEXTANT_STUDY_OUT=${out};PYDEVD_DISABLE_FILE_VALIDATION=1;MPLBACKEND=Agg")
+  endif()
   if(TARGET _sextant AND EXISTS ${CMAKE_SOURCE_DIR}/examples/${ex}/example.py)
     add_test(NAME example:${ex}:python COMMAND /usr/bin/python3 examples/${ex}/example.py
              WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)

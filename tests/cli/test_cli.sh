@@ -45,6 +45,16 @@ if "$SX" run --set tracking.duration=5e-5 -o "$T/r74" > /dev/null; then
   [ "$n" = 74 ] && ok "default beam has 74 particles" || bad "default beam has $n particles"
 else bad "beam run exit code"; fi
 
+# progress: a bar with the time left on a terminal (script(1) gives the run a pty); none with
+# --quiet, none when stderr is not a terminal
+P=(run --set tracking.duration=2e-3 --set output.figures=false)
+script -qec "$SX ${P[*]} -o $T/pty1" /dev/null > "$T/pty1.log" 2>&1
+grep -q "s left" "$T/pty1.log" && ok "progress bar on a terminal" || bad "no progress bar on a terminal: $(tail -c 300 "$T/pty1.log")"
+script -qec "$SX ${P[*]} --quiet -o $T/pty2" /dev/null > "$T/pty2.log" 2>&1
+grep -q "s left" "$T/pty2.log" && bad "--quiet still shows the bar" || ok "--quiet: no progress bar"
+"$SX" "${P[@]}" -o "$T/nopty" > /dev/null 2> "$T/nopty.err"
+grep -q "s left" "$T/nopty.err" && bad "a bar without a terminal" || ok "no progress bar without a terminal"
+
 # config and check
 "$SX" config > "$T/c.yaml" && grep -q 'gradient: 0.05  # \[T/m\]' "$T/c.yaml" && ok "config prints keys with units" || bad "config"
 "$SX" check "$T/c.yaml" > /dev/null && ok "config output passes check" || bad "config output fails check"

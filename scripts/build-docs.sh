@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# The documentation site (Sphinx + MyST, warnings as errors) into build/docs/html:
+# docs/*.md as they are, and pages generated here, never copied by hand: the command
+# line (each subcommand's --help), the scenario keys (from `sextant config`), the
+# studies (each example's README with its figures) and the Python API (autodoc of the
+# built module). Needs the build (scripts/build.sh) and python3-sphinx, -myst-parser.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD=$(realpath "${1:-build}")
+SX=$BUILD/sextant
+SRC=$BUILD/docs/src
+rm -rf "$SRC" "$BUILD/docs/html"
+mkdir -p "$SRC/studies"
+cp docs/*.md docs/conf.py "$SRC/"
+
+{
+  echo "# Command line"
+  echo
+  echo "Every subcommand's \`--help\`, as this build prints it."
+  for sub in "" run scan plot optics config check elements bench "lattice export"; do
+    echo
+    if [ -z "$sub" ]; then echo "## sextant"; else echo "## sextant $sub"; fi
+    echo
+    echo '```text'
+    # shellcheck disable=SC2086
+    "$SX" $sub --help
+    echo '```'
+  done
+} > "$SRC/cli.md"
+
+"$SX" config > "$BUILD/docs/config.yaml"
+/usr/bin/python3 - "$BUILD/docs/config.yaml" > "$SRC/keys.md" <<'PY'
+import re, sys
+print("# Scenario keys\n")
+print("Every key of a scenario file, with its default, unit and meaning: the output of")
+print("`sextant config` (the resolved default scenario), tabulated. `--set KEY=VALUE` sets any")
+print("of them on the command line.\n")
+print("| key | default | unit | meaning |")
+print("|---|---|---|---|")
+stack = []
+for line in open(sys.argv[1]):
+    if not line.strip() or line.lstrip().startswith("#"):
+        continue
+    indent = len(line) - len(line.lstrip())
+    m = re.match(r"\s*([\w.]+):\s*(.*)$", line.rstrip("\n"))
+    if not m:
+        continue
+    key, rest = m.group(1), m.group(2)
+    while stack and stack[-1][0] >= indent:
+        stack.pop()
+    if rest == "" or rest.startswith("#") and "[" not in rest:
+        stack.append((indent, key))
+        continue
+    value, _, comment = rest.partition("  # ")
+    unit, meaning = "", comment
+    um = re.match(r"\[([^\]]*)\]\s*(.*)", comment)
+    if um:
+        unit, meaning = um.group(1), um.group(2)
+    full = ".".join([k for _, k in stack] + [key])
+    esc = lambda s: s.replace("|", "\\|")
+    print(f"| `{full}` | `{esc(value.strip())}` | {esc(unit)} | {esc(meaning)} |")
+PY
+
+{
+  echo "# Studies"
+  echo
+  echo "Each study is an example in \`examples/\`: its scenario, the one command, the paper's"
+  echo "numbers beside ours, its figures and wall time. Each runs in the test command, which"
+  echo "asserts the numbers below, and has a notebook (\`examples/NAME/NAME.ipynb\`)."
+  echo
+  echo '```{toctree}'
+  echo ':maxdepth: 1'
+  echo
+  for d in examples/*/; do
+    n=$(basename "$d")
+    [ -f "$d/README.md" ] || continue
+    mkdir -p "$SRC/studies/$n"
+    cp "$d"/README.md "$SRC/studies/$n/"
+    cp "$d"/*.png "$SRC/studies/$n/" 2> /dev/null || true
+    echo "$n/README"
+  done
+  echo '```'
+} > "$SRC/studies/index.md"
+
+PYTHONPATH=$BUILD/python /usr/bin/python3 -m sphinx -W --keep-going -q -b html "$SRC" "$BUILD/docs/html"
+echo "documentation in $BUILD/docs/html/index.html"
