@@ -1,8 +1,9 @@
 """The build step of `pip install .` (pyproject.toml): CMake builds the pybind11 module
 and the command-line program, which go into the package (sextant/_sextant*.so,
-sextant/bin/sextant). The CMake build folder is $SEXTANT_CMAKE_BUILD_DIR, else
-build/pip in the source tree; an existing, configured folder is built as it is
-configured (a no-op when it is up to date)."""
+sextant/bin/sextant). The CMake build folder is $SEXTANT_CMAKE_BUILD_DIR, else the
+README's set-up build (build/) when it is configured, else build/pip (configured here,
+Release, without the tests). A configured folder is built as it is configured: a no-op
+when it is up to date."""
 import glob
 import os
 import shutil
@@ -18,7 +19,11 @@ ROOT = os.path.dirname(os.path.abspath(__file__))
 class CMakeBuildPy(build_py):
     def run(self):
         super().run()
-        build = os.environ.get("SEXTANT_CMAKE_BUILD_DIR") or os.path.join(ROOT, "build", "pip")
+        build = os.environ.get("SEXTANT_CMAKE_BUILD_DIR")
+        if not build:
+            setup_build = os.path.join(ROOT, "build")
+            configured = os.path.exists(os.path.join(setup_build, "CMakeCache.txt"))
+            build = setup_build if configured else os.path.join(ROOT, "build", "pip")
         if not os.path.exists(os.path.join(build, "CMakeCache.txt")):
             subprocess.check_call(["cmake", "-S", ROOT, "-B", build, "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
                                    "-DSEXTANT_BUILD_TESTS=OFF"])

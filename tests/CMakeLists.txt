@@ -35,7 +35,12 @@ set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
 
 # Python tests (pytest from Debian's python3-pytest) against the module in build/python.
 if(TARGET _sextant)
-  add_test(NAME python COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set(py_select "")
+  if(SEXTANT_SANITIZE)
+    set(py_select -m "not slow")  # whole-run comparisons: the main build runs them
+  endif()
+  add_test(NAME python COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${py_select}
+                               ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set(py_env "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SEXTANT_BIN=$<TARGET_FILE:sextant>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
   if(SEXTANT_SANITIZE)
     # The interpreter is not instrumented: the sanitizer runtime comes first, leaks of the

@@ -26,7 +26,8 @@ __all__ = ["Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", 
            "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan",
            "read_beam", "write_beam", "Twiss", "TrackResult"]
 
-PARTICLE_COLUMNS = ("delta", "x0", "px0", "y0", "py0", "spin_rate", "spin_rate_error", "sx", "sy", "ss", "lost")
+PARTICLE_COLUMNS = ("delta", "x0", "px0", "y0", "py0", "spin_rate", "spin_rate_error", "sx", "sy", "ss", "lost",
+                    "vertical_spin_rate")
 TURN_COLUMNS = ("time", "mean_sx", "mean_sy", "mean_ss")
 CONTROL_COLUMNS = ("time", "mean_sx", "window_sx", "measured_sx", "noise", "error", "p_term", "i_term", "d_term",
                    "ks_set", "ks_applied", "vertical_field")

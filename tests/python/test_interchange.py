@@ -37,6 +37,7 @@ def same_run(a, b):
     assert sa == sb
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sets", [[], ["--set", "ring.deflector.edge=soft", "--set", "ring.monitors=true",
                                        "--set", "ring.sextupole.strength=0.003"]], ids=["default", "soft-monitors-ks"])
 def test_pals_round_trip_same_bits(tmp_path, sets):

@@ -94,6 +94,7 @@ def test_records_are_the_run(run):
         assert end["timeOffset"].attrs["value"] == pytest.approx(f[f"data/{summary['turns']}"].attrs["time"])
 
 
+@pytest.mark.slow
 def test_write_read_run_same_bits(run, tmp_path):
     sx("run", *SHORT, "--set", f"beam.file={run / 'beam.h5'}", "--set", "beam.file_iteration=0",
        "--set", "output.figures=false", "-o", str(tmp_path / "again"))

@@ -21,6 +21,9 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   nlohmann::json s;
   s["spin_rate_mean"] = number_or_null(r.spin_rate_mean);  // null: no particle with a rate
   s["spin_rate_rms"] = number_or_null(r.spin_rate_rms);
+  // Per beam (this build tracks one, clockwise): the vertical spin rate in the lab frame, s_y up.
+  s["beams"] = {{"cw", {{"vertical_spin_rate_mean", number_or_null(r.vertical_spin_rate_mean)},
+                        {"vertical_spin_rate_rms", number_or_null(r.vertical_spin_rate_rms)}}}};
   s["spin_coherence_time"] = number_or_null(r.spin_coherence_time);
   s["final_sextupole_strength"] = r.final_sextupole_strength;
   s["turns"] = r.turns;
@@ -69,6 +72,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                 {"sx_drift", "rad/s"},
                 {"rate_vs_delta", "rad/s, rad/s per unit delta, rad/s per unit delta^2"},
                 {"controller_period", "s"},
+                {"beams.*.vertical_spin_rate_mean", "rad/s (lab frame, s_y up)"},
                 {"loop_rate_slope", "rad/s per T/m^2"},
                 {"numerics", "integrator steps, counted per particle"}};
   s["spin_rate_definition"] =
@@ -79,12 +83,13 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
 
   std::ostringstream p;
   p.precision(12);
-  p << "index,delta,x0,px0,y0,py0,spin_rate,spin_rate_error,sx_rate,sx,sy,ss,lost,lost_turn,lost_element\n";
+  p << "index,delta,x0,px0,y0,py0,spin_rate,spin_rate_error,sx_rate,sx,sy,ss,lost,lost_turn,lost_element,"
+       "vertical_spin_rate\n";
   for (std::size_t i = 0; i < r.particles.size(); ++i) {
     const auto& q = r.particles[i];
     p << i << ',' << q.delta << ',' << q.x0 << ',' << q.px0 << ',' << q.y0 << ',' << q.py0 << ',' << q.spin_rate << ','
       << q.spin_rate_error << ',' << q.sx_rate << ',' << q.sx << ',' << q.sy << ',' << q.ss << ',' << (q.lost ? 1 : 0)
-      << ',' << q.lost_turn << ',' << q.lost_element << '\n';
+      << ',' << q.lost_turn << ',' << q.lost_element << ',' << q.vertical_spin_rate << '\n';
   }
   write_file_atomic(dir + "/particles.csv", p.str());
 

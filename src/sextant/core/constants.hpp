@@ -7,6 +7,7 @@ inline constexpr double pi = 3.14159265358979323846;
 inline constexpr double two_pi = 2.0 * pi;
 // Rest energies in MeV (CODATA 2018).
 inline constexpr double proton_mass_MeV = 938.27208816;
+inline constexpr double hbar_c_MeV_m = 197.3269804e-15;  // hbar c, MeV m (CODATA 2018, exact to the digits given)
 inline constexpr double deuteron_mass_MeV = 1875.61294257;
 // Magnetic anomalies G = (g-2)/2. The proton value is CODATA 2006's (mu_p = 2.792847356(23)
 // nuclear magnetons, so G = 1.792847356); CODATA 2018 gives 1.79284734463, 1.1e-8

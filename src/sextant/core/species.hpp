@@ -18,4 +18,13 @@ struct Species {
     return {"deuteron", constants::deuteron_mass_MeV, 1.0, constants::deuteron_anomaly, 0.0};
   }
 };
+
+/// The Thomas-BMT EDM coefficient eta of a dipole moment d (in e cm) of a particle of rest
+/// energy mass_MeV and charge Z e: d = eta Z e hbar/(4 m c), so eta = 4 (d/e)/(Z lambda_C)
+/// with lambda_C = hbar c/(m c^2) the reduced Compton wavelength (d/e in m: 1 e cm =
+/// 1e-2 e m).
+inline double edm_eta_from_edm(double d_e_cm, double mass_MeV, double charge) {
+  const double lambda_c = constants::hbar_c_MeV_m / mass_MeV;
+  return 4.0 * d_e_cm * 1e-2 / (charge * lambda_c);
+}
 }  // namespace sextant

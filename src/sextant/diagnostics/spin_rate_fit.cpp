@@ -24,9 +24,13 @@ SpinRateFit::SpinRateFit(const Particles& beam, double revolution_period, double
   tau0_.resize(n);
   angle_fit_.resize(n);
   sx_fit_.resize(n);
+  for (auto* v : {&int_s_, &int_x_, &prev_t_, &prev_ss_, &prev_sx_}) v->assign(n, 0.0);
+  vertical_fit_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     angle_[i] = std::atan2(beam.sx[i], beam.ss[i]);
     tau0_[i] = beam.tau[i];
+    prev_ss_[i] = beam.ss[i];
+    prev_sx_[i] = beam.sx[i];
   }
 }
 
@@ -37,10 +41,19 @@ void SpinRateFit::observe(std::size_t i, int64_t turn, const Particles& beam) {
   double d = th - std::remainder(angle_[i], constants::two_pi);
   d = std::remainder(d, constants::two_pi);
   angle_[i] += d;
+  if (turn > 0) {
+    const double dt = t - prev_t_[i];
+    int_s_[i] += 0.5 * (prev_ss_[i] + beam.ss[i]) * dt;
+    int_x_[i] += 0.5 * (prev_sx_[i] + beam.sx[i]) * dt;
+  }
+  prev_t_[i] = t;
+  prev_ss_[i] = beam.ss[i];
+  prev_sx_[i] = beam.sx[i];
   if (t >= fit_start_) {
     const double z = beam.tau[i] - tau0_[i] - static_cast<double>(turn) * tau_drift_;
     angle_fit_[i].add(t, sync_ ? z : 0.0, angle_[i]);
     sx_fit_[i].add(t, beam.sx[i]);
+    vertical_fit_[i].add(int_s_[i], int_x_[i], beam.sy[i]);
   }
 }
 
@@ -53,6 +66,7 @@ void SpinRateFit::finish(TurnContext& ctx) {
   rate.resize(n);
   rate_error.resize(n);
   sx_rate.resize(n);
+  vertical_rate.resize(n);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t i = 0; i < n; ++i) {
     // Fewer than 2 samples in the fit window (or all at one time): no rate, NaN rather
@@ -70,9 +84,10 @@ void SpinRateFit::finish(TurnContext& ctx) {
       if (omega_s_ > 0.0 && std::isnan(window_periods)) window_periods = omega_s_ * T / constants::two_pi;
     }
     sx_rate[i] = fitted ? sx_fit_[i].slope() : nan;
+    vertical_rate[i] = vertical_fit_[i].rate();
   }
   if (ctx.comm() && ctx.comm()->size() > 1)
-    for (auto* v : {&rate, &rate_error, &sx_rate}) ctx.comm()->allgather_blocks(*v);
+    for (auto* v : {&rate, &rate_error, &sx_rate, &vertical_rate}) ctx.comm()->allgather_blocks(*v);
 }
 
 void SpinRateFit::transfer(Archive& a) {
@@ -80,8 +95,12 @@ void SpinRateFit::transfer(Archive& a) {
   a.vec(tau0_);
   a.vec(angle_fit_);
   a.vec(sx_fit_);
+  for (auto* v : {&int_s_, &int_x_, &prev_t_, &prev_ss_, &prev_sx_}) a.vec(*v);
+  a.vec(vertical_fit_);
   const std::size_t n = n_;
-  if (angle_.size() != n || tau0_.size() != n || angle_fit_.size() != n || sx_fit_.size() != n)
+  if (angle_.size() != n || tau0_.size() != n || angle_fit_.size() != n || sx_fit_.size() != n ||
+      int_s_.size() != n || int_x_.size() != n || prev_t_.size() != n || prev_ss_.size() != n ||
+      prev_sx_.size() != n || vertical_fit_.size() != n)
     throw InputError("checkpoint: the spin-rate fits do not match the beam");
 }
 }  // namespace sextant

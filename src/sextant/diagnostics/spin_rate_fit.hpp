@@ -34,6 +34,38 @@ enum class RateFit {
 /// least-squares line over the window T, whatever its phase; omega = 2 omega_s for the
 /// synchrotron fit (it removes the first-order oscillation, what is left is second order:
 /// 2 omega_s), omega_s for the straight line (docs/theory.md, "Diagnostics").
+/// The vertical spin rate of one particle: s_y(t) = a + b I_s(t) + c I_x(t), with
+/// I_s = integral of s_s dt and I_x = integral of s_x dt since the first sample (the
+/// trapezoidal rule over the turns). A rotation about the radial axis (the EDM term, a
+/// radial magnetic field) turns s_s into s_y, one about the longitudinal axis turns s_x
+/// into s_y: dS_y/dt = b S_s + c S_x, so b is the vertical rate of a longitudinal spin,
+/// free of the in-plane precession that a straight-line fit of s_y would mix into it.
+/// When I_x carries no independent information (s_x constant), b comes from I_s alone.
+struct VerticalRateFit {
+  double n = 0, si = 0, sj = 0, sy = 0, sii = 0, sjj = 0, sij = 0, syi = 0, syj = 0;
+  void add(double i, double j, double y) {
+    n += 1;
+    si += i;
+    sj += j;
+    sy += y;
+    sii += i * i;
+    sjj += j * j;
+    sij += i * j;
+    syi += y * i;
+    syj += y * j;
+  }
+  /// b (rad/s); NaN with fewer than 3 samples or no spread in I_s.
+  double rate() const {
+    if (n < 3) return std::numeric_limits<double>::quiet_NaN();
+    const double cii = sii - si * si / n, cjj = sjj - sj * sj / n, cij = sij - si * sj / n;
+    const double cyi = syi - sy * si / n, cyj = syj - sy * sj / n;
+    if (!(cii > 0)) return std::numeric_limits<double>::quiet_NaN();
+    const double det = cii * cjj - cij * cij;
+    if (!(cjj > 0) || !(det > 1e-10 * cii * cjj)) return cyi / cii;
+    return (cyi * cjj - cyj * cij) / det;
+  }
+};
+
 class SpinRateFit : public Observer {
  public:
   SpinRateFit(const Particles& beam, double revolution_period, double fit_start, RateFit fit,
@@ -45,6 +77,8 @@ class SpinRateFit : public Observer {
 
   // After finish: per particle, every rank.
   std::vector<double> rate, rate_error, sx_rate;
+  /// ds_y/dt of a longitudinal spin (VerticalRateFit), rad/s, over the same window.
+  std::vector<double> vertical_rate;
   /// The fit window in synchrotron periods (omega T/(2 pi), of the first fitted
   /// particle): NaN without synchrotron_omega or without a fit.
   double window_periods = std::numeric_limits<double>::quiet_NaN();
@@ -64,5 +98,8 @@ class SpinRateFit : public Observer {
   std::vector<double> angle_, tau0_;
   std::vector<OnlineRegression2> angle_fit_;
   std::vector<OnlineLinearFit> sx_fit_;
+  // The vertical fit: the integrals, the previous sample (t, s_s, s_x), the sums.
+  std::vector<double> int_s_, int_x_, prev_t_, prev_ss_, prev_sx_;
+  std::vector<VerticalRateFit> vertical_fit_;
 };
 }  // namespace sextant

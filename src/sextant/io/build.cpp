@@ -22,6 +22,13 @@ Reference build_reference(const Scenario& sc) {
     if (sp.charge == 0.0) throw InputError(sc.where(&s.species.charge) + " must be non-zero");
   }
   sp.edm_eta = s.species.edm_eta;
+  if (s.species.edm != 0.0) {
+    const double eta = edm_eta_from_edm(s.species.edm, sp.mass_MeV, sp.charge);
+    if (s.species.edm_eta != 0.0 && std::fabs(s.species.edm_eta - eta) > 1e-9 * std::fabs(eta))
+      throw InputError(sc.where(&s.species.edm) + " gives eta = " + std::to_string(eta) + ", but species.edm_eta is " +
+                       std::to_string(s.species.edm_eta) + ": set one of them");
+    sp.edm_eta = eta;
+  }
   const double p0 = s.reference.momentum;
   return p0 > 0 ? Reference::with_momentum(sp, p0) : Reference::magic(sp);
 }

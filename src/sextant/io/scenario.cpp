@@ -42,6 +42,8 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"species.charge", K::Real, "1", "e", "charge (species.name = custom)"}, [](Settings& x) -> auto& { return x.species.charge; }),
       at({"species.anomaly", K::Real, "1.792847356", "1", "magnetic anomaly G (species.name = custom)"}, [](Settings& x) -> auto& { return x.species.anomaly; }),
       at({"species.edm_eta", K::Real, "0", "1", "EDM coefficient eta of the Thomas-BMT equation (paper eq. 1)"}, [](Settings& x) -> auto& { return x.species.edm_eta; }),
+      at({"species.edm", K::Real, "0", "e cm",
+       "electric dipole moment d, the same physics as species.edm_eta: eta = 4 m c d/(e hbar)"}, [](Settings& x) -> auto& { return x.species.edm; }),
       at({"reference.momentum", K::Real, "0", "MeV/c", "design momentum p0; 0 = magic momentum m c/sqrt(G)", 0, 1e308}, [](Settings& x) -> auto& { return x.reference.momentum; }),
       at({"ring.preset",
        K::Choice,

@@ -20,6 +20,7 @@ struct Settings {
     double charge{};
     double anomaly{};
     double edm_eta{};
+    double edm{};
   } species;
   struct Reference {
     double momentum{};

@@ -247,6 +247,8 @@ PYBIND11_MODULE(_sextant, m) {
              if (name == "sy") return column(p, [](const ParticleResult& q) { return q.sy; });
              if (name == "ss") return column(p, [](const ParticleResult& q) { return q.ss; });
              if (name == "lost") return column(p, [](const ParticleResult& q) { return q.lost ? 1.0 : 0.0; });
+             if (name == "vertical_spin_rate")
+               return column(p, [](const ParticleResult& q) { return q.vertical_spin_rate; });
              throw InputError("no particle column '" + name + "'");
            })
       .def("turn_column",

@@ -194,7 +194,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   res.turns = turns_done;
   res.duration = static_cast<double>(turns_done) * T0;
-  std::vector<double> rates;
+  std::vector<double> rates, vrates;
   double P[3] = {0, 0, 0};
   std::size_t alive = 0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -202,6 +202,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     pr.spin_rate = fit_rate[i];
     pr.spin_rate_error = fit_error[i];
     pr.sx_rate = fit_sx[i];
+    pr.vertical_spin_rate = fit.vertical_rate[i];
     pr.sx = beam.sx[i];
     pr.sy = beam.sy[i];
     pr.ss = beam.ss[i];
@@ -225,6 +226,16 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     P[1] += pr.sy;
     P[2] += pr.ss;
     if (std::isfinite(pr.spin_rate)) rates.push_back(pr.spin_rate);
+    if (std::isfinite(pr.vertical_spin_rate)) vrates.push_back(pr.vertical_spin_rate);
+  }
+  if (!vrates.empty()) {
+    double m = 0;
+    for (double r : vrates) m += r;
+    m /= static_cast<double>(vrates.size());
+    double v = 0;
+    for (double r : vrates) v += (r - m) * (r - m);
+    res.vertical_spin_rate_mean = m;
+    res.vertical_spin_rate_rms = std::sqrt(v / static_cast<double>(vrates.size()));
   }
   if (alive > 0) {
     const double a = static_cast<double>(alive);

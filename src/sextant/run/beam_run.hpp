@@ -48,6 +48,7 @@ struct ParticleResult {
   double spin_rate = 0;        // d(theta)/dt, theta = atan2(s_x, s_s) unwrapped, rad/s
   double spin_rate_error = 0;  // standard error of that fit
   double sx_rate = 0;          // d(s_x)/dt, least squares, 1/s
+  double vertical_spin_rate = 0;  // ds_y/dt of a longitudinal spin (VerticalRateFit), rad/s
   double sx = 0, sy = 0, ss = 1;
   bool lost = false;
   int64_t lost_turn = -1;
@@ -66,6 +67,9 @@ struct RunResult {
   // there is none (every particle lost, or fewer than 2 samples in the fit window).
   double spin_rate_mean = std::numeric_limits<double>::quiet_NaN();
   double spin_rate_rms = std::numeric_limits<double>::quiet_NaN();
+  // The vertical spin rate over the same particles (rad/s, s_y up): mean and rms.
+  double vertical_spin_rate_mean = std::numeric_limits<double>::quiet_NaN();
+  double vertical_spin_rate_rms = std::numeric_limits<double>::quiet_NaN();
   double spin_coherence_time = 0;  // SCT = 1 rad / rms (inf if rms = 0)
   // The spin-rate fit window in synchrotron periods (NaN without RF or without a fit).
   double fit_synchrotron_periods = std::numeric_limits<double>::quiet_NaN();
