@@ -113,14 +113,21 @@ def _controller_adapter(controller):
 
 def _progress(with_progress, desc):
     """(callback, close) for a C++ progress report (fraction 0..1): a tqdm bar when asked
-    for (None: when stderr is a terminal) and tqdm is importable, else nothing."""
+    for (None: when stderr is a terminal or inside Jupyter) and tqdm is importable, else
+    nothing."""
     import sys
     if with_progress is None:
-        with_progress = sys.stderr.isatty()
+        with_progress = sys.stderr.isatty() or "ipykernel" in sys.modules
     if not with_progress:
         return None, lambda: None
     try:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm  # the text bar: it also shows in Jupyter (on stderr)
+        if "ipykernel" in sys.modules:
+            try:
+                import ipywidgets  # noqa: F401  (the notebook widget needs it)
+                from tqdm.notebook import tqdm
+            except ImportError:
+                pass
     except ImportError:
         return None, lambda: None
     bar = tqdm(total=1000, desc=desc, unit="‰", leave=True,
@@ -149,7 +156,7 @@ def run(path=None, set=None, output=None, threads=None, record=True, controller=
     applies. Under mpirun the particles are split over the ranks as with the CLI; the
     controller runs on rank 0 and its answer is broadcast.
 
-    with_progress: a tqdm bar with the time left (None: when stderr is a terminal)."""
+    with_progress: a tqdm bar with the time left (None: when stderr is a terminal or in Jupyter)."""
     sc = scenario(path, set)
     mpi = _under_mpi_launcher() and _sextant.built_with_mpi
     if mpi:
@@ -180,7 +187,7 @@ class Scan:
 
 def scan(path, param, values, set=None, output=None, threads=0, with_progress=None):
     """Run one point per value of `param` (values: a list, or "start:stop:count");
-    with_progress: a tqdm bar over the points (None: when stderr is a terminal)."""
+    with_progress: a tqdm bar over the points (None: when stderr is a terminal or in Jupyter)."""
     sc = scenario(path, set)
     if isinstance(values, str):
         values = _sextant.parse_scan_values(values)
@@ -314,7 +321,7 @@ def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None,
     """Track `particles` in place for `num_turns` turns; returns a TrackResult with the
     beam at turn 0, every `monitor_every` turns and at the end (numpy arrays, records x
     particles). with_progress: a tqdm bar with the time left (None: when stderr is a
-    terminal)."""
+    terminal or in Jupyter)."""
     cb, close = _progress(with_progress, "track")
     try:
         d = _sextant.track_record(self, particles, int(num_turns), int(monitor_every), int(threads), cb)
