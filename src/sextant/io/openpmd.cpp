@@ -94,35 +94,28 @@ void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>
     component("spin/x", b.sx, 1.0);
     component("spin/y", b.sy, 1.0);
     component("spin/z", b.ss, 1.0);
+    // Scalar records: the record is its own component (unitSI, unitDimension, timeOffset).
+    // (a constant record has its unitSI from `constant`).
+    auto scalar_record = [&](const std::string& name, const std::vector<double>& dim, bool unit = true) {
+      if (unit) h.attribute(g + "/" + name, "unitSI", 1.0);
+      h.attribute(g + "/" + name, "unitDimension", dim);
+      h.attribute(g + "/" + name, "timeOffset", 0.0);
+    };
     h.write(g + "/time", t, n, 1, "");
-    h.attribute(g + "/time", "unitSI", 1.0);
-    h.attribute(g + "/time", "unitDimension", kTime);
-    h.attribute(g + "/time", "timeOffset", 0.0);
-    h.group(g + "/timeOffset");
-    h.attribute(g + "/timeOffset", "value", snap.time);
-    h.attribute(g + "/timeOffset", "shape", std::vector<uint64_t>{n});
-    h.attribute(g + "/timeOffset", "unitSI", 1.0);
-    h.attribute(g + "/timeOffset", "unitDimension", kTime);
-    h.attribute(g + "/timeOffset", "timeOffset", 0.0);
+    scalar_record("time", kTime);
+    constant("timeOffset", snap.time, 1.0);
+    scalar_record("timeOffset", kTime, false);
     std::vector<int64_t> status(n), id(n);
     for (std::size_t i = 0; i < n; ++i) {
       status[i] = b.lost[i] ? 0 : 1;
       id[i] = static_cast<int64_t>(i);
     }
     h.write(g + "/particleStatus", status, "");
-    h.attribute(g + "/particleStatus", "unitSI", 1.0);
-    h.attribute(g + "/particleStatus", "unitDimension", kNone);
-    h.attribute(g + "/particleStatus", "timeOffset", 0.0);
+    scalar_record("particleStatus", kNone);
     h.write(g + "/id", id, "");
-    h.attribute(g + "/id", "unitSI", 1.0);
-    h.attribute(g + "/id", "unitDimension", kNone);
-    h.attribute(g + "/id", "timeOffset", 0.0);
-    h.group(g + "/weight");
-    h.attribute(g + "/weight", "value", 1.0);
-    h.attribute(g + "/weight", "shape", std::vector<uint64_t>{n});
-    h.attribute(g + "/weight", "unitSI", 1.0);
-    h.attribute(g + "/weight", "unitDimension", kNone);
-    h.attribute(g + "/weight", "timeOffset", 0.0);
+    scalar_record("id", kNone);
+    constant("weight", 1.0, 1.0);
+    scalar_record("weight", kNone, false);
     record("sextantCoordinates", kNone);
     h.attribute(g + "/sextantCoordinates", "description",
                 std::string("sextant's canonical coordinates: x (m), px = P_x/p0, y (m), py = P_y/p0, tau = s/beta0 - "

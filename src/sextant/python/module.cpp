@@ -114,6 +114,25 @@ void ensure_prepared(Ring& r) {
   if (!r.stale(0, r.elements.size()).empty()) prepare_ring(r);
 }
 
+// Tracks `beam` in place on `ring` under `st` (its observers, plus Ctrl-C), the GIL
+// released; each particle's delta from its ptau. The Python entry points that track a
+// beam of their own (track, track_record) go through here.
+RunResult track_in_place(Ring& ring, Particles& beam, RunSettings st) {
+  ensure_prepared(ring);
+  std::vector<double> d;
+  const Kinematics k = ring.kinematics();
+  for (std::size_t i = 0; i < beam.size(); ++i) d.push_back(delta_from_ptau(k, beam.ptau[i]));
+  PythonSignals signals;
+  st.observers.push_back(&signals);
+  RunResult r;
+  {
+    py::gil_scoped_release release;
+    r = run_beam(ring, beam, d, st);
+  }
+  if (signals.raised()) signals.raise();
+  return r;
+}
+
 // Python value of a parameter (bool, choice name or float) and back.
 py::object param_to_py(const ParamSpec& p, double v) {
   if (p.kind == ParamSpec::Boolean) return py::bool_(v != 0.0);
@@ -523,21 +542,10 @@ PYBIND11_MODULE(_sextant, m) {
   m.def(
       "track",
       [](Ring& ring, Particles& beam, int64_t turns, int threads) {
-        ensure_prepared(ring);
-        std::vector<double> d;
-        const Kinematics k = ring.kinematics();
-        for (std::size_t i = 0; i < beam.size(); ++i) d.push_back(delta_from_ptau(k, beam.ptau[i]));
         RunSettings st;
         st.turns = turns;
         st.threads = threads;
-        PythonSignals signals;
-        st.observers.push_back(&signals);
-        RunResult r;
-        {
-          py::gil_scoped_release release;
-          r = run_beam(ring, beam, d, st);
-        }
-        if (signals.raised()) signals.raise();
+        const RunResult r = track_in_place(ring, beam, st);
         py::dict out;
         out["spin_rate_mean"] = r.spin_rate_mean;
         out["spin_rate_rms"] = r.spin_rate_rms;
@@ -550,30 +558,19 @@ PYBIND11_MODULE(_sextant, m) {
   m.def(
       "track_record",
       [](Ring& ring, Particles& beam, int64_t turns, int64_t every, int threads, py::object progress) {
-        ensure_prepared(ring);
         if (turns < 1) throw InputError("track: num_turns must be >= 1");
         if (every < 1) throw InputError("track: monitor_every must be >= 1");
         const double records = static_cast<double>(turns / every) + 2.0;
         if (records * static_cast<double>(beam.size()) * 80.0 > static_cast<double>(1ull << 31))
           throw InputError("track: " + std::to_string(static_cast<long long>(records)) + " records of " +
                            std::to_string(beam.size()) + " particles exceed 2 GiB: raise monitor_every");
-        std::vector<double> d;
-        const Kinematics k = ring.kinematics();
-        for (std::size_t i = 0; i < beam.size(); ++i) d.push_back(delta_from_ptau(k, beam.ptau[i]));
         RunSettings st;
         st.turns = turns;
         st.threads = threads;
         st.progress = python_progress(progress);
-        PythonSignals signals;
         BeamSnapshots snaps(every, {});
         st.observers.push_back(&snaps);
-        st.observers.push_back(&signals);
-        RunResult r;
-        {
-          py::gil_scoped_release release;
-          r = run_beam(ring, beam, d, st);
-        }
-        if (signals.raised()) signals.raise();
+        const RunResult r = track_in_place(ring, beam, st);
         const auto& sn = snaps.snapshots();
         const auto rows = static_cast<py::ssize_t>(sn.size()), cols = static_cast<py::ssize_t>(beam.size());
         py::dict out;

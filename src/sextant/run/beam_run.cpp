@@ -228,29 +228,24 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     if (std::isfinite(pr.spin_rate)) rates.push_back(pr.spin_rate);
     if (std::isfinite(pr.vertical_spin_rate)) vrates.push_back(pr.vertical_spin_rate);
   }
-  if (!vrates.empty()) {
-    double m = 0;
-    for (double r : vrates) m += r;
-    m /= static_cast<double>(vrates.size());
-    double v = 0;
-    for (double r : vrates) v += (r - m) * (r - m);
-    res.vertical_spin_rate_mean = m;
-    res.vertical_spin_rate_rms = std::sqrt(v / static_cast<double>(vrates.size()));
-  }
   if (alive > 0) {
     const double a = static_cast<double>(alive);
     res.polarization = std::sqrt(P[0] * P[0] + P[1] * P[1] + P[2] * P[2]) / a;
     res.inplane_polarization = std::sqrt(P[0] * P[0] + P[2] * P[2]) / a;
   }
-  if (!rates.empty()) {
+  // Mean and rms over the particles with a fitted rate (left NaN when there is none).
+  auto mean_rms = [](const std::vector<double>& x, double& mean, double& rms) {
+    if (x.empty()) return;
     double m = 0;
-    for (double r : rates) m += r;
-    m /= static_cast<double>(rates.size());
+    for (double r : x) m += r;
+    m /= static_cast<double>(x.size());
     double v = 0;
-    for (double r : rates) v += (r - m) * (r - m);
-    res.spin_rate_mean = m;
-    res.spin_rate_rms = std::sqrt(v / static_cast<double>(rates.size()));
-  }
+    for (double r : x) v += (r - m) * (r - m);
+    mean = m;
+    rms = std::sqrt(v / static_cast<double>(x.size()));
+  };
+  mean_rms(rates, res.spin_rate_mean, res.spin_rate_rms);
+  mean_rms(vrates, res.vertical_spin_rate_mean, res.vertical_spin_rate_rms);
   res.spin_coherence_time = spin_coherence_time(rates);
   res.final_sextupole_strength = ring.has_knob("sextupole.strength") ? ring.knob("sextupole.strength") : 0.0;
   return res;
