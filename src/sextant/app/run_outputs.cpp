@@ -21,13 +21,54 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   nlohmann::json s;
   s["spin_rate_mean"] = number_or_null(r.spin_rate_mean);  // null: no particle with a rate
   s["spin_rate_rms"] = number_or_null(r.spin_rate_rms);
-  // Per beam (this build tracks one, clockwise): the vertical spin rate in the lab frame, s_y up.
-  s["beams"] = {{"cw", {{"vertical_spin_rate_mean", number_or_null(r.vertical_spin_rate_mean)},
-                        {"vertical_spin_rate_rms", number_or_null(r.vertical_spin_rate_rms)}}}};
+  // Per beam (beam.direction: cw, ccw or both), every vertical quantity in the lab frame
+  // (y and s_y up); the top-level fields are the first beam's (cw when it is stored).
+  auto beam_json = [](const RunResult& b) {
+    return nlohmann::json{{"vertical_spin_rate_mean", number_or_null(b.vertical_spin_rate_mean)},
+                          {"vertical_spin_rate_rms", number_or_null(b.vertical_spin_rate_rms)},
+                          {"spin_rate_mean", number_or_null(b.spin_rate_mean)},
+                          {"spin_rate_rms", number_or_null(b.spin_rate_rms)},
+                          {"spin_coherence_time", number_or_null(b.spin_coherence_time)},
+                          {"polarization", b.polarization},
+                          {"inplane_polarization", b.inplane_polarization},
+                          {"mean_y", number_or_null(b.mean_y)},
+                          {"particles", b.particles.size()},
+                          {"lost", b.lost},
+                          {"nonfinite_particles", b.nonfinite}};
+  };
+  s["beams"] = nlohmann::json::object();
+  s["beams"][r.direction] = beam_json(r);
+  if (r.second) {
+    const RunResult& c = *r.second;
+    s["beams"][c.direction] = beam_json(c);
+    // The EDM estimate: an EDM turns same-helicity spins of the two beams vertically in
+    // opposite senses (in the lab frame), a radial magnetic field and most systematic
+    // errors in the same sense.
+    s["edm_estimate"] = number_or_null(0.5 * (r.vertical_spin_rate_mean - c.vertical_spin_rate_mean));
+    s["vertical_spin_rate_sum"] = number_or_null(0.5 * (r.vertical_spin_rate_mean + c.vertical_spin_rate_mean));
+    s["vertical_orbit_separation"] = number_or_null(r.mean_y - c.mean_y);
+    // At every monitor: the per-turn mean y of each beam averaged over the turns, cw - ccw.
+    nlohmann::json mons = nlohmann::json::array();
+    auto average = [](const std::vector<double>& v) {
+      double a = 0;
+      for (double x : v) a += x;
+      return v.empty() ? std::numeric_limits<double>::quiet_NaN() : a / static_cast<double>(v.size());
+    };
+    for (const auto& m : r.monitors)
+      for (const auto& o : c.monitors)
+        if (o.name == m.name)
+          mons.push_back({{"name", m.name},
+                          {"cw_y", number_or_null(average(m.y))},
+                          {"ccw_y", number_or_null(average(o.y))},
+                          {"separation", number_or_null(average(m.y) - average(o.y))}});
+    if (!mons.empty()) s["vertical_orbit_separation_at_monitors"] = mons;
+  }
+  s["polarimeter_beam"] = run.polarimeter_beam;
   s["spin_coherence_time"] = number_or_null(r.spin_coherence_time);
   s["final_sextupole_strength"] = r.final_sextupole_strength;
   s["turns"] = r.turns;
-  s["complete"] = !r.interrupted && r.lost < r.particles.size() && r.nonfinite == 0;
+  s["complete"] = !r.interrupted && r.lost < r.particles.size() && r.nonfinite == 0 &&
+                  (!r.second || (r.second->lost < r.second->particles.size() && r.second->nonfinite == 0));
   s["nonfinite_particles"] = r.nonfinite;
   s["interrupted"] = r.interrupted;
   if (r.resumed_from >= 0) s["resumed_from_turn"] = r.resumed_from;
@@ -73,6 +114,10 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                 {"rate_vs_delta", "rad/s, rad/s per unit delta, rad/s per unit delta^2"},
                 {"controller_period", "s"},
                 {"beams.*.vertical_spin_rate_mean", "rad/s (lab frame, s_y up)"},
+                {"beams.*.mean_y", "m (lab frame, y up)"},
+                {"edm_estimate", "rad/s: (cw - ccw)/2 of beams.*.vertical_spin_rate_mean"},
+                {"vertical_spin_rate_sum", "rad/s: (cw + ccw)/2 of beams.*.vertical_spin_rate_mean"},
+                {"vertical_orbit_separation", "m: cw - ccw of beams.*.mean_y"},
                 {"loop_rate_slope", "rad/s per T/m^2"},
                 {"numerics", "integrator steps, counted per particle"}};
   s["spin_rate_definition"] =
@@ -84,12 +129,16 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   std::ostringstream p;
   p.precision(12);
   p << "index,delta,x0,px0,y0,py0,spin_rate,spin_rate_error,sx_rate,sx,sy,ss,lost,lost_turn,lost_element,"
-       "vertical_spin_rate\n";
-  for (std::size_t i = 0; i < r.particles.size(); ++i) {
-    const auto& q = r.particles[i];
-    p << i << ',' << q.delta << ',' << q.x0 << ',' << q.px0 << ',' << q.y0 << ',' << q.py0 << ',' << q.spin_rate << ','
-      << q.spin_rate_error << ',' << q.sx_rate << ',' << q.sx << ',' << q.sy << ',' << q.ss << ',' << (q.lost ? 1 : 0)
-      << ',' << q.lost_turn << ',' << q.lost_element << ',' << q.vertical_spin_rate << '\n';
+       "vertical_spin_rate,beam\n";
+  std::size_t row = 0;
+  for (const RunResult* b : {&r, static_cast<const RunResult*>(r.second.get())}) {
+    if (!b) continue;
+    for (const auto& q : b->particles) {
+      p << row++ << ',' << q.delta << ',' << q.x0 << ',' << q.px0 << ',' << q.y0 << ',' << q.py0 << ',' << q.spin_rate
+        << ',' << q.spin_rate_error << ',' << q.sx_rate << ',' << q.sx << ',' << q.sy << ',' << q.ss << ','
+        << (q.lost ? 1 : 0) << ',' << q.lost_turn << ',' << q.lost_element << ',' << q.vertical_spin_rate << ','
+        << b->direction << '\n';
+    }
   }
   write_file_atomic(dir + "/particles.csv", p.str());
 
@@ -120,8 +169,8 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   if (run.snapshots) {
     const auto& rs = sc.settings().ring;
     write_openpmd_beam(dir + "/beam.h5", run.snapshots->snapshots(), ring.reference, ring.revolution_period(),
-                       rs.preset == "file" ? rs.lattice_file : rs.preset, std::string(SEXTANT_VERSION) + " (" +
-                       SEXTANT_GIT_REVISION + ")");
+                       rs.preset == "file" ? rs.lattice_file : rs.preset,
+                       std::string(SEXTANT_VERSION) + " (" + SEXTANT_GIT_REVISION + ")");
   }
   if (sc.settings().output.hdf5) {
     Hdf5File h(dir + "/run.h5");
@@ -130,7 +179,6 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                 "s_x radially outward, Jackson's T-BMT sign (the paper's s_x values compare as printed: its inward "
                 "s_x and its printed T-BMT sign cancel)");
     h.attribute("/", "revolution_period", ring.revolution_period());
-    h.group("/turn");
     // One 1-D dataset from a field of each row.
     auto column = [&h](const std::string& name, const auto& rows, auto field, const std::string& unit) {
       std::vector<double> v;
@@ -138,31 +186,56 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
       for (const auto& x : rows) v.push_back(field(x));
       h.write(name, v, v.size(), 1, unit);
     };
-    using TS = TurnSample;
-    column(
-        "/turn/time", r.turn_means, [](const TS& m) { return m.time; }, "s");
-    column(
-        "/turn/mean_sx", r.turn_means, [](const TS& m) { return m.mean_sx; }, "1");
-    column(
-        "/turn/mean_sy", r.turn_means, [](const TS& m) { return m.mean_sy; }, "1");
-    column(
-        "/turn/mean_ss", r.turn_means, [](const TS& m) { return m.mean_ss; }, "1");
-    h.group("/particles");
-    const std::size_t n = r.particles.size();
-    using PR = ParticleResult;
-    column(
-        "/particles/delta0", r.particles, [](const PR& q) { return q.delta; }, "1");
-    column(
-        "/particles/spin_rate", r.particles, [](const PR& q) { return q.spin_rate; }, "rad/s");
-    const auto& rec = r.record;
-    if (rec.stride > 0) {
-      h.write("/particles/turns", rec.turns, "turn");
-      h.write("/particles/sx", rec.sx, rec.turns.size(), n, "1", true);
-      h.write("/particles/ss", rec.ss, rec.turns.size(), n, "1", true);
-      h.write("/particles/x", rec.x, rec.turns.size(), n, "m", true);
-      h.write("/particles/delta", rec.delta, rec.turns.size(), n, "1", true);
-      h.attribute("/particles/sx", "layout", "rows: recorded turns (/particles/turns), columns: particles");
-    }
+    // One beam's groups under `root` ("" for the first beam, "/ccw" for the second of two).
+    auto write_beam = [&](const std::string& root, const RunResult& b) {
+      if (!root.empty()) {
+        h.group(root);
+        h.attribute(root, "direction", b.direction);
+      }
+      h.group(root + "/turn");
+      using TS = TurnSample;
+      column(
+          root + "/turn/time", b.turn_means, [](const TS& m) { return m.time; }, "s");
+      column(
+          root + "/turn/mean_sx", b.turn_means, [](const TS& m) { return m.mean_sx; }, "1");
+      column(
+          root + "/turn/mean_sy", b.turn_means, [](const TS& m) { return m.mean_sy; }, "1");
+      column(
+          root + "/turn/mean_ss", b.turn_means, [](const TS& m) { return m.mean_ss; }, "1");
+      h.group(root + "/particles");
+      const std::size_t n = b.particles.size();
+      using PR = ParticleResult;
+      column(
+          root + "/particles/delta0", b.particles, [](const PR& q) { return q.delta; }, "1");
+      column(
+          root + "/particles/spin_rate", b.particles, [](const PR& q) { return q.spin_rate; }, "rad/s");
+      const auto& rec = b.record;
+      if (rec.stride > 0) {
+        h.write(root + "/particles/turns", rec.turns, "turn");
+        h.write(root + "/particles/sx", rec.sx, rec.turns.size(), n, "1", true);
+        h.write(root + "/particles/ss", rec.ss, rec.turns.size(), n, "1", true);
+        h.write(root + "/particles/x", rec.x, rec.turns.size(), n, "m", true);
+        h.write(root + "/particles/delta", rec.delta, rec.turns.size(), n, "1", true);
+        h.attribute(root + "/particles/sx", "layout", "rows: recorded turns (/particles/turns), columns: particles");
+      }
+      if (!b.monitors.empty()) {
+        h.group(root + "/monitors");
+        for (const auto& m : b.monitors) {
+          const std::string g = root + "/monitors/" + m.name;
+          h.group(g);
+          h.attribute(g, "element_index", static_cast<double>(m.element));
+          const std::pair<const char*, const std::vector<double>*> cols[] = {
+              {"turn", &m.turn},   {"x", &m.x},   {"px", &m.px}, {"y", &m.y},   {"py", &m.py},
+              {"delta", &m.delta}, {"sx", &m.sx}, {"sy", &m.sy}, {"ss", &m.ss}, {"alive", &m.alive}};
+          const char* units[] = {"turn", "m", "1", "m", "1", "1", "1", "1", "1", "1"};
+          for (std::size_t k = 0; k < std::size(cols); ++k)
+            h.write(g + "/" + cols[k].first, *cols[k].second, cols[k].second->size(), 1, units[k]);
+        }
+      }
+    };
+    h.attribute("/", "beam_directions", r.second ? r.direction + "," + r.second->direction : r.direction);
+    write_beam("", r);
+    if (r.second) write_beam("/" + r.second->direction, *r.second);
     if (run.control) {
       h.group("/control");
       const auto& cs = run.control->samples();
@@ -187,20 +260,6 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
           "/control/ks_applied", cs, [](const CS& x) { return x.family.front().applied; }, "T/m^2");
       column(
           "/control/vertical_field", cs, [](const CS& x) { return x.vertical_field; }, "T");
-    }
-    if (!r.monitors.empty()) {
-      h.group("/monitors");
-      for (const auto& m : r.monitors) {
-        const std::string g = "/monitors/" + m.name;
-        h.group(g);
-        h.attribute(g, "element_index", static_cast<double>(m.element));
-        const std::pair<const char*, const std::vector<double>*> cols[] = {
-            {"turn", &m.turn}, {"x", &m.x},   {"px", &m.px}, {"y", &m.y},   {"py", &m.py},
-            {"delta", &m.delta}, {"sx", &m.sx}, {"sy", &m.sy}, {"ss", &m.ss}, {"alive", &m.alive}};
-        const char* units[] = {"turn", "m", "1", "m", "1", "1", "1", "1", "1", "1"};
-        for (std::size_t k = 0; k < std::size(cols); ++k)
-          h.write(g + "/" + cols[k].first, *cols[k].second, cols[k].second->size(), 1, units[k]);
-      }
     }
     h.close();
   }

@@ -12,15 +12,15 @@
 
 #include "sextant/app/resources.hpp"
 #include "sextant/app/run_directory.hpp"
-#include "sextant/core/constants.hpp"
-#include "sextant/core/serialize.hpp"
-#include "sextant/core/yaml_document.hpp"
+#include "sextant/app/run_outputs.hpp"
 #include "sextant/control/knob_ramp.hpp"
+#include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/core/parse.hpp"
+#include "sextant/core/serialize.hpp"
+#include "sextant/core/yaml_document.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
 #include "sextant/io/build.hpp"
-#include "sextant/app/run_outputs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
@@ -30,8 +30,7 @@ namespace sextant {
 
 int64_t turns_for(const Scenario& sc, const Ring& ring) {
   const Settings& s = sc.settings();
-  return std::max<int64_t>(1,
-                           std::llround(std::ceil(s.tracking.duration * ring.revolution_frequency() - 1e-9)));
+  return std::max<int64_t>(1, std::llround(std::ceil(s.tracking.duration * ring.revolution_frequency() - 1e-9)));
 }
 
 double closed_orbit_rate(const Ring& ring, double delta) {
@@ -95,20 +94,62 @@ void check_stop(const RunOptions& opt, const char* stage) {
 
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   const Settings& s = sc.settings();
-  RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}};
+  RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}, nullptr, nullptr, "cw"};
   Ring& ring = out.ring;
+  // The beams: cw round the ring as built; ccw round its counter-rotating image
+  // (Ring::counter_rotating), alone or beside the cw beam, following its knobs.
+  const std::string direction = s.beam.direction;
+  if (direction == "ccw") ring = ring.counter_rotating();
+  if (direction == "both") {
+    out.counter_ring = std::make_unique<Ring>(ring.counter_rotating());
+    ring.forward_knobs_to(out.counter_ring.get());
+  }
+  std::string pol = s.control.polarimeter.beam;
+  if (pol == "auto") pol = direction == "ccw" ? "ccw" : "cw";
+  if ((pol == "cw" && direction == "ccw") || (pol == "ccw" && direction == "cw") ||
+      (pol == "mean" && direction != "both"))
+    throw InputError(sc.where(&s.control.polarimeter.beam) + ": the polarimeter reads the " + pol +
+                     " beam, but beam.direction = " + direction + " stores " +
+                     (direction == "both" ? std::string("both") : "only the " + direction + " beam"));
+  out.polarimeter_beam = pol;
   auto warn = [&](const std::string& w) {
     out.warnings.push_back(w);
     if (opt.warn) opt.warn(w);
   };
   check_stop(opt, "building the ring");
   const int64_t turns = turns_for(sc, ring);
-  check_resources(estimate_resources(sc, ring, turns, resolve_threads(opt.threads >= 0 ? opt.threads
-                                                                                        : static_cast<int>(s.tracking.threads))),
-                  sc);
-  const uint64_t fingerprint = run_fingerprint(sc, ring);
+  {
+    Scenario beams = sc;  // two beams: twice the particles
+    if (out.counter_ring) beams.set("beam.particles", std::to_string(2 * s.beam.particles), "beam.direction = both");
+    check_resources(
+        estimate_resources(beams, ring, turns,
+                           resolve_threads(opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads))),
+        sc);
+  }
+  uint64_t fingerprint = run_fingerprint(sc, ring);
   std::vector<double> deltas;
-  Particles beam = build_beam(sc, ring, deltas);
+  Particles beam = build_beam(sc, ring, deltas, direction == "ccw");
+  const std::size_t first_beam = beam.size();
+  if (out.counter_ring) {
+    fingerprint = fnv1a(std::to_string(run_fingerprint(sc, *out.counter_ring)), fingerprint);
+    std::vector<double> d2;
+    const Particles b2 = build_beam(sc, *out.counter_ring, d2, true);
+    for (std::size_t i = 0; i < b2.size(); ++i) {
+      beam.x.push_back(b2.x[i]);
+      beam.px.push_back(b2.px[i]);
+      beam.y.push_back(b2.y[i]);
+      beam.py.push_back(b2.py[i]);
+      beam.tau.push_back(b2.tau[i]);
+      beam.ptau.push_back(b2.ptau[i]);
+      beam.sx.push_back(b2.sx[i]);
+      beam.sy.push_back(b2.sy[i]);
+      beam.ss.push_back(b2.ss[i]);
+      beam.lost.push_back(b2.lost[i]);
+      beam.lost_turn.push_back(b2.lost_turn[i]);
+      beam.lost_element.push_back(b2.lost_element[i]);
+    }
+    deltas.insert(deltas.end(), d2.begin(), d2.end());
+  }
   check_stop(opt, "building the beam");
   out.control = build_control(sc, ring);
   const bool pid = out.control->active();
@@ -116,9 +157,14 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
     // negative feedback needs S K > 0 for K = K_P and K_D, S = d(rate)/dk_s.
     const auto& f = out.control->families().front();
-    const double sigma =
-        s.beam.particles == 1 ? s.beam.momentum.delta : s.beam.momentum.sigma;
-    const double S = knob_rate_slope(ring, f.knob, sigma != 0.0 ? sigma : 1e-4, 1e-3);
+    const double sigma = s.beam.particles == 1 ? s.beam.momentum.delta : s.beam.momentum.sigma;
+    // The slope for the beam the polarimeter reads (the mean of both for "mean").
+    const double dl = sigma != 0.0 ? sigma : 1e-4;
+    const double S =
+        pol == "ccw" && out.counter_ring ? knob_rate_slope(*out.counter_ring, f.knob, dl, 1e-3)
+        : pol == "mean"
+            ? 0.5 * (knob_rate_slope(ring, f.knob, dl, 1e-3) + knob_rate_slope(*out.counter_ring, f.knob, dl, 1e-3))
+            : knob_rate_slope(ring, f.knob, dl, 1e-3);
     out.summary.loop_rate_slope = S;
     if (S * f.pid.kp < 0 || S * f.pid.kd < 0) {
       std::ostringstream w;
@@ -175,6 +221,20 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     st.observers.push_back(out.snapshots.get());
   }
   for (Observer* o : opt.observers) st.observers.push_back(o);
+  st.counter_rotating = direction == "ccw";
+  if (out.counter_ring) {
+    st.second_ring = out.counter_ring.get();
+    st.second_first = first_beam;
+    if (pol == "cw") st.polarimeter_last = first_beam;
+    if (pol == "ccw") {
+      st.polarimeter_first = first_beam;
+      st.polarimeter_last = beam.size();
+    }
+  }
+  if (s.output.openpmd && direction != "cw")
+    throw InputError(sc.where(&s.output.openpmd) +
+                     ": beam.h5 holds one beam in its own frame; it is written for "
+                     "beam.direction = cw");
   st.progress = opt.progress;
   st.stop = opt.stop;
   st.resume = opt.resume;
@@ -199,6 +259,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   out.result = run_beam(ring, beam, deltas, st);
   RunResult& r = out.result;
   if (!out.control->families().empty()) r.final_sextupole_strength = out.control->applied(0);
+  if (r.second) r.second->final_sextupole_strength = r.final_sextupole_strength;
   if (r.numerics.total() > 0)
     warn("integrator: " + std::to_string(r.numerics.nonconverged_steps) + " step(s) did not converge, " +
          std::to_string(r.numerics.stalled_steps) + " stalled above round-off, " +

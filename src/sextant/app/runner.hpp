@@ -27,12 +27,16 @@ struct RunSummary {
 /// Everything a run produced.
 struct RunOutcome {
   Scenario scenario;
-  Ring ring;
+  Ring ring;  // the ring of the first beam (beam.direction = ccw: the counter-rotating ring)
   RunResult result;
   std::unique_ptr<ControlSystem> control;
   RunSummary summary;
   std::vector<std::string> warnings;
   std::unique_ptr<BeamSnapshots> snapshots;  // output.openpmd: the beam at chosen turns
+  // beam.direction = both: the counter-clockwise beam's ring (Ring::counter_rotating of
+  // `ring`, following its knobs during the run).
+  std::unique_ptr<Ring> counter_ring;
+  std::string polarimeter_beam = "cw";  // the beam the polarimeter read: cw, ccw or mean
 };
 
 struct RunOptions {

@@ -12,6 +12,20 @@ TurnRecord::TurnRecord(const Kinematics& kin, int64_t stride, int64_t turns) : k
 void TurnRecord::sample(TurnContext& ctx) {
   const double* s = ctx.mean_spin();
   turn_means.push_back({ctx.time, s[0], s[1], s[2]});
+  {
+    const Particles& b = ctx.beam();
+    double y = 0.0;
+    std::size_t alive = 0;
+    for (std::size_t i = 0; i < b.size(); ++i)
+      if (!b.lost[i]) {
+        y += b.y[i];
+        ++alive;
+      }
+    if (alive > 0) {
+      sum_mean_y += y / static_cast<double>(alive);
+      ++mean_y_samples;
+    }
+  }
   if (record.stride > 0 && ctx.turn % record.stride == 0) {
     const Particles& beam = ctx.beam();
     record.turns.push_back(ctx.turn);
@@ -26,6 +40,8 @@ void TurnRecord::sample(TurnContext& ctx) {
 
 void TurnRecord::transfer(Archive& a) {
   a.vec(turn_means);
+  a.pod(sum_mean_y);
+  a.pod(mean_y_samples);
   a.vec(record.turns);
   for (auto* v : {&record.sx, &record.ss, &record.x, &record.delta}) a.vec(*v);
   if (a.reading()) {

@@ -31,6 +31,9 @@ class TurnRecord : public Observer {
 
   std::vector<TurnSample> turn_means;  // every turn, turn 0 (injection) first
   ParticleRecord record;
+  // The beam-mean y summed over the samples (the vertical orbit at the polarimeter).
+  double sum_mean_y = 0.0;
+  int64_t mean_y_samples = 0;
 
  private:
   void sample(TurnContext& ctx);

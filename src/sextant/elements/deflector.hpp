@@ -39,6 +39,8 @@ struct Deflector {
   EdgeModel edge = EdgeModel::Hard;
   double fringe_length = 0.0;
   int fringe_steps = 16;
+  double dx = 0.0;    // misalignment: radial offset of the electrodes, m
+  double tilt = 0.0;  // misalignment: roll of the electrodes about s, rad (gives E_y)
   StepperSettings stepper{3, 1};
   double total_length() const { return edge == EdgeModel::Soft ? length + fringe_length : length; }
 
@@ -63,6 +65,13 @@ struct Deflector {
          [](const D& e) { return e.fringe_length; }, [](D& e, double v) { e.fringe_length = v; }},
         {{"fringe_steps", "1", "integrator steps per half ramp (edge = soft)", ParamSpec::Integer, 16, 1, 100000},
          [](const D& e) { return double(e.fringe_steps); }, [](D& e, double v) { e.fringe_steps = int(v); }},
+        {{"dx", "m", "misalignment: radial offset of the electrodes (their field pattern moved by dx)", ParamSpec::Real,
+          0.0, -1.0, 1.0},
+         [](const D& e) { return e.dx; }, [](D& e, double v) { e.dx = v; }},
+        {{"tilt", "rad", "misalignment: roll of the electrodes about s (right-handed): E_y = E_x sin(tilt) on the "
+                         "orbit",
+          ParamSpec::Real, 0.0, -3.2, 3.2},
+         [](const D& e) { return e.tilt; }, [](D& e, double v) { e.tilt = v; }},
         {{"steps", "1", "integrator steps over the body", ParamSpec::Integer, 1, 1, 100000},
          [](const D& e) { return double(e.stepper.steps); }, [](D& e, double v) { e.stepper.steps = int(v); }},
         {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
@@ -76,6 +85,9 @@ struct Deflector {
       return "a soft edge needs 0 < fringe_length < length";
     return "";
   }
+  /// Parameters that change sign for a beam going round the other way (Ring's
+  /// counter_rotating): the electric field is the same, the tilt is seen mirrored.
+  static double reversal_sign(const std::string& param) { return param == "tilt" ? -1.0 : 1.0; }
   struct Cache {
     BendField field;
     NewtonCache newton;  // for the body steps
@@ -84,6 +96,12 @@ struct Deflector {
     const double E0 = std::isnan(field) ? c.reference.electric_rigidity() / radius : field;
     k.field = make_bend_field(c, total_length(), radius, E0, field_index, 0.0,
                               edge == EdgeModel::Soft ? fringe_length : 0.0);
+    if (dx != 0.0 || tilt != 0.0) {
+      k.field.moved = true;
+      k.field.dx = dx;
+      k.field.tilt_c = std::cos(tilt);
+      k.field.tilt_s = std::sin(tilt);
+    }
     const double body = edge == EdgeModel::Soft ? length - fringe_length : length;
     with_bend_kind(k.field, [&](const auto& f) {
       update_newton(k.newton, f, c.kin, 0.5 * length, body / stepper.steps, stepper.stages);

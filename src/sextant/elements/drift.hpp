@@ -17,11 +17,15 @@ struct Drift {
   std::string name;
   double length = 0.0;  // m
   StepperSettings stepper{3, 1};
+  double longitudinal_field = 0.0;  // B_s, T: a field error (solenoid-like stray field)
 
   static const std::vector<Param<Drift>>& params() {
     static const std::vector<Param<Drift>> p = {
         {{"length", "m", "length", ParamSpec::Real, 0.0, 0.0, 1e6, true, true},
          [](const Drift& e) { return e.length; }, [](Drift& e, double v) { e.length = v; }},
+        {{"longitudinal_field", "T", "uniform longitudinal magnetic field B_s (a field error; no end fields)"},
+         [](const Drift& e) { return e.longitudinal_field; },
+         [](Drift& e, double v) { e.longitudinal_field = v; }},
         {{"steps", "1", "integrator steps (with stray fields)", ParamSpec::Integer, 1, 1, 100000},
          [](const Drift& e) { return double(e.stepper.steps); }, [](Drift& e, double v) { e.stepper.steps = int(v); }},
         {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
@@ -30,14 +34,24 @@ struct Drift {
     };
     return p;
   }
+  /// Parameters that change sign for a beam going round the other way (Ring's
+  /// counter_rotating: a proper rotation by pi about the radial axis flips B_s).
+  static double reversal_sign(const std::string& param) { return param == "longitudinal_field" ? -1.0 : 1.0; }
   struct Cache {
     UniformField uniform;
+    double bs = 0.0;  // q B_s/p0, 1/m
   };
-  void prepare(const PrepareContext& c, Cache& k) const { k.uniform = {c.bx, c.by}; }
+  void prepare(const PrepareContext& c, Cache& k) const {
+    k.uniform = {c.bx, c.by};
+    k.bs = longitudinal_field * c.to_norm;
+  }
 };
 
 template <class V>
 inline mask_t<V> push(const Prepared<Drift>& d, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
+  if (d.c.bs != 0.0)
+    return integrate(StraightSolenoidField{d.c.uniform, d.c.bs}, c.kin, 0.0, d.e.length, d.e.stepper.stages,
+                     d.e.stepper.steps, p, c.spin, nullptr, active);
   if (d.c.uniform.zero()) return active && exact_drift(c.kin, d.e.length, p);
   return integrate(StraightUniformField{d.c.uniform}, c.kin, 0.0, d.e.length, d.e.stepper.stages, d.e.stepper.steps, p,
                    c.spin, nullptr, active);

@@ -85,6 +85,15 @@ double get_param(const Element& e, const std::string& param);
 void set_param(Element& e, const std::string& param, double value);
 /// Every parameter value in table order (checkpoints, staleness checks).
 void param_values(const Element& e, std::vector<double>& out);
+/// The sign a parameter takes for a beam going round the ring the other way (-1 for the
+/// magnetic strengths, the vertical offsets and the rolls: counter_rotating_element).
+double reversal_sign(const Element& e, const std::string& param);
+/// The element as the counter-rotating beam sees it, in that beam's own frame (x
+/// radially outward, y down, s along its motion: the proper rotation by pi about the
+/// radial axis): every parameter whose reversal_sign is -1 negated, after the element's
+/// automatic defaults that depend on the reference are made explicit (a dipole's "the
+/// field that bends the reference" becomes a number before it changes sign).
+Element counter_rotating_element(const Element& e, const Reference& ref);
 /// Why the element cannot be tracked as it is ("" if it can): parameters out of range
 /// (set directly, not through set_param) or cross-parameter conditions.
 std::string element_problem(const Element& e);

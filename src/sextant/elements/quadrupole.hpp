@@ -1,4 +1,5 @@
 #pragma once
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -24,7 +25,10 @@ struct Quadrupole {
   double gradient = 0.0;   // g in T/m; g > 0 focuses a positive particle horizontally
   double sextupole = 0.0;  // k_s in T/m^2 (the paper's definition of k_s)
   Family family = Family::None;
+  double dx = 0.0, dy = 0.0;  // misalignment: the magnet's centre, m
+  double roll = 0.0;          // misalignment: rotation about s, rad (right-handed)
   StepperSettings stepper{3, 1};
+  bool misaligned() const { return dx != 0.0 || dy != 0.0 || roll != 0.0; }
 
   static const std::vector<Param<Quadrupole>>& params() {
     using Q = Quadrupole;
@@ -39,6 +43,13 @@ struct Quadrupole {
           false, false, {"none", "F", "D"}},
          [](const Q& e) { return double(static_cast<int>(e.family)); },
          [](Q& e, double v) { e.family = static_cast<Family>(int(v)); }},
+        {{"dx", "m", "misalignment: horizontal offset of the magnet's centre", ParamSpec::Real, 0.0, -1.0, 1.0},
+         [](const Q& e) { return e.dx; }, [](Q& e, double v) { e.dx = v; }},
+        {{"dy", "m", "misalignment: vertical offset of the magnet's centre", ParamSpec::Real, 0.0, -1.0, 1.0},
+         [](const Q& e) { return e.dy; }, [](Q& e, double v) { e.dy = v; }},
+        {{"roll", "rad", "misalignment: rotation about s (right-handed, from +x towards +y)", ParamSpec::Real, 0.0,
+          -3.2, 3.2},
+         [](const Q& e) { return e.roll; }, [](Q& e, double v) { e.roll = v; }},
         {{"steps", "1", "integrator steps", ParamSpec::Integer, 1, 1, 100000},
          [](const Q& e) { return double(e.stepper.steps); }, [](Q& e, double v) { e.stepper.steps = int(v); }},
         {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
@@ -46,22 +57,47 @@ struct Quadrupole {
     };
     return p;
   }
+  /// Parameters that change sign for a beam going round the other way (Ring's
+  /// counter_rotating, a rotation by pi about the radial axis: y -> -y, s -> -s): the
+  /// magnetic strengths (the force on the reversed velocity), the vertical offset and
+  /// the roll.
+  static double reversal_sign(const std::string& param) {
+    return param == "gradient" || param == "sextupole" || param == "dy" || param == "roll" ? -1.0 : 1.0;
+  }
   struct Cache {
     double kq = 0.0, ks = 0.0;  // normalised strengths q g/p0 (1/m^2), q k_s/p0 (1/m^3)
     UniformField uniform;
     NewtonCache newton;
+    double cos_roll = 1.0, sin_roll = 0.0;
+    MisalignedQuadSextField misaligned_field() const { return {kq, ks, uniform, 0, 0, cos_roll, sin_roll}; }
   };
   void prepare(const PrepareContext& c, Cache& k) const {
     k.kq = gradient * c.to_norm;
     k.ks = sextupole * c.to_norm;
     k.uniform = {c.bx, c.by};
-    update_newton(k.newton, QuadSextField{k.kq, k.ks, k.uniform}, c.kin, 0.5 * length, length / stepper.steps,
-                  stepper.stages);
+    k.cos_roll = std::cos(roll);
+    k.sin_roll = std::sin(roll);
+    if (misaligned()) {
+      MisalignedQuadSextField f = k.misaligned_field();
+      f.dx = dx;
+      f.dy = dy;
+      update_newton(k.newton, f, c.kin, 0.5 * length, length / stepper.steps, stepper.stages);
+    } else {
+      update_newton(k.newton, QuadSextField{k.kq, k.ks, k.uniform}, c.kin, 0.5 * length, length / stepper.steps,
+                    stepper.stages);
+    }
   }
 };
 
 template <class V>
 inline mask_t<V> push(const Prepared<Quadrupole>& q, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
+  if (q.e.misaligned()) {
+    MisalignedQuadSextField f = q.c.misaligned_field();
+    f.dx = q.e.dx;
+    f.dy = q.e.dy;
+    return integrate(f, c.kin, 0.0, q.e.length, q.e.stepper.stages, q.e.stepper.steps, p, c.spin, &q.c.newton,
+                     active);
+  }
   return integrate(QuadSextField{q.c.kq, q.c.ks, q.c.uniform}, c.kin, 0.0, q.e.length, q.e.stepper.stages,
                    q.e.stepper.steps, p, c.spin, &q.c.newton, active);
 }

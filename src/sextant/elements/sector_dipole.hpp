@@ -41,6 +41,12 @@ struct SectorDipole {
     };
     return p;
   }
+  /// For a beam going round the other way the magnetic field changes sign (the electric
+  /// one does not): counter_rotating_element.
+  static double reversal_sign(const std::string& param) { return param == "field" ? -1.0 : 1.0; }
+  void resolve_defaults(const Reference& ref) {
+    if (std::isnan(field)) field = ref.rigidity() / radius;
+  }
   struct Cache {
     BendField field;
     NewtonCache newton;

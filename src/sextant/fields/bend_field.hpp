@@ -33,8 +33,26 @@ struct BendField {
   double bdip = 0.0;                  // q B_dipole/p0
   double ubx = 0.0, uby = 0.0;        // uniform imperfection field
   double length = 0.0, fringe = 0.0;  // fringe = 0: hard edge
+  // Misalignment of the electrodes (deflector dx, tilt): the potential pattern moved
+  // radially by dx and rolled by the tilt about s, u(r) = u_ideal(R(-tilt)(r - dx x_hat)),
+  // E(r) = R(tilt) E_ideal(...), in the element's curved frame (first order in dx/R and
+  // tilt: the frame's curvature stays that of the design orbit).
+  bool moved = false;
+  double dx = 0.0, tilt_c = 1.0, tilt_s = 0.0;
 
   double curvature() const { return frame_h; }
+
+  /// potential_of<K> of the electrodes as placed (misalignment applied).
+  template <int K, class V>
+  SEXTANT_INLINE void placed_potential(const V& x, const V& y, V& u, V& ex, V& ey) const {
+    if (!moved) return potential_of<K>(x, y, u, ex, ey);
+    const V x0 = x - dx;
+    const V xe = tilt_c * x0 + tilt_s * y, ye = tilt_c * y - tilt_s * x0;
+    V exe, eye;
+    potential_of<K>(xe, ye, u, exe, eye);
+    ex = tilt_c * exe - tilt_s * eye;
+    ey = tilt_s * exe + tilt_c * eye;
+  }
 
   /// The potential and its field for a kind K fixed at compile time (the element
   /// resolves its kind once, at prepare: BendFieldOf<K> below).
@@ -78,13 +96,13 @@ struct BendField {
   void potential(const V& x, const V& y, V& u, V& ex, V& ey) const {
     switch (kind) {
       case Cylindrical:
-        return potential_of<Cylindrical>(x, y, u, ex, ey);
+        return placed_potential<Cylindrical>(x, y, u, ex, ey);
       case Spherical:
-        return potential_of<Spherical>(x, y, u, ex, ey);
+        return placed_potential<Spherical>(x, y, u, ex, ey);
       case General:
-        return potential_of<General>(x, y, u, ex, ey);
+        return placed_potential<General>(x, y, u, ex, ey);
       default:
-        return potential_of<None>(x, y, u, ex, ey);
+        return placed_potential<None>(x, y, u, ex, ey);
     }
   }
   void general_potential(double x, double y, double& u, double& ex, double& ey) const {
@@ -136,7 +154,7 @@ struct BendField {
   template <int K, class V>
   SEXTANT_INLINE void eval_of(const V& x, const V& y, double s, FieldValueT<V>& fv) const {
     V u, ex, ey;
-    potential_of<K>(x, y, u, ex, ey);
+    placed_potential<K>(x, y, u, ex, ey);
     double f, df;
     profile(s, f, df);
     fv.u = f * u;

@@ -20,4 +20,22 @@ struct StraightUniformField {
     f.by = u.by;
   }
 };
+
+/// The uniform field plus a longitudinal magnetic field b_s = q B_s/p0 (1/m) in a
+/// straight frame: a drift with a solenoid-like stray field (the longitudinal-field
+/// imperfection). B_s uniform over the element, no fringe (its end fields, of order
+/// B_s r/2, are left out: docs/theory.md, "Field errors").
+struct StraightSolenoidField {
+  static constexpr bool longitudinal_b = true;
+  UniformField u;
+  double bs = 0.0;
+  double curvature() const { return 0.0; }
+  template <class V>
+  void eval(const V&, const V&, double, FieldValueT<V>& f) const {
+    f = FieldValueT<V>{};
+    f.bx = u.bx;
+    f.by = u.by;
+    f.bs = bs;
+  }
+};
 }  // namespace sextant

@@ -1,10 +1,14 @@
 #include "sextant/io/build.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <map>
 #include <random>
+#include <sstream>
 
 #include "sextant/core/constants.hpp"
+#include "sextant/core/parse.hpp"
 #include "sextant/io/openpmd.hpp"
 #include "sextant/lattice/ring_file.hpp"
 #include "sextant/optics/optics.hpp"
@@ -38,8 +42,7 @@ Hybrid696Options hybrid696_options(const Scenario& sc, const StepperSettings& de
   Hybrid696Options o;
   o.literal_layout = s.ring.layout == "literal";
   o.cells = static_cast<int>(s.ring.cells);
-  if (o.cells % 2 != 0)
-    throw InputError(sc.where(&s.ring.cells) + " must be even (F and D alternate)");
+  if (o.cells % 2 != 0) throw InputError(sc.where(&s.ring.cells) + " must be even (F and D alternate)");
   o.circumference = s.ring.circumference;
   o.gradient = s.ring.quadrupole.gradient;
   o.quad_length = s.ring.quadrupole.length;
@@ -57,13 +60,93 @@ Hybrid696Options hybrid696_options(const Scenario& sc, const StepperSettings& de
   return o;
 }
 
+void apply_ring_errors(const Scenario& sc, Ring& ring) {
+  const Settings& s = sc.settings();
+  const auto& e = s.ring.errors;
+  bool changed = false;
+  if (s.ring.quadrupole.polarity == "reversed") {
+    for (auto& el : ring.elements)
+      if (auto* q = std::get_if<Quadrupole>(&el)) q->gradient = 0.0 - q->gradient;
+    changed = true;
+  }
+  // Random misalignments: one Gaussian draw per magnet name (the halves of a split
+  // quadrupole are one magnet), in ring order; quadrupoles and deflectors from streams
+  // of their own, each draw made whether or not its rms is zero (a seed gives the same
+  // magnets the same errors whichever rms are set).
+  const bool quads = e.quadrupole.dx_rms > 0 || e.quadrupole.dy_rms > 0 || e.quadrupole.roll_rms > 0;
+  const bool defls = e.deflector.dx_rms > 0 || e.deflector.tilt_rms > 0;
+  if (quads || defls) {
+    const auto seed = static_cast<uint64_t>(e.seed);
+    std::mt19937_64 qrng(seed ^ 0x51A3C2E1D00F0001ull), drng(seed ^ 0xDEF1EC7002000002ull);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::map<std::string, std::array<double, 3>> drawn;
+    for (auto& el : ring.elements) {
+      if (auto* q = std::get_if<Quadrupole>(&el); q && quads) {
+        auto it = drawn.find("Q:" + q->name);
+        if (it == drawn.end()) {
+          std::array<double, 3> z{};
+          for (double& v : z) v = g(qrng);
+          it = drawn.emplace("Q:" + q->name, z).first;
+        }
+        q->dx += e.quadrupole.dx_rms * it->second[0];
+        q->dy += e.quadrupole.dy_rms * it->second[1];
+        q->roll += e.quadrupole.roll_rms * it->second[2];
+      } else if (auto* d = std::get_if<Deflector>(&el); d && defls) {
+        auto it = drawn.find("D:" + d->name);
+        if (it == drawn.end()) {
+          std::array<double, 3> z{};
+          for (double& v : z) v = g(drng);
+          it = drawn.emplace("D:" + d->name, z).first;
+        }
+        d->dx += e.deflector.dx_rms * it->second[0];
+        d->tilt += e.deflector.tilt_rms * it->second[1];
+      }
+    }
+    changed = true;
+  }
+  // Per-element settings: NAME.PARAM=VALUE, NAME possibly ending in '*'.
+  if (!e.elements.empty()) {
+    const std::string where = sc.where(&s.ring.errors.elements);
+    std::stringstream ss(e.elements);
+    for (std::string item; std::getline(ss, item, ',');) {
+      item.erase(0, item.find_first_not_of(" \t"));
+      item.erase(item.find_last_not_of(" \t") + 1);
+      if (item.empty()) continue;
+      const auto eq = item.find('='), dot = item.rfind('.', eq);
+      if (eq == std::string::npos || dot == std::string::npos || dot == 0 || dot + 1 >= eq)
+        throw InputError(where + ": '" + item + "' is not NAME.PARAM=VALUE");
+      const std::string name = item.substr(0, dot), param = item.substr(dot + 1, eq - dot - 1);
+      const auto value = parse_finite(item.substr(eq + 1));
+      if (!value) throw InputError(where + ": '" + item + "': the value is not a finite number");
+      const bool prefix = name.back() == '*';
+      const std::string stem = prefix ? name.substr(0, name.size() - 1) : name;
+      std::size_t hits = 0;
+      for (auto& el : ring.elements) {
+        const std::string& n = element_name(el);
+        if (prefix ? n.rfind(stem, 0) == 0 : n == stem) {
+          try {
+            set_param(el, param, *value);
+          } catch (const InputError& x) {
+            throw InputError(where + ": '" + item + "': " + x.what());
+          }
+          ++hits;
+        }
+      }
+      if (hits == 0) throw InputError(where + ": '" + item + "': no element is named " + name);
+    }
+    changed = true;
+  }
+  if (changed) {
+    ring.reread_knobs();
+    ring.prepare();
+  }
+}
+
 Ring build_ring(const Scenario& sc) {
   const Settings& s = sc.settings();
   const Reference ref = build_reference(sc);
-  const StepperSettings defl{static_cast<int>(s.integrator.stages),
-                             static_cast<int>(s.integrator.deflector_steps)};
-  const StepperSettings mag{static_cast<int>(s.integrator.stages),
-                            static_cast<int>(s.integrator.magnet_steps)};
+  const StepperSettings defl{static_cast<int>(s.integrator.stages), static_cast<int>(s.integrator.deflector_steps)};
+  const StepperSettings mag{static_cast<int>(s.integrator.stages), static_cast<int>(s.integrator.magnet_steps)};
   Ring ring;
   if (s.ring.preset == "file") {
     std::string file = s.ring.lattice_file;
@@ -77,17 +160,15 @@ Ring build_ring(const Scenario& sc) {
       if (auto* rf = std::get_if<RFCavity>(&el)) {
         rf->enabled = s.ring.rf.enabled;
         if (!sc.is_default(&s.ring.rf.voltage)) rf->voltage = s.ring.rf.voltage;
-        if (!sc.is_default(&s.ring.rf.harmonic))
-          rf->harmonic = static_cast<double>(s.ring.rf.harmonic);
+        if (!sc.is_default(&s.ring.rf.harmonic)) rf->harmonic = static_cast<double>(s.ring.rf.harmonic);
         rf->frequency_offset = s.ring.rf.frequency_offset;
       }
   } else {
     const Hybrid696Options o = hybrid696_options(sc, defl, mag);
     const double cell = o.circumference / o.cells;
     if (!(o.quad_length < 0.5 * cell - (o.literal_layout ? 0.0 : o.quad_length)))
-      throw InputError(sc.where(&s.ring.quadrupole.length) +
-                       " leaves no room for the drifts in a " + std::to_string(cell) +
-                       " m cell");
+      throw InputError(sc.where(&s.ring.quadrupole.length) + " leaves no room for the drifts in a " +
+                       std::to_string(cell) + " m cell");
     ring = make_hybrid696(ref, o);
     if (o.edge == EdgeModel::Soft) {
       const auto* d = std::get_if<Deflector>(&ring.elements[1]);
@@ -99,8 +180,8 @@ Ring build_ring(const Scenario& sc) {
     }
   }
   for (auto& el : ring.elements)
-    if (auto* d = std::get_if<Deflector>(&el))
-      d->fringe_steps = static_cast<int>(s.integrator.fringe_steps);
+    if (auto* d = std::get_if<Deflector>(&el)) d->fringe_steps = static_cast<int>(s.integrator.fringe_steps);
+  apply_ring_errors(sc, ring);
   ring.aperture = s.ring.aperture;
   ring.set_knob("imperfections.vertical_field", s.ring.imperfections.vertical_field);
   ring.set_knob("imperfections.radial_field", s.ring.imperfections.radial_field);
@@ -108,8 +189,8 @@ Ring build_ring(const Scenario& sc) {
     ring.set_rf_stable_phase(slip_factor(ring));
   } catch (const InputError& e) {
     throw InputError(std::string(e.what()) +
-                     " [ring.quadrupole.gradient = " + std::to_string(s.ring.quadrupole.gradient) +
-                     " T/m from " + sc.origin(sc.key_of(&s.ring.quadrupole.gradient)) + "]");
+                     " [ring.quadrupole.gradient = " + std::to_string(s.ring.quadrupole.gradient) + " T/m from " +
+                     sc.origin(sc.key_of(&s.ring.quadrupole.gradient)) + "]");
   }
   return ring;
 }
@@ -135,15 +216,18 @@ std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, do
   return d;
 }
 
-Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas) {
+Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, bool counter_rotating) {
   const Settings& s = sc.settings();
   const auto n = static_cast<std::size_t>(s.beam.particles);
   if (!s.beam.file.empty()) {
+    if (counter_rotating)
+      throw InputError(sc.where(&s.beam.file) +
+                       ": a beam file holds one beam in its own frame; beam.direction ccw or both builds the beam");
     Particles b = read_openpmd_beam(sc.resolve(s.beam.file), s.beam.file_iteration, ring.reference, deltas);
     if (b.size() != n)
       throw InputError(sc.where(&s.beam.file) + ": the file holds " + std::to_string(b.size()) +
-                       " particles, beam.particles is " + std::to_string(n) + " (set beam.particles = " +
-                       std::to_string(b.size()) + ")");
+                       " particles, beam.particles is " + std::to_string(n) +
+                       " (set beam.particles = " + std::to_string(b.size()) + ")");
     return b;
   }
   const double sigma = s.beam.momentum.sigma, cut = s.beam.momentum.cut;
@@ -205,6 +289,12 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
     p.sx = spin == "radial" ? 1.0 : 0.0;
     p.sy = spin == "vertical" ? 1.0 : 0.0;
     p.ss = spin == "longitudinal" ? 1.0 : 0.0;
+    if (counter_rotating) {  // the lab-frame draws in the counter-rotating beam's frame (y down)
+      const ParticleState co = closed ? to_state(closed_orbit(ring, deltas[i])) : ParticleState{};
+      p.y = co.y - (p.y - co.y);
+      p.py = co.py - (p.py - co.py);
+      p.sy = 0.0 - p.sy;
+    }
     beam.set(i, p);
   }
   return beam;
@@ -215,8 +305,7 @@ namespace sextant {
 std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   const Settings& s = sc.settings();
   PolarimeterSettings pol;
-  pol.turns_per_period =
-      std::max<int64_t>(1, std::llround(s.control.pid.period * ring.revolution_frequency()));
+  pol.turns_per_period = std::max<int64_t>(1, std::llround(s.control.pid.period * ring.revolution_frequency()));
   pol.cumulative = s.control.polarimeter.window == "cumulative";
   pol.noise = s.control.polarimeter.noise;
   pol.noise_per_period = s.control.polarimeter.noise_placement == "period";
@@ -270,7 +359,8 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   fams.push_back(family(s.control.pid));
   if (s.control.pid2.enabled) {
     fams.push_back(family(s.control.pid2));
-    if (fams[1].knob == fams[0].knob) throw InputError(sc.where(&s.control.pid2.knob) + " must differ from control.pid.knob");
+    if (fams[1].knob == fams[0].knob)
+      throw InputError(sc.where(&s.control.pid2.knob) + " must differ from control.pid.knob");
   }
   StrayFieldSettings stray;
   stray.base = s.ring.imperfections.vertical_field;

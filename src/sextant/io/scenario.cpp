@@ -83,6 +83,19 @@ const std::vector<KeySpec>& scenario_schema() {
        "if > 0: the vertical field is redrawn uniformly in [vertical_field, vertical_field + spread] every controller "
        "period",
        0, 1e308}, [](Settings& x) -> auto& { return x.ring.imperfections.vertical_field_spread; }),
+      at({"ring.errors.seed", K::Integer, "1", "1", "seed of the random misalignments (ring.errors.*_rms)", 0, 9.2e18}, [](Settings& x) -> auto& { return x.ring.errors.seed; }),
+      at({"ring.errors.quadrupole.dx_rms", K::Real, "0", "m", "rms of a Gaussian horizontal offset of every quadrupole (one draw per magnet name)", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.quadrupole.dx_rms; }),
+      at({"ring.errors.quadrupole.dy_rms", K::Real, "0", "m", "rms of a Gaussian vertical offset of every quadrupole", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.quadrupole.dy_rms; }),
+      at({"ring.errors.quadrupole.roll_rms", K::Real, "0", "rad", "rms of a Gaussian roll of every quadrupole about s", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.quadrupole.roll_rms; }),
+      at({"ring.errors.deflector.dx_rms", K::Real, "0", "m", "rms of a Gaussian radial offset of every deflector's electrodes", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.deflector.dx_rms; }),
+      at({"ring.errors.deflector.tilt_rms", K::Real, "0", "rad", "rms of a Gaussian tilt (roll about s) of every deflector's electrodes: a vertical E", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.deflector.tilt_rms; }),
+      at({"ring.errors.elements", K::String, "", "",
+       "per-element errors (or any element parameter): NAME.PARAM=VALUE, comma-separated; NAME may end in * (every "
+       "element whose name starts so), e.g. QF2.dy=1e-5,DEF0.tilt=1e-6,O0a.longitudinal_field=1e-9; applied after the "
+       "random draws"}, [](Settings& x) -> auto& { return x.ring.errors.elements; }),
+      at({"ring.quadrupole.polarity", K::Choice, "normal", "",
+       "normal or reversed: every quadrupole's gradient negated (QF <-> QD), the polarity flip of the EDM combinations",
+       -1e308, 1e308, false, {"normal", "reversed"}}, [](Settings& x) -> auto& { return x.ring.quadrupole.polarity; }),
       at({"ring.monitors", K::Boolean, "false", "",
        "hybrid696: a beam monitor at the end of every cell (beam means of orbit and spin per turn in run.h5)"}, [](Settings& x) -> auto& { return x.ring.monitors; }),
       at({"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.aperture; }),
@@ -119,6 +132,10 @@ const std::vector<KeySpec>& scenario_schema() {
        1e308,
        false,
        {"design", "closed_orbit"}}, [](Settings& x) -> auto& { return x.beam.launch; }),
+      at({"beam.direction", K::Choice, "cw", "",
+       "the beam(s) stored: cw (the ring's own direction), ccw (counter-clockwise: the same electric fields, the "
+       "magnetic forces reversed, the sequence in reverse order) or both, tracked together; results in the lab frame, "
+       "s_y up", -1e308, 1e308, false, {"cw", "ccw", "both"}}, [](Settings& x) -> auto& { return x.beam.direction; }),
       at({"beam.spin",
        K::Choice,
        "longitudinal",
@@ -196,6 +213,9 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"control.pid2.ki", K::Real, "0", "T/m^2/(rad s)", "K_I of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.ki; }),
       at({"control.pid2.kd", K::Real, "0", "T/m^2 s/rad", "K_D of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.kd; }),
       at({"control.polarimeter.noise", K::Real, "0", "rad", "rms Gaussian noise on each <s_x> measurement", 0, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.noise; }),
+      at({"control.polarimeter.beam", K::Choice, "auto", "",
+       "the beam whose <s_x> the polarimeter (and the sextupole loop) reads: cw, ccw, mean (both beams' particles "
+       "together), auto (cw if stored, else ccw)", -1e308, 1e308, false, {"auto", "cw", "ccw", "mean"}}, [](Settings& x) -> auto& { return x.control.polarimeter.beam; }),
       at({"control.polarimeter.window",
        K::Choice,
        "cumulative",

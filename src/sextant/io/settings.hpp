@@ -34,6 +34,7 @@ struct Settings {
     struct Quadrupole {
       double gradient{};
       double length{};
+      std::string polarity{};
     } quadrupole;
     struct Sextupole {
       double strength{};
@@ -54,6 +55,19 @@ struct Settings {
       double radial_field{};
       double vertical_field_spread{};
     } imperfections;
+    struct Errors {
+      int64_t seed{};
+      struct Quadrupole {
+        double dx_rms{};
+        double dy_rms{};
+        double roll_rms{};
+      } quadrupole;
+      struct Deflector {
+        double dx_rms{};
+        double tilt_rms{};
+      } deflector;
+      std::string elements{};
+    } errors;
     bool monitors{};
     double aperture{};
   } ring;
@@ -77,6 +91,7 @@ struct Settings {
       double emittance_y{};
     } transverse;
     std::string launch{};
+    std::string direction{};
     std::string spin{};
     int64_t seed{};
     std::string file{};
@@ -114,6 +129,7 @@ struct Settings {
     } pid2;
     struct Polarimeter {
       double noise{};
+      std::string beam{};
       std::string window{};
       std::string noise_placement{};
     } polarimeter;

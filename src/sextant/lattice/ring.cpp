@@ -14,8 +14,13 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) 
 }  // namespace
 
 double Ring::circumference() const {
+  // A counter-rotating ring sums its lengths in the order of the ring it mirrors, so
+  // both beams have bit for bit one circumference (and one revolution period).
   double c = 0.0;
-  for (const auto& e : elements) c += element_length(e);
+  if (reversed_)
+    for (auto e = elements.rbegin(); e != elements.rend(); ++e) c += element_length(*e);
+  else
+    for (const auto& e : elements) c += element_length(e);
   return c;
 }
 
@@ -220,6 +225,11 @@ void Ring::add_knob(const std::string& name, const std::string& unit, std::vecto
   knobs_.push_back(std::move(k));
 }
 
+void Ring::reread_knobs() {
+  const std::vector<Knob> old = knobs_;
+  for (const auto& k : old) add_knob(k.name, k.unit, k.bindings);
+}
+
 bool Ring::has_knob(const std::string& name) const {
   for (const auto& k : knobs_)
     if (k.name == name) return true;
@@ -255,6 +265,31 @@ void Ring::set_knob(const std::string& name, double value) {
   std::sort(touched.begin(), touched.end());
   touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
   prepare_elements(touched);
+  if (follower_.ring) follower_.ring->set_knob(name, value);
+}
+
+Ring Ring::counter_rotating() const {
+  Ring r;
+  r.reversed_ = !reversed_;
+  r.reference = reference;
+  r.aperture = aperture;
+  r.vertical_field = 0.0 - vertical_field;
+  r.radial_field = radial_field;
+  const std::size_t n = elements.size();
+  r.elements.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) r.elements.push_back(counter_rotating_element(elements[n - 1 - i], reference));
+  for (const auto& k : knobs_) {
+    std::vector<KnobBinding> b;
+    for (const auto& x : k.bindings) {
+      if (x.element == kRingParameter)
+        b.push_back({x.element, x.param, x.param == "vertical_field" ? -x.factor : x.factor});
+      else
+        b.push_back({n - 1 - x.element, x.param, x.factor * reversal_sign(elements[x.element], x.param)});
+    }
+    r.add_knob(k.name, k.unit, std::move(b));
+  }
+  r.prepare();
+  return r;
 }
 
 double Ring::knob(const std::string& name) const { return knob_info(name).value; }

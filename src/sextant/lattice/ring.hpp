@@ -73,6 +73,9 @@ class Ring {
   double revolution_frequency() const { return 1.0 / revolution_period(); }
   Kinematics kinematics() const { return Kinematics::from(reference); }
 
+  /// Reads every knob's value (and consistency) again from its bound parameters, after
+  /// elements were edited directly (errors, polarity).
+  void reread_knobs();
   /// Adds (or replaces) a knob; its value is read from its bound parameters.
   void add_knob(const std::string& name, const std::string& unit, std::vector<KnobBinding> bindings);
   bool has_knob(const std::string& name) const;
@@ -97,9 +100,34 @@ class Ring {
   void save_state(class Writer& w) const;
   void load_state(class Reader& r);
 
+  /// The ring as a beam going round it the other way sees it (the counter-clockwise beam
+  /// of a clockwise ring), in that beam's own frame: x radially outward, y down, s along
+  /// its motion (the proper rotation by pi about the radial axis, docs/theory.md "Two
+  /// beams"). The elements in reverse order (element i is element N-1-i here), each
+  /// through counter_rotating_element (magnetic strengths, vertical offsets, rolls and
+  /// tilts negated; electric fields as they are); the uniform vertical field negated,
+  /// the radial one kept; the same knobs, bound to the mirrored elements with each
+  /// factor times its parameter's reversal sign, so one knob value means one magnet
+  /// setting for both beams. Prepared.
+  Ring counter_rotating() const;
+  /// Every set_knob on this ring is also made on `other` (the counter-rotating ring of a
+  /// two-beam run, which must have the same knobs); nullptr ends it. Not copied with
+  /// the ring.
+  void forward_knobs_to(Ring* other) { follower_.ring = other; }
+
  private:
   void prepare_one(std::size_t i, const PrepareContext& c);
   PrepareContext prepare_context() const;
+  struct FollowerLink {  // a copy of the ring does not forward (the copy is another magnet)
+    Ring* ring = nullptr;
+    FollowerLink() = default;
+    FollowerLink(const FollowerLink&) {}
+    FollowerLink& operator=(const FollowerLink&) {
+      ring = nullptr;
+      return *this;
+    }
+  } follower_;
+  bool reversed_ = false;  // a counter_rotating() image (its circumference summed in the original's order)
   std::vector<Knob> knobs_;
   std::vector<PreparedElement> prepared_;
   std::vector<std::vector<double>> fingerprint_;  // each element's parameters at prepare

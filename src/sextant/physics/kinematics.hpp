@@ -24,10 +24,11 @@ struct Kinematics {
 };
 
 /// Fields at a point, normalised: u = q phi/(p0 c) (dimensionless), e = q E/(p0 c) and
-/// b = q B/p0 (both in 1/m). Components in the local frame (x, y, s).
+/// b = q B/p0 (both in 1/m). Components in the local frame (x, y, s). The longitudinal
+/// magnetic field bs is read only from fields that declare one (has_longitudinal_b).
 template <class V>
 struct FieldValueT {
-  V u = 0, ex = 0, ey = 0, es = 0, bx = 0, by = 0;
+  V u = 0, ex = 0, ey = 0, es = 0, bx = 0, by = 0, bs = 0;
 };
 using FieldValue = FieldValueT<double>;
 
@@ -35,7 +36,7 @@ using FieldValue = FieldValueT<double>;
 template <class V>
 inline void assign_where(const mask_t<V>& m, FieldValueT<V>& f, const FieldValueT<V>& g) {
   using F = FieldValueT<V>;
-  for (auto c : {&F::u, &F::ex, &F::ey, &F::es, &F::bx, &F::by}) assign_where(m, f.*c, g.*c);
+  for (auto c : {&F::u, &F::ex, &F::ey, &F::es, &F::bx, &F::by, &F::bs}) assign_where(m, f.*c, g.*c);
 }
 
 /// Mechanical energy over p0 c: eps = 1/beta0 + ptau - u (the potential has taken its

@@ -7,9 +7,16 @@
 
 namespace sextant {
 
+/// Whether a field type has a longitudinal magnetic field (a solenoid-like B_s): only
+/// such fields pay for its force terms.
+template <class Field>
+inline constexpr bool has_longitudinal_b = requires { Field::longitudinal_b; };
+
 /// Orbit right-hand side from K = -(1+hx) P_s + ptau/beta0 - (1+hx) q A_s/p0:
 ///   x' = (1+hx) px/P_s, y' = (1+hx) py/P_s, tau' = 1/beta0 - (1+hx) eps/P_s,
-///   px' = h P_s + (1+hx)(eps e_x/P_s - b_y), py' = (1+hx)(eps e_y/P_s + b_x).
+///   px' = h P_s + (1+hx)(eps e_x/P_s - b_y), py' = (1+hx)(eps e_y/P_s + b_x),
+/// plus, for a field with a longitudinal B (has_longitudinal_b), the Lorentz force of
+/// b_s on the kinetic momenta: px' += b_s y', py' -= b_s x'.
 /// Returns false (per lane) where P_s^2 <= 0 (the particle turns back: lost). With
 /// WithTau = false, dz[4] (tau', which never feeds back) is not computed.
 template <bool WithTau = true, class V, class Field>
@@ -34,6 +41,10 @@ SEXTANT_INLINE mask_t<V> orbit_rhs(const Field& field, const Kinematics& k, doub
   dz[1] = h * ps + g * (eps * fv.ex * inv_ps - fv.by);
   dz[2] = g_ps * z[3];
   dz[3] = g * (eps * fv.ey * inv_ps + fv.bx);
+  if constexpr (has_longitudinal_b<Field>) {
+    dz[1] += fv.bs * dz[2];
+    dz[3] -= fv.bs * dz[0];
+  }
   if constexpr (WithTau) {
     const V dps = ps2m1 / (ps + 1.0);
     dz[4] = (dps * k.inv_beta0 - d_eps - hx * eps) * inv_ps;  // = 1/beta0 - (1+hx) eps/P_s

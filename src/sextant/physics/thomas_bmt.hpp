@@ -22,7 +22,7 @@ SEXTANT_INLINE Vec3T<V> spin_generator(const Kinematics& k, double h, const V& x
   const V inv_eps = epb * ps * r;
   const V gamma = eps * (1.0 / k.b);
   const Vec3T<V> beta{px * inv_eps, py * inv_eps, ps * inv_eps};
-  const Vec3T<V> bf{f.bx, f.by, V(0.0)};
+  const Vec3T<V> bf{f.bx, f.by, f.bs};
   const Vec3T<V> ef{f.ex, f.ey, f.es};
   const Vec3T<V> bxe = cross(beta, ef);
   const V bdotb = dot(beta, bf);

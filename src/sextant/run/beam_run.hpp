@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,18 @@ struct RunSettings {
   uint64_t fingerprint = 0;
   const class Comm* comm = nullptr;      // MPI ranks: each tracks its block of particles
   std::function<void(double)> progress;  // fraction done, called from the main thread
+  // Two beams (beam.direction = both): the particles from second_first on are the
+  // counter-rotating beam, tracked round second_ring (Ring::counter_rotating of the
+  // first ring, whose knobs it follows) in its own frame; RunResult::second holds its
+  // results, in the lab frame.
+  Ring* second_ring = nullptr;
+  std::size_t second_first = 0;
+  // The one beam tracked is the counter-rotating one (beam.direction = ccw: `ring` is
+  // the counter-rotating ring): its results are turned into the lab frame.
+  bool counter_rotating = false;
+  // The particles the polarimeter (and so the control loop) averages: [first, last);
+  // last = 0: every particle.
+  std::size_t polarimeter_first = 0, polarimeter_last = 0;
 };
 
 struct ParticleResult {
@@ -56,6 +69,16 @@ struct ParticleResult {
 };
 
 struct RunResult {
+  // Which beam these results describe: "cw" (clockwise, the ring's own direction) or
+  // "ccw" (counter-clockwise). Every vertical quantity (y, py, s_y and the vertical
+  // spin rate) is in the lab frame, y and s_y up, for both; x, s_x radially outward
+  // and s_s along the beam's own motion (docs/theory.md, "Two beams").
+  std::string direction = "cw";
+  // The counter-clockwise beam of a two-beam run (beam.direction = both), else null.
+  std::shared_ptr<struct RunResult> second;
+  // The beam-mean vertical position at the polarimeter averaged over every turn (the
+  // vertical closed orbit there when the betatron motion averages out), m.
+  double mean_y = std::numeric_limits<double>::quiet_NaN();
   std::vector<ParticleResult> particles;
   std::vector<TurnSample> turn_means;  // every turn, turn 0 (injection) first
   ParticleRecord record;

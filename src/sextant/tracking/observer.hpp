@@ -34,11 +34,21 @@ class TurnContext {
   /// The steppers' non-converged steps and fallbacks during this process's turns (all threads).
   NumericsCounters numerics;
 
-  /// Beam means of (s_x, s_y, s_s) over the particles not lost, summed in index order
-  /// (the same bits for any thread or rank count); computed once per turn on first use.
+  /// Beam means of (s_x, s_y, s_s) over the particles not lost that the polarimeter sees
+  /// (set_polarimeter; all by default), summed in index order (the same bits for any
+  /// thread or rank count); computed once per turn on first use. s_y in the lab frame
+  /// (up): the counter-rotating beam's own s_y (its y points down) enters negated.
   const double* mean_spin();
-  /// Particles not lost (after the gather).
+  /// Particles not lost (after the gather), of every beam.
   std::size_t alive();
+  /// Two beams: the polarimeter averages particles [first, last); those from
+  /// mirror_from on are the counter-rotating beam (tracked in its own frame).
+  void set_polarimeter(std::size_t first, std::size_t last, std::size_t mirror_from) {
+    pol_first_ = first;
+    pol_last_ = last;
+    mirror_from_ = mirror_from;
+    have_means_ = false;
+  }
   /// An observer asks the loop to end after this turn (a signal, a stop condition).
   void request_stop() { stop_ = true; }
   bool stop_requested() const { return stop_; }
@@ -55,6 +65,7 @@ class TurnContext {
   Particles& beam_;
   const Comm* comm_;
   bool have_means_ = false, stop_ = false;
+  std::size_t pol_first_ = 0, pol_last_ = static_cast<std::size_t>(-1), mirror_from_ = static_cast<std::size_t>(-1);
   double means_[3] = {0, 0, 0};
   std::size_t alive_ = 0;
 };
@@ -89,6 +100,11 @@ struct LoopSettings {
   // The particles this process tracks, [first, last) (MPI: its rank's block); last = 0: all.
   std::size_t first = 0, last = 0;
   bool spin = true, rf = true;
+  // Two beams: the particles from `second_first` on go round `second_ring` (the
+  // counter-rotating ring, as many elements as the first; Ring::counter_rotating) in
+  // lane groups of their own. nullptr: every particle goes round the first ring.
+  const Ring* second_ring = nullptr;
+  std::size_t second_first = 0;
 };
 
 /// The turn loop: tracks the beam (this rank's block of particles, in SIMD lanes, over

@@ -3,7 +3,6 @@
 #include <string>
 
 #include "sextant/core/error.hpp"
-
 #include "sextant/tracking/observer.hpp"
 #include "sextant/tracking/tracker.hpp"
 
@@ -17,17 +16,19 @@ void TurnContext::new_turn(int64_t t, double time_s) {
 
 void TurnContext::compute_means() {
   double s[3] = {0, 0, 0};
-  std::size_t alive = 0;
+  std::size_t alive = 0, seen = 0;
   const std::size_t n = beam_.size();
   for (std::size_t i = 0; i < n; ++i) {
     if (beam_.lost[i]) continue;
-    s[0] += beam_.sx[i];
-    s[1] += beam_.sy[i];
-    s[2] += beam_.ss[i];
     ++alive;
+    if (i < pol_first_ || i >= pol_last_) continue;
+    s[0] += beam_.sx[i];
+    s[1] += i >= mirror_from_ ? -beam_.sy[i] : beam_.sy[i];
+    s[2] += beam_.ss[i];
+    ++seen;
   }
-  if (alive > 0)
-    for (double& v : s) v /= static_cast<double>(alive);
+  if (seen > 0)
+    for (double& v : s) v /= static_cast<double>(seen);
   std::copy(s, s + 3, means_);
   alive_ = alive;
   have_means_ = true;
@@ -58,14 +59,20 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
       if (e >= ring.elements.size()) throw InputError("observer: element index beyond the ring");
       watch.emplace_back(e, o);
     }
-  std::stable_sort(watch.begin(), watch.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(watch.begin(), watch.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<std::size_t> cuts{0};
   for (const auto& w : watch)
     if (w.first + 1 > cuts.back()) cuts.push_back(w.first + 1);
   if (cuts.back() != ring.elements.size()) cuts.push_back(ring.elements.size());
-  const std::size_t groups = (hi - lo + kLanes - 1) / kLanes;
+  // Lane groups never mix the two beams: [lo, split) round `ring`, [split, hi) round the second.
+  const Ring* second = st.second_ring;
+  if (second && second->elements.size() != ring.elements.size())
+    throw InputError("turn loop: the second beam's ring has a different number of elements");
+  const std::size_t split = second ? std::clamp(st.second_first, lo, hi) : hi;
+  const std::size_t groups_a = (split - lo + kLanes - 1) / kLanes;
+  const std::size_t groups = groups_a + (hi - split + kLanes - 1) / kLanes;
   ring.prepared();  // throws when the ring changed since prepare()
+  if (second) second->prepared();
   ctx.total_turns = st.turns;
   int64_t turns_done = st.start;
   bool stop_loop = false;
@@ -82,19 +89,21 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
         for (std::size_t g = 0; g < groups; ++g) {
           // kLanes consecutive particles in SIMD lanes; each lane's result is that of
           // tracking the particle alone, so neither the grouping nor the thread matters.
-          const std::size_t first = lo + g * kLanes;
+          const bool b = g >= groups_a;
+          const std::size_t first = b ? split + (g - groups_a) * kLanes : lo + g * kLanes;
+          const std::size_t end = b ? hi : split;
           ParticleStateT<Lanes> p;
           LaneMask alive(false);
           int32_t where[kLanes];
           for (int l = 0; l < kLanes; ++l) {
             const std::size_t i = first + static_cast<std::size_t>(l);
             where[l] = -1;
-            if (i >= hi || beam.lost[i]) continue;
+            if (i >= end || beam.lost[i]) continue;
             alive[l] = true;
             set_lane(p, l, beam.get(i));
           }
           const LaneMask tracked = alive;
-          track_lanes(ring, p, alive, first_el, last_el, turn, opt, where);
+          track_lanes(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
           for (int l = 0; l < kLanes; ++l) {
             if (!tracked[l]) continue;
             const std::size_t i = first + static_cast<std::size_t>(l);
@@ -135,7 +144,8 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
           turns_done = turn + 1;
           // An observer that edited elements without prepare() (knobs re-prepare) would
           // leave stale constants for the next turn: never track them.
-          const std::string why = ring.stale(0, ring.elements.size());
+          std::string why = ring.stale(0, ring.elements.size());
+          if (why.empty() && second) why = second->stale(0, second->elements.size());
           if (!why.empty())
             throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
                              "): call prepare()");

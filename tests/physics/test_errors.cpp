@@ -1,0 +1,269 @@
+// Field errors and misalignments (docs/theory.md, "Field errors and misalignments") and
+// the counter-rotating ring (docs/theory.md, "Two beams"): each against what its
+// definition fixes exactly (a rigid motion of a field pattern, the Larmor rotation in a
+// longitudinal field) and the reversal's bookkeeping.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sextant/core/constants.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/lattice/ring.hpp"
+#include "sextant/optics/optics.hpp"
+#include "sextant/tracking/tracker.hpp"
+
+using namespace sextant;
+
+namespace {
+Reference magic_proton() { return Reference::magic(Species::proton()); }
+
+Ring one_element(const Element& e) {
+  Ring ring;
+  ring.reference = magic_proton();
+  ring.elements.push_back(e);
+  ring.prepare();
+  return ring;
+}
+
+ParticleState off_axis() {
+  ParticleState p;
+  p.x = 2e-3;
+  p.px = 1e-4;
+  p.y = -1.5e-3;
+  p.py = 2e-4;
+  p.sx = 0.3;
+  p.ss = std::sqrt(1 - 0.09);
+  return p;
+}
+
+ParticleState through(const Element& e, ParticleState p) {
+  const Ring ring = one_element(e);
+  EXPECT_EQ(track_elements(ring, p, 0, 1, 0, {true, false}), -1);
+  return p;
+}
+
+Quadrupole quad(double g, double ks) {
+  Quadrupole q;
+  q.name = "Q";
+  q.length = 0.4;
+  q.gradient = g;
+  q.sextupole = ks;
+  q.stepper = {3, 4};
+  return q;
+}
+}  // namespace
+
+// A quadrupole rolled by pi/2 is the quadrupole of the opposite polarity: its field
+// pattern g (y, x) turned by 90 degrees is -g (y, x). With a sextupole the turn by pi/3
+// negates the sextupole part (a sextupole has threefold symmetry with alternating sign).
+TEST(Misalignment, QuadrupoleRolledByHalfPiIsTheOtherPolarity) {
+  Quadrupole rolled = quad(0.3, 0.0), flipped = quad(-0.3, 0.0);
+  rolled.roll = constants::pi / 2;
+  const ParticleState a = through(rolled, off_axis()), b = through(flipped, off_axis());
+  for (auto m : {&ParticleState::x, &ParticleState::px, &ParticleState::y, &ParticleState::py, &ParticleState::sx,
+                 &ParticleState::sy, &ParticleState::ss})
+    EXPECT_NEAR(a.*m, b.*m, 1e-15);
+  Quadrupole srolled = quad(0.0, 2.0), sflipped = quad(0.0, -2.0);
+  srolled.roll = constants::pi / 3;
+  const ParticleState c = through(srolled, off_axis()), d = through(sflipped, off_axis());
+  for (auto m : {&ParticleState::x, &ParticleState::px, &ParticleState::y, &ParticleState::py, &ParticleState::sx,
+                 &ParticleState::sy, &ParticleState::ss})
+    EXPECT_NEAR(c.*m, d.*m, 1e-15);
+}
+
+// An offset is a rigid shift: a particle displaced with the magnet sees the ideal
+// magnet (a straight element, so the shift commutes with the drift in between).
+TEST(Misalignment, QuadrupoleOffsetIsARigidShift) {
+  Quadrupole moved = quad(0.3, 1.5), ideal = quad(0.3, 1.5);
+  moved.dx = 1e-3;
+  moved.dy = -2e-3;
+  ParticleState p = off_axis(), q = off_axis();
+  q.x += 1e-3;
+  q.y -= 2e-3;
+  const ParticleState a = through(ideal, p), b = through(moved, q);
+  EXPECT_NEAR(b.x - 1e-3, a.x, 1e-15);
+  EXPECT_NEAR(b.y + 2e-3, a.y, 1e-15);
+  EXPECT_NEAR(b.px, a.px, 1e-15);
+  EXPECT_NEAR(b.py, a.py, 1e-15);
+  EXPECT_NEAR(b.sx, a.sx, 1e-15);
+  EXPECT_NEAR(b.sy, a.sy, 1e-15);
+}
+
+// The kick of an offset quadrupole on the design orbit: a thin-lens estimate
+// Delta y' = k L dy (k = q g/p0, vertical defocusing for g > 0 ... with the sign of
+// B_x = g (y - dy)), to the accuracy of the thin lens (k L^2 ~ 5e-3 here).
+TEST(Misalignment, OffsetQuadrupoleKicksTheDesignOrbit) {
+  Quadrupole q = quad(0.05, 0.0);
+  q.dy = 1e-4;
+  const ParticleState out = through(q, ParticleState{});
+  const Reference ref = magic_proton();
+  const double k = 0.05 / ref.rigidity();
+  // py' = b_x = q B_x/p0 = k (y - dy) at y = 0: py = -k L dy.
+  EXPECT_NEAR(out.py / (-k * q.length * q.dy), 1.0, 1e-2);
+  EXPECT_NEAR(out.px, 0.0, 1e-18);
+}
+
+// A deflector's electrodes moved by dx: the field pattern shifted (checked on the field
+// itself), and tilted: E_y = E_x sin(tilt) on the orbit.
+TEST(Misalignment, DeflectorOffsetAndTiltMoveTheFieldPattern) {
+  const Reference ref = magic_proton();
+  Deflector d;
+  d.name = "D";
+  d.length = 6.85;
+  d.radius = 52.33;
+  Deflector m = d;
+  m.dx = 2e-3;
+  m.tilt = 1e-3;
+  const Ring ri = one_element(d), rm = one_element(m);
+  const auto& fi = std::get<Prepared<Deflector>>(ri.prepared()[0]).c.field;
+  const auto& fm = std::get<Prepared<Deflector>>(rm.prepared()[0]).c.field;
+  FieldValue a, b;
+  fi.eval(0.0, 0.0, 1.0, a);
+  fm.eval(2e-3, 0.0, 1.0, b);  // on the moved electrodes' axis
+  EXPECT_NEAR(b.u, a.u, 1e-18);
+  EXPECT_NEAR(b.ex, a.ex * std::cos(1e-3), 1e-18);
+  EXPECT_NEAR(b.ey, a.ex * std::sin(1e-3), 1e-18);
+  (void)ref;
+}
+
+// A longitudinal field in a drift: the transverse momentum turns by b_s L / P_s
+// (Larmor), the spin about s by (1 + G) times as much, in the same sense
+// (Thomas-BMT for B along beta: Omega = -(q/m)(1 + G) B/gamma).
+TEST(FieldError, LongitudinalFieldTurnsMomentumAndSpinLarmor) {
+  Drift d;
+  d.name = "S";
+  d.length = 2.0;
+  d.longitudinal_field = 0.05;  // T
+  d.stepper = {3, 50};
+  ParticleState p;
+  p.px = 1e-4;
+  p.sx = 1.0;
+  p.ss = 0.0;
+  const ParticleState out = through(d, p);
+  const Reference ref = magic_proton();
+  const double bs = 0.05 / ref.rigidity();
+  const double ps = std::sqrt(1.0 - 1e-8);
+  const double turn_p = std::atan2(out.py, out.px), turn_s = std::atan2(out.sy, out.sx);
+  EXPECT_NEAR(turn_p, -bs * d.length / ps, 1e-9);
+  EXPECT_NEAR(turn_s / turn_p, 1.0 + ref.species.anomaly, 1e-6);
+  EXPECT_NEAR(std::hypot(out.px, out.py), 1e-4, 1e-15);
+}
+
+// The counter-rotating ring: the elements in reverse order with the magnetic strengths,
+// vertical offsets and rolls negated, the knobs mirrored (one value, one magnet setting
+// for both), and the reversal of the reversal is the ring itself.
+TEST(CounterRotating, ReversesSignsAndKnobs) {
+  Hybrid696Options o;
+  o.sextupole = 0.01;
+  Ring ring = make_hybrid696(magic_proton(), o);
+  ring.set_knob("imperfections.vertical_field", 2e-12);
+  ring.set_knob("imperfections.radial_field", 3e-12);
+  auto& q3 = std::get<Quadrupole>(ring.elements[9]);
+  q3.dy = 1e-5;
+  q3.dx = 2e-5;
+  q3.roll = 1e-4;
+  std::get<Deflector>(ring.elements[1]).tilt = 1e-6;
+  ring.prepare();
+  const Ring ccw = ring.counter_rotating();
+  const std::size_t n = ring.elements.size();
+  ASSERT_EQ(ccw.elements.size(), n);
+  EXPECT_EQ(ccw.vertical_field, -2e-12);
+  EXPECT_EQ(ccw.radial_field, 3e-12);
+  const auto& c3 = std::get<Quadrupole>(ccw.elements[n - 1 - 9]);
+  EXPECT_EQ(c3.name, q3.name);
+  EXPECT_EQ(c3.gradient, -q3.gradient);
+  EXPECT_EQ(c3.sextupole, -q3.sextupole);
+  EXPECT_EQ(c3.dy, -1e-5);
+  EXPECT_EQ(c3.dx, 2e-5);
+  EXPECT_EQ(c3.roll, -1e-4);
+  EXPECT_EQ(std::get<Deflector>(ccw.elements[n - 2]).tilt, -1e-6);
+  EXPECT_EQ(ccw.knob("sextupole.strength"), ring.knob("sextupole.strength"));
+  // Forwarding: a knob set on the cw ring sets the ccw ring's mirrored magnets.
+  Ring cw = ring;
+  Ring follower = ring.counter_rotating();
+  cw.forward_knobs_to(&follower);
+  cw.set_knob("sextupole.strength", 0.02);
+  EXPECT_EQ(follower.knob("sextupole.strength"), 0.02);
+  EXPECT_EQ(std::get<Quadrupole>(follower.elements[n - 1 - 9]).sextupole,
+            -std::get<Quadrupole>(cw.elements[9]).sextupole);
+  EXPECT_EQ(follower.stale(0, n), "");
+  // A copy does not forward.
+  Ring copy = cw;
+  copy.set_knob("sextupole.strength", 0.5);
+  EXPECT_EQ(follower.knob("sextupole.strength"), 0.02);
+  // Twice reversed: every parameter as it was.
+  const Ring back = ccw.counter_rotating();
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<double> a, b;
+    param_values(ring.elements[i], a);
+    param_values(back.elements[i], b);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t k = 0; k < a.size(); ++k)  // (NaN: an automatic default, on both)
+      EXPECT_TRUE(a[k] == b[k] || (std::isnan(a[k]) && std::isnan(b[k]))) << element_name(ring.elements[i]) << " " << k;
+  }
+}
+
+// The ccw ring's closed orbit in a uniform radial field is displaced the other way in
+// the lab (its own y points down, the radial field keeps its sign there, the magnetic
+// force on the reversed velocity is reversed): y0(ccw, own frame) > 0 means down.
+TEST(CounterRotating, RadialFieldSplitsTheClosedOrbits) {
+  Ring ring = make_hybrid696(magic_proton(), Hybrid696Options{});
+  ring.set_knob("imperfections.radial_field", 1e-9);
+  const Ring ccw = ring.counter_rotating();
+  const double ycw = closed_orbit(ring, 0.0)[2], yccw_lab = -closed_orbit(ccw, 0.0)[2];
+  EXPECT_GT(ycw, 1e-6);
+  EXPECT_LT(yccw_lab, -1e-6);
+  // The two lattices are the same cells shifted by half a cell: the orbits agree in size
+  // to a few per cent (the RF split of QF0 and the polarimeter's place break the symmetry).
+  EXPECT_NEAR(-yccw_lab / ycw, 1.0, 0.05);
+}
+
+// Random misalignments: one draw per magnet name (the split QF0 is one magnet), the
+// same magnets for one seed whatever the rms, another set for another seed.
+TEST(Misalignment, RandomErrorsPerMagnet) {
+  auto ring_with = [](const std::string& seed, const std::string& rms) {
+    Scenario sc = load_scenario("", {"ring.errors.seed=" + seed, "ring.errors.quadrupole.dy_rms=" + rms});
+    return build_ring(sc);
+  };
+  const Ring a = ring_with("3", "1e-5"), b = ring_with("3", "2e-5"), c = ring_with("4", "1e-5");
+  std::vector<double> qa;
+  int halves = 0;
+  for (std::size_t i = 0; i < a.elements.size(); ++i)
+    if (const auto* q = std::get_if<Quadrupole>(&a.elements[i])) {
+      const auto& qb = std::get<Quadrupole>(b.elements[i]);
+      EXPECT_DOUBLE_EQ(qb.dy, 2.0 * q->dy);
+      EXPECT_NE(std::get<Quadrupole>(c.elements[i]).dy, q->dy);
+      if (q->name == "QF0") {
+        qa.push_back(q->dy);
+        ++halves;
+      }
+    }
+  ASSERT_EQ(halves, 2);
+  EXPECT_EQ(qa[0], qa[1]);
+  // The rms over the 48 magnets is near the setting (a Gaussian sample of 48).
+  double s2 = 0;
+  int m = 0;
+  for (const auto& e : a.elements)
+    if (const auto* q = std::get_if<Quadrupole>(&e); q && q->name != "QF0") {
+      s2 += q->dy * q->dy;
+      ++m;
+    }
+  EXPECT_NEAR(std::sqrt(s2 / m) / 1e-5, 1.0, 0.35);
+}
+
+// Per-element settings: a name, a prefix, an error for a name that matches nothing.
+TEST(Misalignment, PerElementSettings) {
+  Scenario sc = load_scenario("", {"ring.errors.elements=QF2.dy=1e-5, DEF*.tilt=2e-6"});
+  const Ring r = build_ring(sc);
+  int tilted = 0;
+  for (const auto& e : r.elements) {
+    if (const auto* q = std::get_if<Quadrupole>(&e)) {
+      EXPECT_EQ(q->dy, q->name == "QF2" ? 1e-5 : 0.0);
+    }
+    if (const auto* d = std::get_if<Deflector>(&e)) tilted += d->tilt == 2e-6;
+  }
+  EXPECT_EQ(tilted, 48);
+  EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QX9.dy=1e-5"})), InputError);
+  EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QF2.nope=1"})), InputError);
+  EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QF2.dy"})), InputError);
+}

@@ -1,0 +1,112 @@
+"""Two beams (beam.direction = cw | ccw | both; docs/theory.md, "Two beams"): the
+counter-clockwise beam sees the ring reversed, with the magnetic forces reversed and the
+electric ones as they are, and every result is reported in the lab frame (y, s_y up).
+
+What fixes the expected values:
+- an EDM turns same-helicity spins of the two beams vertically in opposite senses, so
+  CW = -CCW = the ring-average estimate of test_edm.py (-1.1502e-9 rad/s for 1e-29 e cm),
+  and edm_estimate = (CW - CCW)/2 equals it;
+- a uniform radial field pushes the beams apart vertically (the Lorentz force on the
+  reversed velocity is reversed): the tracked separation is the difference of the two
+  closed orbits that `sextant optics` finds for each direction;
+- a vertical field (B_y) turns the in-plane spins of the two beams in opposite senses;
+- the beams are independent: with the polarimeter on one beam, that beam's results are
+  bit for bit those of a run that stores it alone, on any thread count.
+Run by ctest (the python test) with SEXTANT_BIN set."""
+import csv
+import json
+import os
+import subprocess
+
+import pytest
+
+from test_edm import analytic_rate
+
+SX = os.environ.get("SEXTANT_BIN", "build/sextant")
+RUN = ["--set", "tracking.duration=0.005", "--set", "output.figures=false"]
+
+
+def run(tmp_path, name, *sets, check=True):
+    out = tmp_path / name
+    r = subprocess.run([SX, "run", "-q", *RUN, *sets, "-o", str(out)], capture_output=True, text=True)
+    if not check:
+        return r
+    assert r.returncode == 0, r.stderr
+    return json.loads((out / "summary.json").read_text()), list(csv.DictReader(open(out / "particles.csv")))
+
+
+def rows(parts, beam):
+    keep = ["delta", "spin_rate", "sx_rate", "sx", "sy", "ss", "vertical_spin_rate", "lost_turn"]
+    return [[p[k] for k in keep] for p in parts if p["beam"] == beam]
+
+
+def test_edm_gives_opposite_vertical_rates(tmp_path):
+    expected = analytic_rate(1e-29)
+    s, parts = run(tmp_path, "edm", "--set", "beam.direction=both", "--set", "species.edm=1e-29")
+    cw, ccw = s["beams"]["cw"]["vertical_spin_rate_mean"], s["beams"]["ccw"]["vertical_spin_rate_mean"]
+    assert abs(cw / expected - 1) < 1e-3, (cw, expected)
+    assert abs(-ccw / expected - 1) < 1e-3, (ccw, expected)
+    assert abs(s["edm_estimate"] / expected - 1) < 1e-3
+    assert abs(s["vertical_spin_rate_sum"]) < 1e-6 * abs(expected)
+    assert len(rows(parts, "cw")) == len(rows(parts, "ccw")) == 74
+    assert s["beams"]["cw"]["particles"] == s["beams"]["ccw"]["particles"] == 74
+    assert s["vertical_orbit_separation"] == 0.0
+    assert s["complete"]
+
+
+def test_ideal_ring_both_beams_no_vertical_rate(tmp_path):
+    s, parts = run(tmp_path, "off", "--set", "beam.direction=both")
+    for b in ("cw", "ccw"):
+        assert abs(s["beams"][b]["vertical_spin_rate_mean"]) < 1e-13
+    assert max(abs(float(p["vertical_spin_rate"])) for p in parts) < 1e-13
+
+
+def test_radial_field_separation_is_the_two_closed_orbits(tmp_path):
+    sets = ["--set", "ring.imperfections.radial_field=1e-10"]
+    s, _ = run(tmp_path, "br", "--set", "beam.direction=both", "--set", "beam.launch=closed_orbit",
+               "--set", "control.pid.enabled=false", *sets)
+    y = {}
+    for d in ("cw", "ccw"):
+        o = subprocess.run([SX, "optics", "--json", "--set", "beam.direction=" + d, *sets], check=True,
+                           capture_output=True, text=True)
+        y[d] = json.loads(o.stdout)["closed_orbit"]["y0"]
+    assert y["cw"] > 0 > y["ccw"]
+    expected = y["cw"] - y["ccw"]
+    assert abs(s["vertical_orbit_separation"] / expected - 1) < 1e-4, (s["vertical_orbit_separation"], expected)
+    assert abs(s["beams"]["cw"]["mean_y"] / y["cw"] - 1) < 1e-4
+
+
+def test_vertical_field_turns_the_beams_oppositely(tmp_path):
+    base = ["--set", "beam.direction=both", "--set", "beam.particles=1", "--set", "beam.momentum.delta=0",
+            "--set", "ring.rf.enabled=false", "--set", "control.pid.enabled=false", "--set", "beam.launch=closed_orbit"]
+    s0, _ = run(tmp_path, "b0", *base)
+    s1, _ = run(tmp_path, "b1", *base, "--set", "ring.imperfections.vertical_field=1e-9")
+    d = {b: s1["beams"][b]["spin_rate_mean"] - s0["beams"][b]["spin_rate_mean"] for b in ("cw", "ccw")}
+    assert abs(d["cw"]) > 1e-3  # rad/s per nT: far above the fit's resolution
+    assert abs(d["ccw"] / d["cw"] + 1) < 1e-2, d
+
+
+@pytest.mark.slow
+def test_each_beam_as_if_alone(tmp_path):
+    # The polarimeter on one beam: that beam is the run it would be alone, bit for bit.
+    _, both = run(tmp_path, "both_cw", "--set", "beam.direction=both")
+    _, cw = run(tmp_path, "cw", "--set", "beam.direction=cw")
+    assert rows(both, "cw") == rows(cw, "cw")
+    _, both2 = run(tmp_path, "both_ccw", "--set", "beam.direction=both", "--set", "control.polarimeter.beam=ccw")
+    _, ccw = run(tmp_path, "ccw", "--set", "beam.direction=ccw")
+    assert rows(both2, "ccw") == rows(ccw, "ccw")
+    assert rows(both2, "ccw") != rows(both, "ccw")  # another loop drove the sextupoles
+    # Threads: one and two give the same bits.
+    _, one = run(tmp_path, "one", "--set", "beam.direction=both", "--set", "control.polarimeter.beam=mean",
+                 "--set", "tracking.threads=1")
+    _, two = run(tmp_path, "two", "--set", "beam.direction=both", "--set", "control.polarimeter.beam=mean",
+                 "--set", "tracking.threads=2")
+    assert one == two
+
+
+def test_polarimeter_must_read_a_stored_beam(tmp_path):
+    for d, p in (("cw", "ccw"), ("ccw", "cw"), ("cw", "mean")):
+        r = run(tmp_path, "bad_" + d + p, "--set", "beam.direction=" + d, "--set", "control.polarimeter.beam=" + p,
+                check=False)
+        assert r.returncode == 2, r.stderr
+        assert "control.polarimeter.beam" in r.stderr
