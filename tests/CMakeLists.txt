@@ -86,7 +86,8 @@ endif()
 # example.py (the same study from Python) runs too, from a scratch folder.
 find_program(JUPYTER_NBCONVERT jupyter-nbconvert)
 set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
-    beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep rf-voltage long-storage)
+    beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep rf-voltage long-storage
+    edm-two-beams radial-field quad-misalignment geometric-phase)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/examples ${CMAKE_BINARY_DIR}/example-py/examples SYMBOLIC)
 foreach(ex ${SEXTANT_EXAMPLES})

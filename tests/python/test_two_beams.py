@@ -110,3 +110,11 @@ def test_polarimeter_must_read_a_stored_beam(tmp_path):
                 check=False)
         assert r.returncode == 2, r.stderr
         assert "control.polarimeter.beam" in r.stderr
+
+
+def test_exports_refuse_what_they_cannot_write(tmp_path):
+    for fmt in ("pals", "bmad", "madx"):
+        r = subprocess.run([SX, "lattice", "export", "--format", fmt, "-o", str(tmp_path / ("x." + fmt)),
+                            "--set", "ring.errors.quadrupole.dy_rms=1e-6"], capture_output=True, text=True)
+        assert r.returncode == 2 and "does not write" in r.stderr, r.stderr
+        assert not (tmp_path / ("x." + fmt)).exists()

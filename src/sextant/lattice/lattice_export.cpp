@@ -75,7 +75,21 @@ void write_line(std::ostringstream& o, const std::vector<std::string>& line, con
 }
 }  // namespace
 
+void require_exportable(const Ring& ring, const std::string& format) {
+  for (const auto& e : ring.elements) {
+    std::string what;
+    if (const auto* q = std::get_if<Quadrupole>(&e); q && q->misaligned()) what = "an offset or roll";
+    if (const auto* d = std::get_if<Deflector>(&e); d && (d->dx != 0.0 || d->tilt != 0.0)) what = "an offset or tilt";
+    if (const auto* d = std::get_if<Drift>(&e); d && d->longitudinal_field != 0.0) what = "a longitudinal field";
+    if (!what.empty())
+      throw InputError("lattice export --format " + format + ": element '" + element_name(e) + "' has " + what +
+                       ", which this export does not write yet (it would describe the ideal ring): export the ring "
+                       "without ring.errors.* and apply them to the file's ring in the scenario");
+  }
+}
+
 std::string write_bmad(const Ring& ring, const std::string& origin) {
+  require_exportable(ring, "bmad");
   check_names(ring, "Bmad");
   const Reference& ref = ring.reference;
   const double brho = ref.rigidity();
@@ -134,6 +148,7 @@ std::string write_bmad(const Ring& ring, const std::string& origin) {
 }
 
 std::string write_madx(const Ring& ring, const std::string& origin) {
+  require_exportable(ring, "madx");
   check_names(ring, "MAD-X");
   const Reference& ref = ring.reference;
   const double brho = ref.rigidity();

@@ -1,4 +1,5 @@
 #include "sextant/lattice/pals.hpp"
+#include "sextant/lattice/lattice_export.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -929,6 +930,7 @@ Ring load_pals(const YAML::Node& root, const std::string& path, const Reference&
 
 std::string write_pals(const Ring& ring, const StepperSettings& deflector, const StepperSettings& magnet,
                        const std::string& origin) {
+  require_exportable(ring, "pals");
   const Reference& ref = ring.reference;
   // One definition per name.
   std::map<std::string, std::size_t> first;

@@ -475,6 +475,9 @@ PYBIND11_MODULE(_sextant, m) {
           "vertical_field", [](const Ring& r) { return r.vertical_field; },
           [](Ring& r, double v) { r.set_knob("imperfections.vertical_field", v); }, "uniform B_y, T")
       .def("set_knob", &Ring::set_knob)
+      .def("counter_rotating", &Ring::counter_rotating,
+           "the ring as the counter-clockwise beam sees it, in its own frame (x out, y down): elements reversed, "
+           "magnetic strengths, vertical offsets, rolls and tilts negated, knobs mirrored (docs/theory.md, Two beams)")
       .def("knob", &Ring::knob)
       .def_property_readonly("knobs",
                              [](const Ring& r) {

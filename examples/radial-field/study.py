@@ -1,0 +1,149 @@
+"""Radial magnetic field with both beams: the numbers of every run in OUT, table.md and
+radial_field.png. Usage: python3 study.py OUT
+
+Linear closed-orbit theory (Courant & Snyder; e.g. S. Y. Lee, Accelerator Physics, the
+closed orbit of distributed dipole errors): a uniform kick density theta' = q B_r/p0
+(1/m; the vertical Lorentz force of B_r on a particle moving along s) gives at s = 0
+  y_co(0) = theta' sqrt(beta_y(0)) / (2 sin(pi Q_y)) * Integral sqrt(beta_y(s)) cos(pi Q_y - 2 pi mu_y(s)) ds,
+mu_y in turns, evaluated here on the ideal ring's Twiss functions (sextant optics
+--twiss): within the deflectors and drifts (vertically drifts, the cylindrical field has
+no E_y) beta(s) = beta0 - 2 alpha0 u + gamma0 u^2 and 2 pi mu = 2 pi mu0 + atan(gamma0 u -
+alpha0) - atan(-alpha0) exactly, 200 Simpson intervals per element; within the 0.2-0.4 m
+quadrupoles (phase advance 2.5e-4 turns) the trapezoid on the end values. The
+counter-clockwise beam sees the same B_r in its own frame (x out, y down): its own
+closed orbit from its own ring's Twiss functions, and minus that in the lab."""
+import csv
+import json
+import math
+import os
+import sys
+
+FIELDS = ("0", "1e-12", "1e-11", "1e-10", "1e-09")  # T, the scan's points in order
+C = 299792458.0
+MP = 1.67262192369e-27  # proton mass, kg (CODATA 2018)
+QE = 1.602176634e-19
+
+
+def twiss(path):
+    return [{k: (v if k == "name" else float(v)) for k, v in r.items()} for r in csv.DictReader(open(path))]
+
+
+def simpson(f, a, b, n=200):
+    h = (b - a) / n
+    s = f(a) + f(b) + sum((4 if i % 2 else 2) * f(a + i * h) for i in range(1, n))
+    return s * h / 3
+
+
+def closed_orbit_integral(rows, q):
+    """Integral of sqrt(beta) cos(pi Q - 2 pi mu) ds over the ring (m^(3/2))."""
+    total = 0.0
+    for a, b in zip(rows[:-1], rows[1:]):
+        L = b["s"] - a["s"]
+        if L <= 0:
+            continue
+        if b["name"].startswith(("DEF", "O")):
+            b0, a0 = a["beta_y"], a["alpha_y"]
+            g0 = (1 + a0 * a0) / b0
+            phi0 = 2 * math.pi * a["mu_y"]
+
+            def f(u):
+                beta = b0 - 2 * a0 * u + g0 * u * u
+                phi = phi0 + math.atan(g0 * u - a0) - math.atan(-a0)
+                return math.sqrt(beta) * math.cos(math.pi * q - phi)
+            total += simpson(f, 0.0, L)
+        else:
+            fa = math.sqrt(a["beta_y"]) * math.cos(math.pi * q - 2 * math.pi * a["mu_y"])
+            fb = math.sqrt(b["beta_y"]) * math.cos(math.pi * q - 2 * math.pi * b["mu_y"])
+            total += 0.5 * L * (fa + fb)
+    return total
+
+
+def theory(out, b_r):
+    o = json.load(open(os.path.join(out, "optics.json")))
+    theta = b_r / (o["p0_MeV"] * 1e6 / C)  # q B_r / p0 with p0 in eV/c: 1/m
+    y = {}
+    for d in ("cw", "ccw"):
+        rows = twiss(os.path.join(out, f"twiss_{d}.csv"))
+        q = rows[-1]["mu_y"]
+        own = theta * math.sqrt(rows[0]["beta_y"]) / (2 * math.sin(math.pi * q)) * closed_orbit_integral(rows, q)
+        y[d] = own if d == "cw" else -own
+    return y
+
+
+def naive_rate(out, b_r):
+    """The vertical spin rate B_r would give a longitudinal spin without the closed orbit's
+    compensation: (q/m)(G + 1/gamma) B_r (Thomas-BMT, B transverse to beta)."""
+    o = json.load(open(os.path.join(out, "optics.json")))
+    return QE / MP * (1.792847356 + 1 / o["gamma"]) * b_r
+
+
+def metrics(out):
+    m = {"points": []}
+    for i, f in enumerate(FIELDS):
+        s = json.load(open(os.path.join(out, "scan", "points", f"{i:03d}", "summary.json")))
+        b = s["beams"]
+        th = theory(out, float(f))
+        sep_theory = th["cw"] - th["ccw"]
+        m["points"].append({
+            "b_r": float(f), "separation": s["vertical_orbit_separation"], "separation_theory": sep_theory,
+            "y_cw": b["cw"]["mean_y"], "y_ccw": b["ccw"]["mean_y"], "y_cw_theory": th["cw"], "y_ccw_theory": th["ccw"],
+            "cw": b["cw"]["vertical_spin_rate_mean"], "ccw": b["ccw"]["vertical_spin_rate_mean"],
+            "edm_estimate": s["edm_estimate"], "sum": s["vertical_spin_rate_sum"],
+            "rms_cw": b["cw"]["vertical_spin_rate_rms"], "naive": naive_rate(out, float(f)),
+            "sct_cw": b["cw"]["spin_coherence_time"], "sct_ccw": b["ccw"]["spin_coherence_time"]})
+    one = json.load(open(os.path.join(out, "one_particle", "summary.json")))["beams"]
+    lg = json.load(open(os.path.join(out, "long", "summary.json")))
+    m["long_edm_estimate"] = lg["edm_estimate"]
+    m["one_particle"] = {"cw": one["cw"]["vertical_spin_rate_mean"], "ccw": one["ccw"]["vertical_spin_rate_mean"]}
+    return m
+
+
+def table(m):
+    lines = ["| B_r | separation tracked (m) | linear theory (m) | tracked/theory - 1 | cw ds_y/dt (rad/s) "
+             "| ccw ds_y/dt (rad/s) | (cw - ccw)/2 (rad/s) | (cw + ccw)/2 (rad/s) | uncompensated (q/m)(G+1/gamma)B_r (rad/s) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for p in m["points"]:
+        rel = p["separation"] / p["separation_theory"] - 1 if p["b_r"] else float("nan")
+        lines.append(f"| {p['b_r']:g} T | {p['separation']:.5e} | {p['separation_theory']:.5e} | {rel:.1e} | "
+                     f"{p['cw']:.4e} | {p['ccw']:.4e} | {p['edm_estimate']:.4e} | {p['sum']:.3e} | {p['naive']:.4e} |")
+    o = m["one_particle"]
+    lines += ["", f"One particle at delta = 0 on its closed orbit, B_r = 1 nT: cw {o['cw']:.2e}, ccw {o['ccw']:.2e} rad/s."]
+    return "\n".join(lines) + "\n"
+
+
+def figure(m, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    pts = [p for p in m["points"] if p["b_r"] > 0]
+    b = [p["b_r"] * 1e12 for p in pts]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 3.8))
+    ax[0].loglog(b, [p["separation"] for p in pts], "o", label="tracked (mean over the turns)")
+    ax[0].loglog(b, [p["separation_theory"] for p in pts], "k-", lw=0.8, label="linear closed-orbit theory")
+    ax[0].set(xlabel="B_r (pT)", ylabel="cw - ccw vertical position at s = 0 (m)")
+    ax[1].loglog(b, [abs(p["cw"]) for p in pts], "o", color="C0", label="|cw ds_y/dt|")
+    ax[1].loglog(b, [abs(p["ccw"]) for p in pts], "s", color="C3", mfc="none", label="|ccw ds_y/dt|")
+    ax[1].loglog(b, [abs(p["sum"]) for p in pts], "^", color="C2", label="|(cw + ccw)/2|")
+    ax[1].loglog(b, [abs(p["naive"]) for p in pts], "k--", lw=0.8, label="(q/m)(G + 1/gamma) B_r, uncompensated")
+    ax[1].axhline(1.15e-9, color="grey", lw=0.6)
+    ax[1].text(b[0], 1.5e-9, "EDM 1e-29 e cm", fontsize=7, color="grey")
+    ax[1].set(xlabel="B_r (pT)", ylabel="vertical spin rate (rad/s)")
+    for a in ax:
+        a.legend(fontsize=7)
+    fig.suptitle("uniform radial field, both beams (PID beam, 74 particles, 20 ms, launched on their closed orbits)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+
+
+if __name__ == "__main__":
+    out = sys.argv[1]
+    m = metrics(out)
+    text = table(m)
+    open(os.path.join(out, "table.md"), "w").write(text)
+    json.dump(m, open(os.path.join(out, "metrics.json"), "w"), indent=1)
+    print(text)
+    try:
+        figure(m, os.path.join(out, "radial_field.png"))
+    except ImportError as e:
+        print(f"radial_field.png not drawn: {e}", file=sys.stderr)
+        sys.exit(2)
