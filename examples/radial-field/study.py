@@ -136,14 +136,8 @@ def figure(m, path):
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests", "examples"))
+    from study_io import write_study
     out = sys.argv[1]
     m = metrics(out)
-    text = table(m)
-    open(os.path.join(out, "table.md"), "w").write(text)
-    json.dump(m, open(os.path.join(out, "metrics.json"), "w"), indent=1)
-    print(text)
-    try:
-        figure(m, os.path.join(out, "radial_field.png"))
-    except ImportError as e:
-        print(f"radial_field.png not drawn: {e}", file=sys.stderr)
-        sys.exit(2)
+    write_study(out, m, table(m), lambda p: figure(m, p), "radial_field.png")

@@ -69,4 +69,33 @@ grep -q '"complete": false' "$T/term/summary.json" 2> /dev/null && ok "partial s
 grep -q "resume" "$T/term.err" && ok "SIGTERM message names --resume" || bad "SIGTERM message"
 "$SX" run --resume "$T/term" > /dev/null 2>&1 && same "resumed after SIGTERM equals the uninterrupted run" "$T/ref" "$T/term" \
   || bad "resume after SIGTERM"
+
+# Two beams (both rings, both beams' fits, records and monitors in the checkpoint).
+ARGS2=(--set beam.particles=16 --set tracking.duration=0.02 --set tracking.threads=2 --set output.figures=false
+       --set beam.direction=both --set control.polarimeter.beam=mean --set species.edm=1e-29
+       --set ring.imperfections.radial_field=1e-10 --set ring.monitors=true --set beam.launch=closed_orbit
+       --set ring.errors.quadrupole.dy_rms=1e-6 --set output.checkpoint_interval=0.3)
+"$SX" run "${ARGS2[@]}" -o "$T/ref2" > /dev/null || bad "two-beam reference run"
+"$SX" run "${ARGS2[@]}" -o "$T/term2" > /dev/null 2>&1 &
+pid=$!
+sleep 3.0
+kill -TERM $pid
+wait $pid
+rc=$?
+[ $rc -eq 143 ] && ok "two beams: SIGTERM exit code 143" || bad "two beams: SIGTERM exit code $rc"
+if "$SX" run --resume "$T/term2" > /dev/null 2>&1; then
+  d=0
+  for f in particles.csv timeseries.csv; do cmp -s "$T/ref2/$f" "$T/term2/$f" || d=1; done
+  /usr/bin/python3 - "$T/ref2/summary.json" "$T/term2/summary.json" <<'PY' || d=1
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:3])
+for k in ("beams", "edm_estimate", "vertical_orbit_separation", "vertical_orbit_separation_at_monitors",
+          "final_sextupole_strength", "turns"):
+    assert a[k] == b[k], k
+assert "resumed_from_turn" in b
+PY
+  [ $d -eq 0 ] && ok "two beams: resumed run equals the uninterrupted run" || bad "two beams: resumed run differs"
+else
+  bad "two beams: resume failed"
+fi
 finish

@@ -134,20 +134,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     fingerprint = fnv1a(std::to_string(run_fingerprint(sc, *out.counter_ring)), fingerprint);
     std::vector<double> d2;
     const Particles b2 = build_beam(sc, *out.counter_ring, d2, true);
-    for (std::size_t i = 0; i < b2.size(); ++i) {
-      beam.x.push_back(b2.x[i]);
-      beam.px.push_back(b2.px[i]);
-      beam.y.push_back(b2.y[i]);
-      beam.py.push_back(b2.py[i]);
-      beam.tau.push_back(b2.tau[i]);
-      beam.ptau.push_back(b2.ptau[i]);
-      beam.sx.push_back(b2.sx[i]);
-      beam.sy.push_back(b2.sy[i]);
-      beam.ss.push_back(b2.ss[i]);
-      beam.lost.push_back(b2.lost[i]);
-      beam.lost_turn.push_back(b2.lost_turn[i]);
-      beam.lost_element.push_back(b2.lost_element[i]);
-    }
+    beam.append(b2);
     deltas.insert(deltas.end(), d2.begin(), d2.end());
   }
   check_stop(opt, "building the beam");

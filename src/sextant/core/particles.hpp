@@ -1,4 +1,6 @@
 #pragma once
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -66,6 +68,25 @@ struct Particles {
     lost.assign(n, 0);
     lost_turn.assign(n, -1);
     lost_element.assign(n, -1);
+  }
+  /// Calls f(mine, theirs) for each array of this beam and of `o`, in one order.
+  template <class F>
+  void each_array(const Particles& o, F&& f) {
+    for (auto m : {&Particles::x, &Particles::px, &Particles::y, &Particles::py, &Particles::tau, &Particles::ptau,
+                   &Particles::sx, &Particles::sy, &Particles::ss})
+      f(this->*m, o.*m);
+    f(lost, o.lost);
+    f(lost_turn, o.lost_turn);
+    f(lost_element, o.lost_element);
+  }
+  /// Appends every particle of `o` (a second beam behind the first).
+  void append(const Particles& o) {
+    each_array(o, [](auto& mine, const auto& theirs) { mine.insert(mine.end(), theirs.begin(), theirs.end()); });
+  }
+  /// Sets this beam (of its size) to particles [first, first + size()) of `o`.
+  void copy_from(const Particles& o, std::size_t first) {
+    const auto n = static_cast<std::ptrdiff_t>(size()), f = static_cast<std::ptrdiff_t>(first);
+    each_array(o, [&](auto& mine, const auto& theirs) { std::copy(theirs.begin() + f, theirs.begin() + f + n, mine.begin()); });
   }
   ParticleState get(std::size_t i) const { return {x[i], px[i], y[i], py[i], tau[i], ptau[i], sx[i], sy[i], ss[i]}; }
   void set(std::size_t i, const ParticleState& p) {

@@ -80,26 +80,26 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
     std::mt19937_64 qrng(seed ^ 0x51A3C2E1D00F0001ull), drng(seed ^ 0xDEF1EC7002000002ull);
     std::normal_distribution<double> g(0.0, 1.0);
     std::map<std::string, std::array<double, 3>> drawn;
+    // The draws of the magnet `name` (made on its first element) from `rng`.
+    auto draws = [&](const std::string& key, std::mt19937_64& rng) -> const std::array<double, 3>& {
+      auto it = drawn.find(key);
+      if (it == drawn.end()) {
+        std::array<double, 3> z{};
+        for (double& v : z) v = g(rng);
+        it = drawn.emplace(key, z).first;
+      }
+      return it->second;
+    };
     for (auto& el : ring.elements) {
       if (auto* q = std::get_if<Quadrupole>(&el); q && quads) {
-        auto it = drawn.find("Q:" + q->name);
-        if (it == drawn.end()) {
-          std::array<double, 3> z{};
-          for (double& v : z) v = g(qrng);
-          it = drawn.emplace("Q:" + q->name, z).first;
-        }
-        q->dx += e.quadrupole.dx_rms * it->second[0];
-        q->dy += e.quadrupole.dy_rms * it->second[1];
-        q->roll += e.quadrupole.roll_rms * it->second[2];
+        const auto& z = draws("Q:" + q->name, qrng);
+        q->dx += e.quadrupole.dx_rms * z[0];
+        q->dy += e.quadrupole.dy_rms * z[1];
+        q->roll += e.quadrupole.roll_rms * z[2];
       } else if (auto* d = std::get_if<Deflector>(&el); d && defls) {
-        auto it = drawn.find("D:" + d->name);
-        if (it == drawn.end()) {
-          std::array<double, 3> z{};
-          for (double& v : z) v = g(drng);
-          it = drawn.emplace("D:" + d->name, z).first;
-        }
-        d->dx += e.deflector.dx_rms * it->second[0];
-        d->tilt += e.deflector.tilt_rms * it->second[1];
+        const auto& z = draws("D:" + d->name, drng);
+        d->dx += e.deflector.dx_rms * z[0];
+        d->tilt += e.deflector.tilt_rms * z[1];
       }
     }
     changed = true;

@@ -1,5 +1,6 @@
 #include "sextant/run/beam_run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -53,8 +54,9 @@ namespace {
 class BeamView : public Observer {
  public:
   BeamView(Ring& ring, std::size_t first, std::size_t last, std::vector<Observer*> inner)
-      : ring_(ring), first_(first), last_(last), inner_(std::move(inner)), ctx_(ring, sub_, nullptr) {
+      : first_(first), inner_(std::move(inner)), ctx_(ring, sub_, nullptr) {
     sub_.resize(last - first);
+    for (Observer* o : inner_) watched_.push_back(o->elements());
   }
   void start(TurnContext& ctx) override {
     sync(ctx);
@@ -69,18 +71,14 @@ class BeamView : public Observer {
   }
   std::vector<std::size_t> elements() const override {
     std::vector<std::size_t> e;
-    for (Observer* o : inner_)
-      for (std::size_t k : o->elements()) e.push_back(k);
+    for (const auto& w : watched_) e.insert(e.end(), w.begin(), w.end());
     return e;
   }
   void at_element(std::size_t element, TurnContext& ctx) override {
     sync(ctx);
-    for (Observer* o : inner_)
-      for (std::size_t k : o->elements())
-        if (k == element) {
-          o->at_element(element, ctx_);
-          break;
-        }
+    for (std::size_t k = 0; k < inner_.size(); ++k)
+      if (std::find(watched_[k].begin(), watched_[k].end(), element) != watched_[k].end())
+        inner_[k]->at_element(element, ctx_);
   }
   void finish(TurnContext& ctx) override {
     sync(ctx);
@@ -93,29 +91,13 @@ class BeamView : public Observer {
 
  private:
   void sync(TurnContext& ctx) {
-    const Particles& b = ctx.beam();
-    auto copy = [&](const auto& from, auto& to) {
-      std::copy(from.begin() + static_cast<std::ptrdiff_t>(first_), from.begin() + static_cast<std::ptrdiff_t>(last_),
-                to.begin());
-    };
-    copy(b.x, sub_.x);
-    copy(b.px, sub_.px);
-    copy(b.y, sub_.y);
-    copy(b.py, sub_.py);
-    copy(b.tau, sub_.tau);
-    copy(b.ptau, sub_.ptau);
-    copy(b.sx, sub_.sx);
-    copy(b.sy, sub_.sy);
-    copy(b.ss, sub_.ss);
-    copy(b.lost, sub_.lost);
-    copy(b.lost_turn, sub_.lost_turn);
-    copy(b.lost_element, sub_.lost_element);
+    sub_.copy_from(ctx.beam(), first_);
     ctx_.new_turn(ctx.turn, ctx.time);
     ctx_.total_turns = ctx.total_turns;
   }
-  Ring& ring_;
-  std::size_t first_, last_;
+  std::size_t first_;
   std::vector<Observer*> inner_;
+  std::vector<std::vector<std::size_t>> watched_;  // each inner observer's elements (asked once)
   Particles sub_;
   TurnContext ctx_;
 };
@@ -251,10 +233,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     const std::size_t m = b.last - b.first;
     if (views) {
       b.part.resize(m);
-      for (std::size_t i = 0; i < m; ++i) {
-        b.part.set(i, beam.get(b.first + i));
-        b.part.lost[i] = beam.lost[b.first + i];
-      }
+      b.part.copy_from(beam, b.first);
     }
     b.fit = std::make_unique<SpinRateFit>(views ? b.part : beam, T0, st.fit_start, st.rate_fit, st.tau_drift_per_turn,
                                           constants::two_pi * st.synchrotron_frequency);
