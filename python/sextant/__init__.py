@@ -49,7 +49,10 @@ class Run:
     """The result of a run. Scalars (units): spin_rate_mean, spin_rate_rms (rad/s),
     spin_coherence_time (s), final_sextupole_strength (T/m^2), turns, duration (s),
     wall_seconds (s), lost, polarization, sx_drift (rad/s), rate_vs_delta (c0, c1, c2 of
-    rate = c0 + c1 delta + c2 delta^2, rad/s).
+    rate = c0 + c1 delta + c2 delta^2, rad/s); these describe the first beam (cw when it is
+    stored). Two beams (beam.direction): beams (per beam, cw and ccw: vertical and
+    in-plane spin rates, coherence time, mean_y; lab frame, y and s_y up), edm_estimate
+    ((cw - ccw)/2, rad/s) and vertical_orbit_separation (m).
     Arrays (numpy): particles[name] for name in PARTICLE_COLUMNS (one per particle:
     delta, initial coordinates in m and P/p0, spin_rate in rad/s, final spin);
     turns[name] for TURN_COLUMNS (one per turn, turn 0 first: time in s, beam means of

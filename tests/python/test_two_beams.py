@@ -118,3 +118,15 @@ def test_exports_refuse_what_they_cannot_write(tmp_path):
                             "--set", "ring.errors.quadrupole.dy_rms=1e-6"], capture_output=True, text=True)
         assert r.returncode == 2 and "does not write" in r.stderr, r.stderr
         assert not (tmp_path / ("x." + fmt)).exists()
+
+
+def test_python_run_reports_both_beams():
+    import sextant
+    r = sextant.run(set={"tracking.duration": 2e-3, "output.figures": False, "beam.direction": "both",
+                         "species.edm": 1e-29, "ring.imperfections.radial_field": 1e-10,
+                         "beam.launch": "closed_orbit"}, with_progress=False)
+    b = r.beams
+    assert set(b) == {"cw", "ccw"}
+    assert r.edm_estimate == pytest.approx(0.5 * (b["cw"]["vertical_spin_rate_mean"] - b["ccw"]["vertical_spin_rate_mean"]))
+    assert r.vertical_orbit_separation == pytest.approx(b["cw"]["mean_y"] - b["ccw"]["mean_y"])
+    assert b["cw"]["mean_y"] > 0 > b["ccw"]["mean_y"]

@@ -238,6 +238,39 @@ PYBIND11_MODULE(_sextant, m) {
       .def_property_readonly("spin_coherence_time", [](const RunOutcome& r) { return r.result.spin_coherence_time; })
       .def_property_readonly("final_sextupole_strength",
                              [](const RunOutcome& r) { return r.result.final_sextupole_strength; })
+      .def_property_readonly(
+          "beams",
+          [](const RunOutcome& r) {
+            py::dict d;
+            for (const RunResult* b : {&r.result, static_cast<const RunResult*>(r.result.second.get())}) {
+              if (!b) continue;
+              py::dict x;
+              x["vertical_spin_rate_mean"] = b->vertical_spin_rate_mean;
+              x["vertical_spin_rate_rms"] = b->vertical_spin_rate_rms;
+              x["spin_rate_mean"] = b->spin_rate_mean;
+              x["spin_rate_rms"] = b->spin_rate_rms;
+              x["spin_coherence_time"] = b->spin_coherence_time;
+              x["polarization"] = b->polarization;
+              x["mean_y"] = b->mean_y;
+              x["lost"] = b->lost;
+              d[py::str(b->direction)] = x;
+            }
+            return d;
+          },
+          "per beam (cw, ccw): the summary.json beams entries (rad/s, s, m; lab frame, y and s_y up)")
+      .def_property_readonly(
+          "edm_estimate",
+          [](const RunOutcome& r) {
+            return r.result.second ? 0.5 * (r.result.vertical_spin_rate_mean - r.result.second->vertical_spin_rate_mean)
+                                   : std::numeric_limits<double>::quiet_NaN();
+          },
+          "(cw - ccw)/2 of the beams' vertical spin rates (rad/s); NaN with one beam")
+      .def_property_readonly(
+          "vertical_orbit_separation",
+          [](const RunOutcome& r) {
+            return r.result.second ? r.result.mean_y - r.result.second->mean_y : std::numeric_limits<double>::quiet_NaN();
+          },
+          "cw - ccw mean vertical position at the polarimeter (m); NaN with one beam")
       .def_property_readonly("turns", [](const RunOutcome& r) { return r.result.turns; })
       .def_property_readonly("duration", [](const RunOutcome& r) { return r.result.duration; })
       .def_property_readonly("wall_seconds", [](const RunOutcome& r) { return r.result.wall_seconds; })
