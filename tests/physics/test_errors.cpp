@@ -44,7 +44,7 @@ ParticleState through(const Element& e, ParticleState p) {
 
 Quadrupole quad(double g, double ks) {
   Quadrupole q;
-  q.name = "Q";
+  q.name = std::string(1, 'Q');  // (a literal here trips GCC 12's -Wrestrict false positive)
   q.length = 0.4;
   q.gradient = g;
   q.sextupole = ks;
@@ -266,4 +266,34 @@ TEST(Misalignment, PerElementSettings) {
   EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QX9.dy=1e-5"})), InputError);
   EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QF2.nope=1"})), InputError);
   EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QF2.dy"})), InputError);
+}
+
+// A drift held at a potential V (an E_s pair at its ends): the beam crosses it at the speed
+// of kinetic energy gamma0 m c^2 - q V, so tau (c times the delay behind the reference)
+// grows by L (1/beta_in - 1/beta0) (the code's tau' = 1/beta0 - 1/beta); the canonical
+// coordinates pass the edges unchanged, and the two edges' spin kicks, about the same
+// axis (p_y, -p_x, 0) with opposite energy steps, cancel on a straight path.
+TEST(FieldError, DriftAtAPotentialDelaysTheBeam) {
+  const Reference ref = magic_proton();
+  Drift d;
+  d.name = "T";
+  d.length = 3.0;
+  d.potential = 1.0e4;  // V
+  d.stepper = {3, 4};
+  ParticleState p;
+  const ParticleState out = through(d, p);
+  const double mc2 = ref.species.mass_MeV * 1e6;
+  const double g_in = ref.gamma0 - 1.0e4 / mc2;
+  const double b_in = std::sqrt(1.0 - 1.0 / (g_in * g_in));
+  EXPECT_NEAR(out.tau / (d.length * (1.0 / ref.beta0 - 1.0 / b_in)), 1.0, 1e-9);
+  EXPECT_EQ(out.ptau, 0.0);
+  ParticleState q;
+  q.px = 1e-3;
+  q.py = -5e-4;
+  const ParticleState o2 = through(d, q);
+  EXPECT_EQ(o2.px, q.px);
+  EXPECT_EQ(o2.py, q.py);
+  EXPECT_NEAR(o2.ss, 1.0, 1e-15);
+  EXPECT_NEAR(o2.sx, 0.0, 1e-15);
+  EXPECT_NEAR(o2.sy, 0.0, 1e-15);
 }

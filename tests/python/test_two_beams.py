@@ -130,3 +130,55 @@ def test_python_run_reports_both_beams():
     assert r.edm_estimate == pytest.approx(0.5 * (b["cw"]["vertical_spin_rate_mean"] - b["ccw"]["vertical_spin_rate_mean"]))
     assert r.vertical_orbit_separation == pytest.approx(b["cw"]["mean_y"] - b["ccw"]["mean_y"])
     assert b["cw"]["mean_y"] > 0 > b["ccw"]["mean_y"]
+
+
+def _cs_integral(rows, q, weight):
+    """Integral of weight(element) sqrt(beta_y) cos(pi Q - 2 pi mu_y) ds (Courant-Snyder closed
+    orbit of distributed vertical kicks): exact beta and phase in the vertically drift-like
+    deflectors and drifts (Simpson), the trapezoid in the short quadrupoles."""
+    import math
+    total = 0.0
+    for k, (a, b) in enumerate(zip(rows[:-1], rows[1:])):
+        L = b["s"] - a["s"]
+        if L <= 0:
+            continue
+        w = weight(k + 1, a["s"] + 0.5 * L)
+        if b["name"].startswith(("DEF", "O")):
+            b0, a0 = a["beta_y"], a["alpha_y"]
+            g0 = (1 + a0 * a0) / b0
+            n = 100
+            h = L / n
+
+            def f(u):
+                phi = 2 * math.pi * a["mu_y"] + math.atan(g0 * u - a0) - math.atan(-a0)
+                return math.sqrt(b0 - 2 * a0 * u + g0 * u * u) * math.cos(math.pi * q - phi)
+            total += w * h / 3 * (f(0) + f(L) + sum((4 if i % 2 else 2) * f(i * h) for i in range(1, n)))
+        else:
+            fa = math.sqrt(a["beta_y"]) * math.cos(math.pi * q - 2 * math.pi * a["mu_y"])
+            fb = math.sqrt(b["beta_y"]) * math.cos(math.pi * q - 2 * math.pi * b["mu_y"])
+            total += w * 0.5 * L * (fa + fb)
+    return total
+
+
+def test_harmonic_radial_field(tmp_path):
+    # Harmonic 0 is the uniform field, bit for bit (each element's B_x is the ring's).
+    def optics(*sets, twiss=None):
+        cmd = [SX, "optics", "--json", *sets] + (["--twiss", str(twiss)] if twiss else [])
+        return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+    u = optics("--set", "ring.imperfections.radial_field=1e-10")["closed_orbit"]["y0"]
+    h0 = optics("--set", "ring.errors.radial_field.amplitude=1e-10", "--set", "ring.errors.radial_field.harmonic=0")
+    assert h0["closed_orbit"]["y0"] == u
+    # Harmonics 1 and 3: the closed orbit against linear theory with the same piecewise-constant
+    # field (each element's centre value), on the ideal ring's Twiss functions.
+    import math
+    o = optics(twiss=tmp_path / "tw.csv")
+    rows = [{k: (v if k == "name" else float(v)) for k, v in r.items()} for r in csv.DictReader(open(tmp_path / "tw.csv"))]
+    q = rows[-1]["mu_y"]
+    brho = o["p0_MeV"] * 1e6 / 299792458.0
+    C = o["circumference"]
+    for n, phase in ((1, 0.0), (3, 0.7)):
+        got = optics("--set", "ring.errors.radial_field.amplitude=1e-10", "--set", f"ring.errors.radial_field.harmonic={n}",
+                     "--set", f"ring.errors.radial_field.phase={phase}")["closed_orbit"]["y0"]
+        integral = _cs_integral(rows, q, lambda k, s: 1e-10 / brho * math.cos(2 * math.pi * n * s / C + phase))
+        want = math.sqrt(rows[0]["beta_y"]) / (2 * math.sin(math.pi * q)) * integral
+        assert abs(got / want - 1) < 1e-3, (n, got, want)

@@ -41,6 +41,7 @@ struct Deflector {
   int fringe_steps = 16;
   double dx = 0.0;    // misalignment: radial offset of the electrodes, m
   double tilt = 0.0;  // misalignment: roll of the electrodes about s, rad (gives E_y)
+  double radial_field = 0.0;  // extra uniform B_x over this element, T (a field error)
   StepperSettings stepper{3, 1};
   double total_length() const { return edge == EdgeModel::Soft ? length + fringe_length : length; }
 
@@ -72,6 +73,8 @@ struct Deflector {
                          "orbit",
           ParamSpec::Real, 0.0, -3.2, 3.2},
          [](const D& e) { return e.tilt; }, [](D& e, double v) { e.tilt = v; }},
+        {{"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"},
+         [](const D& e) { return e.radial_field; }, [](D& e, double v) { e.radial_field = v; }},
         {{"steps", "1", "integrator steps over the body", ParamSpec::Integer, 1, 1, 100000},
          [](const D& e) { return double(e.stepper.steps); }, [](D& e, double v) { e.stepper.steps = int(v); }},
         {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
@@ -96,6 +99,7 @@ struct Deflector {
     const double E0 = std::isnan(field) ? c.reference.electric_rigidity() / radius : field;
     k.field = make_bend_field(c, total_length(), radius, E0, field_index, 0.0,
                               edge == EdgeModel::Soft ? fringe_length : 0.0);
+    if (radial_field != 0.0) k.field.ubx += radial_field * c.to_norm;
     if (dx != 0.0 || tilt != 0.0) {
       k.field.moved = true;
       k.field.dx = dx;

@@ -27,6 +27,7 @@ struct Quadrupole {
   Family family = Family::None;
   double dx = 0.0, dy = 0.0;  // misalignment: the magnet's centre, m
   double roll = 0.0;          // misalignment: rotation about s, rad (right-handed)
+  double radial_field = 0.0;  // extra uniform B_x over this element, T (a field error)
   StepperSettings stepper{3, 1};
   bool misaligned() const { return dx != 0.0 || dy != 0.0 || roll != 0.0; }
 
@@ -50,6 +51,8 @@ struct Quadrupole {
         {{"roll", "rad", "misalignment: rotation about s (right-handed, from +x towards +y)", ParamSpec::Real, 0.0,
           -3.2, 3.2},
          [](const Q& e) { return e.roll; }, [](Q& e, double v) { e.roll = v; }},
+        {{"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"},
+         [](const Q& e) { return e.radial_field; }, [](Q& e, double v) { e.radial_field = v; }},
         {{"steps", "1", "integrator steps", ParamSpec::Integer, 1, 1, 100000},
          [](const Q& e) { return double(e.stepper.steps); }, [](Q& e, double v) { e.stepper.steps = int(v); }},
         {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
@@ -75,6 +78,7 @@ struct Quadrupole {
     k.kq = gradient * c.to_norm;
     k.ks = sextupole * c.to_norm;
     k.uniform = {c.bx, c.by};
+    if (radial_field != 0.0) k.uniform.bx += radial_field * c.to_norm;
     k.cos_roll = std::cos(roll);
     k.sin_roll = std::sin(roll);
     if (misaligned()) {

@@ -21,6 +21,7 @@ struct SectorDipole {
   double radius = 0.0;          // design radius, m
   double field = std::nan("");  // B_y in T; NaN: the field that bends the reference, p0/(q R)
   double electric_field = 0.0;  // radial E0, V/m
+  double radial_field = 0.0;  // extra uniform B_x over this element, T (a field error)
   StepperSettings stepper{3, 2};
 
   static const std::vector<Param<SectorDipole>>& params() {
@@ -34,6 +35,8 @@ struct SectorDipole {
          [](const D& e) { return e.field; }, [](D& e, double v) { e.field = v; }},
         {{"electric_field", "V/m", "superposed radial E0 (cylindrical potential)"},
          [](const D& e) { return e.electric_field; }, [](D& e, double v) { e.electric_field = v; }},
+        {{"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"},
+         [](const D& e) { return e.radial_field; }, [](D& e, double v) { e.radial_field = v; }},
         {{"steps", "1", "integrator steps", ParamSpec::Integer, 2, 1, 100000},
          [](const D& e) { return double(e.stepper.steps); }, [](D& e, double v) { e.stepper.steps = int(v); }},
         {{"stages", "1", "Gauss-Legendre stages (1, 2, 3: order 2, 4, 6)", ParamSpec::Integer, 3, 1, 3},
@@ -54,6 +57,7 @@ struct SectorDipole {
   void prepare(const PrepareContext& c, Cache& k) const {
     const double B = std::isnan(field) ? c.reference.rigidity() / radius : field;
     k.field = make_bend_field(c, length, radius, electric_field, 1.0, B, 0.0);
+    if (radial_field != 0.0) k.field.ubx += radial_field * c.to_norm;
     with_bend_kind(k.field, [&](const auto& f) {
       update_newton(k.newton, f, c.kin, 0.5 * length, length / stepper.steps, stepper.stages);
     });

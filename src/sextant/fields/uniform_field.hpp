@@ -25,14 +25,18 @@ struct StraightUniformField {
 /// straight frame: a drift with a solenoid-like stray field (the longitudinal-field
 /// imperfection). B_s uniform over the element, no fringe (its end fields, of order
 /// B_s r/2, are left out: docs/theory.md, "Field errors").
+/// Optionally at a constant potential u0 = q phi/(p0 c) (a drift held at a potential:
+/// no field inside, the kinetic energy lowered by u0).
 struct StraightSolenoidField {
   static constexpr bool longitudinal_b = true;
   UniformField u;
   double bs = 0.0;
+  double u0 = 0.0;
   double curvature() const { return 0.0; }
   template <class V>
   void eval(const V&, const V&, double, FieldValueT<V>& f) const {
     f = FieldValueT<V>{};
+    f.u = u0;
     f.bx = u.bx;
     f.by = u.by;
     f.bs = bs;

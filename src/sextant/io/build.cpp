@@ -104,6 +104,25 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
     }
     changed = true;
   }
+  // The harmonic radial field: each element with a length gets its value at its centre.
+  if (const auto& h = e.radial_field; h.amplitude != 0.0) {
+    const double C = ring.circumference();
+    double s0 = 0.0;
+    for (auto& el : ring.elements) {
+      const double L = element_length(el);
+      if (L > 0.0) {
+        const double v = h.amplitude * std::cos(constants::two_pi * static_cast<double>(h.harmonic) * (s0 + 0.5 * L) / C +
+                                                h.phase);
+        std::visit(
+            [&](auto& x) {
+              if constexpr (requires { x.radial_field; }) x.radial_field += v;
+            },
+            el);
+      }
+      s0 += L;
+    }
+    changed = true;
+  }
   // Per-element settings: NAME.PARAM=VALUE, NAME possibly ending in '*'.
   if (!e.elements.empty()) {
     const std::string where = sc.where(&s.ring.errors.elements);

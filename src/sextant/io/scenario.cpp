@@ -89,6 +89,11 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"ring.errors.quadrupole.roll_rms", K::Real, "0", "rad", "rms of a Gaussian roll of every quadrupole about s", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.quadrupole.roll_rms; }),
       at({"ring.errors.deflector.dx_rms", K::Real, "0", "m", "rms of a Gaussian radial offset of every deflector's electrodes", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.deflector.dx_rms; }),
       at({"ring.errors.deflector.tilt_rms", K::Real, "0", "rad", "rms of a Gaussian tilt (roll about s) of every deflector's electrodes: a vertical E", 0, 0.1}, [](Settings& x) -> auto& { return x.ring.errors.deflector.tilt_rms; }),
+      at({"ring.errors.radial_field.amplitude", K::Real, "0", "T",
+       "harmonic radial magnetic field B_x = amplitude cos(2 pi n s/C + phase), piecewise constant: its value at each "
+       "element's centre over that element (elements' radial_field), beside the uniform ring.imperfections.radial_field"}, [](Settings& x) -> auto& { return x.ring.errors.radial_field.amplitude; }),
+      at({"ring.errors.radial_field.harmonic", K::Integer, "1", "1", "the harmonic n of that field (0: uniform)", 0, 100000}, [](Settings& x) -> auto& { return x.ring.errors.radial_field.harmonic; }),
+      at({"ring.errors.radial_field.phase", K::Real, "0", "rad", "the phase of that field at s = 0"}, [](Settings& x) -> auto& { return x.ring.errors.radial_field.phase; }),
       at({"ring.errors.elements", K::String, "", "",
        "per-element errors (or any element parameter): NAME.PARAM=VALUE, comma-separated; NAME may end in * (every "
        "element whose name starts so), e.g. QF2.dy=1e-5,DEF0.tilt=1e-6,O0a.longitudinal_field=1e-9; applied after the "

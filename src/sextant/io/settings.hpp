@@ -66,6 +66,11 @@ struct Settings {
         double dx_rms{};
         double tilt_rms{};
       } deflector;
+      struct RadialField {
+        double amplitude{};
+        int64_t harmonic{};
+        double phase{};
+      } radial_field;
       std::string elements{};
     } errors;
     bool monitors{};

@@ -80,7 +80,14 @@ void require_exportable(const Ring& ring, const std::string& format) {
     std::string what;
     if (const auto* q = std::get_if<Quadrupole>(&e); q && q->misaligned()) what = "an offset or roll";
     if (const auto* d = std::get_if<Deflector>(&e); d && (d->dx != 0.0 || d->tilt != 0.0)) what = "an offset or tilt";
-    if (const auto* d = std::get_if<Drift>(&e); d && d->longitudinal_field != 0.0) what = "a longitudinal field";
+    if (const auto* d = std::get_if<Drift>(&e); d && (d->longitudinal_field != 0.0 || d->potential != 0.0))
+      what = "a longitudinal field or a potential";
+    std::visit(
+        [&](const auto& x) {
+          if constexpr (requires { x.radial_field; })
+            if (x.radial_field != 0.0) what = "a radial field error";
+        },
+        e);
     if (!what.empty())
       throw InputError("lattice export --format " + format + ": element '" + element_name(e) + "' has " + what +
                        ", which this export does not write yet (it would describe the ideal ring): export the ring "
