@@ -297,3 +297,43 @@ TEST(FieldError, DriftAtAPotentialDelaysTheBeam) {
   EXPECT_NEAR(o2.sx, 0.0, 1e-15);
   EXPECT_NEAR(o2.sy, 0.0, 1e-15);
 }
+
+// Random field errors: B_x on every element with a length, B_s and a potential on every
+// drift, one draw per name, the rms as set, and no draw touches the misalignments.
+TEST(FieldError, RandomFieldErrorsPerElement) {
+  const Ring r = build_ring(load_scenario("", {"ring.errors.seed=5", "ring.errors.radial_field.rms=1e-9",
+                                               "ring.errors.drift.longitudinal_field_rms=1e-6",
+                                               "ring.errors.drift.potential_rms=10"}));
+  double sx = 0, ss = 0, sv = 0;
+  int nx = 0, nd = 0;
+  double qf0 = std::nan("");
+  for (const auto& e : r.elements) {
+    if (element_length(e) == 0.0) continue;
+    std::visit(
+        [&](const auto& x) {
+          if constexpr (requires { x.radial_field; }) {
+            sx += x.radial_field * x.radial_field;
+            ++nx;
+          }
+        },
+        e);
+    if (const auto* d = std::get_if<Drift>(&e)) {
+      ss += d->longitudinal_field * d->longitudinal_field;
+      sv += d->potential * d->potential;
+      ++nd;
+    }
+    if (const auto* q = std::get_if<Quadrupole>(&e)) {
+      EXPECT_EQ(q->dy, 0.0);
+      if (q->name == "QF0") {
+        if (std::isnan(qf0))
+          qf0 = q->radial_field;
+        else
+          EXPECT_EQ(q->radial_field, qf0);  // the two halves of one magnet
+      }
+    }
+  }
+  EXPECT_EQ(nd, 96);
+  EXPECT_NEAR(std::sqrt(sx / nx) / 1e-9, 1.0, 0.15);
+  EXPECT_NEAR(std::sqrt(ss / nd) / 1e-6, 1.0, 0.2);
+  EXPECT_NEAR(std::sqrt(sv / nd) / 10.0, 1.0, 0.2);
+}

@@ -69,15 +69,17 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
       if (auto* q = std::get_if<Quadrupole>(&el)) q->gradient = 0.0 - q->gradient;
     changed = true;
   }
-  // Random misalignments: one Gaussian draw per magnet name (the halves of a split
-  // quadrupole are one magnet), in ring order; quadrupoles and deflectors from streams
-  // of their own, each draw made whether or not its rms is zero (a seed gives the same
+  // Random misalignments and field errors: one Gaussian draw per magnet name (the halves
+  // of a split quadrupole are one magnet), in ring order; quadrupoles, deflectors and
+  // the field errors from streams of their own, each draw made whether or not its rms is zero (a seed gives the same
   // magnets the same errors whichever rms are set).
   const bool quads = e.quadrupole.dx_rms > 0 || e.quadrupole.dy_rms > 0 || e.quadrupole.roll_rms > 0;
   const bool defls = e.deflector.dx_rms > 0 || e.deflector.tilt_rms > 0;
-  if (quads || defls) {
+  const bool fields = e.radial_field.rms > 0 || e.drift.longitudinal_field_rms > 0 || e.drift.potential_rms > 0;
+  if (quads || defls || fields) {
     const auto seed = static_cast<uint64_t>(e.seed);
-    std::mt19937_64 qrng(seed ^ 0x51A3C2E1D00F0001ull), drng(seed ^ 0xDEF1EC7002000002ull);
+    std::mt19937_64 qrng(seed ^ 0x51A3C2E1D00F0001ull), drng(seed ^ 0xDEF1EC7002000002ull),
+        frng(seed ^ 0xF1E1D0E770300003ull);
     std::normal_distribution<double> g(0.0, 1.0);
     std::map<std::string, std::array<double, 3>> drawn;
     // The draws of the magnet `name` (made on its first element) from `rng`.
@@ -100,6 +102,19 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
         const auto& z = draws("D:" + d->name, drng);
         d->dx += e.deflector.dx_rms * z[0];
         d->tilt += e.deflector.tilt_rms * z[1];
+      }
+      // Field errors: B_x on every element with a length, B_s and a potential on drifts.
+      if (fields && element_length(el) > 0.0) {
+        const auto& z = draws("F:" + element_name(el), frng);
+        std::visit(
+            [&](auto& x) {
+              if constexpr (requires { x.radial_field; }) x.radial_field += e.radial_field.rms * z[0];
+            },
+            el);
+        if (auto* o = std::get_if<Drift>(&el)) {
+          o->longitudinal_field += e.drift.longitudinal_field_rms * z[1];
+          o->potential += e.drift.potential_rms * z[2];
+        }
       }
     }
     changed = true;

@@ -94,6 +94,9 @@ const std::vector<KeySpec>& scenario_schema() {
        "element's centre over that element (elements' radial_field), beside the uniform ring.imperfections.radial_field"}, [](Settings& x) -> auto& { return x.ring.errors.radial_field.amplitude; }),
       at({"ring.errors.radial_field.harmonic", K::Integer, "1", "1", "the harmonic n of that field (0: uniform)", 0, 100000}, [](Settings& x) -> auto& { return x.ring.errors.radial_field.harmonic; }),
       at({"ring.errors.radial_field.phase", K::Real, "0", "rad", "the phase of that field at s = 0"}, [](Settings& x) -> auto& { return x.ring.errors.radial_field.phase; }),
+      at({"ring.errors.radial_field.rms", K::Real, "0", "T", "rms of a Gaussian radial field B_x drawn for every element with a length (one draw per name, constant over it)", 0, 1}, [](Settings& x) -> auto& { return x.ring.errors.radial_field.rms; }),
+      at({"ring.errors.drift.longitudinal_field_rms", K::Real, "0", "T", "rms of a Gaussian longitudinal field B_s drawn for every drift", 0, 1}, [](Settings& x) -> auto& { return x.ring.errors.drift.longitudinal_field_rms; }),
+      at({"ring.errors.drift.potential_rms", K::Real, "0", "V", "rms of a Gaussian potential drawn for every drift (an E_s pair at its ends)", 0, 1e6}, [](Settings& x) -> auto& { return x.ring.errors.drift.potential_rms; }),
       at({"ring.errors.elements", K::String, "", "",
        "per-element errors (or any element parameter): NAME.PARAM=VALUE, comma-separated; NAME may end in * (every "
        "element whose name starts so), e.g. QF2.dy=1e-5,DEF0.tilt=1e-6,O0a.longitudinal_field=1e-9; applied after the "

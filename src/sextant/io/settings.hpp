@@ -70,7 +70,12 @@ struct Settings {
         double amplitude{};
         int64_t harmonic{};
         double phase{};
+        double rms{};
       } radial_field;
+      struct Drift {
+        double longitudinal_field_rms{};
+        double potential_rms{};
+      } drift;
       std::string elements{};
     } errors;
     bool monitors{};
