@@ -1,5 +1,6 @@
 """pytest set-up of the Python tests: the `slow` marker (tests that track whole runs to
-compare them bit for bit or against a second run); the sanitizer build leaves them out
+compare them bit for bit or against a second run, and the two-beam runs of a whole beam);
+the sanitizer build leaves them out
 (pytest -m "not slow": tests/CMakeLists.txt), the main build runs them all."""
 
 

@@ -40,6 +40,7 @@ def rows(parts, beam):
     return [[p[k] for k in keep] for p in parts if p["beam"] == beam]
 
 
+@pytest.mark.slow
 def test_edm_gives_opposite_vertical_rates(tmp_path):
     expected = analytic_rate(1e-29)
     s, parts = run(tmp_path, "edm", "--set", "beam.direction=both", "--set", "species.edm=1e-29")
@@ -54,6 +55,7 @@ def test_edm_gives_opposite_vertical_rates(tmp_path):
     assert s["complete"]
 
 
+@pytest.mark.slow
 def test_ideal_ring_both_beams_no_vertical_rate(tmp_path):
     s, parts = run(tmp_path, "off", "--set", "beam.direction=both")
     for b in ("cw", "ccw"):
@@ -61,6 +63,7 @@ def test_ideal_ring_both_beams_no_vertical_rate(tmp_path):
     assert max(abs(float(p["vertical_spin_rate"])) for p in parts) < 1e-13
 
 
+@pytest.mark.slow
 def test_radial_field_separation_is_the_two_closed_orbits(tmp_path):
     sets = ["--set", "ring.imperfections.radial_field=1e-10"]
     s, _ = run(tmp_path, "br", "--set", "beam.direction=both", "--set", "beam.launch=closed_orbit",
@@ -120,6 +123,7 @@ def test_exports_refuse_what_they_cannot_write(tmp_path):
         assert not (tmp_path / ("x." + fmt)).exists()
 
 
+@pytest.mark.slow
 def test_python_run_reports_both_beams():
     import sextant
     r = sextant.run(set={"tracking.duration": 2e-3, "output.figures": False, "beam.direction": "both",
