@@ -106,7 +106,6 @@ TEST(Misalignment, OffsetQuadrupoleKicksTheDesignOrbit) {
 // A deflector's electrodes moved by dx: the field pattern shifted (checked on the field
 // itself), and tilted: E_y = E_x sin(tilt) on the orbit.
 TEST(Misalignment, DeflectorOffsetAndTiltMoveTheFieldPattern) {
-  const Reference ref = magic_proton();
   Deflector d;
   d.name = "D";
   d.length = 6.85;
@@ -123,7 +122,6 @@ TEST(Misalignment, DeflectorOffsetAndTiltMoveTheFieldPattern) {
   EXPECT_NEAR(b.u, a.u, 1e-18);
   EXPECT_NEAR(b.ex, a.ex * std::cos(1e-3), 1e-18);
   EXPECT_NEAR(b.ey, a.ex * std::sin(1e-3), 1e-18);
-  (void)ref;
 }
 
 // A longitudinal field in a drift: the transverse momentum turns by b_s L / P_s

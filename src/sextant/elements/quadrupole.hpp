@@ -71,21 +71,16 @@ struct Quadrupole {
     double kq = 0.0, ks = 0.0;  // normalised strengths q g/p0 (1/m^2), q k_s/p0 (1/m^3)
     UniformField uniform;
     NewtonCache newton;
-    double cos_roll = 1.0, sin_roll = 0.0;
-    MisalignedQuadSextField misaligned_field() const { return {kq, ks, uniform, 0, 0, cos_roll, sin_roll}; }
+    MisalignedQuadSextField moved{};  // the field as placed (used when misaligned())
   };
   void prepare(const PrepareContext& c, Cache& k) const {
     k.kq = gradient * c.to_norm;
     k.ks = sextupole * c.to_norm;
     k.uniform = {c.bx, c.by};
     if (radial_field != 0.0) k.uniform.bx += radial_field * c.to_norm;
-    k.cos_roll = std::cos(roll);
-    k.sin_roll = std::sin(roll);
     if (misaligned()) {
-      MisalignedQuadSextField f = k.misaligned_field();
-      f.dx = dx;
-      f.dy = dy;
-      update_newton(k.newton, f, c.kin, 0.5 * length, length / stepper.steps, stepper.stages);
+      k.moved = {k.kq, k.ks, k.uniform, dx, dy, std::cos(roll), std::sin(roll)};
+      update_newton(k.newton, k.moved, c.kin, 0.5 * length, length / stepper.steps, stepper.stages);
     } else {
       update_newton(k.newton, QuadSextField{k.kq, k.ks, k.uniform}, c.kin, 0.5 * length, length / stepper.steps,
                     stepper.stages);
@@ -95,13 +90,9 @@ struct Quadrupole {
 
 template <class V>
 inline mask_t<V> push(const Prepared<Quadrupole>& q, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
-  if (q.e.misaligned()) {
-    MisalignedQuadSextField f = q.c.misaligned_field();
-    f.dx = q.e.dx;
-    f.dy = q.e.dy;
-    return integrate(f, c.kin, 0.0, q.e.length, q.e.stepper.stages, q.e.stepper.steps, p, c.spin, &q.c.newton,
-                     active);
-  }
+  if (q.e.misaligned())
+    return integrate(q.c.moved, c.kin, 0.0, q.e.length, q.e.stepper.stages, q.e.stepper.steps, p, c.spin,
+                     &q.c.newton, active);
   return integrate(QuadSextField{q.c.kq, q.c.ks, q.c.uniform}, c.kin, 0.0, q.e.length, q.e.stepper.stages,
                    q.e.stepper.steps, p, c.spin, &q.c.newton, active);
 }
