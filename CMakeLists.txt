@@ -58,6 +58,8 @@ add_library(sextant_core
   src/sextant/lattice/lattice_export.cpp
   src/sextant/tracking/tracker.cpp
   src/sextant/tracking/turn_loop.cpp
+  src/sextant/maps/tpsa.cpp
+  src/sextant/maps/ring_map.cpp
   src/sextant/diagnostics/spin_rate_fit.cpp
   src/sextant/diagnostics/turn_record.cpp
   src/sextant/diagnostics/monitor_record.cpp
@@ -72,6 +74,7 @@ add_library(sextant_core
   src/sextant/control/control_system.cpp
   src/sextant/control/knob_ramp.cpp
   src/sextant/app/runner.cpp
+  src/sextant/app/map_check.cpp
   src/sextant/app/run_outputs.cpp
   src/sextant/app/run_directory.cpp
   src/sextant/app/resources.cpp

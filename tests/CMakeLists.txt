@@ -9,6 +9,7 @@ add_executable(sextant_tests
   unit/test_knobs.cpp
   unit/test_observers.cpp
   unit/test_robustness.cpp
+  unit/test_map.cpp
   physics/test_hybrid696.cpp
   physics/test_edges.cpp
   physics/test_convergence.cpp
@@ -69,6 +70,10 @@ if(TARGET _sextant)
   set_tests_properties(pip_install PROPERTIES TIMEOUT 600)
 endif()
 set_tests_properties(install PROPERTIES TIMEOUT 300)
+
+# Map mode against element tracking over 1 s of storage (the bench's proof; ~2 min).
+add_test(NAME map_accuracy_1s COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_map_accuracy.sh $<TARGET_FILE:sextant>)
+set_tests_properties(map_accuracy_1s PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE LABELS long)
 
 add_test(NAME checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_resume.sh $<TARGET_FILE:sextant>)
 set_tests_properties(checkpoint_resume PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

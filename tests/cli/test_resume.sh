@@ -70,32 +70,55 @@ grep -q "resume" "$T/term.err" && ok "SIGTERM message names --resume" || bad "SI
 "$SX" run --resume "$T/term" > /dev/null 2>&1 && same "resumed after SIGTERM equals the uninterrupted run" "$T/ref" "$T/term" \
   || bad "resume after SIGTERM"
 
+# A reference run, the same run stopped by SIGTERM after SLEEP s and resumed; the resumed
+# run's particles.csv and timeseries.csv must be the reference's, and the Python CHECK
+# (argv: the two summary.json) must pass.
+term_resume() {  # name, sleep, check, args...
+  local name=$1 wait=$2 check=$3
+  shift 3
+  local ref="$T/ref-$name" run="$T/term-$name"
+  "$SX" run "$@" -o "$ref" > /dev/null 2>&1 || { bad "$name: reference run"; return; }
+  "$SX" run "$@" -o "$run" > /dev/null 2>&1 &
+  local pid=$!
+  sleep "$wait"
+  kill -TERM $pid
+  wait $pid
+  local rc=$?
+  [ $rc -eq 143 ] && ok "$name: SIGTERM exit code 143" || bad "$name: SIGTERM exit code $rc (run too fast?)"
+  if "$SX" run --resume "$run" > /dev/null 2>&1; then
+    local d=0
+    for f in particles.csv timeseries.csv; do cmp -s "$ref/$f" "$run/$f" || d=1; done
+    /usr/bin/python3 -c "$check" "$ref/summary.json" "$run/summary.json" || d=1
+    [ $d -eq 0 ] && ok "$name: resumed run equals the uninterrupted run" || bad "$name: resumed run differs"
+  else
+    bad "$name: resume failed"
+  fi
+}
+
 # Two beams (both rings, both beams' fits, records and monitors in the checkpoint).
-ARGS2=(--set beam.particles=16 --set tracking.duration=0.02 --set tracking.threads=2 --set output.figures=false
-       --set beam.direction=both --set control.polarimeter.beam=mean --set species.edm=1e-29
-       --set ring.imperfections.radial_field=1e-10 --set ring.monitors=true --set beam.launch=closed_orbit
-       --set ring.errors.quadrupole.dy_rms=1e-6 --set output.checkpoint_interval=0.3)
-"$SX" run "${ARGS2[@]}" -o "$T/ref2" > /dev/null || bad "two-beam reference run"
-"$SX" run "${ARGS2[@]}" -o "$T/term2" > /dev/null 2>&1 &
-pid=$!
-sleep 3.0
-kill -TERM $pid
-wait $pid
-rc=$?
-[ $rc -eq 143 ] && ok "two beams: SIGTERM exit code 143" || bad "two beams: SIGTERM exit code $rc"
-if "$SX" run --resume "$T/term2" > /dev/null 2>&1; then
-  d=0
-  for f in particles.csv timeseries.csv; do cmp -s "$T/ref2/$f" "$T/term2/$f" || d=1; done
-  /usr/bin/python3 - "$T/ref2/summary.json" "$T/term2/summary.json" <<'PY' || d=1
+term_resume "two beams" 3.0 '
 import json, sys
 a, b = (json.load(open(f)) for f in sys.argv[1:3])
 for k in ("beams", "edm_estimate", "vertical_orbit_separation", "vertical_orbit_separation_at_monitors",
           "final_sextupole_strength", "turns"):
     assert a[k] == b[k], k
 assert "resumed_from_turn" in b
-PY
-  [ $d -eq 0 ] && ok "two beams: resumed run equals the uninterrupted run" || bad "two beams: resumed run differs"
-else
-  bad "two beams: resume failed"
-fi
+' --set beam.particles=16 --set tracking.duration=0.02 --set tracking.threads=2 --set output.figures=false \
+  --set beam.direction=both --set control.polarimeter.beam=mean --set species.edm=1e-29 \
+  --set ring.imperfections.radial_field=1e-10 --set ring.monitors=true --set beam.launch=closed_orbit \
+  --set ring.errors.quadrupole.dy_rms=1e-6 --set output.checkpoint_interval=0.3
+
+# Map mode: the maps' knob boxes travel in the checkpoint (a narrow box makes the PID
+# rebuild them during the run, ripple moves the maps every turn), and the resumed run
+# has the same bits.
+term_resume "map mode" 2.0 '
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:3])
+for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"):
+    assert a[k] == b[k], k
+assert a["map"]["rebuilds_knob"] >= 2, a["map"]
+assert "resumed_from_turn" in b
+' --set beam.particles=16 --set tracking.duration=1.5 --set tracking.threads=2 --set output.figures=false \
+  --set tracking.mode=map --set tracking.map.knob_width=4e-4 --set tracking.map.knob_nodes=3 \
+  --set control.actuator.ripple_amplitude=1e-5 --set output.checkpoint_interval=0.2 --set output.hdf5=false
 finish

@@ -85,3 +85,18 @@ def test_progress_for_run_and_scan(capsys):
     assert "run" in capsys.readouterr().err
     sextant.run(set={"tracking.duration": 5e-4, "output.figures": False}, with_progress=False)
     assert "%" not in capsys.readouterr().err
+
+
+def test_map_mode_from_python_matches_the_elements():
+    """tracking.mode = map: Run.map reports the maps (two segments either side of the RF
+    cavity, one build in the knob box), and the PID run agrees with element tracking."""
+    keys = {"tracking.duration": 0.002, "beam.particles": 8}
+    e = sextant.run(set=keys)
+    m = sextant.run(set={**keys, "tracking.mode": "map"})
+    assert e.map is None
+    assert m.map["segments"] == 2 and m.map["elements_tracked"] == 1
+    assert m.map["builds"] == 1 and m.map["rebuilds_knob"] == 0 and m.map["rebuilds_ring"] == 0
+    assert m.map["build_seconds"] > 0
+    assert abs(m.final_sextupole_strength - e.final_sextupole_strength) < 1e-6 * abs(e.final_sextupole_strength)
+    assert abs(m.spin_rate_mean - e.spin_rate_mean) < 1e-7
+    assert e.threads_used != ""

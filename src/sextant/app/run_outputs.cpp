@@ -75,6 +75,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   s["duration"] = r.duration;
   s["wall_seconds"] = r.wall_seconds;
   s["threads"] = r.threads;
+  s["threads_used"] = r.threads_used;
   s["particles"] = r.particles.size();
   s["lost"] = r.lost;
   s["polarization"] = r.polarization;
@@ -103,6 +104,23 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   s["numerics"] = {{"nonconverged_steps", r.numerics.nonconverged_steps},
                    {"stalled_steps", r.numerics.stalled_steps},
                    {"newton_fallbacks", r.numerics.newton_fallbacks}};
+  s["tracking_mode"] = r.map ? "map" : "element";
+  if (r.map) {
+    const MapStats& m = *r.map;
+    const Settings& st = run.scenario.settings();
+    s["map"] = {{"order", st.tracking.map.order},
+                {"knob_nodes", st.tracking.map.knob_nodes},
+                {"segments", m.segments},
+                {"elements_tracked", m.elements_tracked},
+                {"builds", m.builds},
+                {"rebuilds_knob", m.rebuilds_knob},
+                {"rebuilds_ring", m.rebuilds_ring},
+                {"build_seconds", m.build_seconds},
+                {"build_numerics",
+                 {{"nonconverged_steps", m.numerics.nonconverged_steps},
+                  {"stalled_steps", m.numerics.stalled_steps},
+                  {"newton_fallbacks", m.numerics.newton_fallbacks}}}};
+  }
   s["warnings"] = run.warnings;
   s["units"] = {{"spin_rate_mean", "rad/s"},
                 {"spin_rate_rms", "rad/s"},

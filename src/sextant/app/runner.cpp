@@ -92,6 +92,32 @@ void check_stop(const RunOptions& opt, const char* stage) {
 }
 }  // namespace
 
+MapSettings map_settings(const Scenario& sc, const ControlSystem& control, const KnobRamp* ramp) {
+  const Settings& s = sc.settings();
+  MapSettings m;
+  m.order = static_cast<int>(s.tracking.map.order);
+  m.knob_nodes = static_cast<int>(s.tracking.map.knob_nodes);
+  auto add = [&](const std::string& knob, double width, double centre) {
+    if (std::find(m.knobs.begin(), m.knobs.end(), knob) != m.knobs.end()) return;
+    m.knobs.push_back(knob);
+    m.knob_width.push_back(width);
+    m.knob_centre.push_back(centre);
+  };
+  // The loops' knobs (and a rippling one of an open loop): a box about the value at the
+  // start; the stray field: the box it is drawn in; a ramp: the range it sweeps.
+  for (const auto& f : control.families())
+    if (f.enabled || f.actuator.ripple_amplitude != 0.0) add(f.knob, s.tracking.map.knob_width, std::nan(""));
+  const double spread = s.ring.imperfections.vertical_field_spread;
+  if (spread > 0.0)
+    add("imperfections.vertical_field", 0.5 * spread * (1.0 + 1e-9), s.ring.imperfections.vertical_field + 0.5 * spread);
+  if (ramp)
+    for (const auto& [knob, f] : ramp->ramps()) {
+      const auto [lo, hi] = std::minmax_element(f.v.begin(), f.v.end());
+      if (*hi > *lo) add(knob, 0.5 * (*hi - *lo) * (1.0 + 1e-9), 0.5 * (*lo + *hi));
+    }
+  return m;
+}
+
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   const Settings& s = sc.settings();
   RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}, nullptr, nullptr, "cw"};
@@ -208,6 +234,11 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     st.observers.push_back(out.snapshots.get());
   }
   for (Observer* o : opt.observers) st.observers.push_back(o);
+  MapSettings map;
+  if (s.tracking.mode == "map") {
+    map = map_settings(sc, *out.control, ramp.get());
+    st.map = &map;
+  }
   st.counter_rotating = direction == "ccw";
   if (out.counter_ring) {
     st.second_ring = out.counter_ring.get();

@@ -77,6 +77,11 @@ int64_t turns_for(const Scenario& sc, const Ring& ring);
 /// Builds the ring, beam and control loops of a scenario, checks the loop sign, tracks,
 /// and summarises.
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt = {});
+/// The maps' settings of a run in map mode (tracking.mode = map): order and nodes from
+/// tracking.map.*, and as map parameters every knob the run moves: the loops' knobs
+/// (a box of tracking.map.knob_width about their start), the stray vertical field (the
+/// box it is drawn in) and the ramped knobs (the range they sweep).
+MapSettings map_settings(const Scenario& sc, const class ControlSystem& control, const class KnobRamp* ramp);
 
 /// In-plane spin rate of a particle on its closed orbit at delta, RF off: the one-turn
 /// angle advance over its own revolution time (rad/s).

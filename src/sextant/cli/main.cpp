@@ -17,6 +17,7 @@
 
 #include "sextant/app/resources.hpp"
 #include "sextant/app/run_directory.hpp"
+#include "sextant/app/map_check.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/io/build.hpp"
@@ -329,7 +330,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   return 0;
 }
 
-int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::string>& sets) {
+int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::string>& sets, double check_duration) {
   Scenario sc = load_scenario("", sets);
   const Settings& s = sc.settings();
   Ring ring = build_ring(sc);
@@ -339,29 +340,44 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
 #ifdef _OPENMP
   max_threads = omp_get_max_threads();
 #endif
+  // Map mode: the maps of the ring as it is (no loop here), built in each run; the rate
+  // counts the tracking only and the build time is reported beside it.
+  const bool map_mode = s.tracking.mode == "map";
+  MapSettings ms;
+  ms.order = static_cast<int>(s.tracking.map.order);
+  ms.knob_nodes = static_cast<int>(s.tracking.map.knob_nodes);
+  double build_seconds = 0;
   // Each thread count `repeats` times; the median is reported (the machine may be shared).
   nlohmann::json runs = nlohmann::json::array();
   double best = 0;
-  for (int th : {1, max_threads}) {
+  // 1 thread, all threads, and the default (0: all, or 1 where that is faster, chosen
+  // as the run goes: ThreadChooser), each fixed count as asked.
+  for (int th : {1, max_threads, 0}) {
+    if (th == 0 && max_threads == 1) break;
     std::vector<double> rates, walls;
+    std::string used;
     for (int rep = 0; rep < repeats; ++rep) {
       Particles beam = beam0;
       RunSettings st;
       st.turns = turns;
       st.threads = th;
+      if (map_mode) st.map = &ms;
       const RunResult r = run_beam(ring, beam, deltas, st);
-      rates.push_back(static_cast<double>(beam.size()) * static_cast<double>(turns) / r.wall_seconds);
+      const double build = r.map ? r.map->build_seconds : 0.0;
+      build_seconds = build;
+      used = r.threads_used;
+      rates.push_back(static_cast<double>(beam.size()) * static_cast<double>(turns) / (r.wall_seconds - build));
       walls.push_back(r.wall_seconds);
     }
     std::vector<double> sorted = rates;
     std::sort(sorted.begin(), sorted.end());
     const double median = sorted[sorted.size() / 2];
-    runs.push_back({{"threads", th},
+    runs.push_back({{"threads", th == 0 ? nlohmann::json("auto") : nlohmann::json(th)},
                     {"particle_turns_per_second", median},
                     {"samples_particle_turns_per_second", rates},
-                    {"samples_wall_seconds", walls}});
+                    {"samples_wall_seconds", walls},
+                    {"threads_used", used}});
     if (th == max_threads) best = median;
-    if (max_threads == 1) break;
   }
   const double f0 = ring.revolution_frequency();
   // The accuracy these settings give: the spin rate of delta = +-1e-4 closed-orbit
@@ -393,13 +409,58 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                         {"deflector_steps", s.integrator.deflector_steps},
                         {"magnet_steps", s.integrator.magnet_steps}}},
                       {"runs", runs}};
+  j["tracking_mode"] = map_mode ? "map" : "element";
+  if (map_mode) {
+    j["map"] = {{"order", ms.order}, {"knob_nodes", ms.knob_nodes}, {"build_seconds", build_seconds}};
+    // The proof: the default study (its PID on) for check_duration s, element by element
+    // and with maps, same beam, same threads.
+    if (check_duration > 0) {
+      const MapAccuracy a = compare_map_to_elements(sc, check_duration, max_threads);
+      j["map_accuracy"] = {{"duration", a.duration},
+                           {"particles", a.particles},
+                           {"element_wall_seconds", a.element_wall_seconds},
+                           {"map_wall_seconds", a.map_wall_seconds},
+                           {"map_build_seconds", a.map_build_seconds},
+                           {"speedup_whole_run", a.element_wall_seconds / a.map_wall_seconds},
+                           {"spin_rate_max_error", a.spin_rate_max_error},
+                           {"odd_part_error", a.odd_part_error},
+                           {"even_part_error", a.even_part_error},
+                           {"delta_rms", a.delta_rms},
+                           {"spin_rate_mean_element", a.spin_rate_mean_element},
+                           {"spin_rate_mean_map", a.spin_rate_mean_map},
+                           {"final_ks_element", a.final_ks_element},
+                           {"final_ks_map", a.final_ks_map},
+                           {"final_ks_relative_error", a.final_ks_relative_error},
+                           {"mean_sx_max_error", a.mean_sx_max_error},
+                           {"mean_sx_max", a.mean_sx_max},
+                           {"action_x_max_relative_error", a.action_x_max_relative_error},
+                           {"action_y_max_relative_error", a.action_y_max_relative_error},
+                           {"lost_element", a.lost_element},
+                           {"lost_map", a.lost_map},
+                           {"units",
+                            "s; rad/s for the spin rates (odd part: c1 delta_rms, even: |dc0| + |dc2| delta_rms^2 "
+                            "of the rate-vs-delta fit); T/m^2; rad for <s_x>; actions relative"}};
+    }
+  }
   if (json) {
     std::cout << j.dump(2) << "\n";
   } else {
-    for (const auto& r : runs)
-      std::printf("%d thread(s): %.4g particle-turns/s (median of %d; %d SIMD lanes)\n", r["threads"].get<int>(),
+    for (const auto& r : runs) {
+      const std::string th = r["threads"].is_string() ? r["threads"].get<std::string>() : r["threads"].dump();
+      std::printf("%s thread(s): %.4g particle-turns/s (median of %d; %d SIMD lanes)\n", th.c_str(),
                   r["particle_turns_per_second"].get<double>(), repeats, kLanes);
+    }
     std::printf("1 s of storage, 74 particles: %.1f s wall\n", 74.0 * f0 / best);
+    if (j.contains("map_accuracy")) {
+      const auto& a = j["map_accuracy"];
+      std::printf(
+          "map (order %d) against element tracking over %g s with the PID: spin rates %.2e rad/s (odd %.2e, even "
+          "%.2e), final k_s %.2e relative, <s_x> %.2e rad, actions %.2e / %.2e relative\n",
+          ms.order, a["duration"].get<double>(), a["spin_rate_max_error"].get<double>(),
+          a["odd_part_error"].get<double>(), a["even_part_error"].get<double>(),
+          a["final_ks_relative_error"].get<double>(), a["mean_sx_max_error"].get<double>(),
+          a["action_x_max_relative_error"].get<double>(), a["action_y_max_relative_error"].get<double>());
+    }
     std::printf(
         "accuracy (delta = +-1e-4 closed orbits vs 3 stages, 8 steps): odd part %.2e relative, even part "
         "%.2e rad/s\n",
@@ -429,6 +490,7 @@ int run_main(int argc, char** argv) {
   bool json = false;
   int64_t bench_turns = 1000;
   int bench_repeats = 3;
+  double bench_check = 1.0;
 
   auto* run = app.add_subcommand("run", "track a beam for tracking.duration and write the run directory");
   run->add_option("scenario", file, "scenario YAML (default: the built-in default scenario)");
@@ -486,6 +548,10 @@ int run_main(int argc, char** argv) {
   bench->add_option("--repeat", bench_repeats, "measurements per thread count (the median is reported)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
+  bench->add_option("--check-duration", bench_check,
+                    "map mode: seconds of storage of the default study (PID on) tracked both ways to measure the "
+                    "map's error (0: skip)")
+      ->check(CLI::Range(0.0, 1e4));
   bench->add_option("--set", sets, "override a key, e.g. integrator.deflector_steps=2 (repeatable)");
 
   try {
@@ -547,7 +613,7 @@ int run_main(int argc, char** argv) {
       }
       return 0;
     }
-    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), bench_repeats, sets);
+    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), bench_repeats, sets, bench_check);
   } catch (const OutputError& e) {
     std::fprintf(stderr, "sextant: error: output not written: %s\n", e.what());
     return 2;

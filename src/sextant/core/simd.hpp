@@ -63,6 +63,9 @@ SEXTANT_INLINE Lanes vmax(const Lanes& a, const Lanes& b) {
 }
 inline double vabs(double a) { return std::abs(a); }
 inline Lanes vabs(const Lanes& a) { return stdx::abs(a); }
+/// The size a convergence test measures: |a| (a truncated power series: its largest coefficient, maps/tpsa.hpp).
+inline double vnorm(double a) { return std::abs(a); }
+inline Lanes vnorm(const Lanes& a) { return stdx::abs(a); }
 inline bool vfinite(double a) { return std::isfinite(a); }
 inline LaneMask vfinite(const Lanes& a) { return stdx::isfinite(a); }
 inline double vsqrt(double a) { return std::sqrt(a); }

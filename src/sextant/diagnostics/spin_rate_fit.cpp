@@ -39,7 +39,8 @@ void SpinRateFit::observe(std::size_t i, int64_t turn, const Particles& beam) {
   const double th = std::atan2(beam.sx[i], beam.ss[i]);
   // Unwrap: the in-plane angle changes by far less than pi per turn.
   double d = th - std::remainder(angle_[i], constants::two_pi);
-  d = std::remainder(d, constants::two_pi);
+  // remainder(d, 2 pi) is d itself for |d| <= pi (the same bits): the library call only when it wraps.
+  if (!(std::abs(d) <= 0.5 * constants::two_pi)) d = std::remainder(d, constants::two_pi);
   angle_[i] += d;
   if (turn > 0) {
     const double dt = t - prev_t_[i];

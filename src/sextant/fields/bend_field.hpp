@@ -1,5 +1,6 @@
 #pragma once
 #include <cmath>
+#include <stdexcept>
 #include <type_traits>
 
 #include "sextant/core/simd.hpp"
@@ -77,6 +78,9 @@ struct BendField {
     } else if constexpr (K == General) {
       if constexpr (std::is_same_v<V, double>) {
         general_potential(x, y, u, ex, ey);
+      } else if constexpr (!std::is_same_v<V, Lanes>) {
+        (void)x, (void)y, (void)u, (void)ex, (void)ey;
+        throw std::invalid_argument("a deflector with field index n other than 1 or 2 has no power-series form (map mode)");
       } else {
         for (int l = 0; l < kLanes; ++l) {  // pow and expm1: one lane at a time
           double ul, exl, eyl;

@@ -191,7 +191,7 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
       }
       for (int i = 0; i < 4; ++i) {
         R[j][i] = d[i] - K[j][i];
-        scale = vmax(scale, vabs(d[i]));
+        scale = vmax(scale, vnorm(d[i]));
       }
     }
     // The lanes still iterating take this evaluation and its correction.
@@ -217,7 +217,7 @@ inline mask_t<V> gl_step(const Field& field, const Kinematics& k, double s0, dou
         kk += acc;
       else
         assign_where(active, kk, kk + acc);
-      change = vmax(change, vabs(acc));
+      change = vmax(change, vnorm(acc));
     };
     if (!newton) {
       for (int a = 0; a < 4 * S; ++a) correct(a, r[a]);

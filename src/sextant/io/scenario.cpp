@@ -172,6 +172,17 @@ const std::vector<KeySpec>& scenario_schema() {
        1e308,
        false,
        {"auto", "linear", "synchrotron"}}, [](Settings& x) -> auto& { return x.tracking.rate_fit; }),
+      at({"tracking.mode", K::Choice, "element", "",
+       "element: every element integrated every turn; map: the static stretches between the RF cavities and the "
+       "observers' cuts replaced by their Taylor maps of orbit and spin (docs/theory.md, \"Map mode\")",
+       -1e308, 1e308, false, {"element", "map"}}, [](Settings& x) -> auto& { return x.tracking.mode; }),
+      at({"tracking.map.order", K::Integer, "3", "1",
+       "truncation order of the maps (docs/performance.md: order against accuracy and cost)", 1, 5}, [](Settings& x) -> auto& { return x.tracking.map.order; }),
+      at({"tracking.map.knob_nodes", K::Integer, "5", "1",
+       "Chebyshev nodes per knob box: the maps are built at each and interpolated at the knobs' values", 1, 16}, [](Settings& x) -> auto& { return x.tracking.map.knob_nodes; }),
+      at({"tracking.map.knob_width", K::Real, "0.005", "knob unit",
+       "half-width of the box about its value in which a loop-driven knob (the sextupoles: T/m^2) moves the maps "
+       "without a new build; leaving it rebuilds them there (counted in summary.json map.rebuilds_knob)", 0, 1e308, true}, [](Settings& x) -> auto& { return x.tracking.map.knob_width; }),
       at({"tracking.memory_limit", K::Real, "0", "GiB",
        "memory a run may use; a run estimated to need more is refused before it starts (0 = 80 % of the "
        "machine's memory)", 0, 1e6}, [](Settings& x) -> auto& { return x.tracking.memory_limit; }),

@@ -113,6 +113,12 @@ struct Settings {
     double fit_start{};
     std::string rate_fit{};
     double memory_limit{};
+    std::string mode{};
+    struct Map {
+      int64_t order{};
+      int64_t knob_nodes{};
+      double knob_width{};
+    } map;
   } tracking;
   struct Control {
     struct Pid {

@@ -275,6 +275,23 @@ PYBIND11_MODULE(_sextant, m) {
       .def_property_readonly("duration", [](const RunOutcome& r) { return r.result.duration; })
       .def_property_readonly("wall_seconds", [](const RunOutcome& r) { return r.result.wall_seconds; })
       .def_property_readonly("threads", [](const RunOutcome& r) { return r.result.threads; })
+      .def_property_readonly("threads_used", [](const RunOutcome& r) { return r.result.threads_used; },
+                             "the threads the turn loop ran on (the adaptive choice of the default)")
+      .def_property_readonly(
+          "map",
+          [](const RunOutcome& r) -> py::object {
+            if (!r.result.map) return py::none();
+            const MapStats& m = *r.result.map;
+            py::dict d;
+            d["segments"] = m.segments;
+            d["elements_tracked"] = m.elements_tracked;
+            d["builds"] = m.builds;
+            d["rebuilds_knob"] = m.rebuilds_knob;
+            d["rebuilds_ring"] = m.rebuilds_ring;
+            d["build_seconds"] = m.build_seconds;
+            return std::move(d);
+          },
+          "map mode (tracking.mode = map): the maps' builds and their cost as a dict; None in element mode")
       .def_property_readonly("lost", [](const RunOutcome& r) { return r.result.lost; })
       .def_property_readonly("polarization", [](const RunOutcome& r) { return r.result.polarization; })
       .def_property_readonly("sx_drift", [](const RunOutcome& r) { return r.summary.sx_drift; })

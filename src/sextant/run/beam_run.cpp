@@ -268,7 +268,23 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   // turn, the particle count, the whole state after that turn in one order for writing
   // and reading: the beam, every observer's state, the ring's strengths).
   static constexpr uint64_t kMagic = 0x34304B4354584553ull;  // "SEXTCK04"
+  // Map mode: each ring's maps, planned by the turn loop; their knob boxes are part of
+  // the state (a resume rebuilds the maps in the same boxes, so the same bits).
+  std::unique_ptr<RingMap> map1, map2;
+  std::vector<double> centres1, centres2;
+  if (st.map) {
+    map1 = std::make_unique<RingMap>(*st.map);
+    if (two) map2 = std::make_unique<RingMap>(*st.map);
+  }
   auto transfer = [&](Archive& a) {
+    if (map1) {
+      if (!a.reading()) {
+        centres1 = map1->centres();
+        if (map2) centres2 = map2->centres();
+      }
+      a.vec(centres1);
+      if (map2) a.vec(centres2);
+    }
     for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
       a.vec(*v);
     a.vec(beam.lost);
@@ -352,10 +368,24 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     ctx.new_turn(0, 0.0);
     for (Observer* o : observers) o->start(ctx);
   }
+  if (st.resume && map1) {
+    // The boxes the interrupted run had.
+    auto resumed = [&](std::unique_ptr<RingMap>& m, const std::vector<double>& c) {
+      MapSettings ms = m->settings();
+      if (c.size() != ms.knobs.size()) throw InputError("checkpoint: its map knob boxes do not match the scenario's");
+      ms.knob_centre = c;
+      m = std::make_unique<RingMap>(ms);
+    };
+    resumed(map1, centres1);
+    if (map2) resumed(map2, centres2);
+  }
   LoopSettings loop;
+  loop.map = map1.get();
+  loop.second_map = map2.get();
   loop.turns = st.turns;
   loop.start = start_turn;
   loop.threads = threads;
+  loop.adaptive_threads = st.threads <= 0;  // the default: all cores, or 1 where that is faster
   if (multi) std::tie(loop.first, loop.last) = st.comm->block(n);
   if (two) {
     loop.second_ring = st.second_ring;
@@ -366,6 +396,19 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   for (Observer* o : observers) o->finish(ctx);
   res.interrupted = checkpoint.interrupted;
   res.numerics = ctx.numerics;
+  res.threads_used = ctx.threads_used.empty() ? std::to_string(threads) : ctx.threads_used;
+  if (map1) {
+    MapStats ms = map1->stats();
+    if (map2) {
+      const MapStats& o = map2->stats();
+      ms.builds += o.builds;
+      ms.rebuilds_knob += o.rebuilds_knob;
+      ms.rebuilds_ring += o.rebuilds_ring;
+      ms.build_seconds += o.build_seconds;
+      ms.numerics += o.numerics;
+    }
+    res.map = ms;
+  }
   if (multi) {
     std::vector<double> c = {static_cast<double>(res.numerics.nonconverged_steps),
                              static_cast<double>(res.numerics.stalled_steps),
@@ -391,6 +434,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
       out->threads = res.threads;
       out->interrupted = res.interrupted;
       out->numerics = res.numerics;
+      out->threads_used = res.threads_used;
       out->resumed_from = res.resumed_from;
       out->final_sextupole_strength = res.final_sextupole_strength;
     }

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "sextant/diagnostics/spin_rate_fit.hpp"
 #include "sextant/diagnostics/turn_record.hpp"
 #include "sextant/lattice/ring.hpp"
+#include "sextant/maps/ring_map.hpp"
 #include "sextant/tracking/observer.hpp"
 
 namespace sextant {
@@ -54,6 +56,9 @@ struct RunSettings {
   // The particles the polarimeter (and so the control loop) averages: [first, last);
   // last = 0: every particle.
   std::size_t polarimeter_first = 0, polarimeter_last = 0;
+  // Map mode (tracking.mode = map): the settings of each ring's maps; nullptr: element
+  // by element.
+  const MapSettings* map = nullptr;
 };
 
 struct ParticleResult {
@@ -103,6 +108,12 @@ struct RunResult {
   double final_sextupole_strength = 0;
   std::size_t lost = 0;
   NumericsCounters numerics;  // non-converged steps and fallbacks over the run (every rank)
+  // Map mode: the maps' builds, their cost and their steppers' counters (the first
+  // ring's; with two beams the second's are added). Unset in element mode.
+  std::optional<MapStats> map;
+  // The threads the turn loop ran on: the count, or how the adaptive choice went
+  // ("adaptive 1 or 2 (30 % of turns on 1)", the default tracking.threads = 0).
+  std::string threads_used;
   bool interrupted = false;   // stopped by a signal before the last turn
   int64_t resumed_from = -1;  // the checkpoint's turn when resumed
 };

@@ -33,6 +33,8 @@ class TurnContext {
   int64_t total_turns = 0;
   /// The steppers' non-converged steps and fallbacks during this process's turns (all threads).
   NumericsCounters numerics;
+  /// The threads the loop ran on ("2", or "adaptive 1 or 2 (...)": ThreadChooser).
+  std::string threads_used;
 
   /// Beam means of (s_x, s_y, s_s) over the particles not lost that the polarimeter sees
   /// (set_polarimeter; all by default), summed in index order (the same bits for any
@@ -97,6 +99,11 @@ struct LoopSettings {
   int64_t turns = 0;  // the run's length
   int64_t start = 0;  // first turn to track (a resume's checkpoint turn)
   int threads = 1;    // resolved thread count
+  // Choose between `threads` and 1 by measurement as the run goes (ThreadChooser): for
+  // a machine where other programs take cores, on which a barrier's spin waits for a
+  // descheduled thread. The results do not depend on it (they do not depend on the
+  // thread count).
+  bool adaptive_threads = false;
   // The particles this process tracks, [first, last) (MPI: its rank's block); last = 0: all.
   std::size_t first = 0, last = 0;
   bool spin = true, rf = true;
@@ -105,6 +112,35 @@ struct LoopSettings {
   // lane groups of their own. nullptr: every particle goes round the first ring.
   const Ring* second_ring = nullptr;
   std::size_t second_first = 0;
+  // Map mode (maps/ring_map.hpp): the rings' static stretches tracked by their maps,
+  // planned on the loop's cuts and updated to the knobs after every turn. nullptr:
+  // element by element.
+  class RingMap* map = nullptr;
+  class RingMap* second_map = nullptr;
+};
+
+/// The turn loop's choice of thread count on a shared machine: the run is cut into
+/// epochs of about kEpochSeconds; after the first epoch on `threads` threads, one runs
+/// on 1, and from then on each runs on whichever was faster per turn in its last epoch,
+/// the other probed again every kProbeEvery epochs. Not adaptive: `threads` always.
+class ThreadChooser {
+ public:
+  static constexpr double kEpochSeconds = 0.05;
+  static constexpr int64_t kProbeEvery = 20;
+  ThreadChooser(int threads, bool adaptive);
+  bool adaptive() const { return adaptive_; }
+  int threads() const;
+  int64_t epoch_turns() const;
+  void measured(int threads, int64_t turns, double seconds);
+  std::string summary() const;
+
+ private:
+  int max_;
+  bool adaptive_;
+  int current_;
+  double seconds_per_turn_[2] = {0.0, 0.0};  // on 1 thread, on max_
+  int64_t turns_[2] = {0, 0};
+  int64_t epochs_ = 0;
 };
 
 /// The turn loop: tracks the beam (this rank's block of particles, in SIMD lanes, over

@@ -1,12 +1,58 @@
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <exception>
 #include <string>
 
 #include "sextant/core/error.hpp"
+#include "sextant/maps/ring_map.hpp"
 #include "sextant/tracking/observer.hpp"
 #include "sextant/tracking/tracker.hpp"
 
 namespace sextant {
+namespace {
+constexpr int64_t kMapStaleStride = 256;
+}
+
+ThreadChooser::ThreadChooser(int threads, bool adaptive)
+    : max_(std::max(1, threads)), adaptive_(adaptive && threads > 1), current_(max_) {}
+
+int ThreadChooser::threads() const { return current_; }
+
+int64_t ThreadChooser::epoch_turns() const {
+  // About kEpochSeconds of tracking at the last measured speed (16 turns to start).
+  const double spt = seconds_per_turn_[current_ == 1 ? 0 : 1];
+  if (!(spt > 0.0)) return 16;
+  return std::clamp<int64_t>(static_cast<int64_t>(kEpochSeconds / spt), 1, 1 << 20);
+}
+
+void ThreadChooser::measured(int threads, int64_t turns, double seconds) {
+  const int k = threads == 1 ? 0 : 1;
+  if (turns > 0) {
+    seconds_per_turn_[k] = seconds / static_cast<double>(turns);
+    turns_[k] += turns;
+  }
+  if (!adaptive_) return;
+  ++epochs_;
+  // Probe the other count after the first epoch and every kProbeEvery epochs (the load
+  // changes); otherwise keep the faster one.
+  const bool probe = seconds_per_turn_[1 - k] == 0.0 || epochs_ % kProbeEvery == 0;
+  const int other = k == 0 ? max_ : 1;
+  if (probe) {
+    current_ = other;
+    return;
+  }
+  current_ = seconds_per_turn_[0] <= seconds_per_turn_[1] ? 1 : max_;
+}
+
+std::string ThreadChooser::summary() const {
+  if (!adaptive_) return std::to_string(max_);
+  const int64_t total = turns_[0] + turns_[1];
+  const double one = total > 0 ? static_cast<double>(turns_[0]) / static_cast<double>(total) : 0.0;
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "adaptive 1 or %d (%.0f %% of turns on 1)", max_, 100.0 * one);
+  return buf;
+}
 
 void TurnContext::new_turn(int64_t t, double time_s) {
   turn = t;
@@ -73,14 +119,27 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
   const std::size_t groups = groups_a + (hi - split + kLanes - 1) / kLanes;
   ring.prepared();  // throws when the ring changed since prepare()
   if (second) second->prepared();
+  RingMap* const map = st.map;
+  RingMap* const map2 = second ? st.second_map : nullptr;
+  if (second && (map == nullptr) != (map2 == nullptr))
+    throw InputError("turn loop: map mode for one beam only");
+  const std::vector<std::size_t> ends(cuts.begin() + 1, cuts.end());
+  if (map) map->plan(ring, ends);
+  if (map2) map2->plan(*second, ends);
   ctx.total_turns = st.turns;
   int64_t turns_done = st.start;
   bool stop_loop = false;
   std::exception_ptr failure;
-#pragma omp parallel num_threads(st.threads)
+  ThreadChooser chooser(st.threads, st.adaptive_threads);
+  while (turns_done < st.turns && !stop_loop) {
+  const int threads = chooser.threads();
+  const int64_t epoch_end = chooser.adaptive() ? std::min(st.turns, turns_done + chooser.epoch_turns()) : st.turns;
+  const int64_t epoch_start = turns_done;
+  const auto t0 = std::chrono::steady_clock::now();
+#pragma omp parallel num_threads(threads)
   {
     const NumericsCounters before = numerics_counters;
-    for (int64_t turn = st.start; turn < st.turns; ++turn) {
+    for (int64_t turn = epoch_start; turn < epoch_end; ++turn) {
       if (stop_loop) break;  // every thread reads it after the same barrier
       for (std::size_t seg = 0; seg + 1 < cuts.size(); ++seg) {
         const std::size_t first_el = cuts[seg], last_el = cuts[seg + 1];
@@ -103,7 +162,10 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
             set_lane(p, l, beam.get(i));
           }
           const LaneMask tracked = alive;
-          track_lanes(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
+          if (map)
+            (b ? map2 : map)->track(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
+          else
+            track_lanes(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
           for (int l = 0; l < kLanes; ++l) {
             if (!tracked[l]) continue;
             const std::size_t i = first + static_cast<std::size_t>(l);
@@ -143,12 +205,20 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
           for (Observer* o : observers) o->turn(ctx);
           turns_done = turn + 1;
           // An observer that edited elements without prepare() (knobs re-prepare) would
-          // leave stale constants for the next turn: never track them.
-          std::string why = ring.stale(0, ring.elements.size());
-          if (why.empty() && second) why = second->stale(0, second->elements.size());
+          // leave stale constants for the next turn: never track them. Map mode tracks
+          // the maps, which follow every prepare (RingMap::update), and the cavities'
+          // constants: it checks the cavities every turn and the whole ring every
+          // kMapStaleStride turns and at the last, so such an edit still ends the run
+          // with this error (a few turns later), at a fraction of the cost per turn.
+          const bool whole = !map || (turn + 1) % kMapStaleStride == 0 || turn + 1 == st.turns;
+          std::string why = whole ? ring.stale(0, ring.elements.size()) : map->stale_tracked(ring);
+          if (why.empty() && second) why = whole ? second->stale(0, second->elements.size()) : map2->stale_tracked(*second);
           if (!why.empty())
             throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
                              "): call prepare()");
+          // The maps follow the knobs the observers set (or are rebuilt).
+          if (map) map->update(ring);
+          if (map2) map2->update(*second);
           if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
         } catch (...) {
           // An exception must not leave the parallel region: end the loop, rethrow after.
@@ -161,6 +231,10 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
 #pragma omp critical(sextant_numerics)
     ctx.numerics += mine;
   }
+  chooser.measured(threads, turns_done - epoch_start,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  ctx.threads_used = chooser.summary();
   if (failure) std::rethrow_exception(failure);
   return turns_done;
 }

@@ -1,0 +1,352 @@
+#include "sextant/maps/ring_map.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#include "sextant/core/error.hpp"
+#include "sextant/maps/tpsa.hpp"
+#include "sextant/tracking/tracker.hpp"
+
+namespace sextant {
+namespace {
+/// Unit quaternion (q0, q1, q2, q3) of the rotation matrix R (columns: the images of
+/// the frame's axes), as series: Shepperd's choice of the largest of 1 + tr R and
+/// 1 + 2 R_ii - tr R at the design point keeps the square root away from zero
+/// (S. W. Shepperd, J. Guidance and Control 1 (1978) 223).
+void quaternion_of(const Tps (&R)[3][3], Tps (&q)[4]) {
+  const Tps tr = R[0][0] + R[1][1] + R[2][2];
+  const double cand[4] = {tr.constant(), R[0][0].constant(), R[1][1].constant(), R[2][2].constant()};
+  const int best = static_cast<int>(std::max_element(cand, cand + 4) - cand);
+  if (best == 0) {
+    q[0] = 0.5 * sqrt(1.0 + tr);
+    const Tps f = 0.25 / q[0];
+    q[1] = (R[2][1] - R[1][2]) * f;
+    q[2] = (R[0][2] - R[2][0]) * f;
+    q[3] = (R[1][0] - R[0][1]) * f;
+    return;
+  }
+  const int i = best - 1, j = (i + 1) % 3, k = (i + 2) % 3;
+  Tps qi = 0.5 * sqrt(1.0 + R[i][i] - R[j][j] - R[k][k]);
+  const Tps f = 0.25 / qi;
+  q[0] = (R[k][j] - R[j][k]) * f;
+  q[1 + j] = (R[j][i] + R[i][j]) * f;
+  q[1 + k] = (R[k][i] + R[i][k]) * f;
+  q[1 + i] = qi;
+}
+
+SEXTANT_INLINE double vfma(double a, double b, double c) { return std::fma(a, b, c); }
+SEXTANT_INLINE Lanes vfma(const Lanes& a, const Lanes& b, const Lanes& c) { return stdx::fma(a, b, c); }
+
+template <class V>
+SEXTANT_INLINE void apply_impl(const double* coef, int n, ParticleStateT<V>& p, bool spin) {
+  const auto& t = tpsa::tables();
+  V m[tpsa::kMaxSize];
+  const V z[tpsa::kVars] = {p.x, p.px, p.y, p.py, p.ptau};
+  static_assert(kMapOutputs == 9);
+  // Nine named accumulators (an array indexed in a loop was kept in memory: a store and
+  // reload per term).
+  V a0 = coef[0], a1 = coef[1], a2 = coef[2], a3 = coef[3], a4 = coef[4], a5 = coef[5], a6 = coef[6],
+    a7 = coef[7], a8 = coef[8];
+  m[0] = 1.0;
+  for (int i = 1; i < n; ++i) {
+    const V mi = m[t.parent[i]] * z[t.last_var[i]];
+    m[i] = mi;
+    const double* c = coef + i * kMapOutputs;
+    a0 = vfma(V(c[0]), mi, a0);
+    a1 = vfma(V(c[1]), mi, a1);
+    a2 = vfma(V(c[2]), mi, a2);
+    a3 = vfma(V(c[3]), mi, a3);
+    a4 = vfma(V(c[4]), mi, a4);
+    a5 = vfma(V(c[5]), mi, a5);
+    a6 = vfma(V(c[6]), mi, a6);
+    a7 = vfma(V(c[7]), mi, a7);
+    a8 = vfma(V(c[8]), mi, a8);
+  }
+  const V acc[kMapOutputs] = {a0, a1, a2, a3, a4, a5, a6, a7, a8};
+  p.x = acc[0];
+  p.px = acc[1];
+  p.y = acc[2];
+  p.py = acc[3];
+  p.tau += acc[4];
+  if (!spin) return;
+  // s' = s + 2 q0 (v x s) + 2 v x (v x s) for the unit quaternion (q0, v).
+  const V inv = 1.0 / vsqrt(acc[5] * acc[5] + acc[6] * acc[6] + acc[7] * acc[7] + acc[8] * acc[8]);
+  const V q0 = acc[5] * inv;
+  const Vec3T<V> v{acc[6] * inv, acc[7] * inv, acc[8] * inv};
+  const Vec3T<V> s{p.sx, p.sy, p.ss};
+  const Vec3T<V> a = cross(v, s);
+  const Vec3T<V> b = cross(v, a);
+  p.sx = s[0] + 2.0 * (q0 * a[0] + b[0]);
+  p.sy = s[1] + 2.0 * (q0 * a[1] + b[1]);
+  p.ss = s[2] + 2.0 * (q0 * a[2] + b[2]);
+}
+
+/// Chebyshev nodes of the first kind on [-1, 1] and their barycentric weights
+/// (Berrut & Trefethen, SIAM Review 46 (2004) 501, eq. 5.3).
+double chebyshev_node(int j, int m) { return std::cos(3.14159265358979323846 * (2.0 * j + 1.0) / (2.0 * m)); }
+double chebyshev_weight(int j, int m) {
+  const double w = std::sin(3.14159265358979323846 * (2.0 * j + 1.0) / (2.0 * m));
+  return j % 2 == 0 ? w : -w;
+}
+/// Lagrange basis values at x in [-1, 1] of the m Chebyshev nodes.
+std::vector<double> lagrange_at(double x, int m) {
+  std::vector<double> l(static_cast<std::size_t>(m), 0.0);
+  if (m == 1) {
+    l[0] = 1.0;
+    return l;
+  }
+  double sum = 0.0;
+  for (int j = 0; j < m; ++j) {
+    const double d = x - chebyshev_node(j, m);
+    if (d == 0.0) {
+      std::fill(l.begin(), l.end(), 0.0);
+      l[static_cast<std::size_t>(j)] = 1.0;
+      return l;
+    }
+    l[static_cast<std::size_t>(j)] = chebyshev_weight(j, m) / d;
+    sum += l[static_cast<std::size_t>(j)];
+  }
+  for (double& v : l) v /= sum;
+  return l;
+}
+}  // namespace
+
+void apply_segment_map(const double* coef, int monomials, ParticleStateT<Lanes>& p, bool spin) {
+  apply_impl(coef, monomials, p, spin);
+}
+void apply_segment_map(const double* coef, int monomials, ParticleState& p, bool spin) {
+  apply_impl(coef, monomials, p, spin);
+}
+
+SegmentMap build_segment_map(const Ring& ring, std::size_t first, std::size_t last, int order,
+                             NumericsCounters& numerics) {
+  const tpsa::OrderScope scope(order);
+  const auto& els = ring.prepared(first, last);
+  const NumericsCounters before = numerics_counters;
+  const TrackContext ctx{ring.kinematics(), true, 0};
+  Tps R[3][3];
+  ParticleStateT<Tps> orbit;
+  for (int b = 0; b < 3; ++b) {
+    ParticleStateT<Tps> p;
+    p.x = Tps::variable(0);
+    p.px = Tps::variable(1);
+    p.y = Tps::variable(2);
+    p.py = Tps::variable(3);
+    p.ptau = Tps::variable(4);
+    p.tau = 0.0;
+    p.sx = b == 0 ? 1.0 : 0.0;
+    p.sy = b == 1 ? 1.0 : 0.0;
+    p.ss = b == 2 ? 1.0 : 0.0;
+    for (std::size_t i = first; i < last; ++i) {
+      const std::string& name = element_name(ring.elements[i]);
+      if (std::holds_alternative<Prepared<RFCavity>>(els[i]))
+        throw InputError("map mode: element " + name + " (an RF cavity) inside a static map segment");
+      bool ok = false;
+      try {
+        ok = std::visit([&](const auto& e) { return push(e, ctx, p, true); }, els[i]);
+      } catch (const std::exception& ex) {
+        throw InputError("map mode: element " + name + ": " + ex.what());
+      }
+      if (!ok || !vfinite(p.x) || !vfinite(p.px) || !vfinite(p.y) || !vfinite(p.py) || !vfinite(p.tau))
+        throw InputError("map mode: the design orbit is lost in element " + name +
+                         " (no forward momentum or a non-finite map): no map about it");
+    }
+    R[0][b] = p.sx;
+    R[1][b] = p.sy;
+    R[2][b] = p.ss;
+    if (b == 0) orbit = p;
+  }
+  Tps q[4];
+  quaternion_of(R, q);
+  SegmentMap m;
+  m.first = first;
+  m.last = last;
+  m.order = order;
+  m.monomials = tpsa::tables().size[order];
+  m.coef.assign(static_cast<std::size_t>(m.monomials) * kMapOutputs, 0.0);
+  const Tps* out[kMapOutputs] = {&orbit.x, &orbit.px, &orbit.y, &orbit.py, &orbit.tau, &q[0], &q[1], &q[2], &q[3]};
+  for (int i = 0; i < m.monomials; ++i)
+    for (int k = 0; k < kMapOutputs; ++k)
+      m.coef[static_cast<std::size_t>(i) * kMapOutputs + static_cast<std::size_t>(k)] = out[k]->coefficient(i);
+  numerics += numerics_counters - before;
+  return m;
+}
+
+void RingMap::plan(const Ring& ring, const std::vector<std::size_t>& cuts) {
+  if (st_.order < 1 || st_.order > tpsa::kMaxOrder)
+    throw InputError("tracking.map.order " + std::to_string(st_.order) + " outside 1.." +
+                     std::to_string(tpsa::kMaxOrder));
+  if (st_.knob_nodes < 1 || st_.knob_nodes > 16) throw InputError("tracking.map.knob_nodes must be in 1..16");
+  if (st_.knob_width.size() != st_.knobs.size()) st_.knob_width.resize(st_.knobs.size(), 0.0);
+  if (st_.knob_centre.size() != st_.knobs.size()) st_.knob_centre.resize(st_.knobs.size(), std::nan(""));
+  for (std::size_t k = 0; k < st_.knobs.size(); ++k) {
+    if (!ring.has_knob(st_.knobs[k])) throw InputError("map mode: no knob " + st_.knobs[k] + " on this ring");
+    if (!(st_.knob_width[k] > 0.0) || !std::isfinite(st_.knob_width[k]))
+      throw InputError("map mode: knob " + st_.knobs[k] + " needs a positive box half-width");
+  }
+  pieces_.clear();
+  std::size_t a = 0;
+  int segments = 0;
+  stats_.elements_tracked = 0;
+  for (std::size_t b : cuts) {
+    // [a, b): static runs as maps, each RF cavity by itself.
+    std::size_t run = a;
+    for (std::size_t i = a; i < b; ++i) {
+      if (!std::holds_alternative<RFCavity>(ring.elements[i])) continue;
+      if (i > run) pieces_.push_back({run, i, segments++});
+      pieces_.push_back({i, i + 1, -1});
+      ++stats_.elements_tracked;
+      run = i + 1;
+    }
+    if (b > run) pieces_.push_back({run, b, segments++});
+    a = b;
+  }
+  stats_.segments = segments;
+  // Which fingerprint entries the map knobs write (they may change between builds).
+  masked_.clear();
+  std::vector<std::size_t> offset;
+  std::size_t n = 4;
+  for (const Element& e : ring.elements) {
+    offset.push_back(n);
+    n += element_params(e).size();
+  }
+  for (const std::string& name : st_.knobs)
+    for (const KnobBinding& bnd : ring.knob_info(name).bindings) {
+      if (bnd.element == kRingParameter) {
+        masked_.push_back(bnd.param == "vertical_field" ? 0 : 1);
+        continue;
+      }
+      const auto params = element_params(ring.elements[bnd.element]);
+      for (std::size_t j = 0; j < params.size(); ++j)
+        if (params[j].name == bnd.param) masked_.push_back(offset[bnd.element] + j);
+    }
+  centre_.assign(st_.knobs.size(), std::nan(""));
+  for (std::size_t k = 0; k < st_.knobs.size(); ++k)
+    centre_[k] = std::isnan(st_.knob_centre[k]) ? ring.knob(st_.knobs[k]) : st_.knob_centre[k];
+  build(ring);
+}
+
+void RingMap::set_centres(const std::vector<double>& c) {
+  if (c.size() != centre_.size()) throw InputError("map mode: a checkpoint's knob boxes do not match the run's");
+  centre_ = c;
+}
+
+std::vector<double> RingMap::fingerprint(const Ring& ring) const {
+  std::vector<double> f = {ring.vertical_field, ring.radial_field, ring.aperture, ring.reference.p0_MeV};
+  for (const Element& e : ring.elements) param_values(e, f);
+  for (std::size_t i : masked_) f[i] = 0.0;
+  return f;
+}
+
+void RingMap::build(const Ring& ring) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t K = st_.knobs.size();
+  const int m = st_.knob_nodes;
+  std::size_t nodes = 1;
+  for (std::size_t k = 0; k < K; ++k) nodes *= static_cast<std::size_t>(m);
+  node_maps_.assign(nodes, {});
+  for (std::size_t node = 0; node < nodes; ++node) {
+    Ring r = ring;
+    std::size_t rest = node;
+    for (std::size_t k = 0; k < K; ++k) {
+      const int j = static_cast<int>(rest % static_cast<std::size_t>(m));
+      rest /= static_cast<std::size_t>(m);
+      const double v = centre_[k] + st_.knob_width[k] * (m == 1 ? 0.0 : chebyshev_node(j, m));
+      r.set_knob(st_.knobs[k], v);
+    }
+    for (const Piece& p : pieces_)
+      if (p.segment >= 0) node_maps_[node].push_back(build_segment_map(r, p.first, p.last, st_.order, stats_.numerics));
+  }
+  fingerprint_ = fingerprint(ring);
+  prepares_seen_ = ring.element_prepares();
+  blended_at_.assign(K, std::nan(""));
+  blended_.assign(static_cast<std::size_t>(stats_.segments), {});
+  ++stats_.builds;
+  stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  update(ring);
+}
+
+void RingMap::update(const Ring& ring) {
+  const std::size_t K = st_.knobs.size();
+  if (ring.element_prepares() != prepares_seen_) {
+    prepares_seen_ = ring.element_prepares();
+    const std::vector<double> now = fingerprint(ring);
+    // Bitwise: an unset parameter is NaN (an RF phase from the slip factor), equal to itself here.
+    if (now.size() != fingerprint_.size() ||
+        std::memcmp(now.data(), fingerprint_.data(), now.size() * sizeof(double)) != 0) {
+      ++stats_.rebuilds_ring;
+      for (std::size_t k = 0; k < K; ++k) centre_[k] = ring.knob(st_.knobs[k]);
+      return build(ring);
+    }
+  }
+  std::vector<double> v(K);
+  bool outside = false;
+  for (std::size_t k = 0; k < K; ++k) {
+    v[k] = ring.knob(st_.knobs[k]);
+    if (std::abs(v[k] - centre_[k]) > st_.knob_width[k] * (1.0 + 1e-12)) outside = true;
+  }
+  if (outside) {
+    ++stats_.rebuilds_knob;
+    centre_ = v;
+    return build(ring);
+  }
+  if (v == blended_at_ && !blended_.empty() && (stats_.segments == 0 || !blended_[0].empty())) return;
+  blended_at_ = v;
+  // Tensor-product Lagrange weights of the nodes at v.
+  const int m = st_.knob_nodes;
+  std::vector<std::vector<double>> l(K);
+  for (std::size_t k = 0; k < K; ++k) l[k] = lagrange_at((v[k] - centre_[k]) / st_.knob_width[k], m);
+  for (int s = 0; s < stats_.segments; ++s) {
+    std::vector<double>& out = blended_[static_cast<std::size_t>(s)];
+    out.assign(node_maps_[0][static_cast<std::size_t>(s)].coef.size(), 0.0);
+    for (std::size_t node = 0; node < node_maps_.size(); ++node) {
+      double w = 1.0;
+      std::size_t rest = node;
+      for (std::size_t k = 0; k < K; ++k) {
+        w *= l[k][rest % static_cast<std::size_t>(m)];
+        rest /= static_cast<std::size_t>(m);
+      }
+      if (w == 0.0) continue;
+      const std::vector<double>& c = node_maps_[node][static_cast<std::size_t>(s)].coef;
+      for (std::size_t i = 0; i < c.size(); ++i) out[i] += w * c[i];
+    }
+  }
+}
+
+std::string RingMap::stale_tracked(const Ring& ring) const {
+  for (const Piece& pc : pieces_)
+    if (pc.segment < 0)
+      if (std::string why = ring.stale(pc.first, pc.last); !why.empty()) return why;
+  return "";
+}
+
+void RingMap::track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
+                    int64_t turn, const TrackOptions& opt, int32_t* lost_element) const {
+  const double ap = ring.aperture;
+  const int n = tpsa::tables().size[st_.order];
+  for (const Piece& pc : pieces_) {
+    if (pc.last <= first) continue;
+    if (pc.first >= last) break;
+    if (pc.first < first || pc.last > last) throw InputError("map mode: a tracking range that splits a map segment");
+    if (pc.segment < 0) {
+      track_lanes(ring, p, alive, pc.first, pc.last, turn, opt, lost_element);
+    } else {
+      ParticleStateT<Lanes> q = p;
+      apply_impl(blended_[static_cast<std::size_t>(pc.segment)].data(), n, q, opt.spin);
+      assign_where(alive, p, q);
+      const LaneMask good =
+          vabs(q.x) <= ap && vabs(q.y) <= ap && vfinite(q.tau) && vfinite(q.px) && vfinite(q.py) && vfinite(q.sx);
+      const LaneMask lost = alive && !good;
+      if (any(lost)) {
+        for (int l = 0; l < kLanes; ++l)
+          if (lost[l]) lost_element[l] = static_cast<int32_t>(pc.last - 1);
+        alive = alive && good;
+      }
+    }
+    if (!any(alive)) return;
+  }
+}
+}  // namespace sextant

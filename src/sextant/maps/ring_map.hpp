@@ -1,0 +1,112 @@
+#pragma once
+// Map mode (docs/theory.md, "Map mode"): the static stretches of a ring, between the RF
+// cavities and the points where observers look at the beam, replaced by their Taylor
+// maps in (x, px, y, py, ptau) about the design orbit, built by pushing truncated power
+// series (maps/tpsa.hpp) through the same element pushes that track. Each map gives
+// x, px, y, py, tau - tau_in and the spin rotation as a unit quaternion (normalised at
+// every use); ptau is unchanged through static fields (conserved exactly). The RF
+// cavities are tracked element by element every turn, so the RF phase, its frequency
+// offset and the bucket drift are exactly those of element mode.
+//
+// Knobs as map parameters: the maps are built at the Chebyshev nodes of a box around
+// each knob's value and their coefficients interpolated (barycentric Lagrange) at the
+// knobs' values of each turn, so a controller, a ramp, ripple or a redrawn stray field
+// moves the map without a new build. A knob leaving its box, or any other change of the
+// ring, makes a new build (counted in MapStats, reported in summary.json).
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sextant/core/particles.hpp"
+#include "sextant/integrators/numerics.hpp"
+#include "sextant/lattice/ring.hpp"
+
+namespace sextant {
+
+struct MapSettings {
+  int order = 3;       // truncation order (1..tpsa::kMaxOrder)
+  int knob_nodes = 5;  // Chebyshev nodes per knob
+  // The map parameters: knob names, the half-width of each one's box (its unit), and
+  // optionally its centre (NaN: the knob's value when the map is built).
+  std::vector<std::string> knobs;
+  std::vector<double> knob_width;
+  std::vector<double> knob_centre;
+};
+
+/// Number of outputs of a segment map: x, px, y, py, tau - tau_in, q0, q1, q2, q3.
+inline constexpr int kMapOutputs = 9;
+
+/// The Taylor map of ring elements [first, last) (no RF cavity among them), order
+/// `order`: kMapOutputs rows of `monomials` coefficients (maps/tpsa.hpp's graded order).
+struct SegmentMap {
+  std::size_t first = 0, last = 0;
+  int order = 0, monomials = 0;
+  std::vector<double> coef;
+};
+
+/// Builds the map of elements [first, last) of the prepared ring. The steppers' counters
+/// of the build go to `numerics`. InputError if the design orbit is lost on the way or
+/// an element has no series form (a cavity, a deflector with n other than 1 or 2).
+SegmentMap build_segment_map(const Ring& ring, std::size_t first, std::size_t last, int order,
+                             NumericsCounters& numerics);
+
+/// Applies a map (coefficients `coef`, `monomials` per output) to particles in lanes:
+/// orbit, tau, and with `spin` the spin rotated by the normalised quaternion.
+void apply_segment_map(const double* coef, int monomials, ParticleStateT<Lanes>& p, bool spin);
+void apply_segment_map(const double* coef, int monomials, ParticleState& p, bool spin);
+
+struct MapStats {
+  int64_t builds = 0;           // segment-map sets built (each: every node of the knob box)
+  int64_t rebuilds_knob = 0;    // of them: a knob left its box
+  int64_t rebuilds_ring = 0;    // of them: something else in the ring changed
+  double build_seconds = 0.0;   // wall time of the builds
+  int segments = 0;             // maps per turn
+  int elements_tracked = 0;     // elements tracked element by element per turn (cavities)
+  NumericsCounters numerics;    // the steppers' counters during the builds
+};
+
+struct TrackOptions;
+
+/// One ring in map mode.
+class RingMap {
+ public:
+  RingMap(const MapSettings& settings) : st_(settings) {}
+  /// Cuts the turn into pieces at `cuts` (element indices where the turn loop stops the
+  /// beam for observers, ascending, ending at the ring's size) and at every RF cavity,
+  /// and builds the maps. Checks the settings' knobs exist.
+  void plan(const Ring& ring, const std::vector<std::size_t>& cuts);
+  /// Between turns: interpolates the coefficients at the ring's knob values now, and
+  /// rebuilds when a knob left its box or anything else in the ring changed.
+  void update(const Ring& ring);
+  /// Tracks lanes through elements [first, last) (piece boundaries), like track_lanes:
+  /// a lane whose orbit leaves the aperture or is not finite at the end of a piece is
+  /// lost there (lost_element = the piece's last element).
+  void track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
+             int64_t turn, const TrackOptions& opt, int32_t* lost_element) const;
+  const MapStats& stats() const { return stats_; }
+  /// Ring::stale over the elements tracked element by element (the cavities).
+  std::string stale_tracked(const Ring& ring) const;
+  const MapSettings& settings() const { return st_; }
+  /// The knob box (centre) now: part of the state a resume needs for the same bits.
+  const std::vector<double>& centres() const { return centre_; }
+  void set_centres(const std::vector<double>& c);
+
+ private:
+  struct Piece {
+    std::size_t first = 0, last = 0;
+    int segment = -1;  // -1: tracked element by element
+  };
+  void build(const Ring& ring);
+  std::vector<double> fingerprint(const Ring& ring) const;
+  MapSettings st_;
+  std::vector<Piece> pieces_;
+  std::vector<std::vector<SegmentMap>> node_maps_;  // [node][segment]
+  std::vector<std::vector<double>> blended_;        // [segment]: coefficients at blended_at_
+  std::vector<double> centre_, blended_at_;
+  std::vector<std::size_t> masked_;  // fingerprint entries the map knobs write
+  std::vector<double> fingerprint_;
+  uint64_t prepares_seen_ = 0;
+  MapStats stats_;
+};
+}  // namespace sextant

@@ -1,0 +1,286 @@
+// Map mode: the truncated power series against analytic derivatives, and the ring's
+// segment maps against element tracking of the same particles.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "sextant/core/error.hpp"
+#include "sextant/app/map_check.hpp"
+#include "sextant/io/build.hpp"
+#include "sextant/io/scenario.hpp"
+#include "sextant/maps/ring_map.hpp"
+#include "sextant/maps/tpsa.hpp"
+#include "sextant/tracking/tracker.hpp"
+
+namespace sextant {
+namespace {
+
+TEST(Tpsa, ProductsAndFunctionsMatchTheirTaylorSeries) {
+  const tpsa::OrderScope order(5);
+  const auto& t = tpsa::tables();
+  ASSERT_EQ(t.size[5], 252);
+  ASSERT_EQ(t.size[1], 6);
+  const Tps x = Tps::variable(0), y = Tps::variable(2);
+  // (1 + x)^-1 = sum (-x)^k: coefficients of x^k are (-1)^k.
+  const Tps inv = 1.0 / (1.0 + x);
+  for (int k = 0; k <= 5; ++k) {
+    int e[tpsa::kVars] = {k, 0, 0, 0, 0};
+    EXPECT_DOUBLE_EQ(inv.coefficient(t.index(e)), k % 2 ? -1.0 : 1.0) << k;
+  }
+  // sqrt(4 + x) = 2 + x/4 - x^2/64 + x^3/512 - 5 x^4/16384 + 7 x^5/131072.
+  const Tps s = sqrt(4.0 + x);
+  const double want[6] = {2.0, 0.25, -1.0 / 64, 1.0 / 512, -5.0 / 16384, 7.0 / 131072};
+  for (int k = 0; k <= 5; ++k) {
+    int e[tpsa::kVars] = {k, 0, 0, 0, 0};
+    EXPECT_NEAR(s.coefficient(t.index(e)), want[k], 1e-16) << k;
+  }
+  // A product of two variables and truncation: (x + y)^3 has 3 x^2 y, and (x y)^3 (degree 6) is gone.
+  const Tps c = (x + y) * (x + y) * (x + y);
+  int e21[tpsa::kVars] = {2, 0, 1, 0, 0};
+  EXPECT_DOUBLE_EQ(c.coefficient(t.index(e21)), 3.0);
+  const Tps six = (x * y) * (x * y) * (x * y);
+  for (int i = 0; i < t.size[5]; ++i) EXPECT_EQ(six.coefficient(i), 0.0);
+  // Evaluation against the function: 1/(1+x) at x = 0.01 to the truncation error 0.01^6.
+  const double dz[tpsa::kVars] = {0.01, 0, 0, 0, 0};
+  EXPECT_NEAR(inv.evaluate(dz), 1.0 / 1.01, 2e-12);
+  EXPECT_THROW((void)(1.0 / (x - x)), tpsa::SeriesError);
+}
+
+}  // namespace
+}  // namespace sextant
+
+namespace sextant {
+namespace {
+/// Lanes all holding particle p.
+ParticleStateT<Lanes> broadcast(const ParticleState& p) {
+  ParticleStateT<Lanes> q;
+  for (int l = 0; l < kLanes; ++l) set_lane(q, l, p);
+  return q;
+}
+
+// The ring's maps against element tracking of the same particle for 2000 turns (RF on,
+// spin on): the error falls from order 2 to 3 and stays at the element tracking's
+// round-off from there (measured, order 2/3/4: x 7.9e-7 / 1.8e-12 / 2.0e-13 m, s_x 2.4e-8
+// / 9.7e-12 / 4.8e-12).
+TEST(RingMap, TracksLikeTheElements) {
+  Ring ring = build_ring(load_scenario("", {}));
+  const Kinematics k = ring.kinematics();
+  ParticleState p0;
+  p0.x = 1e-3;
+  p0.y = 5e-4;
+  p0.ptau = ptau_from_delta(k, 1e-4);
+  p0.sx = 0;
+  p0.ss = 1;
+  const int turns = 2000;
+  ParticleState e = p0;
+  const TrackOptions opt{true, true};
+  for (int t = 0; t < turns; ++t) ASSERT_EQ(track_turn(ring, e, t, opt), -1);
+  double err[6] = {};
+  for (int order = 2; order <= 4; ++order) {
+    MapSettings ms;
+    ms.order = order;
+    RingMap map(ms);
+    map.plan(ring, {ring.elements.size()});
+    EXPECT_EQ(map.stats().segments, 2);  // either side of the RF cavity
+    EXPECT_EQ(map.stats().elements_tracked, 1);
+    ParticleStateT<Lanes> q = broadcast(p0);
+    LaneMask alive(true);
+    int32_t where[kLanes];
+    for (int t = 0; t < turns; ++t) map.track(ring, q, alive, 0, ring.elements.size(), t, opt, where);
+    ASSERT_TRUE(all(alive));
+    const ParticleState m = lane(q, 0);
+    for (int l = 1; l < kLanes; ++l) EXPECT_EQ(lane(q, l).sx, m.sx);  // lanes independent
+    err[order] = std::max({std::abs(m.x - e.x), std::abs(m.y - e.y), std::abs(m.sx - e.sx), std::abs(m.sy - e.sy)});
+    std::printf("order %d: dx %.2e m, dy %.2e m, dtau %.2e m, dsx %.2e, dsy %.2e\n", order, m.x - e.x, m.y - e.y,
+                m.tau - e.tau, m.sx - e.sx, m.sy - e.sy);
+  }
+  EXPECT_GT(err[2], 1e-7);   // order 2 misses the sextupole-like terms
+  EXPECT_LT(err[3], 3e-11);  // order 3 and up: at the element tracking's round-off
+  EXPECT_LT(err[4], 3e-11);
+}
+
+// Knobs as map parameters: maps interpolated between Chebyshev nodes equal the map built
+// at that value (to the interpolation error); leaving the box rebuilds, counted.
+TEST(RingMap, KnobInterpolationMatchesADirectBuild) {
+  Ring ring = build_ring(load_scenario("", {"ring.sextupole.strength=-0.001"}));
+  MapSettings ms;
+  ms.order = 3;
+  ms.knobs = {"sextupole.strength"};
+  ms.knob_width = {0.002};
+  RingMap map(ms);
+  map.plan(ring, {ring.elements.size()});
+  EXPECT_EQ(map.stats().builds, 1);
+  ring.set_knob("sextupole.strength", -0.0023);  // inside [-0.003, 0.001], between nodes
+  map.update(ring);
+  EXPECT_EQ(map.stats().builds, 1);
+  MapSettings direct = ms;
+  direct.knobs.clear();
+  direct.knob_width.clear();
+  RingMap exact(direct);
+  exact.plan(ring, {ring.elements.size()});
+  const Kinematics k = ring.kinematics();
+  ParticleState p0;
+  p0.x = 2e-3;
+  p0.ptau = ptau_from_delta(k, 2e-4);
+  ParticleStateT<Lanes> a = broadcast(p0), b = a;
+  LaneMask alive(true);
+  int32_t where[kLanes];
+  const TrackOptions opt{true, true};
+  for (int t = 0; t < 100; ++t) {
+    map.track(ring, a, alive, 0, ring.elements.size(), t, opt, where);
+    exact.track(ring, b, alive, 0, ring.elements.size(), t, opt, where);
+  }
+  const ParticleState pa = lane(a, 0), pb = lane(b, 0);
+  EXPECT_NEAR(pa.x, pb.x, 1e-13);
+  EXPECT_NEAR(pa.sx, pb.sx, 1e-13);
+  EXPECT_GT(std::abs(pb.sx - lane(broadcast(p0), 0).sx), 1e-6);  // the spin did move
+  ring.set_knob("sextupole.strength", 0.0015);  // outside the box
+  map.update(ring);
+  EXPECT_EQ(map.stats().builds, 2);
+  EXPECT_EQ(map.stats().rebuilds_knob, 1);
+  EXPECT_DOUBLE_EQ(map.centres()[0], 0.0015);
+  // Anything else changed (a quadrupole's roll): rebuilt, counted apart.
+  std::size_t qi = 0;
+  while (!std::holds_alternative<Quadrupole>(ring.elements[qi])) ++qi;
+  set_param(ring.elements[qi], "roll", 1e-4);
+  ring.prepare_elements({qi});
+  map.update(ring);
+  EXPECT_EQ(map.stats().rebuilds_ring, 1);
+  EXPECT_EQ(map.stats().builds, 3);
+}
+
+// What has no series form is an error naming the element, never a silent constant.
+TEST(RingMap, ElementsWithoutASeriesFormAreErrors) {
+  Ring ring = build_ring(load_scenario("", {"ring.deflector.field_index=1.2"}));
+  MapSettings ms;
+  RingMap map(ms);
+  try {
+    map.plan(ring, {ring.elements.size()});
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("field index"), std::string::npos) << e.what();
+  }
+  ms.knobs = {"no.such.knob"};
+  ms.knob_width = {1.0};
+  RingMap bad(ms);
+  Ring good = build_ring(load_scenario("", {}));
+  EXPECT_THROW(bad.plan(good, {good.elements.size()}), InputError);
+}
+}  // namespace
+}  // namespace sextant
+
+namespace sextant {
+namespace {
+/// The orbit part of a segment map about the point z0 as series in the deviations:
+/// the first-order terms are its Jacobian there (6x6 with tau: dtau_out/dtau = 1).
+void jacobian(const SegmentMap& m, const double (&z0)[tpsa::kVars], double (&M)[6][6]) {
+  const tpsa::OrderScope scope(1);
+  const auto& t = tpsa::tables();
+  std::vector<Tps> mono(static_cast<std::size_t>(m.monomials));
+  Tps z[tpsa::kVars];
+  for (int v = 0; v < tpsa::kVars; ++v) z[v] = Tps::variable(v, z0[v]);
+  mono[0] = 1.0;
+  Tps out[5];
+  for (int k = 0; k < 5; ++k) out[k] = m.coef[static_cast<std::size_t>(k)];
+  for (int i = 1; i < m.monomials; ++i) {
+    mono[static_cast<std::size_t>(i)] = mono[static_cast<std::size_t>(t.parent[i])] * z[t.last_var[i]];
+    for (int k = 0; k < 5; ++k)
+      out[k] += mono[static_cast<std::size_t>(i)] * m.coef[static_cast<std::size_t>(i) * kMapOutputs + static_cast<std::size_t>(k)];
+  }
+  // Rows and columns in (x, px, y, py, tau, ptau); the map's variable 4 is ptau.
+  const int var_of[6] = {0, 1, 2, 3, -1, 4};
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) {
+      if (r == 5) {
+        M[r][c] = c == 5 ? 1.0 : 0.0;  // ptau unchanged
+        continue;
+      }
+      const int row = r < 4 ? r : 4;  // tau row: tau_in + dtau
+      if (var_of[c] < 0) {
+        M[r][c] = r == 4 ? 1.0 : 0.0;
+        continue;
+      }
+      M[r][c] = out[row].coefficient(1 + var_of[c]);
+    }
+}
+
+/// max |M^T J M - J| for the 6x6 M (J: the canonical pairs (x, px), (y, py), (tau, ptau)).
+double symplectic_error(const double (&M)[6][6]) {
+  double J[6][6] = {};
+  for (int p = 0; p < 3; ++p) {
+    J[2 * p][2 * p + 1] = 1.0;
+    J[2 * p + 1][2 * p] = -1.0;
+  }
+  double worst = 0;
+  for (int a = 0; a < 6; ++a)
+    for (int b = 0; b < 6; ++b) {
+      double s = 0;
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j) s += M[i][a] * J[i][j] * M[j][b];
+      worst = std::max(worst, std::abs(s - J[a][b]));
+    }
+  return worst;
+}
+
+// The maps' Jacobians are symplectic: to round-off on the design orbit (the steppers are
+// symplectic, the map's linear part is exact), and at beam amplitudes to what the
+// truncation leaves, which falls with the order. These numbers are docs/theory.md's
+// "Map mode" bound on the action drift over a fill.
+TEST(RingMap, SegmentMapsAreSymplecticToTheTruncation) {
+  Ring ring = build_ring(load_scenario("", {"ring.sextupole.strength=-0.0016"}));
+  double previous = 1.0;
+  for (int order = 2; order <= 4; ++order) {
+    NumericsCounters nc;
+    double on_axis = 0, at_beam = 0;
+    // The two segments of the default ring (the RF cavity between them).
+    std::size_t rf = 0;
+    while (!std::holds_alternative<RFCavity>(ring.elements[rf])) ++rf;
+    for (auto [a, b] : {std::pair<std::size_t, std::size_t>{0, rf}, {rf + 1, ring.elements.size()}}) {
+      const SegmentMap seg = build_segment_map(ring, a, b, order, nc);
+      double M[6][6];
+      const double zero[tpsa::kVars] = {0, 0, 0, 0, 0};
+      jacobian(seg, zero, M);
+      on_axis = std::max(on_axis, symplectic_error(M));
+      const double beam[tpsa::kVars] = {2e-3, 1e-4, 1e-3, 5e-5, 3e-4};  // several sigma of the default beam
+      jacobian(seg, beam, M);
+      at_beam = std::max(at_beam, symplectic_error(M));
+    }
+    std::printf("order %d: |M^T J M - J| on the design orbit %.2e, at the beam's amplitudes %.2e\n", order, on_axis,
+                at_beam);
+    EXPECT_LT(on_axis, 1e-12) << order;
+    EXPECT_LT(at_beam, previous) << order;  // falls with the order
+    previous = at_beam;
+    EXPECT_EQ(nc.total(), 0u);
+  }
+  // Measured 8.4e-9 at order 4 (2.2e-6 at order 3, 1.7e-4 at order 2).
+  EXPECT_LT(previous, 3e-8);
+}
+}  // namespace
+}  // namespace sextant
+
+namespace sextant {
+namespace {
+// A whole run with the PID, both ways (the short version of the bench's 1 s proof,
+// which ctest runs as map_accuracy_1s): measured over 2 ms, order 3, per-particle rates
+// 3e-9 rad/s apart, final k_s 1e-8 relative, <s_x> 1e-12 rad.
+TEST(RingMap, ARunWithThePidMatchesElementTracking) {
+  const Scenario sc = load_scenario("", {"beam.particles=16", "tracking.map.order=3"});
+  const MapAccuracy a = compare_map_to_elements(sc, 0.002, 2);
+  EXPECT_EQ(a.particles, 16u);
+  EXPECT_EQ(a.lost_element, 0u);
+  EXPECT_EQ(a.lost_map, 0u);
+  EXPECT_GT(a.mean_sx_max, 1e-6);  // the loop had something to act on
+  EXPECT_LT(a.spin_rate_max_error, 1e-7);
+  EXPECT_LT(a.final_ks_relative_error, 1e-6);
+  EXPECT_LT(a.mean_sx_max_error, 1e-10);
+  EXPECT_LT(a.action_x_max_relative_error, 1e-6);
+  EXPECT_GT(a.map_build_seconds, 0.0);
+  std::printf("rates %.2e rad/s, k_s %.2e, <s_x> %.2e, J_x %.2e\n", a.spin_rate_max_error, a.final_ks_relative_error,
+              a.mean_sx_max_error, a.action_x_max_relative_error);
+}
+}  // namespace
+}  // namespace sextant
