@@ -56,8 +56,10 @@ class Run:
     Arrays (numpy): particles[name] for name in PARTICLE_COLUMNS (one per particle:
     delta, initial coordinates in m and P/p0, spin_rate in rad/s, final spin);
     turns[name] for TURN_COLUMNS (one per turn, turn 0 first: time in s, beam means of
-    the spin); control[name] for CONTROL_COLUMNS (one per controller period: k_s in
-    T/m^2, <s_x> in rad, vertical_field in T); record(name) for sx, ss, x (m), delta:
+    the spin; every turn_stride-th turn in a run longer than 2^20 turns); control[name]
+    for CONTROL_COLUMNS (one per controller period: k_s in T/m^2, <s_x> in rad,
+    vertical_field in T; every k-th and the last beyond 2^18 periods); map (map mode:
+    the maps' builds and cost, None in element mode), threads_used; record(name) for sx, ss, x (m), delta:
     shape (recorded turns, particles), a view into the C++ result (no copy)."""
 
     def __init__(self, outcome):

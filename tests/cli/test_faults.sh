@@ -64,7 +64,7 @@ expect2 "a second YAML document" "second YAML document" "$SX" check "$T/docs.yam
 expect2 "a directory as the ring file" "is a directory" "$SX" check "$T/empty.yaml" --set ring.preset=file \
   --set ring.lattice_file="$T"
 expect2 "a scenario too large to fit" "of memory, more than its limit" "$SX" check "$FIX/ring_from_file.yaml" \
-  --set tracking.duration=1e6
+  --set beam.particles=100000000
 expect2 "bench --turns beyond its range" "turns" "$SX" bench --turns 99999999999999999999
 expect2 "a scan whose last point is unstable" "scan point ring.quadrupole.gradient = 5" \
   "$SX" scan "$FIX/ring_from_file.yaml" --param ring.quadrupole.gradient --values 0.05,5 -o "$T/scan-bad" \

@@ -100,3 +100,4 @@ def test_map_mode_from_python_matches_the_elements():
     assert abs(m.final_sextupole_strength - e.final_sextupole_strength) < 1e-6 * abs(e.final_sextupole_strength)
     assert abs(m.spin_rate_mean - e.spin_rate_mean) < 1e-7
     assert e.threads_used != ""
+    assert m.turn_stride == 1 and len(m.turns_data["mean_sx"]) == m.turns + 1  # every turn up to 2^20

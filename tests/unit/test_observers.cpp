@@ -115,3 +115,55 @@ TEST(Monitors, AMonitorInARingFile) {
   EXPECT_EQ(r.result.monitors[0].name, "BPM");
   EXPECT_EQ(static_cast<int64_t>(r.result.monitors[0].sx.size()), r.result.turns);
 }
+
+#include "sextant/control/control_system.hpp"
+#include "sextant/diagnostics/turn_record.hpp"
+#include "sextant/io/build.hpp"
+
+namespace sextant {
+namespace {
+// Memory independent of the storage time: a run keeps at most kMaxTurnSamples beam-mean
+// samples (every turn_stride_for turns) and about kMaxControlSamples control samples.
+TEST(LongRuns, TheBeamMeanStrideKeepsTheRecordBounded) {
+  EXPECT_EQ(turn_stride_for(0), 1);
+  EXPECT_EQ(turn_stride_for(kMaxTurnSamples - 1), 1);  // turns 0..2^20-1: every turn
+  EXPECT_EQ(turn_stride_for(kMaxTurnSamples), 2);
+  for (int64_t turns : {kMaxTurnSamples, int64_t{257814}, int64_t{257814000}, int64_t{1} << 40}) {
+    const int64_t s = turn_stride_for(turns);
+    EXPECT_LE(turns / s + 1, kMaxTurnSamples) << turns;     // samples at turns 0, s, 2s, ...
+    if (s > 1) EXPECT_GT(turns / (s - 1) + 1, kMaxTurnSamples) << turns;  // the smallest such stride
+  }
+}
+
+// Thinning the control record changes what is recorded, never what the loop does: the
+// same k_s bit for bit, the recorded samples those of every stride-th period and the last.
+TEST(LongRuns, ControlSamplesThinnedTheLoopUnchanged) {
+  const Scenario sc = load_scenario("", {});
+  auto drive = [&](int64_t most, std::vector<ControlSample>& out) {
+    Ring ring = build_ring(sc);
+    auto cs = build_control(sc, ring);
+    const int64_t periods = 101, tpp = cs->polarimeter().turns_per_period;
+    cs->limit_samples(periods, most);
+    const double T0 = ring.revolution_period();
+    for (int64_t t = 1; t <= periods * tpp; ++t) {
+      const double s[3] = {1e-4 * std::sin(1e-3 * static_cast<double>(t)), 0.0, 1.0};
+      cs->on_turn(t, static_cast<double>(t) * T0, s, ring);
+    }
+    Particles beam;
+    TurnContext ctx(ring, beam, nullptr);
+    cs->finish(ctx);
+    out = cs->samples();
+    EXPECT_EQ(cs->periods(), periods);
+    return cs->applied(0);
+  };
+  std::vector<ControlSample> all, thin;
+  const double k_all = drive(1000, all), k_thin = drive(10, thin);
+  EXPECT_EQ(k_all, k_thin);
+  ASSERT_EQ(all.size(), 101u);
+  ASSERT_EQ(thin.size(), 11u);  // periods 1, 12, ..., 100 (stride 11) and the last, 101
+  for (std::size_t k = 0; k + 1 < thin.size(); ++k) EXPECT_EQ(thin[k].time, all[11 * k].time) << k;
+  EXPECT_EQ(thin.back().time, all.back().time);
+  EXPECT_EQ(thin.back().mean_sx, all.back().mean_sx);
+}
+}  // namespace
+}  // namespace sextant

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "sextant/app/resources.hpp"
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/app/runner.hpp"
@@ -352,10 +353,23 @@ TEST(Robustness, AScanWithAnUnstableLaterPointFailsBeforeRunningAny) {
 
 TEST(Robustness, RunsThatCannotFitAreRefusedWithTheEstimate) {
   // beam.particles = 1e8 grew to 24 GB and was OOM-killed; tracking.duration = 1e6 and
-  // beam.particles = 1e9 ended in bad_alloc (exit 1).
-  for (const char* big : {"beam.particles=100000000", "beam.particles=1000000000", "tracking.duration=1e6"})
-    EXPECT_THROW_MSG(run_scenario(load_scenario("", {big})), "of memory, more than its limit");
+  // beam.particles = 1e9 ended in bad_alloc (exit 1). The per-turn and per-period records
+  // are capped now (a long run's memory does not grow with its storage time), but the
+  // monitors' per-turn series are not: 48 monitors over 1e4 s would need 2e13 bytes.
+  for (std::vector<std::string> big : {std::vector<std::string>{"beam.particles=100000000"},
+                                       {"beam.particles=1000000000"},
+                                       {"tracking.duration=1e4", "ring.monitors=true"}})
+    EXPECT_THROW_MSG(run_scenario(load_scenario("", big)), "of memory, more than its limit");
   EXPECT_THROW_MSG(run_scenario(load_scenario("", {"tracking.memory_limit=0.01"})), "tracking.memory_limit");
+  // A full fill, 1000 s of the default study, fits in well under 1 GiB (the caps), and
+  // so does a fill a thousand times longer: the estimate stops growing.
+  for (const char* d : {"tracking.duration=1000", "tracking.duration=1e6"}) {
+    const Scenario sc = load_scenario("", {d});
+    const Ring ring = build_ring(sc);
+    const ResourceEstimate e = estimate_resources(sc, ring, turns_for(sc, ring), 2);
+    EXPECT_LT(e.memory_bytes, 0.6 * 1024.0 * 1024.0 * 1024.0) << d;
+    EXPECT_NO_THROW(check_resources(e, sc)) << d;
+  }
   EXPECT_THROW(load_scenario("", {"ring.cells=1000000"}), InputError);
 }
 

@@ -7,7 +7,9 @@
 #include <cstdio>
 #include <fstream>
 
+#include "sextant/control/control_system.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/diagnostics/turn_record.hpp"
 
 namespace sextant {
 namespace {
@@ -38,14 +40,14 @@ ResourceEstimate estimate_resources(const Scenario& sc, const Ring& ring, int64_
   double b = 64.0 * (1 << 20);                                 // the program and its libraries
   b += n * 2048.0;                                             // beam, lanes, fits, results
   b += static_cast<double>(ring.elements.size()) * 4096.0;     // elements, caches, fingerprints
-  b += t * 80.0;                                               // per-turn beam means, kept and written
+  b += std::min(t + 1.0, static_cast<double>(kMaxTurnSamples)) * 80.0;  // beam means, kept (strided) and written
   if (s.output.hdf5) {
     const double stride = s.output.record_stride > 0 ? static_cast<double>(s.output.record_stride)
                                                      : std::max(1.0, std::ceil(t / 20000.0));
     b += 2.0 * (std::floor(t / stride) + 1.0) * n * 4.0 * 8.0;  // the record and its HDF5 image
   }
   const double periods = s.control.pid.period > 0 ? s.tracking.duration / s.control.pid.period : 0.0;
-  b += periods * 600.0;                                        // control samples and timeseries.csv
+  b += std::min(periods, static_cast<double>(kMaxControlSamples)) * 600.0;  // control samples, timeseries.csv
   std::size_t monitors = 0;
   for (const auto& e : ring.elements) monitors += std::holds_alternative<Monitor>(e) ? 1 : 0;
   b += static_cast<double>(monitors) * t * 160.0;              // monitor series and their output

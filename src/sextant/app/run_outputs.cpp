@@ -211,6 +211,9 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
         h.attribute(root, "direction", b.direction);
       }
       h.group(root + "/turn");
+      h.attribute(root + "/turn", "stride", b.turn_stride);
+      h.attribute(root + "/turn", "stride_doc",
+                  std::string("turns between samples: 1 up to 2^20 turns, then the smallest that keeps at most 2^20"));
       using TS = TurnSample;
       column(
           root + "/turn/time", b.turn_means, [](const TS& m) { return m.time; }, "s");

@@ -165,6 +165,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   }
   check_stop(opt, "building the beam");
   out.control = build_control(sc, ring);
+  out.control->limit_samples(turns / std::max<int64_t>(1, out.control->polarimeter().turns_per_period));
   const bool pid = out.control->active();
   if (pid && !opt.controller && s.control.pid.check_sign) {
     // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
@@ -308,12 +309,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
       w.push_back(p.spin_rate);
     }
   sum.rate_vs_delta = polyfit(d, w, 2);
-  OnlineLinearFit drift;
-  for (const auto& m : r.turn_means)
-    if (m.time >= st.fit_start) drift.add(m.time, m.mean_sx);
-  sum.sx_drift = drift.slope();
-  const auto& cs = out.control->samples();
-  sum.final_mean_sx = cs.empty() ? (r.turn_means.empty() ? 0.0 : r.turn_means.back().mean_sx) : cs.back().mean_sx;
+  sum.sx_drift = r.sx_drift;  // from every turn, online (TurnRecord)
+  sum.final_mean_sx = out.control->periods() == 0 ? r.last_turn.mean_sx : out.control->last_sample().mean_sx;
   return out;
 }
 

@@ -119,7 +119,11 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       std::uniform_real_distribution<double> u(0.0, 1.0);
       ring.set_knob("imperfections.vertical_field", stray_.base + stray_.spread * u(field_rng_));
     }
-    samples_.push_back(std::move(s));
+    // Every period's sample up to kMaxControlSamples periods, then every sample_stride_-th
+    // (the loop itself runs every period); the last period's is kept apart (finish()).
+    ++periods_;
+    last_ = s;
+    if ((periods_ - 1) % sample_stride_ == 0) samples_.push_back(std::move(s));
     acc_[0] = acc_[1] = acc_[2] = 0.0;
     acc_n_ = 0;
   }
@@ -181,9 +185,23 @@ void ControlSystem::transfer(Archive& a) {
     if (a.reading() && s.family.size() != pid_.size())
       throw InputError("checkpoint: a control sample's families differ from the scenario's sextupole loops");
   }
-  if (a.reading()) {
-    noise_sum_ = 0.0;  // in the order the run added them: the same bits
-    for (const auto& s : samples_) noise_sum_ += s.noise;
+  a.pod(periods_);
+  a.pod(noise_sum_);
+  for (double* v : {&last_.time, &last_.mean_sx, &last_.window_sx, &last_.measured, &last_.noise, &last_.mean_sy,
+                    &last_.mean_ss, &last_.polarization, &last_.inplane_polarization, &last_.vertical_field})
+    a.pod(*v);
+  a.vec(last_.family);
+}
+
+void ControlSystem::limit_samples(int64_t periods, int64_t most) {
+  sample_stride_ = periods <= most ? 1 : periods / most + 1;
+}
+
+void ControlSystem::finish(TurnContext&) {
+  // The last period's sample ends the series, kept or not by the stride.
+  if (!last_appended_ && periods_ > 0 && (periods_ - 1) % sample_stride_ != 0) {
+    samples_.push_back(last_);
+    last_appended_ = true;
   }
 }
 }  // namespace sextant

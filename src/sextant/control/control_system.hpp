@@ -49,6 +49,10 @@ struct StrayFieldSettings {
   double base = 0.0, spread = 0.0;  // T
 };
 
+/// Most control samples a run records (about 50 MiB with timeseries.csv; 26 s of
+/// storage on the paper's ring at every period).
+inline constexpr int64_t kMaxControlSamples = int64_t{1} << 18;
+
 struct ControlSample {
   double time = 0;       // end of the period, s
   double mean_sx = 0;    // <s_x> averaged over this period (sextant sign), rad
@@ -99,7 +103,16 @@ class ControlSystem : public Observer {
     comm_ = comm;
   }
 
+  /// The recorded samples: every period's, or in a run of more than kMaxControlSamples
+  /// periods every sample_stride()-th and the last (memory independent of storage time).
   const std::vector<ControlSample>& samples() const { return samples_; }
+  /// Record at most about `most` samples over a run of `periods` periods.
+  void limit_samples(int64_t periods, int64_t most = kMaxControlSamples);
+  int64_t sample_stride() const { return sample_stride_; }
+  /// Periods done, and the last one's sample (whether recorded or not).
+  int64_t periods() const { return periods_; }
+  const ControlSample& last_sample() const { return last_; }
+  void finish(TurnContext&) override;
   const std::vector<FamilySettings>& families() const { return fam_; }
   double period() const { return period_; }
   const PolarimeterSettings& polarimeter() const { return pol_; }
@@ -121,6 +134,9 @@ class ControlSystem : public Observer {
   double noise_sum_ = 0.0;  // sum of the per-period draws (noise_per_period; rebuilt from samples_ on resume)
   std::mt19937_64 noise_rng_, field_rng_;
   std::vector<ControlSample> samples_;
+  int64_t periods_ = 0, sample_stride_ = 1;
+  ControlSample last_;
+  bool last_appended_ = false;  // finish() added last_ to samples_
   bool ripple_ = false;
   Controller controller_;
   const class Comm* comm_ = nullptr;

@@ -4,14 +4,17 @@
 
 namespace sextant {
 
-TurnRecord::TurnRecord(const Kinematics& kin, int64_t stride, int64_t turns) : kin_(kin) {
+TurnRecord::TurnRecord(const Kinematics& kin, int64_t stride, int64_t turns, double fit_start)
+    : turn_stride(turn_stride_for(turns)), kin_(kin), fit_start_(fit_start) {
   record.stride = stride;
-  turn_means.reserve(static_cast<std::size_t>(turns) + 1);
+  turn_means.reserve(static_cast<std::size_t>(turns / turn_stride) + 1);
 }
 
 void TurnRecord::sample(TurnContext& ctx) {
   const double* s = ctx.mean_spin();
-  turn_means.push_back({ctx.time, s[0], s[1], s[2]});
+  last = {ctx.time, s[0], s[1], s[2]};
+  if (ctx.turn % turn_stride == 0) turn_means.push_back(last);
+  if (ctx.time >= fit_start_) drift.add(ctx.time, s[0]);
   {
     const Particles& b = ctx.beam();
     double y = 0.0;
@@ -40,6 +43,8 @@ void TurnRecord::sample(TurnContext& ctx) {
 
 void TurnRecord::transfer(Archive& a) {
   a.vec(turn_means);
+  a.pod(last);
+  a.pod(drift);
   a.pod(sum_mean_y);
   a.pod(mean_y_samples);
   a.vec(record.turns);

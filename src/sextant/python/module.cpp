@@ -275,6 +275,8 @@ PYBIND11_MODULE(_sextant, m) {
       .def_property_readonly("duration", [](const RunOutcome& r) { return r.result.duration; })
       .def_property_readonly("wall_seconds", [](const RunOutcome& r) { return r.result.wall_seconds; })
       .def_property_readonly("threads", [](const RunOutcome& r) { return r.result.threads; })
+      .def_property_readonly("turn_stride", [](const RunOutcome& r) { return r.result.turn_stride; },
+                             "turns between the samples of turn_column (1 up to 2^20 turns)")
       .def_property_readonly("threads_used", [](const RunOutcome& r) { return r.result.threads_used; },
                              "the threads the turn loop ran on (the adaptive choice of the default)")
       .def_property_readonly(

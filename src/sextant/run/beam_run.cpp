@@ -173,6 +173,7 @@ void to_lab_frame(RunResult& r) {
     p.vertical_spin_rate = 0.0 - p.vertical_spin_rate;
   }
   for (auto& m : r.turn_means) m.mean_sy = 0.0 - m.mean_sy;
+  r.last_turn.mean_sy = 0.0 - r.last_turn.mean_sy;
   for (auto& m : r.monitors)
     for (auto* v : {&m.y, &m.py, &m.sy})
       for (double& x : *v) x = 0.0 - x;
@@ -237,7 +238,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     }
     b.fit = std::make_unique<SpinRateFit>(views ? b.part : beam, T0, st.fit_start, st.rate_fit, st.tau_drift_per_turn,
                                           constants::two_pi * st.synchrotron_frequency);
-    b.record = std::make_unique<TurnRecord>(b.ring->kinematics(), st.record_stride, st.turns);
+    b.record = std::make_unique<TurnRecord>(b.ring->kinematics(), st.record_stride, st.turns, st.fit_start);
     b.monitors = std::make_unique<MonitorRecord>(*b.ring);
   }
   CheckpointObserver checkpoint(st.checkpoint_interval, st.write_checkpoint, st.stop);
@@ -267,7 +268,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   // Layout: magic, fingerprint, payload size, payload checksum, then the payload (the
   // turn, the particle count, the whole state after that turn in one order for writing
   // and reading: the beam, every observer's state, the ring's strengths).
-  static constexpr uint64_t kMagic = 0x34304B4354584553ull;  // "SEXTCK04"
+  static constexpr uint64_t kMagic = 0x35304B4354584553ull;  // "SEXTCK05"
   // Map mode: each ring's maps, planned by the turn loop; their knob boxes are part of
   // the state (a resume rebuilds the maps in the same boxes, so the same bits).
   std::unique_ptr<RingMap> map1, map2;
@@ -442,6 +443,9 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
     out->particles.assign(injected.begin() + static_cast<std::ptrdiff_t>(b.first),
                           injected.begin() + static_cast<std::ptrdiff_t>(b.last));
     out->turn_means = std::move(b.record->turn_means);
+    out->turn_stride = b.record->turn_stride;
+    out->last_turn = b.record->last;
+    out->sx_drift = b.record->drift.slope();
     out->record = std::move(b.record->record);
     out->monitors = std::move(b.monitors->series);
     if (b.record->mean_y_samples > 0)

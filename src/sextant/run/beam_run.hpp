@@ -85,7 +85,10 @@ struct RunResult {
   // vertical closed orbit there when the betatron motion averages out), m.
   double mean_y = std::numeric_limits<double>::quiet_NaN();
   std::vector<ParticleResult> particles;
-  std::vector<TurnSample> turn_means;  // every turn, turn 0 (injection) first
+  std::vector<TurnSample> turn_means;  // every turn_stride turns, turn 0 (injection) first
+  int64_t turn_stride = 1;             // 1 up to kMaxTurnSamples turns (diagnostics/turn_record.hpp)
+  TurnSample last_turn{0, 0, 0, 0};    // the beam means after the last turn
+  double sx_drift = 0.0;               // d<s_x>/dt from every turn from fit_start (rad/s)
   ParticleRecord record;
   std::vector<MonitorSeries> monitors;  // one per Monitor element, per turn
   int64_t turns = 0;
