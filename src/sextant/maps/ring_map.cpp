@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
+#include <pthread.h>
 #include <stdexcept>
 
 #include "sextant/core/error.hpp"
@@ -121,8 +123,50 @@ void apply_segment_map(const double* coef, int monomials, ParticleState& p, bool
   apply_impl(coef, monomials, p, spin);
 }
 
+namespace {
+/// Runs f on a thread of its own with a large stack, and rethrows what it threw. A
+/// series is 2 KiB and a stage iteration holds a few hundred of them and their
+/// temporaries (more under a sanitizer, which gives each temporary its own slot): the
+/// map build must not depend on the calling thread's stack (an OpenMP worker's, 8 MiB
+/// or less).
+template <class F>
+void on_large_stack(F&& f) {
+  struct Job {
+    F* f;
+    std::exception_ptr error;
+  } job{&f, nullptr};
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, std::size_t{256} << 20);
+  pthread_t thread;
+  const int rc = pthread_create(
+      &thread, &attr,
+      [](void* p) -> void* {
+        auto* j = static_cast<Job*>(p);
+        try {
+          (*j->f)();
+        } catch (...) {
+          j->error = std::current_exception();
+        }
+        return nullptr;
+      },
+      &job);
+  pthread_attr_destroy(&attr);
+  if (rc != 0) throw std::runtime_error("map mode: no thread for the map build (pthread_create failed)");
+  pthread_join(thread, nullptr);
+  if (job.error) std::rethrow_exception(job.error);
+}
+}  // namespace
+
 SegmentMap build_segment_map(const Ring& ring, std::size_t first, std::size_t last, int order,
                              NumericsCounters& numerics) {
+  SegmentMap m;
+  on_large_stack([&] { m = build_segment_map_here(ring, first, last, order, numerics); });
+  return m;
+}
+
+SegmentMap build_segment_map_here(const Ring& ring, std::size_t first, std::size_t last, int order,
+                                  NumericsCounters& numerics) {
   const tpsa::OrderScope scope(order);
   const auto& els = ring.prepared(first, last);
   const NumericsCounters before = numerics_counters;

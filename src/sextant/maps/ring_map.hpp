@@ -50,6 +50,10 @@ struct SegmentMap {
 /// an element has no series form (a cavity, a deflector with n other than 1 or 2).
 SegmentMap build_segment_map(const Ring& ring, std::size_t first, std::size_t last, int order,
                              NumericsCounters& numerics);
+/// The same on the calling thread (build_segment_map runs it on a thread with a 256 MiB
+/// stack).
+SegmentMap build_segment_map_here(const Ring& ring, std::size_t first, std::size_t last, int order,
+                                  NumericsCounters& numerics);
 
 /// Applies a map (coefficients `coef`, `monomials` per output) to particles in lanes:
 /// orbit, tau, and with `spin` the spin rotated by the normalised quaternion.
