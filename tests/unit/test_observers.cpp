@@ -131,7 +131,9 @@ TEST(LongRuns, TheBeamMeanStrideKeepsTheRecordBounded) {
   for (int64_t turns : {kMaxTurnSamples, int64_t{257814}, int64_t{257814000}, int64_t{1} << 40}) {
     const int64_t s = turn_stride_for(turns);
     EXPECT_LE(turns / s + 1, kMaxTurnSamples) << turns;     // samples at turns 0, s, 2s, ...
-    if (s > 1) EXPECT_GT(turns / (s - 1) + 1, kMaxTurnSamples) << turns;  // the smallest such stride
+    if (s > 1) {
+      EXPECT_GT(turns / (s - 1) + 1, kMaxTurnSamples) << turns;  // the smallest such stride
+    }
   }
 }
 
