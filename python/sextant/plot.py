@@ -4,8 +4,9 @@
 Usage: /usr/bin/python3 python/sextant/plot.py DIR      (what `sextant plot DIR` runs)
        from sextant.plot import plot_dir; plot_dir("DIR")
 
-Run directory:  spin_rate_vs_delta.png, mean_sx.png, sx_per_particle.png (needs run.h5
-                and python3-h5py), ks.png (controlled runs)
+Run directory:  spin_rate_vs_delta.png, mean_sx.png, polarization.png, sx_per_particle.png
+                (needs run.h5 and python3-h5py), ks.png (controlled runs); time in ms, in s
+                for runs of over 10 s
 Scan directory: rate_vs_param.png (with the linear fit and its zero crossing),
                 rate_vs_delta_points.png (each point's rates vs delta)
 Signs: sextant's s_x points radially outward (Jackson's T-BMT sign); the paper's values
@@ -48,6 +49,11 @@ def _save(fig, path):
     return os.path.basename(path)
 
 
+def _time_axis(t_max):
+    """(scale, label) of a time axis: ms up to 10 s of storage, s beyond."""
+    return (1.0, "t [s]") if t_max > 10.0 else (1e3, "t [ms]")
+
+
 def plot_run(run_dir):
     """Figures of one run directory; returns the file names written."""
     summary = json.load(open(os.path.join(run_dir, "summary.json")))
@@ -73,22 +79,44 @@ def plot_run(run_dir):
     t = read_csv(os.path.join(run_dir, "timeseries.csv"))
     if t:
         fig, ax = plt.subplots(figsize=(6, 4))
-        ms = [x * 1e3 for x in t["time"]]
-        ax.plot(ms, [s * 1e6 for s in t["mean_sx"]], lw=1, label=r"$\langle s_x\rangle$ per period")
+        scale, tlabel = _time_axis(max(t["time"]))
+        ms = [x * scale for x in t["time"]]
+        ax.plot(ms, [s * 1e6 for s in t["mean_sx"]], lw=1, zorder=3, label=r"$\langle s_x\rangle$ per period")
         if "window_sx" in t and t["window_sx"] != t["mean_sx"]:
-            ax.plot(ms, [s * 1e6 for s in t["window_sx"]], lw=1.2, label="polarimeter window (cumulative)")
+            ax.plot(ms, [s * 1e6 for s in t["window_sx"]], lw=1.2, zorder=4, label="polarimeter window (cumulative)")
         if any(v != 0 for v in t["noise"]):
-            ax.plot(ms, [s * 1e6 for s in t["measured_sx"]], ".", ms=2, alpha=0.5, label="measured (with noise)")
-        ax.set_xlabel("t [ms]")
+            # Behind the lines (a long run has thousands of readings).
+            ax.plot(ms, [s * 1e6 for s in t["measured_sx"]], ".", ms=2 if len(ms) < 2000 else 1, alpha=0.5,
+                    zorder=2, label="measured (with noise)")
+        ax.set_xlabel(tlabel)
         ax.set_ylabel(r"$\langle s_x \rangle$ [$\mu$rad] ($s_x$ outward)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         out.append(_save(fig, os.path.join(run_dir, "mean_sx.png")))
+        if "polarization" in t:
+            # The beam's polarization |<s>| and its in-plane part at each sample: what the
+            # spread of the particles' precession rates (the spin coherence time) costs.
+            fig, ax = plt.subplots(figsize=(6, 4))
+            loss = [1.0 - v for v in t["polarization"]]
+            ax.plot(ms, loss, lw=1, label=r"$1 - |\langle \vec s\rangle|$")
+            if "inplane_polarization" in t:
+                ax.plot(ms, [1.0 - v for v in t["inplane_polarization"]], lw=1, ls="--",
+                        label=r"$1 - |\langle (s_x, s_s)\rangle|$")
+            if any(v > 0 for v in loss):
+                ax.set_yscale("log")
+            ax.set_xlabel(tlabel)
+            ax.set_ylabel("depolarization")
+            pol, sct = summary.get("polarization"), summary.get("spin_coherence_time")
+            if isinstance(pol, float) and isinstance(sct, float):
+                ax.set_title(f"final polarization {pol:.6f}, spin coherence time {sct:.3g} s", fontsize=9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+            out.append(_save(fig, os.path.join(run_dir, "polarization.png")))
         if summary.get("pid_enabled"):
             fig, ax = plt.subplots(figsize=(6, 4))
             ax.plot(ms, [k * 1e3 for k in t["ks_set"]], lw=1, label="set")
             ax.plot(ms, [k * 1e3 for k in t["ks_applied"]], lw=1, ls="--", label="applied")
-            ax.set_xlabel("t [ms]")
+            ax.set_xlabel(tlabel)
             ax.set_ylabel(r"$k_s$ [$10^{-3}$ T/m$^2$] (sextant sign)")
             ax.set_title(f"final k_s = {summary['final_sextupole_strength']:.5g} T/m^2", fontsize=9)
             ax.grid(alpha=0.3)
@@ -110,13 +138,14 @@ def plot_run(run_dir):
                     d0 = f["particles/delta0"][:]
                     T = f.attrs["revolution_period"]
                     fig, ax = plt.subplots(figsize=(6, 4))
+                    scale, tlabel = _time_axis(float(turns[-1]) * T if len(turns) else 0.0)
                     cmap = plt.get_cmap("coolwarm")
                     span = max(abs(d0).max(), 1e-30)
                     step = max(1, sx.shape[0] // 2000)
                     for i in range(sx.shape[1]):
-                        ax.plot(turns[::step] * T * 1e3, sx[::step, i] * 1e3, lw=0.6,
+                        ax.plot(turns[::step] * T * scale, sx[::step, i] * 1e3, lw=0.6,
                                 color=cmap(0.5 + 0.5 * d0[i] / span))
-                    ax.set_xlabel("t [ms]")
+                    ax.set_xlabel(tlabel)
                     ax.set_ylabel(r"$s_x$ [mrad] ($s_x$ outward); colour: $\Delta p/p_0$")
                     ax.grid(alpha=0.3)
                     out.append(_save(fig, os.path.join(run_dir, "sx_per_particle.png")))

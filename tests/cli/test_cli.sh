@@ -100,7 +100,7 @@ if (cd "$T" && "$SX" run > default.log 2>&1); then
     && ok "timeseries.csv columns" || bad "timeseries.csv columns"
   grep -q "final k_s" "$T/default.log" && ok "default run prints the final k_s" || bad "default run output"
   if "$SX" plot "$T/sextant-run" > /dev/null; then
-    for f in ks.png mean_sx.png spin_rate_vs_delta.png sx_per_particle.png; do
+    for f in ks.png mean_sx.png polarization.png spin_rate_vs_delta.png sx_per_particle.png; do
       [ -s "$T/sextant-run/$f" ] && ok "plot writes $f" || bad "plot does not write $f"
     done
   else bad "plot of a run"; fi
