@@ -97,6 +97,15 @@ TEST(Knobs, SettingAKnobPreparesOnlyWhatItBinds) {
   ring.set_knob("imperfections.vertical_field", 1e-12);  // a field every element adds
   EXPECT_EQ(ring.element_prepares() - c0, n);
   EXPECT_TRUE(ring.stale(0, n).empty());
+  // Each knob counts the prepares it made (map mode tells them from other changes).
+  EXPECT_EQ(ring.knob_prepares("sextupole.qf"), 25u);
+  EXPECT_EQ(ring.knob_prepares("sextupole.strength"), 49u);
+  EXPECT_EQ(ring.knob_prepares("imperfections.vertical_field"), n);
+  EXPECT_EQ(ring.knob_prepares("quadrupole.gradient"), 0u);
+  c0 = ring.element_prepares();
+  ring.prepare();
+  EXPECT_EQ(ring.element_prepares() - c0, n);
+  EXPECT_EQ(ring.knob_prepares("sextupole.strength"), 49u);  // not a knob's doing
 }
 
 TEST(Elements, TheTableValidatesEveryParameter) {

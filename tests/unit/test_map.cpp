@@ -151,6 +151,35 @@ TEST(RingMap, KnobInterpolationMatchesADirectBuild) {
   map.update(ring);
   EXPECT_EQ(map.stats().rebuilds_ring, 1);
   EXPECT_EQ(map.stats().builds, 3);
+  // A knob that is not a map parameter is such a change too; the map knob's own sets
+  // inside its box are not.
+  ring.set_knob("quadrupole.gradient", ring.knob("quadrupole.gradient") * 1.0001);
+  map.update(ring);
+  EXPECT_EQ(map.stats().rebuilds_ring, 2);
+  for (double v : {0.0012, 0.0018, 0.0015}) {
+    ring.set_knob("sextupole.strength", v);
+    map.update(ring);
+  }
+  EXPECT_EQ(map.stats().builds, 4);
+  EXPECT_EQ(map.stats().rebuilds_ring, 2);
+}
+
+TEST(RingMap, TwoMapKnobsOverOneParameterAreRefused) {
+  Ring ring = build_ring(load_scenario("", {}));
+  MapSettings ms;
+  ms.knobs = {"sextupole.strength", "sextupole.qf"};  // both set the QF sextupoles
+  ms.knob_width = {0.001, 0.001};
+  RingMap map(ms);
+  try {
+    map.plan(ring, {ring.elements.size()});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("sextupole.strength and sextupole.qf both set"), std::string::npos) << what;
+  }
+  ms.knobs = {"sextupole.qf", "sextupole.qd"};  // two families: fine
+  RingMap families(ms);
+  EXPECT_NO_THROW(families.plan(ring, {ring.elements.size()}));
 }
 
 // What has no series form is an error naming the element, never a silent constant.

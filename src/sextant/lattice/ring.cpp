@@ -264,7 +264,9 @@ void Ring::set_knob(const std::string& name, double value) {
   k.value = value;
   std::sort(touched.begin(), touched.end());
   touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+  const uint64_t before = element_prepares_;
   prepare_elements(touched);
+  k.prepares += element_prepares_ - before;
   if (follower_.ring) follower_.ring->set_knob(name, value);
 }
 

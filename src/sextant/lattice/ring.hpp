@@ -31,6 +31,9 @@ struct Knob {
   std::vector<KnobBinding> bindings;
   bool consistent = true;
   std::string inconsistency;  // which parameters differ, when not consistent
+  /// Element prepares made by setting this knob (all elements when it sets a ring-level
+  /// field): map mode tells the knobs it interpolates from other changes of the ring.
+  uint64_t prepares = 0;
 };
 
 /// Most elements a ring may have (the paper's ring has 195): a larger one is refused
@@ -67,6 +70,8 @@ class Ring {
   /// How many element prepares this ring has done (tests: a knob re-prepares only what
   /// it binds).
   uint64_t element_prepares() const { return element_prepares_; }
+  /// Of them, those made by set_knob(name) (Knob::prepares).
+  uint64_t knob_prepares(const std::string& name) const { return knob_info(name).prepares; }
 
   double circumference() const;
   double revolution_period() const { return circumference() / reference.velocity(); }

@@ -257,15 +257,27 @@ void RingMap::plan(const Ring& ring, const std::vector<std::size_t>& cuts) {
     offset.push_back(n);
     n += element_params(e).size();
   }
-  for (const std::string& name : st_.knobs)
-    for (const KnobBinding& bnd : ring.knob_info(name).bindings) {
+  // Two map knobs over one parameter: the ring then holds whichever was set last, which
+  // no interpolation over both can know. Refused, naming them.
+  std::vector<std::size_t> owner;  // masked_[i] is written by knob owner[i]
+  auto mask = [&](std::size_t entry, std::size_t knob, const std::string& what) {
+    for (std::size_t i = 0; i < masked_.size(); ++i)
+      if (masked_[i] == entry && owner[i] != knob)
+        throw InputError("map mode: knobs " + st_.knobs[owner[i]] + " and " + st_.knobs[knob] + " both set " + what +
+                         ": the maps cannot take both as parameters (move one of them, or use tracking.mode: element)");
+    masked_.push_back(entry);
+    owner.push_back(knob);
+  };
+  for (std::size_t k = 0; k < st_.knobs.size(); ++k)
+    for (const KnobBinding& bnd : ring.knob_info(st_.knobs[k]).bindings) {
       if (bnd.element == kRingParameter) {
-        masked_.push_back(bnd.param == "vertical_field" ? 0 : 1);
+        mask(bnd.param == "vertical_field" ? 0 : 1, k, "the ring's " + bnd.param);
         continue;
       }
       const auto params = element_params(ring.elements[bnd.element]);
       for (std::size_t j = 0; j < params.size(); ++j)
-        if (params[j].name == bnd.param) masked_.push_back(offset[bnd.element] + j);
+        if (params[j].name == bnd.param)
+          mask(offset[bnd.element] + j, k, bnd.param + " of element " + element_name(ring.elements[bnd.element]));
     }
   centre_.assign(st_.knobs.size(), std::nan(""));
   for (std::size_t k = 0; k < st_.knobs.size(); ++k)
@@ -305,18 +317,27 @@ void RingMap::build(const Ring& ring) {
       if (p.segment >= 0) node_maps_[node].push_back(build_segment_map(r, p.first, p.last, st_.order, stats_.numerics));
   }
   fingerprint_ = fingerprint(ring);
-  prepares_seen_ = ring.element_prepares();
+  other_prepares_seen_ = other_prepares(ring);
   blended_at_.assign(K, std::nan(""));
   blended_.assign(static_cast<std::size_t>(stats_.segments), {});
+  blend_valid_ = false;
   ++stats_.builds;
   stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   update(ring);
 }
 
+uint64_t RingMap::other_prepares(const Ring& ring) const {
+  uint64_t n = ring.element_prepares();
+  for (const std::string& k : st_.knobs) n -= ring.knob_prepares(k);
+  return n;
+}
+
 void RingMap::update(const Ring& ring) {
   const std::size_t K = st_.knobs.size();
-  if (ring.element_prepares() != prepares_seen_) {
-    prepares_seen_ = ring.element_prepares();
+  // The map knobs' own prepares (a loop's update, ripple every turn) cannot change the
+  // fingerprint (it masks what they write): compare it only after other prepares.
+  if (const uint64_t other = other_prepares(ring); other != other_prepares_seen_) {
+    other_prepares_seen_ = other;
     const std::vector<double> now = fingerprint(ring);
     // Bitwise: an unset parameter is NaN (an RF phase from the slip factor), equal to itself here.
     if (now.size() != fingerprint_.size() ||
@@ -326,7 +347,8 @@ void RingMap::update(const Ring& ring) {
       return build(ring);
     }
   }
-  std::vector<double> v(K);
+  std::vector<double>& v = knobs_now_;
+  v.resize(K);
   bool outside = false;
   for (std::size_t k = 0; k < K; ++k) {
     v[k] = ring.knob(st_.knobs[k]);
@@ -337,8 +359,9 @@ void RingMap::update(const Ring& ring) {
     centre_ = v;
     return build(ring);
   }
-  if (v == blended_at_ && !blended_.empty() && (stats_.segments == 0 || !blended_[0].empty())) return;
+  if (blend_valid_ && v == blended_at_) return;
   blended_at_ = v;
+  blend_valid_ = true;
   // Tensor-product Lagrange weights of the nodes at v.
   const int m = st_.knob_nodes;
   std::vector<std::vector<double>> l(K);
@@ -381,14 +404,8 @@ void RingMap::track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive,
       ParticleStateT<Lanes> q = p;
       apply_impl(blended_[static_cast<std::size_t>(pc.segment)].data(), n, q, opt.spin);
       assign_where(alive, p, q);
-      const LaneMask good =
-          vabs(q.x) <= ap && vabs(q.y) <= ap && vfinite(q.tau) && vfinite(q.px) && vfinite(q.py) && vfinite(q.sx);
-      const LaneMask lost = alive && !good;
-      if (any(lost)) {
-        for (int l = 0; l < kLanes; ++l)
-          if (lost[l]) lost_element[l] = static_cast<int32_t>(pc.last - 1);
-        alive = alive && good;
-      }
+      const LaneMask lost = alive && !(orbit_kept(q, ap) && vfinite(q.sx));
+      if (any(lost)) mark_lost(lost, static_cast<int32_t>(pc.last - 1), alive, lost_element);
     }
     if (!any(alive)) return;
   }

@@ -107,10 +107,14 @@ class RingMap {
   std::vector<Piece> pieces_;
   std::vector<std::vector<SegmentMap>> node_maps_;  // [node][segment]
   std::vector<std::vector<double>> blended_;        // [segment]: coefficients at blended_at_
-  std::vector<double> centre_, blended_at_;
+  std::vector<double> centre_, blended_at_, knobs_now_;
+  bool blend_valid_ = false;         // blended_ holds the coefficients at blended_at_
   std::vector<std::size_t> masked_;  // fingerprint entries the map knobs write
   std::vector<double> fingerprint_;
-  uint64_t prepares_seen_ = 0;
+  // Element prepares not made by the map knobs (Ring::knob_prepares) when the
+  // fingerprint was last compared: only a change of it can change the fingerprint.
+  uint64_t other_prepares_seen_ = 0;
+  uint64_t other_prepares(const Ring& ring) const;
   MapStats stats_;
 };
 }  // namespace sextant
