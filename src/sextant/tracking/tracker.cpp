@@ -16,16 +16,10 @@ void track_range(const Ring& ring, const std::vector<PreparedElement>& elements,
     ParticleStateT<V> q = p;
     const mask_t<V> ok = std::visit([&](const auto& e) { return push(e, ctx, q, alive); }, el);
     assign_where(ok, p, q);
-    const mask_t<V> good = ok && vabs(q.x) <= ap && vabs(q.y) <= ap && vfinite(q.tau) && vfinite(q.px) && vfinite(q.py);
+    const mask_t<V> good = ok && orbit_kept(q, ap);
     const mask_t<V> lost = alive && !good;
     if (any(lost)) {
-      if constexpr (std::is_same_v<V, double>) {
-        lost_element[0] = static_cast<int32_t>(i);
-      } else {
-        for (int l = 0; l < kLanes; ++l)
-          if (lost[l]) lost_element[l] = static_cast<int32_t>(i);
-      }
-      alive = good;
+      mark_lost(lost, static_cast<int32_t>(i), alive, lost_element);
       if (!any(alive)) return;
     }
   }

@@ -1,5 +1,6 @@
 #pragma once
 #include <cstdint>
+#include <type_traits>
 
 #include "sextant/lattice/ring.hpp"
 
@@ -24,6 +25,26 @@ inline int track_turn(const Ring& ring, ParticleState& p, int64_t turn, const Tr
 }
 
 /// (Throws InputError when the ring changed since prepare(): Ring::stale.)
+
+/// The lanes whose orbit after a push is kept: inside the aperture (|x|, |y| <= aperture)
+/// and finite. What element and map tracking both count as lost is the rest.
+template <class V>
+mask_t<V> orbit_kept(const ParticleStateT<V>& q, double aperture) {
+  return vabs(q.x) <= aperture && vabs(q.y) <= aperture && vfinite(q.tau) && vfinite(q.px) && vfinite(q.py);
+}
+
+/// Marks the lanes in `lost` (none of them before) as lost at element `where`: they
+/// leave `alive`, and lost_element[lane] (lost_element[0] for one particle) says where.
+template <class M>
+void mark_lost(const M& lost, int32_t where, M& alive, int32_t* lost_element) {
+  if constexpr (std::is_same_v<M, bool>) {
+    if (lost) lost_element[0] = where;
+  } else {
+    for (int l = 0; l < kLanes; ++l)
+      if (lost[l]) lost_element[l] = where;
+  }
+  alive = alive && !lost;
+}
 
 /// One full turn of kLanes particles in SIMD lanes: the lanes in `alive` are tracked
 /// (each exactly as track_turn would track it alone); a lane lost on the way leaves

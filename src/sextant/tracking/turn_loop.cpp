@@ -132,107 +132,107 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
   std::exception_ptr failure;
   ThreadChooser chooser(st.threads, st.adaptive_threads);
   while (turns_done < st.turns && !stop_loop) {
-  const int threads = chooser.threads();
-  const int64_t epoch_end = chooser.adaptive() ? std::min(st.turns, turns_done + chooser.epoch_turns()) : st.turns;
-  const int64_t epoch_start = turns_done;
-  const auto t0 = std::chrono::steady_clock::now();
+    const int threads = chooser.threads();
+    const int64_t epoch_end = chooser.adaptive() ? std::min(st.turns, turns_done + chooser.epoch_turns()) : st.turns;
+    const int64_t epoch_start = turns_done;
+    const auto t0 = std::chrono::steady_clock::now();
 #pragma omp parallel num_threads(threads)
-  {
-    const NumericsCounters before = numerics_counters;
-    for (int64_t turn = epoch_start; turn < epoch_end; ++turn) {
-      if (stop_loop) break;  // every thread reads it after the same barrier
-      for (std::size_t seg = 0; seg + 1 < cuts.size(); ++seg) {
-        const std::size_t first_el = cuts[seg], last_el = cuts[seg + 1];
-        const bool turn_end = last_el == ring.elements.size();
+    {
+      const NumericsCounters before = numerics_counters;
+      for (int64_t turn = epoch_start; turn < epoch_end; ++turn) {
+        if (stop_loop) break;  // every thread reads it after the same barrier
+        for (std::size_t seg = 0; seg + 1 < cuts.size(); ++seg) {
+          const std::size_t first_el = cuts[seg], last_el = cuts[seg + 1];
+          const bool turn_end = last_el == ring.elements.size();
 #pragma omp for schedule(static)
-        for (std::size_t g = 0; g < groups; ++g) {
-          // kLanes consecutive particles in SIMD lanes; each lane's result is that of
-          // tracking the particle alone, so neither the grouping nor the thread matters.
-          const bool b = g >= groups_a;
-          const std::size_t first = b ? split + (g - groups_a) * kLanes : lo + g * kLanes;
-          const std::size_t end = b ? hi : split;
-          ParticleStateT<Lanes> p;
-          LaneMask alive(false);
-          int32_t where[kLanes];
-          for (int l = 0; l < kLanes; ++l) {
-            const std::size_t i = first + static_cast<std::size_t>(l);
-            where[l] = -1;
-            if (i >= end || beam.lost[i]) continue;
-            alive[l] = true;
-            set_lane(p, l, beam.get(i));
-          }
-          const LaneMask tracked = alive;
-          if (map)
-            (b ? map2 : map)->track(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
-          else
-            track_lanes(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
-          for (int l = 0; l < kLanes; ++l) {
-            if (!tracked[l]) continue;
-            const std::size_t i = first + static_cast<std::size_t>(l);
-            beam.set(i, lane(p, l));
-            if (!alive[l]) {
-              beam.lost[i] = 1;
-              beam.lost_turn[i] = turn;
-              beam.lost_element[i] = where[l];
-              continue;
+          for (std::size_t g = 0; g < groups; ++g) {
+            // kLanes consecutive particles in SIMD lanes; each lane's result is that of
+            // tracking the particle alone, so neither the grouping nor the thread matters.
+            const bool b = g >= groups_a;
+            const std::size_t first = b ? split + (g - groups_a) * kLanes : lo + g * kLanes;
+            const std::size_t end = b ? hi : split;
+            ParticleStateT<Lanes> p;
+            LaneMask alive(false);
+            int32_t where[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+              const std::size_t i = first + static_cast<std::size_t>(l);
+              where[l] = -1;
+              if (i >= end || beam.lost[i]) continue;
+              alive[l] = true;
+              set_lane(p, l, beam.get(i));
             }
-            if (turn_end)
-              for (Observer* o : observers) o->particle(i, turn + 1, beam);
+            const LaneMask tracked = alive;
+            if (map)
+              (b ? map2 : map)->track(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
+            else
+              track_lanes(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
+            for (int l = 0; l < kLanes; ++l) {
+              if (!tracked[l]) continue;
+              const std::size_t i = first + static_cast<std::size_t>(l);
+              beam.set(i, lane(p, l));
+              if (!alive[l]) {
+                beam.lost[i] = 1;
+                beam.lost_turn[i] = turn;
+                beam.lost_element[i] = where[l];
+                continue;
+              }
+              if (turn_end)
+                for (Observer* o : observers) o->particle(i, turn + 1, beam);
+            }
+          }
+          if (!turn_end) {
+#pragma omp single
+            if (!failure) {
+              try {
+                ctx.new_turn(turn, static_cast<double>(turn) * T0);
+                for (const auto& w : watch)
+                  if (w.first + 1 == last_el) w.second->at_element(w.first, ctx);
+              } catch (...) {
+                failure = std::current_exception();
+              }
+            }
           }
         }
-        if (!turn_end) {
 #pragma omp single
-          if (!failure) {
-            try {
-              ctx.new_turn(turn, static_cast<double>(turn) * T0);
-              for (const auto& w : watch)
-                if (w.first + 1 == last_el) w.second->at_element(w.first, ctx);
-            } catch (...) {
-              failure = std::current_exception();
-            }
+        {
+          try {
+            if (failure) std::rethrow_exception(failure);
+            // Watchers of the last element see the beam before the turn's observers.
+            ctx.new_turn(turn, static_cast<double>(turn) * T0);
+            for (const auto& w : watch)
+              if (w.first + 1 == ring.elements.size()) w.second->at_element(w.first, ctx);
+            ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
+            for (Observer* o : observers) o->turn(ctx);
+            turns_done = turn + 1;
+            // An observer that edited elements without prepare() (knobs re-prepare) would
+            // leave stale constants for the next turn: never track them. Map mode tracks
+            // the maps, which follow every prepare (RingMap::update), and the cavities'
+            // constants: it checks the cavities every turn and the whole ring every
+            // kMapStaleStride turns and at the last, so such an edit still ends the run
+            // with this error (a few turns later), at a fraction of the cost per turn.
+            const bool whole = !map || (turn + 1) % kMapStaleStride == 0 || turn + 1 == st.turns;
+            std::string why = whole ? ring.stale(0, ring.elements.size()) : map->stale_tracked(ring);
+            if (why.empty() && second) why = whole ? second->stale(0, second->elements.size()) : map2->stale_tracked(*second);
+            if (!why.empty())
+              throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
+                               "): call prepare()");
+            // The maps follow the knobs the observers set (or are rebuilt).
+            if (map) map->update(ring);
+            if (map2) map2->update(*second);
+            if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
+          } catch (...) {
+            // An exception must not leave the parallel region: end the loop, rethrow after.
+            if (!failure) failure = std::current_exception();
+            stop_loop = true;
           }
         }
       }
-#pragma omp single
-      {
-        try {
-          if (failure) std::rethrow_exception(failure);
-          // Watchers of the last element see the beam before the turn's observers.
-          ctx.new_turn(turn, static_cast<double>(turn) * T0);
-          for (const auto& w : watch)
-            if (w.first + 1 == ring.elements.size()) w.second->at_element(w.first, ctx);
-          ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
-          for (Observer* o : observers) o->turn(ctx);
-          turns_done = turn + 1;
-          // An observer that edited elements without prepare() (knobs re-prepare) would
-          // leave stale constants for the next turn: never track them. Map mode tracks
-          // the maps, which follow every prepare (RingMap::update), and the cavities'
-          // constants: it checks the cavities every turn and the whole ring every
-          // kMapStaleStride turns and at the last, so such an edit still ends the run
-          // with this error (a few turns later), at a fraction of the cost per turn.
-          const bool whole = !map || (turn + 1) % kMapStaleStride == 0 || turn + 1 == st.turns;
-          std::string why = whole ? ring.stale(0, ring.elements.size()) : map->stale_tracked(ring);
-          if (why.empty() && second) why = whole ? second->stale(0, second->elements.size()) : map2->stale_tracked(*second);
-          if (!why.empty())
-            throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
-                             "): call prepare()");
-          // The maps follow the knobs the observers set (or are rebuilt).
-          if (map) map->update(ring);
-          if (map2) map2->update(*second);
-          if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
-        } catch (...) {
-          // An exception must not leave the parallel region: end the loop, rethrow after.
-          if (!failure) failure = std::current_exception();
-          stop_loop = true;
-        }
-      }
-    }
-    const NumericsCounters mine = numerics_counters - before;
+      const NumericsCounters mine = numerics_counters - before;
 #pragma omp critical(sextant_numerics)
-    ctx.numerics += mine;
-  }
-  chooser.measured(threads, turns_done - epoch_start,
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      ctx.numerics += mine;
+    }
+    chooser.measured(threads, turns_done - epoch_start,
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   ctx.threads_used = chooser.summary();
   if (failure) std::rethrow_exception(failure);
