@@ -87,12 +87,13 @@ endif()
 # Examples are tests: each example's run.sh (the command its README gives), into
 # build/examples/NAME, then its check.py, which asserts the numbers its README prints
 # (tests/examples/readme_check.py says how close, and why). The 1 s storage example
-# (about 200 s) carries the label `long` (ctest -LE long leaves it out). Each example's
+# (about 200 s) carries the label `long` (ctest -LE long leaves it out); the full fill
+# runs 20 s of its 1000 s here. Each example's
 # example.py (the same study from Python) runs too, from a scratch folder.
 find_program(JUPYTER_NBCONVERT jupyter-nbconvert)
 set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
     beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep rf-voltage long-storage
-    edm-two-beams radial-field quad-misalignment geometric-phase)
+    edm-two-beams radial-field quad-misalignment geometric-phase full-fill)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/examples ${CMAKE_BINARY_DIR}/example-py/examples SYMBOLIC)
 foreach(ex ${SEXTANT_EXAMPLES})
@@ -101,8 +102,17 @@ foreach(ex ${SEXTANT_EXAMPLES})
   if(ex STREQUAL "fixed-sextupole-sensitivity")
     set(extra " -0.00164862")  # study 1's zero crossing, as the README uses
   endif()
-  add_test(NAME example:${ex}
-           COMMAND bash -c "rm -rf '${out}' && bash '${CMAKE_SOURCE_DIR}/examples/${ex}/run.sh' '${out}'${extra}")
+  if(ex STREQUAL "full-fill")
+    # The first 20 s of the 1000 s fill (its README's first table), stopped by SIGTERM
+    # after 10 s of wall time and continued by run.sh: check.py then asserts the numbers
+    # of an uninterrupted run. The whole fill (45 min here) is run.sh without arguments.
+    add_test(NAME example:${ex}
+             COMMAND bash ${CMAKE_SOURCE_DIR}/tests/examples/interrupt_and_resume.sh 10
+                     ${CMAKE_SOURCE_DIR}/examples/${ex}/run.sh ${out} 20)
+  else()
+    add_test(NAME example:${ex}
+             COMMAND bash -c "rm -rf '${out}' && bash '${CMAKE_SOURCE_DIR}/examples/${ex}/run.sh' '${out}'${extra}")
+  endif()
   add_test(NAME example:${ex}:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/${ex}/check.py ${out})
   set(labels example)
   if(ex STREQUAL "long-storage")
