@@ -343,6 +343,9 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
   // Map mode: the maps of the ring as it is (no loop here), built in each run; the rate
   // counts the tracking only and the build time is reported beside it.
   const bool map_mode = s.tracking.mode == "map";
+  // 0: the default, 1000 turns, or 20000 in map mode (a map turn costs 1/25 of an element
+  // turn): each measurement then lasts 0.2-0.4 s, long against a shared machine's hiccups.
+  if (turns == 0) turns = map_mode ? 20000 : 1000;
   MapSettings ms;
   ms.order = static_cast<int>(s.tracking.map.order);
   ms.knob_nodes = static_cast<int>(s.tracking.map.knob_nodes);
@@ -488,7 +491,7 @@ int run_main(int argc, char** argv) {
   std::string file, out = "sextant-run", twiss, tfs, scan_key, scan_values, plot_dir;
   std::vector<std::string> sets;
   bool json = false;
-  int64_t bench_turns = 1000;
+  int64_t bench_turns = 0;
   int bench_repeats = 3;
   double bench_check = 1.0;
 
@@ -542,9 +545,9 @@ int run_main(int argc, char** argv) {
 
   auto* bench = app.add_subcommand("bench", "measure tracking throughput with spin on the default ring");
   bench->add_flag("--json", json, "print JSON");
-  bench->add_option("--turns", bench_turns, "turns per measurement")
+  bench->add_option("--turns", bench_turns, "turns per measurement (0: 1000, or 20000 in map mode)")
       ->capture_default_str()
-      ->check(CLI::Range(int64_t{1}, int64_t{1000000000}));
+      ->check(CLI::Range(int64_t{0}, int64_t{1000000000}));
   bench->add_option("--repeat", bench_repeats, "measurements per thread count (the median is reported)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
@@ -613,7 +616,7 @@ int run_main(int argc, char** argv) {
       }
       return 0;
     }
-    if (*bench) return cmd_bench(json, std::max<int64_t>(1, bench_turns), bench_repeats, sets, bench_check);
+    if (*bench) return cmd_bench(json, std::max<int64_t>(0, bench_turns), bench_repeats, sets, bench_check);
   } catch (const OutputError& e) {
     std::fprintf(stderr, "sextant: error: output not written: %s\n", e.what());
     return 2;
