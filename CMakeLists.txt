@@ -54,8 +54,10 @@ add_library(sextant_core
   src/sextant/elements/element.cpp
   src/sextant/lattice/ring.cpp
   src/sextant/lattice/ring_file.cpp
-  src/sextant/lattice/pals.cpp
-  src/sextant/lattice/lattice_export.cpp
+  src/sextant/lattice/element_yaml.cpp
+  src/sextant/interchange/ring_input.cpp
+  src/sextant/interchange/pals.cpp
+  src/sextant/interchange/lattice_export.cpp
   src/sextant/tracking/tracker.cpp
   src/sextant/tracking/turn_loop.cpp
   src/sextant/maps/tpsa.cpp
@@ -66,11 +68,11 @@ add_library(sextant_core
   src/sextant/run/beam_run.cpp
   src/sextant/optics/optics.cpp
   src/sextant/io/scenario.cpp
-  src/sextant/io/build.cpp
+  src/sextant/setup/build.cpp
   src/sextant/io/output.cpp
-  src/sextant/io/tfs.cpp
-  src/sextant/io/openpmd.cpp
-  src/sextant/io/hdf5_writer.cpp
+  src/sextant/interchange/tfs.cpp
+  src/sextant/interchange/openpmd.cpp
+  src/sextant/interchange/hdf5_writer.cpp
   src/sextant/control/control_system.cpp
   src/sextant/control/knob_ramp.cpp
   src/sextant/app/runner.cpp

@@ -13,7 +13,7 @@
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/core/serialize.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 
 namespace {
 using namespace sextant;

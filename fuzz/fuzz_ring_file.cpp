@@ -5,7 +5,7 @@
 #include <string>
 
 #include "sextant/core/error.hpp"
-#include "sextant/lattice/ring_file.hpp"
+#include "sextant/interchange/ring_input.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   using namespace sextant;

@@ -6,7 +6,7 @@
 #include <string>
 
 #include "sextant/core/error.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/io/scenario.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {

@@ -10,6 +10,8 @@ add_executable(sextant_tests
   unit/test_observers.cpp
   unit/test_robustness.cpp
   unit/test_map.cpp
+  unit/test_beams.cpp
+  unit/test_all_kinds.cpp
   physics/test_hybrid696.cpp
   physics/test_edges.cpp
   physics/test_convergence.cpp
@@ -139,3 +141,10 @@ foreach(ex ${SEXTANT_EXAMPLES})
                          ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MPLBACKEND=Agg")
   endif()
 endforeach()
+
+# The floors of src/sextant against the layer table of docs/developing.md: no include
+# runs back up or sideways; and the check itself fails on such an include.
+add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py
+                               --root ${CMAKE_SOURCE_DIR})
+add_test(NAME layering_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py
+                                         --self-test)

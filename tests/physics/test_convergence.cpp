@@ -9,7 +9,7 @@
 #include "helpers.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/species.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/optics/optics.hpp"
 
 using namespace sextant;

@@ -7,7 +7,7 @@
 #include <cmath>
 
 #include "sextant/core/constants.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/lattice/ring.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/tracking/tracker.hpp"

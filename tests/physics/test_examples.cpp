@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "sextant/app/runner.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/optics/optics.hpp"
 

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "helpers.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 
 using namespace sextant;
 

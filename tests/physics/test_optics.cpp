@@ -2,7 +2,7 @@
 // (independent transfer-matrix model cross-checked by DOP853 tracking).
 #include <gtest/gtest.h>
 
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/optics/optics.hpp"
 
 using namespace sextant;

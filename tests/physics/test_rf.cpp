@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "sextant/core/constants.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/tracking/tracker.hpp"
 

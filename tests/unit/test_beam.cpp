@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/run/beam_run.hpp"
 

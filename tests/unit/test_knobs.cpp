@@ -8,7 +8,7 @@
 
 #include "sextant/control/control_system.hpp"
 #include "sextant/core/serialize.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/lattice/ring.hpp"
 
 using namespace sextant;

@@ -11,7 +11,7 @@
 
 #include "sextant/core/rotation.hpp"
 #include "sextant/core/simd.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/tracking/tracker.hpp"
 
 using namespace sextant;

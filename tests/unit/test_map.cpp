@@ -10,7 +10,7 @@
 
 #include "sextant/core/error.hpp"
 #include "sextant/app/map_check.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/maps/ring_map.hpp"
 #include "sextant/maps/tpsa.hpp"

@@ -118,7 +118,7 @@ TEST(Monitors, AMonitorInARingFile) {
 
 #include "sextant/control/control_system.hpp"
 #include "sextant/diagnostics/turn_record.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 
 namespace sextant {
 namespace {

@@ -16,9 +16,9 @@
 #include "sextant/app/runner.hpp"
 #include "sextant/core/serialize.hpp"
 #include "sextant/core/yaml_document.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/io/output.hpp"
-#include "sextant/lattice/ring_file.hpp"
+#include "sextant/interchange/ring_input.hpp"
 #include "tmp_file.hpp"
 
 using namespace sextant;

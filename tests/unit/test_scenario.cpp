@@ -7,7 +7,7 @@
 #include <string>
 
 #include "sextant/core/error.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/io/scenario.hpp"
 
 using namespace sextant;

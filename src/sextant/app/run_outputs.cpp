@@ -6,8 +6,8 @@
 
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
-#include "sextant/io/hdf5_writer.hpp"
-#include "sextant/io/openpmd.hpp"
+#include "sextant/interchange/hdf5_writer.hpp"
+#include "sextant/interchange/openpmd.hpp"
 #include "sextant/io/output.hpp"
 
 namespace sextant {
@@ -23,7 +23,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   s["spin_rate_rms"] = number_or_null(r.spin_rate_rms);
   // Per beam (beam.direction: cw, ccw or both), every vertical quantity in the lab frame
   // (y and s_y up); the top-level fields are the first beam's (cw when it is stored).
-  auto beam_json = [](const RunResult& b) {
+  auto beam_json = [](const BeamResult& b) {
     return nlohmann::json{{"vertical_spin_rate_mean", number_or_null(b.vertical_spin_rate_mean)},
                           {"vertical_spin_rate_rms", number_or_null(b.vertical_spin_rate_rms)},
                           {"spin_rate_mean", number_or_null(b.spin_rate_mean)},
@@ -37,16 +37,13 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                           {"nonfinite_particles", b.nonfinite}};
   };
   s["beams"] = nlohmann::json::object();
-  s["beams"][r.direction] = beam_json(r);
-  if (r.second) {
-    const RunResult& c = *r.second;
-    s["beams"][c.direction] = beam_json(c);
-    // The EDM estimate: an EDM turns same-helicity spins of the two beams vertically in
-    // opposite senses (in the lab frame), a radial magnetic field and most systematic
-    // errors in the same sense.
-    s["edm_estimate"] = number_or_null(0.5 * (r.vertical_spin_rate_mean - c.vertical_spin_rate_mean));
-    s["vertical_spin_rate_sum"] = number_or_null(0.5 * (r.vertical_spin_rate_mean + c.vertical_spin_rate_mean));
-    s["vertical_orbit_separation"] = number_or_null(r.mean_y - c.mean_y);
+  for (const BeamResult* b : r.beams()) s["beams"][b->name] = beam_json(*b);
+  if (const TwoBeamFigures two = two_beam_figures(r); two.cw && two.ccw) {
+    const BeamResult& w = *two.cw;
+    const BeamResult& c = *two.ccw;
+    s["edm_estimate"] = number_or_null(two.edm_estimate);
+    s["vertical_spin_rate_sum"] = number_or_null(two.vertical_spin_rate_sum);
+    s["vertical_orbit_separation"] = number_or_null(two.vertical_orbit_separation);
     // At every monitor: the per-turn mean y of each beam averaged over the turns, cw - ccw.
     nlohmann::json mons = nlohmann::json::array();
     auto average = [](const std::vector<double>& v) {
@@ -54,7 +51,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
       for (double x : v) a += x;
       return v.empty() ? std::numeric_limits<double>::quiet_NaN() : a / static_cast<double>(v.size());
     };
-    for (const auto& m : r.monitors)
+    for (const auto& m : w.monitors)
       for (const auto& o : c.monitors)
         if (o.name == m.name)
           mons.push_back({{"name", m.name},
@@ -67,8 +64,9 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   s["spin_coherence_time"] = number_or_null(r.spin_coherence_time);
   s["final_sextupole_strength"] = r.final_sextupole_strength;
   s["turns"] = r.turns;
-  s["complete"] = !r.interrupted && r.lost < r.particles.size() && r.nonfinite == 0 &&
-                  (!r.second || (r.second->lost < r.second->particles.size() && r.second->nonfinite == 0));
+  bool complete = !r.interrupted;
+  for (const BeamResult* b : r.beams()) complete = complete && b->lost < b->particles.size() && b->nonfinite == 0;
+  s["complete"] = complete;
   s["nonfinite_particles"] = r.nonfinite;
   s["interrupted"] = r.interrupted;
   if (r.resumed_from >= 0) s["resumed_from_turn"] = r.resumed_from;
@@ -149,13 +147,12 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   p << "index,delta,x0,px0,y0,py0,spin_rate,spin_rate_error,sx_rate,sx,sy,ss,lost,lost_turn,lost_element,"
        "vertical_spin_rate,beam\n";
   std::size_t row = 0;
-  for (const RunResult* b : {&r, static_cast<const RunResult*>(r.second.get())}) {
-    if (!b) continue;
+  for (const BeamResult* b : r.beams()) {
     for (const auto& q : b->particles) {
       p << row++ << ',' << q.delta << ',' << q.x0 << ',' << q.px0 << ',' << q.y0 << ',' << q.py0 << ',' << q.spin_rate
         << ',' << q.spin_rate_error << ',' << q.sx_rate << ',' << q.sx << ',' << q.sy << ',' << q.ss << ','
         << (q.lost ? 1 : 0) << ',' << q.lost_turn << ',' << q.lost_element << ',' << q.vertical_spin_rate << ','
-        << b->direction << '\n';
+        << b->name << '\n';
     }
   }
   write_file_atomic(dir + "/particles.csv", p.str());
@@ -205,7 +202,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
       h.write(name, v, v.size(), 1, unit);
     };
     // One beam's groups under `root` ("" for the first beam, "/ccw" for the second of two).
-    auto write_beam = [&](const std::string& root, const RunResult& b) {
+    auto write_beam = [&](const std::string& root, const BeamResult& b) {
       if (!root.empty()) {
         h.group(root);
         h.attribute(root, "direction", b.direction);
@@ -254,9 +251,15 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
         }
       }
     };
-    h.attribute("/", "beam_directions", r.second ? r.direction + "," + r.second->direction : r.direction);
-    write_beam("", r);
-    if (r.second) write_beam("/" + r.second->direction, *r.second);
+    std::string names, directions;
+    for (const BeamResult* b : r.beams()) {
+      names += (names.empty() ? "" : ",") + b->name;
+      directions += (directions.empty() ? "" : ",") + b->direction;
+    }
+    // The first beam's groups are at the root, each further beam's under /NAME.
+    h.attribute("/", "beam_directions", directions);
+    h.attribute("/", "beam_names", names);
+    for (const BeamResult* b : r.beams()) write_beam(b == &r ? std::string() : "/" + b->name, *b);
     if (run.control) {
       h.group("/control");
       const auto& cs = run.control->samples();

@@ -20,7 +20,7 @@
 #include "sextant/core/serialize.hpp"
 #include "sextant/core/yaml_document.hpp"
 #include "sextant/diagnostics/linear_fit.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
@@ -240,10 +240,10 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     map = map_settings(sc, *out.control, ramp.get());
     st.map = &map;
   }
-  st.counter_rotating = direction == "ccw";
+  if (direction == "ccw") st.beams = {BeamSpec{"ccw", &ring, 0, beam.size(), Frame::ccw()}};
   if (out.counter_ring) {
-    st.second_ring = out.counter_ring.get();
-    st.second_first = first_beam;
+    st.beams = {BeamSpec{"cw", &ring, 0, first_beam, Frame::cw()},
+                BeamSpec{"ccw", out.counter_ring.get(), first_beam, beam.size(), Frame::ccw()}};
     if (pol == "cw") st.polarimeter_last = first_beam;
     if (pol == "ccw") {
       st.polarimeter_first = first_beam;
@@ -278,15 +278,19 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   out.result = run_beam(ring, beam, deltas, st);
   RunResult& r = out.result;
   if (!out.control->families().empty()) r.final_sextupole_strength = out.control->applied(0);
-  if (r.second) r.second->final_sextupole_strength = r.final_sextupole_strength;
   if (r.numerics.total() > 0)
     warn("integrator: " + std::to_string(r.numerics.nonconverged_steps) + " step(s) did not converge, " +
          std::to_string(r.numerics.stalled_steps) + " stalled above round-off, " +
          std::to_string(r.numerics.newton_fallbacks) +
          " ran without their Newton matrix (summary.json numerics): refine integrator.*_steps");
-  if (r.lost > 0) warn(std::to_string(r.lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
-  if (r.nonfinite > 0)
-    warn(std::to_string(r.nonfinite) +
+  std::size_t lost = 0, nonfinite = 0;  // over every beam
+  for (const BeamResult* b : r.beams()) {
+    lost += b->lost;
+    nonfinite += b->nonfinite;
+  }
+  if (lost > 0) warn(std::to_string(lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
+  if (nonfinite > 0)
+    warn(std::to_string(nonfinite) +
          " particle(s) ended with a coordinate or spin that is not finite (a value outside what the integrator "
          "resolves, e.g. species.edm_eta): the run is not complete");
 

@@ -5,11 +5,19 @@
 #include <utility>
 #include <vector>
 
+#include "sextant/core/particles.hpp"
 #include "sextant/core/serialize.hpp"
-#include "sextant/io/openpmd.hpp"
 #include "sextant/tracking/observer.hpp"
 
 namespace sextant {
+/// One snapshot of the beam: after `turn` turns (0 = injection), at time `time` (s).
+struct BeamSnapshot {
+  int64_t turn = 0;
+  double time = 0.0;
+  Particles beam;
+  std::vector<double> deltas;  // each particle's delta label (the run's), written when given
+};
+
 class BeamSnapshots : public Observer {
  public:
   /// `deltas`: each particle's delta label, kept with every snapshot.

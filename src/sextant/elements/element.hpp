@@ -43,6 +43,16 @@ void for_each_element_type(Fn&& fn) {
   }(std::make_index_sequence<std::variant_size_v<Element>>{});
 }
 
+/// One handler per element type, for std::visit over an Element: the interchange writers
+/// map each type this way, with no catch-all, so a type added to the variant without a
+/// mapping does not compile (ElementVisitor{[](const Drift&) {...}, ...}).
+template <class... F>
+struct ElementVisitor : F... {
+  using F::operator()...;
+};
+template <class... F>
+ElementVisitor(F...) -> ElementVisitor<F...>;
+
 /// An element with its prepared constants, as the tracker holds it.
 using PreparedElement = detail::PreparedVariant<Element>::type;
 

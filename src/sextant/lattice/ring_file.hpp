@@ -6,7 +6,8 @@
 #include "sextant/lattice/ring.hpp"
 
 namespace sextant {
-/// Reads a ring description (YAML):
+/// Reads sextant's own ring description (YAML), already parsed (`root`; `path` names the
+/// file in messages):
 ///   elements:                         # named element definitions, SI units
 ///     D:  {type: deflector, length: 6.85, radius: 52.33, field_index: 1}
 ///     QF: {type: quadrupole, length: 0.4, gradient: 0.05, sextupole: 0, family: F}
@@ -17,21 +18,13 @@ namespace sextant {
 ///   sequence:                         # names, or {repeat: N, sequence: [...]}
 ///     - {repeat: 24, sequence: [D, O, QF, O, D, O, QD, O]}
 /// Each element's keys are its type's parameters (elements/*.hpp params(); `sextant
-/// elements` lists them). A polarimeter marker is put at s = 0. The knobs are the
-/// standard ones (add_standard_knobs): the family knobs bind the quadrupoles by their
-/// `family`, and start from the values the elements hold.
-Ring load_ring_file(const std::string& path, const Reference& ref, const StepperSettings& deflector,
-                    const StepperSettings& magnet);
-
-/// A ring file also may be a PALS lattice (a document whose top key is `PALS`): it is
-/// read by load_pals (lattice/pals.hpp).
+/// elements` lists them), read by read_element_definition (lattice/element_yaml.hpp). A
+/// polarimeter marker is put at s = 0. The knobs are the standard ones
+/// (add_standard_knobs): the family knobs bind the quadrupoles by their `family`, and
+/// start from the values the elements hold.
 ///
-/// The same from a ring file's text (`path` names it in messages).
-Ring load_ring_text(const std::string& text, const std::string& path, const Reference& ref,
-                    const StepperSettings& deflector, const StepperSettings& magnet);
-
-/// One element from its ring-file definition `def` (a map with `type` and the type's
-/// parameters), validated as a ring file's are; `path` and `name` name it in messages.
-Element read_element_definition(const std::string& path, const std::string& name, const YAML::Node& def,
-                                const StepperSettings& deflector, const StepperSettings& magnet);
+/// A ring file given to a scenario may also be a PALS lattice: load_ring_file
+/// (interchange/ring_input.hpp) tells the two apart.
+Ring read_ring_document(const YAML::Node& root, const std::string& path, const Reference& ref,
+                        const StepperSettings& deflector, const StepperSettings& magnet);
 }  // namespace sextant

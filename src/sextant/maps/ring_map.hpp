@@ -21,6 +21,7 @@
 #include "sextant/core/particles.hpp"
 #include "sextant/integrators/numerics.hpp"
 #include "sextant/lattice/ring.hpp"
+#include "sextant/tracking/pusher.hpp"
 
 namespace sextant {
 
@@ -70,27 +71,34 @@ struct MapStats {
   NumericsCounters numerics;    // the steppers' counters during the builds
 };
 
-struct TrackOptions;
-
-/// One ring in map mode.
-class RingMap {
+/// One ring in map mode: the turn loop's pusher (tracking/pusher.hpp) for a beam whose
+/// static stretches go by their maps.
+class RingMap final : public Pusher {
  public:
-  RingMap(const MapSettings& settings) : st_(settings) {}
+  explicit RingMap(const MapSettings& settings) : st_(settings) {}
   /// Cuts the turn into pieces at `cuts` (element indices where the turn loop stops the
   /// beam for observers, ascending, ending at the ring's size) and at every RF cavity,
   /// and builds the maps. Checks the settings' knobs exist.
-  void plan(const Ring& ring, const std::vector<std::size_t>& cuts);
+  void plan(const Ring& ring, const std::vector<std::size_t>& cuts) override;
   /// Between turns: interpolates the coefficients at the ring's knob values now, and
   /// rebuilds when a knob left its box or anything else in the ring changed.
-  void update(const Ring& ring);
+  void update(const Ring& ring) override;
   /// Tracks lanes through elements [first, last) (piece boundaries), like track_lanes:
   /// a lane whose orbit leaves the aperture or is not finite at the end of a piece is
   /// lost there (lost_element = the piece's last element).
   void track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
-             int64_t turn, const TrackOptions& opt, int32_t* lost_element) const;
+             int64_t turn, const TrackOptions& opt, int32_t* lost_element) const override;
   const MapStats& stats() const { return stats_; }
   /// Ring::stale over the elements tracked element by element (the cavities).
   std::string stale_tracked(const Ring& ring) const;
+  /// The maps follow every prepare (update), the cavities' constants are tracked: those
+  /// are checked every turn, the whole ring every kStaleStride turns and at the last, so
+  /// an edit without prepare() still ends the run, a few turns later, at a fraction of
+  /// the cost per turn.
+  static constexpr int64_t kStaleStride = 256;
+  std::string stale(const Ring& ring, int64_t turns_done, bool last) const override {
+    return turns_done % kStaleStride == 0 || last ? ring.stale(0, ring.elements.size()) : stale_tracked(ring);
+  }
   const MapSettings& settings() const { return st_; }
   /// The knob box (centre) now: part of the state a resume needs for the same bits.
   const std::vector<double>& centres() const { return centre_; }

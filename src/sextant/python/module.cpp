@@ -13,11 +13,11 @@
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/diagnostics/beam_snapshots.hpp"
-#include "sextant/io/openpmd.hpp"
-#include "sextant/io/tfs.hpp"
+#include "sextant/interchange/openpmd.hpp"
+#include "sextant/interchange/tfs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
@@ -242,8 +242,7 @@ PYBIND11_MODULE(_sextant, m) {
           "beams",
           [](const RunOutcome& r) {
             py::dict d;
-            for (const RunResult* b : {&r.result, static_cast<const RunResult*>(r.result.second.get())}) {
-              if (!b) continue;
+            for (const BeamResult* b : r.result.beams()) {
               py::dict x;
               x["vertical_spin_rate_mean"] = b->vertical_spin_rate_mean;
               x["vertical_spin_rate_rms"] = b->vertical_spin_rate_rms;
@@ -253,7 +252,9 @@ PYBIND11_MODULE(_sextant, m) {
               x["polarization"] = b->polarization;
               x["mean_y"] = b->mean_y;
               x["lost"] = b->lost;
-              d[py::str(b->direction)] = x;
+              x["direction"] = b->direction;
+              x["particles"] = b->particles.size();
+              d[py::str(b->name)] = x;
             }
             return d;
           },
@@ -261,14 +262,13 @@ PYBIND11_MODULE(_sextant, m) {
       .def_property_readonly(
           "edm_estimate",
           [](const RunOutcome& r) {
-            return r.result.second ? 0.5 * (r.result.vertical_spin_rate_mean - r.result.second->vertical_spin_rate_mean)
-                                   : std::numeric_limits<double>::quiet_NaN();
+            return two_beam_figures(r.result).edm_estimate;
           },
           "(cw - ccw)/2 of the beams' vertical spin rates (rad/s); NaN with one beam")
       .def_property_readonly(
           "vertical_orbit_separation",
           [](const RunOutcome& r) {
-            return r.result.second ? r.result.mean_y - r.result.second->mean_y : std::numeric_limits<double>::quiet_NaN();
+            return two_beam_figures(r.result).vertical_orbit_separation;
           },
           "cw - ccw mean vertical position at the polarimeter (m); NaN with one beam")
       .def_property_readonly("turns", [](const RunOutcome& r) { return r.result.turns; })

@@ -10,6 +10,7 @@
 #include "sextant/core/error.hpp"
 #include "sextant/core/serialize.hpp"
 #include "sextant/io/checkpoint.hpp"
+#include "sextant/maps/ring_map.hpp"
 #include "sextant/parallel/beam_gather.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/tracking/progress.hpp"
@@ -104,7 +105,7 @@ class BeamView : public Observer {
 
 // One beam's per-particle results and beam figures from its fit and its particles
 // [first, first + out.particles.size()) of `beam`.
-void summarize_beam(RunResult& res, const Particles& beam, std::size_t first, const SpinRateFit& fit,
+void summarize_beam(BeamResult& res, const Particles& beam, std::size_t first, const SpinRateFit& fit,
                     const Ring& ring) {
   res.fit_synchrotron_periods = fit.window_periods;
   std::vector<double> rates, vrates;
@@ -163,253 +164,305 @@ void summarize_beam(RunResult& res, const Particles& beam, std::size_t first, co
   res.spin_coherence_time = spin_coherence_time(rates);
 }
 
-// The counter-rotating beam tracked in its own frame (y down) into the lab frame (y
-// and s_y up): y, py, s_y and everything fitted to them change sign.
-void to_lab_frame(RunResult& r) {
-  for (auto& p : r.particles) {
-    p.y0 = 0.0 - p.y0;
-    p.py0 = 0.0 - p.py0;
-    p.sy = 0.0 - p.sy;
-    p.vertical_spin_rate = 0.0 - p.vertical_spin_rate;
-  }
-  for (auto& m : r.turn_means) m.mean_sy = 0.0 - m.mean_sy;
-  r.last_turn.mean_sy = 0.0 - r.last_turn.mean_sy;
+// A beam tracked in its own frame into the lab frame (Frame::vertical): y, py, s_y and
+// everything fitted to them. (The rms and |P| do not change.)
+void to_lab_frame(BeamResult& r, Frame f) {
+  if (!f.counter_rotating) return;
+  for (auto& p : r.particles)
+    for (double* v : {&p.y0, &p.py0, &p.sy, &p.vertical_spin_rate}) *v = f.vertical(*v);
+  for (auto& m : r.turn_means) m.mean_sy = f.vertical(m.mean_sy);
+  r.last_turn.mean_sy = f.vertical(r.last_turn.mean_sy);
   for (auto& m : r.monitors)
     for (auto* v : {&m.y, &m.py, &m.sy})
-      for (double& x : *v) x = 0.0 - x;
-  r.mean_y = 0.0 - r.mean_y;
-  r.vertical_spin_rate_mean = 0.0 - r.vertical_spin_rate_mean;  // (the rms and |P| do not change)
+      for (double& x : *v) x = f.vertical(x);
+  r.mean_y = f.vertical(r.mean_y);
+  r.vertical_spin_rate_mean = f.vertical(r.vertical_spin_rate_mean);
+}
+
+// One beam of the run: its spec, its own observers (spin-rate fit, turn record,
+// monitors), seen through a view when the run has more than one beam or a
+// counter-rotating one, and its maps in map mode.
+struct BeamRun {
+  BeamSpec spec;
+  Particles part;  // the beam's injected particles (fit set-up), a copy
+  std::unique_ptr<SpinRateFit> fit;
+  std::unique_ptr<TurnRecord> record;
+  std::unique_ptr<MonitorRecord> monitors;
+  std::unique_ptr<BeamView> view;
+  std::unique_ptr<RingMap> map;
+  std::vector<double> centres;  // the map's knob box, in the checkpoint
+};
+
+// The run's beams from its settings: the default one beam, or the list checked.
+std::vector<BeamSpec> resolve_beams(Ring& ring, std::size_t n, const RunSettings& st) {
+  std::vector<BeamSpec> specs = st.beams;
+  if (specs.empty()) specs.push_back(BeamSpec{"cw", &ring, 0, n, Frame::cw()});
+  for (std::size_t k = 0; k < specs.size(); ++k) {
+    BeamSpec& b = specs[k];
+    if (!b.ring) b.ring = &ring;
+    if (b.last == 0) b.last = n;
+    if (b.first != (k == 0 ? 0 : specs[k - 1].last) || b.last <= b.first || b.last > n ||
+        (k + 1 == specs.size() && b.last != n))
+      throw InputError("beams: each beam is a non-empty range of the particles, the first from 0, each next where "
+                       "the one before ends, the last to the end");
+    if (b.ring->elements.size() != ring.elements.size())
+      throw InputError("beams: beam '" + b.name + "' goes round a ring with a different number of elements");
+    for (std::size_t j = 0; j < k; ++j)
+      if (specs[j].name == b.name) throw InputError("beams: two beams named '" + b.name + "'");
+  }
+  return specs;
+}
+
+// Layout: magic, fingerprint, payload size, payload checksum, then the payload (the
+// turn, the particle count, the whole state after that turn in one order for writing
+// and reading: the maps' knob boxes, the beam, every observer's state, the rings'
+// strengths).
+constexpr uint64_t kCheckpointMagic = 0x35304B4354584553ull;  // "SEXTCK05"
+
+void transfer_state(Archive& a, std::vector<BeamRun>& beams, Particles& beam, TurnContext& ctx,
+                    const std::vector<Observer*>& observers) {
+  const std::size_t n = beam.size();
+  for (BeamRun& b : beams)
+    if (b.map) {
+      if (!a.reading()) b.centres = b.map->centres();
+      a.vec(b.centres);
+    }
+  for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss}) a.vec(*v);
+  a.vec(beam.lost);
+  a.vec(beam.lost_turn);
+  a.vec(beam.lost_element);
+  if (a.reading()) {
+    for (const auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
+      if (v->size() != n) throw InputError("checkpoint: the beam differs from the scenario's");
+    if (beam.lost.size() != n || beam.lost_turn.size() != n || beam.lost_element.size() != n)
+      throw InputError("checkpoint: the beam differs from the scenario's");
+  }
+  a.pod(ctx.numerics);
+  a.expect(observers.size(), "the set of observers (control, monitors, ramps)");
+  for (Observer* o : observers) o->transfer(a);
+}
+
+// The rings whose strengths a checkpoint holds: each beam's, once, in the beams' order.
+std::vector<Ring*> beam_rings(const std::vector<BeamRun>& beams) {
+  std::vector<Ring*> rings;
+  for (const BeamRun& b : beams)
+    if (std::find(rings.begin(), rings.end(), b.spec.ring) == rings.end()) rings.push_back(b.spec.ring);
+  return rings;
+}
+
+std::string write_snapshot(std::vector<BeamRun>& beams, Particles& beam, TurnContext& ctx,
+                           const std::vector<Observer*>& observers, uint64_t fingerprint) {
+  Writer w;
+  w.pod(ctx.turn);
+  w.pod<uint64_t>(beam.size());
+  Archive a(w);
+  transfer_state(a, beams, beam, ctx, observers);
+  for (Ring* r : beam_rings(beams)) r->save_state(w);
+  Writer h;
+  h.pod(kCheckpointMagic);
+  h.pod(fingerprint);
+  h.pod<uint64_t>(w.data().size());
+  h.pod(fnv1a(w.data()));
+  return h.data() + w.data();
+}
+
+// The beam read from a checkpoint must be a state the tracker could have written.
+void check_resumed_beam(const Particles& beam, const Ring& ring, int64_t start_turn) {
+  const auto ne = static_cast<int32_t>(ring.elements.size());
+  for (std::size_t i = 0; i < beam.size(); ++i) {
+    const std::string who = "checkpoint: particle " + std::to_string(i) + ": ";
+    if (beam.lost[i] > 1) throw InputError(who + "lost flag is neither 0 nor 1");
+    if (beam.lost[i]) {
+      if (beam.lost_element[i] < 0 || beam.lost_element[i] >= ne)
+        throw InputError(who + "lost at element " + std::to_string(beam.lost_element[i]) + ", not one of the ring's " +
+                         std::to_string(ne));
+      if (beam.lost_turn[i] < 0 || beam.lost_turn[i] > start_turn)
+        throw InputError(who + "lost at turn " + std::to_string(beam.lost_turn[i]) + ", outside 0.." +
+                         std::to_string(start_turn));
+      continue;
+    }
+    for (const auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
+      if (!std::isfinite((*v)[i])) throw InputError(who + "a coordinate or spin component is not finite");
+    const double s2 = beam.sx[i] * beam.sx[i] + beam.sy[i] * beam.sy[i] + beam.ss[i] * beam.ss[i];
+    if (std::abs(s2 - 1.0) > 1e-6) throw InputError(who + "the spin is not a unit vector");
+  }
+}
+
+// Reads checkpoint `blob` into the run's state; returns its turn. The maps are rebuilt in
+// the knob boxes the interrupted run had (so the same bits).
+int64_t read_snapshot(const std::string& blob, std::vector<BeamRun>& beams, Particles& beam, TurnContext& ctx,
+                      const std::vector<Observer*>& observers, const RunSettings& st) {
+  Reader head(blob);
+  uint64_t magic = 0, fingerprint = 0, size = 0, sum = 0, nn = 0;
+  head.pod(magic);
+  if (magic != kCheckpointMagic) throw InputError("checkpoint: not a sextant checkpoint (or from another version)");
+  head.pod(fingerprint);
+  head.pod(size);
+  head.pod(sum);
+  const std::string_view payload = std::string_view(blob).substr(4 * sizeof(uint64_t));
+  if (size != payload.size() || fnv1a(payload) != sum)
+    throw InputError("checkpoint: corrupt (its checksum or size does not match its content)");
+  if (fingerprint != st.fingerprint)
+    throw InputError(
+        "checkpoint: written by a different scenario or ring (its fingerprint differs from the run directory's "
+        "scenario.yaml and ring): resume only with the files it was written with");
+  Reader r(payload);
+  int64_t start_turn = 0;
+  r.pod(start_turn);
+  r.pod(nn);
+  if (nn != beam.size() || start_turn < 0 || start_turn > st.turns)
+    throw InputError("checkpoint: the beam or the run length differs from the scenario's");
+  Archive a(r);
+  transfer_state(a, beams, beam, ctx, observers);
+  for (Ring* ring : beam_rings(beams)) ring->load_state(r);
+  if (!r.done()) throw InputError("checkpoint: trailing data");
+  for (const BeamRun& b : beams)
+    if (b.record->record.sx.size() != b.record->record.turns.size() * (b.spec.last - b.spec.first))
+      throw InputError("checkpoint: the per-particle record does not match the beam");
+  check_resumed_beam(beam, *beams.front().spec.ring, start_turn);
+  for (BeamRun& b : beams)
+    if (b.map) {
+      MapSettings ms = b.map->settings();
+      if (b.centres.size() != ms.knobs.size())
+        throw InputError("checkpoint: its map knob boxes do not match the scenario's");
+      ms.knob_centre = b.centres;
+      b.map = std::make_unique<RingMap>(ms);
+    }
+  return start_turn;
+}
+
+// Each beam's results from its own observers and particles; the maps' statistics summed.
+void collect_results(RunResult& res, std::vector<BeamRun>& beams, const Particles& beam,
+                     std::vector<ParticleResult> injected) {
+  res.more_beams.resize(beams.size() - 1);
+  for (std::size_t k = 0; k < beams.size(); ++k) {
+    BeamRun& b = beams[k];
+    BeamResult& out = k == 0 ? static_cast<BeamResult&>(res) : res.more_beams[k - 1];
+    out.name = b.spec.name;
+    out.direction = b.spec.frame.direction();
+    out.particles.assign(injected.begin() + static_cast<std::ptrdiff_t>(b.spec.first),
+                         injected.begin() + static_cast<std::ptrdiff_t>(b.spec.last));
+    out.turn_means = std::move(b.record->turn_means);
+    out.turn_stride = b.record->turn_stride;
+    out.last_turn = b.record->last;
+    out.sx_drift = b.record->drift.slope();
+    out.record = std::move(b.record->record);
+    out.monitors = std::move(b.monitors->series);
+    if (b.record->mean_y_samples > 0)
+      out.mean_y = b.record->sum_mean_y / static_cast<double>(b.record->mean_y_samples);
+    summarize_beam(out, beam, b.spec.first, *b.fit, *b.spec.ring);
+    to_lab_frame(out, b.spec.frame);
+    if (b.map) {
+      const MapStats& o = b.map->stats();
+      if (!res.map) {
+        res.map = o;
+        continue;
+      }
+      res.map->builds += o.builds;
+      res.map->rebuilds_knob += o.rebuilds_knob;
+      res.map->rebuilds_ring += o.rebuilds_ring;
+      res.map->build_seconds += o.build_seconds;
+      res.map->numerics += o.numerics;
+    }
+  }
 }
 }  // namespace
+
+TwoBeamFigures two_beam_figures(const RunResult& r) {
+  TwoBeamFigures f;
+  for (const BeamResult* b : r.beams()) {
+    const BeamResult*& first = b->direction == "ccw" ? f.ccw : f.cw;
+    if (!first) first = b;
+  }
+  if (f.cw && f.ccw) {
+    f.edm_estimate = 0.5 * (f.cw->vertical_spin_rate_mean - f.ccw->vertical_spin_rate_mean);
+    f.vertical_spin_rate_sum = 0.5 * (f.cw->vertical_spin_rate_mean + f.ccw->vertical_spin_rate_mean);
+    f.vertical_orbit_separation = f.cw->mean_y - f.ccw->mean_y;
+  }
+  return f;
+}
 
 RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& deltas, const RunSettings& st) {
   const std::size_t n = beam.size();
   RunResult res;
-  res.turns = st.turns;
   const double T0 = ring.revolution_period();
-  res.duration = static_cast<double>(st.turns) * T0;
-  res.particles.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    auto& pr = res.particles[i];
-    pr.delta = deltas[i];
-    pr.x0 = beam.x[i];
-    pr.px0 = beam.px[i];
-    pr.y0 = beam.y[i];
-    pr.py0 = beam.py[i];
-  }
+  std::vector<ParticleResult> injected(n);
+  for (std::size_t i = 0; i < n; ++i) injected[i] = {deltas[i], beam.x[i], beam.px[i], beam.y[i], beam.py[i]};
   const int threads = resolve_threads(st.threads);
   res.threads = threads;
   const auto wall0 = std::chrono::steady_clock::now();
   const bool multi = st.comm && st.comm->size() > 1;
 
-  // The observers, in the order they run after each turn.
-  std::unique_ptr<BeamGather> gather;
-  if (multi) gather = std::make_unique<BeamGather>(*st.comm, st.record_stride);
-  // The beams: one (every particle round `ring`), or two (the second from second_first
-  // on, round second_ring). Each beam's fit, record and monitors see that beam alone;
-  // the counter-rotating beam's through a view (BeamView) that its results then turn
-  // into the lab frame.
-  const bool two = st.second_ring != nullptr;
-  const bool views = two || st.counter_rotating;
+  // The beams. Each beam's fit, record and monitors see that beam alone: through a view
+  // (BeamView) when the run has several beams or a counter-rotating one, whose results
+  // are then turned into the lab frame.
+  std::vector<BeamRun> beams;
+  for (const BeamSpec& spec : resolve_beams(ring, n, st)) beams.push_back(BeamRun{spec});
+  const bool views = beams.size() > 1 || beams.front().spec.frame.counter_rotating;
   if (views && multi)
     throw InputError(
         "beam.direction: the counter-rotating beam (ccw, both) runs on one MPI rank (threads parallelise it)");
-  if (two && (st.second_first == 0 || st.second_first >= n || st.second_ring->elements.size() != ring.elements.size()))
-    throw InputError("two beams: the counter-rotating beam must be a non-empty tail of the beam, on a ring as long");
-  const std::size_t split = two ? st.second_first : n;
-  struct BeamObservers {
-    Ring* ring;
-    std::size_t first, last;
-    bool counter;
-    Particles part;  // the beam's injected particles (fit set-up), a copy
-    std::unique_ptr<SpinRateFit> fit;
-    std::unique_ptr<TurnRecord> record;
-    std::unique_ptr<MonitorRecord> monitors;
-    std::unique_ptr<BeamView> view;
-  };
-  std::vector<BeamObservers> beams;
-  beams.push_back({&ring, 0, split, st.counter_rotating, {}, nullptr, nullptr, nullptr, nullptr});
-  if (two) beams.push_back({st.second_ring, split, n, true, {}, nullptr, nullptr, nullptr, nullptr});
-  for (auto& b : beams) {
-    const std::size_t m = b.last - b.first;
+  std::unique_ptr<BeamGather> gather;
+  if (multi) gather = std::make_unique<BeamGather>(*st.comm, st.record_stride);
+  std::vector<Observer*> observers;
+  if (gather) observers.push_back(gather.get());
+  for (BeamRun& b : beams) {
+    Ring& r = *b.spec.ring;
     if (views) {
-      b.part.resize(m);
-      b.part.copy_from(beam, b.first);
+      b.part.resize(b.spec.last - b.spec.first);
+      b.part.copy_from(beam, b.spec.first);
     }
     b.fit = std::make_unique<SpinRateFit>(views ? b.part : beam, T0, st.fit_start, st.rate_fit, st.tau_drift_per_turn,
                                           constants::two_pi * st.synchrotron_frequency);
-    b.record = std::make_unique<TurnRecord>(b.ring->kinematics(), st.record_stride, st.turns, st.fit_start);
-    b.monitors = std::make_unique<MonitorRecord>(*b.ring);
-  }
-  CheckpointObserver checkpoint(st.checkpoint_interval, st.write_checkpoint, st.stop);
-  ProgressObserver progress(st.progress, st.turns);
-  std::vector<Observer*> observers;
-  if (gather) observers.push_back(gather.get());
-  for (auto& b : beams) {
+    b.record = std::make_unique<TurnRecord>(r.kinematics(), st.record_stride, st.turns, st.fit_start);
+    b.monitors = std::make_unique<MonitorRecord>(r);
+    if (st.map) b.map = std::make_unique<RingMap>(*st.map);
     std::vector<Observer*> own = {b.fit.get(), b.record.get()};
     if (!b.monitors->empty()) own.push_back(b.monitors.get());
     if (views) {
-      b.view = std::make_unique<BeamView>(*b.ring, b.first, b.last, own);
-      observers.push_back(b.view.get());
-    } else {
-      for (Observer* o : own) observers.push_back(o);
+      b.view = std::make_unique<BeamView>(r, b.spec.first, b.spec.last, own);
+      own = {b.view.get()};
     }
+    observers.insert(observers.end(), own.begin(), own.end());
   }
+  CheckpointObserver checkpoint(st.checkpoint_interval, st.write_checkpoint, st.stop);
+  ProgressObserver progress(st.progress, st.turns);
   for (Observer* o : st.observers) observers.push_back(o);
   observers.push_back(&checkpoint);
   observers.push_back(&progress);
 
   TurnContext ctx(ring, beam, st.comm);
   ctx.total_turns = st.turns;
-  if (views || st.polarimeter_last != 0) {
-    const std::size_t pl = st.polarimeter_last == 0 ? n : std::min(st.polarimeter_last, n);
-    ctx.set_polarimeter(std::min(st.polarimeter_first, pl), pl, st.counter_rotating ? 0 : split);
+  std::vector<TurnContext::FrameRange> frames;
+  for (const BeamRun& b : beams) frames.push_back({b.spec.first, b.spec.last, b.spec.frame});
+  ctx.set_frames(frames);
+  if (st.polarimeter_last != 0) {
+    const std::size_t pl = std::min(st.polarimeter_last, n);
+    ctx.set_polarimeter(std::min(st.polarimeter_first, pl), pl);
   }
-  // Layout: magic, fingerprint, payload size, payload checksum, then the payload (the
-  // turn, the particle count, the whole state after that turn in one order for writing
-  // and reading: the beam, every observer's state, the ring's strengths).
-  static constexpr uint64_t kMagic = 0x35304B4354584553ull;  // "SEXTCK05"
-  // Map mode: each ring's maps, planned by the turn loop; their knob boxes are part of
-  // the state (a resume rebuilds the maps in the same boxes, so the same bits).
-  std::unique_ptr<RingMap> map1, map2;
-  std::vector<double> centres1, centres2;
-  if (st.map) {
-    map1 = std::make_unique<RingMap>(*st.map);
-    if (two) map2 = std::make_unique<RingMap>(*st.map);
-  }
-  auto transfer = [&](Archive& a) {
-    if (map1) {
-      if (!a.reading()) {
-        centres1 = map1->centres();
-        if (map2) centres2 = map2->centres();
-      }
-      a.vec(centres1);
-      if (map2) a.vec(centres2);
-    }
-    for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
-      a.vec(*v);
-    a.vec(beam.lost);
-    a.vec(beam.lost_turn);
-    a.vec(beam.lost_element);
-    if (a.reading()) {
-      for (const auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
-        if (v->size() != n) throw InputError("checkpoint: the beam differs from the scenario's");
-      if (beam.lost.size() != n || beam.lost_turn.size() != n || beam.lost_element.size() != n)
-        throw InputError("checkpoint: the beam differs from the scenario's");
-    }
-    a.pod(ctx.numerics);
-    a.expect(observers.size(), "the set of observers (control, monitors, ramps)");
-    for (Observer* o : observers) o->transfer(a);
-  };
-  ctx.snapshot_fn = [&]() {
-    Writer w;
-    w.pod(ctx.turn);
-    w.pod<uint64_t>(n);
-    Archive a(w);
-    transfer(a);
-    ring.save_state(w);
-    if (two) st.second_ring->save_state(w);
-    Writer h;
-    h.pod(kMagic);
-    h.pod(st.fingerprint);
-    h.pod<uint64_t>(w.data().size());
-    h.pod(fnv1a(w.data()));
-    return h.data() + w.data();
-  };
+  ctx.snapshot_fn = [&]() { return write_snapshot(beams, beam, ctx, observers, st.fingerprint); };
   int64_t start_turn = 0;
   if (st.resume) {
-    Reader head(*st.resume);
-    uint64_t magic = 0, fingerprint = 0, size = 0, sum = 0, nn = 0;
-    head.pod(magic);
-    if (magic != kMagic) throw InputError("checkpoint: not a sextant checkpoint (or from another version)");
-    head.pod(fingerprint);
-    head.pod(size);
-    head.pod(sum);
-    const std::string_view payload = std::string_view(*st.resume).substr(4 * sizeof(uint64_t));
-    if (size != payload.size() || fnv1a(payload) != sum)
-      throw InputError("checkpoint: corrupt (its checksum or size does not match its content)");
-    if (fingerprint != st.fingerprint)
-      throw InputError(
-          "checkpoint: written by a different scenario or ring (its fingerprint differs from the run directory's "
-          "scenario.yaml and ring): resume only with the files it was written with");
-    Reader r(payload);
-    r.pod(start_turn);
-    r.pod(nn);
-    if (nn != n || start_turn < 0 || start_turn > st.turns)
-      throw InputError("checkpoint: the beam or the run length differs from the scenario's");
-    Archive a(r);
-    transfer(a);
-    ring.load_state(r);
-    if (two) st.second_ring->load_state(r);
-    if (!r.done()) throw InputError("checkpoint: trailing data");
-    for (const auto& b : beams)
-      if (b.record->record.sx.size() != b.record->record.turns.size() * (b.last - b.first))
-        throw InputError("checkpoint: the per-particle record does not match the beam");
-    // The beam must be a state the tracker could have written.
-    const auto ne = static_cast<int32_t>(ring.elements.size());
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::string who = "checkpoint: particle " + std::to_string(i) + ": ";
-      if (beam.lost[i] > 1) throw InputError(who + "lost flag is neither 0 nor 1");
-      if (beam.lost[i]) {
-        if (beam.lost_element[i] < 0 || beam.lost_element[i] >= ne)
-          throw InputError(who + "lost at element " + std::to_string(beam.lost_element[i]) +
-                           ", not one of the ring's " + std::to_string(ne));
-        if (beam.lost_turn[i] < 0 || beam.lost_turn[i] > start_turn)
-          throw InputError(who + "lost at turn " + std::to_string(beam.lost_turn[i]) + ", outside 0.." +
-                           std::to_string(start_turn));
-        continue;
-      }
-      for (const auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss})
-        if (!std::isfinite((*v)[i])) throw InputError(who + "a coordinate or spin component is not finite");
-      const double s2 = beam.sx[i] * beam.sx[i] + beam.sy[i] * beam.sy[i] + beam.ss[i] * beam.ss[i];
-      if (std::abs(s2 - 1.0) > 1e-6) throw InputError(who + "the spin is not a unit vector");
-    }
+    start_turn = read_snapshot(*st.resume, beams, beam, ctx, observers, st);
     res.resumed_from = start_turn;
   } else {
     ctx.new_turn(0, 0.0);
     for (Observer* o : observers) o->start(ctx);
   }
-  if (st.resume && map1) {
-    // The boxes the interrupted run had.
-    auto resumed = [&](std::unique_ptr<RingMap>& m, const std::vector<double>& c) {
-      MapSettings ms = m->settings();
-      if (c.size() != ms.knobs.size()) throw InputError("checkpoint: its map knob boxes do not match the scenario's");
-      ms.knob_centre = c;
-      m = std::make_unique<RingMap>(ms);
-    };
-    resumed(map1, centres1);
-    if (map2) resumed(map2, centres2);
-  }
   LoopSettings loop;
-  loop.map = map1.get();
-  loop.second_map = map2.get();
   loop.turns = st.turns;
   loop.start = start_turn;
   loop.threads = threads;
   loop.adaptive_threads = st.threads <= 0;  // the default: all cores, or 1 where that is faster
   if (multi) std::tie(loop.first, loop.last) = st.comm->block(n);
-  if (two) {
-    loop.second_ring = st.second_ring;
-    loop.second_first = split;
-  }
+  std::vector<LoopBeam> loop_beams;
+  for (BeamRun& b : beams) loop_beams.push_back({b.spec.ring, b.spec.first, b.spec.last, b.map.get()});
   ctx.new_turn(start_turn, static_cast<double>(start_turn) * T0);
-  const int64_t turns_done = ctx.alive() == 0 ? start_turn : run_turns(ring, beam, loop, observers, ctx);
+  const int64_t turns_done = ctx.alive() == 0 ? start_turn : run_turns(loop_beams, beam, loop, observers, ctx);
   for (Observer* o : observers) o->finish(ctx);
   res.interrupted = checkpoint.interrupted;
   res.numerics = ctx.numerics;
   res.threads_used = ctx.threads_used.empty() ? std::to_string(threads) : ctx.threads_used;
-  if (map1) {
-    MapStats ms = map1->stats();
-    if (map2) {
-      const MapStats& o = map2->stats();
-      ms.builds += o.builds;
-      ms.rebuilds_knob += o.rebuilds_knob;
-      ms.rebuilds_ring += o.rebuilds_ring;
-      ms.build_seconds += o.build_seconds;
-      ms.numerics += o.numerics;
-    }
-    res.map = ms;
-  }
   if (multi) {
     std::vector<double> c = {static_cast<double>(res.numerics.nonconverged_steps),
                              static_cast<double>(res.numerics.stalled_steps),
@@ -421,38 +474,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   res.turns = turns_done;
   res.duration = static_cast<double>(turns_done) * T0;
   res.final_sextupole_strength = ring.has_knob("sextupole.strength") ? ring.knob("sextupole.strength") : 0.0;
-  // Each beam's results from its own observers and particles.
-  const std::vector<ParticleResult> injected = std::move(res.particles);
-  for (std::size_t k = 0; k < beams.size(); ++k) {
-    BeamObservers& b = beams[k];
-    RunResult* out = &res;
-    if (k > 0) {
-      res.second = std::make_shared<RunResult>();
-      out = res.second.get();
-      out->turns = res.turns;
-      out->duration = res.duration;
-      out->wall_seconds = res.wall_seconds;
-      out->threads = res.threads;
-      out->interrupted = res.interrupted;
-      out->numerics = res.numerics;
-      out->threads_used = res.threads_used;
-      out->resumed_from = res.resumed_from;
-      out->final_sextupole_strength = res.final_sextupole_strength;
-    }
-    out->direction = b.counter ? "ccw" : "cw";
-    out->particles.assign(injected.begin() + static_cast<std::ptrdiff_t>(b.first),
-                          injected.begin() + static_cast<std::ptrdiff_t>(b.last));
-    out->turn_means = std::move(b.record->turn_means);
-    out->turn_stride = b.record->turn_stride;
-    out->last_turn = b.record->last;
-    out->sx_drift = b.record->drift.slope();
-    out->record = std::move(b.record->record);
-    out->monitors = std::move(b.monitors->series);
-    if (b.record->mean_y_samples > 0)
-      out->mean_y = b.record->sum_mean_y / static_cast<double>(b.record->mean_y_samples);
-    summarize_beam(*out, beam, b.first, *b.fit, *b.ring);
-    if (b.counter) to_lab_frame(*out);
-  }
+  collect_results(res, beams, beam, std::move(injected));
   return res;
 }
 }  // namespace sextant

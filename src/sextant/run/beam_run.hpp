@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "sextant/core/frame.hpp"
 #include "sextant/core/particles.hpp"
 #include "sextant/diagnostics/monitor_record.hpp"
 #include "sextant/diagnostics/spin_rate_fit.hpp"
@@ -17,6 +18,18 @@
 #include "sextant/tracking/observer.hpp"
 
 namespace sextant {
+
+/// One beam of a run: particles [first, last) of the run's beam (last = 0: to the end),
+/// round `ring` (null: the run's ring) and tracked in `frame`; its results (spin-rate
+/// fit, turn record, monitors) are its own, turned into the lab frame. The rings of a
+/// run's beams have as many elements each; a counter-rotating ring follows the run
+/// ring's knobs (Ring::counter_rotating).
+struct BeamSpec {
+  std::string name = "cw";  // its key in summary.json beams, its run.h5 group, its particles.csv label
+  Ring* ring = nullptr;
+  std::size_t first = 0, last = 0;
+  Frame frame;
+};
 
 struct RunSettings {
   int64_t turns = 0;
@@ -44,15 +57,9 @@ struct RunSettings {
   uint64_t fingerprint = 0;
   const class Comm* comm = nullptr;      // MPI ranks: each tracks its block of particles
   std::function<void(double)> progress;  // fraction done, called from the main thread
-  // Two beams (beam.direction = both): the particles from second_first on are the
-  // counter-rotating beam, tracked round second_ring (Ring::counter_rotating of the
-  // first ring, whose knobs it follows) in its own frame; RunResult::second holds its
-  // results, in the lab frame.
-  Ring* second_ring = nullptr;
-  std::size_t second_first = 0;
-  // The one beam tracked is the counter-rotating one (beam.direction = ccw: `ring` is
-  // the counter-rotating ring): its results are turned into the lab frame.
-  bool counter_rotating = false;
+  // The beams (BeamSpec): consecutive ranges of the particles, the first from 0, the
+  // last to the end. Empty: one beam, "cw", of every particle round the run's ring.
+  std::vector<BeamSpec> beams;
   // The particles the polarimeter (and so the control loop) averages: [first, last);
   // last = 0: every particle.
   std::size_t polarimeter_first = 0, polarimeter_last = 0;
@@ -73,14 +80,12 @@ struct ParticleResult {
   std::string lost_element;
 };
 
-struct RunResult {
-  // Which beam these results describe: "cw" (clockwise, the ring's own direction) or
-  // "ccw" (counter-clockwise). Every vertical quantity (y, py, s_y and the vertical
-  // spin rate) is in the lab frame, y and s_y up, for both; x, s_x radially outward
-  // and s_s along the beam's own motion (docs/theory.md, "Two beams").
-  std::string direction = "cw";
-  // The counter-clockwise beam of a two-beam run (beam.direction = both), else null.
-  std::shared_ptr<struct RunResult> second;
+/// One beam's results. Every vertical quantity (y, py, s_y and the vertical spin rate)
+/// is in the lab frame, y and s_y up, for every beam; x, s_x radially outward and s_s
+/// along the beam's own motion (docs/theory.md, "Two beams").
+struct BeamResult {
+  std::string name = "cw";       // BeamSpec::name
+  std::string direction = "cw";  // "cw" (the ring's own direction) or "ccw": Frame::direction
   // The beam-mean vertical position at the polarimeter averaged over every turn (the
   // vertical closed orbit there when the betatron motion averages out), m.
   double mean_y = std::numeric_limits<double>::quiet_NaN();
@@ -91,9 +96,6 @@ struct RunResult {
   double sx_drift = 0.0;               // d<s_x>/dt from every turn from fit_start (rad/s)
   ParticleRecord record;
   std::vector<MonitorSeries> monitors;  // one per Monitor element, per turn
-  int64_t turns = 0;
-  double duration = 0, wall_seconds = 0;
-  int threads = 1;
   // Over the surviving particles with a fitted rate; NaN (null in summary.json) when
   // there is none (every particle lost, or fewer than 2 samples in the fit window).
   double spin_rate_mean = std::numeric_limits<double>::quiet_NaN();
@@ -108,11 +110,28 @@ struct RunResult {
   // failure: the run is not complete and the CLI exits 2).
   std::size_t nonfinite = 0;
   double polarization = 0, inplane_polarization = 0;
-  double final_sextupole_strength = 0;
   std::size_t lost = 0;
+};
+
+/// A run's results: the first beam's (the BeamResult this is, so that a one-beam run
+/// reads as r.particles, r.spin_rate_mean, ...), every further beam's in `more_beams`,
+/// and the run's totals.
+struct RunResult : BeamResult {
+  // The beams after the first, in the run's order (a two-beam run: the ccw beam).
+  std::vector<BeamResult> more_beams;
+  /// Every beam, the first first.
+  std::vector<const BeamResult*> beams() const {
+    std::vector<const BeamResult*> b{this};
+    for (const BeamResult& m : more_beams) b.push_back(&m);
+    return b;
+  }
+  int64_t turns = 0;
+  double duration = 0, wall_seconds = 0;
+  int threads = 1;
+  double final_sextupole_strength = 0;
   NumericsCounters numerics;  // non-converged steps and fallbacks over the run (every rank)
-  // Map mode: the maps' builds, their cost and their steppers' counters (the first
-  // ring's; with two beams the second's are added). Unset in element mode.
+  // Map mode: the maps' builds, their cost and their steppers' counters, summed over the
+  // beams' rings. Unset in element mode.
   std::optional<MapStats> map;
   // The threads the turn loop ran on: the count, or how the adaptive choice went
   // ("adaptive 1 or 2 (30 % of turns on 1)", the default tracking.threads = 0).
@@ -120,6 +139,22 @@ struct RunResult {
   bool interrupted = false;   // stopped by a signal before the last turn
   int64_t resumed_from = -1;  // the checkpoint's turn when resumed
 };
+
+/// The two-beam figures (docs/theory.md, "Two beams"), from the first beam of each
+/// direction; NaN unless the run stores a cw and a ccw beam. An EDM turns same-helicity
+/// spins of the two beams vertically in opposite senses (in the lab frame), a radial
+/// magnetic field and most systematic errors in the same sense:
+/// edm_estimate = (cw - ccw)/2 and vertical_spin_rate_sum = (cw + ccw)/2 of the beams'
+/// vertical spin rates (rad/s); vertical_orbit_separation = cw - ccw mean y at the
+/// polarimeter (m).
+struct TwoBeamFigures {
+  const BeamResult* cw = nullptr;
+  const BeamResult* ccw = nullptr;
+  double edm_estimate = std::numeric_limits<double>::quiet_NaN();
+  double vertical_spin_rate_sum = std::numeric_limits<double>::quiet_NaN();
+  double vertical_orbit_separation = std::numeric_limits<double>::quiet_NaN();
+};
+TwoBeamFigures two_beam_figures(const RunResult& r);
 
 /// Tracks the beam for settings.turns turns with the turn loop (tracking/observer.hpp)
 /// and the standard observers: under MPI the beam gather, the spin-rate fit, the turn

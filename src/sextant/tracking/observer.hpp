@@ -5,10 +5,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "sextant/core/frame.hpp"
 #include "sextant/core/particles.hpp"
 #include "sextant/integrators/numerics.hpp"
 #include "sextant/lattice/ring.hpp"
@@ -43,12 +45,21 @@ class TurnContext {
   const double* mean_spin();
   /// Particles not lost (after the gather), of every beam.
   std::size_t alive();
-  /// Two beams: the polarimeter averages particles [first, last); those from
-  /// mirror_from on are the counter-rotating beam (tracked in its own frame).
-  void set_polarimeter(std::size_t first, std::size_t last, std::size_t mirror_from) {
+  /// The polarimeter averages particles [first, last) (every particle by default).
+  void set_polarimeter(std::size_t first, std::size_t last) {
     pol_first_ = first;
     pol_last_ = last;
-    mirror_from_ = mirror_from;
+    have_means_ = false;
+  }
+  /// The frames the particles are tracked in: particles [first, last) of each range in
+  /// theirs (Frame: a counter-rotating beam's s_y enters the means in the lab frame).
+  /// Particles in no range are in the lab frame.
+  struct FrameRange {
+    std::size_t first = 0, last = 0;
+    Frame frame;
+  };
+  void set_frames(std::vector<FrameRange> frames) {
+    frames_ = std::move(frames);
     have_means_ = false;
   }
   /// An observer asks the loop to end after this turn (a signal, a stop condition).
@@ -67,7 +78,8 @@ class TurnContext {
   Particles& beam_;
   const Comm* comm_;
   bool have_means_ = false, stop_ = false;
-  std::size_t pol_first_ = 0, pol_last_ = static_cast<std::size_t>(-1), mirror_from_ = static_cast<std::size_t>(-1);
+  std::size_t pol_first_ = 0, pol_last_ = static_cast<std::size_t>(-1);
+  std::vector<FrameRange> frames_;
   double means_[3] = {0, 0, 0};
   std::size_t alive_ = 0;
 };
@@ -95,6 +107,19 @@ class Observer {
   virtual void transfer(Archive&) {}
 };
 
+class Pusher;
+
+/// One beam of the turn loop: particles [first, last) of the loop's particle set go round
+/// `ring` (every beam's ring has as many elements: observers' element indices hold for
+/// all) by `pusher` (null: element by element). The beams are consecutive: the first
+/// starts at particle 0, each next where the one before ends, the last at the set's end.
+/// Lane groups never mix two beams.
+struct LoopBeam {
+  const Ring* ring = nullptr;
+  std::size_t first = 0, last = 0;
+  Pusher* pusher = nullptr;
+};
+
 struct LoopSettings {
   int64_t turns = 0;  // the run's length
   int64_t start = 0;  // first turn to track (a resume's checkpoint turn)
@@ -107,16 +132,6 @@ struct LoopSettings {
   // The particles this process tracks, [first, last) (MPI: its rank's block); last = 0: all.
   std::size_t first = 0, last = 0;
   bool spin = true, rf = true;
-  // Two beams: the particles from `second_first` on go round `second_ring` (the
-  // counter-rotating ring, as many elements as the first; Ring::counter_rotating) in
-  // lane groups of their own. nullptr: every particle goes round the first ring.
-  const Ring* second_ring = nullptr;
-  std::size_t second_first = 0;
-  // Map mode (maps/ring_map.hpp): the rings' static stretches tracked by their maps,
-  // planned on the loop's cuts and updated to the knobs after every turn. nullptr:
-  // element by element.
-  class RingMap* map = nullptr;
-  class RingMap* second_map = nullptr;
 };
 
 /// The turn loop's choice of thread count on a shared machine: the run is cut into
@@ -143,10 +158,11 @@ class ThreadChooser {
   int64_t epochs_ = 0;
 };
 
-/// The turn loop: tracks the beam (this rank's block of particles, in SIMD lanes, over
-/// threads) from settings.start to settings.turns, calling the observers in their order.
-/// Ends early when every particle is lost or an observer asks for a stop. Returns the
-/// number of turns done.
-int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& settings, const std::vector<Observer*>& observers,
-                  TurnContext& ctx);
+/// The turn loop: tracks the particles (this rank's block of them, in SIMD lanes, over
+/// threads), each beam of `beams` round its ring by its pusher, from settings.start to
+/// settings.turns, calling the observers in their order. The revolution period is the
+/// first beam's ring's. Ends early when every particle is lost or an observer asks for a
+/// stop. Returns the number of turns done.
+int64_t run_turns(std::span<const LoopBeam> beams, Particles& particles, const LoopSettings& settings,
+                  const std::vector<Observer*>& observers, TurnContext& ctx);
 }  // namespace sextant

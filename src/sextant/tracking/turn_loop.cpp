@@ -5,14 +5,10 @@
 #include <string>
 
 #include "sextant/core/error.hpp"
-#include "sextant/maps/ring_map.hpp"
 #include "sextant/tracking/observer.hpp"
-#include "sextant/tracking/tracker.hpp"
+#include "sextant/tracking/pusher.hpp"
 
 namespace sextant {
-namespace {
-constexpr int64_t kMapStaleStride = 256;
-}
 
 ThreadChooser::ThreadChooser(int threads, bool adaptive)
     : max_(std::max(1, threads)), adaptive_(adaptive && threads > 1), current_(max_) {}
@@ -64,15 +60,27 @@ void TurnContext::compute_means() {
   double s[3] = {0, 0, 0};
   std::size_t alive = 0, seen = 0;
   const std::size_t n = beam_.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    if (beam_.lost[i]) continue;
-    ++alive;
-    if (i < pol_first_ || i >= pol_last_) continue;
-    s[0] += beam_.sx[i];
-    s[1] += i >= mirror_from_ ? -beam_.sy[i] : beam_.sy[i];
-    s[2] += beam_.ss[i];
-    ++seen;
+  // Index order over the particles (the same bits for any thread or rank count), each
+  // in the frame of the range that holds it.
+  std::size_t next = 0;
+  auto add = [&](std::size_t first, std::size_t last, Frame frame) {
+    for (std::size_t i = first; i < last; ++i) {
+      if (beam_.lost[i]) continue;
+      ++alive;
+      if (i < pol_first_ || i >= pol_last_) continue;
+      s[0] += beam_.sx[i];
+      s[1] += frame.vertical(beam_.sy[i]);
+      s[2] += beam_.ss[i];
+      ++seen;
+    }
+    next = last;
+  };
+  for (const FrameRange& r : frames_) {
+    const std::size_t first = std::min(std::max(r.first, next), n), last = std::min(std::max(r.last, first), n);
+    add(next, first, Frame::cw());
+    add(first, last, r.frame);
   }
+  add(next, n, Frame::cw());
   if (seen > 0)
     for (double& v : s) v /= static_cast<double>(seen);
   std::copy(s, s + 3, means_);
@@ -92,9 +100,19 @@ std::size_t TurnContext::alive() {
 
 std::string TurnContext::snapshot() const { return snapshot_fn ? snapshot_fn() : std::string(); }
 
-int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std::vector<Observer*>& observers,
-                  TurnContext& ctx) {
+int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSettings& st,
+                  const std::vector<Observer*>& observers, TurnContext& ctx) {
+  if (beams.empty()) throw InputError("turn loop: no beam");
   const std::size_t n = beam.size();
+  const Ring& ring = *beams.front().ring;
+  for (std::size_t k = 0; k < beams.size(); ++k) {
+    const LoopBeam& b = beams[k];
+    if (b.ring == nullptr || b.first != (k == 0 ? 0 : beams[k - 1].last) || b.last < b.first ||
+        (k + 1 == beams.size() && b.last != n))
+      throw InputError("turn loop: the beams must be consecutive ranges of the particles, from the first to the last");
+    if (b.ring->elements.size() != ring.elements.size())
+      throw InputError("turn loop: beam " + std::to_string(k) + "'s ring has a different number of elements");
+  }
   const std::size_t lo = st.first, hi = st.last == 0 ? n : std::min(st.last, n);
   const TrackOptions opt{st.spin, st.rf};
   const double T0 = ring.revolution_period();
@@ -110,22 +128,23 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
   for (const auto& w : watch)
     if (w.first + 1 > cuts.back()) cuts.push_back(w.first + 1);
   if (cuts.back() != ring.elements.size()) cuts.push_back(ring.elements.size());
-  // Lane groups never mix the two beams: [lo, split) round `ring`, [split, hi) round the second.
-  const Ring* second = st.second_ring;
-  if (second && second->elements.size() != ring.elements.size())
-    throw InputError("turn loop: the second beam's ring has a different number of elements");
-  const std::size_t split = second ? std::clamp(st.second_first, lo, hi) : hi;
-  const std::size_t groups_a = (split - lo + kLanes - 1) / kLanes;
-  const std::size_t groups = groups_a + (hi - split + kLanes - 1) / kLanes;
-  ring.prepared();  // throws when the ring changed since prepare()
-  if (second) second->prepared();
-  RingMap* const map = st.map;
-  RingMap* const map2 = second ? st.second_map : nullptr;
-  if (second && (map == nullptr) != (map2 == nullptr))
-    throw InputError("turn loop: map mode for one beam only");
+  // The lane groups: kLanes consecutive particles of one beam (of this process's block).
+  struct Group {
+    std::size_t beam, first, end;
+  };
+  std::vector<Group> groups;
+  for (std::size_t k = 0; k < beams.size(); ++k) {
+    const std::size_t a = std::clamp(beams[k].first, lo, hi), e = std::clamp(beams[k].last, lo, hi);
+    for (std::size_t i = a; i < e; i += kLanes) groups.push_back({k, i, e});
+  }
+  ElementPusher element_pusher;
+  std::vector<Pusher*> pushers;
+  for (const LoopBeam& b : beams) {
+    b.ring->prepared();  // throws when the ring changed since prepare()
+    pushers.push_back(b.pusher ? b.pusher : &element_pusher);
+  }
   const std::vector<std::size_t> ends(cuts.begin() + 1, cuts.end());
-  if (map) map->plan(ring, ends);
-  if (map2) map2->plan(*second, ends);
+  for (std::size_t k = 0; k < beams.size(); ++k) pushers[k]->plan(*beams[k].ring, ends);
   ctx.total_turns = st.turns;
   int64_t turns_done = st.start;
   bool stop_loop = false;
@@ -145,12 +164,11 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
           const std::size_t first_el = cuts[seg], last_el = cuts[seg + 1];
           const bool turn_end = last_el == ring.elements.size();
 #pragma omp for schedule(static)
-          for (std::size_t g = 0; g < groups; ++g) {
+          for (std::size_t g = 0; g < groups.size(); ++g) {
             // kLanes consecutive particles in SIMD lanes; each lane's result is that of
             // tracking the particle alone, so neither the grouping nor the thread matters.
-            const bool b = g >= groups_a;
-            const std::size_t first = b ? split + (g - groups_a) * kLanes : lo + g * kLanes;
-            const std::size_t end = b ? hi : split;
+            const std::size_t first = groups[g].first, end = groups[g].end;
+            const std::size_t b = groups[g].beam;
             ParticleStateT<Lanes> p;
             LaneMask alive(false);
             int32_t where[kLanes];
@@ -162,10 +180,7 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
               set_lane(p, l, beam.get(i));
             }
             const LaneMask tracked = alive;
-            if (map)
-              (b ? map2 : map)->track(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
-            else
-              track_lanes(b ? *second : ring, p, alive, first_el, last_el, turn, opt, where);
+            pushers[b]->track(*beams[b].ring, p, alive, first_el, last_el, turn, opt, where);
             for (int l = 0; l < kLanes; ++l) {
               if (!tracked[l]) continue;
               const std::size_t i = first + static_cast<std::size_t>(l);
@@ -205,20 +220,17 @@ int64_t run_turns(Ring& ring, Particles& beam, const LoopSettings& st, const std
             for (Observer* o : observers) o->turn(ctx);
             turns_done = turn + 1;
             // An observer that edited elements without prepare() (knobs re-prepare) would
-            // leave stale constants for the next turn: never track them. Map mode tracks
-            // the maps, which follow every prepare (RingMap::update), and the cavities'
-            // constants: it checks the cavities every turn and the whole ring every
-            // kMapStaleStride turns and at the last, so such an edit still ends the run
-            // with this error (a few turns later), at a fraction of the cost per turn.
-            const bool whole = !map || (turn + 1) % kMapStaleStride == 0 || turn + 1 == st.turns;
-            std::string why = whole ? ring.stale(0, ring.elements.size()) : map->stale_tracked(ring);
-            if (why.empty() && second) why = whole ? second->stale(0, second->elements.size()) : map2->stale_tracked(*second);
-            if (!why.empty())
-              throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
-                               "): call prepare()");
-            // The maps follow the knobs the observers set (or are rebuilt).
-            if (map) map->update(ring);
-            if (map2) map2->update(*second);
+            // leave stale constants for the next turn: never track them (each pusher
+            // says what it would track stale; map mode checks less often, so such an
+            // edit ends the run with this error a few turns later).
+            for (std::size_t k = 0; k < beams.size(); ++k) {
+              const std::string why = pushers[k]->stale(*beams[k].ring, turn + 1, turn + 1 == st.turns);
+              if (!why.empty())
+                throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
+                                 "): call prepare()");
+            }
+            // The pushers follow the knobs the observers set (map mode: the maps).
+            for (std::size_t k = 0; k < beams.size(); ++k) pushers[k]->update(*beams[k].ring);
             if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
           } catch (...) {
             // An exception must not leave the parallel region: end the loop, rethrow after.

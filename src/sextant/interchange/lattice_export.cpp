@@ -1,4 +1,4 @@
-#include "sextant/lattice/lattice_export.hpp"
+#include "sextant/interchange/lattice_export.hpp"
 
 #include <cctype>
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
-#include "sextant/lattice/pals.hpp"
+#include "sextant/interchange/pals.hpp"
 
 namespace sextant {
 namespace {
@@ -117,37 +117,43 @@ std::string write_bmad(const Ring& ring, const std::string& origin) {
     throw InputError("Bmad export: a custom species has no Bmad name (use proton or deuteron)");
   const auto line = definitions_and_line(ring, o, [&](std::ostringstream& s, const Element& e) {
     const std::string& n = element_name(e);
-    if (const auto* d = std::get_if<Drift>(&e)) {
-      s << n << ": drift, l = " << num(d->length) << "\n";
-    } else if (const auto* d = std::get_if<Deflector>(&e)) {
-      const double e0 = std::isnan(d->field) ? ref.electric_rigidity() / d->radius : d->field;
-      const double g = 1.0 / d->radius;
-      s << n << ": sbend, l = " << num(d->length) << ", g = " << num(g) << ", dg = " << num(-g)
-        << ", r0_elec = 1, b0_elec = " << num(e0) << ", b1_elec = " << num(-d->field_index * e0 / d->radius) << "\n";
-    } else if (const auto* b = std::get_if<SectorDipole>(&e)) {
-      const double field = std::isnan(b->field) ? brho / b->radius : b->field;
-      const double g = 1.0 / b->radius;
-      s << n << ": sbend, l = " << num(b->length) << ", g = " << num(g) << ", dg = " << num(field / brho - g);
-      if (b->electric_field != 0.0)
-        s << ", r0_elec = 1, b0_elec = " << num(b->electric_field)
-          << ", b1_elec = " << num(-b->electric_field / b->radius);
-      s << "\n";
-    } else if (const auto* q = std::get_if<Quadrupole>(&e)) {
-      if (q->sextupole == 0.0) {
-        s << n << ": quadrupole, l = " << num(q->length) << ", b1_gradient = " << num(q->gradient) << "\n";
-      } else {
-        s << n << "_H: quadrupole, l = " << num(0.5 * q->length) << ", b1_gradient = " << num(q->gradient) << "\n"
-          << n << "_K2: multipole, k2l = " << num(-2.0 * q->sextupole * q->length / brho) << "\n";
-      }
-    } else if (const auto* r = std::get_if<RFCavity>(&e)) {
-      const double phase = std::isnan(r->phase) ? constants::pi : r->phase;
-      s << n << ": rfcavity, l = 0, voltage = " << num(r->enabled ? r->voltage : 0.0) << ", harmon = " << num(r->harmonic)
-        << ", phi0 = " << num(phase / constants::two_pi) << "\n";
-    } else if (std::holds_alternative<Monitor>(e)) {
-      s << n << ": monitor\n";
-    } else {
-      s << n << ": marker\n";
-    }
+    std::visit(
+        ElementVisitor{
+            [&](const Drift& d) { s << n << ": drift, l = " << num(d.length) << "\n"; },
+            [&](const Deflector& d) {
+              const double e0 = std::isnan(d.field) ? ref.electric_rigidity() / d.radius : d.field;
+              const double g = 1.0 / d.radius;
+              s << n << ": sbend, l = " << num(d.length) << ", g = " << num(g) << ", dg = " << num(-g)
+                << ", r0_elec = 1, b0_elec = " << num(e0) << ", b1_elec = " << num(-d.field_index * e0 / d.radius)
+                << "\n";
+            },
+            [&](const SectorDipole& b) {
+              const double field = std::isnan(b.field) ? brho / b.radius : b.field;
+              const double g = 1.0 / b.radius;
+              s << n << ": sbend, l = " << num(b.length) << ", g = " << num(g) << ", dg = " << num(field / brho - g);
+              if (b.electric_field != 0.0)
+                s << ", r0_elec = 1, b0_elec = " << num(b.electric_field)
+                  << ", b1_elec = " << num(-b.electric_field / b.radius);
+              s << "\n";
+            },
+            [&](const Quadrupole& q) {
+              if (q.sextupole == 0.0) {
+                s << n << ": quadrupole, l = " << num(q.length) << ", b1_gradient = " << num(q.gradient) << "\n";
+              } else {
+                s << n << "_H: quadrupole, l = " << num(0.5 * q.length) << ", b1_gradient = " << num(q.gradient)
+                  << "\n"
+                  << n << "_K2: multipole, k2l = " << num(-2.0 * q.sextupole * q.length / brho) << "\n";
+              }
+            },
+            [&](const RFCavity& r) {
+              const double phase = std::isnan(r.phase) ? constants::pi : r.phase;
+              s << n << ": rfcavity, l = 0, voltage = " << num(r.enabled ? r.voltage : 0.0)
+                << ", harmon = " << num(r.harmonic) << ", phi0 = " << num(phase / constants::two_pi) << "\n";
+            },
+            [&](const Monitor&) { s << n << ": monitor\n"; },
+            [&](const Marker&) { s << n << ": marker\n"; },
+        },
+        e);
   });
   o << "\nring: line = (";
   write_line(o, line, " &", ")\n\nuse, ring\n");
@@ -182,34 +188,39 @@ std::string write_madx(const Ring& ring, const std::string& origin) {
     o << "BEAM, PARTICLE = " << particle << ", PC = " << num(ref.p0_MeV * 1e-3) << ";\n\n";
   const auto line = definitions_and_line(ring, o, [&](std::ostringstream& s, const Element& e) {
     const std::string& n = element_name(e);
-    if (const auto* d = std::get_if<Drift>(&e)) {
-      s << n << ": DRIFT, L = " << num(d->length) << ";\n";
-    } else if (const auto* d = std::get_if<Deflector>(&e)) {
-      s << n << ": SBEND, L = " << num(d->length) << ", ANGLE = " << num(d->length / d->radius)
-        << ", K1 = " << num(d->field_index == 1.0 ? 0.0 : -(d->field_index - 1.0) / (d->radius * d->radius))
-        << ";  ! replaces an electrostatic deflector\n";
-    } else if (const auto* b = std::get_if<SectorDipole>(&e)) {
-      const double field = std::isnan(b->field) ? brho / b->radius : b->field;
-      s << n << ": SBEND, L = " << num(b->length) << ", ANGLE = " << num(b->length / b->radius)
-        << ", K0 = " << num(field / brho) << ";";
-      if (b->electric_field != 0.0) s << "  ! its superposed electric field is left out";
-      s << "\n";
-    } else if (const auto* q = std::get_if<Quadrupole>(&e)) {
-      if (q->sextupole == 0.0) {
-        s << n << ": QUADRUPOLE, L = " << num(q->length) << ", K1 = " << num(q->gradient / brho) << ";\n";
-      } else {
-        s << n << "_H: QUADRUPOLE, L = " << num(0.5 * q->length) << ", K1 = " << num(q->gradient / brho) << ";\n"
-          << n << "_K2: MULTIPOLE, KNL = {0, 0, " << num(-2.0 * q->sextupole * q->length / brho) << "};\n";
-      }
-    } else if (const auto* r = std::get_if<RFCavity>(&e)) {
-      const double phase = std::isnan(r->phase) ? constants::pi : r->phase;
-      s << n << ": RFCAVITY, L = 0, VOLT = " << num((r->enabled ? r->voltage : 0.0) * 1e-6)
-        << ", HARMON = " << num(r->harmonic) << ", LAG = " << num(phase / constants::two_pi) << ";\n";
-    } else if (std::holds_alternative<Monitor>(e)) {
-      s << n << ": MONITOR;\n";
-    } else {
-      s << n << ": MARKER;\n";
-    }
+    std::visit(
+        ElementVisitor{
+            [&](const Drift& d) { s << n << ": DRIFT, L = " << num(d.length) << ";\n"; },
+            [&](const Deflector& d) {
+              s << n << ": SBEND, L = " << num(d.length) << ", ANGLE = " << num(d.length / d.radius) << ", K1 = "
+                << num(d.field_index == 1.0 ? 0.0 : -(d.field_index - 1.0) / (d.radius * d.radius))
+                << ";  ! replaces an electrostatic deflector\n";
+            },
+            [&](const SectorDipole& b) {
+              const double field = std::isnan(b.field) ? brho / b.radius : b.field;
+              s << n << ": SBEND, L = " << num(b.length) << ", ANGLE = " << num(b.length / b.radius)
+                << ", K0 = " << num(field / brho) << ";";
+              if (b.electric_field != 0.0) s << "  ! its superposed electric field is left out";
+              s << "\n";
+            },
+            [&](const Quadrupole& q) {
+              if (q.sextupole == 0.0) {
+                s << n << ": QUADRUPOLE, L = " << num(q.length) << ", K1 = " << num(q.gradient / brho) << ";\n";
+              } else {
+                s << n << "_H: QUADRUPOLE, L = " << num(0.5 * q.length) << ", K1 = " << num(q.gradient / brho)
+                  << ";\n"
+                  << n << "_K2: MULTIPOLE, KNL = {0, 0, " << num(-2.0 * q.sextupole * q.length / brho) << "};\n";
+              }
+            },
+            [&](const RFCavity& r) {
+              const double phase = std::isnan(r.phase) ? constants::pi : r.phase;
+              s << n << ": RFCAVITY, L = 0, VOLT = " << num((r.enabled ? r.voltage : 0.0) * 1e-6)
+                << ", HARMON = " << num(r.harmonic) << ", LAG = " << num(phase / constants::two_pi) << ";\n";
+            },
+            [&](const Monitor&) { s << n << ": MONITOR;\n"; },
+            [&](const Marker&) { s << n << ": MARKER;\n"; },
+        },
+        e);
   });
   o << "\nRING: LINE = (";
   write_line(o, line, "", ");\n\nUSE, PERIOD = RING;\n");

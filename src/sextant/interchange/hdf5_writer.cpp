@@ -1,4 +1,4 @@
-#include "sextant/io/hdf5_writer.hpp"
+#include "sextant/interchange/hdf5_writer.hpp"
 
 #include <hdf5.h>
 #include <unistd.h>

@@ -1,4 +1,4 @@
-#include "sextant/io/build.hpp"
+#include "sextant/setup/build.hpp"
 
 #include <algorithm>
 #include <array>
@@ -9,8 +9,8 @@
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/parse.hpp"
-#include "sextant/io/openpmd.hpp"
-#include "sextant/lattice/ring_file.hpp"
+#include "sextant/interchange/openpmd.hpp"
+#include "sextant/interchange/ring_input.hpp"
 #include "sextant/optics/optics.hpp"
 
 namespace sextant {

@@ -21,16 +21,9 @@
 
 #include "sextant/core/particles.hpp"
 #include "sextant/core/reference.hpp"
+#include "sextant/diagnostics/beam_snapshots.hpp"
 
 namespace sextant {
-
-/// One snapshot of the beam: after `turn` turns (0 = injection), at time `time` (s).
-struct BeamSnapshot {
-  int64_t turn = 0;
-  double time = 0.0;
-  Particles beam;
-  std::vector<double> deltas;  // each particle's delta label (the run's), written when given
-};
 
 /// Writes the snapshots to `path` (atomically). `revolution_period` is written as dt.
 void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>& snapshots, const Reference& ref,

@@ -1,5 +1,5 @@
-#include "sextant/lattice/pals.hpp"
-#include "sextant/lattice/lattice_export.hpp"
+#include "sextant/interchange/pals.hpp"
+#include "sextant/interchange/lattice_export.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -16,7 +16,7 @@
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
-#include "sextant/lattice/ring_file.hpp"
+#include "sextant/lattice/element_yaml.hpp"
 
 namespace sextant {
 
@@ -850,53 +850,58 @@ std::string pattern_escape(const std::string& s) {
 // The PALS groups of one element, as lines at the element's indentation + 2.
 void write_groups(std::ostringstream& o, const Element& e, const Reference& ref, const std::string& ind) {
   auto num = [](double x) { return exact_number(x); };
-  if (const auto* d = std::get_if<Drift>(&e)) {
-    o << ind << "kind: Drift\n" << ind << "length: " << num(d->length) << "\n";
-  } else if (const auto* d = std::get_if<Deflector>(&e)) {
-    const double e0 = std::isnan(d->field) ? ref.electric_rigidity() / d->radius : d->field;
-    o << ind << "kind: Bend\n"
-      << ind << "length: " << num(d->length) << "  # angle " << num(d->length / d->radius) << " rad\n"
-      << ind << "BendP:\n"
-      << ind << "  radius_ref: " << num(d->radius) << "\n"
-      << ind << "  Kn0_from_g_ref: false  # electric: no magnetic bend field\n"
-      << ind << "ElectricMultipoleP:\n"
-      << ind << "  En0: " << num(-e0) << "  # E_x on the reference orbit (V/m)\n"
-      << ind << "  En1: " << num(d->field_index * e0 / d->radius)
-      << "  # dE_x/dx = n E0/R (V/m^2); the field is E_r = -E0 (R/r)^n exactly (sextant_P)\n";
-    if (d->edge == EdgeModel::Soft)
-      o << ind << "# soft edges: sin^2 ramps of " << num(d->fringe_length)
-        << " m centred on the body's ends reach half that into each neighbour (sextant_P);\n"
-        << ind << "# a code reading the PALS groups alone sees hard edges and a ring shorter by the ramps\n";
-  } else if (const auto* s = std::get_if<SectorDipole>(&e)) {
-    const double b = std::isnan(s->field) ? ref.rigidity() / s->radius : s->field;
-    o << ind << "kind: Bend\n"
-      << ind << "length: " << num(s->length) << "\n"
-      << ind << "BendP:\n"
-      << ind << "  radius_ref: " << num(s->radius) << "\n"
-      << ind << "  Kn0_from_g_ref: false\n"
-      << ind << "MagneticMultipoleP:\n"
-      << ind << "  Bn0: " << num(b) << "\n";
-    if (s->electric_field != 0.0)
-      o << ind << "ElectricMultipoleP:\n"
-        << ind << "  En0: " << num(-s->electric_field) << "\n"
-        << ind << "  En1: " << num(s->electric_field / s->radius) << "\n";
-  } else if (const auto* q = std::get_if<Quadrupole>(&e)) {
-    o << ind << "kind: Quadrupole\n"
-      << ind << "length: " << num(q->length) << "\n"
-      << ind << "MagneticMultipoleP:\n"
-      << ind << "  Bn1: " << num(q->gradient) << "  # T/m\n"
-      << ind << "  Bn2: " << num(q->sextupole == 0.0 ? 0.0 : -2.0 * q->sextupole) << "  # T/m^2: B_y = Bn2 (x^2 - y^2)/2\n";
-  } else if (const auto* r = std::get_if<RFCavity>(&e)) {
-    o << ind << "kind: RFCavity\n" << ind << "length: 0\n" << ind << "RFP:\n";
-    o << ind << "  voltage: " << num(r->voltage) << "\n" << ind << "  harmon: " << num(r->harmonic) << "\n";
-    if (!std::isnan(r->phase))
-      o << ind << "  zero_phase: BELOW_TRANSITION\n"
-        << ind << "  phase: " << num(r->phase / constants::two_pi) << "  # rad/2pi\n";
-  } else if (std::holds_alternative<Marker>(e)) {
-    o << ind << "kind: Marker\n";
-  } else if (std::holds_alternative<Monitor>(e)) {
-    o << ind << "kind: Instrument\n";
-  }
+  std::visit(
+      ElementVisitor{
+          [&](const Drift& d) { o << ind << "kind: Drift\n" << ind << "length: " << num(d.length) << "\n"; },
+          [&](const Deflector& d) {
+            const double e0 = std::isnan(d.field) ? ref.electric_rigidity() / d.radius : d.field;
+            o << ind << "kind: Bend\n"
+              << ind << "length: " << num(d.length) << "  # angle " << num(d.length / d.radius) << " rad\n"
+              << ind << "BendP:\n"
+              << ind << "  radius_ref: " << num(d.radius) << "\n"
+              << ind << "  Kn0_from_g_ref: false  # electric: no magnetic bend field\n"
+              << ind << "ElectricMultipoleP:\n"
+              << ind << "  En0: " << num(-e0) << "  # E_x on the reference orbit (V/m)\n"
+              << ind << "  En1: " << num(d.field_index * e0 / d.radius)
+              << "  # dE_x/dx = n E0/R (V/m^2); the field is E_r = -E0 (R/r)^n exactly (sextant_P)\n";
+            if (d.edge == EdgeModel::Soft)
+              o << ind << "# soft edges: sin^2 ramps of " << num(d.fringe_length)
+                << " m centred on the body's ends reach half that into each neighbour (sextant_P);\n"
+                << ind << "# a code reading the PALS groups alone sees hard edges and a ring shorter by the ramps\n";
+          },
+          [&](const SectorDipole& s) {
+            const double b = std::isnan(s.field) ? ref.rigidity() / s.radius : s.field;
+            o << ind << "kind: Bend\n"
+              << ind << "length: " << num(s.length) << "\n"
+              << ind << "BendP:\n"
+              << ind << "  radius_ref: " << num(s.radius) << "\n"
+              << ind << "  Kn0_from_g_ref: false\n"
+              << ind << "MagneticMultipoleP:\n"
+              << ind << "  Bn0: " << num(b) << "\n";
+            if (s.electric_field != 0.0)
+              o << ind << "ElectricMultipoleP:\n"
+                << ind << "  En0: " << num(-s.electric_field) << "\n"
+                << ind << "  En1: " << num(s.electric_field / s.radius) << "\n";
+          },
+          [&](const Quadrupole& q) {
+            o << ind << "kind: Quadrupole\n"
+              << ind << "length: " << num(q.length) << "\n"
+              << ind << "MagneticMultipoleP:\n"
+              << ind << "  Bn1: " << num(q.gradient) << "  # T/m\n"
+              << ind << "  Bn2: " << num(q.sextupole == 0.0 ? 0.0 : -2.0 * q.sextupole)
+              << "  # T/m^2: B_y = Bn2 (x^2 - y^2)/2\n";
+          },
+          [&](const RFCavity& r) {
+            o << ind << "kind: RFCavity\n" << ind << "length: 0\n" << ind << "RFP:\n";
+            o << ind << "  voltage: " << num(r.voltage) << "\n" << ind << "  harmon: " << num(r.harmonic) << "\n";
+            if (!std::isnan(r.phase))
+              o << ind << "  zero_phase: BELOW_TRANSITION\n"
+                << ind << "  phase: " << num(r.phase / constants::two_pi) << "  # rad/2pi\n";
+          },
+          [&](const Marker&) { o << ind << "kind: Marker\n"; },
+          [&](const Monitor&) { o << ind << "kind: Instrument\n"; },
+      },
+      e);
 }
 
 void write_sextant_group(std::ostringstream& o, const Element& e, const StepperSettings& defl,

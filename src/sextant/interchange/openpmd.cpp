@@ -1,4 +1,4 @@
-#include "sextant/io/openpmd.hpp"
+#include "sextant/interchange/openpmd.hpp"
 
 #include <hdf5.h>
 
@@ -9,7 +9,7 @@
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
-#include "sextant/io/hdf5_writer.hpp"
+#include "sextant/interchange/hdf5_writer.hpp"
 #include "sextant/physics/kinematics.hpp"
 
 namespace sextant {

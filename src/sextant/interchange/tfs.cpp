@@ -1,4 +1,4 @@
-#include "sextant/io/tfs.hpp"
+#include "sextant/interchange/tfs.hpp"
 
 #include <cctype>
 #include <cmath>

@@ -1,0 +1,16 @@
+#pragma once
+// A ring file, whichever format it is in: sextant's own ring description
+// (lattice/ring_file.hpp) or a PALS lattice (interchange/pals.hpp, a document whose top
+// key is `PALS`).
+#include <string>
+
+#include "sextant/lattice/ring.hpp"
+
+namespace sextant {
+/// The ring in file `path` (a regular file, one YAML document: core/yaml_document.hpp).
+Ring load_ring_file(const std::string& path, const Reference& ref, const StepperSettings& deflector,
+                    const StepperSettings& magnet);
+/// The same from a ring file's text (`path` names it in messages).
+Ring load_ring_text(const std::string& text, const std::string& path, const Reference& ref,
+                    const StepperSettings& deflector, const StepperSettings& magnet);
+}  // namespace sextant
