@@ -66,6 +66,7 @@ add_library(sextant_core
   src/sextant/diagnostics/turn_record.cpp
   src/sextant/diagnostics/monitor_record.cpp
   src/sextant/run/beam_run.cpp
+  src/sextant/run/result_tables.cpp
   src/sextant/optics/optics.cpp
   src/sextant/io/scenario.cpp
   src/sextant/setup/build.cpp

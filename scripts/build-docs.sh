@@ -82,5 +82,29 @@ PY
   echo '```'
 } > "$SRC/studies/index.md"
 
+# The output columns, from the result tables the writers iterate over (run/result_tables.hpp).
+PYTHONPATH=$BUILD/python /usr/bin/python3 - > "$SRC/outputs.md" <<'PY'
+import sextant
+where = {
+    "particles": "particles.csv (between `index` and `beam`, one row per particle of every beam), run.h5 "
+                 "`/particle_results` (numbers; the first beam at the root, another under `/NAME`), "
+                 "`sextant.Run.particles`",
+    "turns": "run.h5 `/turn` (per beam), `sextant.Run.turns_data` and `Run.beam_turns(NAME)`",
+    "control": "timeseries.csv and run.h5 `/control` (per-family columns again as `NAME_2`, ... for a "
+               "second family), `sextant.Run.control`",
+    "beams": "summary.json `beams.NAME`, `sextant.Run.beams[NAME]`",
+    "monitors": "run.h5 `/monitors/MONITOR` (per beam), `sextant.Run.monitors` and `Run.beam_monitors(NAME)`",
+}
+print("# Outputs\n")
+print("Every column of every result table, as the program writes it: generated from the column")
+print("lists the writers themselves iterate over (`src/sextant/run/result_tables.cpp`).\n")
+for table, cols in sextant.TABLES.items():
+    print(f"## {table}\n\n{where[table]}.\n")
+    print("| column | unit | meaning |\n|---|---|---|")
+    for name, unit, meaning in cols:
+        print("| `%s` | %s | %s |" % (name, unit, meaning.replace("|", "\\|")))
+    print()
+PY
+
 PYTHONPATH=$BUILD/python /usr/bin/python3 -m sphinx -W --keep-going -q -b html "$SRC" "$BUILD/docs/html"
 echo "documentation in $BUILD/docs/html/index.html"

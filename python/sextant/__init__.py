@@ -17,6 +17,7 @@ and its printed T-BMT sign cancel: docs/theory.md). Errors in the input raise
 """
 import os
 import types
+import numpy as np
 
 from . import _sextant
 from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles, Quadrupole, RFCavity, Ring,
@@ -26,11 +27,12 @@ __all__ = ["Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", 
            "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan",
            "read_beam", "write_beam", "Twiss", "TrackResult"]
 
-PARTICLE_COLUMNS = ("delta", "x0", "px0", "y0", "py0", "spin_rate", "spin_rate_error", "sx", "sy", "ss", "lost",
-                    "vertical_spin_rate")
-TURN_COLUMNS = ("time", "mean_sx", "mean_sy", "mean_ss")
-CONTROL_COLUMNS = ("time", "mean_sx", "window_sx", "measured_sx", "noise", "error", "p_term", "i_term", "d_term",
-                   "ks_set", "ks_applied", "vertical_field")
+# The result tables, from C++ (run/result_tables.hpp): {table: [(name, unit, meaning)]}.
+TABLES = _sextant.tables()
+PARTICLE_COLUMNS = tuple(c[0] for c in TABLES["particles"])
+TURN_COLUMNS = tuple(c[0] for c in TABLES["turns"])
+CONTROL_COLUMNS = tuple(c[0] for c in TABLES["control"])
+MONITOR_COLUMNS = tuple(c[0] for c in TABLES["monitors"])
 
 
 def scenario(path=None, set=None):
@@ -53,20 +55,36 @@ class Run:
     stored). Two beams (beam.direction): beams (per beam, cw and ccw: vertical and
     in-plane spin rates, coherence time, mean_y; lab frame, y and s_y up), edm_estimate
     ((cw - ccw)/2, rad/s) and vertical_orbit_separation (m).
-    Arrays (numpy): particles[name] for name in PARTICLE_COLUMNS (one per particle:
-    delta, initial coordinates in m and P/p0, spin_rate in rad/s, final spin);
-    turns[name] for TURN_COLUMNS (one per turn, turn 0 first: time in s, beam means of
-    the spin; every turn_stride-th turn in a run longer than 2^20 turns); control[name]
-    for CONTROL_COLUMNS (one per controller period: k_s in T/m^2, <s_x> in rad,
-    vertical_field in T; every k-th and the last beyond 2^18 periods); map (map mode:
+    The tables' columns, with units and meanings, are TABLES (the C++ column lists that
+    also write the files). Arrays (numpy): particles[name] for name in PARTICLE_COLUMNS,
+    plus "index" and "beam" (one per particle of every beam, the rows of particles.csv:
+    delta, initial coordinates in m and P/p0, spin_rate in rad/s, final spin, losses);
+    turns_data[name] for TURN_COLUMNS (the first beam's, one per turn, turn 0 first:
+    time in s, beam means of the spin; every turn_stride-th turn in a run longer than
+    2^20 turns; beam_turns(NAME) for another beam); monitors[MONITOR][name] for
+    MONITOR_COLUMNS (the first beam's; beam_monitors(NAME) for another); control[name]
+    for CONTROL_COLUMNS and NAME_2, ... of further families (one per controller period:
+    k_s in T/m^2, <s_x> in rad, vertical_field in T; every k-th and the last beyond 2^18
+    periods); map (map mode:
     the maps' builds and cost, None in element mode), threads_used; record(name) for sx, ss, x (m), delta:
     shape (recorded turns, particles), a view into the C++ result (no copy)."""
 
     def __init__(self, outcome):
         self._o = outcome
-        self.particles = {c: outcome.particle_column(c) for c in PARTICLE_COLUMNS}
-        self.turns_data = {c: outcome.turn_column(c) for c in TURN_COLUMNS}
-        self.control = {c: outcome.control_column(c) for c in CONTROL_COLUMNS}
+        self.particles = {c: np.asarray(outcome.particle_column(c)) for c in PARTICLE_COLUMNS + ("index", "beam")}
+        self.turns_data = self.beam_turns()
+        self.monitors = self.beam_monitors()
+        self.control = {c: outcome.control_column(c) for c in outcome.control_column_names()}
+
+    def beam_turns(self, beam=""):
+        """The turn table of beam `beam` (its name; "" the first): {column: array}."""
+        return {c: self._o.turn_column(c, beam) for c in TURN_COLUMNS}
+
+    def beam_monitors(self, beam=""):
+        """Every monitor's per-turn beam means for beam `beam` ("" the first):
+        {monitor: {column: array}} (run.h5 /monitors/NAME)."""
+        return {m: {c: self._o.monitor_column(m, c, beam) for c in MONITOR_COLUMNS}
+                for m in self._o.monitor_names(beam)}
 
     def __getattr__(self, name):
         return getattr(self._o, name)

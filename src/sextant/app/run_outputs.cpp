@@ -9,6 +9,7 @@
 #include "sextant/interchange/hdf5_writer.hpp"
 #include "sextant/interchange/openpmd.hpp"
 #include "sextant/io/output.hpp"
+#include "sextant/run/result_tables.hpp"
 
 namespace sextant {
 
@@ -24,17 +25,15 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   // Per beam (beam.direction: cw, ccw or both), every vertical quantity in the lab frame
   // (y and s_y up); the top-level fields are the first beam's (cw when it is stored).
   auto beam_json = [](const BeamResult& b) {
-    return nlohmann::json{{"vertical_spin_rate_mean", number_or_null(b.vertical_spin_rate_mean)},
-                          {"vertical_spin_rate_rms", number_or_null(b.vertical_spin_rate_rms)},
-                          {"spin_rate_mean", number_or_null(b.spin_rate_mean)},
-                          {"spin_rate_rms", number_or_null(b.spin_rate_rms)},
-                          {"spin_coherence_time", number_or_null(b.spin_coherence_time)},
-                          {"polarization", b.polarization},
-                          {"inplane_polarization", b.inplane_polarization},
-                          {"mean_y", number_or_null(b.mean_y)},
-                          {"particles", b.particles.size()},
-                          {"lost", b.lost},
-                          {"nonfinite_particles", b.nonfinite}};
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& c : beam_columns()) {
+      const double v = c.value(b, 0);
+      if (c.kind == ColumnKind::Integer)
+        j[c.name] = static_cast<int64_t>(v);
+      else
+        j[c.name] = number_or_null(v);
+    }
+    return j;
   };
   s["beams"] = nlohmann::json::object();
   for (const BeamResult* b : r.beams()) s["beams"][b->name] = beam_json(*b);
@@ -144,39 +143,45 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
 
   std::ostringstream p;
   p.precision(12);
-  p << "index,delta,x0,px0,y0,py0,spin_rate,spin_rate_error,sx_rate,sx,sy,ss,lost,lost_turn,lost_element,"
-       "vertical_spin_rate,beam\n";
+  // The particle table (run/result_tables.hpp) between the row index and the beam's name.
+  p << "index";
+  for (const auto& c : particle_columns()) p << ',' << c.name;
+  p << ",beam\n";
   std::size_t row = 0;
-  for (const BeamResult* b : r.beams()) {
+  for (const BeamResult* b : r.beams())
     for (const auto& q : b->particles) {
-      p << row++ << ',' << q.delta << ',' << q.x0 << ',' << q.px0 << ',' << q.y0 << ',' << q.py0 << ',' << q.spin_rate
-        << ',' << q.spin_rate_error << ',' << q.sx_rate << ',' << q.sx << ',' << q.sy << ',' << q.ss << ','
-        << (q.lost ? 1 : 0) << ',' << q.lost_turn << ',' << q.lost_element << ',' << q.vertical_spin_rate << ','
-        << b->name << '\n';
+      p << row++;
+      for (const auto& c : particle_columns()) {
+        p << ',';
+        write_cell(p, c, q);
+      }
+      p << ',' << b->name << '\n';
     }
-  }
   write_file_atomic(dir + "/particles.csv", p.str());
 
   std::ostringstream t;
   t.precision(12);
-  t << "time,mean_sx,window_sx,measured_sx,noise,error,p_term,i_term,d_term,ks_set,ks_applied,mean_sy,mean_ss,"
-       "polarization,"
-       "inplane_polarization,vertical_field";
+  // The control table (run/result_tables.hpp): every column for the first family, then
+  // the per-family columns of each further family (NAME_2, ...).
   const std::size_t nf = run.control ? run.control->families().size() : 0;
+  const auto& cc = control_columns();
+  for (std::size_t k = 0; k < cc.size(); ++k) t << (k ? "," : "") << cc[k].name;
   for (std::size_t f = 1; f < nf; ++f)
-    for (const char* c : {"error", "p_term", "i_term", "d_term", "ks_set", "ks_applied"})
-      t << ',' << c << '_' << (f + 1);
+    for (const auto& c : cc)
+      if (c.per_family) t << ',' << column_name(c, f);
   t << '\n';
   if (run.control)
     for (const auto& x : run.control->samples()) {
-      const auto& f0 = x.family.front();
-      t << x.time << ',' << x.mean_sx << ',' << x.window_sx << ',' << x.measured << ',' << x.noise << ',' << f0.error
-        << ',' << f0.p << ',' << f0.i << ',' << f0.d << ',' << f0.set << ',' << f0.applied << ',' << x.mean_sy << ','
-        << x.mean_ss << ',' << x.polarization << ',' << x.inplane_polarization << ',' << x.vertical_field;
-      for (std::size_t f = 1; f < nf; ++f) {
-        const auto& g = x.family[f];
-        t << ',' << g.error << ',' << g.p << ',' << g.i << ',' << g.d << ',' << g.set << ',' << g.applied;
+      for (std::size_t k = 0; k < cc.size(); ++k) {
+        if (k) t << ',';
+        write_cell(t, cc[k], x);
       }
+      for (std::size_t f = 1; f < nf; ++f)
+        for (const auto& c : cc)
+          if (c.per_family) {
+            t << ',';
+            write_cell(t, c, x, f);
+          }
       t << '\n';
     }
   write_file_atomic(dir + "/timeseries.csv", t.str());
@@ -211,15 +216,8 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
       h.attribute(root + "/turn", "stride", b.turn_stride);
       h.attribute(root + "/turn", "stride_doc",
                   std::string("turns between samples: 1 up to 2^20 turns, then the smallest that keeps at most 2^20"));
-      using TS = TurnSample;
-      column(
-          root + "/turn/time", b.turn_means, [](const TS& m) { return m.time; }, "s");
-      column(
-          root + "/turn/mean_sx", b.turn_means, [](const TS& m) { return m.mean_sx; }, "1");
-      column(
-          root + "/turn/mean_sy", b.turn_means, [](const TS& m) { return m.mean_sy; }, "1");
-      column(
-          root + "/turn/mean_ss", b.turn_means, [](const TS& m) { return m.mean_ss; }, "1");
+      for (const auto& c : turn_columns())
+        h.write(root + "/turn/" + c.name, column_values(c, b.turn_means), b.turn_means.size(), 1, c.unit);
       h.group(root + "/particles");
       const std::size_t n = b.particles.size();
       using PR = ParticleResult;
@@ -227,6 +225,11 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
           root + "/particles/delta0", b.particles, [](const PR& q) { return q.delta; }, "1");
       column(
           root + "/particles/spin_rate", b.particles, [](const PR& q) { return q.spin_rate; }, "rad/s");
+      // The particle table (run/result_tables.hpp), every number column, with its unit.
+      h.group(root + "/particle_results");
+      for (const auto& c : particle_columns())
+        if (c.kind != ColumnKind::Text)
+          h.write(root + "/particle_results/" + c.name, column_values(c, b.particles), n, 1, c.unit);
       const auto& rec = b.record;
       if (rec.stride > 0) {
         h.write(root + "/particles/turns", rec.turns, "turn");
@@ -242,12 +245,10 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
           const std::string g = root + "/monitors/" + m.name;
           h.group(g);
           h.attribute(g, "element_index", static_cast<double>(m.element));
-          const std::pair<const char*, const std::vector<double>*> cols[] = {
-              {"turn", &m.turn},   {"x", &m.x},   {"px", &m.px}, {"y", &m.y},   {"py", &m.py},
-              {"delta", &m.delta}, {"sx", &m.sx}, {"sy", &m.sy}, {"ss", &m.ss}, {"alive", &m.alive}};
-          const char* units[] = {"turn", "m", "1", "m", "1", "1", "1", "1", "1", "1"};
-          for (std::size_t k = 0; k < std::size(cols); ++k)
-            h.write(g + "/" + cols[k].first, *cols[k].second, cols[k].second->size(), 1, units[k]);
+          for (const auto& c : monitor_columns()) {
+            const std::vector<double>& v = c.values(m);
+            h.write(g + "/" + c.name, v, v.size(), 1, c.unit);
+          }
         }
       }
     };
@@ -263,27 +264,10 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     if (run.control) {
       h.group("/control");
       const auto& cs = run.control->samples();
-      using CS = ControlSample;
-      column(
-          "/control/time", cs, [](const CS& x) { return x.time; }, "s");
-      column(
-          "/control/measured_sx", cs, [](const CS& x) { return x.measured; }, "rad");
-      column(
-          "/control/noise", cs, [](const CS& x) { return x.noise; }, "rad");
-      column(
-          "/control/error", cs, [](const CS& x) { return x.family.front().error; }, "rad");
-      column(
-          "/control/p_term", cs, [](const CS& x) { return x.family.front().p; }, "T/m^2");
-      column(
-          "/control/i_term", cs, [](const CS& x) { return x.family.front().i; }, "T/m^2");
-      column(
-          "/control/d_term", cs, [](const CS& x) { return x.family.front().d; }, "T/m^2");
-      column(
-          "/control/ks_set", cs, [](const CS& x) { return x.family.front().set; }, "T/m^2");
-      column(
-          "/control/ks_applied", cs, [](const CS& x) { return x.family.front().applied; }, "T/m^2");
-      column(
-          "/control/vertical_field", cs, [](const CS& x) { return x.vertical_field; }, "T");
+      const std::size_t families = run.control->families().size();
+      for (const auto& c : control_columns())
+        for (std::size_t f = 0; f < (c.per_family ? families : 1); ++f)
+          h.write("/control/" + column_name(c, f), column_values(c, cs, f), cs.size(), 1, c.unit);
     }
     h.close();
   }

@@ -22,6 +22,7 @@
 #include "sextant/optics/optics.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/run/beam_run.hpp"
+#include "sextant/run/result_tables.hpp"
 #include "sextant/tracking/tracker.hpp"
 
 namespace py = pybind11;
@@ -60,6 +61,23 @@ py::array_t<double> column(const std::vector<T>& rows, F f) {
   for (std::size_t i = 0; i < rows.size(); ++i) m(static_cast<py::ssize_t>(i)) = f(rows[i]);
   return a;
 }
+// The beam of a run named `name` ("": the first).
+const BeamResult& beam_named(const RunResult& r, const std::string& name) {
+  for (const BeamResult* b : r.beams())
+    if (name.empty() || b->name == name) return *b;
+  std::string names;
+  for (const BeamResult* b : r.beams()) names += " " + b->name;
+  throw InputError("no beam '" + name + "' (the run's beams:" + names + ")");
+}
+
+// The columns of a table as (name, unit, meaning) tuples.
+template <class C>
+py::list table_of(const std::vector<C>& cols) {
+  py::list l;
+  for (const auto& c : cols) l.append(py::make_tuple(c.name, c.unit, c.meaning));
+  return l;
+}
+
 std::vector<std::string> to_sets(const std::map<std::string, py::object>& sets) {
   std::vector<std::string> out;
   for (const auto& [k, v] : sets) {
@@ -244,16 +262,14 @@ PYBIND11_MODULE(_sextant, m) {
             py::dict d;
             for (const BeamResult* b : r.result.beams()) {
               py::dict x;
-              x["vertical_spin_rate_mean"] = b->vertical_spin_rate_mean;
-              x["vertical_spin_rate_rms"] = b->vertical_spin_rate_rms;
-              x["spin_rate_mean"] = b->spin_rate_mean;
-              x["spin_rate_rms"] = b->spin_rate_rms;
-              x["spin_coherence_time"] = b->spin_coherence_time;
-              x["polarization"] = b->polarization;
-              x["mean_y"] = b->mean_y;
-              x["lost"] = b->lost;
+              for (const auto& c : beam_columns()) {
+                const double v = c.value(*b, 0);
+                if (c.kind == ColumnKind::Integer)
+                  x[c.name] = static_cast<int64_t>(v);
+                else
+                  x[c.name] = v;
+              }
               x["direction"] = b->direction;
-              x["particles"] = b->particles.size();
               d[py::str(b->name)] = x;
             }
             return d;
@@ -304,50 +320,90 @@ PYBIND11_MODULE(_sextant, m) {
           "the spin-rate fit window in synchrotron periods (NaN without RF)")
       .def_property_readonly("warnings", [](const RunOutcome& r) { return r.warnings; })
       .def_property_readonly("scenario", [](const RunOutcome& r) { return r.scenario; })
-      .def("particle_column",
-           [](const RunOutcome& r, const std::string& name) {
-             const auto& p = r.result.particles;
-             if (name == "delta") return column(p, [](const ParticleResult& q) { return q.delta; });
-             if (name == "x0") return column(p, [](const ParticleResult& q) { return q.x0; });
-             if (name == "px0") return column(p, [](const ParticleResult& q) { return q.px0; });
-             if (name == "y0") return column(p, [](const ParticleResult& q) { return q.y0; });
-             if (name == "py0") return column(p, [](const ParticleResult& q) { return q.py0; });
-             if (name == "spin_rate") return column(p, [](const ParticleResult& q) { return q.spin_rate; });
-             if (name == "spin_rate_error") return column(p, [](const ParticleResult& q) { return q.spin_rate_error; });
-             if (name == "sx") return column(p, [](const ParticleResult& q) { return q.sx; });
-             if (name == "sy") return column(p, [](const ParticleResult& q) { return q.sy; });
-             if (name == "ss") return column(p, [](const ParticleResult& q) { return q.ss; });
-             if (name == "lost") return column(p, [](const ParticleResult& q) { return q.lost ? 1.0 : 0.0; });
-             if (name == "vertical_spin_rate")
-               return column(p, [](const ParticleResult& q) { return q.vertical_spin_rate; });
-             throw InputError("no particle column '" + name + "'");
-           })
-      .def("turn_column",
-           [](const RunOutcome& r, const std::string& name) {
-             const auto& t = r.result.turn_means;
-             if (name == "time") return column(t, [](const TurnSample& s) { return s.time; });
-             if (name == "mean_sx") return column(t, [](const TurnSample& s) { return s.mean_sx; });
-             if (name == "mean_sy") return column(t, [](const TurnSample& s) { return s.mean_sy; });
-             if (name == "mean_ss") return column(t, [](const TurnSample& s) { return s.mean_ss; });
-             throw InputError("no turn column '" + name + "'");
-           })
-      .def("control_column",
-           [](const RunOutcome& r, const std::string& name) {
-             const auto& c = r.control->samples();
-             using S = ControlSample;
-             if (name == "time") return column(c, [](const S& s) { return s.time; });
-             if (name == "mean_sx") return column(c, [](const S& s) { return s.mean_sx; });
-             if (name == "window_sx") return column(c, [](const S& s) { return s.window_sx; });
-             if (name == "measured_sx") return column(c, [](const S& s) { return s.measured; });
-             if (name == "noise") return column(c, [](const S& s) { return s.noise; });
-             if (name == "error") return column(c, [](const S& s) { return s.family[0].error; });
-             if (name == "p_term") return column(c, [](const S& s) { return s.family[0].p; });
-             if (name == "i_term") return column(c, [](const S& s) { return s.family[0].i; });
-             if (name == "d_term") return column(c, [](const S& s) { return s.family[0].d; });
-             if (name == "ks_set") return column(c, [](const S& s) { return s.family[0].set; });
-             if (name == "ks_applied") return column(c, [](const S& s) { return s.family[0].applied; });
-             if (name == "vertical_field") return column(c, [](const S& s) { return s.vertical_field; });
-             throw InputError("no control column '" + name + "'");
+      .def(
+          "particle_column",
+          [](const RunOutcome& r, const std::string& name) -> py::object {
+            // Every beam's particles in particles.csv's order (run/result_tables.hpp),
+            // with the file's two row columns: index and beam.
+            std::vector<const ParticleResult*> rows;
+            std::vector<std::string> beam;
+            for (const BeamResult* b : r.result.beams())
+              for (const auto& q : b->particles) {
+                rows.push_back(&q);
+                beam.push_back(b->name);
+              }
+            if (name == "beam") return py::cast(beam);
+            if (name == "index") {
+              py::array_t<double> a(static_cast<py::ssize_t>(rows.size()));
+              for (std::size_t i = 0; i < rows.size(); ++i) a.mutable_at(static_cast<py::ssize_t>(i)) = double(i);
+              return a;
+            }
+            const auto* c = find_column(particle_columns(), name);
+            if (!c) throw InputError("no particle column '" + name + "'");
+            if (c->kind == ColumnKind::Text) {
+              std::vector<std::string> t;
+              for (const auto* q : rows) t.push_back(c->text(*q));
+              return py::cast(t);
+            }
+            py::array_t<double> a(static_cast<py::ssize_t>(rows.size()));
+            for (std::size_t i = 0; i < rows.size(); ++i)
+              a.mutable_at(static_cast<py::ssize_t>(i)) = c->value(*rows[i], 0);
+            return a;
+          },
+          "one column of the particle table over every beam (particles.csv's rows), by name")
+      .def(
+          "turn_column",
+          [](const RunOutcome& r, const std::string& name, const std::string& beam) {
+            const auto* c = find_column(turn_columns(), name);
+            if (!c) throw InputError("no turn column '" + name + "'");
+            return column(beam_named(r.result, beam).turn_means,
+                          [c](const TurnSample& t) { return c->value(t, 0); });
+          },
+          py::arg("name"), py::arg("beam") = "", "one column of a beam's turn table (the first beam by default)")
+      .def(
+          "monitor_names",
+          [](const RunOutcome& r, const std::string& beam) {
+            std::vector<std::string> n;
+            for (const auto& m : beam_named(r.result, beam).monitors) n.push_back(m.name);
+            return n;
+          },
+          py::arg("beam") = "")
+      .def(
+          "monitor_column",
+          [](const RunOutcome& r, const std::string& monitor, const std::string& name, const std::string& beam) {
+            for (const auto& m : beam_named(r.result, beam).monitors)
+              if (m.name == monitor)
+                for (const auto& c : monitor_columns())
+                  if (name == c.name) {
+                    const std::vector<double>& v = c.values(m);
+                    py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
+                    std::copy(v.begin(), v.end(), a.mutable_data());
+                    return a;
+                  }
+            throw InputError("no monitor '" + monitor + "' with a column '" + name + "'");
+          },
+          py::arg("monitor"), py::arg("name"), py::arg("beam") = "")
+      .def(
+          "control_column",
+          [](const RunOutcome& r, const std::string& name) {
+            // NAME for the first family, NAME_2, ... for the per-family columns of the others.
+            const auto& samples = r.control->samples();
+            const std::size_t nf = r.control->families().size();
+            for (const auto& c : control_columns())
+              for (std::size_t f = 0; f < (c.per_family ? std::max<std::size_t>(nf, 1) : 1); ++f)
+                if (column_name(c, f) == name)
+                  return column(samples, [&c, f](const ControlSample& x) { return c.value(x, f); });
+            throw InputError("no control column '" + name + "'");
+          })
+      .def("control_column_names",
+           [](const RunOutcome& r) {
+             std::vector<std::string> n;
+             const std::size_t nf = r.control->families().size();
+             for (const auto& c : control_columns()) n.push_back(c.name);
+             for (std::size_t f = 1; f < nf; ++f)
+               for (const auto& c : control_columns())
+                 if (c.per_family) n.push_back(column_name(c, f));
+             return n;
            })
       .def(
           "record",
@@ -471,6 +527,18 @@ PYBIND11_MODULE(_sextant, m) {
       py::arg("scenario"), py::arg("key"), py::arg("values"), py::arg("output") = "", py::arg("threads") = 0,
       py::arg("progress") = py::none());
   m.def("parse_scan_values", &parse_scan_values);
+  m.def(
+      "tables",
+      []() {
+        py::dict d;
+        d["particles"] = table_of(particle_columns());
+        d["turns"] = table_of(turn_columns());
+        d["control"] = table_of(control_columns());
+        d["beams"] = table_of(beam_columns());
+        d["monitors"] = table_of(monitor_columns());
+        return d;
+      },
+      "the result tables (run/result_tables.hpp): per table, its columns as (name, unit, meaning)");
 
   // Rings element by element: one Python class per element type, its constructor
   // keywords and properties generated from the type's parameter table (units in the

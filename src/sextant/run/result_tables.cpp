@@ -1,0 +1,134 @@
+#include "sextant/run/result_tables.hpp"
+
+namespace sextant {
+namespace {
+using K = ColumnKind;
+}
+
+const std::vector<Column<ParticleResult>>& particle_columns() {
+  using P = ParticleResult;
+  static const std::vector<Column<P>> c = {
+      {"delta", "1", "momentum deviation dp/p0 of the particle's label (the beam's distribution)", K::Real,
+       [](const P& p, std::size_t) { return p.delta; }},
+      {"x0", "m", "injected x (radially outward)", K::Real, [](const P& p, std::size_t) { return p.x0; }},
+      {"px0", "1", "injected P_x/p0", K::Real, [](const P& p, std::size_t) { return p.px0; }},
+      {"y0", "m", "injected y (lab frame, up)", K::Real, [](const P& p, std::size_t) { return p.y0; }},
+      {"py0", "1", "injected P_y/p0 (lab frame)", K::Real, [](const P& p, std::size_t) { return p.py0; }},
+      {"spin_rate", "rad/s", "in-plane spin rate d(theta)/dt, theta = atan2(s_x, s_s), from the rate fit", K::Real,
+       [](const P& p, std::size_t) { return p.spin_rate; }},
+      {"spin_rate_error", "rad/s", "standard error of spin_rate, with the synchrotron-bias bound", K::Real,
+       [](const P& p, std::size_t) { return p.spin_rate_error; }},
+      {"sx_rate", "1/s", "d(s_x)/dt, least squares over the fit window", K::Real,
+       [](const P& p, std::size_t) { return p.sx_rate; }},
+      {"sx", "1", "final s_x (radially outward)", K::Real, [](const P& p, std::size_t) { return p.sx; }},
+      {"sy", "1", "final s_y (lab frame, up)", K::Real, [](const P& p, std::size_t) { return p.sy; }},
+      {"ss", "1", "final s_s (along the beam's motion)", K::Real, [](const P& p, std::size_t) { return p.ss; }},
+      {"lost", "1", "1 if the particle was lost, else 0", K::Integer,
+       [](const P& p, std::size_t) { return p.lost ? 1.0 : 0.0; }},
+      {"lost_turn", "turn", "the turn it was lost on (-1: not lost)", K::Integer,
+       [](const P& p, std::size_t) { return static_cast<double>(p.lost_turn); }},
+      {"lost_element", "", "the element it was lost at (empty: not lost)", K::Text, nullptr,
+       [](const P& p) { return p.lost_element; }},
+      {"vertical_spin_rate", "rad/s", "ds_y/dt of the longitudinal spin (lab frame, s_y up): the EDM signal",
+       K::Real, [](const P& p, std::size_t) { return p.vertical_spin_rate; }},
+  };
+  return c;
+}
+
+const std::vector<Column<TurnSample>>& turn_columns() {
+  using T = TurnSample;
+  static const std::vector<Column<T>> c = {
+      {"time", "s", "turns done times the revolution period", K::Real, [](const T& t, std::size_t) { return t.time; }},
+      {"mean_sx", "1", "beam mean of s_x", K::Real, [](const T& t, std::size_t) { return t.mean_sx; }},
+      {"mean_sy", "1", "beam mean of s_y (lab frame, up)", K::Real, [](const T& t, std::size_t) { return t.mean_sy; }},
+      {"mean_ss", "1", "beam mean of s_s", K::Real, [](const T& t, std::size_t) { return t.mean_ss; }},
+  };
+  return c;
+}
+
+const std::vector<Column<ControlSample>>& control_columns() {
+  using S = ControlSample;
+  using F = ControlSample::Family;
+  // A family's value (NaN past the families the run has).
+  static constexpr auto fam = [](const S& s, std::size_t f, double F::*m) {
+    return f < s.family.size() ? s.family[f].*m : std::numeric_limits<double>::quiet_NaN();
+  };
+  static const std::vector<Column<S>> c = {
+      {"time", "s", "end of the controller period", K::Real, [](const S& s, std::size_t) { return s.time; }},
+      {"mean_sx", "rad", "<s_x> averaged over the period", K::Real, [](const S& s, std::size_t) { return s.mean_sx; }},
+      {"window_sx", "rad", "<s_x> over the polarimeter's window", K::Real,
+       [](const S& s, std::size_t) { return s.window_sx; }},
+      {"measured_sx", "rad", "what the polarimeter reports: window_sx + noise", K::Real,
+       [](const S& s, std::size_t) { return s.measured; }},
+      {"noise", "rad", "the measurement noise drawn for the period", K::Real,
+       [](const S& s, std::size_t) { return s.noise; }},
+      {"error", "rad", "the loop's error signal", K::Real, [](const S& s, std::size_t f) { return fam(s, f, &F::error); },
+       nullptr, true},
+      {"p_term", "T/m^2", "the PID's proportional term", K::Real,
+       [](const S& s, std::size_t f) { return fam(s, f, &F::p); }, nullptr, true},
+      {"i_term", "T/m^2", "the PID's integral term", K::Real,
+       [](const S& s, std::size_t f) { return fam(s, f, &F::i); }, nullptr, true},
+      {"d_term", "T/m^2", "the PID's derivative term", K::Real,
+       [](const S& s, std::size_t f) { return fam(s, f, &F::d); }, nullptr, true},
+      {"ks_set", "T/m^2", "the knob value the loop set", K::Real,
+       [](const S& s, std::size_t f) { return fam(s, f, &F::set); }, nullptr, true},
+      {"ks_applied", "T/m^2", "the knob value applied (after the actuator)", K::Real,
+       [](const S& s, std::size_t f) { return fam(s, f, &F::applied); }, nullptr, true},
+      {"mean_sy", "1", "<s_y> over the period (lab frame, up)", K::Real,
+       [](const S& s, std::size_t) { return s.mean_sy; }},
+      {"mean_ss", "1", "<s_s> over the period", K::Real, [](const S& s, std::size_t) { return s.mean_ss; }},
+      {"polarization", "1", "|<s>| at the end of the period", K::Real,
+       [](const S& s, std::size_t) { return s.polarization; }},
+      {"inplane_polarization", "1", "|(<s_x>, <s_s>)| at the end of the period", K::Real,
+       [](const S& s, std::size_t) { return s.inplane_polarization; }},
+      {"vertical_field", "T", "the ring's uniform vertical stray field in the period", K::Real,
+       [](const S& s, std::size_t) { return s.vertical_field; }},
+  };
+  return c;
+}
+
+const std::vector<Column<BeamResult>>& beam_columns() {
+  using B = BeamResult;
+  static const std::vector<Column<B>> c = {
+      {"vertical_spin_rate_mean", "rad/s", "mean vertical spin rate (lab frame, s_y up)", K::Real,
+       [](const B& b, std::size_t) { return b.vertical_spin_rate_mean; }},
+      {"vertical_spin_rate_rms", "rad/s", "rms of the vertical spin rates", K::Real,
+       [](const B& b, std::size_t) { return b.vertical_spin_rate_rms; }},
+      {"spin_rate_mean", "rad/s", "mean in-plane spin rate", K::Real,
+       [](const B& b, std::size_t) { return b.spin_rate_mean; }},
+      {"spin_rate_rms", "rad/s", "rms of the in-plane spin rates", K::Real,
+       [](const B& b, std::size_t) { return b.spin_rate_rms; }},
+      {"spin_coherence_time", "s", "1 rad over spin_rate_rms", K::Real,
+       [](const B& b, std::size_t) { return b.spin_coherence_time; }},
+      {"polarization", "1", "|<s>| of the surviving particles at the end", K::Real,
+       [](const B& b, std::size_t) { return b.polarization; }},
+      {"inplane_polarization", "1", "|(<s_x>, <s_s>)| at the end", K::Real,
+       [](const B& b, std::size_t) { return b.inplane_polarization; }},
+      {"mean_y", "m", "beam-mean y at the polarimeter averaged over every turn (lab frame)", K::Real,
+       [](const B& b, std::size_t) { return b.mean_y; }},
+      {"particles", "1", "particles in the beam", K::Integer,
+       [](const B& b, std::size_t) { return static_cast<double>(b.particles.size()); }},
+      {"lost", "1", "particles lost", K::Integer, [](const B& b, std::size_t) { return static_cast<double>(b.lost); }},
+      {"nonfinite_particles", "1", "surviving particles whose coordinates or spin are not finite", K::Integer,
+       [](const B& b, std::size_t) { return static_cast<double>(b.nonfinite); }},
+  };
+  return c;
+}
+
+const std::vector<SeriesColumn>& monitor_columns() {
+  using M = MonitorSeries;
+  static const std::vector<SeriesColumn> c = {
+      {"turn", "turn", "the turn being tracked (0-based)", [](const M& m) -> const std::vector<double>& { return m.turn; }},
+      {"x", "m", "beam-mean x", [](const M& m) -> const std::vector<double>& { return m.x; }},
+      {"px", "1", "beam-mean P_x/p0", [](const M& m) -> const std::vector<double>& { return m.px; }},
+      {"y", "m", "beam-mean y (lab frame)", [](const M& m) -> const std::vector<double>& { return m.y; }},
+      {"py", "1", "beam-mean P_y/p0 (lab frame)", [](const M& m) -> const std::vector<double>& { return m.py; }},
+      {"delta", "1", "beam-mean dp/p0", [](const M& m) -> const std::vector<double>& { return m.delta; }},
+      {"sx", "1", "beam-mean s_x", [](const M& m) -> const std::vector<double>& { return m.sx; }},
+      {"sy", "1", "beam-mean s_y (lab frame)", [](const M& m) -> const std::vector<double>& { return m.sy; }},
+      {"ss", "1", "beam-mean s_s", [](const M& m) -> const std::vector<double>& { return m.ss; }},
+      {"alive", "1", "particles counted", [](const M& m) -> const std::vector<double>& { return m.alive; }},
+  };
+  return c;
+}
+}  // namespace sextant
