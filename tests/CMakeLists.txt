@@ -12,6 +12,7 @@ add_executable(sextant_tests
   unit/test_map.cpp
   unit/test_beams.cpp
   unit/test_all_kinds.cpp
+  unit/test_interchange.cpp
   physics/test_hybrid696.cpp
   physics/test_edges.cpp
   physics/test_convergence.cpp
@@ -148,3 +149,13 @@ add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/laye
                                --root ${CMAKE_SOURCE_DIR})
 add_test(NAME layering_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py
                                          --self-test)
+
+# A choice-type scenario key compared with a literal that is not one of its names does
+# not compile (core/choice.hpp): the typo check, and its control.
+add_test(NAME choice_literal_compiles
+         COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${CMAKE_SOURCE_DIR}/src
+                 ${CMAKE_CURRENT_SOURCE_DIR}/compile/choice_literal.cpp)
+add_test(NAME choice_typo_does_not_compile
+         COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -DSEXTANT_TYPO -I${CMAKE_SOURCE_DIR}/src
+                 ${CMAKE_CURRENT_SOURCE_DIR}/compile/choice_literal.cpp)
+set_tests_properties(choice_typo_does_not_compile PROPERTIES WILL_FAIL TRUE)

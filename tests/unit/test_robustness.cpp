@@ -456,3 +456,15 @@ TEST(Robustness, AVectorLengthThatWrapsAroundIsACorruptCheckpoint) {
   std::string text;
   EXPECT_THROW_MSG(rs.str(text), "truncated or corrupt");
 }
+
+TEST(Robustness, ARecordHeldUntilTheEndIsBoundedInOnePlace) {
+  // beam.h5's snapshots (the scenario) and a Python track record (check_held_record
+  // directly): both refused past kMaxHeldRecordBytes before anything is tracked.
+  const Scenario sc = load_scenario(
+      "", {"output.openpmd=true", "output.openpmd_every=1", "beam.particles=1000", "tracking.duration=0.05"});
+  EXPECT_THROW_MSG(run_scenario(sc), "beam snapshots (beam.h5) of 1000 particles would hold more than 1 GiB");
+  EXPECT_THROW_MSG(check_held_record(2e4, 1000, 80.0, "track", "records", "raise monitor_every"),
+                   "track: 20000 records of 1000 particles would hold more than 1 GiB until they are written: raise "
+                   "monitor_every");
+  EXPECT_NO_THROW(check_held_record(1e3, 1000, 80.0, "track", "records", "raise monitor_every"));
+}

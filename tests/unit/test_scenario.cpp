@@ -169,7 +169,7 @@ TEST(Scenario, TypedSettingsAreTheScenarioAndGiveTheSameRun) {
                                     "ring.rf.enabled=false"});
   EXPECT_EQ(cli.settings().ring.sextupole.strength, -0.0012);
   EXPECT_EQ(cli.settings().beam.particles, 5);
-  EXPECT_EQ(cli.settings().control.pid.form, "incremental");
+  EXPECT_EQ(cli.settings().control.pid.form.str(), "incremental");
   EXPECT_FALSE(cli.settings().ring.rf.enabled);
   Settings s = load_scenario("", {}).settings();
   EXPECT_EQ(s.ring.quadrupole.gradient, 0.05);  // the schema's default
@@ -185,8 +185,10 @@ TEST(Scenario, TypedSettingsAreTheScenarioAndGiveTheSameRun) {
   s.beam.particles = 0;
   EXPECT_THROW(Scenario::from_settings(s), InputError);
   s.beam.particles = 5;
-  s.control.pid.form = "fast";
-  EXPECT_THROW(Scenario::from_settings(s), InputError);
+  // A choice holds only its names: a literal that is none of them does not compile
+  // (tests/compile/choice_literal.cpp), a name known at run time is refused.
+  EXPECT_THROW(s.control.pid.form.set("fast"), InputError);
+  EXPECT_EQ(s.control.pid.form.str(), "incremental");
   // Messages name the key a field belongs to.
   EXPECT_EQ(cli.key_of(&cli.settings().ring.deflector.fringe_length), "ring.deflector.fringe_length");
   EXPECT_EQ(cli.where(&cli.settings().beam.particles), "--set: key 'beam.particles'");

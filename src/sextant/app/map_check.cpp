@@ -32,8 +32,8 @@ MapAccuracy compare_map_to_elements(const Scenario& sc, double duration, int thr
   FinalBeam fin[2];
   for (int m = 0; m < 2; ++m) {
     Scenario s = sc;
-    s.set("tracking.duration", text(duration), "map check");
-    s.set("tracking.mode", m == 0 ? "element" : "map", "map check");
+    s.set_field(&s.settings().tracking.duration, text(duration), "map check");
+    s.set_field(&s.settings().tracking.mode, m == 0 ? "element" : "map", "map check");
     RunOptions opt;
     opt.threads = threads;
     opt.record = false;

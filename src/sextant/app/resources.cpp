@@ -55,7 +55,7 @@ ResourceEstimate estimate_resources(const Scenario& sc, const Ring& ring, int64_
   e.memory_bytes = b;
   if (s.tracking.memory_limit > 0) {
     e.limit_bytes = s.tracking.memory_limit * 1024.0 * 1024.0 * 1024.0;
-    e.limit_source = "tracking.memory_limit";
+    e.limit_source = sc.key_of(&s.tracking.memory_limit);
   } else {
     e.limit_bytes = default_memory_limit_bytes();
     e.limit_source = "80 % of this machine's memory";
@@ -72,6 +72,14 @@ std::string ResourceEstimate::describe() const {
                 particle_turns, seconds, kPlanningRate, gib(memory_bytes).c_str(), gib(limit_bytes).c_str(),
                 limit_source.c_str());
   return buf;
+}
+
+void check_held_record(double records, std::size_t particles, double bytes_per_particle, const std::string& where,
+                       const std::string& what, const std::string& advice) {
+  if (records * static_cast<double>(particles) * bytes_per_particle <= kMaxHeldRecordBytes) return;
+  throw InputError(where + ": " + std::to_string(static_cast<long long>(records)) + " " + what + " of " +
+                   std::to_string(particles) + " particles would hold more than " + gib(kMaxHeldRecordBytes) +
+                   " until they are written: " + advice);
 }
 
 void check_resources(const ResourceEstimate& e, const Scenario& sc) {

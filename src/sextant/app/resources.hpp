@@ -30,4 +30,13 @@ ResourceEstimate estimate_resources(const Scenario& sc, const Ring& ring, int64_
 
 /// InputError with the estimate when it exceeds the limit.
 void check_resources(const ResourceEstimate& e, const Scenario& sc);
+
+/// The most a record held in memory until the end of a run, when it is written, may take
+/// (beam.h5's snapshots, the record of sextant.track): 1 GiB.
+inline constexpr double kMaxHeldRecordBytes = 1024.0 * 1024.0 * 1024.0;
+/// InputError "WHERE: R WHAT of N particles would hold more than 1 GiB until ...: ADVICE"
+/// when `records` records of `particles` particles at `bytes_per_particle` each exceed
+/// kMaxHeldRecordBytes.
+void check_held_record(double records, std::size_t particles, double bytes_per_particle, const std::string& where,
+                       const std::string& what, const std::string& advice);
 }  // namespace sextant

@@ -73,14 +73,33 @@ RunDirectory::~RunDirectory() {
   if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the lock (the file stays: removing it would race)
 }
 
+namespace {
+// The keys that name input files, by their fields, and the prefix of each one's copy.
+struct FileKey {
+  const char* prefix;
+  const std::string& (*field)(const Settings&);
+};
+const FileKey kFileKeys[] = {
+    {"ring-", [](const Settings& s) -> const std::string& { return s.ring.lattice_file; }},
+    {"ramp-", [](const Settings& s) -> const std::string& { return s.control.ramp.file; }},
+    {"beam-", [](const Settings& s) -> const std::string& { return s.beam.file; }},
+};
+}  // namespace
+
 const std::vector<std::string>& file_keys() {
-  static const std::vector<std::string> k = {"ring.lattice_file", "control.ramp.file", "beam.file"};
+  static const std::vector<std::string> k = [] {
+    const Scenario sc = load_scenario("", {});
+    std::vector<std::string> v;
+    for (const FileKey& f : kFileKeys) v.push_back(sc.key_of(&f.field(sc.settings())));
+    return v;
+  }();
   return k;
 }
 
 Scenario scenario_for_run_dir(const std::string& dir, const Scenario& sc) {
   Scenario out = sc;
-  for (const auto& key : file_keys()) {
+  for (const FileKey& f : kFileKeys) {
+    const std::string& key = sc.key_of(&f.field(sc.settings()));
     const std::string& value = sc.str(key);
     if (value.empty()) continue;
     const std::string from = sc.resolve(value);
@@ -90,7 +109,7 @@ Scenario scenario_for_run_dir(const std::string& dir, const Scenario& sc) {
       out.set(key, "inputs/" + base, "kept in the run directory");  // already here (a resumed run)
       continue;
     }
-    const std::string name = std::string("inputs/") + (key == "ring.lattice_file" ? "ring-" : key == "beam.file" ? "beam-" : "ramp-") + base;
+    const std::string name = std::string("inputs/") + f.prefix + base;
     make_dir(dir + "/inputs");
     copy_file_atomic(from, dir + "/" + name);
     out.set(key, name, "kept in the run directory");

@@ -61,7 +61,9 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
   // names of files, whose contents enter through the ring and the ramp), then the ring.
   std::string text;
   for (const auto& k : scenario_schema()) {
-    if (k.key.rfind("output.", 0) == 0 || k.key == "tracking.threads" || k.key == "tracking.memory_limit") continue;
+    if (k.key.rfind("output.", 0) == 0 || k.key == sc.key_of(&sc.settings().tracking.threads) ||
+        k.key == sc.key_of(&sc.settings().tracking.memory_limit))
+      continue;
     const auto& files = file_keys();
     if (std::find(files.begin(), files.end(), k.key) != files.end()) continue;
     std::string v = sc.str(k.key);
@@ -92,11 +94,16 @@ void check_stop(const RunOptions& opt, const char* stage) {
 }
 }  // namespace
 
+MapSettings map_settings(const Scenario& sc) {
+  MapSettings m;
+  m.order = static_cast<int>(sc.settings().tracking.map.order);
+  m.knob_nodes = static_cast<int>(sc.settings().tracking.map.knob_nodes);
+  return m;
+}
+
 MapSettings map_settings(const Scenario& sc, const ControlSystem& control, const KnobRamp* ramp) {
   const Settings& s = sc.settings();
-  MapSettings m;
-  m.order = static_cast<int>(s.tracking.map.order);
-  m.knob_nodes = static_cast<int>(s.tracking.map.knob_nodes);
+  MapSettings m = map_settings(sc);
   auto add = [&](const std::string& knob, double width, double centre) {
     if (std::find(m.knobs.begin(), m.knobs.end(), knob) != m.knobs.end()) return;
     m.knobs.push_back(knob);
@@ -124,19 +131,19 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   Ring& ring = out.ring;
   // The beams: cw round the ring as built; ccw round its counter-rotating image
   // (Ring::counter_rotating), alone or beside the cw beam, following its knobs.
-  const std::string direction = s.beam.direction;
+  const auto& direction = s.beam.direction;
   if (direction == "ccw") ring = ring.counter_rotating();
   if (direction == "both") {
     out.counter_ring = std::make_unique<Ring>(ring.counter_rotating());
     ring.forward_knobs_to(out.counter_ring.get());
   }
-  std::string pol = s.control.polarimeter.beam;
-  if (pol == "auto") pol = direction == "ccw" ? "ccw" : "cw";
+  auto pol = s.control.polarimeter.beam;  // "auto" resolved to the beam stored
+  if (pol == "auto") pol.set(direction == "ccw" ? "ccw" : "cw");
   if ((pol == "cw" && direction == "ccw") || (pol == "ccw" && direction == "cw") ||
       (pol == "mean" && direction != "both"))
-    throw InputError(sc.where(&s.control.polarimeter.beam) + ": the polarimeter reads the " + pol +
-                     " beam, but beam.direction = " + direction + " stores " +
-                     (direction == "both" ? std::string("both") : "only the " + direction + " beam"));
+    throw InputError(sc.where(&s.control.polarimeter.beam) + ": the polarimeter reads the " + pol.str() +
+                     " beam, but beam.direction = " + direction.str() + " stores " +
+                     (direction == "both" ? std::string("both") : "only the " + direction.str() + " beam"));
   out.polarimeter_beam = pol;
   auto warn = [&](const std::string& w) {
     out.warnings.push_back(w);
@@ -146,7 +153,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   const int64_t turns = turns_for(sc, ring);
   {
     Scenario beams = sc;  // two beams: twice the particles
-    if (out.counter_ring) beams.set("beam.particles", std::to_string(2 * s.beam.particles), "beam.direction = both");
+    if (out.counter_ring)
+      beams.set_field(&beams.settings().beam.particles, std::to_string(2 * s.beam.particles), "beam.direction = both");
     check_resources(
         estimate_resources(beams, ring, turns,
                            resolve_threads(opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads))),
@@ -196,7 +204,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   if (fs < 0) fs = pid ? 0.5 : 0.0;
   st.fit_start = fs * static_cast<double>(st.turns) * ring.revolution_period();
   st.threads = opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads);
-  const std::string rf = s.tracking.rate_fit;
+  const auto& rf = s.tracking.rate_fit;
   st.rate_fit = rf == "synchrotron" || (rf == "auto" && ring.active_rf()) ? RateFit::Synchrotron : RateFit::Linear;
   st.tau_drift_per_turn = ring.rf_bucket_drift_per_turn();
   if (ring.active_rf()) {
@@ -226,11 +234,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   if (s.output.openpmd) {
     const int64_t every = s.output.openpmd_every;
     const double count = (every > 0 ? static_cast<double>(st.turns / every) : 0.0) + 2.0;
-    const double bytes = count * static_cast<double>(beam.size()) * 90.0;
-    if (bytes > static_cast<double>(1ull << 30))
-      throw InputError(sc.where(&s.output.openpmd_every) + ": " + std::to_string(static_cast<long long>(count)) +
-                       " beam snapshots of " + std::to_string(beam.size()) +
-                       " particles would hold more than 1 GiB until beam.h5 is written: snapshot less often");
+    check_held_record(count, beam.size(), 90.0, sc.where(&s.output.openpmd_every), "beam snapshots (beam.h5)",
+                      "snapshot less often");
     out.snapshots = std::make_unique<BeamSnapshots>(every, deltas);
     st.observers.push_back(out.snapshots.get());
   }

@@ -82,6 +82,9 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt = {});
 /// (a box of tracking.map.knob_width about their start), the stray vertical field (the
 /// box it is drawn in) and the ramped knobs (the range they sweep).
 MapSettings map_settings(const Scenario& sc, const class ControlSystem& control, const class KnobRamp* ramp);
+/// The maps' own settings (tracking.map.order, knob_nodes) without map knobs: the ring
+/// as it is (sextant bench).
+MapSettings map_settings(const Scenario& sc);
 
 /// In-plane spin rate of a particle on its closed orbit at delta, RF off: the one-turn
 /// angle advance over its own revolution time (rad/s).

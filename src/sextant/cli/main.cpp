@@ -268,7 +268,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   Ring ring = build_ring(sc);
   // beam.direction = ccw: the optics the counter-clockwise beam sees (its own frame for
   // s and the Twiss functions; the closed orbit's y in the lab frame, up).
-  const std::string direction = sc.settings().beam.direction;
+  const auto& direction = sc.settings().beam.direction;
   if (direction == "ccw") ring = ring.counter_rotating();
   const double ysign = direction == "ccw" ? -1.0 : 1.0;
   const OpticsResult o = compute_optics(ring, true);
@@ -346,9 +346,7 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
   // 0: the default, 1000 turns, or 20000 in map mode (a map turn costs 1/25 of an element
   // turn): each measurement then lasts 0.2-0.4 s, long against a shared machine's hiccups.
   if (turns == 0) turns = map_mode ? 20000 : 1000;
-  MapSettings ms;
-  ms.order = static_cast<int>(s.tracking.map.order);
-  ms.knob_nodes = static_cast<int>(s.tracking.map.knob_nodes);
+  const MapSettings ms = map_settings(sc);
   double build_seconds = 0;
   // Each thread count `repeats` times; the median is reported (the machine may be shared).
   nlohmann::json runs = nlohmann::json::array();

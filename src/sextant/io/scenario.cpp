@@ -19,9 +19,19 @@ namespace sextant {
 
 namespace {
 // A schema entry with its field in Settings (the lambda's + makes it a plain function).
+// A choice-type key's allowed values are its field's type's (core/choice.hpp).
 template <class F>
 KeySpec at(KeySpec k, F f) {
-  k.field = +f;
+  using T = std::decay_t<decltype(f(std::declval<Settings&>()))>;
+  if constexpr (std::is_base_of_v<ChoiceBase, T>) {
+    if (k.type != KeySpec::Choice || !k.choices.empty())
+      throw std::logic_error("scenario schema: key '" + k.key + "': a Choice field takes its choices from its type");
+    for (std::string_view n : T::kNames) k.choices.emplace_back(n);
+    k.field = +[](Settings& x) -> ChoiceBase& { return F{}(x); };
+  } else {
+    if (k.type == KeySpec::Choice) throw std::logic_error("scenario schema: key '" + k.key + "' needs a Choice field");
+    k.field = +f;
+  }
   return k;
 }
 }  // namespace
@@ -33,11 +43,7 @@ const std::vector<KeySpec>& scenario_schema() {
        K::Choice,
        "proton",
        "",
-       "particle species",
-       -1e308,
-       1e308,
-       false,
-       {"proton", "deuteron", "custom"}}, [](Settings& x) -> auto& { return x.species.name; }),
+       "particle species"}, [](Settings& x) -> auto& { return x.species.name; }),
       at({"species.mass", K::Real, "938.27208816", "MeV", "rest energy (species.name = custom)", 0, 1e308, true}, [](Settings& x) -> auto& { return x.species.mass; }),
       at({"species.charge", K::Real, "1", "e", "charge (species.name = custom)"}, [](Settings& x) -> auto& { return x.species.charge; }),
       at({"species.anomaly", K::Real, "1.792847356", "1", "magnetic anomaly G (species.name = custom)"}, [](Settings& x) -> auto& { return x.species.anomaly; }),
@@ -49,28 +55,20 @@ const std::vector<KeySpec>& scenario_schema() {
        K::Choice,
        "hybrid696",
        "",
-       "hybrid696 (the paper's ring) or file (ring.lattice_file)",
-       -1e308,
-       1e308,
-       false,
-       {"hybrid696", "file"}}, [](Settings& x) -> auto& { return x.ring.preset; }),
+       "hybrid696 (the paper's ring) or file (ring.lattice_file)"}, [](Settings& x) -> auto& { return x.ring.preset; }),
       at({"ring.lattice_file", K::String, "", "", "ring description (ring.preset = file), relative to the scenario: sextant's ring YAML or a PALS lattice (top-level key PALS)"}, [](Settings& x) -> auto& { return x.ring.lattice_file; }),
       at({"ring.layout",
        K::Choice,
        "tune_matched",
        "",
-       "hybrid696 layout: tune_matched (deflector 6.85 m, straight 7.65 m) or literal (7.25/7.25 m)",
-       -1e308,
-       1e308,
-       false,
-       {"tune_matched", "literal"}}, [](Settings& x) -> auto& { return x.ring.layout; }),
+       "hybrid696 layout: tune_matched (deflector 6.85 m, straight 7.65 m) or literal (7.25/7.25 m)"}, [](Settings& x) -> auto& { return x.ring.layout; }),
       at({"ring.cells", K::Integer, "48", "1", "hybrid696: number of cells (even)", 2, 20000}, [](Settings& x) -> auto& { return x.ring.cells; }),
       at({"ring.circumference", K::Real, "696", "m", "hybrid696: circumference", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.circumference; }),
       at({"ring.quadrupole.gradient", K::Real, "0.05", "T/m", "|k_q|: +g at QF, -g at QD", 0, 1e308}, [](Settings& x) -> auto& { return x.ring.quadrupole.gradient; }),
       at({"ring.quadrupole.length", K::Real, "0.4", "m", "quadrupole length", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.quadrupole.length; }),
       at({"ring.sextupole.strength", K::Real, "0", "T/m^2", "k_s: +k_s at QF, -k_s at QD (B_y = -k_s (x^2 - y^2))"}, [](Settings& x) -> auto& { return x.ring.sextupole.strength; }),
       at({"ring.deflector.field_index", K::Real, "1", "1", "n in E_r = -E0 (R/r)^n: 1 cylindrical, 2 spherical", -10, 10}, [](Settings& x) -> auto& { return x.ring.deflector.field_index; }),
-      at({"ring.deflector.edge", K::Choice, "hard", "", "deflector edge model", -1e308, 1e308, false, {"hard", "soft"}}, [](Settings& x) -> auto& { return x.ring.deflector.edge; }),
+      at({"ring.deflector.edge", K::Choice, "hard", "", "deflector edge model"}, [](Settings& x) -> auto& { return x.ring.deflector.edge; }),
       at({"ring.deflector.fringe_length", K::Real, "0.05", "m", "length of each soft-edge ramp (edge = soft)", 0, 1e308,
        true}, [](Settings& x) -> auto& { return x.ring.deflector.fringe_length; }),
       at({"ring.rf.enabled", K::Boolean, "true", "", "RF cavity on"}, [](Settings& x) -> auto& { return x.ring.rf.enabled; }),
@@ -102,8 +100,7 @@ const std::vector<KeySpec>& scenario_schema() {
        "element whose name starts so), e.g. QF2.dy=1e-5,DEF0.tilt=1e-6,O0a.longitudinal_field=1e-9; applied after the "
        "random draws"}, [](Settings& x) -> auto& { return x.ring.errors.elements; }),
       at({"ring.quadrupole.polarity", K::Choice, "normal", "",
-       "normal or reversed: every quadrupole's gradient negated (QF <-> QD), the polarity flip of the EDM combinations",
-       -1e308, 1e308, false, {"normal", "reversed"}}, [](Settings& x) -> auto& { return x.ring.quadrupole.polarity; }),
+       "normal or reversed: every quadrupole's gradient negated (QF <-> QD), the polarity flip of the EDM combinations"}, [](Settings& x) -> auto& { return x.ring.quadrupole.polarity; }),
       at({"ring.monitors", K::Boolean, "false", "",
        "hybrid696: a beam monitor at the end of every cell (beam means of orbit and spin per turn in run.h5)"}, [](Settings& x) -> auto& { return x.ring.monitors; }),
       at({"ring.aperture", K::Real, "0.1", "m", "a particle beyond |x| or |y| = aperture is lost", 0, 1e308, true}, [](Settings& x) -> auto& { return x.ring.aperture; }),
@@ -120,11 +117,7 @@ const std::vector<KeySpec>& scenario_schema() {
        K::Choice,
        "quantile",
        "",
-       "quantile (deterministic quantiles of the truncated Gaussian) or random (seeded)",
-       -1e308,
-       1e308,
-       false,
-       {"quantile", "random"}}, [](Settings& x) -> auto& { return x.beam.momentum.distribution; }),
+       "quantile (deterministic quantiles of the truncated Gaussian) or random (seeded)"}, [](Settings& x) -> auto& { return x.beam.momentum.distribution; }),
       at({"beam.momentum.delta", K::Real, "1e-4", "1", "delta of the single particle when beam.particles = 1", -0.1, 0.1}, [](Settings& x) -> auto& { return x.beam.momentum.delta; }),
       at({"beam.transverse.radius", K::Real, "0", "m", "uniform-disk radius of random initial (x, y); 0 = on the orbit", 0,
        1}, [](Settings& x) -> auto& { return x.beam.transverse.radius; }),
@@ -135,24 +128,16 @@ const std::vector<KeySpec>& scenario_schema() {
        K::Choice,
        "design",
        "",
-       "design: start on the design orbit; closed_orbit: on each particle's own off-momentum closed orbit",
-       -1e308,
-       1e308,
-       false,
-       {"design", "closed_orbit"}}, [](Settings& x) -> auto& { return x.beam.launch; }),
+       "design: start on the design orbit; closed_orbit: on each particle's own off-momentum closed orbit"}, [](Settings& x) -> auto& { return x.beam.launch; }),
       at({"beam.direction", K::Choice, "cw", "",
        "the beam(s) stored: cw (the ring's own direction), ccw (counter-clockwise: the same electric fields, the "
        "magnetic forces reversed, the sequence in reverse order) or both, tracked together; results in the lab frame, "
-       "s_y up", -1e308, 1e308, false, {"cw", "ccw", "both"}}, [](Settings& x) -> auto& { return x.beam.direction; }),
+       "s_y up"}, [](Settings& x) -> auto& { return x.beam.direction; }),
       at({"beam.spin",
        K::Choice,
        "longitudinal",
        "",
-       "initial spin direction",
-       -1e308,
-       1e308,
-       false,
-       {"longitudinal", "radial", "vertical"}}, [](Settings& x) -> auto& { return x.beam.spin; }),
+       "initial spin direction"}, [](Settings& x) -> auto& { return x.beam.spin; }),
       at({"beam.seed", K::Integer, "1", "1", "seed of every random draw", 0, 9.2e18}, [](Settings& x) -> auto& { return x.beam.seed; }),
       at({"beam.file", K::String, "", "",
        "openPMD particle file (BeamPhysics, e.g. a run's beam.h5, Bmad's or ImpactX's) to start from, relative to "
@@ -167,15 +152,10 @@ const std::vector<KeySpec>& scenario_schema() {
        "auto",
        "",
        "spin-rate fit: linear (theta = a + w t), synchrotron (theta = a + w t + c tau: removes the synchrotron "
-       "oscillation), auto (synchrotron with RF on)",
-       -1e308,
-       1e308,
-       false,
-       {"auto", "linear", "synchrotron"}}, [](Settings& x) -> auto& { return x.tracking.rate_fit; }),
+       "oscillation), auto (synchrotron with RF on)"}, [](Settings& x) -> auto& { return x.tracking.rate_fit; }),
       at({"tracking.mode", K::Choice, "element", "",
        "element: every element integrated every turn; map: the static stretches between the RF cavities and the "
-       "observers' cuts replaced by their Taylor maps of orbit and spin (docs/theory.md, \"Map mode\")",
-       -1e308, 1e308, false, {"element", "map"}}, [](Settings& x) -> auto& { return x.tracking.mode; }),
+       "observers' cuts replaced by their Taylor maps of orbit and spin (docs/theory.md, \"Map mode\")"}, [](Settings& x) -> auto& { return x.tracking.mode; }),
       at({"tracking.map.order", K::Integer, "3", "1",
        "truncation order of the maps (docs/performance.md: order against accuracy and cost)", 1, 5}, [](Settings& x) -> auto& { return x.tracking.map.order; }),
       at({"tracking.map.knob_nodes", K::Integer, "5", "1",
@@ -197,30 +177,18 @@ const std::vector<KeySpec>& scenario_schema() {
        K::Choice,
        "positional",
        "",
-       "positional (k_s = k_s0 + R), incremental (velocity form of the same law), accumulate (k_s += R each period)",
-       -1e308,
-       1e308,
-       false,
-       {"positional", "incremental", "accumulate"}}, [](Settings& x) -> auto& { return x.control.pid.form; }),
+       "positional (k_s = k_s0 + R), incremental (velocity form of the same law), accumulate (k_s += R each period)"}, [](Settings& x) -> auto& { return x.control.pid.form; }),
       at({"control.pid.derivative",
        K::Choice,
        "error",
        "",
-       "e_diff from the error or from the measurement",
-       -1e308,
-       1e308,
-       false,
-       {"error", "measurement"}}, [](Settings& x) -> auto& { return x.control.pid.derivative; }),
+       "e_diff from the error or from the measurement"}, [](Settings& x) -> auto& { return x.control.pid.derivative; }),
       at({"control.pid.derivative_form",
        K::Choice,
        "difference",
        "",
        "e_diff = e_n - e_n-1 (difference: K_D in T/m^2/rad; reproduces the paper) or (e_n - e_n-1)/tau (rate: K_D in "
-       "T/m^2 s/rad)",
-       -1e308,
-       1e308,
-       false,
-       {"rate", "difference"}}, [](Settings& x) -> auto& { return x.control.pid.derivative_form; }),
+       "T/m^2 s/rad)"}, [](Settings& x) -> auto& { return x.control.pid.derivative_form; }),
       at({"control.pid.output_min", K::Real, "-1e300", "T/m^2", "lower limit of the set k_s (paper sign)"}, [](Settings& x) -> auto& { return x.control.pid.output_min; }),
       at({"control.pid.output_max", K::Real, "1e300", "T/m^2", "upper limit of the set k_s (paper sign)"}, [](Settings& x) -> auto& { return x.control.pid.output_max; }),
       at({"control.pid.anti_windup", K::Boolean, "true", "", "stop integrating into an output limit"}, [](Settings& x) -> auto& { return x.control.pid.anti_windup; }),
@@ -234,26 +202,18 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"control.polarimeter.noise", K::Real, "0", "rad", "rms Gaussian noise on each <s_x> measurement", 0, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.noise; }),
       at({"control.polarimeter.beam", K::Choice, "auto", "",
        "the beam whose <s_x> the polarimeter (and the sextupole loop) reads: cw, ccw, mean (both beams' particles "
-       "together), auto (cw if stored, else ccw)", -1e308, 1e308, false, {"auto", "cw", "ccw", "mean"}}, [](Settings& x) -> auto& { return x.control.polarimeter.beam; }),
+       "together), auto (cw if stored, else ccw)"}, [](Settings& x) -> auto& { return x.control.polarimeter.beam; }),
       at({"control.polarimeter.window",
        K::Choice,
        "cumulative",
        "",
-       "<s_x> averaged cumulatively since injection (reproduces the paper) or over each period",
-       -1e308,
-       1e308,
-       false,
-       {"period", "cumulative"}}, [](Settings& x) -> auto& { return x.control.polarimeter.window; }),
+       "<s_x> averaged cumulatively since injection (reproduces the paper) or over each period"}, [](Settings& x) -> auto& { return x.control.polarimeter.window; }),
       at({"control.polarimeter.noise_placement",
        K::Choice,
        "measurement",
        "",
        "where the noise enters: on each measurement of the window's <s_x> at every update, or on each period's "
-       "<s_x> before the window averages it (the paper's section 5: it then averages down in a cumulative window)",
-       -1e308,
-       1e308,
-       false,
-       {"measurement", "period"}}, [](Settings& x) -> auto& { return x.control.polarimeter.noise_placement; }),
+       "<s_x> before the window averages it (the paper's section 5: it then averages down in a cumulative window)"}, [](Settings& x) -> auto& { return x.control.polarimeter.noise_placement; }),
       at({"control.actuator.hysteresis_width", K::Real, "0", "T/m^2", "half-width w of the hysteresis loop", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.hysteresis_width; }),
       at({"control.actuator.saturation", K::Real, "0", "T/m^2",
        "k_sat of the saturating curve k_sat tanh(k/k_sat) (0 = linear)", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.saturation; }),
@@ -478,6 +438,8 @@ void Scenario::store(const KeySpec& k) {
             x = std::stoll(v);
           else if constexpr (std::is_same_v<T, bool>)
             x = v == "true";
+          else if constexpr (std::is_same_v<T, ChoiceBase>)
+            x.set(v);
           else
             x = v;
         }
@@ -501,6 +463,8 @@ Scenario Scenario::from_settings(const Settings& st) {
               o << x;
             } else if constexpr (std::is_same_v<T, bool>) {
               o << (x ? "true" : "false");
+            } else if constexpr (std::is_same_v<T, ChoiceBase>) {
+              o << x.str();
             } else {
               o << x;
             }
@@ -522,7 +486,7 @@ const std::string& Scenario::key_of(const void* field) const {
           if constexpr (std::is_same_v<decltype(f), std::monostate>)
             return nullptr;
           else
-            return &f(s);
+            return static_cast<const void*>(&f(s));
         },
         k.field);
     if (a == field) return k.key;

@@ -36,6 +36,11 @@ class Scenario {
   const std::string& origin(const std::string& key) const;
   /// Sets a value from text, validated against the schema (used by --set and scans).
   void set(const std::string& key, const std::string& text, const std::string& origin);
+  /// The same for the key of a field of settings() (set_field(&sc.settings().beam.particles,
+  /// ...)): code names a key by its field, not by a string the schema may not have.
+  void set_field(const void* field, const std::string& text, const std::string& origin) {
+    set(key_of(field), text, origin);
+  }
   /// Every key's value, typed (the same values as real(), integer(), ... give).
   const Settings& settings() const { return settings_; }
   /// The scenario of typed settings, every value validated against the schema as a

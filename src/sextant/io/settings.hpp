@@ -6,16 +6,20 @@
 // defaults of its own: Scenario::settings() of the built-in default scenario is the
 // default. Build one in C++ from load_scenario("", {}).settings(), change fields, and
 // Scenario::from_settings() validates it into the scenario the CLI would have read.
-// Units: those of the schema (sextant config prints them).
+// Units: those of the schema (sextant config prints them). A choice-type key is a
+// Choice<names...> (core/choice.hpp): the schema takes its allowed values from the type,
+// and a comparison with a literal that is not one of them does not compile.
 #include <cstdint>
 #include <string>
 #include <variant>
+
+#include "sextant/core/choice.hpp"
 
 namespace sextant {
 
 struct Settings {
   struct Species {
-    std::string name{};
+    Choice<"proton", "deuteron", "custom"> name{};
     double mass{};
     double charge{};
     double anomaly{};
@@ -26,22 +30,22 @@ struct Settings {
     double momentum{};
   } reference;
   struct Ring {
-    std::string preset{};
+    Choice<"hybrid696", "file"> preset{};
     std::string lattice_file{};
-    std::string layout{};
+    Choice<"tune_matched", "literal"> layout{};
     int64_t cells{};
     double circumference{};
     struct Quadrupole {
       double gradient{};
       double length{};
-      std::string polarity{};
+      Choice<"normal", "reversed"> polarity{};
     } quadrupole;
     struct Sextupole {
       double strength{};
     } sextupole;
     struct Deflector {
       double field_index{};
-      std::string edge{};
+      Choice<"hard", "soft"> edge{};
       double fringe_length{};
     } deflector;
     struct Rf {
@@ -92,7 +96,7 @@ struct Settings {
     struct Momentum {
       double sigma{};
       double cut{};
-      std::string distribution{};
+      Choice<"quantile", "random"> distribution{};
       double delta{};
     } momentum;
     struct Transverse {
@@ -100,9 +104,9 @@ struct Settings {
       double emittance_x{};
       double emittance_y{};
     } transverse;
-    std::string launch{};
-    std::string direction{};
-    std::string spin{};
+    Choice<"design", "closed_orbit"> launch{};
+    Choice<"cw", "ccw", "both"> direction{};
+    Choice<"longitudinal", "radial", "vertical"> spin{};
     int64_t seed{};
     std::string file{};
     int64_t file_iteration{};
@@ -111,9 +115,9 @@ struct Settings {
     double duration{};
     int64_t threads{};
     double fit_start{};
-    std::string rate_fit{};
+    Choice<"auto", "linear", "synchrotron"> rate_fit{};
     double memory_limit{};
-    std::string mode{};
+    Choice<"element", "map"> mode{};
     struct Map {
       int64_t order{};
       int64_t knob_nodes{};
@@ -128,9 +132,9 @@ struct Settings {
       double ki{};
       double kd{};
       double period{};
-      std::string form{};
-      std::string derivative{};
-      std::string derivative_form{};
+      Choice<"positional", "incremental", "accumulate"> form{};
+      Choice<"error", "measurement"> derivative{};
+      Choice<"rate", "difference"> derivative_form{};
       double output_min{};
       double output_max{};
       bool anti_windup{};
@@ -145,9 +149,9 @@ struct Settings {
     } pid2;
     struct Polarimeter {
       double noise{};
-      std::string beam{};
-      std::string window{};
-      std::string noise_placement{};
+      Choice<"auto", "cw", "ccw", "mean"> beam{};
+      Choice<"period", "cumulative"> window{};
+      Choice<"measurement", "period"> noise_placement{};
     } polarimeter;
     struct Actuator {
       double hysteresis_width{};
@@ -173,5 +177,6 @@ struct Settings {
 
 /// Where one key's value lives in a Settings (the schema's link to its field).
 using SettingsField = std::variant<std::monostate, double& (*)(Settings&), int64_t& (*)(Settings&),
-                                   bool& (*)(Settings&), std::string& (*)(Settings&)>;
+                                   bool& (*)(Settings&), std::string& (*)(Settings&),
+                                   ChoiceBase& (*)(Settings&)>;
 }  // namespace sextant

@@ -10,6 +10,7 @@
 #include <memory>
 #include <sstream>
 
+#include "sextant/app/resources.hpp"
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
@@ -684,9 +685,7 @@ PYBIND11_MODULE(_sextant, m) {
         if (turns < 1) throw InputError("track: num_turns must be >= 1");
         if (every < 1) throw InputError("track: monitor_every must be >= 1");
         const double records = static_cast<double>(turns / every) + 2.0;
-        if (records * static_cast<double>(beam.size()) * 80.0 > static_cast<double>(1ull << 31))
-          throw InputError("track: " + std::to_string(static_cast<long long>(records)) + " records of " +
-                           std::to_string(beam.size()) + " particles exceed 2 GiB: raise monitor_every");
+        check_held_record(records, beam.size(), 80.0, "track", "records", "raise monitor_every");
         RunSettings st;
         st.turns = turns;
         st.threads = threads;

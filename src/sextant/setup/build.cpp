@@ -18,7 +18,7 @@ namespace sextant {
 Reference build_reference(const Scenario& sc) {
   const Settings& s = sc.settings();
   Species sp;
-  const std::string name = s.species.name;
+  const auto& name = s.species.name;
   if (name == "deuteron") {
     sp = Species::deuteron();
   } else if (name == "custom") {
@@ -295,7 +295,7 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Kinematics k = ring.kinematics();
   const bool closed = s.beam.launch == "closed_orbit";
-  const std::string spin = s.beam.spin;
+  const auto& spin = s.beam.spin;
   Particles beam;
   beam.resize(n);
   for (std::size_t i = 0; i < n; ++i) {

@@ -1,0 +1,112 @@
+// The interchange readers and writers from C++ (a build without Python tests them too):
+// openPMD beam files written and read back to the same bits and refused when wrong, the
+// TFS Twiss table's layout and values. PALS, Bmad and MAD-X: tests/unit/test_all_kinds.cpp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "sextant/core/error.hpp"
+#include "sextant/interchange/openpmd.hpp"
+#include "sextant/interchange/tfs.hpp"
+#include "sextant/io/scenario.hpp"
+#include "sextant/optics/optics.hpp"
+#include "sextant/setup/build.hpp"
+#include "tmp_file.hpp"
+
+namespace sextant {
+namespace {
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Interchange, OpenPmdWritesAndReadsBackTheSameBits) {
+  const Scenario sc = load_scenario("", {"beam.particles=5", "beam.transverse.radius=1e-3"});
+  const Ring ring = build_ring(sc);
+  std::vector<double> deltas;
+  Particles beam = build_beam(sc, ring, deltas);
+  beam.sx[2] = 0.6;  // a turned spin, still a unit vector
+  beam.ss[2] = 0.8;
+  const std::string path = test_helpers::write_tmp("interchange_beam.h5", "");
+  write_openpmd_beam(path, {BeamSnapshot{0, 0.0, beam, deltas}, BeamSnapshot{7, 7e-6, beam, deltas}}, ring.reference,
+                     ring.revolution_period(), "hybrid696", "test");
+  std::vector<double> d;
+  const Particles back = read_openpmd_beam(path, -1, ring.reference, d);
+  ASSERT_EQ(back.size(), beam.size());
+  ASSERT_EQ(d.size(), deltas.size());
+  for (std::size_t i = 0; i < beam.size(); ++i) {
+    for (const auto& [a, b] : {std::pair{&beam.x, &back.x}, {&beam.px, &back.px}, {&beam.y, &back.y},
+                               {&beam.py, &back.py}, {&beam.tau, &back.tau}, {&beam.ptau, &back.ptau},
+                               {&beam.sx, &back.sx}, {&beam.sy, &back.sy}, {&beam.ss, &back.ss}})
+      EXPECT_TRUE(same_bits((*a)[i], (*b)[i])) << i;
+    EXPECT_TRUE(same_bits(d[i], deltas[i])) << i;
+  }
+  // Iteration 0 exists, 3 does not; another species is not this file's.
+  EXPECT_NO_THROW(read_openpmd_beam(path, 0, ring.reference, d));
+  EXPECT_NE(error_of([&] { read_openpmd_beam(path, 3, ring.reference, d); }).find("3"), std::string::npos);
+  const Reference deuteron = build_reference(load_scenario("", {"species.name=deuteron", "reference.momentum=1000"}));
+  EXPECT_NE(error_of([&] { read_openpmd_beam(path, -1, deuteron, d); }), "");
+  // A lost particle cannot be a beam to track.
+  Particles lost = beam;
+  lost.lost[1] = 1;
+  write_openpmd_beam(path, {BeamSnapshot{0, 0.0, lost, deltas}}, ring.reference, ring.revolution_period(), "hybrid696",
+                     "test");
+  EXPECT_NE(error_of([&] { read_openpmd_beam(path, -1, ring.reference, d); }).find("not alive"), std::string::npos);
+  // Not HDF5 at all, and no file.
+  const std::string junk = test_helpers::write_tmp("interchange_junk.h5", "not an HDF5 file\n");
+  EXPECT_NE(error_of([&] { read_openpmd_beam(junk, -1, ring.reference, d); }), "");
+  EXPECT_NE(error_of([&] { read_openpmd_beam(junk + ".absent", -1, ring.reference, d); }), "");
+  std::remove(path.c_str());
+  std::remove(junk.c_str());
+}
+
+TEST(Interchange, TfsTwissTableHasMadxLayoutAndTheOptics) {
+  const Ring ring = build_ring(load_scenario("", {}));
+  const OpticsResult o = compute_optics(ring, true);
+  std::istringstream in(tfs_twiss(ring, o));
+  std::map<std::string, std::string> header;
+  std::vector<std::string> names, formats;
+  std::size_t rows = 0;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream l(line);
+    std::string first;
+    l >> first;
+    if (first == "@") {
+      std::string key, fmt, value;
+      l >> key >> fmt;
+      std::getline(l >> std::ws, value);
+      EXPECT_TRUE(fmt == "%le" || (fmt.size() > 2 && fmt.front() == '%' && fmt.back() == 's')) << key << " " << fmt;
+      header[key] = value;
+    } else if (first == "*") {
+      for (std::string n; l >> n;) names.push_back(n);
+    } else if (first == "$") {
+      for (std::string f; l >> f;) formats.push_back(f);
+    } else if (!first.empty()) {
+      ++rows;
+    }
+  }
+  const std::vector<std::string> want = {"NAME", "S", "BETX", "ALFX", "MUX", "BETY", "ALFY", "MUY", "DX", "DPX"};
+  EXPECT_EQ(names, want);
+  ASSERT_EQ(formats.size(), names.size());
+  EXPECT_EQ(formats[0], "%s");
+  EXPECT_EQ(rows, ring.elements.size() + 1);  // START, then every element's exit
+  for (const char* k : {"NAME", "TYPE", "PARTICLE", "PC", "GAMMA", "LENGTH", "Q1", "Q2", "DQ1", "DQ2", "ETA"})
+    EXPECT_TRUE(header.count(k)) << k;
+  EXPECT_NEAR(std::stod(header.at("Q1")), o.qx, 1e-9 * std::abs(o.qx));
+  EXPECT_NEAR(std::stod(header.at("Q2")), o.qy, 1e-9 * std::abs(o.qy));
+  EXPECT_NEAR(std::stod(header.at("LENGTH")), ring.circumference(), 1e-9 * ring.circumference());
+  EXPECT_EQ(header.at("TYPE"), "\"TWISS\"");
+}
+}  // namespace
+}  // namespace sextant
