@@ -66,7 +66,7 @@ PY
   echo
   echo "Each study is an example in \`examples/\`: its scenario, the one command, the paper's"
   echo "numbers beside ours, its figures and wall time. Each runs in the test command, which"
-  echo "asserts the numbers below, and has a notebook (\`examples/NAME/NAME.ipynb\`)."
+  echo "asserts the numbers below; the studies of one beam have a notebook (\`examples/NAME/NAME.ipynb\`)."
   echo
   echo '```{toctree}'
   echo ':maxdepth: 1'
@@ -94,10 +94,13 @@ where = {
                "second family), `sextant.Run.control`",
     "beams": "summary.json `beams.NAME`, `sextant.Run.beams[NAME]`",
     "monitors": "run.h5 `/monitors/MONITOR` (per beam), `sextant.Run.monitors` and `Run.beam_monitors(NAME)`",
+    "scan": "scan.csv (its first column named after the scanned key), `sextant.Scan` (the same names as "
+            "attributes, `values` for the first)",
 }
 print("# Outputs\n")
 print("Every column of every result table, as the program writes it: generated from the column")
-print("lists the writers themselves iterate over (`src/sextant/run/result_tables.cpp`).\n")
+print("lists the writers themselves iterate over (`src/sextant/run/result_tables.cpp`; the scan's")
+print("in `src/sextant/app/runner.cpp`).\n")
 for table, cols in sextant.TABLES.items():
     print(f"## {table}\n\n{where[table]}.\n")
     print("| column | unit | meaning |\n|---|---|---|")

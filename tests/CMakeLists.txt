@@ -159,3 +159,6 @@ add_test(NAME choice_typo_does_not_compile
          COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -DSEXTANT_TYPO -I${CMAKE_SOURCE_DIR}/src
                  ${CMAKE_CURRENT_SOURCE_DIR}/compile/choice_literal.cpp)
 set_tests_properties(choice_typo_does_not_compile PROPERTIES WILL_FAIL TRUE)
+
+# The README's claim: the studies without a notebook are exactly the ones it names.
+add_test(NAME notebooks_present COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/examples/notebooks_present.sh)

@@ -33,6 +33,7 @@ PARTICLE_COLUMNS = tuple(c[0] for c in TABLES["particles"])
 TURN_COLUMNS = tuple(c[0] for c in TABLES["turns"])
 CONTROL_COLUMNS = tuple(c[0] for c in TABLES["control"])
 MONITOR_COLUMNS = tuple(c[0] for c in TABLES["monitors"])
+SCAN_COLUMNS = tuple(c[0] for c in TABLES["scan"])
 
 
 def scenario(path=None, set=None):
@@ -194,16 +195,16 @@ def run(path=None, set=None, output=None, threads=None, record=True, controller=
 
 
 class Scan:
-    """The result of a scan: key, values, and per point spin_rate_mean, spin_rate_rms,
-    slope and curvature (of rate vs delta), spin_coherence_time (numpy arrays); fit
-    (intercept, slope of spin_rate_mean vs value), r2, zero_crossing."""
+    """The result of a scan: key, and per point every column of scan.csv (SCAN_COLUMNS,
+    numpy arrays as attributes: values, spin_rate_mean, spin_rate_rms, slope and
+    curvature of rate vs delta, spin_coherence_time (-1 when infinite), final k_s,
+    polarization, sx_drift, lost, wall_seconds); fit (intercept, slope of
+    spin_rate_mean vs value), r2, zero_crossing."""
 
     def __init__(self, res):
-        import numpy as np
         self._r = res
         self.key = res.key
-        for f in ("value", "spin_rate_mean", "spin_rate_rms", "slope", "curvature", "spin_coherence_time",
-                  "final_sextupole_strength"):
+        for f in SCAN_COLUMNS:
             setattr(self, f + ("s" if f == "value" else ""), np.array([getattr(r, f) for r in res.rows]))
         self.fit, self.r2, self.zero_crossing = tuple(res.fit), res.r2, res.zero_crossing
 

@@ -90,8 +90,10 @@ def run(root):
 def self_test():
     table = "## The layers\n\n| folder | what |\n|---|---|\n| `core/` | a |\n| `mid/`, `side/` | b |\n| `top/` | c |\n\n## Next\n"
 
+    scratch = tempfile.TemporaryDirectory(prefix="layering-")
+
     def tree(files, doc=table):
-        root = tempfile.mkdtemp(prefix="layering-")
+        root = tempfile.mkdtemp(dir=scratch.name)
         os.makedirs(os.path.join(root, "docs"))
         open(os.path.join(root, "docs", "developing.md"), "w").write(doc)
         for rel, text in files.items():
@@ -115,6 +117,7 @@ def self_test():
         ok = got == want
         failed += not ok
         print(f"self-test: {what}: exit {got}, expected {want}: {'ok' if ok else 'WRONG'}")
+    scratch.cleanup()
     return 1 if failed else 0
 
 

@@ -176,19 +176,37 @@ TEST(CounterRotating, ReversesSignsAndKnobs) {
   EXPECT_EQ(c3.roll, -1e-4);
   EXPECT_EQ(std::get<Deflector>(ccw.elements[n - 2]).tilt, -1e-6);
   EXPECT_EQ(ccw.knob("sextupole.strength"), ring.knob("sextupole.strength"));
-  // Forwarding: a knob set on the cw ring sets the ccw ring's mirrored magnets.
+  // One knob set: a knob set on either ring sets the other's mirrored magnets.
   Ring cw = ring;
   Ring follower = ring.counter_rotating();
-  cw.forward_knobs_to(&follower);
+  cw.share_knobs(follower);
   cw.set_knob("sextupole.strength", 0.02);
   EXPECT_EQ(follower.knob("sextupole.strength"), 0.02);
   EXPECT_EQ(std::get<Quadrupole>(follower.elements[n - 1 - 9]).sextupole,
             -std::get<Quadrupole>(cw.elements[9]).sextupole);
   EXPECT_EQ(follower.stale(0, n), "");
-  // A copy does not forward.
+  follower.set_knob("sextupole.strength", 0.03);
+  EXPECT_EQ(cw.knob("sextupole.strength"), 0.03);
+  EXPECT_EQ(cw.stale(0, n), "");
+  // A third ring joins the same set.
+  Ring pilot = ring;
+  cw.share_knobs(pilot);
+  EXPECT_EQ(cw.knob_set_size(), 3u);
+  follower.set_knob("sextupole.strength", 0.01);
+  EXPECT_EQ(pilot.knob("sextupole.strength"), 0.01);
+  // A copy is another magnet: not in the set; a ring destroyed leaves it.
   Ring copy = cw;
   copy.set_knob("sextupole.strength", 0.5);
-  EXPECT_EQ(follower.knob("sextupole.strength"), 0.02);
+  EXPECT_EQ(follower.knob("sextupole.strength"), 0.01);
+  EXPECT_EQ(copy.knob_set_size(), 1u);
+  {
+    Ring gone = ring;
+    cw.share_knobs(gone);
+    EXPECT_EQ(cw.knob_set_size(), 4u);
+  }
+  EXPECT_EQ(cw.knob_set_size(), 3u);
+  cw.set_knob("sextupole.strength", 0.02);  // (no dangling ring in the set)
+  EXPECT_EQ(pilot.knob("sextupole.strength"), 0.02);
   // Twice reversed: every parameter as it was.
   const Ring back = ccw.counter_rotating();
   for (std::size_t i = 0; i < n; ++i) {

@@ -94,3 +94,18 @@ def test_every_table_in_every_output(tmp_path, which):
             want = s["beams"][b][c]
             got = r.beams[b][c]
             assert (want is None and not np.isfinite(got)) or got == pytest.approx(want, rel=1e-15), (b, c)
+
+
+def test_scan_table_in_scan_csv_and_python(tmp_path):
+    out = tmp_path / "scan"
+    s = sextant.scan(None, "ring.sextupole.strength", [-0.0016, -0.0014], output=out, with_progress=False,
+                     set={"beam.particles": 3, "tracking.duration": 5e-4})
+    rows = list(csv.reader(open(out / "scan.csv")))
+    cols = columns("scan")
+    assert rows[0] == ["ring.sextupole.strength"] + cols[1:]
+    assert len(rows) == 3
+    for k, name in enumerate(cols):
+        got = getattr(s, name + ("s" if name == "value" else ""))
+        assert len(got) == 2, name
+        for i in range(2):
+            assert float(got[i]) == pytest.approx(float(rows[1 + i][k]), rel=1e-11, abs=1e-300), (name, i)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <cstring>
 #include <set>
 #include <sstream>
@@ -21,6 +22,19 @@ namespace sextant {
 namespace {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Every parameter of `b` is that of `a`, bit for bit; NaN (an automatic value) in `a`
+// matches NaN in `b`, or with `explicit_ok` any value (made explicit).
+void expect_same_params(const Element& a, const Element& b, bool explicit_ok) {
+  std::vector<double> x, y;
+  param_values(a, x);
+  param_values(b, y);
+  ASSERT_EQ(x.size(), y.size()) << element_name(a);
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    if (std::isnan(x[k]) && (explicit_ok || std::isnan(y[k]))) continue;
+    EXPECT_TRUE(same_bits(x[k], y[k])) << element_name(a) << " parameter " << k;
+  }
+}
 
 // The paper's ring with a monitor and a weak sector dipole appended (the kinds it lacks).
 Ring every_kind_ring() {
@@ -46,17 +60,10 @@ TEST(AllKinds, PalsWritesAndReadsBackEveryKind) {
   const std::string text = write_pals(ring, {}, {}, "test");
   const Ring back = load_ring_text(text, "every-kind.pals.yaml", ring.reference, {}, {});
   ASSERT_EQ(back.elements.size(), ring.elements.size());
-  std::vector<double> a, b;
   for (std::size_t i = 0; i < ring.elements.size(); ++i) {
     EXPECT_EQ(element_kind(back.elements[i]), element_kind(ring.elements[i])) << i;
     EXPECT_EQ(element_name(back.elements[i]), element_name(ring.elements[i])) << i;
-    a.clear();
-    b.clear();
-    param_values(ring.elements[i], a);
-    param_values(back.elements[i], b);
-    ASSERT_EQ(a.size(), b.size());
-    for (std::size_t k = 0; k < a.size(); ++k)
-      EXPECT_TRUE(same_bits(a[k], b[k]) || (std::isnan(a[k]) && std::isnan(b[k]))) << element_name(ring.elements[i]);
+    expect_same_params(ring.elements[i], back.elements[i], false);
   }
   // Every element carries a PALS kind.
   std::size_t kinds = 0;
@@ -103,16 +110,7 @@ TEST(AllKinds, LanesMapModeAndTheCounterRotatingRing) {
   const Ring back = ccw.counter_rotating();
   // The counter-rotating image of the image is the ring itself, parameter by parameter
   // (an automatic value, NaN, comes back made explicit: counter_rotating_element).
-  std::vector<double> a, b;
-  for (std::size_t i = 0; i < ring.elements.size(); ++i) {
-    a.clear();
-    b.clear();
-    param_values(ring.elements[i], a);
-    param_values(back.elements[i], b);
-    ASSERT_EQ(a.size(), b.size());
-    for (std::size_t k = 0; k < a.size(); ++k)
-      if (!std::isnan(a[k])) EXPECT_TRUE(same_bits(a[k], b[k])) << element_name(ring.elements[i]) << " parameter " << k;
-  }
+  for (std::size_t i = 0; i < ring.elements.size(); ++i) expect_same_params(ring.elements[i], back.elements[i], true);
   // Five particles in lanes against each alone (the same bits), element by element and
   // in map mode, round both rings; map mode against element mode to its truncation.
   Particles beam;
@@ -158,6 +156,38 @@ TEST(AllKinds, LanesMapModeAndTheCounterRotatingRing) {
       }
     }
   }
+}
+}  // namespace
+}  // namespace sextant
+
+namespace sextant {
+namespace {
+TEST(AllKinds, EveryAlignmentAndFieldErrorIsRefusedByTheExports) {
+  // Each parameter a table marks as an alignment or a field error, set away from its
+  // default on an element of the ring, makes every export refuse, naming it.
+  const Ring base = every_kind_ring();
+  int checked = 0;
+  for (std::size_t i = 0; i < base.elements.size(); ++i) {
+    std::vector<ParamSpec> specs = element_params(base.elements[i]);
+    for (const auto& s : specs) {
+      if (s.role == ParamSpec::Body) continue;
+      Ring ring = base;
+      set_param(ring.elements[i], s.name, s.def + 1e-6);
+      ring.prepare();
+      for (const auto& write : {std::function<void()>([&] { write_pals(ring, {}, {}, "t"); }),
+                                std::function<void()>([&] { write_bmad(ring, "t"); }),
+                                std::function<void()>([&] { write_madx(ring, "t"); })}) {
+        try {
+          write();
+          ADD_FAILURE() << element_name(ring.elements[i]) << "." << s.name << " exported";
+        } catch (const InputError& e) {
+          EXPECT_NE(std::string(e.what()).find(s.name), std::string::npos) << e.what();
+        }
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 10);  // quadrupole dx dy roll radial_field, deflector dx tilt radial_field, drift ..., dipole
 }
 }  // namespace
 }  // namespace sextant

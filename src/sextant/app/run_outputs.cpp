@@ -284,13 +284,17 @@ void write_scan_outputs(const std::string& dir, const Scenario& base, const Scan
   c.precision(12);
   std::string column = scan.key;  // several keys (a fixed-ratio sweep): "a+b", a valid CSV name
   std::replace(column.begin(), column.end(), ',', '+');
-  c << column
-    << ",spin_rate_mean,spin_rate_rms,slope,curvature,spin_coherence_time,final_sextupole_strength,"
-       "polarization,sx_drift,lost,wall_seconds\n";
-  for (const auto& r : scan.rows)
-    c << r.value << ',' << r.spin_rate_mean << ',' << r.spin_rate_rms << ',' << r.slope << ',' << r.curvature << ','
-      << (std::isinf(r.sct) ? -1.0 : r.sct) << ',' << r.final_sextupole_strength << ',' << r.polarization << ','
-      << r.sx_drift << ',' << r.lost << ',' << r.wall_seconds << '\n';
+  // The scan table (scan_columns), its first column named after the key.
+  const auto& cols = scan_columns();
+  for (std::size_t k = 0; k < cols.size(); ++k) c << (k ? "," : "") << (k ? std::string(cols[k].name) : column);
+  c << '\n';
+  for (const auto& r : scan.rows) {
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      if (k) c << ',';
+      write_cell(c, cols[k], r);
+    }
+    c << '\n';
+  }
   write_file_atomic(dir + "/scan.csv", c.str());
   nlohmann::json j = {{"parameter", scan.key},
                       {"column", column},

@@ -94,6 +94,38 @@ void check_stop(const RunOptions& opt, const char* stage) {
 }
 }  // namespace
 
+const std::vector<Column<ScanRow>>& scan_columns() {
+  using R = ScanRow;
+  using K = ColumnKind;
+  // Each row: name, unit, meaning, kind, getter, (no text), (not per family), setter.
+#define SEXTANT_SCAN_COLUMN(NAME, UNIT, MEANING, KIND, GET, SET) \
+  {NAME, UNIT, MEANING, KIND, [](const R& r, std::size_t) -> double { return GET; }, nullptr, false, \
+   [](R& r, double v) { SET; }}
+  static const std::vector<Column<R>> c = {
+      SEXTANT_SCAN_COLUMN("value", "", "the scanned key's value (scan.csv names this column after the key)", K::Real,
+                          r.value, r.value = v),
+      SEXTANT_SCAN_COLUMN("spin_rate_mean", "rad/s", "mean in-plane spin rate", K::Real, r.spin_rate_mean,
+                          r.spin_rate_mean = v),
+      SEXTANT_SCAN_COLUMN("spin_rate_rms", "rad/s", "rms of the in-plane spin rates", K::Real, r.spin_rate_rms,
+                          r.spin_rate_rms = v),
+      SEXTANT_SCAN_COLUMN("slope", "rad/s", "d(rate)/d(delta) of the quadratic fit of rate vs delta", K::Real, r.slope,
+                          r.slope = v),
+      SEXTANT_SCAN_COLUMN("curvature", "rad/s", "d2(rate)/d(delta)2 / 2 of that fit", K::Real, r.curvature,
+                          r.curvature = v),
+      SEXTANT_SCAN_COLUMN("spin_coherence_time", "s", "1 rad over spin_rate_rms; -1 when infinite", K::Real,
+                          std::isinf(r.sct) ? -1.0 : r.sct, r.sct = v < 0.0 ? std::numeric_limits<double>::infinity() : v),
+      SEXTANT_SCAN_COLUMN("final_sextupole_strength", "T/m^2", "k_s at the end", K::Real, r.final_sextupole_strength,
+                          r.final_sextupole_strength = v),
+      SEXTANT_SCAN_COLUMN("polarization", "1", "|<s>| at the end", K::Real, r.polarization, r.polarization = v),
+      SEXTANT_SCAN_COLUMN("sx_drift", "rad/s", "d<s_x>/dt over the fit window", K::Real, r.sx_drift, r.sx_drift = v),
+      SEXTANT_SCAN_COLUMN("lost", "1", "particles lost", K::Integer, static_cast<double>(r.lost),
+                          r.lost = static_cast<std::size_t>(v)),
+      SEXTANT_SCAN_COLUMN("wall_seconds", "s", "the point's wall time", K::Real, r.wall_seconds, r.wall_seconds = v),
+  };
+#undef SEXTANT_SCAN_COLUMN
+  return c;
+}
+
 MapSettings map_settings(const Scenario& sc) {
   MapSettings m;
   m.order = static_cast<int>(sc.settings().tracking.map.order);
@@ -135,7 +167,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   if (direction == "ccw") ring = ring.counter_rotating();
   if (direction == "both") {
     out.counter_ring = std::make_unique<Ring>(ring.counter_rotating());
-    ring.forward_knobs_to(out.counter_ring.get());
+    ring.share_knobs(*out.counter_ring);
   }
   auto pol = s.control.polarimeter.beam;  // "auto" resolved to the beam stored
   if (pol == "auto") pol.set(direction == "ccw" ? "ccw" : "cw");
@@ -450,29 +482,18 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
     if (!e.empty()) failed = 1;
   if (ranks > 1) {
     // Each point's numbers live on its rank: sum over ranks (the others hold zeros).
-    static constexpr double ScanRow::*fields[] = {&ScanRow::value,
-                                                  &ScanRow::spin_rate_mean,
-                                                  &ScanRow::spin_rate_rms,
-                                                  &ScanRow::slope,
-                                                  &ScanRow::curvature,
-                                                  &ScanRow::sct,
-                                                  &ScanRow::final_sextupole_strength,
-                                                  &ScanRow::polarization,
-                                                  &ScanRow::sx_drift,
-                                                  &ScanRow::wall_seconds};
-    constexpr std::size_t K = std::size(fields) + 1;  // + lost
+    const auto& cols = scan_columns();
+    const std::size_t K = cols.size();
     std::vector<double> packed(points.size() * K, 0.0);
     for (std::size_t i = 0; i < points.size(); ++i) {
       if (static_cast<int>(i % static_cast<std::size_t>(ranks)) != rank) continue;
-      for (std::size_t k = 0; k + 1 < K; ++k) packed[i * K + k] = res.rows[i].*fields[k];
-      packed[i * K + K - 1] = static_cast<double>(res.rows[i].lost);
+      for (std::size_t k = 0; k < K; ++k) packed[i * K + k] = cols[k].value(res.rows[i], 0);
     }
     comm->allreduce_sum(packed);
     for (std::size_t i = 0; i < points.size(); ++i) {
       ScanRow& r = res.rows[i];
       r.text = values[i];
-      for (std::size_t k = 0; k + 1 < K; ++k) r.*fields[k] = packed[i * K + k];
-      r.lost = static_cast<std::size_t>(packed[i * K + K - 1]);
+      for (std::size_t k = 0; k < K; ++k) cols[k].set(r, packed[i * K + k]);
     }
     failed = comm->allreduce_max(failed);
   }

@@ -11,6 +11,7 @@
 #include "sextant/io/scenario.hpp"
 #include "sextant/lattice/ring.hpp"
 #include "sextant/run/beam_run.hpp"
+#include "sextant/run/result_tables.hpp"
 
 namespace sextant {
 
@@ -102,6 +103,9 @@ struct ScanRow {
   double final_sextupole_strength = 0, polarization = 0, sx_drift = 0, wall_seconds = 0;
   std::size_t lost = 0;
 };
+/// A scan's rows as a declared table (run/result_tables.hpp): scan.csv (its first column
+/// named after the scanned key), the MPI reduction of the rows and sextant.Scan.
+const std::vector<Column<ScanRow>>& scan_columns();
 struct ScanResult {
   std::string key;
   std::vector<ScanRow> rows;

@@ -37,9 +37,15 @@ class ChoiceBase {
   void set(std::string_view name) {
     const auto it = std::find(names_.begin(), names_.end(), name);
     if (it == names_.end()) {
-      std::string list;
-      for (std::string_view n : names_) list += " " + std::string(n);
-      throw InputError("'" + std::string(name) + "' is not one of the choices (" + list.substr(1) + ")");
+      std::string why = "'";
+      why += name;
+      why += "' is not one of the choices (";
+      for (std::size_t k = 0; k < names_.size(); ++k) {
+        if (k) why += ' ';
+        why += names_[k];
+      }
+      why += ')';
+      throw InputError(why);
     }
     index_ = static_cast<std::size_t>(it - names_.begin());
     value_ = std::string(name);

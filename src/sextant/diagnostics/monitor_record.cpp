@@ -26,7 +26,7 @@ void MonitorRecord::at_element(std::size_t element, TurnContext& ctx) {
   const Kinematics kin = ctx.ring().kinematics();
   double m[8] = {0, 0, 0, 0, 0, 0, 0, 0};
   std::size_t n = 0;
-  for (std::size_t i = 0; i < b.size(); ++i) {
+  for (std::size_t i = ctx.first(); i < ctx.last(); ++i) {
     if (b.lost[i]) continue;
     // delta where the potential is zero: monitors sit in field-free places (checked by
     // the ring builder only for the polarimeter; a monitor inside a field would see the

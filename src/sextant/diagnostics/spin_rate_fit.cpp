@@ -11,55 +11,58 @@
 
 namespace sextant {
 
-SpinRateFit::SpinRateFit(const Particles& beam, double revolution_period, double fit_start, RateFit fit,
-                         double tau_drift_per_turn, double synchrotron_omega)
-    : n_(beam.size()),
+SpinRateFit::SpinRateFit(const Particles& beam, std::size_t first, std::size_t last, double revolution_period,
+                         double fit_start, RateFit fit, double tau_drift_per_turn, double synchrotron_omega)
+    : first_(first),
+      n_((last == 0 ? beam.size() : last) - first),
       T0_(revolution_period),
       fit_start_(fit_start),
       tau_drift_(tau_drift_per_turn),
       omega_s_(synchrotron_omega),
       sync_(fit == RateFit::Synchrotron) {
-  const std::size_t n = beam.size();
+  const std::size_t n = n_;
   angle_.resize(n);
   tau0_.resize(n);
   angle_fit_.resize(n);
   sx_fit_.resize(n);
   for (auto* v : {&int_s_, &int_x_, &prev_t_, &prev_ss_, &prev_sx_}) v->assign(n, 0.0);
   vertical_fit_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    angle_[i] = std::atan2(beam.sx[i], beam.ss[i]);
-    tau0_[i] = beam.tau[i];
-    prev_ss_[i] = beam.ss[i];
-    prev_sx_[i] = beam.sx[i];
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = first_ + k;
+    angle_[k] = std::atan2(beam.sx[i], beam.ss[i]);
+    tau0_[k] = beam.tau[i];
+    prev_ss_[k] = beam.ss[i];
+    prev_sx_[k] = beam.sx[i];
   }
 }
 
 void SpinRateFit::observe(std::size_t i, int64_t turn, const Particles& beam) {
-  const double t = static_cast<double>(turn) * T0_ - (beam.tau[i] - tau0_[i]) / constants::c;
+  const std::size_t k = i - first_;  // this fit's index of beam particle i
+  const double t = static_cast<double>(turn) * T0_ - (beam.tau[i] - tau0_[k]) / constants::c;
   const double th = std::atan2(beam.sx[i], beam.ss[i]);
   // Unwrap: the in-plane angle changes by far less than pi per turn.
-  double d = th - std::remainder(angle_[i], constants::two_pi);
+  double d = th - std::remainder(angle_[k], constants::two_pi);
   // remainder(d, 2 pi) is d itself for |d| <= pi (the same bits): the library call only when it wraps.
   if (!(std::abs(d) <= 0.5 * constants::two_pi)) d = std::remainder(d, constants::two_pi);
-  angle_[i] += d;
+  angle_[k] += d;
   if (turn > 0) {
-    const double dt = t - prev_t_[i];
-    int_s_[i] += 0.5 * (prev_ss_[i] + beam.ss[i]) * dt;
-    int_x_[i] += 0.5 * (prev_sx_[i] + beam.sx[i]) * dt;
+    const double dt = t - prev_t_[k];
+    int_s_[k] += 0.5 * (prev_ss_[k] + beam.ss[i]) * dt;
+    int_x_[k] += 0.5 * (prev_sx_[k] + beam.sx[i]) * dt;
   }
-  prev_t_[i] = t;
-  prev_ss_[i] = beam.ss[i];
-  prev_sx_[i] = beam.sx[i];
+  prev_t_[k] = t;
+  prev_ss_[k] = beam.ss[i];
+  prev_sx_[k] = beam.sx[i];
   if (t >= fit_start_) {
-    const double z = beam.tau[i] - tau0_[i] - static_cast<double>(turn) * tau_drift_;
-    angle_fit_[i].add(t, sync_ ? z : 0.0, angle_[i]);
-    sx_fit_[i].add(t, beam.sx[i]);
-    vertical_fit_[i].add(int_s_[i], int_x_[i], beam.sy[i]);
+    const double z = beam.tau[i] - tau0_[k] - static_cast<double>(turn) * tau_drift_;
+    angle_fit_[k].add(t, sync_ ? z : 0.0, angle_[k]);
+    sx_fit_[k].add(t, beam.sx[i]);
+    vertical_fit_[k].add(int_s_[k], int_x_[k], beam.sy[i]);
   }
 }
 
 void SpinRateFit::start(TurnContext& ctx) {
-  for (std::size_t i = 0; i < ctx.beam().size(); ++i) observe(i, 0, ctx.beam());
+  for (std::size_t i = first_; i < first_ + n_; ++i) observe(i, 0, ctx.beam());
 }
 
 void SpinRateFit::finish(TurnContext& ctx) {

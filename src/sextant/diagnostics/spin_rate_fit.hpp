@@ -68,8 +68,10 @@ struct VerticalRateFit {
 
 class SpinRateFit : public Observer {
  public:
-  SpinRateFit(const Particles& beam, double revolution_period, double fit_start, RateFit fit,
-              double tau_drift_per_turn, double synchrotron_omega = 0.0);
+  /// Fits particles [first, last) of `beam` (the injected beam; last = 0: to its end):
+  /// the particle hook takes their indices in the beam, the results are indexed from 0.
+  SpinRateFit(const Particles& beam, std::size_t first, std::size_t last, double revolution_period, double fit_start,
+              RateFit fit, double tau_drift_per_turn, double synchrotron_omega = 0.0);
   void start(TurnContext& ctx) override;
   void particle(std::size_t i, int64_t turn, const Particles& beam) override { observe(i, turn, beam); }
   void finish(TurnContext& ctx) override;
@@ -92,7 +94,7 @@ class SpinRateFit : public Observer {
 
  private:
   void observe(std::size_t i, int64_t turn, const Particles& beam);
-  std::size_t n_;  // particles (a checkpoint must hold as many)
+  std::size_t first_, n_;  // the first particle fitted; how many (a checkpoint must hold as many)
   double T0_, fit_start_, tau_drift_, omega_s_;
   bool sync_;
   std::vector<double> angle_, tau0_;

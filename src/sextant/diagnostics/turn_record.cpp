@@ -19,7 +19,7 @@ void TurnRecord::sample(TurnContext& ctx) {
     const Particles& b = ctx.beam();
     double y = 0.0;
     std::size_t alive = 0;
-    for (std::size_t i = 0; i < b.size(); ++i)
+    for (std::size_t i = ctx.first(); i < ctx.last(); ++i)
       if (!b.lost[i]) {
         y += b.y[i];
         ++alive;
@@ -32,7 +32,7 @@ void TurnRecord::sample(TurnContext& ctx) {
   if (record.stride > 0 && ctx.turn % record.stride == 0) {
     const Particles& beam = ctx.beam();
     record.turns.push_back(ctx.turn);
-    for (std::size_t i = 0; i < beam.size(); ++i) {
+    for (std::size_t i = ctx.first(); i < ctx.last(); ++i) {
       record.sx.push_back(beam.sx[i]);
       record.ss.push_back(beam.ss[i]);
       record.x.push_back(beam.x[i]);

@@ -66,14 +66,14 @@ struct Deflector {
          [](const D& e) { return e.fringe_length; }, [](D& e, double v) { e.fringe_length = v; }},
         {{"fringe_steps", "1", "integrator steps per half ramp (edge = soft)", ParamSpec::Integer, 16, 1, 100000},
          [](const D& e) { return double(e.fringe_steps); }, [](D& e, double v) { e.fringe_steps = int(v); }},
-        {{"dx", "m", "misalignment: radial offset of the electrodes (their field pattern moved by dx)", ParamSpec::Real,
-          0.0, -1.0, 1.0},
+        {alignment({"dx", "m", "misalignment: radial offset of the electrodes (their field pattern moved by dx)", ParamSpec::Real,
+          0.0, -1.0, 1.0}),
          [](const D& e) { return e.dx; }, [](D& e, double v) { e.dx = v; }},
-        {{"tilt", "rad", "misalignment: roll of the electrodes about s (right-handed): E_y = E_x sin(tilt) on the "
+        {reverses(alignment({"tilt", "rad", "misalignment: roll of the electrodes about s (right-handed): E_y = E_x sin(tilt) on the "
                          "orbit",
-          ParamSpec::Real, 0.0, -3.2, 3.2},
+          ParamSpec::Real, 0.0, -3.2, 3.2})),
          [](const D& e) { return e.tilt; }, [](D& e, double v) { e.tilt = v; }},
-        {{"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"},
+        {field_error({"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"}),
          [](const D& e) { return e.radial_field; }, [](D& e, double v) { e.radial_field = v; }},
         {{"steps", "1", "integrator steps over the body", ParamSpec::Integer, 1, 1, 100000},
          [](const D& e) { return double(e.stepper.steps); }, [](D& e, double v) { e.stepper.steps = int(v); }},
@@ -88,9 +88,8 @@ struct Deflector {
       return "a soft edge needs 0 < fringe_length < length";
     return "";
   }
-  /// Parameters that change sign for a beam going round the other way (Ring's
-  /// counter_rotating): the electric field is the same, the tilt is seen mirrored.
-  static double reversal_sign(const std::string& param) { return param == "tilt" ? -1.0 : 1.0; }
+  // The rows marked reverses() are the parameters that change sign for a beam going round the other way (Ring's
+  // counter_rotating): the electric field is the same, the tilt is seen mirrored.
   struct Cache {
     BendField field;
     NewtonCache newton;  // for the body steps

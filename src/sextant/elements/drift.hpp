@@ -26,14 +26,14 @@ struct Drift {
     static const std::vector<Param<Drift>> p = {
         {{"length", "m", "length", ParamSpec::Real, 0.0, 0.0, 1e6, true, true},
          [](const Drift& e) { return e.length; }, [](Drift& e, double v) { e.length = v; }},
-        {{"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"},
+        {field_error({"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"}),
          [](const Drift& e) { return e.radial_field; }, [](Drift& e, double v) { e.radial_field = v; }},
-        {{"longitudinal_field", "T", "uniform longitudinal magnetic field B_s (a field error; no end fields)"},
+        {reverses(field_error({"longitudinal_field", "T", "uniform longitudinal magnetic field B_s (a field error; no end fields)"})),
          [](const Drift& e) { return e.longitudinal_field; },
          [](Drift& e, double v) { e.longitudinal_field = v; }},
-        {{"potential", "V",
+        {field_error({"potential", "V",
           "the drift's electrostatic potential against the ring (a field error): the longitudinal field of the "
-          "potential step at each end (hard edges, as a deflector's) decelerates and re-accelerates the beam"},
+          "potential step at each end (hard edges, as a deflector's) decelerates and re-accelerates the beam"}),
          [](const Drift& e) { return e.potential; }, [](Drift& e, double v) { e.potential = v; }},
         {{"steps", "1", "integrator steps (with stray fields)", ParamSpec::Integer, 1, 1, 100000},
          [](const Drift& e) { return double(e.stepper.steps); }, [](Drift& e, double v) { e.stepper.steps = int(v); }},
@@ -43,9 +43,8 @@ struct Drift {
     };
     return p;
   }
-  /// Parameters that change sign for a beam going round the other way (Ring's
-  /// counter_rotating: a proper rotation by pi about the radial axis flips B_s).
-  static double reversal_sign(const std::string& param) { return param == "longitudinal_field" ? -1.0 : 1.0; }
+  // The rows marked reverses() are the parameters that change sign for a beam going round the other way (Ring's
+  // counter_rotating: a proper rotation by pi about the radial axis flips B_s).
   struct Cache {
     UniformField uniform;
     double bs = 0.0;  // q B_s/p0, 1/m

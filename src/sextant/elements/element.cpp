@@ -85,10 +85,7 @@ double reversal_sign(const Element& e, const std::string& param) {
         using T = std::decay_t<decltype(x)>;
         if (!find_param<T>(param))
           throw InputError(std::string(T::kind) + " '" + x.name + "' has no parameter '" + param + "'");
-        if constexpr (requires { T::reversal_sign(param); })
-          return T::reversal_sign(param);
-        else
-          return 1.0;
+        return find_param<T>(param)->spec.reversal;
       },
       e);
 }
@@ -99,9 +96,8 @@ Element counter_rotating_element(const Element& e, const Reference& ref) {
       [&](auto& x) {
         using T = std::decay_t<decltype(x)>;
         if constexpr (requires { x.resolve_defaults(ref); }) x.resolve_defaults(ref);
-        if constexpr (requires { T::reversal_sign(std::string()); })
-          for (const auto& p : T::params())
-            if (T::reversal_sign(p.spec.name) < 0.0) p.set(x, 0.0 - p.get(x));  // 0.0 - v: no -0
+        for (const auto& p : T::params())
+          if (p.spec.reversal < 0.0) p.set(x, 0.0 - p.get(x));  // 0.0 - v: no -0
       },
       out);
   return out;

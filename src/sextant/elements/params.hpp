@@ -39,8 +39,31 @@ struct ParamSpec {
   bool min_exclusive;
   bool required;                     // a ring file must give it
   std::vector<std::string> choices;  // Choice: the value is the index
+  // What the parameter is beyond its value (the element's passport): part of the
+  // element's body, an alignment (an offset, roll or tilt of the element as placed) or a
+  // field error. The interchange writers write the body; an alignment or field error
+  // away from its default is refused by name (require_exportable), never dropped.
+  enum Role { Body, Alignment, FieldError };
+  Role role = Body;
+  // The sign the parameter takes for the counter-rotating beam (counter_rotating_element:
+  // -1 for the magnetic strengths, the vertical offsets, rolls and tilts).
+  double reversal = 1.0;
   bool nan_allowed() const { return std::isnan(def); }
 };
+
+/// The table-row markers of a parameter's passport: {alignment({"dx", ...}), get, set}.
+inline ParamSpec alignment(ParamSpec p) {
+  p.role = ParamSpec::Alignment;
+  return p;
+}
+inline ParamSpec field_error(ParamSpec p) {
+  p.role = ParamSpec::FieldError;
+  return p;
+}
+inline ParamSpec reverses(ParamSpec p) {
+  p.reversal = -1.0;
+  return p;
+}
 
 /// Why `v` is not a valid value of `p` ("" if it is).
 inline std::string param_problem(const ParamSpec& p, double v) {

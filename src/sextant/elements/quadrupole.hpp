@@ -36,22 +36,22 @@ struct Quadrupole {
     static const std::vector<Param<Q>> p = {
         {{"length", "m", "length", ParamSpec::Real, 0.0, 0.0, 1e6, true, true}, [](const Q& e) { return e.length; },
          [](Q& e, double v) { e.length = v; }},
-        {{"gradient", "T/m", "quadrupole gradient g (> 0 focuses horizontally)"},
+        {reverses({"gradient", "T/m", "quadrupole gradient g (> 0 focuses horizontally)"}),
          [](const Q& e) { return e.gradient; }, [](Q& e, double v) { e.gradient = v; }},
-        {{"sextupole", "T/m^2", "sextupole strength k_s: B_y = -k_s (x^2 - y^2) on top of g x"},
+        {reverses({"sextupole", "T/m^2", "sextupole strength k_s: B_y = -k_s (x^2 - y^2) on top of g x"}),
          [](const Q& e) { return e.sextupole; }, [](Q& e, double v) { e.sextupole = v; }},
         {{"family", "", "magnet family for the family knobs: +value at F, -value at D", ParamSpec::Choice, 0, 0, 2,
           false, false, {"none", "F", "D"}},
          [](const Q& e) { return double(static_cast<int>(e.family)); },
          [](Q& e, double v) { e.family = static_cast<Family>(int(v)); }},
-        {{"dx", "m", "misalignment: horizontal offset of the magnet's centre", ParamSpec::Real, 0.0, -1.0, 1.0},
+        {alignment({"dx", "m", "misalignment: horizontal offset of the magnet's centre", ParamSpec::Real, 0.0, -1.0, 1.0}),
          [](const Q& e) { return e.dx; }, [](Q& e, double v) { e.dx = v; }},
-        {{"dy", "m", "misalignment: vertical offset of the magnet's centre", ParamSpec::Real, 0.0, -1.0, 1.0},
+        {reverses(alignment({"dy", "m", "misalignment: vertical offset of the magnet's centre", ParamSpec::Real, 0.0, -1.0, 1.0})),
          [](const Q& e) { return e.dy; }, [](Q& e, double v) { e.dy = v; }},
-        {{"roll", "rad", "misalignment: rotation about s (right-handed, from +x towards +y)", ParamSpec::Real, 0.0,
-          -3.2, 3.2},
+        {reverses(alignment({"roll", "rad", "misalignment: rotation about s (right-handed, from +x towards +y)", ParamSpec::Real, 0.0,
+          -3.2, 3.2})),
          [](const Q& e) { return e.roll; }, [](Q& e, double v) { e.roll = v; }},
-        {{"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"},
+        {field_error({"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"}),
          [](const Q& e) { return e.radial_field; }, [](Q& e, double v) { e.radial_field = v; }},
         {{"steps", "1", "integrator steps", ParamSpec::Integer, 1, 1, 100000},
          [](const Q& e) { return double(e.stepper.steps); }, [](Q& e, double v) { e.stepper.steps = int(v); }},
@@ -60,13 +60,10 @@ struct Quadrupole {
     };
     return p;
   }
-  /// Parameters that change sign for a beam going round the other way (Ring's
-  /// counter_rotating, a rotation by pi about the radial axis: y -> -y, s -> -s): the
-  /// magnetic strengths (the force on the reversed velocity), the vertical offset and
-  /// the roll.
-  static double reversal_sign(const std::string& param) {
-    return param == "gradient" || param == "sextupole" || param == "dy" || param == "roll" ? -1.0 : 1.0;
-  }
+  // The rows marked reverses() are the parameters that change sign for a beam going round the other way (Ring's
+  // counter_rotating, a rotation by pi about the radial axis: y -> -y, s -> -s): the
+  // magnetic strengths (the force on the reversed velocity), the vertical offset and
+  // the roll.
   struct Cache {
     double kq = 0.0, ks = 0.0;  // normalised strengths q g/p0 (1/m^2), q k_s/p0 (1/m^3)
     UniformField uniform;

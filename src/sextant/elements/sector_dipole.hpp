@@ -31,11 +31,11 @@ struct SectorDipole {
          [](const D& e) { return e.length; }, [](D& e, double v) { e.length = v; }},
         {{"radius", "m", "design radius", ParamSpec::Real, 0.0, 0.0, 1e9, true, true},
          [](const D& e) { return e.radius; }, [](D& e, double v) { e.radius = v; }},
-        {{"field", "T", "B_y (default: the field that bends the reference, p0/(q R))", ParamSpec::Real, std::nan("")},
+        {reverses({"field", "T", "B_y (default: the field that bends the reference, p0/(q R))", ParamSpec::Real, std::nan("")}),
          [](const D& e) { return e.field; }, [](D& e, double v) { e.field = v; }},
         {{"electric_field", "V/m", "superposed radial E0 (cylindrical potential)"},
          [](const D& e) { return e.electric_field; }, [](D& e, double v) { e.electric_field = v; }},
-        {{"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"},
+        {field_error({"radial_field", "T", "extra uniform radial field B_x over this element (a field error; adds to the ring's)"}),
          [](const D& e) { return e.radial_field; }, [](D& e, double v) { e.radial_field = v; }},
         {{"steps", "1", "integrator steps", ParamSpec::Integer, 2, 1, 100000},
          [](const D& e) { return double(e.stepper.steps); }, [](D& e, double v) { e.stepper.steps = int(v); }},
@@ -44,9 +44,8 @@ struct SectorDipole {
     };
     return p;
   }
-  /// For a beam going round the other way the magnetic field changes sign (the electric
-  /// one does not): counter_rotating_element.
-  static double reversal_sign(const std::string& param) { return param == "field" ? -1.0 : 1.0; }
+  // For a beam going round the other way the magnetic field changes sign (the electric
+  // one does not): its row is marked reverses() (counter_rotating_element).
   void resolve_defaults(const Reference& ref) {
     if (std::isnan(field)) field = ref.rigidity() / radius;
   }

@@ -76,23 +76,21 @@ void write_line(std::ostringstream& o, const std::vector<std::string>& line, con
 }  // namespace
 
 void require_exportable(const Ring& ring, const std::string& format) {
-  for (const auto& e : ring.elements) {
-    std::string what;
-    if (const auto* q = std::get_if<Quadrupole>(&e); q && q->misaligned()) what = "an offset or roll";
-    if (const auto* d = std::get_if<Deflector>(&e); d && (d->dx != 0.0 || d->tilt != 0.0)) what = "an offset or tilt";
-    if (const auto* d = std::get_if<Drift>(&e); d && (d->longitudinal_field != 0.0 || d->potential != 0.0))
-      what = "a longitudinal field or a potential";
+  // Every parameter the tables mark as an alignment or a field error (ParamSpec::role),
+  // whatever the element's type: none away from its default.
+  for (const auto& e : ring.elements)
     std::visit(
         [&](const auto& x) {
-          if constexpr (requires { x.radial_field; })
-            if (x.radial_field != 0.0) what = "a radial field error";
+          for (const auto& p : std::decay_t<decltype(x)>::params()) {
+            if (p.spec.role == ParamSpec::Body || p.get(x) == p.spec.def) continue;
+            throw InputError("lattice export --format " + format + ": element '" + x.name + "' has " +
+                             (p.spec.role == ParamSpec::Alignment ? "an alignment" : "a field error") + " (" +
+                             p.spec.name + " = " + num(p.get(x)) +
+                             "), which this export does not write yet (it would describe the ideal ring): export the "
+                             "ring without ring.errors.* and apply them to the file's ring in the scenario");
+          }
         },
         e);
-    if (!what.empty())
-      throw InputError("lattice export --format " + format + ": element '" + element_name(e) + "' has " + what +
-                       ", which this export does not write yet (it would describe the ideal ring): export the ring "
-                       "without ring.errors.* and apply them to the file's ring in the scenario");
-  }
 }
 
 std::string write_bmad(const Ring& ring, const std::string& origin) {

@@ -19,8 +19,9 @@
 
 namespace sextant {
 /// InputError when the ring carries a misalignment or field error that the exports do not
-/// write yet (quadrupole dx, dy, roll; deflector dx, tilt; drift longitudinal_field): an
-/// exported file must not silently describe an ideal ring.
+/// write yet (a parameter the element tables mark as an alignment or a field error,
+/// ParamSpec::role, away from its default): an exported file must not silently describe
+/// an ideal ring.
 void require_exportable(const Ring& ring, const std::string& format);
 std::string write_bmad(const Ring& ring, const std::string& origin);
 std::string write_madx(const Ring& ring, const std::string& origin);

@@ -514,12 +514,20 @@ struct PalsReader {
   // With a sextant_P group the element is sextant's; the PALS values given must say the same.
   void check_agreement(const std::string& name, const std::string& kind, const YAML::Node& def, const PalsValues& v,
                        const Element& e) const {
-    static const std::map<std::string, std::set<std::string>> kinds = {
-        {"drift", {"Drift"}},         {"deflector", {"Bend"}},      {"sector_dipole", {"Bend"}},
-        {"quadrupole", {"Quadrupole", "Sextupole"}}, {"rf_cavity", {"RFCavity"}}, {"marker", {"Marker"}},
-        {"monitor", {"Instrument"}}};
+    // The PALS kinds a sextant_P type may be given as (one handler per type).
+    using Kinds = std::set<std::string>;
+    const Kinds kinds = std::visit(ElementVisitor{
+                                       [](const Drift&) { return Kinds{"Drift"}; },
+                                       [](const Deflector&) { return Kinds{"Bend"}; },
+                                       [](const SectorDipole&) { return Kinds{"Bend"}; },
+                                       [](const Quadrupole&) { return Kinds{"Quadrupole", "Sextupole"}; },
+                                       [](const RFCavity&) { return Kinds{"RFCavity"}; },
+                                       [](const Marker&) { return Kinds{"Marker"}; },
+                                       [](const Monitor&) { return Kinds{"Instrument"}; },
+                                   },
+                                   e);
     const std::string type = element_kind(e);
-    if (!kinds.at(type).count(kind))
+    if (!kinds.count(kind))
       fail(def["kind"], "element '" + name + "': kind " + kind + " does not match sextant_P.type " + type);
     auto agree = [&](const std::optional<double>& pals, double ours, const std::string& what) {
       if (!pals) return;
@@ -533,25 +541,37 @@ struct PalsReader {
                                              ? std::get<Deflector>(e).fringe_length
                                              : 0.0),
           "the length");
-    if (const auto* d = std::get_if<Deflector>(&e)) {
-      agree(v.radius, d->radius, "the radius");
-      agree(v.e0, std::isnan(d->field) ? ref.electric_rigidity() / d->radius : d->field, "-En0 (the field E0)");
-      agree(v.field_index, d->field_index, "the field index En1 R/E0");
-      if (v.bfield && *v.bfield != 0.0)
-        fail(def, "element '" + name + "': a deflector has no magnetic field (set BendP.Kn0_from_g_ref: false)");
-    } else if (const auto* s = std::get_if<SectorDipole>(&e)) {
-      agree(v.radius, s->radius, "the radius");
-      agree(v.bfield, std::isnan(s->field) ? ref.rigidity() / s->radius : s->field, "Bn0");
-      agree(v.e0, s->electric_field, "-En0");
-    } else if (const auto* q = std::get_if<Quadrupole>(&e)) {
-      agree(v.gradient, q->gradient, "Bn1 (the gradient)");
-      agree(v.sextupole, q->sextupole, "-Bn2/2 (the sextupole strength)");
-    } else if (const auto* r = std::get_if<RFCavity>(&e)) {
-      agree(v.voltage, r->voltage, "the voltage");
-      agree(v.harmonic, r->harmonic, "harmon");
-      if (v.phase && !std::isnan(r->phase) && std::fabs(*v.phase - r->phase) > 1e-12)
-        fail(def, "element '" + name + "': RFP.phase disagrees with sextant_P.phase");
-    }
+    // One handler per type (no catch-all: a new type must say what its PALS groups hold).
+    std::visit(ElementVisitor{
+                   [&](const Deflector& d) {
+                     agree(v.radius, d.radius, "the radius");
+                     agree(v.e0, std::isnan(d.field) ? ref.electric_rigidity() / d.radius : d.field,
+                           "-En0 (the field E0)");
+                     agree(v.field_index, d.field_index, "the field index En1 R/E0");
+                     if (v.bfield && *v.bfield != 0.0)
+                       fail(def, "element '" + name +
+                                     "': a deflector has no magnetic field (set BendP.Kn0_from_g_ref: false)");
+                   },
+                   [&](const SectorDipole& s) {
+                     agree(v.radius, s.radius, "the radius");
+                     agree(v.bfield, std::isnan(s.field) ? ref.rigidity() / s.radius : s.field, "Bn0");
+                     agree(v.e0, s.electric_field, "-En0");
+                   },
+                   [&](const Quadrupole& q) {
+                     agree(v.gradient, q.gradient, "Bn1 (the gradient)");
+                     agree(v.sextupole, q.sextupole, "-Bn2/2 (the sextupole strength)");
+                   },
+                   [&](const RFCavity& r) {
+                     agree(v.voltage, r.voltage, "the voltage");
+                     agree(v.harmonic, r.harmonic, "harmon");
+                     if (v.phase && !std::isnan(r.phase) && std::fabs(*v.phase - r.phase) > 1e-12)
+                       fail(def, "element '" + name + "': RFP.phase disagrees with sextant_P.phase");
+                   },
+                   [](const Drift&) {},  // the length alone, above
+                   [](const Marker&) {},
+                   [](const Monitor&) {},
+               },
+               e);
   }
 
   // ---- lines --------------------------------------------------------------------

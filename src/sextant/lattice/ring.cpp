@@ -244,7 +244,26 @@ const Knob& Ring::knob_info(const std::string& name) const {
   throw InputError("unknown knob '" + name + "' (this ring has: " + (list.empty() ? "none" : list) + ")");
 }
 
+void Ring::share_knobs(Ring& other) {
+  if (&other == this) return;
+  if (!knob_set_.set) {
+    knob_set_.set = std::make_shared<std::vector<Ring*>>(std::vector<Ring*>{this});
+    knob_set_.owner = this;
+  }
+  other.knob_set_.leave();
+  other.knob_set_.set = knob_set_.set;
+  other.knob_set_.owner = &other;
+  knob_set_.set->push_back(&other);
+}
+
 void Ring::set_knob(const std::string& name, double value) {
+  apply_knob(name, value);
+  if (knob_set_.set)
+    for (Ring* r : *knob_set_.set)
+      if (r != this && r->has_knob(name)) r->apply_knob(name, value);
+}
+
+void Ring::apply_knob(const std::string& name, double value) {
   const Knob& info = knob_info(name);
   Knob& k = knobs_[static_cast<std::size_t>(&info - knobs_.data())];
   if (!k.consistent)
@@ -267,7 +286,6 @@ void Ring::set_knob(const std::string& name, double value) {
   const uint64_t before = element_prepares_;
   prepare_elements(touched);
   k.prepares += element_prepares_ - before;
-  if (follower_.ring) follower_.ring->set_knob(name, value);
 }
 
 Ring Ring::counter_rotating() const {

@@ -1,6 +1,8 @@
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -115,23 +117,40 @@ class Ring {
   /// factor times its parameter's reversal sign, so one knob value means one magnet
   /// setting for both beams. Prepared.
   Ring counter_rotating() const;
-  /// Every set_knob on this ring is also made on `other` (the counter-rotating ring of a
-  /// two-beam run, which must have the same knobs); nullptr ends it. Not copied with
-  /// the ring.
-  void forward_knobs_to(Ring* other) { follower_.ring = other; }
+  /// Puts `other` in this ring's knob set: the rings of one run share their knob values
+  /// (the way xtrack's Environment shares its variables across lines), so a set_knob on
+  /// any ring of the set sets that knob on every ring of the set that has it, each
+  /// through its own bindings (a counter-rotating ring's mirror those of the ring it was
+  /// made from: one value, one magnet setting for every beam). A copy of a ring is not
+  /// in the set (it is another magnet); a ring leaves its set when it is destroyed or
+  /// assigned to.
+  void share_knobs(Ring& other);
+  /// How many rings this ring's knob set holds (1: alone).
+  std::size_t knob_set_size() const { return knob_set_.set ? knob_set_.set->size() : 1; }
 
  private:
   void prepare_one(std::size_t i, const PrepareContext& c);
   PrepareContext prepare_context() const;
-  struct FollowerLink {  // a copy of the ring does not forward (the copy is another magnet)
-    Ring* ring = nullptr;
-    FollowerLink() = default;
-    FollowerLink(const FollowerLink&) {}
-    FollowerLink& operator=(const FollowerLink&) {
-      ring = nullptr;
+  // Sets a knob through this ring's bindings only.
+  void apply_knob(const std::string& name, double value);
+  // This ring's place in its knob set: the set's rings (this one among them); not
+  // carried by a copy or a move (the new ring is another magnet), left on destruction.
+  struct KnobSetLink {
+    std::shared_ptr<std::vector<Ring*>> set;
+    Ring* owner = nullptr;
+    KnobSetLink() = default;
+    KnobSetLink(const KnobSetLink&) {}
+    KnobSetLink& operator=(const KnobSetLink&) {
+      leave();
       return *this;
     }
-  } follower_;
+    ~KnobSetLink() { leave(); }
+    void leave() {
+      if (set) set->erase(std::remove(set->begin(), set->end(), owner), set->end());
+      set.reset();
+      owner = nullptr;
+    }
+  } knob_set_;
   bool reversed_ = false;  // a counter_rotating() image (its circumference summed in the original's order)
   std::vector<Knob> knobs_;
   std::vector<PreparedElement> prepared_;

@@ -493,15 +493,18 @@ PYBIND11_MODULE(_sextant, m) {
       "initialise MPI when started by a launcher (mpirun); returns (rank, size)");
   m.attr("built_with_mpi") = Comm::built_with_mpi();
 
-  py::class_<ScanRow>(m, "ScanRow")
-      .def_readonly("value", &ScanRow::value)
-      .def_readonly("spin_rate_mean", &ScanRow::spin_rate_mean)
-      .def_readonly("spin_rate_rms", &ScanRow::spin_rate_rms)
-      .def_readonly("slope", &ScanRow::slope)
-      .def_readonly("curvature", &ScanRow::curvature)
-      .def_readonly("spin_coherence_time", &ScanRow::sct)
-      .def_readonly("final_sextupole_strength", &ScanRow::final_sextupole_strength)
-      .def_readonly("lost", &ScanRow::lost);
+  {
+    // A scan row's attributes: the columns of the scan table (scan.csv's).
+    py::class_<ScanRow> row(m, "ScanRow");
+    for (const auto& c : scan_columns()) {
+      const auto* col = &c;
+      row.def_property_readonly(c.name, [col](const ScanRow& r) -> py::object {
+        const double v = col->value(r, 0);
+        if (col->kind == ColumnKind::Integer) return py::int_(static_cast<int64_t>(v));
+        return py::float_(v);
+      });
+    }
+  }
   py::class_<ScanResult>(m, "ScanResult")
       .def_readonly("key", &ScanResult::key)
       .def_readonly("rows", &ScanResult::rows)
@@ -537,6 +540,7 @@ PYBIND11_MODULE(_sextant, m) {
         d["control"] = table_of(control_columns());
         d["beams"] = table_of(beam_columns());
         d["monitors"] = table_of(monitor_columns());
+        d["scan"] = table_of(scan_columns());
         return d;
       },
       "the result tables (run/result_tables.hpp): per table, its columns as (name, unit, meaning)");

@@ -47,27 +47,29 @@ int resolve_threads(int threads) {
 }
 
 namespace {
-// One beam of a two-beam run (or the counter-rotating beam alone): its own observers
-// (spin-rate fit, turn record, monitors) see only its particles, as a beam of their
-// own, through a copy made when they are called. Their per-particle hook runs here,
-// after the turn, on the particles that survived it (the same calls, in the same
-// order per particle, as from the loop's workers).
+// One beam of a run of several (or the counter-rotating beam alone): its own observers
+// (spin-rate fit, turn record, monitors) see only its particles, [first, last) of the
+// loop's beam, through a context of their own over that range (no copy): the range's
+// means in the beam's own frame, turned into the lab frame with the results. Their
+// per-particle hook is called for the range's particles only.
 class BeamView : public Observer {
  public:
-  BeamView(Ring& ring, std::size_t first, std::size_t last, std::vector<Observer*> inner)
-      : first_(first), inner_(std::move(inner)), ctx_(ring, sub_, nullptr) {
-    sub_.resize(last - first);
+  BeamView(Ring& ring, Particles& beam, std::size_t first, std::size_t last, std::vector<Observer*> inner)
+      : first_(first), last_(last), inner_(std::move(inner)), ctx_(ring, beam, nullptr) {
+    ctx_.set_range(first, last);
+    ctx_.set_polarimeter(first, last);
     for (Observer* o : inner_) watched_.push_back(o->elements());
   }
   void start(TurnContext& ctx) override {
     sync(ctx);
     for (Observer* o : inner_) o->start(ctx_);
   }
+  void particle(std::size_t i, int64_t turn, const Particles& beam) override {
+    if (i < first_ || i >= last_) return;
+    for (Observer* o : inner_) o->particle(i, turn, beam);
+  }
   void turn(TurnContext& ctx) override {
     sync(ctx);
-    for (std::size_t i = 0; i < sub_.size(); ++i)
-      if (!sub_.lost[i])
-        for (Observer* o : inner_) o->particle(i, ctx.turn, sub_);
     for (Observer* o : inner_) o->turn(ctx_);
   }
   std::vector<std::size_t> elements() const override {
@@ -88,18 +90,15 @@ class BeamView : public Observer {
   void transfer(Archive& a) override {
     for (Observer* o : inner_) o->transfer(a);
   }
-  const Particles& beam() const { return sub_; }
 
  private:
   void sync(TurnContext& ctx) {
-    sub_.copy_from(ctx.beam(), first_);
     ctx_.new_turn(ctx.turn, ctx.time);
     ctx_.total_turns = ctx.total_turns;
   }
-  std::size_t first_;
+  std::size_t first_, last_;
   std::vector<Observer*> inner_;
   std::vector<std::vector<std::size_t>> watched_;  // each inner observer's elements (asked once)
-  Particles sub_;
   TurnContext ctx_;
 };
 
@@ -184,7 +183,6 @@ void to_lab_frame(BeamResult& r, Frame f) {
 // counter-rotating one, and its maps in map mode.
 struct BeamRun {
   BeamSpec spec;
-  Particles part;  // the beam's injected particles (fit set-up), a copy
   std::unique_ptr<SpinRateFit> fit;
   std::unique_ptr<TurnRecord> record;
   std::unique_ptr<MonitorRecord> monitors;
@@ -387,7 +385,14 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   RunResult res;
   const double T0 = ring.revolution_period();
   std::vector<ParticleResult> injected(n);
-  for (std::size_t i = 0; i < n; ++i) injected[i] = {deltas[i], beam.x[i], beam.px[i], beam.y[i], beam.py[i]};
+  for (std::size_t i = 0; i < n; ++i) {
+    ParticleResult& p = injected[i];
+    p.delta = deltas[i];
+    p.x0 = beam.x[i];
+    p.px0 = beam.px[i];
+    p.y0 = beam.y[i];
+    p.py0 = beam.py[i];
+  }
   const int threads = resolve_threads(st.threads);
   res.threads = threads;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -397,7 +402,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   // (BeamView) when the run has several beams or a counter-rotating one, whose results
   // are then turned into the lab frame.
   std::vector<BeamRun> beams;
-  for (const BeamSpec& spec : resolve_beams(ring, n, st)) beams.push_back(BeamRun{spec});
+  for (const BeamSpec& spec : resolve_beams(ring, n, st)) beams.emplace_back().spec = spec;
   const bool views = beams.size() > 1 || beams.front().spec.frame.counter_rotating;
   if (views && multi)
     throw InputError(
@@ -408,19 +413,15 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   if (gather) observers.push_back(gather.get());
   for (BeamRun& b : beams) {
     Ring& r = *b.spec.ring;
-    if (views) {
-      b.part.resize(b.spec.last - b.spec.first);
-      b.part.copy_from(beam, b.spec.first);
-    }
-    b.fit = std::make_unique<SpinRateFit>(views ? b.part : beam, T0, st.fit_start, st.rate_fit, st.tau_drift_per_turn,
-                                          constants::two_pi * st.synchrotron_frequency);
+    b.fit = std::make_unique<SpinRateFit>(beam, b.spec.first, b.spec.last, T0, st.fit_start, st.rate_fit,
+                                          st.tau_drift_per_turn, constants::two_pi * st.synchrotron_frequency);
     b.record = std::make_unique<TurnRecord>(r.kinematics(), st.record_stride, st.turns, st.fit_start);
     b.monitors = std::make_unique<MonitorRecord>(r);
     if (st.map) b.map = std::make_unique<RingMap>(*st.map);
     std::vector<Observer*> own = {b.fit.get(), b.record.get()};
     if (!b.monitors->empty()) own.push_back(b.monitors.get());
     if (views) {
-      b.view = std::make_unique<BeamView>(r, b.spec.first, b.spec.last, own);
+      b.view = std::make_unique<BeamView>(r, beam, b.spec.first, b.spec.last, own);
       own = {b.view.get()};
     }
     observers.insert(observers.end(), own.begin(), own.end());

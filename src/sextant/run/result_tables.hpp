@@ -32,6 +32,9 @@ struct Column {
   std::string (*text)(const Row&) = nullptr;  // Text columns
   // Control samples: one column per sextupole family, NAME for the first, NAME_2, ...
   bool per_family = false;
+  // Rows rebuilt from their numbers (a scan's rows summed over MPI ranks): the inverse
+  // of value.
+  void (*set)(Row&, double) = nullptr;
 };
 
 /// Per particle (particles.csv, run.h5 /particle_results, Run.particles), in file order.

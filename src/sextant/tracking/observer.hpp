@@ -1,6 +1,7 @@
 #pragma once
 // The turn loop's seams: everything a run measures, records, controls or writes is an
 // Observer that the loop calls; the loop itself only tracks (lanes, threads, losses).
+#include <algorithm>
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
@@ -62,6 +63,16 @@ class TurnContext {
     frames_ = std::move(frames);
     have_means_ = false;
   }
+  /// The particles this context shows its observers: [first(), last()) of beam() (every
+  /// particle by default; one beam's, in a run of several: BeamView). Observers of one
+  /// beam loop over this range; mean_spin() and alive() count it alone.
+  std::size_t first() const { return first_; }
+  std::size_t last() const { return std::min(last_, beam_.size()); }
+  void set_range(std::size_t first, std::size_t last) {
+    first_ = first;
+    last_ = last;
+    have_means_ = false;
+  }
   /// An observer asks the loop to end after this turn (a signal, a stop condition).
   void request_stop() { stop_ = true; }
   bool stop_requested() const { return stop_; }
@@ -79,6 +90,7 @@ class TurnContext {
   const Comm* comm_;
   bool have_means_ = false, stop_ = false;
   std::size_t pol_first_ = 0, pol_last_ = static_cast<std::size_t>(-1);
+  std::size_t first_ = 0, last_ = static_cast<std::size_t>(-1);
   std::vector<FrameRange> frames_;
   double means_[3] = {0, 0, 0};
   std::size_t alive_ = 0;

@@ -59,10 +59,10 @@ void TurnContext::new_turn(int64_t t, double time_s) {
 void TurnContext::compute_means() {
   double s[3] = {0, 0, 0};
   std::size_t alive = 0, seen = 0;
-  const std::size_t n = beam_.size();
-  // Index order over the particles (the same bits for any thread or rank count), each
-  // in the frame of the range that holds it.
-  std::size_t next = 0;
+  const std::size_t n = last();
+  // Index order over the particles of the range (the same bits for any thread or rank
+  // count), each in the frame of the frame range that holds it.
+  std::size_t next = std::min(first_, n);
   auto add = [&](std::size_t first, std::size_t last, Frame frame) {
     for (std::size_t i = first; i < last; ++i) {
       if (beam_.lost[i]) continue;
@@ -117,16 +117,20 @@ int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSe
   const TrackOptions opt{st.spin, st.rf};
   const double T0 = ring.revolution_period();
   // The turn is cut after each element some observer watches: segments [cut_k, cut_k+1).
-  std::vector<std::pair<std::size_t, Observer*>> watch;
+  struct Watch {
+    std::size_t element;
+    Observer* observer;
+  };
+  std::vector<Watch> watch;
   for (Observer* o : observers)
     for (std::size_t e : o->elements()) {
       if (e >= ring.elements.size()) throw InputError("observer: element index beyond the ring");
-      watch.emplace_back(e, o);
+      watch.push_back({e, o});
     }
-  std::stable_sort(watch.begin(), watch.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(watch.begin(), watch.end(), [](const Watch& a, const Watch& b) { return a.element < b.element; });
   std::vector<std::size_t> cuts{0};
   for (const auto& w : watch)
-    if (w.first + 1 > cuts.back()) cuts.push_back(w.first + 1);
+    if (w.element + 1 > cuts.back()) cuts.push_back(w.element + 1);
   if (cuts.back() != ring.elements.size()) cuts.push_back(ring.elements.size());
   // The lane groups: kLanes consecutive particles of one beam (of this process's block).
   struct Group {
@@ -201,7 +205,7 @@ int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSe
               try {
                 ctx.new_turn(turn, static_cast<double>(turn) * T0);
                 for (const auto& w : watch)
-                  if (w.first + 1 == last_el) w.second->at_element(w.first, ctx);
+                  if (w.element + 1 == last_el) w.observer->at_element(w.element, ctx);
               } catch (...) {
                 failure = std::current_exception();
               }
@@ -215,7 +219,7 @@ int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSe
             // Watchers of the last element see the beam before the turn's observers.
             ctx.new_turn(turn, static_cast<double>(turn) * T0);
             for (const auto& w : watch)
-              if (w.first + 1 == ring.elements.size()) w.second->at_element(w.first, ctx);
+              if (w.element + 1 == ring.elements.size()) w.observer->at_element(w.element, ctx);
             ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
             for (Observer* o : observers) o->turn(ctx);
             turns_done = turn + 1;
