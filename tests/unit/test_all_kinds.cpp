@@ -65,10 +65,12 @@ TEST(AllKinds, PalsWritesAndReadsBackEveryKind) {
     EXPECT_EQ(element_name(back.elements[i]), element_name(ring.elements[i])) << i;
     expect_same_params(ring.elements[i], back.elements[i], false);
   }
-  // Every element carries a PALS kind.
+  // Every element definition (one per name) carries its PALS kind.
+  std::set<std::string> names;
+  for (const auto& e : ring.elements) names.insert(element_name(e));
   std::size_t kinds = 0;
   for (std::size_t p = text.find("kind: "); p != std::string::npos; p = text.find("kind: ", p + 1)) ++kinds;
-  EXPECT_GE(kinds, 1u);
+  EXPECT_GE(kinds, names.size());
 }
 
 // The definition line a writer gave element `name` (the text after "NAME:" up to the

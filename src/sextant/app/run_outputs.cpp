@@ -161,27 +161,16 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
 
   std::ostringstream t;
   t.precision(12);
-  // The control table (run/result_tables.hpp): every column for the first family, then
-  // the per-family columns of each further family (NAME_2, ...).
-  const std::size_t nf = run.control ? run.control->families().size() : 0;
-  const auto& cc = control_columns();
-  for (std::size_t k = 0; k < cc.size(); ++k) t << (k ? "," : "") << cc[k].name;
-  for (std::size_t f = 1; f < nf; ++f)
-    for (const auto& c : cc)
-      if (c.per_family) t << ',' << column_name(c, f);
+  // The control table (run/result_tables.hpp, control_cells).
+  const auto cells = control_cells(run.control ? run.control->families().size() : 0);
+  for (std::size_t k = 0; k < cells.size(); ++k) t << (k ? "," : "") << cells[k].name;
   t << '\n';
   if (run.control)
     for (const auto& x : run.control->samples()) {
-      for (std::size_t k = 0; k < cc.size(); ++k) {
+      for (std::size_t k = 0; k < cells.size(); ++k) {
         if (k) t << ',';
-        write_cell(t, cc[k], x);
+        write_cell(t, *cells[k].column, x, cells[k].family);
       }
-      for (std::size_t f = 1; f < nf; ++f)
-        for (const auto& c : cc)
-          if (c.per_family) {
-            t << ',';
-            write_cell(t, c, x, f);
-          }
       t << '\n';
     }
   write_file_atomic(dir + "/timeseries.csv", t.str());
@@ -264,10 +253,8 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     if (run.control) {
       h.group("/control");
       const auto& cs = run.control->samples();
-      const std::size_t families = run.control->families().size();
-      for (const auto& c : control_columns())
-        for (std::size_t f = 0; f < (c.per_family ? families : 1); ++f)
-          h.write("/control/" + column_name(c, f), column_values(c, cs, f), cs.size(), 1, c.unit);
+      for (const auto& c : control_cells(run.control->families().size()))
+        h.write("/control/" + c.name, column_values(*c.column, cs, c.family), cs.size(), 1, c.column->unit);
     }
     h.close();
   }

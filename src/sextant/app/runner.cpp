@@ -60,10 +60,10 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
   // The scenario's physics (every key but outputs, threads, the memory limit and the
   // names of files, whose contents enter through the ring and the ramp), then the ring.
   std::string text;
+  const std::string& threads_key = sc.key_of(&sc.settings().tracking.threads);
+  const std::string& memory_key = sc.key_of(&sc.settings().tracking.memory_limit);
   for (const auto& k : scenario_schema()) {
-    if (k.key.rfind("output.", 0) == 0 || k.key == sc.key_of(&sc.settings().tracking.threads) ||
-        k.key == sc.key_of(&sc.settings().tracking.memory_limit))
-      continue;
+    if (k.key.rfind("output.", 0) == 0 || k.key == threads_key || k.key == memory_key) continue;
     const auto& files = file_keys();
     if (std::find(files.begin(), files.end(), k.key) != files.end()) continue;
     std::string v = sc.str(k.key);

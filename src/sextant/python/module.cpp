@@ -389,21 +389,15 @@ PYBIND11_MODULE(_sextant, m) {
           [](const RunOutcome& r, const std::string& name) {
             // NAME for the first family, NAME_2, ... for the per-family columns of the others.
             const auto& samples = r.control->samples();
-            const std::size_t nf = r.control->families().size();
-            for (const auto& c : control_columns())
-              for (std::size_t f = 0; f < (c.per_family ? std::max<std::size_t>(nf, 1) : 1); ++f)
-                if (column_name(c, f) == name)
-                  return column(samples, [&c, f](const ControlSample& x) { return c.value(x, f); });
+            for (const auto& c : control_cells(r.control->families().size()))
+              if (c.name == name)
+                return column(samples, [&c](const ControlSample& x) { return c.column->value(x, c.family); });
             throw InputError("no control column '" + name + "'");
           })
       .def("control_column_names",
            [](const RunOutcome& r) {
              std::vector<std::string> n;
-             const std::size_t nf = r.control->families().size();
-             for (const auto& c : control_columns()) n.push_back(c.name);
-             for (std::size_t f = 1; f < nf; ++f)
-               for (const auto& c : control_columns())
-                 if (c.per_family) n.push_back(column_name(c, f));
+             for (const auto& c : control_cells(r.control->families().size())) n.push_back(c.name);
              return n;
            })
       .def(

@@ -87,6 +87,15 @@ const std::vector<Column<ControlSample>>& control_columns() {
   return c;
 }
 
+std::vector<ControlCell> control_cells(std::size_t families) {
+  std::vector<ControlCell> cells;
+  for (const auto& c : control_columns()) cells.push_back({&c, 0, c.name});
+  for (std::size_t f = 1; f < families; ++f)
+    for (const auto& c : control_columns())
+      if (c.per_family) cells.push_back({&c, f, column_name(c, f)});
+  return cells;
+}
+
 const std::vector<Column<BeamResult>>& beam_columns() {
   using B = BeamResult;
   static const std::vector<Column<B>> c = {

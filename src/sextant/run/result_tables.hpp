@@ -74,6 +74,17 @@ void write_cell(std::ostream& o, const Column<Row>& c, const Row& r, std::size_t
     o << c.value(r, family);
 }
 
+/// One column of the control table for one sextupole family, as the files name it.
+struct ControlCell {
+  const Column<ControlSample>* column;
+  std::size_t family;
+  std::string name;  // NAME, or NAME_2, ... for a further family
+};
+/// The control table's cells for a run of `families` families, in timeseries.csv's
+/// order: every column for the first family, then the per-family columns of each
+/// further family. timeseries.csv, run.h5 /control and sextant.Run.control use it.
+std::vector<ControlCell> control_cells(std::size_t families);
+
 /// A Real or Integer column's values over rows.
 template <class Row>
 std::vector<double> column_values(const Column<Row>& c, const std::vector<Row>& rows, std::size_t family = 0) {
