@@ -79,6 +79,7 @@ add_library(sextant_core
   src/sextant/app/runner.cpp
   src/sextant/app/map_check.cpp
   src/sextant/app/run_outputs.cpp
+  src/sextant/app/summary_table.cpp
   src/sextant/app/run_directory.cpp
   src/sextant/app/resources.cpp
   src/sextant/core/yaml_document.cpp

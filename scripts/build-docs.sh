@@ -96,11 +96,13 @@ where = {
     "monitors": "run.h5 `/monitors/MONITOR` (per beam), `sextant.Run.monitors` and `Run.beam_monitors(NAME)`",
     "scan": "scan.csv (its first column named after the scanned key), `sextant.Scan` (the same names as "
             "attributes, `values` for the first)",
+    "summary": "summary.json's scalars (their units in its `units` object; the optional ones only when they "
+               "apply), the `sextant.Run` properties of the same names and `Run.summary`",
 }
 print("# Outputs\n")
 print("Every column of every result table, as the program writes it: generated from the column")
 print("lists the writers themselves iterate over (`src/sextant/run/result_tables.cpp`; the scan's")
-print("in `src/sextant/app/runner.cpp`).\n")
+print("in `src/sextant/app/runner.cpp`, the summary's in `src/sextant/app/summary_table.cpp`).\n")
 for table, cols in sextant.TABLES.items():
     print(f"## {table}\n\n{where[table]}.\n")
     print("| column | unit | meaning |\n|---|---|---|")

@@ -34,6 +34,7 @@ TURN_COLUMNS = tuple(c[0] for c in TABLES["turns"])
 CONTROL_COLUMNS = tuple(c[0] for c in TABLES["control"])
 MONITOR_COLUMNS = tuple(c[0] for c in TABLES["monitors"])
 SCAN_COLUMNS = tuple(c[0] for c in TABLES["scan"])
+SUMMARY_SCALARS = tuple(c[0] for c in TABLES["summary"])
 
 
 def scenario(path=None, set=None):
@@ -49,9 +50,11 @@ def scenario(path=None, set=None):
 
 
 class Run:
-    """The result of a run. Scalars (units): spin_rate_mean, spin_rate_rms (rad/s),
-    spin_coherence_time (s), final_sextupole_strength (T/m^2), turns, duration (s),
-    wall_seconds (s), lost, polarization, sx_drift (rad/s), rate_vs_delta (c0, c1, c2 of
+    """The result of a run. Scalars: every scalar of summary.json as a property of the
+    same name (their units and meanings in TABLES["summary"]; summary gives them as a dict,
+    as summary.json has them): spin_rate_mean, spin_rate_rms (rad/s), spin_coherence_time
+    (s), final_sextupole_strength (T/m^2), turns, duration (s), wall_seconds (s), lost,
+    polarization, sx_drift (rad/s), complete, ...; rate_vs_delta (c0, c1, c2 of
     rate = c0 + c1 delta + c2 delta^2, rad/s); these describe the first beam (cw when it is
     stored). Two beams (beam.direction): beams (per beam, cw and ccw: vertical and
     in-plane spin rates, coherence time, mean_y; lab frame, y and s_y up), edm_estimate

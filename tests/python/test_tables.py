@@ -1,6 +1,6 @@
 """The result tables (run/result_tables.hpp, sextant.TABLES) against every output that
 shows them: particles.csv, timeseries.csv, run.h5 (names and units), summary.json's
-per-beam entries and sextant.Run, for a one-beam and a two-beam run. A column added to a
+scalars and per-beam entries and sextant.Run, for a one-beam and a two-beam run. A column added to a
 table, or dropped from one output, fails here."""
 import csv
 import json
@@ -84,8 +84,32 @@ def test_every_table_in_every_output(tmp_path, which):
                 assert np.array_equal(root["turn"][c][:].ravel(), tb[c]), (b, c)
         assert set(head) == set(f["control"])
 
-    # summary.json beams.NAME and Run.beams: the beam table (and the direction).
+    # summary.json's scalars, their units and Run.summary / Run.<name>: the summary table.
     s = json.load(open(out / "summary.json"))
+    optional = {"resumed_from_turn", "loop_rate_slope", "controller_period", "edm_estimate",
+                "vertical_spin_rate_sum", "vertical_orbit_separation"}
+    scalars = [name for name in columns("summary") if name in s]
+    assert set(columns("summary")) - set(scalars) <= optional
+    assert ({"edm_estimate", "vertical_orbit_separation"} <= set(scalars)) == (which == "two")
+    assert set(r.summary) == set(scalars)
+    for name, unit in units("summary").items():
+        if name in s and unit:
+            assert s["units"][name] == unit, name
+    for name in scalars:
+        want, got = s[name], r.summary[name]
+        if name != "particles":
+            assert getattr(r, name) == got or (got != got and getattr(r, name) != getattr(r, name)), name
+        if name == "wall_seconds":
+            continue
+        if isinstance(want, (bool, str, int)) or want is None:
+            assert (want is None and not np.isfinite(got)) or got == want, name
+        else:
+            assert got == pytest.approx(want, rel=1e-15), name
+    other = set(s) - set(scalars)
+    assert other <= {"units", "beams", "rate_vs_delta", "families", "numerics", "map", "warnings",
+                     "spin_rate_definition", "vertical_orbit_separation_at_monitors"}, other
+
+    # summary.json beams.NAME and Run.beams: the beam table (and the direction).
     assert set(s["beams"]) == set(beams)  # (a JSON object: its keys sorted)
     for b in beams:
         assert set(s["beams"][b]) == set(columns("beams"))

@@ -6,6 +6,7 @@
 
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
+#include "sextant/app/summary_table.hpp"
 #include "sextant/interchange/hdf5_writer.hpp"
 #include "sextant/interchange/openpmd.hpp"
 #include "sextant/io/output.hpp"
@@ -20,29 +21,24 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   const RunSummary& sm = run.summary;
   make_dir(dir);
   nlohmann::json s;
-  s["spin_rate_mean"] = number_or_null(r.spin_rate_mean);  // null: no particle with a rate
-  s["spin_rate_rms"] = number_or_null(r.spin_rate_rms);
+  // The scalars (app/summary_table.hpp), each with its unit in `units`.
+  s["units"] = nlohmann::json::object();
+  for (const auto& c : summary_columns()) {
+    if (c.present && !c.present(run)) continue;
+    s[c.name] = json_cell(c, run);
+    if (*c.unit) s["units"][c.name] = c.unit;
+  }
   // Per beam (beam.direction: cw, ccw or both), every vertical quantity in the lab frame
   // (y and s_y up); the top-level fields are the first beam's (cw when it is stored).
-  auto beam_json = [](const BeamResult& b) {
-    nlohmann::json j = nlohmann::json::object();
-    for (const auto& c : beam_columns()) {
-      const double v = c.value(b, 0);
-      if (c.kind == ColumnKind::Integer)
-        j[c.name] = static_cast<int64_t>(v);
-      else
-        j[c.name] = number_or_null(v);
-    }
-    return j;
-  };
   s["beams"] = nlohmann::json::object();
-  for (const BeamResult* b : r.beams()) s["beams"][b->name] = beam_json(*b);
+  for (const BeamResult* b : r.beams()) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& c : beam_columns()) j[c.name] = json_cell(c, *b);
+    s["beams"][b->name] = j;
+  }
+  for (const auto& c : beam_columns())
+    if (*c.unit && c.kind == ColumnKind::Real) s["units"][std::string("beams.*.") + c.name] = c.unit;
   if (const TwoBeamFigures two = two_beam_figures(r); two.cw && two.ccw) {
-    const BeamResult& w = *two.cw;
-    const BeamResult& c = *two.ccw;
-    s["edm_estimate"] = number_or_null(two.edm_estimate);
-    s["vertical_spin_rate_sum"] = number_or_null(two.vertical_spin_rate_sum);
-    s["vertical_orbit_separation"] = number_or_null(two.vertical_orbit_separation);
     // At every monitor: the per-turn mean y of each beam averaged over the turns, cw - ccw.
     nlohmann::json mons = nlohmann::json::array();
     auto average = [](const std::vector<double>& v) {
@@ -50,8 +46,8 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
       for (double x : v) a += x;
       return v.empty() ? std::numeric_limits<double>::quiet_NaN() : a / static_cast<double>(v.size());
     };
-    for (const auto& m : w.monitors)
-      for (const auto& o : c.monitors)
+    for (const auto& m : two.cw->monitors)
+      for (const auto& o : two.ccw->monitors)
         if (o.name == m.name)
           mons.push_back({{"name", m.name},
                           {"cw_y", number_or_null(average(m.y))},
@@ -59,37 +55,13 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                           {"separation", number_or_null(average(m.y) - average(o.y))}});
     if (!mons.empty()) s["vertical_orbit_separation_at_monitors"] = mons;
   }
-  s["polarimeter_beam"] = run.polarimeter_beam;
-  s["spin_coherence_time"] = number_or_null(r.spin_coherence_time);
-  s["final_sextupole_strength"] = r.final_sextupole_strength;
-  s["turns"] = r.turns;
-  bool complete = !r.interrupted;
-  for (const BeamResult* b : r.beams()) complete = complete && b->lost < b->particles.size() && b->nonfinite == 0;
-  s["complete"] = complete;
-  s["nonfinite_particles"] = r.nonfinite;
-  s["interrupted"] = r.interrupted;
-  if (r.resumed_from >= 0) s["resumed_from_turn"] = r.resumed_from;
-  s["duration"] = r.duration;
-  s["wall_seconds"] = r.wall_seconds;
-  s["threads"] = r.threads;
-  s["threads_used"] = r.threads_used;
-  s["particles"] = r.particles.size();
-  s["lost"] = r.lost;
-  s["polarization"] = r.polarization;
-  s["inplane_polarization"] = r.inplane_polarization;
-  s["revolution_frequency"] = ring.revolution_frequency();
-  s["rate_fit"] = sm.rate_fit;
-  s["fit_start_time"] = sm.fit_start_time;
-  s["fit_synchrotron_periods"] = number_or_null(r.fit_synchrotron_periods);
+  // The nested entries.
   s["rate_vs_delta"] = {{"c0", sm.rate_vs_delta.c[0]},
                         {"slope", sm.rate_vs_delta.c[1]},
                         {"curvature", sm.rate_vs_delta.c[2]},
                         {"r2", sm.rate_vs_delta.r2}};
-  s["sx_drift"] = sm.sx_drift;
-  s["final_mean_sx"] = sm.final_mean_sx;
-  s["pid_enabled"] = run.control && run.control->active();
+  s["units"]["rate_vs_delta"] = "rad/s, rad/s per unit delta, rad/s per unit delta^2";
   if (run.control) {
-    s["controller_period"] = run.control->period();
     nlohmann::json fams = nlohmann::json::array();
     for (std::size_t f = 0; f < run.control->families().size(); ++f)
       fams.push_back({{"knob", run.control->families()[f].knob},
@@ -97,11 +69,10 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                       {"final_applied", run.control->applied(f)}});
     s["families"] = fams;
   }
-  if (sm.loop_rate_slope != 0.0) s["loop_rate_slope"] = sm.loop_rate_slope;
   s["numerics"] = {{"nonconverged_steps", r.numerics.nonconverged_steps},
                    {"stalled_steps", r.numerics.stalled_steps},
                    {"newton_fallbacks", r.numerics.newton_fallbacks}};
-  s["tracking_mode"] = r.map ? "map" : "element";
+  s["units"]["numerics"] = "integrator steps, counted per particle";
   if (r.map) {
     const MapStats& m = *r.map;
     const Settings& st = run.scenario.settings();
@@ -119,22 +90,6 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                   {"newton_fallbacks", m.numerics.newton_fallbacks}}}};
   }
   s["warnings"] = run.warnings;
-  s["units"] = {{"spin_rate_mean", "rad/s"},
-                {"spin_rate_rms", "rad/s"},
-                {"spin_coherence_time", "s"},
-                {"final_sextupole_strength", "T/m^2"},
-                {"duration", "s"},
-                {"wall_seconds", "s"},
-                {"sx_drift", "rad/s"},
-                {"rate_vs_delta", "rad/s, rad/s per unit delta, rad/s per unit delta^2"},
-                {"controller_period", "s"},
-                {"beams.*.vertical_spin_rate_mean", "rad/s (lab frame, s_y up)"},
-                {"beams.*.mean_y", "m (lab frame, y up)"},
-                {"edm_estimate", "rad/s: (cw - ccw)/2 of beams.*.vertical_spin_rate_mean"},
-                {"vertical_spin_rate_sum", "rad/s: (cw + ccw)/2 of beams.*.vertical_spin_rate_mean"},
-                {"vertical_orbit_separation", "m: cw - ccw of beams.*.mean_y"},
-                {"loop_rate_slope", "rad/s per T/m^2"},
-                {"numerics", "integrator steps, counted per particle"}};
   s["spin_rate_definition"] =
       "least-squares slope of the unwrapped in-plane angle atan2(s_x, s_s) at the polarimeter vs the particle's "
       "arrival time (rate_fit = synchrotron: with tau as a second regressor, removing the synchrotron oscillation); "

@@ -7,12 +7,14 @@
 #include <pybind11/stl.h>
 
 #include <chrono>
+#include <deque>
 #include <memory>
 #include <sstream>
 
 #include "sextant/app/resources.hpp"
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
+#include "sextant/app/summary_table.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/app/run_outputs.hpp"
@@ -77,6 +79,21 @@ py::list table_of(const std::vector<C>& cols) {
   py::list l;
   for (const auto& c : cols) l.append(py::make_tuple(c.name, c.unit, c.meaning));
   return l;
+}
+
+// A summary scalar as Python: int, bool, str or float.
+py::object summary_cell(const Column<RunOutcome>& c, const RunOutcome& r) {
+  switch (c.kind) {
+    case ColumnKind::Text:
+      return py::str(c.text(r));
+    case ColumnKind::Integer:
+      return py::int_(static_cast<int64_t>(c.value(r, 0)));
+    case ColumnKind::Boolean:
+      return py::bool_(c.value(r, 0) != 0.0);
+    case ColumnKind::Real:
+      break;
+  }
+  return py::float_(c.value(r, 0));
 }
 
 std::vector<std::string> to_sets(const std::map<std::string, py::object>& sets) {
@@ -251,12 +268,8 @@ PYBIND11_MODULE(_sextant, m) {
           "set a key (validated like --set)")
       .def("to_yaml", &Scenario::to_yaml, py::arg("with_comments") = true);
 
-  py::class_<RunOutcome>(m, "RunOutcome")
-      .def_property_readonly("spin_rate_mean", [](const RunOutcome& r) { return r.result.spin_rate_mean; })
-      .def_property_readonly("spin_rate_rms", [](const RunOutcome& r) { return r.result.spin_rate_rms; })
-      .def_property_readonly("spin_coherence_time", [](const RunOutcome& r) { return r.result.spin_coherence_time; })
-      .def_property_readonly("final_sextupole_strength",
-                             [](const RunOutcome& r) { return r.result.final_sextupole_strength; })
+  auto run_outcome = py::class_<RunOutcome>(m, "RunOutcome");
+  run_outcome
       .def_property_readonly(
           "beams",
           [](const RunOutcome& r) {
@@ -276,26 +289,8 @@ PYBIND11_MODULE(_sextant, m) {
             return d;
           },
           "per beam (cw, ccw): the summary.json beams entries (rad/s, s, m; lab frame, y and s_y up)")
-      .def_property_readonly(
-          "edm_estimate",
-          [](const RunOutcome& r) {
-            return two_beam_figures(r.result).edm_estimate;
-          },
-          "(cw - ccw)/2 of the beams' vertical spin rates (rad/s); NaN with one beam")
-      .def_property_readonly(
-          "vertical_orbit_separation",
-          [](const RunOutcome& r) {
-            return two_beam_figures(r.result).vertical_orbit_separation;
-          },
-          "cw - ccw mean vertical position at the polarimeter (m); NaN with one beam")
-      .def_property_readonly("turns", [](const RunOutcome& r) { return r.result.turns; })
-      .def_property_readonly("duration", [](const RunOutcome& r) { return r.result.duration; })
-      .def_property_readonly("wall_seconds", [](const RunOutcome& r) { return r.result.wall_seconds; })
-      .def_property_readonly("threads", [](const RunOutcome& r) { return r.result.threads; })
       .def_property_readonly("turn_stride", [](const RunOutcome& r) { return r.result.turn_stride; },
                              "turns between the samples of turn_column (1 up to 2^20 turns)")
-      .def_property_readonly("threads_used", [](const RunOutcome& r) { return r.result.threads_used; },
-                             "the threads the turn loop ran on (the adaptive choice of the default)")
       .def_property_readonly(
           "map",
           [](const RunOutcome& r) -> py::object {
@@ -311,14 +306,7 @@ PYBIND11_MODULE(_sextant, m) {
             return std::move(d);
           },
           "map mode (tracking.mode = map): the maps' builds and their cost as a dict; None in element mode")
-      .def_property_readonly("lost", [](const RunOutcome& r) { return r.result.lost; })
-      .def_property_readonly("polarization", [](const RunOutcome& r) { return r.result.polarization; })
-      .def_property_readonly("sx_drift", [](const RunOutcome& r) { return r.summary.sx_drift; })
       .def_property_readonly("rate_vs_delta", [](const RunOutcome& r) { return r.summary.rate_vs_delta.c; })
-      .def_property_readonly("rate_fit", [](const RunOutcome& r) { return r.summary.rate_fit; })
-      .def_property_readonly(
-          "fit_synchrotron_periods", [](const RunOutcome& r) { return r.result.fit_synchrotron_periods; },
-          "the spin-rate fit window in synchrotron periods (NaN without RF)")
       .def_property_readonly("warnings", [](const RunOutcome& r) { return r.warnings; })
       .def_property_readonly("scenario", [](const RunOutcome& r) { return r.scenario; })
       .def(
@@ -420,6 +408,24 @@ PYBIND11_MODULE(_sextant, m) {
       .def(
           "write", [](const RunOutcome& r, const std::string& dir) { write_run_outputs(dir, r); },
           "write the run directory (the same files as `sextant run -o DIR`)");
+  // summary.json's scalars (app/summary_table.hpp): one property each, with its unit and
+  // meaning as the docstring (an optional scalar absent from summary.json reads as its
+  // placeholder: NaN, or -1 for resumed_from_turn), and `summary` as summary.json has them.
+  static std::deque<std::string> summary_docs;  // alive as long as the module
+  for (const Column<RunOutcome>& c : summary_columns()) {
+    summary_docs.push_back(std::string(c.meaning) + (*c.unit ? std::string(" (") + c.unit + ")" : std::string()));
+    run_outcome.def_property_readonly(
+        c.name, [&c](const RunOutcome& r) { return summary_cell(c, r); }, summary_docs.back().c_str());
+  }
+  run_outcome.def_property_readonly(
+      "summary",
+      [](const RunOutcome& r) {
+        py::dict d;
+        for (const Column<RunOutcome>& c : summary_columns())
+          if (!c.present || c.present(r)) d[c.name] = summary_cell(c, r);
+        return d;
+      },
+      "summary.json's scalars as a dict (the optional ones only where summary.json has them)");
 
   m.def(
       "run",
@@ -535,6 +541,7 @@ PYBIND11_MODULE(_sextant, m) {
         d["beams"] = table_of(beam_columns());
         d["monitors"] = table_of(monitor_columns());
         d["scan"] = table_of(scan_columns());
+        d["summary"] = table_of(summary_columns());
         return d;
       },
       "the result tables (run/result_tables.hpp): per table, its columns as (name, unit, meaning)");

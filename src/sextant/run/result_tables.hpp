@@ -17,7 +17,7 @@
 
 namespace sextant {
 
-enum class ColumnKind { Real, Integer, Text };
+enum class ColumnKind { Real, Integer, Text, Boolean };
 
 /// One column of the rows of type Row.
 template <class Row>
@@ -26,7 +26,7 @@ struct Column {
   const char* unit;  // SI, "1" for dimensionless, "" for text
   const char* meaning;
   ColumnKind kind = ColumnKind::Real;
-  // Real and Integer columns: the value (family: which sextupole family, for per_family
+  // Real, Integer and Boolean (1 or 0) columns: the value (family: which sextupole family, for per_family
   // columns of the control table; 0 otherwise).
   double (*value)(const Row&, std::size_t family) = nullptr;
   std::string (*text)(const Row&) = nullptr;  // Text columns
@@ -35,6 +35,9 @@ struct Column {
   // Rows rebuilt from their numbers (a scan's rows summed over MPI ranks): the inverse
   // of value.
   void (*set)(Row&, double) = nullptr;
+  // Columns written only for some rows (summary.json's optional scalars): nullptr for
+  // always.
+  bool (*present)(const Row&) = nullptr;
 };
 
 /// Per particle (particles.csv, run.h5 /particle_results, Run.particles), in file order.
@@ -70,6 +73,8 @@ void write_cell(std::ostream& o, const Column<Row>& c, const Row& r, std::size_t
     o << c.text(r);
   else if (c.kind == ColumnKind::Integer)
     o << static_cast<int64_t>(c.value(r, family));
+  else if (c.kind == ColumnKind::Boolean)
+    o << (c.value(r, family) != 0.0 ? "true" : "false");
   else
     o << c.value(r, family);
 }

@@ -1,0 +1,100 @@
+#include "sextant/app/summary_table.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "sextant/run/beam_run.hpp"
+
+namespace sextant {
+
+namespace {
+using K = ColumnKind;
+using O = RunOutcome;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Complete: tracked to the end, every beam with a particle left and no non-finite one.
+bool complete(const O& o) {
+  bool c = !o.result.interrupted;
+  for (const BeamResult* b : o.result.beams()) c = c && b->lost < b->particles.size() && b->nonfinite == 0;
+  return c;
+}
+bool two_beams(const O& o) {
+  const TwoBeamFigures t = two_beam_figures(o.result);
+  return t.cw && t.ccw;
+}
+}  // namespace
+
+const std::vector<Column<O>>& summary_columns() {
+  // {name, unit, meaning, kind, value, text, per_family (unused), set (unused), present}
+  static const std::vector<Column<O>> c = {
+      {"spin_rate_mean", "rad/s", "mean in-plane spin rate of the first beam's particles (null: none has a rate)",
+       K::Real, [](const O& o, std::size_t) { return o.result.spin_rate_mean; }},
+      {"spin_rate_rms", "rad/s", "rms of the first beam's in-plane spin rates", K::Real,
+       [](const O& o, std::size_t) { return o.result.spin_rate_rms; }},
+      {"spin_coherence_time", "s", "1 rad over spin_rate_rms (the paper's SCT)", K::Real,
+       [](const O& o, std::size_t) { return o.result.spin_coherence_time; }},
+      {"final_sextupole_strength", "T/m^2", "the first family's sextupole strength at the end", K::Real,
+       [](const O& o, std::size_t) { return o.result.final_sextupole_strength; }},
+      {"turns", "1", "turns tracked", K::Integer,
+       [](const O& o, std::size_t) { return static_cast<double>(o.result.turns); }},
+      {"complete", "", "tracked to the end, every beam with a particle left and no non-finite one", K::Boolean,
+       [](const O& o, std::size_t) { return complete(o) ? 1.0 : 0.0; }},
+      {"interrupted", "", "stopped by a signal or the time limit before the end", K::Boolean,
+       [](const O& o, std::size_t) { return o.result.interrupted ? 1.0 : 0.0; }},
+      {"nonfinite_particles", "1", "particles whose coordinates or spin became non-finite (all beams)", K::Integer,
+       [](const O& o, std::size_t) { return static_cast<double>(o.result.nonfinite); }},
+      {"resumed_from_turn", "1", "the checkpoint's turn a resumed run started from (absent when not resumed)",
+       K::Integer, [](const O& o, std::size_t) { return static_cast<double>(o.result.resumed_from); }, nullptr, false,
+       nullptr, [](const O& o) { return o.result.resumed_from >= 0; }},
+      {"duration", "s", "storage time tracked", K::Real, [](const O& o, std::size_t) { return o.result.duration; }},
+      {"wall_seconds", "s", "wall-clock time of the turn loop", K::Real,
+       [](const O& o, std::size_t) { return o.result.wall_seconds; }},
+      {"threads", "1", "threads asked for (tracking.threads; 0 = adaptive)", K::Integer,
+       [](const O& o, std::size_t) { return static_cast<double>(o.result.threads); }},
+      {"threads_used", "", "the threads the turn loop ran on: the count, or how the adaptive choice went", K::Text,
+       nullptr, [](const O& o) { return o.result.threads_used; }},
+      {"particles", "1", "particles of the first beam", K::Integer,
+       [](const O& o, std::size_t) { return static_cast<double>(o.result.particles.size()); }},
+      {"lost", "1", "particles of the first beam lost at the aperture", K::Integer,
+       [](const O& o, std::size_t) { return static_cast<double>(o.result.lost); }},
+      {"polarization", "1", "|<s>| of the first beam at the end", K::Real,
+       [](const O& o, std::size_t) { return o.result.polarization; }},
+      {"inplane_polarization", "1", "|<(s_x, s_s)>| of the first beam at the end", K::Real,
+       [](const O& o, std::size_t) { return o.result.inplane_polarization; }},
+      {"revolution_frequency", "Hz", "the reference particle's revolution frequency", K::Real,
+       [](const O& o, std::size_t) { return o.ring.revolution_frequency(); }},
+      {"rate_fit", "", "the spin-rate fit: linear, or synchrotron (tau as a second regressor)", K::Text, nullptr,
+       [](const O& o) { return o.summary.rate_fit; }},
+      {"fit_start_time", "s", "start of the spin-rate fit window", K::Real,
+       [](const O& o, std::size_t) { return o.summary.fit_start_time; }},
+      {"fit_synchrotron_periods", "1", "the fit window in synchrotron periods (null without RF)", K::Real,
+       [](const O& o, std::size_t) { return o.result.fit_synchrotron_periods; }},
+      {"sx_drift", "rad/s", "d<s_x>/dt over the fit window, from the per-turn beam mean", K::Real,
+       [](const O& o, std::size_t) { return o.summary.sx_drift; }},
+      {"final_mean_sx", "1", "the beam's <s_x> over the last controller period", K::Real,
+       [](const O& o, std::size_t) { return o.summary.final_mean_sx; }},
+      {"pid_enabled", "", "a feedback loop set the sextupoles", K::Boolean,
+       [](const O& o, std::size_t) { return o.control && o.control->active() ? 1.0 : 0.0; }},
+      {"controller_period", "s", "the controller's update period (absent without a control system)", K::Real,
+       [](const O& o, std::size_t) { return o.control ? o.control->period() : kNaN; }, nullptr, false, nullptr,
+       [](const O& o) { return o.control != nullptr; }},
+      {"loop_rate_slope", "rad/s per T/m^2", "d(rate)/dk_s of the loop's sign check (absent when not run)", K::Real,
+       [](const O& o, std::size_t) { return o.summary.loop_rate_slope; }, nullptr, false, nullptr,
+       [](const O& o) { return o.summary.loop_rate_slope != 0.0; }},
+      {"polarimeter_beam", "", "the beam the polarimeter read: cw, ccw or mean", K::Text, nullptr,
+       [](const O& o) { return o.polarimeter_beam; }},
+      {"tracking_mode", "", "element, or map (tracking.mode)", K::Text, nullptr,
+       [](const O& o) { return std::string(o.result.map ? "map" : "element"); }},
+      {"edm_estimate", "rad/s", "(cw - ccw)/2 of beams.*.vertical_spin_rate_mean (absent with one beam)", K::Real,
+       [](const O& o, std::size_t) { return two_beam_figures(o.result).edm_estimate; }, nullptr, false, nullptr,
+       two_beams},
+      {"vertical_spin_rate_sum", "rad/s", "(cw + ccw)/2 of beams.*.vertical_spin_rate_mean (absent with one beam)",
+       K::Real, [](const O& o, std::size_t) { return two_beam_figures(o.result).vertical_spin_rate_sum; }, nullptr,
+       false, nullptr, two_beams},
+      {"vertical_orbit_separation", "m", "cw - ccw of beams.*.mean_y (absent with one beam)", K::Real,
+       [](const O& o, std::size_t) { return two_beam_figures(o.result).vertical_orbit_separation; }, nullptr, false,
+       nullptr, two_beams},
+  };
+  return c;
+}
+}  // namespace sextant
