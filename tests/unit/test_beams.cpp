@@ -43,7 +43,7 @@ struct ThreeBeams {
     cw = build_ring(sc);
     ccw = cw.counter_rotating();
     main = build_beam(sc, cw, d_main);
-    reversed = build_beam(sc, ccw, d_reversed, true);
+    reversed = build_beam(sc, ccw, d_reversed, Frame::ccw());
     // The pilot bunch: a beam of its own distribution (three particles off momentum).
     Scenario ps = sc;
     ps.set("beam.particles", "3", "test");

@@ -4,6 +4,7 @@
 
 #include "tmp_file.hpp"
 
+#include <cstring>
 #include <fstream>
 
 #include "sextant/control/control_system.hpp"
@@ -174,4 +175,34 @@ TEST(Knobs, QuadrupolesWithoutAFamilyJoinNoFamilyKnobAndTheErrorSaysSo) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("family: F or D"), std::string::npos) << e.what();
   }
+}
+
+// Ring::parameters is the one layout of the ring's parameters (what a RingMap compares to
+// know it was built from the ring as it is): parameter_index finds a knob's entry in it,
+// and a change of any parameter, ring-level or element, changes the vector.
+TEST(Knobs, TheRingsParametersAreOneVectorThatKnobsIndex) {
+  Ring ring = make_hybrid696(Reference::magic(Species::proton()), Hybrid696Options{});
+  const std::vector<double> p0 = ring.parameters();
+  std::size_t total = Ring::kRingParameters;
+  for (const Element& e : ring.elements) total += element_params(e).size();
+  EXPECT_EQ(p0.size(), total);
+  ring.set_knob("sextupole.strength", 0.00125);
+  const std::vector<double> p1 = ring.parameters();
+  std::size_t changed = 0;
+  for (const KnobBinding& b : ring.knob_info("sextupole.strength").bindings) {
+    const std::size_t at = ring.parameter_index(b.element, b.param);
+    ASSERT_NE(at, std::string::npos) << b.param;
+    EXPECT_NE(p0[at], p1[at]) << b.param;
+    EXPECT_EQ(std::abs(p1[at]), 0.00125);
+    ++changed;
+  }
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < p0.size(); ++i)  // bitwise: an unset RF phase is NaN in both
+    differ += std::memcmp(&p0[i], &p1[i], sizeof(double)) != 0;
+  EXPECT_EQ(differ, changed);  // exactly the knob's entries
+  EXPECT_EQ(ring.parameter_index(0, "no_such_parameter"), std::string::npos);
+  ring.aperture = 0.05;
+  EXPECT_NE(ring.parameters()[2], p1[2]);
+  EXPECT_EQ(Ring::ring_parameter_index("radial_field"), 1u);
+  EXPECT_THROW(Ring::ring_parameter_index("aperture"), InputError);
 }

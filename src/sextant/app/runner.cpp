@@ -194,12 +194,12 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   }
   uint64_t fingerprint = run_fingerprint(sc, ring);
   std::vector<double> deltas;
-  Particles beam = build_beam(sc, ring, deltas, direction == "ccw");
+  Particles beam = build_beam(sc, ring, deltas, direction == "ccw" ? Frame::ccw() : Frame::cw());
   const std::size_t first_beam = beam.size();
   if (out.counter_ring) {
     fingerprint = fnv1a(std::to_string(run_fingerprint(sc, *out.counter_ring)), fingerprint);
     std::vector<double> d2;
-    const Particles b2 = build_beam(sc, *out.counter_ring, d2, true);
+    const Particles b2 = build_beam(sc, *out.counter_ring, d2, Frame::ccw());
     beam.append(b2);
     deltas.insert(deltas.end(), d2.begin(), d2.end());
   }

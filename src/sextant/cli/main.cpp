@@ -269,8 +269,8 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   // beam.direction = ccw: the optics the counter-clockwise beam sees (its own frame for
   // s and the Twiss functions; the closed orbit's y in the lab frame, up).
   const auto& direction = sc.settings().beam.direction;
-  if (direction == "ccw") ring = ring.counter_rotating();
-  const double ysign = direction == "ccw" ? -1.0 : 1.0;
+  const Frame frame = direction == "ccw" ? Frame::ccw() : Frame::cw();
+  if (frame.counter_rotating) ring = ring.counter_rotating();
   const OpticsResult o = compute_optics(ring, true);
   double y_rms = 0, y_max = 0, x_rms = 0, x_max = 0;
   for (const auto& p : o.twiss) {
@@ -287,7 +287,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
     t << "s,name,beta_x,alpha_x,beta_y,alpha_y,mu_x,mu_y,dx,dpx,x_co,y_co\n";
     for (const auto& p : o.twiss)
       t << p.s << ',' << p.name << ',' << p.beta_x << ',' << p.alpha_x << ',' << p.beta_y << ',' << p.alpha_y << ','
-        << p.mu_x << ',' << p.mu_y << ',' << p.dx << ',' << p.dpx << ',' << p.x_co << ',' << ysign * p.y_co << '\n';
+        << p.mu_x << ',' << p.mu_y << ',' << p.dx << ',' << p.dpx << ',' << p.x_co << ',' << frame.vertical(p.y_co) << '\n';
     write_file_atomic(twiss, t.str());
   }
   if (!tfs.empty()) write_file_atomic(tfs, tfs_twiss(ring, o));
@@ -305,10 +305,10 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
                         {"beta_gamma", ring.reference.beta_gamma()},
                         {"gamma", ring.reference.gamma0},
                         {"p0_MeV", ring.reference.p0_MeV},
-                        {"direction", direction == "ccw" ? "ccw" : "cw"},
+                        {"direction", frame.direction()},
                         {"closed_orbit",
                          {{"x0", o.twiss.front().x_co},
-                          {"y0", ysign * o.twiss.front().y_co},
+                          {"y0", frame.vertical(o.twiss.front().y_co)},
                           {"x_rms", x_rms},
                           {"x_max", x_max},
                           {"y_rms", y_rms},
@@ -325,7 +325,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   std::printf("slip factor          eta = %.6f (dT/T = eta delta)\n", o.slip_factor);
   std::printf("synchrotron tune     Qs = %.6e (RF phase %.4f rad)\n", o.synchrotron_tune, o.rf_stable_phase);
   std::printf("closed orbit (%s)   x0 = %.4e m, y0 = %.4e m (lab, y up); rms x %.3e m, y %.3e m; max |y| %.3e m\n",
-              direction == "ccw" ? "ccw" : "cw", o.twiss.front().x_co, ysign * o.twiss.front().y_co, x_rms, y_rms,
+              frame.direction(), o.twiss.front().x_co, frame.vertical(o.twiss.front().y_co), x_rms, y_rms,
               y_max);
   return 0;
 }

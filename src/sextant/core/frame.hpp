@@ -5,7 +5,8 @@
 // ring's mirror image (Ring::counter_rotating, a rotation by pi about the radial axis),
 // so its y and s_y point down. One rule turns a vertical quantity (y, p_y, s_y, a
 // vertical spin rate, a vertical closed orbit) between the two, the same both ways; the
-// beam builder, the polarimeter's means, the results and the monitors all use it.
+// beam builder, the polarimeter's means, the results, the monitors and `sextant optics`
+// all use it.
 namespace sextant {
 struct Frame {
   bool counter_rotating = false;
@@ -16,5 +17,10 @@ struct Frame {
   /// A vertical quantity from the beam's frame into the lab's, or back: 0.0 - v in the
   /// counter-rotating frame (0.0 - v, not -v: a zero stays +0).
   constexpr double vertical(double v) const { return counter_rotating ? 0.0 - v : v; }
+  /// A vertical deviation from `centre` (a closed orbit's y or p_y) turned the same way:
+  /// centre - (v - centre) in the counter-rotating frame.
+  constexpr double vertical_about(double v, double centre) const {
+    return counter_rotating ? centre - (v - centre) : v;
+  }
 };
 }  // namespace sextant

@@ -107,6 +107,28 @@ std::string Ring::stale(std::size_t first, std::size_t last) const {
   return "";
 }
 
+std::vector<double> Ring::parameters() const {
+  std::vector<double> f = {vertical_field,          radial_field, aperture, reference.p0_MeV, reference.species.charge,
+                           reference.species.mass_MeV};
+  for (const Element& e : elements) param_values(e, f);
+  return f;
+}
+
+std::size_t Ring::parameter_index(std::size_t element, const std::string& name) const {
+  std::size_t n = kRingParameters;
+  for (std::size_t i = 0; i < element; ++i) n += element_params(elements[i]).size();
+  const auto params = element_params(elements.at(element));
+  for (std::size_t j = 0; j < params.size(); ++j)
+    if (params[j].name == name) return n + j;
+  return std::string::npos;
+}
+
+std::size_t Ring::ring_parameter_index(const std::string& name) {
+  if (name == "vertical_field") return 0;
+  if (name == "radial_field") return 1;
+  throw InputError("ring: no ring-level parameter '" + name + "' (vertical_field, radial_field)");
+}
+
 const std::vector<PreparedElement>& Ring::prepared(std::size_t first, std::size_t last) const {
   const std::string why = stale(first, last);
   if (!why.empty()) throw InputError("ring: " + why + ": call prepare() before tracking");

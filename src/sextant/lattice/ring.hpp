@@ -63,6 +63,16 @@ class Ring {
   void prepare_elements(const std::vector<std::size_t>& which);
   /// Why elements [first, last) cannot be tracked as prepared ("" if they can).
   std::string stale(std::size_t first, std::size_t last) const;
+  /// Every parameter of the ring as one vector: the ring-level values (vertical_field,
+  /// radial_field, aperture, p0, charge, mass: kRingParameters of them), then each
+  /// element's parameter table in order. What is built from the ring (a RingMap)
+  /// compares it bitwise to know whether it was built from the ring as it is now.
+  std::vector<double> parameters() const;
+  static constexpr std::size_t kRingParameters = 6;
+  /// Where parameters() holds element `element`'s parameter `name` (npos if it has none
+  /// of that name), and a ring-level parameter (vertical_field, radial_field).
+  std::size_t parameter_index(std::size_t element, const std::string& name) const;
+  static std::size_t ring_parameter_index(const std::string& name);
   /// The prepared elements, after checking that [first, last) are current (InputError
   /// "call prepare()" otherwise).
   const std::vector<PreparedElement>& prepared(std::size_t first, std::size_t last) const;

@@ -249,14 +249,8 @@ void RingMap::plan(const Ring& ring, const std::vector<std::size_t>& cuts) {
     a = b;
   }
   stats_.segments = segments;
-  // Which fingerprint entries the map knobs write (they may change between builds).
+  // Which entries of Ring::parameters() the map knobs write (they may change between builds).
   masked_.clear();
-  std::vector<std::size_t> offset;
-  std::size_t n = 4;
-  for (const Element& e : ring.elements) {
-    offset.push_back(n);
-    n += element_params(e).size();
-  }
   // Two map knobs over one parameter: the ring then holds whichever was set last, which
   // no interpolation over both can know. Refused, naming them.
   std::vector<std::size_t> owner;  // masked_[i] is written by knob owner[i]
@@ -271,13 +265,11 @@ void RingMap::plan(const Ring& ring, const std::vector<std::size_t>& cuts) {
   for (std::size_t k = 0; k < st_.knobs.size(); ++k)
     for (const KnobBinding& bnd : ring.knob_info(st_.knobs[k]).bindings) {
       if (bnd.element == kRingParameter) {
-        mask(bnd.param == "vertical_field" ? 0 : 1, k, "the ring's " + bnd.param);
+        mask(Ring::ring_parameter_index(bnd.param), k, "the ring's " + bnd.param);
         continue;
       }
-      const auto params = element_params(ring.elements[bnd.element]);
-      for (std::size_t j = 0; j < params.size(); ++j)
-        if (params[j].name == bnd.param)
-          mask(offset[bnd.element] + j, k, bnd.param + " of element " + element_name(ring.elements[bnd.element]));
+      if (const std::size_t at = ring.parameter_index(bnd.element, bnd.param); at != std::string::npos)
+        mask(at, k, bnd.param + " of element " + element_name(ring.elements[bnd.element]));
     }
   centre_.assign(st_.knobs.size(), std::nan(""));
   for (std::size_t k = 0; k < st_.knobs.size(); ++k)
@@ -291,8 +283,7 @@ void RingMap::set_centres(const std::vector<double>& c) {
 }
 
 std::vector<double> RingMap::fingerprint(const Ring& ring) const {
-  std::vector<double> f = {ring.vertical_field, ring.radial_field, ring.aperture, ring.reference.p0_MeV};
-  for (const Element& e : ring.elements) param_values(e, f);
+  std::vector<double> f = ring.parameters();
   for (std::size_t i : masked_) f[i] = 0.0;
   return f;
 }

@@ -110,6 +110,7 @@ class RingMap final : public Pusher {
     int segment = -1;  // -1: tracked element by element
   };
   void build(const Ring& ring);
+  // Ring::parameters() with the map knobs' entries zeroed: the ring the maps were built from.
   std::vector<double> fingerprint(const Ring& ring) const;
   MapSettings st_;
   std::vector<Piece> pieces_;
@@ -117,7 +118,7 @@ class RingMap final : public Pusher {
   std::vector<std::vector<double>> blended_;        // [segment]: coefficients at blended_at_
   std::vector<double> centre_, blended_at_, knobs_now_;
   bool blend_valid_ = false;         // blended_ holds the coefficients at blended_at_
-  std::vector<std::size_t> masked_;  // fingerprint entries the map knobs write
+  std::vector<std::size_t> masked_;  // entries of Ring::parameters() the map knobs write
   std::vector<double> fingerprint_;
   // Element prepares not made by the map knobs (Ring::knob_prepares) when the
   // fingerprint was last compared: only a change of it can change the fingerprint.

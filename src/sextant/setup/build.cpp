@@ -250,11 +250,11 @@ std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, do
   return d;
 }
 
-Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, bool counter_rotating) {
+Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame) {
   const Settings& s = sc.settings();
   const auto n = static_cast<std::size_t>(s.beam.particles);
   if (!s.beam.file.empty()) {
-    if (counter_rotating)
+    if (frame.counter_rotating)
       throw InputError(sc.where(&s.beam.file) +
                        ": a beam file holds one beam in its own frame; beam.direction ccw or both builds the beam");
     Particles b = read_openpmd_beam(sc.resolve(s.beam.file), s.beam.file_iteration, ring.reference, deltas);
@@ -323,11 +323,11 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
     p.sx = spin == "radial" ? 1.0 : 0.0;
     p.sy = spin == "vertical" ? 1.0 : 0.0;
     p.ss = spin == "longitudinal" ? 1.0 : 0.0;
-    if (counter_rotating) {  // the lab-frame draws in the counter-rotating beam's frame (y down)
+    if (frame.counter_rotating) {  // the lab-frame draws in the beam's own frame (y down)
       const ParticleState co = closed ? to_state(closed_orbit(ring, deltas[i])) : ParticleState{};
-      p.y = co.y - (p.y - co.y);
-      p.py = co.py - (p.py - co.py);
-      p.sy = 0.0 - p.sy;
+      p.y = frame.vertical_about(p.y, co.y);
+      p.py = frame.vertical_about(p.py, co.py);
+      p.sy = frame.vertical(p.sy);
     }
     beam.set(i, p);
   }

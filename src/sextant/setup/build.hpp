@@ -2,6 +2,7 @@
 #include <memory>
 
 #include "sextant/control/control_system.hpp"
+#include "sextant/core/frame.hpp"
 #include "sextant/core/particles.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/lattice/ring.hpp"
@@ -18,12 +19,12 @@ Ring build_ring(const Scenario& sc);
 /// Initial beam (the paper's section on the beam, docs/theory.md): momentum offsets by quantiles of the truncated Gaussian
 /// (or seeded random), transverse uniform disk, launch on the design orbit or on each
 /// particle's closed orbit; spin as beam.spin. `deltas` receives each particle's delta.
-/// counter_rotating: `ring` is the counter-rotating ring (Ring::counter_rotating) and the
-/// beam is built in that beam's own frame (y down): the same draws as the clockwise
-/// beam's in the lab frame (its vertical offsets, angles and a vertical spin point the
-/// same way in the lab), the closed orbit that of `ring`.
-Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas,
-                     bool counter_rotating = false);
+/// frame: the beam's own frame (core/frame.hpp). Frame::ccw(): `ring` is the
+/// counter-rotating ring (Ring::counter_rotating) and the beam is built in that beam's
+/// frame (y down): the same draws as the clockwise beam's in the lab frame (its vertical
+/// offsets, angles and a vertical spin point the same way in the lab), the closed orbit
+/// that of `ring`.
+Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame = Frame::cw());
 /// The scenario's misalignments and per-element settings (ring.errors.*) and the
 /// quadrupole polarity (ring.quadrupole.polarity) applied to a built ring.
 void apply_ring_errors(const Scenario& sc, Ring& ring);
