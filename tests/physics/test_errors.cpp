@@ -267,6 +267,56 @@ TEST(Misalignment, RandomErrorsPerMagnet) {
   EXPECT_NEAR(std::sqrt(s2 / m) / 1e-5, 1.0, 0.35);
 }
 
+// Each group of random errors (quadrupole offsets and roll, deflector offset and tilt,
+// field errors) draws from a stream of its own: a magnet's errors of one group are the
+// same whichever other groups are on.
+TEST(Misalignment, EachGroupOfRandomErrorsIsIndependentOfTheOthers) {
+  auto ring_with = [](std::vector<std::string> sets) {
+    sets.push_back("ring.errors.seed=7");
+    return build_ring(load_scenario("", sets));
+  };
+  const Ring fields = ring_with({"ring.errors.radial_field.rms=1e-9", "ring.errors.drift.potential_rms=1"});
+  const Ring quads = ring_with({"ring.errors.quadrupole.dx_rms=1e-5", "ring.errors.quadrupole.roll_rms=1e-5"});
+  const Ring defls = ring_with({"ring.errors.deflector.tilt_rms=1e-6"});
+  const Ring all = ring_with({"ring.errors.radial_field.rms=1e-9", "ring.errors.drift.potential_rms=1",
+                              "ring.errors.quadrupole.dx_rms=1e-5", "ring.errors.quadrupole.roll_rms=1e-5",
+                              "ring.errors.deflector.tilt_rms=1e-6"});
+  ASSERT_EQ(all.elements.size(), fields.elements.size());
+  int with_field = 0, quad_count = 0, defl_count = 0;
+  for (std::size_t i = 0; i < all.elements.size(); ++i) {
+    const Element& e = all.elements[i];
+    for (const ParamSpec& p : element_params(e)) {
+      const double v = get_param(e, p.name);
+      if (p.name == "radial_field" || p.name == "potential") {
+        EXPECT_EQ(v, get_param(fields.elements[i], p.name)) << element_name(e) << " " << p.name;
+        with_field += v != 0.0;
+      }
+    }
+    if (const auto* q = std::get_if<Quadrupole>(&e)) {
+      EXPECT_EQ(q->dx, std::get<Quadrupole>(quads.elements[i]).dx) << q->name;
+      EXPECT_EQ(q->roll, std::get<Quadrupole>(quads.elements[i]).roll) << q->name;
+      quad_count += q->dx != 0.0;
+    }
+    if (const auto* d = std::get_if<Deflector>(&e)) {
+      EXPECT_EQ(d->tilt, std::get<Deflector>(defls.elements[i]).tilt) << d->name;
+      defl_count += d->tilt != 0.0;
+    }
+  }
+  EXPECT_GT(with_field, 100);
+  EXPECT_GT(quad_count, 40);
+  EXPECT_GT(defl_count, 40);
+}
+
+// An error that takes a parameter out of its range is refused naming the key.
+TEST(Misalignment, ARandomErrorOutOfRangeNamesItsKey) {
+  try {
+    build_ring(load_scenario("", {"ring.errors.quadrupole.dx_rms=50"}));
+    FAIL() << "a 50 m rms offset was accepted";
+  } catch (const InputError& x) {
+    EXPECT_NE(std::string(x.what()).find("ring.errors.quadrupole.dx_rms"), std::string::npos) << x.what();
+  }
+}
+
 // Per-element settings: a name, a prefix, an error for a name that matches nothing.
 TEST(Misalignment, PerElementSettings) {
   Scenario sc = load_scenario("", {"ring.errors.elements=QF2.dy=1e-5, DEF*.tilt=2e-6"});

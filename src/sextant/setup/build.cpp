@@ -70,50 +70,58 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
     changed = true;
   }
   // Random misalignments and field errors: one Gaussian draw per magnet name (the halves
-  // of a split quadrupole are one magnet), in ring order; quadrupoles, deflectors and
-  // the field errors from streams of their own, each draw made whether or not its rms is zero (a seed gives the same
-  // magnets the same errors whichever rms are set).
-  const bool quads = e.quadrupole.dx_rms > 0 || e.quadrupole.dy_rms > 0 || e.quadrupole.roll_rms > 0;
-  const bool defls = e.deflector.dx_rms > 0 || e.deflector.tilt_rms > 0;
-  const bool fields = e.radial_field.rms > 0 || e.drift.longitudinal_field_rms > 0 || e.drift.potential_rms > 0;
-  if (quads || defls || fields) {
-    const auto seed = static_cast<uint64_t>(e.seed);
-    std::mt19937_64 qrng(seed ^ 0x51A3C2E1D00F0001ull), drng(seed ^ 0xDEF1EC7002000002ull),
-        frng(seed ^ 0xF1E1D0E770300003ull);
+  // of a split quadrupole are one magnet), in ring order, each group from a stream of its
+  // own, each draw made whether or not its rms is zero (a seed gives the same magnets the
+  // same errors whichever rms are set). A group is a kind of element (or every element
+  // with a length) and up to three parameters of its table, by name: what an element
+  // type has of them gets the error, so the application lists no types.
+  struct Draw {
+    const char* param;   // nullptr: slot unused
+    const double* rms;   // the ring.errors key
+  };
+  struct Group {
+    const char* kind;  // element kind; nullptr: every element with a length
+    const char* tag;   // the draws' key prefix
+    uint64_t stream;   // seed ^ stream
+    std::array<Draw, 3> draws;
+  };
+  const Group groups[] = {
+      {"quadrupole", "Q:", 0x51A3C2E1D00F0001ull,
+       {{{"dx", &e.quadrupole.dx_rms}, {"dy", &e.quadrupole.dy_rms}, {"roll", &e.quadrupole.roll_rms}}}},
+      {"deflector", "D:", 0xDEF1EC7002000002ull, {{{"dx", &e.deflector.dx_rms}, {"tilt", &e.deflector.tilt_rms}, {}}}},
+      // Field errors: B_x on every element with a length, B_s and a potential where the
+      // table has them (drifts).
+      {nullptr, "F:", 0xF1E1D0E770300003ull,
+       {{{"radial_field", &e.radial_field.rms},
+         {"longitudinal_field", &e.drift.longitudinal_field_rms},
+         {"potential", &e.drift.potential_rms}}}},
+  };
+  std::map<std::string, std::array<double, 3>> drawn;
+  for (const Group& grp : groups) {
+    bool active = false;
+    for (const Draw& d : grp.draws) active = active || (d.param && *d.rms > 0);
+    if (!active) continue;
+    // The generator and the distribution both the group's own: a normal distribution
+    // keeps the second value of each pair it draws, which would carry into the next group.
+    std::mt19937_64 rng(static_cast<uint64_t>(e.seed) ^ grp.stream);
     std::normal_distribution<double> g(0.0, 1.0);
-    std::map<std::string, std::array<double, 3>> drawn;
-    // The draws of the magnet `name` (made on its first element) from `rng`.
-    auto draws = [&](const std::string& key, std::mt19937_64& rng) -> const std::array<double, 3>& {
-      auto it = drawn.find(key);
+    for (auto& el : ring.elements) {
+      if (grp.kind ? element_kind(el) != grp.kind : !(element_length(el) > 0.0)) continue;
+      auto it = drawn.find(grp.tag + element_name(el));  // made on the magnet's first element
       if (it == drawn.end()) {
         std::array<double, 3> z{};
         for (double& v : z) v = g(rng);
-        it = drawn.emplace(key, z).first;
+        it = drawn.emplace(grp.tag + element_name(el), z).first;
       }
-      return it->second;
-    };
-    for (auto& el : ring.elements) {
-      if (auto* q = std::get_if<Quadrupole>(&el); q && quads) {
-        const auto& z = draws("Q:" + q->name, qrng);
-        q->dx += e.quadrupole.dx_rms * z[0];
-        q->dy += e.quadrupole.dy_rms * z[1];
-        q->roll += e.quadrupole.roll_rms * z[2];
-      } else if (auto* d = std::get_if<Deflector>(&el); d && defls) {
-        const auto& z = draws("D:" + d->name, drng);
-        d->dx += e.deflector.dx_rms * z[0];
-        d->tilt += e.deflector.tilt_rms * z[1];
-      }
-      // Field errors: B_x on every element with a length, B_s and a potential on drifts.
-      if (fields && element_length(el) > 0.0) {
-        const auto& z = draws("F:" + element_name(el), frng);
-        std::visit(
-            [&](auto& x) {
-              if constexpr (requires { x.radial_field; }) x.radial_field += e.radial_field.rms * z[0];
-            },
-            el);
-        if (auto* o = std::get_if<Drift>(&el)) {
-          o->longitudinal_field += e.drift.longitudinal_field_rms * z[1];
-          o->potential += e.drift.potential_rms * z[2];
+      const auto params = element_params(el);
+      for (std::size_t k = 0; k < grp.draws.size(); ++k) {
+        const Draw& d = grp.draws[k];
+        if (!d.param || std::none_of(params.begin(), params.end(), [&](const ParamSpec& p) { return p.name == d.param; }))
+          continue;
+        try {
+          set_param(el, d.param, get_param(el, d.param) + *d.rms * it->second[k]);
+        } catch (const InputError& x) {
+          throw InputError(sc.where(d.rms) + ": " + x.what());
         }
       }
     }
