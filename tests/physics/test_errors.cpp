@@ -122,6 +122,17 @@ TEST(Misalignment, DeflectorOffsetAndTiltMoveTheFieldPattern) {
   EXPECT_NEAR(b.u, a.u, 1e-18);
   EXPECT_NEAR(b.ex, a.ex * std::cos(1e-3), 1e-18);
   EXPECT_NEAR(b.ey, a.ex * std::sin(1e-3), 1e-18);
+  // The design orbit in the moved pattern sits dx inside its axis: the potential there is
+  // the ideal one's at -dx, phi(0) + E_x dx to first order (E = -grad phi), i.e. the
+  // kinetic energy on the design orbit changes by q E0 dx (80 keV per cm at E0 = 8 MV/m).
+  FieldValue c, t;
+  Deflector o = d;
+  o.dx = 2e-3;
+  const auto& fo = std::get<Prepared<Deflector>>(one_element(o).prepared()[0]).c.field;
+  fo.eval(0.0, 0.0, 1.0, c);
+  fi.eval(-2e-3, 0.0, 1.0, t);
+  EXPECT_EQ(c.u, t.u);
+  EXPECT_NEAR((c.u - a.u) / (a.ex * 2e-3), 1.0, 2e-3 / 52.33 * 2);
 }
 
 // A longitudinal field in a drift: the transverse momentum turns by b_s L / P_s
