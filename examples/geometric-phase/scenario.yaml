@@ -1,16 +1,19 @@
-# A geometric-phase case: the electrodes of two deflectors of one cell offset radially
-# (DEF0 by +0.1 mm, DEF1 by -0.1 mm) and a longitudinal field in the two drifts of cell 0
-# (O0a +1 uT, O0b -1 uT, so that its own spin rotation cancels round the ring), set as
-# per-element errors (ring.errors.elements). One particle at the reference momentum on its
-# closed orbit, RF off, no sextupoles, no loop, both beams, 5 ms. run.sh takes each error
-# alone, doubles the field and flips the offsets, and runs the PID beam with both.
+# A geometric-phase case: the electrodes of two deflectors offset radially (DEF0 by
+# +0.1 mm, DEF1 by -0.1 mm) and a longitudinal field in a drift after each of them
+# (O0b +1 uT between DEF0 and DEF1, O1b -1 uT between DEF1 and DEF2, so that the field's
+# own spin rotation cancels round the ring), set as per-element errors
+# (ring.errors.elements). The four rotations alternate round the ring: about y in DEF0,
+# about s in O0b, about -y in DEF1, about -s in O1b. One particle at the reference
+# momentum on its closed orbit, RF off, no sextupoles, no loop, both beams, 5 ms. run.sh
+# takes each error alone, flips each, doubles the field, reverses the quadrupoles, and
+# puts both fields between the same two deflectors.
 ring:
   quadrupole:
     gradient: 0.05
   rf:
     enabled: false
   errors:
-    elements: "DEF0.dx=1e-4, DEF1.dx=-1e-4, O0a.longitudinal_field=1e-6, O0b.longitudinal_field=-1e-6"
+    elements: "DEF0.dx=1e-4, DEF1.dx=-1e-4, O0b.longitudinal_field=1e-6, O1b.longitudinal_field=-1e-6"
 beam:
   particles: 1
   momentum:

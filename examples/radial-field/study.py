@@ -19,6 +19,7 @@ import os
 import sys
 
 FIELDS = ("0", "1e-12", "1e-11", "1e-10", "1e-09")  # T, the scan's points in order
+KS = (-0.003, -0.002, -0.0016, -0.001, 0.0, 0.001)  # T/m^2, run.sh's KS_VALUES in order
 C = 299792458.0
 MP = 1.67262192369e-27  # proton mass, kg (CODATA 2018)
 QE = 1.602176634e-19
@@ -95,7 +96,27 @@ def metrics(out):
     lg = json.load(open(os.path.join(out, "long", "summary.json")))
     m["long_edm_estimate"] = lg["edm_estimate"]
     m["one_particle"] = {"cw": one["cw"]["vertical_spin_rate_mean"], "ccw": one["ccw"]["vertical_spin_rate_mean"]}
+    m["loop_ks"] = json.load(open(os.path.join(out, "scan", "points", "004", "summary.json")))["final_sextupole_strength"]
+    m["ks_scan"] = ks_scan(out)
     return m
+
+
+def ks_scan(out):
+    """The false EDM (cw - ccw)/2 at 1 nT against a fixed k_s, and a straight line through
+    it: a sextupole's field on an off-momentum orbit x = D delta is k_s (D delta)^2, even in
+    delta and linear in k_s, so the momentum spread's even part moves linearly with k_s at
+    lowest order. The line's R^2, largest residual and zero crossing."""
+    ys = [json.load(open(os.path.join(out, "ks_scan", "points", f"{i:03d}", "summary.json")))["edm_estimate"]
+          for i in range(len(KS))]
+    n = len(KS)
+    mx, my = sum(KS) / n, sum(ys) / n
+    sxx = sum((x - mx) ** 2 for x in KS)
+    slope = sum((x - mx) * (y - my) for x, y in zip(KS, ys)) / sxx
+    c0 = my - slope * mx
+    res = [y - (c0 + slope * x) for x, y in zip(KS, ys)]
+    r2 = 1 - sum(r * r for r in res) / sum((y - my) ** 2 for y in ys)
+    return {"ks": list(KS), "edm_estimate": ys, "slope": slope, "at_zero": c0, "r2": r2,
+            "max_residual": max(abs(r) for r in res), "residuals": res, "zero_crossing": -c0 / slope}
 
 
 def table(m):
@@ -108,6 +129,11 @@ def table(m):
                      f"{p['cw']:.4e} | {p['ccw']:.4e} | {p['edm_estimate']:.4e} | {p['sum']:.3e} | {p['naive']:.4e} |")
     o = m["one_particle"]
     lines += ["", f"One particle at delta = 0 on its closed orbit, B_r = 1 nT: cw {o['cw']:.2e}, ccw {o['ccw']:.2e} rad/s."]
+    k = m["ks_scan"]
+    lines += ["", "| k_s (T/m^2), loop off, 1 nT | (cw - ccw)/2 (rad/s) | residual of the line (rad/s) |", "|---|---|---|"]
+    lines += [f"| {x:g} | {y:.4e} | {r:.2e} |" for x, y, r in zip(k["ks"], k["edm_estimate"], k["residuals"])]
+    lines += ["", f"Line: {k['at_zero']:.4e} + {k['slope']:.4e} k_s rad/s (R^2 = {k['r2']:.6f}), zero at "
+              f"k_s = {k['zero_crossing']:.3e} T/m^2; the loop ends at k_s = {m['loop_ks']:.3e} T/m^2."]
     return "\n".join(lines) + "\n"
 
 
@@ -117,7 +143,7 @@ def figure(m, path):
     import matplotlib.pyplot as plt
     pts = [p for p in m["points"] if p["b_r"] > 0]
     b = [p["b_r"] * 1e12 for p in pts]
-    fig, ax = plt.subplots(1, 2, figsize=(11, 3.8))
+    fig, ax = plt.subplots(1, 3, figsize=(15, 3.8))
     ax[0].loglog(b, [p["separation"] for p in pts], "o", label="tracked (mean over the turns)")
     ax[0].loglog(b, [p["separation_theory"] for p in pts], "k-", lw=0.8, label="linear closed-orbit theory")
     ax[0].set(xlabel="B_r (pT)", ylabel="cw - ccw vertical position at s = 0 (m)")
@@ -128,8 +154,22 @@ def figure(m, path):
     ax[1].axhline(1.15e-9, color="grey", lw=0.6)
     ax[1].text(b[0], 1.5e-9, "EDM 1e-29 e cm", fontsize=7, color="grey")
     ax[1].set(xlabel="B_r (pT)", ylabel="vertical spin rate (rad/s)")
+    k = m["ks_scan"]
+    ks = [x * 1e3 for x in k["ks"]]
+    ax[2].plot(ks, [y * 1e9 for y in k["edm_estimate"]], "o", label="(cw - ccw)/2, loop off")
+    ax[2].plot(ks, [(k["at_zero"] + k["slope"] * x * 1e-3) * 1e9 for x in ks], "k-", lw=0.8,
+               label=f"line, R^2 = {k['r2']:.6f}")
+    ax[2].axvline(m["loop_ks"] * 1e3, color="grey", lw=0.6, ls="--")
+    ax[2].text(m["loop_ks"] * 1e3, 0.5, " loop's k_s", fontsize=7, color="grey")
+    ax[2].axhline(0, color="grey", lw=0.4)
+    ax[2].set(xlabel="k_s (1e-3 T/m^2)", ylabel="false EDM (cw - ccw)/2 at 1 nT (1e-9 rad/s)")
+    inset = ax[2].inset_axes([0.62, 0.1, 0.35, 0.3])
+    inset.plot(ks, [r * 1e12 for r in k["residuals"]], "o", ms=3)
+    inset.axhline(0, color="grey", lw=0.4)
+    inset.set_title("residual (1e-12 rad/s)", fontsize=6)
+    inset.tick_params(labelsize=5)
     for a in ax:
-        a.legend(fontsize=7)
+        a.legend(fontsize=7, loc="upper left" if a is ax[2] else "best")
     fig.suptitle("uniform radial field, both beams (PID beam, 74 particles, 20 ms, launched on their closed orbits)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)

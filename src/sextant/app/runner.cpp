@@ -238,6 +238,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.threads = opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads);
   const auto& rf = s.tracking.rate_fit;
   st.rate_fit = rf == "synchrotron" || (rf == "auto" && ring.active_rf()) ? RateFit::Synchrotron : RateFit::Linear;
+  st.vertical_fit = s.tracking.vertical_rate_fit == "coupled" ? VerticalFit::Coupled : VerticalFit::Slope;
   st.tau_drift_per_turn = ring.rf_bucket_drift_per_turn();
   if (ring.active_rf()) {
     // The synchrotron frequency bounds the bias of a fit over few synchrotron periods
@@ -326,6 +327,13 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     nonfinite += b->nonfinite;
   }
   if (lost > 0) warn(std::to_string(lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
+  for (const BeamResult* b : r.beams())
+    if (b->vertical_fit_suspect > 0)
+      warn("tracking.vertical_rate_fit = coupled: for " + std::to_string(b->vertical_fit_suspect) + " of " +
+           std::to_string(b->particles.size()) + " particle(s) of beam " + b->name +
+           " the coupled rate departs from the slope of s_y by more than 2 %: the c s_x term is not small there and "
+           "over a short window b and c are hard to tell apart (docs/theory.md, \"The vertical spin rate\"); "
+           "compare with the slope (the default), or lengthen the window past the in-plane oscillation's settling");
   if (nonfinite > 0)
     warn(std::to_string(nonfinite) +
          " particle(s) ended with a coordinate or spin that is not finite (a value outside what the integrator "

@@ -12,14 +12,16 @@
 namespace sextant {
 
 SpinRateFit::SpinRateFit(const Particles& beam, std::size_t first, std::size_t last, double revolution_period,
-                         double fit_start, RateFit fit, double tau_drift_per_turn, double synchrotron_omega)
+                         double fit_start, RateFit fit, double tau_drift_per_turn, double synchrotron_omega,
+                         VerticalFit vertical)
     : first_(first),
       n_((last == 0 ? beam.size() : last) - first),
       T0_(revolution_period),
       fit_start_(fit_start),
       tau_drift_(tau_drift_per_turn),
       omega_s_(synchrotron_omega),
-      sync_(fit == RateFit::Synchrotron) {
+      sync_(fit == RateFit::Synchrotron),
+      vertical_(vertical) {
   const std::size_t n = n_;
   angle_.resize(n);
   tau0_.resize(n);
@@ -57,7 +59,7 @@ void SpinRateFit::observe(std::size_t i, int64_t turn, const Particles& beam) {
     const double z = beam.tau[i] - tau0_[k] - static_cast<double>(turn) * tau_drift_;
     angle_fit_[k].add(t, sync_ ? z : 0.0, angle_[k]);
     sx_fit_[k].add(t, beam.sx[i]);
-    vertical_fit_[k].add(int_s_[k], int_x_[k], beam.sy[i]);
+    vertical_fit_[k].add(t, int_s_[k], int_x_[k], beam.sy[i]);
   }
 }
 
@@ -71,6 +73,7 @@ void SpinRateFit::finish(TurnContext& ctx) {
   rate_error.resize(n);
   sx_rate.resize(n);
   vertical_rate.resize(n);
+  vertical_rate_error.resize(n);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t i = 0; i < n; ++i) {
     // Fewer than 2 samples in the fit window (or all at one time): no rate, NaN rather
@@ -88,10 +91,21 @@ void SpinRateFit::finish(TurnContext& ctx) {
       if (omega_s_ > 0.0 && std::isnan(window_periods)) window_periods = omega_s_ * T / constants::two_pi;
     }
     sx_rate[i] = fitted ? sx_fit_[i].slope() : nan;
-    vertical_rate[i] = vertical_fit_[i].rate();
+    const VerticalRateFit& v = vertical_fit_[i];
+    vertical_rate[i] = v.rate(vertical_);
+    vertical_rate_error[i] = vertical_ == VerticalFit::Slope ? v.slope_error(omega_s_) : nan;
+    if (vertical_ == VerticalFit::Coupled) {
+      const double w = v.slope(), b = v.coupled();
+      if (!(std::abs(b - w) <= kDeparture * std::abs(w)) && !(std::isnan(b) && std::isnan(w))) ++vertical_fit_suspect;
+    }
   }
-  if (ctx.comm() && ctx.comm()->size() > 1)
-    for (auto* v : {&rate, &rate_error, &sx_rate, &vertical_rate}) ctx.comm()->allgather_blocks(*v);
+  if (ctx.comm() && ctx.comm()->size() > 1) {
+    for (auto* v : {&rate, &rate_error, &sx_rate, &vertical_rate, &vertical_rate_error})
+      ctx.comm()->allgather_blocks(*v);
+    std::vector<double> suspect = {static_cast<double>(vertical_fit_suspect)};
+    ctx.comm()->allreduce_sum(suspect);
+    vertical_fit_suspect = static_cast<std::size_t>(suspect[0]);
+  }
 }
 
 void SpinRateFit::transfer(Archive& a) {

@@ -153,6 +153,14 @@ const std::vector<KeySpec>& scenario_schema() {
        "",
        "spin-rate fit: linear (theta = a + w t), synchrotron (theta = a + w t + c tau: removes the synchrotron "
        "oscillation), auto (synchrotron with RF on)"}, [](Settings& x) -> auto& { return x.tracking.rate_fit; }),
+      at({"tracking.vertical_rate_fit",
+       K::Choice,
+       "slope",
+       "",
+       "vertical spin rate: slope (ds_y/dt, the least-squares slope of s_y against time, what a polarimeter "
+       "sees), coupled (b of s_y = a + b I_s + c I_x, the vertical rate of a longitudinal spin; warned about where "
+       "it cannot be told from the in-plane motion: docs/theory.md, \"The vertical spin rate\")"},
+       [](Settings& x) -> auto& { return x.tracking.vertical_rate_fit; }),
       at({"tracking.mode", K::Choice, "element", "",
        "element: every element integrated every turn; map: the static stretches between the RF cavities and the "
        "observers' cuts replaced by their Taylor maps of orbit and spin (docs/theory.md, \"Map mode\")"}, [](Settings& x) -> auto& { return x.tracking.mode; }),

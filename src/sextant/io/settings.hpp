@@ -116,6 +116,7 @@ struct Settings {
     int64_t threads{};
     double fit_start{};
     Choice<"auto", "linear", "synchrotron"> rate_fit{};
+    Choice<"slope", "coupled"> vertical_rate_fit{};
     double memory_limit{};
     Choice<"element", "map"> mode{};
     struct Map {

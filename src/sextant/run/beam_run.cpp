@@ -107,6 +107,7 @@ class BeamView : public Observer {
 void summarize_beam(BeamResult& res, const Particles& beam, std::size_t first, const SpinRateFit& fit,
                     const Ring& ring) {
   res.fit_synchrotron_periods = fit.window_periods;
+  res.vertical_fit_suspect = fit.vertical_fit_suspect;
   std::vector<double> rates, vrates;
   double P[3] = {0, 0, 0};
   std::size_t alive = 0;
@@ -117,6 +118,7 @@ void summarize_beam(BeamResult& res, const Particles& beam, std::size_t first, c
     pr.spin_rate_error = fit.rate_error[k];
     pr.sx_rate = fit.sx_rate[k];
     pr.vertical_spin_rate = fit.vertical_rate[k];
+    pr.vertical_spin_rate_error = fit.vertical_rate_error[k];
     pr.sx = beam.sx[i];
     pr.sy = beam.sy[i];
     pr.ss = beam.ss[i];
@@ -215,7 +217,7 @@ std::vector<BeamSpec> resolve_beams(Ring& ring, std::size_t n, const RunSettings
 // turn, the particle count, the whole state after that turn in one order for writing
 // and reading: the maps' knob boxes, the beam, every observer's state, the rings'
 // strengths).
-constexpr uint64_t kCheckpointMagic = 0x35304B4354584553ull;  // "SEXTCK05"
+constexpr uint64_t kCheckpointMagic = 0x36304B4354584553ull;  // "SEXTCK06"
 
 void transfer_state(Archive& a, std::vector<BeamRun>& beams, Particles& beam, TurnContext& ctx,
                     const std::vector<Observer*>& observers) {
@@ -414,7 +416,8 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   for (BeamRun& b : beams) {
     Ring& r = *b.spec.ring;
     b.fit = std::make_unique<SpinRateFit>(beam, b.spec.first, b.spec.last, T0, st.fit_start, st.rate_fit,
-                                          st.tau_drift_per_turn, constants::two_pi * st.synchrotron_frequency);
+                                          st.tau_drift_per_turn, constants::two_pi * st.synchrotron_frequency,
+                                          st.vertical_fit);
     b.record = std::make_unique<TurnRecord>(r.kinematics(), st.record_stride, st.turns, st.fit_start);
     b.monitors = std::make_unique<MonitorRecord>(r);
     if (st.map) b.map = std::make_unique<RingMap>(*st.map);

@@ -36,6 +36,7 @@ struct RunSettings {
   double fit_start = 0.0;  // s: samples before this time are not fitted
   int threads = 0;         // 0 = OpenMP default
   RateFit rate_fit = RateFit::Linear;
+  VerticalFit vertical_fit = VerticalFit::Slope;
   double tau_drift_per_turn = 0.0;   // motion of the RF bucket in tau per turn (RF frequency offset), m
   // Small-amplitude synchrotron frequency (Hz; 0 = none): the spin-rate errors then include
   // the bound on the bias an unmodelled synchrotron oscillation gives the fit (SpinRateFit).
@@ -73,7 +74,8 @@ struct ParticleResult {
   double spin_rate = 0;        // d(theta)/dt, theta = atan2(s_x, s_s) unwrapped, rad/s
   double spin_rate_error = 0;  // standard error of that fit
   double sx_rate = 0;          // d(s_x)/dt, least squares, 1/s
-  double vertical_spin_rate = 0;  // ds_y/dt of a longitudinal spin (VerticalRateFit), rad/s
+  double vertical_spin_rate = 0;  // the vertical spin rate (VerticalRateFit: ds_y/dt, or coupled), rad/s
+  double vertical_spin_rate_error = 0;  // its error (the slope's: VerticalRateFit::slope_error), rad/s
   double sx = 0, sy = 0, ss = 1;
   bool lost = false;
   int64_t lost_turn = -1;
@@ -109,6 +111,9 @@ struct BeamResult {
   // Surviving particles whose coordinates or spin are not finite at the end (a numerical
   // failure: the run is not complete and the CLI exits 2).
   std::size_t nonfinite = 0;
+  // The coupled vertical fit asked for: its particles not to be trusted
+  // (SpinRateFit::vertical_fit_suspect).
+  std::size_t vertical_fit_suspect = 0;
   double polarization = 0, inplane_polarization = 0;
   std::size_t lost = 0;
 };

@@ -29,8 +29,14 @@ const std::vector<Column<ParticleResult>>& particle_columns() {
        [](const P& p, std::size_t) { return static_cast<double>(p.lost_turn); }},
       {"lost_element", "", "the element it was lost at (empty: not lost)", K::Text, nullptr,
        [](const P& p) { return p.lost_element; }},
-      {"vertical_spin_rate", "rad/s", "ds_y/dt of the longitudinal spin (lab frame, s_y up): the EDM signal",
+      {"vertical_spin_rate", "rad/s",
+       "vertical spin rate (lab frame, s_y up): ds_y/dt, or with tracking.vertical_rate_fit = coupled the rate of a "
+       "longitudinal spin",
        K::Real, [](const P& p, std::size_t) { return p.vertical_spin_rate; }},
+      {"vertical_spin_rate_error", "rad/s",
+       "the slope's error: its standard error and the bound on the bias of the synchrotron oscillation over the "
+       "window (NaN for the coupled fit)",
+       K::Real, [](const P& p, std::size_t) { return p.vertical_spin_rate_error; }},
   };
   return c;
 }
