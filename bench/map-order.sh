@@ -12,7 +12,7 @@ echo "| order | monomials | build (s) | pt/s, 1 thread | pt/s, 2 threads | spin 
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for order in 2 3 4 5; do
   "$SX" bench --json --turns 20000 --repeat 3 --check-duration "$CHECK" --set tracking.mode=map \
-    --set tracking.map.order=$order > "$TMP/b.json"
+    --set tracking.map.order=$order --set tracking.map.outside=warn > "$TMP/b.json"
   /usr/bin/python3 - "$TMP/b.json" <<'PY'
 import json, sys
 from math import comb

@@ -10,6 +10,7 @@ add_executable(sextant_tests
   unit/test_observers.cpp
   unit/test_robustness.cpp
   unit/test_map.cpp
+  unit/test_map_domain.cpp
   unit/test_beams.cpp
   unit/test_all_kinds.cpp
   unit/test_interchange.cpp

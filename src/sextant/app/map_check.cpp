@@ -45,6 +45,11 @@ MapAccuracy compare_map_to_elements(const Scenario& sc, double duration, int thr
   a.map_wall_seconds = p.wall_seconds;
   a.map_build_seconds = p.map ? p.map->build_seconds : 0.0;
   a.particles = e.particles.size();
+  if (p.map) {
+    a.shadow_passed = p.map->domain.passed;
+    a.shadow_spin_rate_error = std::max(p.map->domain.spin_rate_error, p.map->domain.vertical_rate_error);
+    a.outside_domain = p.map->outside_domain;
+  }
   a.spin_rate_mean_element = e.spin_rate_mean;
   a.spin_rate_mean_map = p.spin_rate_mean;
   // Per particle, over those kept in both.
@@ -55,6 +60,8 @@ MapAccuracy compare_map_to_elements(const Scenario& sc, double duration, int thr
     if (e.particles[i].lost || p.particles[i].lost) continue;
     a.spin_rate_max_error =
         std::max(a.spin_rate_max_error, std::abs(p.particles[i].spin_rate - e.particles[i].spin_rate));
+    a.vertical_rate_max_error = std::max(
+        a.vertical_rate_max_error, std::abs(p.particles[i].vertical_spin_rate - e.particles[i].vertical_spin_rate));
     d.push_back(e.particles[i].delta);
     re.push_back(e.particles[i].spin_rate);
     rp.push_back(p.particles[i].spin_rate);

@@ -18,6 +18,9 @@ struct MapAccuracy {
   // rate-vs-delta fit c0 + c1 delta + c2 delta^2 (even: c0 and c2 delta_rms^2; odd:
   // c1 delta_rms), rad/s.
   double spin_rate_max_error = 0;
+  // Per-particle vertical spin rates (particles.csv vertical_spin_rate): the largest
+  // difference, rad/s.
+  double vertical_rate_max_error = 0;
   double even_part_error = 0, odd_part_error = 0;
   double delta_rms = 0;
   double spin_rate_mean_element = 0, spin_rate_mean_map = 0;
@@ -30,6 +33,10 @@ struct MapAccuracy {
   double action_x_max_relative_error = 0, action_y_max_relative_error = 0;
   // Losses in each mode.
   std::size_t lost_element = 0, lost_map = 0;
+  // The map run's shadow check (MapDomain): its verdict and its largest spin-rate error.
+  bool shadow_passed = true;
+  double shadow_spin_rate_error = 0;
+  int64_t outside_domain = 0;
 };
 
 /// Runs `sc` (its own tracking.mode ignored) for `duration` s of storage in both modes,

@@ -127,7 +127,23 @@ const std::vector<Column<ScanRow>>& scan_columns() {
 }
 
 MapSettings map_settings(const Scenario& sc) {
+  const Settings& s = sc.settings();
+  // Order 2 misses the sextupoles' second-order terms: its vertical-rate error, measured
+  // against element tracking with 10 um quadrupole offsets over 0.1 s (2.3e-8 rad/s,
+  // docs/performance.md, "Order against accuracy and cost"), is 20 times the EDM signal
+  // of 1e-29 e cm. Refused where a vertical rate is the result: an EDM, or both beams.
+  const bool vertical_work = s.species.edm != 0.0 || s.species.edm_eta != 0.0 || s.beam.direction == "both";
+  if (s.tracking.mode == "map" && s.tracking.map.order <= kMinVerticalMapOrder - 1 && vertical_work)
+    throw InputError(sc.where(&s.tracking.map.order) + ": tracking.map.order = " +
+                     std::to_string(s.tracking.map.order) + " with " +
+                     (s.beam.direction == "both" ? std::string("beam.direction = both") : std::string("an EDM")) +
+                     ": below order " + std::to_string(kMinVerticalMapOrder) +
+                     " the maps' vertical-rate error exceeds the EDM signal (2.3e-8 rad/s at order 2 against "
+                     "1.15e-9 for 1e-29 e cm, docs/performance.md); use "
+                     "order 3 or more, or tracking.mode = element");
   MapSettings m;
+  m.tolerance = s.tracking.map.tolerance;
+  m.stop_outside = s.tracking.map.outside == "stop";
   m.order = static_cast<int>(sc.settings().tracking.map.order);
   m.knob_nodes = static_cast<int>(sc.settings().tracking.map.knob_nodes);
   return m;
@@ -327,6 +343,19 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     nonfinite += b->nonfinite;
   }
   if (lost > 0) warn(std::to_string(lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
+  if (r.map && r.map->outside_domain > 0) {
+    std::ostringstream w;
+    w.precision(3);
+    const MapDomain& d = r.map->domain;
+    w << "map mode (tracking.map.outside = warn): "
+      << (d.passed ? "" : "the shadow check failed (summary.json map.domain: spin rates off by up to ")
+      << (d.passed ? "" : std::to_string(std::max(d.spin_rate_error, d.vertical_rate_error)) + " rad/s); ")
+      << r.map->outside_domain - (d.passed ? 0 : 1)
+      << " particle pass(es) through a map started outside the box the shadows covered (|x| <= " << d.amplitude_x
+      << " m, |y| <= " << d.amplitude_y << " m, |ptau| <= " << d.ptau
+      << "): those results are extrapolated; use tracking.mode = element";
+    warn(w.str());
+  }
   for (const BeamResult* b : r.beams())
     if (b->vertical_fit_suspect > 0)
       warn("tracking.vertical_rate_fit = coupled: for " + std::to_string(b->vertical_fit_suspect) + " of " +

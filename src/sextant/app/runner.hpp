@@ -16,6 +16,10 @@
 namespace sextant {
 
 /// Derived numbers of a run, shared by summary.json, scans and Python.
+/// The lowest map order accepted where a vertical spin rate is the result (an EDM, or
+/// both beams): map_settings refuses a lower one.
+inline constexpr int64_t kMinVerticalMapOrder = 3;
+
 struct RunSummary {
   Poly2 rate_vs_delta;         // spin_rate = c0 + c1 delta + c2 delta^2 over the particles (rad/s)
   double sx_drift = 0;         // d<s_x>/dt over the fit window, from the per-turn beam mean (rad/s)

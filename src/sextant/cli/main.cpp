@@ -424,6 +424,7 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                            {"map_build_seconds", a.map_build_seconds},
                            {"speedup_whole_run", a.element_wall_seconds / a.map_wall_seconds},
                            {"spin_rate_max_error", a.spin_rate_max_error},
+                           {"vertical_rate_max_error", a.vertical_rate_max_error},
                            {"odd_part_error", a.odd_part_error},
                            {"even_part_error", a.even_part_error},
                            {"delta_rms", a.delta_rms},
@@ -438,6 +439,9 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                            {"action_y_max_relative_error", a.action_y_max_relative_error},
                            {"lost_element", a.lost_element},
                            {"lost_map", a.lost_map},
+                           {"shadow_passed", a.shadow_passed},
+                           {"shadow_spin_rate_error", number_or_null(a.shadow_spin_rate_error)},
+                           {"outside_domain", a.outside_domain},
                            {"units",
                             "s; rad/s for the spin rates (odd part: c1 delta_rms, even: |dc0| + |dc2| delta_rms^2 "
                             "of the rate-vs-delta fit); T/m^2; rad for <s_x>; actions relative"}};

@@ -166,6 +166,15 @@ const std::vector<KeySpec>& scenario_schema() {
        "observers' cuts replaced by their Taylor maps of orbit and spin (docs/theory.md, \"Map mode\")"}, [](Settings& x) -> auto& { return x.tracking.mode; }),
       at({"tracking.map.order", K::Integer, "3", "1",
        "truncation order of the maps (docs/performance.md: order against accuracy and cost)", 1, 5}, [](Settings& x) -> auto& { return x.tracking.map.order; }),
+      at({"tracking.map.tolerance", K::Real, "1e-7", "rad/s",
+       "the shadow check of map mode: the beam's extremes tracked 256 turns with the maps and element by element "
+       "as the run starts; their in-plane and vertical spin rates may differ by at most this (and their orbits by "
+       "1e-6 relative), or the check fails (docs/theory.md, \"Map mode\")",
+       1e-15, 1.0}, [](Settings& x) -> auto& { return x.tracking.map.tolerance; }),
+      at({"tracking.map.outside", K::Choice, "stop", "",
+       "a failed shadow check, or a particle that starts a map outside the box the shadows covered: stop (exit 2, "
+       "saying which) or warn (counted in summary.json map.outside_domain and warned about)"},
+       [](Settings& x) -> auto& { return x.tracking.map.outside; }),
       at({"tracking.map.knob_nodes", K::Integer, "5", "1",
        "Chebyshev nodes per knob box: the maps are built at each and interpolated at the knobs' values", 1, 16}, [](Settings& x) -> auto& { return x.tracking.map.knob_nodes; }),
       at({"tracking.map.knob_width", K::Real, "0.005", "knob unit",

@@ -123,6 +123,8 @@ struct Settings {
       int64_t order{};
       int64_t knob_nodes{};
       double knob_width{};
+      double tolerance{};
+      Choice<"stop", "warn"> outside{};
     } map;
   } tracking;
   struct Control {

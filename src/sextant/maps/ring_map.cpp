@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <iterator>
 #include <pthread.h>
+#include <sstream>
 #include <stdexcept>
 
 #include "sextant/core/error.hpp"
@@ -374,6 +376,113 @@ void RingMap::update(const Ring& ring) {
   }
 }
 
+void RingMap::start(const Ring& ring, const Particles& beam, std::size_t first, std::size_t last,
+                    const TrackOptions& opt) {
+  // The shadows: for each of x, px, y, py, ptau the particles of largest and smallest
+  // value (the beam's extremes, at most 10 distinct), not lost.
+  std::vector<std::size_t> pick;
+  double (ParticleState::*coord[])
+      = {&ParticleState::x, &ParticleState::px, &ParticleState::y, &ParticleState::py, &ParticleState::ptau};
+  for (auto c : coord) {
+    std::size_t lo = last, hi = last;
+    for (std::size_t i = first; i < last; ++i) {
+      if (beam.lost[i]) continue;
+      const double v = beam.get(i).*c;
+      if (lo == last || v < beam.get(lo).*c) lo = i;
+      if (hi == last || v > beam.get(hi).*c) hi = i;
+    }
+    for (std::size_t i : {lo, hi})
+      if (i != last && std::find(pick.begin(), pick.end(), i) == pick.end()) pick.push_back(i);
+  }
+  MapDomain& d = stats_.domain;
+  d = MapDomain{};
+  d.shadows = pick.size();
+  d.turns = kShadowTurns;
+  double box[3] = {0.0, 0.0, 0.0};  // the largest |x|, |y|, |ptau| the shadows reach at a map's entrance
+  const double T = static_cast<double>(kShadowTurns) * ring.revolution_period();
+  for (std::size_t g = 0; g < pick.size(); g += kLanes) {
+    ParticleStateT<Lanes> pe, pm;
+    LaneMask alive_e(false), alive_m(false);
+    int32_t where[kLanes];
+    std::size_t n = std::min<std::size_t>(kLanes, pick.size() - g);
+    for (std::size_t l = 0; l < n; ++l) {
+      set_lane(pe, static_cast<int>(l), beam.get(pick[g + l]));
+      alive_e[static_cast<int>(l)] = true;
+    }
+    pm = pe;
+    alive_m = alive_e;
+    const ParticleStateT<Lanes> p0 = pe;
+    for (int64_t turn = 0; turn < kShadowTurns; ++turn) {
+      for (const Piece& pc : pieces_) {
+        if (pc.segment >= 0)
+          for (std::size_t l = 0; l < n; ++l) {
+            const int k = static_cast<int>(l);
+            box[0] = std::max(box[0], std::abs(pm.x[k]));
+            box[1] = std::max(box[1], std::abs(pm.y[k]));
+            box[2] = std::max(box[2], std::abs(pm.ptau[k]));
+          }
+        track_lanes(ring, pe, alive_e, pc.first, pc.last, turn, opt, where);
+        track(ring, pm, alive_m, pc.first, pc.last, turn, opt, where);
+      }
+    }
+    for (std::size_t l = 0; l < n; ++l) {
+      const int k = static_cast<int>(l);
+      if (!alive_e[k] || !alive_m[k]) {
+        // Lost in one mode and not the other within the shadow turns: no agreement.
+        if (alive_e[k] != alive_m[k]) d.spin_rate_error = d.orbit_error = INFINITY;
+        continue;
+      }
+      const ParticleState e = lane(pe, k), m = lane(pm, k), s = lane(p0, k);
+      // In-plane angle and s_y: their differences over the shadow turns, as rates.
+      const double de = std::atan2(e.sx, e.ss) - std::atan2(m.sx, m.ss);
+      d.spin_rate_error = std::max(d.spin_rate_error, std::abs(std::remainder(de, 2 * M_PI)) / T);
+      d.vertical_rate_error = std::max(d.vertical_rate_error, std::abs(e.sy - m.sy) / T);
+      const double scale = std::max({std::abs(s.x), std::abs(s.y), std::abs(e.x), std::abs(e.y), 1e-6});
+      d.orbit_error = std::max(d.orbit_error, std::max(std::abs(e.x - m.x), std::abs(e.y - m.y)) / scale);
+    }
+  }
+  if (!std::isfinite(d.spin_rate_error + d.vertical_rate_error + d.orbit_error) || std::isnan(d.orbit_error))
+    d.spin_rate_error = d.orbit_error = INFINITY;
+  d.passed = d.spin_rate_error <= st_.tolerance && d.vertical_rate_error <= st_.tolerance &&
+             d.orbit_error <= MapDomain::kOrbitTolerance;
+  // The box the shadows covered, with a tenth to spare: a particle that starts a map
+  // outside it is outside what was checked.
+  constexpr double kBoxFloor = 1e-4, kBoxFloorPtau = 1e-5;
+  // (At least 0.1 mm and 1e-5: a beam that starts flat, y = 0, may move off the plane
+  // by far less than that without leaving what a map of any order here reproduces.)
+  d.amplitude_x = std::max(1.1 * box[0], kBoxFloor);
+  d.amplitude_y = std::max(1.1 * box[1], kBoxFloor);
+  d.ptau = std::max(1.1 * box[2], kBoxFloorPtau);
+  if (!d.passed && st_.stop_outside) throw InputError(refusal());
+  if (!d.passed) outside_.fetch_add(1, std::memory_order_relaxed);
+  checked_ = true;
+}
+
+std::string RingMap::refusal() const {
+  const MapDomain& d = stats_.domain;
+  std::ostringstream w;
+  w.precision(3);
+  w << "map mode: the maps against element tracking on " << d.shadows << " shadow particle(s) (the beam's extremes) over "
+    << d.turns << " turns: in-plane spin rate " << d.spin_rate_error << " rad/s, vertical " << d.vertical_rate_error
+    << " rad/s (tracking.map.tolerance = " << st_.tolerance << "), orbit " << d.orbit_error << " relative (limit "
+    << MapDomain::kOrbitTolerance << "): the beam is outside what the maps reproduce. Use tracking.mode = element, "
+       "a higher tracking.map.order, a smaller beam, or tracking.map.outside = warn to run on with a count";
+  return w.str();
+}
+
+std::string RingMap::refuse() const {
+  const int64_t n = outside_.load(std::memory_order_relaxed);
+  if (!st_.stop_outside || n == 0) return "";
+  const MapDomain& d = stats_.domain;
+  std::ostringstream w;
+  w.precision(3);
+  w << "map mode: " << n << " particle pass(es) through a map started outside the box the shadow check covered "
+    << "(|x| <= " << d.amplitude_x << " m, |y| <= " << d.amplitude_y << " m, |ptau| <= " << d.ptau
+    << "): results there would be extrapolated. Use tracking.mode = element, or tracking.map.outside = warn to count "
+       "such passes instead";
+  return w.str();
+}
+
 std::string RingMap::stale_tracked(const Ring& ring) const {
   for (const Piece& pc : pieces_)
     if (pc.segment < 0)
@@ -392,6 +501,13 @@ void RingMap::track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive,
     if (pc.segment < 0) {
       track_lanes(ring, p, alive, pc.first, pc.last, turn, opt, lost_element);
     } else {
+      // The box the shadow check covered (RingMap::start): a map started outside it is counted.
+      if (checked_) {
+        const MapDomain& d = stats_.domain;
+        const LaneMask out =
+            alive && !(vabs(p.x) <= d.amplitude_x && vabs(p.y) <= d.amplitude_y && vabs(p.ptau) <= d.ptau);
+        if (any(out)) outside_.fetch_add(count(out), std::memory_order_relaxed);
+      }
       ParticleStateT<Lanes> q = p;
       apply_impl(blended_[static_cast<std::size_t>(pc.segment)].data(), n, q, opt.spin);
       assign_where(alive, p, q);

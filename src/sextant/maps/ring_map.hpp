@@ -13,6 +13,8 @@
 // knobs' values of each turn, so a controller, a ramp, ripple or a redrawn stray field
 // moves the map without a new build. A knob leaving its box, or any other change of the
 // ring, makes a new build (counted in MapStats, reported in summary.json).
+#include <atomic>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -33,6 +35,29 @@ struct MapSettings {
   std::vector<std::string> knobs;
   std::vector<double> knob_width;
   std::vector<double> knob_centre;
+  // The shadow check (RingMap::start, docs/theory.md "Map mode"): the largest spin-rate
+  // error (rad/s) the maps may show on the beam's extremes; and whether a failed check or
+  // a particle outside the box the shadows covered stops the run (true) or is counted
+  // and warned about.
+  double tolerance = 1e-7;
+  bool stop_outside = true;
+};
+
+/// The maps checked against element tracking on the beam itself (RingMap::start): the
+/// shadows are the beam's extremes (the particles of largest and smallest x, px, y, py,
+/// ptau), tracked kShadowTurns turns both ways from the beam as the run starts; their
+/// largest differences of the in-plane spin angle and of s_y over those turns, as rates,
+/// and of the orbit, relative to the shadow's amplitude. The box they covered (|x|, |y|,
+/// |ptau| at the maps' entrances, with a tenth to spare) is the domain the run then
+/// checks every particle against.
+struct MapDomain {
+  std::size_t shadows = 0;
+  int64_t turns = 0;
+  double spin_rate_error = 0.0, vertical_rate_error = 0.0;  // rad/s
+  double orbit_error = 0.0;                                 // relative
+  bool passed = true;
+  double amplitude_x = INFINITY, amplitude_y = INFINITY, ptau = INFINITY;  // the box
+  static constexpr double kOrbitTolerance = 1e-6;
 };
 
 /// Number of outputs of a segment map: x, px, y, py, tau - tau_in, q0, q1, q2, q3.
@@ -69,6 +94,8 @@ struct MapStats {
   int segments = 0;             // maps per turn
   int elements_tracked = 0;     // elements tracked element by element per turn (cavities)
   NumericsCounters numerics;    // the steppers' counters during the builds
+  MapDomain domain;             // of the last build
+  int64_t outside_domain = 0;   // particle passes through a map from outside the box (+1 for a failed check)
 };
 
 /// One ring in map mode: the turn loop's pusher (tracking/pusher.hpp) for a beam whose
@@ -88,7 +115,19 @@ class RingMap final : public Pusher {
   /// lost there (lost_element = the piece's last element).
   void track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
              int64_t turn, const TrackOptions& opt, int32_t* lost_element) const override;
-  const MapStats& stats() const { return stats_; }
+  MapStats stats() const {
+    MapStats s = stats_;
+    s.outside_domain = outside_.load(std::memory_order_relaxed);
+    return s;
+  }
+  /// The shadow check (MapDomain), before the first turn of the run: InputError when it
+  /// fails and stop_outside, else counted.
+  static constexpr int64_t kShadowTurns = 256;
+  void start(const Ring& ring, const Particles& beam, std::size_t first, std::size_t last,
+             const TrackOptions& opt) override;
+  /// With stop_outside: why the run cannot go on ("" while every particle stayed in the
+  /// box the shadows covered).
+  std::string refuse() const override;
   /// Ring::stale over the elements tracked element by element (the cavities).
   std::string stale_tracked(const Ring& ring) const;
   /// The maps follow every prepare (update), the cavities' constants are tracked: those
@@ -110,6 +149,9 @@ class RingMap final : public Pusher {
     int segment = -1;  // -1: tracked element by element
   };
   void build(const Ring& ring);
+  std::string refusal() const;
+  bool checked_ = false;  // start() ran: the box is the shadows'
+  mutable std::atomic<int64_t> outside_{0};
   // Ring::parameters() with the map knobs' entries zeroed: the ring the maps were built from.
   std::vector<double> fingerprint(const Ring& ring) const;
   MapSettings st_;

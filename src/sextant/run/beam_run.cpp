@@ -363,6 +363,17 @@ void collect_results(RunResult& res, std::vector<BeamRun>& beams, const Particle
       res.map->rebuilds_ring += o.rebuilds_ring;
       res.map->build_seconds += o.build_seconds;
       res.map->numerics += o.numerics;
+      res.map->outside_domain += o.outside_domain;
+      // The beams' shadow checks: the worst errors, the smaller box.
+      MapDomain& d = res.map->domain;
+      d.shadows += o.domain.shadows;
+      d.spin_rate_error = std::max(d.spin_rate_error, o.domain.spin_rate_error);
+      d.vertical_rate_error = std::max(d.vertical_rate_error, o.domain.vertical_rate_error);
+      d.orbit_error = std::max(d.orbit_error, o.domain.orbit_error);
+      d.passed = d.passed && o.domain.passed;
+      d.amplitude_x = std::min(d.amplitude_x, o.domain.amplitude_x);
+      d.amplitude_y = std::min(d.amplitude_y, o.domain.amplitude_y);
+      d.ptau = std::min(d.ptau, o.domain.ptau);
     }
   }
 }

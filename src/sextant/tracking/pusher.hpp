@@ -29,8 +29,15 @@ class Pusher {
   /// changed since prepare() that this pusher would track with stale constants ("" when
   /// nothing). The loop ends the run with that as an InputError.
   virtual std::string stale(const Ring& ring, int64_t turns_done, bool last) const = 0;
+  /// Once, after plan and before the first turn of this run (a resume's first turn
+  /// included): particles [first, last) of `beam` as they start.
+  virtual void start(const Ring&, const Particles& /*beam*/, std::size_t /*first*/, std::size_t /*last*/,
+                     const TrackOptions&) {}
   /// After every turn, after the observers: follow what they changed (knobs).
   virtual void update(const Ring&) {}
+  /// After every turn: why this pusher cannot go on ("" when it can; map mode: a particle
+  /// left the maps' validated domain). The loop ends the run with that as an InputError.
+  virtual std::string refuse() const { return ""; }
 };
 
 /// Element by element (track_lanes): the whole ring checked for staleness every turn.

@@ -148,7 +148,10 @@ int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSe
     pushers.push_back(b.pusher ? b.pusher : &element_pusher);
   }
   const std::vector<std::size_t> ends(cuts.begin() + 1, cuts.end());
-  for (std::size_t k = 0; k < beams.size(); ++k) pushers[k]->plan(*beams[k].ring, ends);
+  for (std::size_t k = 0; k < beams.size(); ++k) {
+    pushers[k]->plan(*beams[k].ring, ends);
+    pushers[k]->start(*beams[k].ring, beam, beams[k].first, beams[k].last, opt);
+  }
   ctx.total_turns = st.turns;
   int64_t turns_done = st.start;
   bool stop_loop = false;
@@ -233,6 +236,9 @@ int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSe
                 throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
                                  "): call prepare()");
             }
+            for (std::size_t k = 0; k < beams.size(); ++k)
+              if (const std::string why = pushers[k]->refuse(); !why.empty())
+                throw InputError(why + " (after turn " + std::to_string(turn + 1) + ")");
             // The pushers follow the knobs the observers set (map mode: the maps).
             for (std::size_t k = 0; k < beams.size(); ++k) pushers[k]->update(*beams[k].ring);
             if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
