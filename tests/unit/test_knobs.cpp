@@ -4,9 +4,11 @@
 
 #include "tmp_file.hpp"
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
+#include "sextant/app/runner.hpp"
 #include "sextant/control/control_system.hpp"
 #include "sextant/core/serialize.hpp"
 #include "sextant/setup/build.hpp"
@@ -175,6 +177,16 @@ TEST(Knobs, QuadrupolesWithoutAFamilyJoinNoFamilyKnobAndTheErrorSaysSo) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("family: F or D"), std::string::npos) << e.what();
   }
+  // With the loop off the ring runs: no family, nothing sets a sextupole.
+  const Scenario off = load_scenario(write_tmp("nofam_off.yaml", "ring:\n  preset: file\n  lattice_file: " + ring +
+                                                                      "\ncontrol:\n  pid:\n    enabled: false\n"),
+                                     {"tracking.duration=0.0002", "beam.particles=2"});
+  RunOptions o;
+  o.record = false;
+  const RunOutcome r0 = run_scenario(off, o);
+  EXPECT_TRUE(r0.control->families().empty());
+  EXPECT_EQ(r0.result.particles.size(), 2u);
+  EXPECT_TRUE(std::isfinite(r0.result.spin_rate_mean));
 }
 
 // Ring::parameters is the one layout of the ring's parameters (what a RingMap compares to

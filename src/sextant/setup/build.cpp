@@ -398,7 +398,12 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   };
   if (!(s.control.pid.output_min < s.control.pid.output_max))
     throw InputError(sc.where(&s.control.pid.output_min) + " must be below control.pid.output_max");
-  fams.push_back(family(s.control.pid));
+  // A ring without the first loop's knob (a ring file whose quadrupoles have no family)
+  // runs with the loop off and no ripple: no family at all, so nothing sets or reads a
+  // sextupole (timeseries.csv's per-family columns are then NaN, summary.json has no
+  // families). With the loop on, the knob is required and its absence an error.
+  const bool idle = !s.control.pid.enabled && s.control.actuator.ripple_amplitude == 0.0 && !s.control.pid2.enabled;
+  if (!(idle && !ring.has_knob(s.control.pid.knob))) fams.push_back(family(s.control.pid));
   if (s.control.pid2.enabled) {
     fams.push_back(family(s.control.pid2));
     if (fams[1].knob == fams[0].knob)
