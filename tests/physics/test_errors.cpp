@@ -342,6 +342,16 @@ TEST(Misalignment, PerElementSettings) {
   EXPECT_EQ(tilted, 48);
   EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QX9.dy=1e-5"})), InputError);
   EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QF2.nope=1"})), InputError);
+  // A parameter set twice (by the same name, or by a prefix and a name) is refused, naming both.
+  for (const char* twice : {"ring.errors.elements=QF2.dy=1e-4,QF2.dy=0", "ring.errors.elements=QF*.dy=1e-5, QF2.dy=0"}) {
+    try {
+      build_ring(load_scenario("", {twice}));
+      FAIL() << twice << " was accepted";
+    } catch (const InputError& x) {
+      EXPECT_NE(std::string(x.what()).find("already set"), std::string::npos) << x.what();
+    }
+  }
+  EXPECT_NO_THROW(build_ring(load_scenario("", {"ring.errors.elements=QF2.dy=1e-4,QF2.dx=1e-4"})));
   EXPECT_THROW(build_ring(load_scenario("", {"ring.errors.elements=QF2.dy"})), InputError);
 }
 

@@ -468,3 +468,34 @@ TEST(Robustness, ARecordHeldUntilTheEndIsBoundedInOnePlace) {
                    "monitor_every");
   EXPECT_NO_THROW(check_held_record(1e3, 1000, 80.0, "track", "records", "raise monitor_every"));
 }
+
+// An input file named by the scenario is checked before it is copied into the run
+// directory: a FIFO would block the copy forever (signals ignored), a device never end
+// it, a huge file fill the disk. Each is refused naming its key; nothing is copied.
+TEST(Robustness, InputFilesThatAreNotRegularOrTooLargeAreRefusedBeforeTheCopy) {
+  const std::string dir = ::testing::TempDir() + "/inputs_check";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string fifo = dir + "/ring.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string big = dir + "/big.h5";
+  {
+    std::ofstream f(big);
+  }
+  std::filesystem::resize_file(big, (std::uintmax_t(1) << 30) + 1);  // sparse
+  const std::pair<const char*, std::string> cases[] = {
+      {"ring.lattice_file", fifo}, {"beam.file", "/dev/zero"}, {"beam.file", big}};
+  for (const auto& [key, path] : cases) {
+    std::vector<std::string> sets = {std::string(key) + "=" + path};
+    if (std::string(key) == "ring.lattice_file") sets.push_back("ring.preset=file");
+    const Scenario sc = load_scenario("", sets);
+    try {
+      scenario_for_run_dir(dir + "/run", sc);
+      FAIL() << path << " was copied";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir + "/run/inputs")) << path;
+  }
+  std::filesystem::remove_all(dir);
+}

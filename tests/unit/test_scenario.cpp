@@ -7,6 +7,7 @@
 #include <string>
 
 #include "sextant/core/error.hpp"
+#include "sextant/core/parse.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/io/scenario.hpp"
 
@@ -192,4 +193,20 @@ TEST(Scenario, TypedSettingsAreTheScenarioAndGiveTheSameRun) {
   // Messages name the key a field belongs to.
   EXPECT_EQ(cli.key_of(&cli.settings().ring.deflector.fringe_length), "ring.deflector.fringe_length");
   EXPECT_EQ(cli.where(&cli.settings().beam.particles), "--set: key 'beam.particles'");
+}
+
+// A number below the smallest normal double is the subnormal it rounds to, everywhere a
+// number is read (std::stod throws out_of_range for it: "internal error: stod", exit 1);
+// one beyond the largest double is refused as an input error.
+TEST(Scenario, SubnormalNumbersAreNumbersAndHugeOnesAreRefused) {
+  const Scenario sc = load_scenario("", {"ring.rf.voltage=1e-320"});
+  EXPECT_EQ(sc.settings().ring.rf.voltage, 1e-320);
+  EXPECT_EQ(sc.real("ring.rf.voltage"), 1e-320);
+  const Scenario file = load_scenario(test_helpers::write_tmp("subnormal.yaml", "ring:\n  rf:\n    voltage: 1e-320\n"), {});
+  EXPECT_EQ(file.settings().ring.rf.voltage, 1e-320);
+  EXPECT_THROW(load_scenario("", {"ring.rf.voltage=1e400"}), InputError);
+  EXPECT_EQ(parse_finite("1e-320").value(), 1e-320);
+  EXPECT_FALSE(parse_finite("1e400"));
+  EXPECT_FALSE(parse_finite("1e-3x"));
+  EXPECT_FALSE(parse_finite(""));
 }

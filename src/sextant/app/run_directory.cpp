@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "sextant/core/error.hpp"
+#include "sextant/core/yaml_document.hpp"
 #include "sextant/io/output.hpp"
 
 namespace sextant {
@@ -78,11 +79,15 @@ namespace {
 struct FileKey {
   const char* prefix;
   const std::string& (*field)(const Settings&);
+  std::size_t max_bytes;  // larger is refused before it is copied (the readers' own limits)
 };
+// A beam file of 1 GiB holds 1.3e7 particles of every record in double: beyond what a
+// run holds in memory anyway (check_held_record, app/resources.hpp).
+constexpr std::size_t kMaxBeamFileBytes = std::size_t(1) << 30;
 const FileKey kFileKeys[] = {
-    {"ring-", [](const Settings& s) -> const std::string& { return s.ring.lattice_file; }},
-    {"ramp-", [](const Settings& s) -> const std::string& { return s.control.ramp.file; }},
-    {"beam-", [](const Settings& s) -> const std::string& { return s.beam.file; }},
+    {"ring-", [](const Settings& s) -> const std::string& { return s.ring.lattice_file; }, kMaxYamlFileBytes},
+    {"ramp-", [](const Settings& s) -> const std::string& { return s.control.ramp.file; }, kMaxYamlFileBytes},
+    {"beam-", [](const Settings& s) -> const std::string& { return s.beam.file; }, kMaxBeamFileBytes},
 };
 }  // namespace
 
@@ -109,6 +114,17 @@ Scenario scenario_for_run_dir(const std::string& dir, const Scenario& sc) {
       out.set(key, "inputs/" + base, "kept in the run directory");  // already here (a resumed run)
       continue;
     }
+    // Checked before the copy: a FIFO or a device would block or never end the copy, a
+    // huge file fill the disk, before the reader that refuses them is reached.
+    struct stat st {};
+    if (::stat(from.c_str(), &st) != 0)
+      throw InputError(sc.where(&f.field(sc.settings())) + ": " + from + ": cannot open (" + std::strerror(errno) + ")");
+    if (!S_ISREG(st.st_mode))
+      throw InputError(sc.where(&f.field(sc.settings())) + ": " + from +
+                       ": not a regular file (a FIFO, device or directory cannot be an input file)");
+    if (static_cast<std::size_t>(st.st_size) > f.max_bytes)
+      throw InputError(sc.where(&f.field(sc.settings())) + ": " + from + ": " + std::to_string(st.st_size) +
+                       " bytes, more than such an input may have (" + std::to_string(f.max_bytes) + ")");
     const std::string name = std::string("inputs/") + f.prefix + base;
     make_dir(dir + "/inputs");
     copy_file_atomic(from, dir + "/" + name);

@@ -486,7 +486,7 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
       ScanRow& row = res.rows[i];
       row.text = values[i];
       try {
-        row.value = std::stod(points[i].str(keys.front()));
+        row.value = validated_real(points[i].str(keys.front()));
       } catch (const std::exception&) {
         row.value = static_cast<double>(i);  // a non-numeric key: the point's index
       }

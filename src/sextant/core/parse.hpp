@@ -1,20 +1,28 @@
 #pragma once
 #include <cmath>
+#include <cstdlib>
 #include <optional>
 #include <stdexcept>
 #include <string>
 
 namespace sextant {
 /// The whole of `text` as a finite number, or nothing (trailing characters, NaN, inf,
-/// not a number at all).
+/// a value beyond the largest double, not a number at all). A value below the smallest
+/// normal double (1e-320) is the subnormal (or zero) it rounds to, as in every C
+/// library's strtod: a number, not an error (std::stod throws out_of_range for it).
 inline std::optional<double> parse_finite(const std::string& text) {
-  try {
-    std::size_t pos = 0;
-    const double x = std::stod(text, &pos);
-    if (pos != text.size() || !std::isfinite(x)) return std::nullopt;
-    return x;
-  } catch (const std::logic_error&) {  // invalid_argument, out_of_range
-    return std::nullopt;
-  }
+  if (text.empty()) return std::nullopt;
+  char* end = nullptr;
+  const double x = std::strtod(text.c_str(), &end);
+  if (end != text.c_str() + text.size() || !std::isfinite(x)) return std::nullopt;
+  return x;
+}
+
+/// A number already validated by parse_finite (scenario values after their check): the
+/// same parse, and a logic error if it was not one.
+inline double validated_real(const std::string& text) {
+  const std::optional<double> x = parse_finite(text);
+  if (!x) throw std::logic_error("not a validated number: '" + text + "'");
+  return *x;
 }
 }  // namespace sextant

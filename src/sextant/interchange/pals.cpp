@@ -16,6 +16,7 @@
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/core/parse.hpp"
 #include "sextant/lattice/element_yaml.hpp"
 
 namespace sextant {
@@ -227,7 +228,7 @@ struct PalsReader {
         if (!is_default && v.IsScalar()) {
           if (v.Scalar() == d->second) is_default = true;
           try {
-            if (!is_default && v.as<double>() == std::stod(d->second)) is_default = true;
+            if (!is_default && v.as<double>() == validated_real(d->second)) is_default = true;
           } catch (...) {
           }
         }

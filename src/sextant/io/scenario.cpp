@@ -13,6 +13,7 @@
 #include <variant>
 
 #include "sextant/core/error.hpp"
+#include "sextant/core/parse.hpp"
 #include "sextant/core/yaml_document.hpp"
 
 namespace sextant {
@@ -450,7 +451,7 @@ void Scenario::store(const KeySpec& k) {
           auto& x = f(settings_);
           using T = std::decay_t<decltype(x)>;
           if constexpr (std::is_same_v<T, double>)
-            x = std::stod(v);
+            x = validated_real(v);
           else if constexpr (std::is_same_v<T, int64_t>)
             x = std::stoll(v);
           else if constexpr (std::is_same_v<T, bool>)
@@ -489,7 +490,7 @@ Scenario Scenario::from_settings(const Settings& st) {
           }
         },
         k.field);
-    if (k.type == KeySpec::Real && std::stod(text) == std::stod(sc.values_.at(k.key))) continue;
+    if (k.type == KeySpec::Real && validated_real(text) == validated_real(sc.values_.at(k.key))) continue;
     if (text != sc.values_.at(k.key)) sc.set(k.key, text, "settings");
   }
   return sc;
@@ -528,7 +529,7 @@ void Scenario::set(const std::string& key, const std::string& text, const std::s
   store(*spec);
 }
 
-double Scenario::real(const std::string& key) const { return std::stod(values_.at(key)); }
+double Scenario::real(const std::string& key) const { return validated_real(values_.at(key)); }
 int64_t Scenario::integer(const std::string& key) const { return std::stoll(values_.at(key)); }
 bool Scenario::boolean(const std::string& key) const { return values_.at(key) == "true"; }
 const std::string& Scenario::str(const std::string& key) const { return values_.at(key); }

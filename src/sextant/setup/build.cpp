@@ -150,6 +150,9 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
   if (!e.elements.empty()) {
     const std::string where = sc.where(&s.ring.errors.elements);
     std::stringstream ss(e.elements);
+    // Each element's parameter at most once: a second setting would silently replace the
+    // first (the items are applied in order), so it is refused naming both.
+    std::map<std::pair<std::size_t, std::string>, std::string> set_by;
     for (std::string item; std::getline(ss, item, ',');) {
       item.erase(0, item.find_first_not_of(" \t"));
       item.erase(item.find_last_not_of(" \t") + 1);
@@ -163,9 +166,15 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
       const bool prefix = name.back() == '*';
       const std::string stem = prefix ? name.substr(0, name.size() - 1) : name;
       std::size_t hits = 0;
-      for (auto& el : ring.elements) {
+      for (std::size_t i = 0; i < ring.elements.size(); ++i) {
+        Element& el = ring.elements[i];
         const std::string& n = element_name(el);
         if (prefix ? n.rfind(stem, 0) == 0 : n == stem) {
+          const auto [at, fresh] = set_by.emplace(std::make_pair(i, param), item);
+          if (!fresh)
+            throw InputError(where + ": '" + item + "' sets " + param + " of element " + n + " (index " +
+                             std::to_string(i) + ") that '" + at->second +
+                             "' already set: give each element's parameter once");
           try {
             set_param(el, param, *value);
           } catch (const InputError& x) {
