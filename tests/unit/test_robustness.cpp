@@ -391,6 +391,23 @@ TEST(Robustness, ARunDirectoryHasOneWriterAndKeepsAnInterruptedRun) {
   RunDirectory{d, RunDirectory::Mode::Resume};  // the refusal released the lock too
 }
 
+// Only sextant's own temporaries are removed: `-o .` in a working folder must not delete
+// a user's file that happens to have ".tmp." in its name.
+TEST(Robustness, ARunDirectoryRemovesOnlyItsOwnTemporaries) {
+  const std::string d = tmp_dir("rundir_user_files");
+  std::filesystem::create_directories(d + "/inputs");
+  const char* const theirs[] = {"thesis.tmp.tex", "notes.tmp.1", "summary.json.tmp.x12", "data.csv.tmp.123"};
+  for (const char* n : theirs) write_file_atomic(d + "/" + n, "keep me");
+  write_file_atomic(d + "/inputs/mine.tmp.5", "keep me");
+  write_file_atomic(d + "/summary.json.tmp.4242", "a killed writer's");
+  write_file_atomic(d + "/inputs/ring-h.yaml.tmp.77", "a killed copy");
+  RunDirectory{d, RunDirectory::Mode::Fresh};
+  for (const char* n : theirs) EXPECT_EQ(slurp(d + "/" + n), "keep me") << n;
+  EXPECT_EQ(slurp(d + "/inputs/mine.tmp.5"), "keep me");
+  EXPECT_FALSE(std::filesystem::exists(d + "/summary.json.tmp.4242"));
+  EXPECT_FALSE(std::filesystem::exists(d + "/inputs/ring-h.yaml.tmp.77"));
+}
+
 TEST(Robustness, ARunDirectoryKeepsItsRingFile) {
   // A relative ring.lattice_file could not be resumed or re-run from the run directory,
   // and a changed ring file resumed silently.

@@ -21,6 +21,24 @@ bool exists(const std::string& p) {
 }
 }  // namespace
 
+namespace {
+// NAME.tmp.PID of a file sextant writes in a run directory (write_file_atomic), or in its
+// inputs/ folder (the copies of the input files: ring-, ramp-, beam-).
+bool is_own_temporary(const std::string& name, bool inputs) {
+  const std::size_t at = name.rfind(".tmp.");
+  if (at == std::string::npos || at == 0) return false;
+  const std::string pid = name.substr(at + 5), base = name.substr(0, at);
+  if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) return false;
+  if (inputs) return base.rfind("ring-", 0) == 0 || base.rfind("ramp-", 0) == 0 || base.rfind("beam-", 0) == 0;
+  static const char* const own[] = {"summary.json", "particles.csv",   "timeseries.csv", "run.h5",
+                                    "beam.h5",      "scenario.yaml",   "provenance.json", "checkpoint.bin",
+                                    "scan.csv",     "scan.json"};
+  for (const char* o : own)
+    if (base == o) return true;
+  return false;
+}
+}  // namespace
+
 RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::function<void(const std::string&)>& warn)
     : dir_(dir) {
   if (mode == Mode::Fresh) make_dir(dir);
@@ -47,12 +65,14 @@ RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::functio
     }
   } release{lock_fd_};
   // Temporaries of a writer that was killed (kill -9 mid-write leaves NAME.tmp.PID):
-  // with the lock held, no other sextant writes here, so every one of them is stale.
-  for (const std::string d : {dir, dir + "/inputs"}) {
+  // with the lock held, no other sextant writes here, so every one of them is stale. Only
+  // sextant's own: NAME one of the files it writes here, PID digits; anything else that
+  // has ".tmp." in its name (a user's thesis.tmp.tex in `-o .`) is not touched.
+  for (const bool inputs : {false, true}) {
     std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator(d, ec)) {
+    for (const auto& e : std::filesystem::directory_iterator(inputs ? dir + "/inputs" : dir, ec)) {
       const std::string name = e.path().filename().string();
-      if (name.find(".tmp.") != std::string::npos && e.is_regular_file(ec)) std::filesystem::remove(e.path(), ec);
+      if (is_own_temporary(name, inputs) && e.is_regular_file(ec)) std::filesystem::remove(e.path(), ec);
     }
   }
   if (mode == Mode::Fresh) {
