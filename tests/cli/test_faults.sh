@@ -165,4 +165,14 @@ for i in $(seq "${SEXTANT_KILL_ROUNDS:-6}"); do
     no_temporaries "kill -9 #$i, resumed" "$d"
   fi
 done
+
+# --- a checkpoint.bin that is empty or a directory: refused, not a silent restart from turn 0
+"$SX" run "${SHORT[@]}" -o "$T/ck0" > /dev/null 2>&1
+: > "$T/ck0/checkpoint.bin"
+"$SX" run --resume "$T/ck0" > /dev/null 2> "$T/ck0.err"; rc=$?
+[ $rc -eq 2 ] && grep -q "empty" "$T/ck0.err" && ok "empty checkpoint.bin: exit 2" || bad "empty checkpoint: rc=$rc $(cat "$T/ck0.err")"
+rm "$T/ck0/checkpoint.bin" && mkdir "$T/ck0/checkpoint.bin"
+"$SX" run --resume "$T/ck0" > /dev/null 2> "$T/ck0d.err"; rc=$?
+[ $rc -eq 2 ] && grep -q "not a regular file" "$T/ck0d.err" && ok "checkpoint.bin a directory: exit 2" \
+  || bad "checkpoint.bin a directory: rc=$rc $(cat "$T/ck0d.err")"
 finish

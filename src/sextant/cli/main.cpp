@@ -1,4 +1,5 @@
 // sextant: beam and spin dynamics in frozen-spin storage rings.
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -90,11 +91,18 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   if (!resume_dir.empty()) {
     if (!file.empty() || !sets.empty())
       throw InputError("--resume DIR continues DIR/scenario.yaml as it was: give no scenario file or --set");
-    std::ifstream in(resume_dir + "/checkpoint.bin", std::ios::binary);
-    if (!in) throw InputError(resume_dir + "/checkpoint.bin: cannot open (no checkpoint to resume from)");
+    // The checkpoint: a regular file with content (an empty one, or a directory, would
+    // otherwise read as "no checkpoint" and restart from turn 0 without a word).
+    const std::string ck = resume_dir + "/checkpoint.bin";
+    struct stat st {};
+    if (::stat(ck.c_str(), &st) != 0) throw InputError(ck + ": cannot open (no checkpoint to resume from)");
+    if (!S_ISREG(st.st_mode)) throw InputError(ck + ": not a regular file (no checkpoint to resume from)");
+    std::ifstream in(ck, std::ios::binary);
+    if (!in) throw InputError(ck + ": cannot open (no checkpoint to resume from)");
     std::stringstream b;
     b << in.rdbuf();
     blob = b.str();
+    if (blob.empty()) throw InputError(ck + ": empty (a checkpoint whose write never finished): nothing to resume from");
     sc = load_scenario(resume_dir + "/scenario.yaml", {});
     out = resume_dir;
   } else {
