@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -515,4 +516,16 @@ TEST(Robustness, InputFilesThatAreNotRegularOrTooLargeAreRefusedBeforeTheCopy) {
     EXPECT_FALSE(std::filesystem::exists(dir + "/run/inputs")) << path;
   }
   std::filesystem::remove_all(dir);
+}
+
+// A run too short for any fit (one turn) reports no rate and no drift: NaN (null in
+// summary.json) for both, not a 0 that reads as a frozen spin.
+TEST(Robustness, ARunTooShortForAFitReportsNoDrift) {
+  RunOptions o;
+  o.record = false;
+  const RunOutcome r = run_scenario(load_scenario("", {"tracking.duration=1e-6", "beam.particles=2"}), o);
+  EXPECT_EQ(r.result.turns, 1);
+  EXPECT_TRUE(std::isnan(r.result.spin_rate_mean));
+  EXPECT_TRUE(std::isnan(r.result.sx_drift));
+  EXPECT_TRUE(std::isnan(r.summary.sx_drift));
 }

@@ -345,7 +345,10 @@ void collect_results(RunResult& res, std::vector<BeamRun>& beams, const Particle
     out.turn_means = std::move(b.record->turn_means);
     out.turn_stride = b.record->turn_stride;
     out.last_turn = b.record->last;
-    out.sx_drift = b.record->drift.slope();
+    // NaN (null in summary.json) without two samples in the fit window, as the rates:
+    // a 0 would read as a frozen spin.
+    out.sx_drift = b.record->drift.n >= 2 && b.record->drift.ctt > 0 ? b.record->drift.slope()
+                                                                      : std::numeric_limits<double>::quiet_NaN();
     out.record = std::move(b.record->record);
     out.monitors = std::move(b.monitors->series);
     if (b.record->mean_y_samples > 0)
