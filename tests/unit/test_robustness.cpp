@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstring>
@@ -528,4 +529,19 @@ TEST(Robustness, ARunTooShortForAFitReportsNoDrift) {
   EXPECT_TRUE(std::isnan(r.result.spin_rate_mean));
   EXPECT_TRUE(std::isnan(r.result.sx_drift));
   EXPECT_TRUE(std::isnan(r.summary.sx_drift));
+}
+
+// An alias bomb (11 levels of 10 aliases, 700 bytes: 1e11 nodes when every alias is
+// followed) is refused at once, not walked for hours with signals ignored.
+TEST(Robustness, AYamlAliasBombIsRefusedAtOnce) {
+  std::string text = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i <= 11; ++i) {
+    text += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int k = 0; k < 10; ++k) text += (k ? ", *a" : "*a") + std::to_string(i - 1);
+    text += "]\n";
+  }
+  const std::string path = test_helpers::write_tmp("alias_bomb.yaml", text);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_THROW_MSG(load_scenario(path, {}), "aliases");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
 }

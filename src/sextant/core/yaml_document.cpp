@@ -17,8 +17,17 @@ std::string line_of(const std::string& where, const YAML::Mark& m) {
   return where + ":" + std::to_string(m.line + 1);
 }
 
-void check_keys(const YAML::Node& node, const std::string& where, int depth) {
+// Aliases are not copies: yaml-cpp shares the aliased node, and a walk follows every
+// alias into it again, so 11 levels of 10 aliases in 600 bytes are 1e11 visits (hours,
+// signals ignored). The walk counts its visits and stops at kMaxYamlVisits, far above
+// what the largest ring a file may hold needs (200 000 elements of a few keys each).
+constexpr std::size_t kMaxYamlVisits = 10'000'000;
+
+void check_keys(const YAML::Node& node, const std::string& where, int depth, std::size_t& visits) {
   if (depth > 64) throw InputError(line_of(where, node.Mark()) + ": nested too deeply");
+  if (++visits > kMaxYamlVisits)
+    throw InputError(where + ": more than " + std::to_string(kMaxYamlVisits) +
+                     " nodes once its aliases are followed (aliases of aliases multiply): not a scenario or ring");
   if (node.IsMap()) {
     std::set<std::string> seen;
     for (auto it = node.begin(); it != node.end(); ++it) {
@@ -27,10 +36,10 @@ void check_keys(const YAML::Node& node, const std::string& where, int depth) {
         throw InputError(line_of(where, k.Mark()) + ": a key must be a plain name, not a list or a map");
       if (!seen.insert(k.Scalar()).second)
         throw InputError(line_of(where, k.Mark()) + ": key '" + k.Scalar() + "' appears twice in the same section");
-      check_keys(it->second, where, depth + 1);
+      check_keys(it->second, where, depth + 1, visits);
     }
   } else if (node.IsSequence()) {
-    for (const auto& item : node) check_keys(item, where, depth + 1);
+    for (const auto& item : node) check_keys(item, where, depth + 1, visits);
   }
 }
 }  // namespace
@@ -125,7 +134,8 @@ YAML::Node parse_yaml_document(const std::string& text, const std::string& where
     throw InputError(where + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
                      ": malformed YAML: " + e.msg);
   }
-  check_keys(root, where, 0);
+  std::size_t visits = 0;
+  check_keys(root, where, 0, visits);
   return root;
 }
 
