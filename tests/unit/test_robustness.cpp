@@ -1,5 +1,8 @@
 // Regression tests for inputs that crashed or were silently wrong: each failed before its fix.
 #include <gtest/gtest.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -52,6 +55,14 @@ TEST(Robustness, ThreadCountsBeyondTheLimitAreBadInput) {
   // The OpenMP runtime crashed (SIGSEGV) at 1e5 threads from Python.
   EXPECT_THROW(resolve_threads(100000), InputError);
   EXPECT_EQ(resolve_threads(1), 1);
+#ifdef _OPENMP
+  // 0 resolves to OpenMP's count (OMP_NUM_THREADS), which is under the same limit.
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(5000);
+  EXPECT_THROW(resolve_threads(0), InputError);
+  omp_set_num_threads(before);
+  EXPECT_EQ(resolve_threads(0), before);
+#endif
 }
 
 TEST(Robustness, AScanWithoutValuesIsBadInput) {

@@ -39,7 +39,13 @@ int resolve_threads(int threads) {
     throw InputError("threads: " + std::to_string(threads) + " is more than " + std::to_string(kMaxThreads) +
                      " (0 = every core)");
 #ifdef _OPENMP
-  return threads <= 0 ? omp_get_max_threads() : threads;
+  if (threads > 0) return threads;
+  // 0: OpenMP's count (every core, or OMP_NUM_THREADS), under the same limit.
+  const int n = omp_get_max_threads();
+  if (n > kMaxThreads)
+    throw InputError("threads: OpenMP asks for " + std::to_string(n) + " (OMP_NUM_THREADS), more than " +
+                     std::to_string(kMaxThreads) + ": set OMP_NUM_THREADS or tracking.threads lower");
+  return n;
 #else
   (void)threads;
   return 1;
