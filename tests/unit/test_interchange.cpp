@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "sextant/core/error.hpp"
@@ -69,6 +70,41 @@ TEST(Interchange, OpenPmdWritesAndReadsBackTheSameBits) {
   EXPECT_NE(error_of([&] { read_openpmd_beam(junk + ".absent", -1, ring.reference, d); }), "");
   std::remove(path.c_str());
   std::remove(junk.c_str());
+}
+
+// A beam file's particle the ring cannot start (a NaN, 1e300, outside the aperture, a
+// zero spin) is refused naming it: it was "lost at the polarimeter, turn 0" in a run that
+// said complete.
+TEST(Interchange, ABeamFileWithAnImpossibleParticleIsRefused) {
+  const Scenario sc = load_scenario("", {"beam.particles=3"});
+  const Ring ring = build_ring(sc);
+  std::vector<double> deltas;
+  const Particles beam = build_beam(sc, ring, deltas);
+  const std::string path = test_helpers::write_tmp("impossible_beam.h5", "");
+  const Scenario from_file = load_scenario("", {"beam.particles=3", "beam.file=" + path});
+  struct Case {
+    const char* what;
+    std::function<void(Particles&)> edit;
+  };
+  const Case cases[] = {{"nan", [](Particles& b) { b.x[1] = std::nan(""); }},
+                        {"aperture", [](Particles& b) { b.y[1] = 1e300; }},
+                        {"aperture", [](Particles& b) { b.x[1] = 0.5; }},
+                        {"spin", [](Particles& b) { b.sx[1] = b.sy[1] = b.ss[1] = 0.0; }}};
+  for (const Case& c : cases) {
+    Particles bad = beam;
+    c.edit(bad);
+    write_openpmd_beam(path, {BeamSnapshot{0, 0.0, bad, deltas}}, ring.reference, ring.revolution_period(),
+                       "hybrid696", "test");
+    std::vector<double> d;
+    const std::string e = error_of([&] { build_beam(from_file, ring, d); });
+    EXPECT_NE(e.find("particle 1"), std::string::npos) << c.what << ": " << e;
+    EXPECT_NE(e.find(c.what), std::string::npos) << e;
+  }
+  write_openpmd_beam(path, {BeamSnapshot{0, 0.0, beam, deltas}}, ring.reference, ring.revolution_period(),
+                     "hybrid696", "test");
+  std::vector<double> d;
+  EXPECT_EQ(build_beam(from_file, ring, d).size(), 3u);
+  std::remove(path.c_str());
 }
 
 TEST(Interchange, TfsTwissTableHasMadxLayoutAndTheOptics) {

@@ -279,6 +279,27 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
       throw InputError(sc.where(&s.beam.file) + ": the file holds " + std::to_string(b.size()) +
                        " particles, beam.particles is " + std::to_string(n) +
                        " (set beam.particles = " + std::to_string(b.size()) + ")");
+    // Every particle one the ring can start: finite coordinates and spin, inside the
+    // aperture, a momentum offset above -1 (a NaN or 1e300 was "lost at the polarimeter,
+    // turn 0" in a run that said complete).
+    const Kinematics kin = ring.kinematics();
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      const ParticleState p = b.get(i);
+      const double dl = i < deltas.size() ? deltas[i] : delta_from_ptau(kin, p.ptau);
+      const double s2 = p.sx * p.sx + p.sy * p.sy + p.ss * p.ss;
+      std::string why;
+      if (!(std::isfinite(p.x) && std::isfinite(p.px) && std::isfinite(p.y) && std::isfinite(p.py) &&
+            std::isfinite(p.tau) && std::isfinite(p.ptau)))
+        why = "a coordinate is not finite";
+      else if (!(std::abs(p.x) <= ring.aperture && std::abs(p.y) <= ring.aperture))
+        why = "it is outside the aperture (|x|, |y| <= " + std::to_string(ring.aperture) + " m)";
+      else if (!(std::isfinite(dl) && dl > -1.0 && std::abs(dl) < 1.0))
+        why = "its momentum offset is not a number in (-1, 1)";
+      else if (!(std::isfinite(s2) && s2 > 0.25 && s2 < 4.0))
+        why = "its spin is not finite or not near a unit vector";
+      if (!why.empty())
+        throw InputError(sc.where(&s.beam.file) + ": particle " + std::to_string(i) + " of the file: " + why);
+    }
     return b;
   }
   const double sigma = s.beam.momentum.sigma, cut = s.beam.momentum.cut;
