@@ -128,7 +128,8 @@ TEST(Misalignment, DeflectorOffsetAndTiltMoveTheFieldPattern) {
   FieldValue c, t;
   Deflector o = d;
   o.dx = 2e-3;
-  const auto& fo = std::get<Prepared<Deflector>>(one_element(o).prepared()[0]).c.field;
+  const Ring ro = one_element(o);
+  const auto& fo = std::get<Prepared<Deflector>>(ro.prepared()[0]).c.field;
   fo.eval(0.0, 0.0, 1.0, c);
   fi.eval(-2e-3, 0.0, 1.0, t);
   EXPECT_EQ(c.u, t.u);
