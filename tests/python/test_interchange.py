@@ -200,6 +200,19 @@ ERRORS = [
           - {parameter: "[d]>MagneticMultipoleP.Bn1", expression: v}
 """ + use_line("d"), r"pattern '\[d\]': sextant reads patterns of names with '.', '.\*', '\|'"),
     ("repeat", FODO_HEAD + use_line("d: {repeat: 0}"), r"'repeat' expects an integer from 1 to"),
+    # A Controller named like a built-in knob replaced it: --set ring.imperfections.vertical_field
+    # then set a quadrupole gradient.
+    ("controller named like a built-in knob", FODO_HEAD + """    - q:
+        kind: Quadrupole
+        length: 1
+        MagneticMultipoleP: {Kn1: 0.1}
+    - imperfections.vertical_field:
+        kind: Controller
+        variables: {v: 0.1}
+        controls:
+          - {parameter: "q>MagneticMultipoleP.Kn1", expression: v}
+""" + use_line("d", "q"), r"Controller 'imperfections.vertical_field' has the name of a built-in knob of sextant "
+                          r"\(which sets the ring's vertical_field\)"),
 ]
 
 

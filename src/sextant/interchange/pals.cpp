@@ -748,6 +748,21 @@ struct PalsReader {
         fail(def, "Controller '" + name + "': " + err.what());
       }
     }
+    // A built-in knob's name is taken only by a Controller that drives what it drives (the
+    // family knobs sextant's own export writes); one called imperfections.vertical_field
+    // turned --set ring.imperfections.vertical_field into a quadrupole gradient.
+    for (const auto& k : ring.knobs()) {
+      if (k.name != name) continue;
+      std::set<std::string> built_in, own;
+      for (const auto& b : k.bindings) built_in.insert(b.element == kRingParameter ? "the ring's " + b.param : b.param);
+      for (const auto& b : bindings) own.insert(b.param);
+      if (built_in != own) {
+        std::string what;
+        for (const auto& w : built_in) what += (what.empty() ? "" : ", ") + w;
+        fail(def, "Controller '" + name + "' has the name of a built-in knob of sextant (which sets " + what +
+                      "): name it otherwise");
+      }
+    }
     ring.add_knob(name, unit, bindings);
   }
 
