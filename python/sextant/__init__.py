@@ -15,6 +15,7 @@ radially outward, and the paper's values compare with ours as printed (its inwar
 and its printed T-BMT sign cancel: docs/theory.md). Errors in the input raise
 ``sextant.InputError`` (a ValueError) with the same message as the command line.
 """
+import numbers
 import os
 import types
 import numpy as np
@@ -123,19 +124,40 @@ def _controller_adapter(controller):
     window_sx, measured, noise [rad], period [s], knobs {name: value}) and returns the new
     knob values: a float (one family), a sequence (one per family, in order) or a dict
     {knob: value}."""
+    def number(v, knob):
+        # A real number only: a string "5" used to set k_s = 5, np.float32 was "not iterable".
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            raise ValueError(f"controller: the value for knob '{knob}' is {v!r}, not a number")
+        return float(v)
+
     def call(d):
         m = types.SimpleNamespace(**d)
         out = controller(m)
         names = list(d["knobs"])
         if isinstance(out, dict):
             missing = [k for k in names if k not in out]
-            if missing:
-                raise ValueError(f"controller: no value for knob(s) {missing}")
-            return [float(out[k]) for k in names]
-        if isinstance(out, (int, float)):
-            return [float(out)]
-        return [float(v) for v in out]
+            unknown = [k for k in out if k not in names]
+            if missing or unknown:
+                raise ValueError(f"controller: no value for knob(s) {missing}" if missing else
+                                 f"controller: unknown knob(s) {unknown} (the loop's knobs: {names})")
+            return [number(out[k], k) for k in names]
+        if isinstance(out, (numbers.Real, np.ndarray)) and np.ndim(out) == 0:
+            return [number(out.item() if isinstance(out, np.ndarray) else out, names[0] if names else "")]
+        if isinstance(out, (str, bytes)):
+            raise ValueError(f"controller: returned {out!r}, not a number, sequence or dict")
+        vals = list(out)
+        if len(vals) != len(names):
+            raise ValueError(f"controller: returned {len(vals)} value(s) for {len(names)} knob(s) {names}")
+        return [number(v, k) for v, k in zip(vals, names)]
     return call
+
+
+def _count(value, what, minimum=1):
+    """A whole number >= minimum (2.7 used to track 2 turns, -5 failed in vector::reserve)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not np.isfinite(value) \
+            or float(value) != int(value) or int(value) < minimum:
+        raise InputError(f"{what} must be a whole number >= {minimum} (got {value!r})")
+    return int(value)
 
 
 def _progress(with_progress, desc):
@@ -334,9 +356,16 @@ def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0
     cols = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (delta, x, px, y, py, tau, sxs, sys_, sss)))
     cols = [np.atleast_1d(c) for c in cols]
     n = cols[0].size
+    if not all(np.all(np.isfinite(c)) for c in cols):
+        raise InputError("build_particles: every value must be finite")
+    if not np.all((cols[0] > -1.0) & (cols[0] < 1.0)):
+        raise InputError("build_particles: delta = dp/p0 must be in (-1, 1)")
+    # Normalised after scaling by the largest component: (1e200, 0, 0) overflowed to (0, 0, 0).
+    scale = np.maximum(np.maximum(np.abs(cols[6]), np.abs(cols[7])), np.abs(cols[8]))
+    if np.any(scale == 0):
+        raise InputError("build_particles: the spin must be non-zero")
+    cols[6:9] = [c / scale for c in cols[6:9]]
     norm = np.sqrt(cols[6] ** 2 + cols[7] ** 2 + cols[8] ** 2)
-    if np.any(norm == 0) or not all(np.all(np.isfinite(c)) for c in cols):
-        raise InputError("build_particles: every value must be finite and the spin non-zero")
     p = Particles(n)
     p.x[:], p.px[:], p.y[:], p.py[:], p.tau[:] = (c.ravel() for c in cols[1:6])
     p.ptau[:] = [_sextant.ptau_from_delta(self, float(d)) for d in cols[0].ravel()]
@@ -351,7 +380,9 @@ def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None,
     terminal or in Jupyter)."""
     cb, close = _progress(with_progress, "track")
     try:
-        d = _sextant.track_record(self, particles, int(num_turns), int(monitor_every), int(threads), cb)
+        d = _sextant.track_record(self, particles, _count(num_turns, "track: num_turns"),
+                                  _count(monitor_every, "track: monitor_every"),
+                                  _count(threads, "track: threads", 0), cb)
     finally:
         close()
     return TrackResult(d)

@@ -143,6 +143,18 @@ rc=$?
   || bad "SIGINT during set-up: rc=$rc $(cat "$T/setup.err")"
 complete_or_absent "SIGINT during set-up" "$T/setup"
 
+# --- SIGINT during a scan: the running points stop, exit 130 naming the scan, no scan.csv
+printf 'tracking:\n  duration: 0.5\n' > "$T/scan-int.yaml"
+"$SX" scan "$T/scan-int.yaml" --param ring.sextupole.strength --values 0,-0.001,-0.002 \
+  --set output.figures=false -o "$T/scan-int" > /dev/null 2> "$T/scan-int.err" &
+pid=$!
+sleep 1
+kill -INT $pid
+wait $pid
+rc=$?
+[ $rc -eq 130 ] && grep -q "while scanning" "$T/scan-int.err" && [ ! -e "$T/scan-int/scan.csv" ] \
+  && ok "SIGINT during a scan: exit 130, no scan.csv" || bad "SIGINT during a scan: rc=$rc $(cat "$T/scan-int.err")"
+
 # --- kill -9 at random points of set-up, tracking and output writing: never a complete
 # summary without its files, and a checkpoint left behind always resumes. The kill times
 # are drawn over 1.3 times the length of an uninterrupted run on this build (the

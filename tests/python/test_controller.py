@@ -87,7 +87,7 @@ def test_a_controller_error_ends_the_run_with_its_message():
 
     with pytest.raises(sextant.InputError, match="polarimeter offline"):
         sextant.run(set=SHORT, controller=broken)
-    with pytest.raises(sextant.InputError, match="list of floats|no value|float"):
+    with pytest.raises(sextant.InputError, match="not a number"):
         sextant.run(set=SHORT, controller=lambda m: "fast")
 
 

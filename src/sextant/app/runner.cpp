@@ -456,7 +456,7 @@ std::vector<Scenario> scan_points(const Scenario& base, const std::string& key,
 
 ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
                     const std::string& out_dir, int threads, const std::function<void(double)>& progress,
-                    const Comm* opt_comm) {
+                    const Comm* opt_comm, const std::atomic<int>* stop) {
   ScanResult res;
   res.key = key;
   // Validate every point before running any (bad input loses nothing).
@@ -478,11 +478,14 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (static_cast<int>(i % static_cast<std::size_t>(ranks)) != rank) continue;  // another rank's point
+    if (stop && stop->load() != 0) continue;
     try {
       RunOptions o;
       o.threads = 1;
       o.record = !out_dir.empty();
+      o.stop = stop;
       RunOutcome r = run_scenario(points[i], o);
+      if (r.result.interrupted) continue;  // stopped by *stop: no row, no folder
       ScanRow& row = res.rows[i];
       row.text = values[i];
       try {
@@ -510,10 +513,17 @@ ScanResult run_scan(const Scenario& base, const std::string& key, const std::vec
     }
     const int k = ++done;
     if (progress) {
+      // Nothing may leave the parallel loop: a report that throws is kept as the point's error.
 #pragma omp critical(scan_progress)
-      progress(static_cast<double>(k) / static_cast<double>(points.size()));
+      try {
+        progress(static_cast<double>(k) / static_cast<double>(points.size()));
+      } catch (const std::exception& e) {
+        if (errors[i].empty()) errors[i] = std::string("progress report: ") + e.what();
+      }
     }
   }
+  if (stop && stop->load() != 0) throw Interrupted(stop->load(), "scanning (" + std::to_string(done.load()) + " of " +
+                                                                     std::to_string(points.size()) + " points done)", true);
   int failed = 0;
   for (const auto& e : errors)
     if (!e.empty()) failed = 1;

@@ -1,4 +1,5 @@
 #pragma once
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <stdexcept>
@@ -63,11 +64,13 @@ struct RunOptions {
   std::vector<Observer*> observers;
 };
 
-/// A signal (SIGINT, SIGTERM) arrived before the tracking began: nothing to resume.
+/// A signal (SIGINT, SIGTERM) arrived before the tracking began (nothing to resume), or
+/// during a scan (`during_scan`: the points not done were not run).
 struct Interrupted : std::runtime_error {
-  Interrupted(int sig, const std::string& stage)
+  Interrupted(int sig, const std::string& stage, bool during_scan = false)
       : std::runtime_error("interrupted by signal " + std::to_string(sig) + " while " + stage +
-                           " (before any tracking: nothing to resume)"),
+                           (during_scan ? " (a scan is not resumed: run it again)"
+                                        : " (before any tracking: nothing to resume)")),
         signal(sig) {}
   int signal;
 };
@@ -128,11 +131,13 @@ std::vector<std::string> parse_scan_values(const std::string& text);
 /// ranks, point i runs on rank i mod size and every rank gets all rows, points in parallel over `threads` (each
 /// point single-threaded, so the result does not depend on the thread count), writing
 /// each point's run directory under out_dir/points/NNN_value when out_dir is not empty.
+/// *stop non-zero (a signal): the running points end after their current turn, no further
+/// point starts, and Interrupted is thrown once every thread has left its point.
 /// The scenarios of a scan's points, each validated and its ring built (InputError
 /// naming the point otherwise): what run_scan checks before it runs any.
 std::vector<Scenario> scan_points(const Scenario& base, const std::string& key, const std::vector<std::string>& values);
 
 ScanResult run_scan(const Scenario& base, const std::string& key, const std::vector<std::string>& values,
                     const std::string& out_dir, int threads, const std::function<void(double)>& progress = {},
-                    const class Comm* comm = nullptr);
+                    const class Comm* comm = nullptr, const std::atomic<int>* stop = nullptr);
 }  // namespace sextant

@@ -188,8 +188,13 @@ int cmd_scan(const std::string& file, const std::vector<std::string>& sets, cons
   scan_points(sc, key, v);  // bad input leaves no folder behind
   std::unique_ptr<RunDirectory> dir;
   if (comm.root()) dir = std::make_unique<RunDirectory>(out, RunDirectory::Mode::Fresh);
+  // SIGINT/SIGTERM: the running points stop after their turn, exit 128 + N (Interrupted).
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   ScanResult scan = run_scan(sc, key, v, out, static_cast<int>(sc.settings().tracking.threads),
-                             comm.root() ? progress_bar() : std::function<void(double)>{}, &comm);
+                             comm.root() ? progress_bar() : std::function<void(double)>{}, &comm, &g_stop);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   if (!comm.root()) return 0;
   write_scan_outputs(out, sc, scan);
   std::printf("sextant scan: %s over %zu points in %.2f s wall on %d threads x %d ranks\n", key.c_str(),

@@ -6,7 +6,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <deque>
 #include <memory>
 #include <sstream>
@@ -32,19 +34,8 @@ namespace py = pybind11;
 using namespace sextant;
 
 namespace {
-// A Python callable as a progress report (fraction done, 0..1), called from the tracking
-// thread: it takes the GIL for the call. None: no report.
-std::function<void(double)> python_progress(py::object cb) {
-  if (cb.is_none()) return {};
-  return [cb](double f) {
-    py::gil_scoped_acquire gil;
-    try {
-      cb(f);
-    } catch (py::error_already_set& e) {
-      throw InputError(std::string("progress callback raised ") + e.what());
-    }
-  };
-}
+class PythonStop;
+std::function<void(double)> python_progress(py::object cb, PythonStop& stop);
 
 // A numpy array that views a std::vector<double> owned by `owner` (zero copy).
 py::array_t<double> view(std::vector<double>& v, py::handle owner, std::vector<py::ssize_t> shape = {}) {
@@ -113,32 +104,85 @@ std::vector<std::string> to_sets(const std::map<std::string, py::object>& sets) 
   }
   return out;
 }
-// A Python ring is prepared again before it is tracked or its optics computed when its
-// elements changed (lazily, as Ring.prepare(): constants, then the RF stable phase).
-// Ctrl-C during a run from Python: every 50 ms of tracking the GIL is taken and Python's
-// signal handlers run; a KeyboardInterrupt (or any exception they raise) stops the run
-// after the current turn and is raised again once the run has returned (its partial
-// outputs written first when an output folder was given).
-class PythonSignals : public Observer {
+// Ctrl-C, and Python exceptions from callbacks, while C++ tracks with the GIL released.
+// Python's own SIGINT handler only marks the signal for the main thread to act on when it
+// next runs Python code, which it does not do during a run (and the OpenMP thread that
+// runs observers need not be the main thread). So, for the length of a run, scan or
+// track, a C handler takes SIGINT: it sets `flag()`, which the tracker reads every turn
+// (the run ends after the current turn and keeps its partial outputs) and a scan before
+// each point. Python's handler is then put back and the signal handed to it
+// (PyErr_SetInterruptEx), so that what it raises (KeyboardInterrupt by default) is
+// raised. An exception from a progress callback, or KeyboardInterrupt inside a controller,
+// is kept the same way (the first one): the runs stop, and it is raised once they have
+// returned -- never thrown through an OpenMP region (a scan's progress update did that:
+// SIGABRT).
+class PythonStop {
  public:
-  void turn(TurnContext& ctx) override {
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_ < std::chrono::milliseconds(50)) return;
-    last_ = now;
-    py::gil_scoped_acquire gil;
-    if (PyErr_CheckSignals() != 0) {
-      error_ = std::make_unique<py::error_already_set>();
-      ctx.request_stop();
+  PythonStop() {
+    if (depth_++ == 0) {
+      flag_.store(0);
+      previous_ = PyOS_setsig(SIGINT, &PythonStop::on_signal);
     }
   }
-  bool raised() const { return error_ != nullptr; }
-  [[noreturn]] void raise() { throw std::move(*error_); }
+  ~PythonStop() { restore(); }
+  PythonStop(const PythonStop&) = delete;
+  PythonStop& operator=(const PythonStop&) = delete;
+  const std::atomic<int>* flag() const { return &flag_; }
+  bool stopped() const { return flag_.load() != 0; }
+  // With the GIL held, inside the catch of `e`.
+  void keep(py::error_already_set& e) {
+    if (!error_) error_ = std::make_unique<py::error_already_set>(std::move(e));
+    flag_.store(SIGINT);
+  }
+  // With the GIL held, after the run has returned (or thrown): Python's handler back, then
+  // the kept exception, or the signal handed to Python's handler, is raised.
+  void raise_if_stopped() {
+    const bool signalled = signalled_ || (flag_.load() != 0 && !error_);
+    restore();
+    if (error_) {
+      auto e = std::move(error_);
+      throw std::move(*e);
+    }
+    if (signalled) {
+      PyErr_SetInterruptEx(SIGINT);
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+    }
+  }
 
  private:
-  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+  static void on_signal(int sig) { flag_.store(sig); }
+  void restore() {
+    if (restored_) return;
+    restored_ = true;
+    signalled_ = flag_.load() != 0 && !error_;
+    if (--depth_ == 0) PyOS_setsig(SIGINT, previous_);
+  }
+  static inline std::atomic<int> flag_{0};
+  static inline int depth_ = 0;
+  static inline PyOS_sighandler_t previous_ = nullptr;
+  bool restored_ = false, signalled_ = false;
   std::unique_ptr<py::error_already_set> error_;
 };
 
+// A Python callable as a progress report (fraction done, 0..1), called from the tracking
+// thread: it takes the GIL for the call; what it raises is kept by `stop` (the run or scan
+// stops and raises it). None: no report.
+std::function<void(double)> python_progress(py::object cb, PythonStop& stop) {
+  if (cb.is_none()) return {};
+  PythonStop* st = &stop;
+  return [cb, st](double f) {
+    py::gil_scoped_acquire gil;
+    if (st->stopped()) return;
+    try {
+      cb(f);
+    } catch (py::error_already_set& e) {
+      st->keep(e);
+    }
+  };
+}
+
+// A Python ring is prepared again before it is tracked or its optics computed when its
+// elements changed (lazily, as Ring.prepare(): constants, then the RF stable phase).
 void prepare_ring(Ring& r) {
   r.prepare();
   bool has_rf = false;
@@ -153,19 +197,30 @@ void ensure_prepared(Ring& r) {
 // Tracks `beam` in place on `ring` under `st` (its observers, plus Ctrl-C), the GIL
 // released; each particle's delta from its ptau. The Python entry points that track a
 // beam of their own (track, track_record) go through here.
-RunResult track_in_place(Ring& ring, Particles& beam, RunSettings st) {
+// Refused before tracking: fewer than one turn (a negative count failed in
+// vector::reserve), an empty beam, and a particle the ring cannot start that is not
+// already lost (a zero spin, NaN, a momentum offset <= -1; setup/build.hpp unstartable).
+RunResult track_in_place(Ring& ring, Particles& beam, RunSettings st, py::object progress = py::none()) {
   ensure_prepared(ring);
+  if (st.turns < 1) throw InputError("track: num_turns must be >= 1 (got " + std::to_string(st.turns) + ")");
+  if (beam.size() == 0) throw InputError("track: the beam has no particles");
   std::vector<double> d;
   const Kinematics k = ring.kinematics();
-  for (std::size_t i = 0; i < beam.size(); ++i) d.push_back(delta_from_ptau(k, beam.ptau[i]));
-  PythonSignals signals;
-  st.observers.push_back(&signals);
+  for (std::size_t i = 0; i < beam.size(); ++i) {
+    d.push_back(delta_from_ptau(k, beam.ptau[i]));
+    if (beam.lost[i]) continue;
+    const std::string why = unstartable(ring, beam.get(i), d.back());
+    if (!why.empty()) throw InputError("track: particle " + std::to_string(i) + ": " + why);
+  }
+  PythonStop stop;
+  st.stop = stop.flag();
+  st.progress = python_progress(progress, stop);
   RunResult r;
   {
     py::gil_scoped_release release;
     r = run_beam(ring, beam, d, st);
   }
-  if (signals.raised()) signals.raise();
+  stop.raise_if_stopped();
   return r;
 }
 
@@ -434,13 +489,30 @@ PYBIND11_MODULE(_sextant, m) {
         RunOptions o;
         o.threads = threads;
         o.record = record;
-        o.progress = python_progress(progress);
         if (mpi) o.comm = &Comm::world();
+        const bool writes = !output.empty() && (!o.comm || o.comm->root());
+        // The output folder is locked, checked writable and given the scenario before any
+        // tracking, as by the command line (it was opened after the run: a busy or
+        // unwritable folder lost the whole run, and a finished run was replaced without
+        // the warning).
+        std::unique_ptr<RunDirectory> dir;
+        if (writes) {
+          dir = std::make_unique<RunDirectory>(output, RunDirectory::Mode::Fresh, [](const std::string& w) {
+            py::module_::import("warnings").attr("warn")(py::str(w));
+          });
+          save_run_scenario(output, sc);
+        }
+        PythonStop stop;
+        o.stop = stop.flag();
+        o.progress = python_progress(progress, stop);
         if (!controller.is_none()) {
           // Called from the tracking thread with the GIL released: take it for the call.
           // A Python exception becomes an InputError (the run ends, nothing is reported
-          // complete) with the Python message.
-          o.controller = [controller](const ControllerInput& in) {
+          // complete) with the Python message; KeyboardInterrupt (Ctrl-C while the
+          // controller runs) stops the run as Ctrl-C during tracking does: the knobs
+          // hold, the partial outputs are written and KeyboardInterrupt is raised.
+          PythonStop* st = &stop;
+          o.controller = [controller, st](const ControllerInput& in) {
             py::gil_scoped_acquire gil;
             try {
               py::dict knobs;
@@ -456,25 +528,25 @@ PYBIND11_MODULE(_sextant, m) {
               py::object r = controller(d);
               return r.cast<std::vector<double>>();
             } catch (py::error_already_set& e) {
-              throw InputError(std::string("controller raised ") + e.what());
+              if (!e.matches(PyExc_KeyboardInterrupt)) throw InputError(std::string("controller raised ") + e.what());
+              st->keep(e);
+              return in.knob_values;
             } catch (const py::cast_error&) {
               throw InputError("controller: must return a list of floats, one per sextupole family");
             }
           };
         }
-        PythonSignals signals;
-        o.observers.push_back(&signals);
         RunOutcome r;
-        {
+        try {
           py::gil_scoped_release release;
           r = run_scenario(sc, o);
+        } catch (const Interrupted&) {
+          stop.raise_if_stopped();  // stopped during set-up: nothing tracked, nothing written
+          throw;
         }
-        if (signals.raised()) r.result.interrupted = true;
-        if (!output.empty() && (!o.comm || o.comm->root())) {
-          RunDirectory dir(output, RunDirectory::Mode::Fresh);
-          write_run_outputs(output, r);
-        }
-        if (signals.raised()) signals.raise();
+        if (stop.stopped()) r.result.interrupted = true;
+        if (writes) write_run_outputs(output, r);
+        stop.raise_if_stopped();
         return r;
       },
       py::arg("scenario"), py::arg("threads") = -1, py::arg("record") = true, py::arg("output") = "",
@@ -519,12 +591,21 @@ PYBIND11_MODULE(_sextant, m) {
       "scan",
       [](const Scenario& sc, const std::string& key, const std::vector<std::string>& values, const std::string& out,
          int threads, py::object progress) {
+        // Every point checked, then the folder locked (as by the command line), before any runs.
+        scan_points(sc, key, values);
+        std::unique_ptr<RunDirectory> dir;
+        if (!out.empty()) dir = std::make_unique<RunDirectory>(out, RunDirectory::Mode::Fresh);
+        PythonStop stop;
+        const auto report = python_progress(progress, stop);
         ScanResult r;
-        const auto report = python_progress(progress);
-        {
+        try {
           py::gil_scoped_release release;
-          r = run_scan(sc, key, values, out, threads, report);
+          r = run_scan(sc, key, values, out, threads, report, nullptr, stop.flag());
+        } catch (const Interrupted&) {
+          stop.raise_if_stopped();
+          throw;
         }
+        stop.raise_if_stopped();
         if (!out.empty()) write_scan_outputs(out, sc, r);
         return r;
       },
@@ -687,17 +768,16 @@ PYBIND11_MODULE(_sextant, m) {
   m.def(
       "track_record",
       [](Ring& ring, Particles& beam, int64_t turns, int64_t every, int threads, py::object progress) {
-        if (turns < 1) throw InputError("track: num_turns must be >= 1");
+        if (turns < 1) throw InputError("track: num_turns must be >= 1 (got " + std::to_string(turns) + ")");
         if (every < 1) throw InputError("track: monitor_every must be >= 1");
         const double records = static_cast<double>(turns / every) + 2.0;
         check_held_record(records, beam.size(), 80.0, "track", "records", "raise monitor_every");
         RunSettings st;
         st.turns = turns;
         st.threads = threads;
-        st.progress = python_progress(progress);
         BeamSnapshots snaps(every, {});
         st.observers.push_back(&snaps);
-        const RunResult r = track_in_place(ring, beam, st);
+        const RunResult r = track_in_place(ring, beam, st, progress);
         const auto& sn = snaps.snapshots();
         const auto rows = static_cast<py::ssize_t>(sn.size()), cols = static_cast<py::ssize_t>(beam.size());
         py::dict out;

@@ -267,6 +267,22 @@ std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, do
   return d;
 }
 
+std::string unstartable(const Ring& ring, const ParticleState& p, double delta) {
+  // A NaN or 1e300 was "lost at the polarimeter, turn 0" in a run that said complete;
+  // a zero spin tracked and got rates.
+  const double dl = std::isnan(delta) ? delta_from_ptau(ring.kinematics(), p.ptau) : delta;
+  const double s2 = p.sx * p.sx + p.sy * p.sy + p.ss * p.ss;
+  if (!(std::isfinite(p.x) && std::isfinite(p.px) && std::isfinite(p.y) && std::isfinite(p.py) &&
+        std::isfinite(p.tau) && std::isfinite(p.ptau)))
+    return "a coordinate is not finite";
+  if (!(std::abs(p.x) <= ring.aperture && std::abs(p.y) <= ring.aperture))
+    return "it is outside the aperture (|x|, |y| <= " + std::to_string(ring.aperture) + " m)";
+  if (!(std::isfinite(dl) && dl > -1.0 && std::abs(dl) < 1.0))
+    return "its momentum offset is not a number in (-1, 1)";
+  if (!(std::isfinite(s2) && s2 > 0.25 && s2 < 4.0)) return "its spin is not finite or not near a unit vector";
+  return {};
+}
+
 Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame) {
   const Settings& s = sc.settings();
   const auto n = static_cast<std::size_t>(s.beam.particles);
@@ -279,24 +295,8 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
       throw InputError(sc.where(&s.beam.file) + ": the file holds " + std::to_string(b.size()) +
                        " particles, beam.particles is " + std::to_string(n) +
                        " (set beam.particles = " + std::to_string(b.size()) + ")");
-    // Every particle one the ring can start: finite coordinates and spin, inside the
-    // aperture, a momentum offset above -1 (a NaN or 1e300 was "lost at the polarimeter,
-    // turn 0" in a run that said complete).
-    const Kinematics kin = ring.kinematics();
     for (std::size_t i = 0; i < b.size(); ++i) {
-      const ParticleState p = b.get(i);
-      const double dl = i < deltas.size() ? deltas[i] : delta_from_ptau(kin, p.ptau);
-      const double s2 = p.sx * p.sx + p.sy * p.sy + p.ss * p.ss;
-      std::string why;
-      if (!(std::isfinite(p.x) && std::isfinite(p.px) && std::isfinite(p.y) && std::isfinite(p.py) &&
-            std::isfinite(p.tau) && std::isfinite(p.ptau)))
-        why = "a coordinate is not finite";
-      else if (!(std::abs(p.x) <= ring.aperture && std::abs(p.y) <= ring.aperture))
-        why = "it is outside the aperture (|x|, |y| <= " + std::to_string(ring.aperture) + " m)";
-      else if (!(std::isfinite(dl) && dl > -1.0 && std::abs(dl) < 1.0))
-        why = "its momentum offset is not a number in (-1, 1)";
-      else if (!(std::isfinite(s2) && s2 > 0.25 && s2 < 4.0))
-        why = "its spin is not finite or not near a unit vector";
+      const std::string why = unstartable(ring, b.get(i), i < deltas.size() ? deltas[i] : std::nan(""));
       if (!why.empty())
         throw InputError(sc.where(&s.beam.file) + ": particle " + std::to_string(i) + " of the file: " + why);
     }

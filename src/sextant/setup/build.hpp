@@ -1,5 +1,7 @@
 #pragma once
+#include <cmath>
 #include <memory>
+#include <string>
 
 #include "sextant/control/control_system.hpp"
 #include "sextant/core/frame.hpp"
@@ -25,6 +27,10 @@ Ring build_ring(const Scenario& sc);
 /// offsets, angles and a vertical spin point the same way in the lab), the closed orbit
 /// that of `ring`.
 Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame = Frame::cw());
+/// Why the ring cannot start particle `p` ("" when it can): a coordinate not finite,
+/// outside the aperture, a momentum offset `delta` (NaN: from p.ptau) outside (-1, 1),
+/// a spin not near a unit vector. Checked for beam files and for Python's Particles.
+std::string unstartable(const Ring& ring, const ParticleState& p, double delta = std::nan(""));
 /// The scenario's misalignments and per-element settings (ring.errors.*) and the
 /// quadrupole polarity (ring.quadrupole.polarity) applied to a built ring.
 void apply_ring_errors(const Scenario& sc, Ring& ring);
