@@ -187,4 +187,10 @@ rm "$T/ck0/checkpoint.bin" && mkdir "$T/ck0/checkpoint.bin"
 "$SX" run --resume "$T/ck0" > /dev/null 2> "$T/ck0d.err"; rc=$?
 [ $rc -eq 2 ] && grep -q "not a regular file" "$T/ck0d.err" && ok "checkpoint.bin a directory: exit 2" \
   || bad "checkpoint.bin a directory: rc=$rc $(cat "$T/ck0d.err")"
+# --- a file name of 254 characters: its temporary (NAME.tmp.PID) still fits NAME_MAX
+long="$T/$(printf 'n%.0s' $(seq 249)).yaml"
+"$SX" lattice export --format pals -o "$long" > /dev/null 2> "$T/long.err" && [ -s "$long" ] \
+  && ok "a 254-character output name is written" || bad "254-character output name: $(cat "$T/long.err")"
+# --- an unknown command is an error even beside --help (it printed the general help, exit 0)
+expect2 "unknown command with --help" "unknown command 'nosuch'" "$SX" nosuch --help
 finish

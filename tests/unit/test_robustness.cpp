@@ -556,3 +556,34 @@ TEST(Robustness, AYamlAliasBombIsRefusedAtOnce) {
   EXPECT_THROW_MSG(load_scenario(path, {}), "aliases");
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
 }
+
+// PALS lines counted their elements twice (150 001 refused as "more than 200000"); a
+// Lattice or Controller used as a line entry said "kind 'Lattice' is not supported
+// (sextant models ..., Lattice, Controller)".
+TEST(Robustness, PalsLinesCountTheirElementsOnceAndNameWhatIsNotALineEntry) {
+  auto pals = [](const std::string& line) {
+    return "PALS:\n  facility:\n    - d:\n        kind: Drift\n        length: 1.0e-3\n"
+           "    - q:\n        kind: Quadrupole\n        length: 0.1\n        MagneticMultipoleP: {Kn1: 0.1}\n"
+           "    - l:\n        kind: Lattice\n        branches: [ring]\n"
+           "    - k:\n        kind: Controller\n        variables: {v: 1}\n"
+           "        controls:\n          - {parameter: \"q>MagneticMultipoleP.Kn1\", expression: v}\n"
+           "    - ring:\n        kind: BeamLine\n        line:\n          - q\n" +
+           line + "    - use: ring\n";
+  };
+  const Reference ref = Reference::magic(Species::proton());
+  auto error = [&](const std::string& line) {
+    try {
+      load_ring_text(pals(line), "t.pals.yaml", ref, {}, {});
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const Ring ring = load_ring_text(pals("          - d: {repeat: 150001}\n"), "t.pals.yaml", ref, {}, {});
+  EXPECT_EQ(ring.elements.size(), 150003u);  // with q and the polarimeter marker
+  EXPECT_NE(error("          - d: {repeat: 100000}\n          - d: {repeat: 100000}\n").find("more than 200000"),
+            std::string::npos);
+  EXPECT_NE(error("          - d\n          - l\n").find("'l' is a Lattice, not an element"), std::string::npos)
+      << error("          - d\n          - l\n");
+  EXPECT_NE(error("          - d\n          - k\n").find("'k' is a Controller, not an element"), std::string::npos);
+}

@@ -572,6 +572,19 @@ int run_main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e4));
   bench->add_option("--set", sets, "override a key, e.g. integrator.deflector_steps=2 (repeatable)");
 
+  // An unknown command is an error even beside --help (`sextant nosuch --help` printed the
+  // general help with exit 0, as if nosuch existed).
+  bool known_command = argc < 2 || argv[1][0] == '-';
+  std::string known;
+  for (const auto* c : app.get_subcommands({})) {
+    known += (known.empty() ? "" : ", ") + c->get_name();
+    known_command = known_command || c->get_name() == argv[1];
+  }
+  if (!known_command) {
+    std::fprintf(stderr, "sextant: error: unknown command '%s' (the commands: %s; sextant --help)\n", argv[1],
+                 known.c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -402,6 +402,11 @@ struct PalsReader {
     const std::string kind = text(def["kind"], "kind");
     static const std::set<std::string> elements = {"Drift",    "Bend",   "Quadrupole", "Sextupole",
                                                    "RFCavity", "Marker", "Instrument", "BeginningEle"};
+    if (kind == "Lattice" || kind == "Controller")
+      fail(def["kind"], "'" + name + "' is a " + kind + ", not an element: a BeamLine's line holds elements and BeamLines (" +
+                            (kind == "Lattice" ? "a Lattice is chosen with 'use: " + name + "'"
+                                               : "a Controller sets element parameters from the facility list") +
+                            ")");
     if (!elements.count(kind)) {
       if (is_extension(kind)) fail(def["kind"], "element '" + name + "': kind '" + kind +
                                                     "' is an extension sextant cannot model (it models " +
@@ -576,8 +581,7 @@ struct PalsReader {
   }
 
   // ---- lines --------------------------------------------------------------------
-  void expand(const YAML::Node& line_def, const std::string& line_name, std::vector<Element>& out, int depth,
-              double& count) {
+  void expand(const YAML::Node& line_def, const std::string& line_name, std::vector<Element>& out, int depth) {
     if (depth > 16) fail(line_def, "BeamLine '" + line_name + "' nested too deeply");
     const YAML::Node line = line_def["line"];
     if (!line || !line.IsSequence()) fail(line_def, "BeamLine '" + line_name + "' needs 'line' (a list)");
@@ -627,13 +631,14 @@ struct PalsReader {
       const std::string kind = def["kind"] && def["kind"].IsScalar() ? def["kind"].Scalar() : "";
       std::vector<Element> one;
       if (kind == "BeamLine") {
-        double sub = 0;
-        expand(def, name, one, depth + 1, sub);
+        expand(def, name, one, depth + 1);
       } else {
         if (auto e = element(name, def)) one.push_back(*e);
       }
-      count += static_cast<double>(repeat) * static_cast<double>(one.size());
-      if (count + static_cast<double>(out.size()) > static_cast<double>(kMaxRingElements))
+      // (out already holds what this line expanded so far: counting it twice refused a
+      // 150 001-element ring as "more than 200000")
+      if (static_cast<double>(out.size()) + static_cast<double>(repeat) * static_cast<double>(one.size()) >
+          static_cast<double>(kMaxRingElements))
         fail(item, "the ring would have more than " + std::to_string(kMaxRingElements) + " elements");
       for (long r = 0; r < repeat; ++r) out.insert(out.end(), one.begin(), one.end());
     }
@@ -841,8 +846,7 @@ struct PalsReader {
     Ring ring;
     ring.reference = ref;
     std::vector<Element> els;
-    double count = 0;
-    expand(line_def, line_name, els, 0, count);
+    expand(line_def, line_name, els, 0);
     const bool has_polarimeter =
         !els.empty() && std::holds_alternative<Marker>(els.front()) && element_name(els.front()) == "polarimeter";
     if (!has_polarimeter) ring.elements.push_back(Marker{"polarimeter"});

@@ -39,7 +39,14 @@ void write_file_atomic(const std::string& path, const std::string& text) {
   // in place of a device node (/dev/full) or a symbolic link.
   if (const std::string what = not_regular(path); !what.empty())
     throw OutputError(path + ": is " + what + "; sextant replaces only regular files (choose another path)");
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  // NAME.tmp.PID, NAME cut so that the temporary's name fits NAME_MAX (255 bytes) when
+  // NAME itself does (a 250-character name failed "File name too long").
+  const std::string suffix = ".tmp." + std::to_string(::getpid());
+  const std::size_t slash = path.rfind('/');
+  const std::size_t base = slash == std::string::npos ? 0 : slash + 1;
+  std::string tmp = path;
+  if (tmp.size() - base + suffix.size() > 255 && tmp.size() - base <= 255) tmp.resize(base + 255 - suffix.size());
+  tmp += suffix;
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd < 0) throw OutputError(path + ": cannot write (" + reason() + ")");
   auto fail = [&](const char* what) {
