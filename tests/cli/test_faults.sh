@@ -191,6 +191,11 @@ rm "$T/ck0/checkpoint.bin" && mkdir "$T/ck0/checkpoint.bin"
 long="$T/$(printf 'n%.0s' $(seq 249)).yaml"
 "$SX" lattice export --format pals -o "$long" > /dev/null 2> "$T/long.err" && [ -s "$long" ] \
   && ok "a 254-character output name is written" || bad "254-character output name: $(cat "$T/long.err")"
+# --- check reads the files a run reads (a missing ramp or beam file was "OK")
+printf 'control:\n  ramp:\n    file: no-such-ramp.csv\n' > "$T/ramp-missing.yaml"
+expect2 "check with a missing ramp file" "cannot open ramp file" "$SX" check "$T/ramp-missing.yaml"
+printf 'beam:\n  file: no-such-beam.h5\n' > "$T/beam-missing.yaml"
+expect2 "check with a missing beam file" "no-such-beam.h5" "$SX" check "$T/beam-missing.yaml"
 # --- an unknown command is an error even beside --help (it printed the general help, exit 0)
 expect2 "unknown command with --help" "unknown command 'nosuch'" "$SX" nosuch --help
 finish

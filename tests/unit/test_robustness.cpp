@@ -587,3 +587,35 @@ TEST(Robustness, PalsLinesCountTheirElementsOnceAndNameWhatIsNotALineEntry) {
       << error("          - d\n          - l\n");
   EXPECT_NE(error("          - d\n          - k\n").find("'k' is a Controller, not an element"), std::string::npos);
 }
+
+// `check` estimated map mode at the element-mode rate (1e6 s of storage: 1.6e8 s), and a
+// run of 1e6 s started without a word.
+TEST(Robustness, AMapModeEstimateUsesTheMapRateAndALongRunSaysSoAsItStarts) {
+  const Scenario map = load_scenario("", {"tracking.mode=map", "tracking.duration=1e6"});
+  const Scenario el = load_scenario("", {"tracking.duration=1e6"});
+  const Ring ring = build_ring(map);
+  const ResourceEstimate m = estimate_resources(map, ring, turns_for(map, ring), 1);
+  const ResourceEstimate e = estimate_resources(el, ring, turns_for(el, ring), 1);
+  EXPECT_EQ(m.rate, kPlanningRateMap);
+  EXPECT_EQ(e.rate, kPlanningRate);
+  EXPECT_NEAR(m.seconds * kPlanningRateMap, e.seconds * kPlanningRate, 1e-9 * e.seconds * kPlanningRate);
+  // The warning comes before any tracking: a warn callback that throws ends the run there.
+  struct Seen : std::runtime_error {
+    using std::runtime_error::runtime_error;
+  };
+  RunOptions o;
+  o.warn = [](const std::string& w) {
+    if (w.find("estimated to take about") != std::string::npos) throw Seen(w);
+  };
+  try {
+    run_scenario(map, o);
+    ADD_FAILURE() << "no warning";
+  } catch (const Seen& w) {
+    EXPECT_NE(std::string(w.what()).find("h of wall time"), std::string::npos) << w.what();
+  }
+  // A short run does not warn.
+  std::vector<std::string> seen;
+  o.warn = [&](const std::string& w) { seen.push_back(w); };
+  run_scenario(load_scenario("", {"tracking.duration=1e-4"}), o);
+  for (const auto& w : seen) EXPECT_EQ(w.find("estimated to take"), std::string::npos) << w;
+}

@@ -61,7 +61,9 @@ ResourceEstimate estimate_resources(const Scenario& sc, const Ring& ring, int64_
     e.limit_source = "80 % of this machine's memory";
   }
   e.particle_turns = n * t;
-  e.seconds = e.particle_turns / (kPlanningRate * std::max(1, threads));
+  // (map mode was estimated at the element-mode rate: 1e6 s of storage read 1.6e8 s)
+  e.rate = s.tracking.mode == "map" ? kPlanningRateMap : kPlanningRate;
+  e.seconds = e.particle_turns / (e.rate * std::max(1, threads));
   return e;
 }
 
@@ -69,7 +71,7 @@ std::string ResourceEstimate::describe() const {
   char buf[256];
   std::snprintf(buf, sizeof buf,
                 "%.3g particle-turns (about %.3g s at %.0e particle-turns/s per thread); memory about %s (limit %s, %s)",
-                particle_turns, seconds, kPlanningRate, gib(memory_bytes).c_str(), gib(limit_bytes).c_str(),
+                particle_turns, seconds, rate, gib(memory_bytes).c_str(), gib(limit_bytes).c_str(),
                 limit_source.c_str());
   return buf;
 }

@@ -14,13 +14,20 @@ struct ResourceEstimate {
   double limit_bytes = 0;   // what the run may use
   std::string limit_source; // where the limit comes from
   double particle_turns = 0;
-  double seconds = 0;       // rough wall time at kPlanningRate per thread
+  double seconds = 0;       // rough wall time at kPlanningRate (map mode: kPlanningRateMap) per thread
+  double rate = 0;          // the planning rate used, particle-turns/s per thread
   std::string describe() const;
 };
 
 /// Particle-turns per second per thread assumed by the time estimate (the element-mode
 /// tracker does 1.2e5 to 2.4e5 on one core of the development machine; half of the lower).
 inline constexpr double kPlanningRate = 6e4;
+/// The same for map mode: on one core of the development machine (AMD EPYC, hybrid696,
+/// 74 particles, PID on, run.h5 off) 0.25 s of storage took 0.56 s more than 0.05 s, i.e.
+/// 6.8e6 particle-turns/s; a third of that, for rings of more stretches and the output.
+inline constexpr double kPlanningRateMap = 2e6;
+/// A run estimated to take longer than this (wall seconds) says so as it starts.
+inline constexpr double kLongRunSeconds = 3600.0;
 
 /// The machine's memory that a run may use by default: 80 % of the smaller of the
 /// physical memory and the control group's limit.

@@ -203,10 +203,16 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     Scenario beams = sc;  // two beams: twice the particles
     if (out.counter_ring)
       beams.set_field(&beams.settings().beam.particles, std::to_string(2 * s.beam.particles), "beam.direction = both");
-    check_resources(
-        estimate_resources(beams, ring, turns,
-                           resolve_threads(opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads))),
-        sc);
+    const ResourceEstimate est = estimate_resources(
+        beams, ring, turns, resolve_threads(opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads)));
+    check_resources(est, sc);
+    // A run of 1e6 s of storage started without a word.
+    if (est.seconds > kLongRunSeconds && !opt.resume) {
+      char h[32];
+      std::snprintf(h, sizeof h, "%.2g", est.seconds / 3600.0);
+      warn(std::string("this run is estimated to take about ") + h + " h of wall time (" + est.describe() +
+           "); Ctrl-C keeps a checkpoint to resume from");
+    }
   }
   uint64_t fingerprint = run_fingerprint(sc, ring);
   std::vector<double> deltas;
@@ -270,16 +276,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.record_stride = opt.record && s.output.hdf5 ? stride : 0;
   if (opt.controller) out.control->set_controller(opt.controller, opt.comm);
   st.observers.push_back(out.control.get());
-  std::unique_ptr<KnobRamp> ramp;
-  if (std::string file = s.control.ramp.file; !file.empty()) {
-    file = sc.resolve(file);
-    const std::string where = sc.where(&s.control.ramp.file);
-    ramp = std::make_unique<KnobRamp>(read_ramp_file(file), ring, where);
-    for (const auto& f : out.control->families())
-      if (f.enabled && ramp->ramps().count(f.knob))
-        throw InputError(where + ": knob '" + f.knob + "' is driven by a sextupole loop and cannot also be ramped");
-    st.observers.push_back(ramp.get());
-  }
+  std::unique_ptr<KnobRamp> ramp = build_ramp(sc, ring, *out.control);
+  if (ramp) st.observers.push_back(ramp.get());
   if (s.output.openpmd) {
     const int64_t every = s.output.openpmd_every;
     const double count = (every > 0 ? static_cast<double>(st.turns / every) : 0.0) + 2.0;

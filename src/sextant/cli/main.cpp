@@ -604,7 +604,12 @@ int run_main(int argc, char** argv) {
     if (*check) {
       Scenario sc = load_scenario(file, sets);
       Ring ring = build_ring(sc);
-      build_control(sc, ring);
+      const auto control = build_control(sc, ring);
+      // The files a run reads, read as the run reads them (a missing ramp file or a beam
+      // file's NaN spin passed as "OK").
+      build_ramp(sc, ring, *control);
+      std::vector<double> deltas;
+      build_beam(sc, ring, deltas);
       const OpticsResult o = compute_optics(ring, false);
       const ResourceEstimate est = estimate_resources(sc, ring, turns_for(sc, ring),
                                                       resolve_threads(static_cast<int>(sc.settings().tracking.threads)));

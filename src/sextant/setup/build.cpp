@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "sextant/core/constants.hpp"
+#include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/parse.hpp"
 #include "sextant/interchange/openpmd.hpp"
 #include "sextant/interchange/ring_input.hpp"
@@ -374,6 +375,17 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
 }  // namespace sextant
 
 namespace sextant {
+std::unique_ptr<KnobRamp> build_ramp(const Scenario& sc, const Ring& ring, const ControlSystem& control) {
+  const Settings& s = sc.settings();
+  if (s.control.ramp.file.empty()) return nullptr;
+  const std::string where = sc.where(&s.control.ramp.file);
+  auto ramp = std::make_unique<KnobRamp>(read_ramp_file(sc.resolve(s.control.ramp.file)), ring, where);
+  for (const auto& f : control.families())
+    if (f.enabled && ramp->ramps().count(f.knob))
+      throw InputError(where + ": knob '" + f.knob + "' is driven by a sextupole loop and cannot also be ramped");
+  return ramp;
+}
+
 std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   const Settings& s = sc.settings();
   PolarimeterSettings pol;

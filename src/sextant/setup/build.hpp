@@ -4,6 +4,7 @@
 #include <string>
 
 #include "sextant/control/control_system.hpp"
+#include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/frame.hpp"
 #include "sextant/core/particles.hpp"
 #include "sextant/io/scenario.hpp"
@@ -37,6 +38,10 @@ void apply_ring_errors(const Scenario& sc, Ring& ring);
 
 /// delta_i = sigma * Phi^-1(Phi(-c) + (i + 1/2)/N (Phi(c) - Phi(-c))), i = 0..N-1.
 std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, double cut);
+
+/// The knob ramps of control.ramp.file (nullptr when none), checked against `ring`'s
+/// knobs and against the loops of `control` (a knob a loop drives cannot be ramped).
+std::unique_ptr<KnobRamp> build_ramp(const Scenario& sc, const Ring& ring, const ControlSystem& control);
 
 /// The polarimeter and sextupole loops of a scenario (control.*, the stray-field
 /// keys). With control.pid.enabled = false it only measures.
