@@ -118,6 +118,10 @@ for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"
     assert a[k] == b[k], k
 assert a["map"]["rebuilds_knob"] >= 2, a["map"]
 assert "resumed_from_turn" in b
+# The counts cover the whole run (they counted only the resumed part): the same rebuilds,
+# and one build more, the resume'"'"'s own.
+assert b["map"]["rebuilds_knob"] == a["map"]["rebuilds_knob"], (a["map"], b["map"])
+assert b["map"]["builds"] == a["map"]["builds"] + 1, (a["map"], b["map"])
 ' --set beam.particles=16 --set tracking.duration=1.5 --set tracking.threads=2 --set output.figures=false \
   --set tracking.mode=map --set tracking.map.knob_width=4e-4 --set tracking.map.knob_nodes=3 \
   --set control.actuator.ripple_amplitude=1e-5 --set output.checkpoint_interval=0.2 --set output.hdf5=false

@@ -197,7 +197,21 @@ struct BeamRun {
   std::unique_ptr<BeamView> view;
   std::unique_ptr<RingMap> map;
   std::vector<double> centres;  // the map's knob box, in the checkpoint
+  MapStats before;              // a resumed run: the maps' counts before its checkpoint
 };
+
+// The counts of `b`'s maps over the whole run: those before a checkpoint it resumed from
+// and its own (the build at the resume included). A resumed run counted only its part.
+MapStats run_map_stats(const BeamRun& b) {
+  MapStats s = b.map->stats();
+  s.builds += b.before.builds;
+  s.rebuilds_knob += b.before.rebuilds_knob;
+  s.rebuilds_ring += b.before.rebuilds_ring;
+  s.build_seconds += b.before.build_seconds;
+  s.numerics += b.before.numerics;
+  s.outside_domain += b.before.outside_domain;
+  return s;
+}
 
 // The run's beams from its settings: the default one beam, or the list checked.
 std::vector<BeamSpec> resolve_beams(Ring& ring, std::size_t n, const RunSettings& st) {
@@ -223,7 +237,7 @@ std::vector<BeamSpec> resolve_beams(Ring& ring, std::size_t n, const RunSettings
 // turn, the particle count, the whole state after that turn in one order for writing
 // and reading: the maps' knob boxes, the beam, every observer's state, the rings'
 // strengths).
-constexpr uint64_t kCheckpointMagic = 0x36304B4354584553ull;  // "SEXTCK06"
+constexpr uint64_t kCheckpointMagic = 0x37304B4354584553ull;  // "SEXTCK07"
 
 void transfer_state(Archive& a, std::vector<BeamRun>& beams, Particles& beam, TurnContext& ctx,
                     const std::vector<Observer*>& observers) {
@@ -232,6 +246,14 @@ void transfer_state(Archive& a, std::vector<BeamRun>& beams, Particles& beam, Tu
     if (b.map) {
       if (!a.reading()) b.centres = b.map->centres();
       a.vec(b.centres);
+      MapStats c = a.reading() ? MapStats{} : run_map_stats(b);
+      a.pod(c.builds);
+      a.pod(c.rebuilds_knob);
+      a.pod(c.rebuilds_ring);
+      a.pod(c.build_seconds);
+      a.pod(c.numerics);
+      a.pod(c.outside_domain);
+      if (a.reading()) b.before = c;
     }
   for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss}) a.vec(*v);
   a.vec(beam.lost);
@@ -362,7 +384,7 @@ void collect_results(RunResult& res, std::vector<BeamRun>& beams, const Particle
     summarize_beam(out, beam, b.spec.first, *b.fit, *b.spec.ring);
     to_lab_frame(out, b.spec.frame);
     if (b.map) {
-      const MapStats& o = b.map->stats();
+      const MapStats o = run_map_stats(b);
       if (!res.map) {
         res.map = o;
         continue;
