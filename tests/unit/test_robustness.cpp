@@ -23,6 +23,7 @@
 #include "sextant/core/yaml_document.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/io/output.hpp"
+#include "sextant/interchange/openpmd.hpp"
 #include "sextant/interchange/ring_input.hpp"
 #include "tmp_file.hpp"
 
@@ -470,6 +471,38 @@ TEST(Robustness, TheFingerprintCoversTheRampFilesContent) {
   const uint64_t before = run_fingerprint(sc, ring);
   write_tmp("fp_ramp.csv", "time,knob,value\n0,imperfections.vertical_field,0\n1,imperfections.vertical_field,2e-9\n");
   EXPECT_NE(run_fingerprint(sc, ring), before);
+}
+
+// An edited beam file resumed (particles.csv showed its new initial conditions beside the
+// old particles' results), and so did a knob whose binding changed where the elements
+// read the same (a PALS Controller's factor -2 -> -4 at k_s = 0).
+TEST(Robustness, TheFingerprintCoversTheBeamFileAndTheKnobsBindings) {
+  const Scenario gen = load_scenario("", {"beam.particles=3"});
+  const Ring ring = build_ring(gen);
+  std::vector<double> deltas;
+  Particles beam = build_beam(gen, ring, deltas);
+  const std::string path = write_tmp("fp_beam.h5", "");
+  write_openpmd_beam(path, {BeamSnapshot{0, 0.0, beam, deltas}}, ring.reference, ring.revolution_period(), "t", "t");
+  const Scenario sc = load_scenario("", {"beam.particles=3", "beam.file=" + path});
+  const uint64_t before = run_fingerprint(sc, ring);
+  EXPECT_EQ(run_fingerprint(sc, ring), before);
+  beam.x[1] += 1e-6;
+  write_openpmd_beam(path, {BeamSnapshot{0, 0.0, beam, deltas}}, ring.reference, ring.revolution_period(), "t", "t");
+  EXPECT_NE(run_fingerprint(sc, ring), before);
+  std::remove(path.c_str());
+
+  Ring a = build_ring(gen), b = build_ring(gen);
+  const uint64_t fa = run_fingerprint(gen, a);
+  EXPECT_EQ(a.knob("sextupole.strength"), 0.0);
+  std::vector<KnobBinding> doubled;
+  for (const auto& k : b.knobs())
+    if (k.name == "sextupole.strength")
+      for (auto bd : k.bindings) {
+        bd.factor *= 2.0;
+        doubled.push_back(bd);
+      }
+  b.add_knob("sextupole.strength", "T/m^2", doubled);
+  EXPECT_NE(run_fingerprint(gen, b), fa);
 }
 
 TEST(Robustness, AVectorLengthThatWrapsAroundIsACorruptCheckpoint) {

@@ -1,6 +1,7 @@
 #include "sextant/app/runner.hpp"
 
 #include <algorithm>
+#include <fstream>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -82,9 +83,36 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
   Writer w;
   for (double& x : v) x += 0.0;
   w.vec(v);
-  if (const std::string& ramp = sc.settings().control.ramp.file; !ramp.empty())
-    w.str(read_text_file(sc.resolve(ramp), "ramp file"));  // the ramps' content, not their file's name
-  return fnv1a(w.data(), fnv1a(text));
+  // The knobs' bindings: a PALS Controller's factor changed from -2 to -4 in inputs/
+  // resumed (at k_s = 0 the elements read the same).
+  for (const auto& k : ring.knobs()) {
+    w.str(k.name);
+    for (const auto& b : k.bindings) {
+      w.pod<uint64_t>(b.element);
+      w.str(b.param);
+      w.pod(b.factor);
+    }
+  }
+  // The content of every file the scenario names, not its name: the ring file, the ramps,
+  // the beam file (an edited beam file resumed, its new initial conditions in particles.csv
+  // beside the old particles' results).
+  uint64_t files = fnv1a(text);
+  for (const auto& key : file_keys()) {
+    const std::string& name = sc.str(key);
+    if (name.empty()) continue;
+    std::ifstream in(sc.resolve(name), std::ios::binary);
+    if (!in) {  // a file the run does not read (a lattice_file beside another preset), or reads and refuses itself
+      files = fnv1a("unreadable " + key, files);
+      continue;
+    }
+    std::string chunk(1 << 20, '\0');
+    while (in) {
+      in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+      files = fnv1a(std::string_view(chunk.data(), static_cast<std::size_t>(in.gcount())), files);
+    }
+    files = fnv1a(key, files);
+  }
+  return fnv1a(w.data(), files);
 }
 
 namespace {
