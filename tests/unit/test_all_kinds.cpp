@@ -16,6 +16,7 @@
 #include "sextant/io/scenario.hpp"
 #include "sextant/maps/ring_map.hpp"
 #include "sextant/run/beam_run.hpp"
+#include "sextant/run/result_tables.hpp"
 #include "sextant/setup/build.hpp"
 
 namespace sextant {
@@ -190,6 +191,75 @@ TEST(AllKinds, EveryAlignmentAndFieldErrorIsRefusedByTheExports) {
     }
   }
   EXPECT_GE(checked, 10);  // quadrupole dx dy roll radial_field, deflector dx tilt radial_field, drift ..., dipole
+}
+}  // namespace
+}  // namespace sextant
+
+namespace sextant {
+namespace {
+std::string export_error(const Ring& ring) {
+  for (auto* write : {&write_bmad, &write_madx}) {
+    try {
+      (*write)(ring, "test");
+    } catch (const InputError& e) {
+      return e.what();
+    }
+  }
+  return "";
+}
+
+// Names: a comma in an element name gave 18 CSV fields under a 17-field header, a line
+// break exported a PALS file sextant could not read back, and the Bmad/MAD-X exports wrote
+// names that clash with the ones they make (QF0_H beside a split QF0, an element called
+// ring inside `ring: line`) or gave two different elements of one name the first's values,
+// all with exit 0.
+TEST(AllKinds, NamesAreQuotedInCsvAndExportsRefuseNamesThatClash) {
+  EXPECT_EQ(csv_field("QF0"), "QF0");
+  EXPECT_EQ(csv_field("Q,F"), "\"Q,F\"");
+  EXPECT_EQ(csv_field("say \"x\""), "\"say \"\"x\"\"\"");
+  EXPECT_EQ(csv_field("a\nb"), "\"a\nb\"");
+
+  Ring base = build_ring(load_scenario("", {"ring.sextupole.strength=-0.0016"}));
+  EXPECT_EQ(export_error(base), "");
+  {
+    Ring r = base;
+    r.elements.push_back(make_element("marker", "ring"));
+    r.prepare();
+    EXPECT_NE(export_error(r).find("also the name of the exported line"), std::string::npos) << export_error(r);
+  }
+  {
+    Ring r = base;
+    std::string quad;
+    for (const auto& e : r.elements)
+      if (std::holds_alternative<Quadrupole>(e)) quad = element_name(e);
+    r.elements.push_back(make_element("marker", quad + "_H"));
+    r.prepare();
+    EXPECT_NE(export_error(r).find("halves of quadrupole '" + quad + "'"), std::string::npos) << export_error(r);
+  }
+  {
+    Ring r = base;
+    Element a = make_element("drift", "OX"), b = make_element("drift", "OX");
+    set_param(a, "length", 0.1);
+    set_param(b, "length", 0.2);
+    r.elements.push_back(a);
+    r.elements.push_back(b);
+    r.prepare();
+    EXPECT_NE(export_error(r).find("both named 'OX' but differ"), std::string::npos) << export_error(r);
+  }
+  {
+    Ring r = base;
+    r.elements.push_back(make_element("marker", "M\nN"));
+    EXPECT_THROW(
+        {
+          try {
+            r.prepare();
+          } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("control character"), std::string::npos) << e.what();
+            throw;
+          }
+        },
+        InputError);
+  }
 }
 }  // namespace
 }  // namespace sextant

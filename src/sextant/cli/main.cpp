@@ -299,7 +299,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
     t.precision(10);
     t << "s,name,beta_x,alpha_x,beta_y,alpha_y,mu_x,mu_y,dx,dpx,x_co,y_co\n";
     for (const auto& p : o.twiss)
-      t << p.s << ',' << p.name << ',' << p.beta_x << ',' << p.alpha_x << ',' << p.beta_y << ',' << p.alpha_y << ','
+      t << p.s << ',' << csv_field(p.name) << ',' << p.beta_x << ',' << p.alpha_x << ',' << p.beta_y << ',' << p.alpha_y << ','
         << p.mu_x << ',' << p.mu_y << ',' << p.dx << ',' << p.dpx << ',' << p.x_co << ',' << frame.vertical(p.y_co) << '\n';
     write_file_atomic(twiss, t.str());
   }

@@ -107,6 +107,10 @@ std::string element_problem(const Element& e) {
   return std::visit(
       [](const auto& x) -> std::string {
         using T = std::decay_t<decltype(x)>;
+        // A line break in a name exported a PALS file sextant could not read back.
+        for (char ch : x.name)
+          if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f)
+            return std::string(T::kind) + " '" + x.name + "': its name has a control character (a line break, a tab)";
         for (const auto& p : T::params()) {
           const std::string why = param_problem(p.spec, p.get(x));
           if (!why.empty()) return "element '" + x.name + "' key '" + p.spec.name + "' " + why;

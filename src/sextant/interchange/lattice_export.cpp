@@ -19,10 +19,17 @@ std::string upper(std::string s) {
   return s;
 }
 
-// Bmad and MAD-X names: letters, digits, '_' and '.', case-insensitive, one definition each.
+// Bmad and MAD-X names: letters, digits, '_' and '.', case-insensitive, one definition
+// each. The names the export makes must not clash with the ring's: the line's own (ring),
+// a split quadrupole's halves and multipole (NAME_H, NAME_K2); and elements of one name
+// must be one element (the export defines a name once: the second's values would be the
+// first's). Each was written with exit 0.
 void check_names(const Ring& ring, const char* code) {
-  std::map<std::string, std::string> seen;
-  for (const auto& e : ring.elements) {
+  std::map<std::string, std::string> seen;                  // upper-case name -> name
+  std::map<std::string, std::size_t> first;                 // name -> its first element
+  std::map<std::string, std::string> made = {{"RING", "the exported line"}};  // upper -> what made it
+  for (std::size_t i = 0; i < ring.elements.size(); ++i) {
+    const Element& e = ring.elements[i];
     const std::string& n = element_name(e);
     bool ok = !n.empty() && std::isalpha(static_cast<unsigned char>(n[0]));
     for (char c : n)
@@ -35,7 +42,27 @@ void check_names(const Ring& ring, const char* code) {
       throw InputError(std::string(code) + " export: names '" + it->second + "' and '" + n +
                        "' are the same name there (names are case-insensitive)");
     seen[upper(n)] = n;
+    if (auto f = first.find(n); f != first.end()) {
+      std::vector<double> a, b;
+      param_values(ring.elements[f->second], a);
+      param_values(e, b);
+      if (a != b || e.index() != ring.elements[f->second].index())
+        throw InputError(std::string(code) + " export: elements " + std::to_string(f->second) + " and " +
+                         std::to_string(i) + " are both named '" + n +
+                         "' but differ (an error or setting applied to one): the export would give both the "
+                         "first's values; give them their own names");
+    } else {
+      first[n] = i;
+    }
+    if (const auto* q = std::get_if<Quadrupole>(&e); q && q->sextupole != 0.0) {
+      made[upper(n + "_H")] = "the halves of quadrupole '" + n + "'";
+      made[upper(n + "_K2")] = "the sextupole of quadrupole '" + n + "'";
+    }
   }
+  for (const auto& [u, what] : made)
+    if (auto it = seen.find(u); it != seen.end())
+      throw InputError(std::string(code) + " export: element name '" + it->second + "' is also the name of " + what +
+                       " in the exported file: rename it");
 }
 
 // The elements of a line: each ring element by name, a quadrupole with a sextupole

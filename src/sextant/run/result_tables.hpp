@@ -65,12 +65,22 @@ std::string column_name(const Column<Row>& c, std::size_t family) {
   return family == 0 ? std::string(c.name) : std::string(c.name) + "_" + std::to_string(family + 1);
 }
 
+/// A text cell of a CSV file (RFC 4180): as it is, or in double quotes (a quote doubled)
+/// when it holds a comma, a quote or a line break (an element name with a comma gave 18
+/// fields under a 17-field header).
+inline std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\r\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char ch : s) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+  return q + "\"";
+}
+
 /// Writes a cell as the CSV files do (the stream's precision for reals, integers as
-/// integers, text as it is).
+/// integers, text by csv_field).
 template <class Row>
 void write_cell(std::ostream& o, const Column<Row>& c, const Row& r, std::size_t family = 0) {
   if (c.kind == ColumnKind::Text)
-    o << c.text(r);
+    o << csv_field(c.text(r));
   else if (c.kind == ColumnKind::Integer)
     o << static_cast<int64_t>(c.value(r, family));
   else if (c.kind == ColumnKind::Boolean)
