@@ -200,6 +200,18 @@ ERRORS = [
           - {parameter: "[d]>MagneticMultipoleP.Bn1", expression: v}
 """ + use_line("d"), r"pattern '\[d\]': sextant reads patterns of names with '.', '.\*', '\|'"),
     ("repeat", FODO_HEAD + use_line("d: {repeat: 0}"), r"'repeat' expects an integer from 1 to"),
+    # Extension labels that cover the standard's own names made them vanish (exit 0), and
+    # sextant's own prefix hid a typo.
+    ("empty prefix", FODO_HEAD.replace("PALS:\n", "PALS:\n  extension_labels:\n    prefixes: {'': x}\n") +
+     use_line("d"), r"an empty label would cover every key"),
+    ("suffix P", FODO_HEAD.replace("PALS:\n", "PALS:\n  extension_labels:\n    suffixes: {P: x}\n") +
+     use_line("d"), r"'P' would cover PALS's own 'ApertureP'"),
+    ("sextant_ typo", FODO_HEAD + """    - q:
+        kind: Quadrupole
+        length: 1
+        MagneticMultipoleP: {Kn1: 0.1}
+        sextant_p: {type: quadrupole}
+""" + use_line("d", "q"), r"'sextant_p' is not modelled by sextant"),
     # A Controller named like a built-in knob replaced it: --set ring.imperfections.vertical_field
     # then set a quadrupole gradient.
     ("controller named like a built-in knob", FODO_HEAD + """    - q:

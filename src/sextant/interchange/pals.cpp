@@ -118,6 +118,18 @@ class NamePattern {
 const char* const kSupportedKinds =
     "Drift, Bend, Quadrupole, Sextupole, RFCavity, Marker, Instrument, BeginningEle, BeamLine, Lattice, Controller";
 
+// The PALS standard's own names that sextant knows (kinds, parameter groups, structural
+// keys; the standard's text at kPalsRevision): keys sextant reads or refuses by name, which
+// no extension label may cover.
+const char* const kPalsOwnNames[] = {
+    "ACKicker", "BeamBeam", "BeginningEle", "Bend", "Converter", "CrabCavity", "Drift", "EGun", "Feedback",
+    "Fiducial", "FloorShift", "Foil", "Fork", "Girder", "Instrument", "Kicker", "Marker", "Mask", "Match",
+    "Multipole", "NullEle", "Octupole", "Patch", "Quadrupole", "RFCavity", "Sextupole", "Solenoid", "Taylor",
+    "UnionEle", "Wiggler", "BeamLine", "Lattice", "Controller", "ApertureP", "BendP", "BodyShiftP",
+    "ElectricMultipoleP", "FloorP", "MagneticMultipoleP", "MetaP", "PatchP", "ReferenceP", "ReferenceChangeP", "RFP",
+    "SolenoidP", "TrackingP", "kind", "length", "name", "description", "inherit", "multipass", "repeat", "direction",
+    "line", "use", "variables", "controls", "control_type", "branches", "facility", "version", "extension_labels"};
+
 struct PalsReader {
   std::string path;
   Reference ref;
@@ -131,6 +143,8 @@ struct PalsReader {
   [[noreturn]] void fail(const YAML::Node& n, const std::string& msg) const { throw InputError(where(n) + ": " + msg); }
 
   bool is_extension(const std::string& key) const {
+    // sextant's own keys are never another code's: a typo `sextant_p:` was skipped as foreign.
+    if (key.rfind("sextant_", 0) == 0) return false;
     if (ext_names.count(key)) return true;
     for (const auto& p : ext_prefixes)
       if (key.rfind(p, 0) == 0) return true;
@@ -791,10 +805,25 @@ struct PalsReader {
                                                           : nullptr;
         if (!into) fail(k->first, "extension_labels: '" + key + "' (names, prefixes, suffixes)");
         if (!k->second.IsMap()) fail(k->second, "extension_labels." + key + " must be a map");
-        for (auto l = k->second.begin(); l != k->second.end(); ++l) into->insert(l->first.Scalar());
+        for (auto l = k->second.begin(); l != k->second.end(); ++l) {
+          const std::string label = l->first.Scalar();
+          // A label must not cover the standard's own names: prefix "" made ApertureP,
+          // SolenoidP and multipass vanish, suffix P every group (all with exit 0).
+          if (label.empty()) fail(l->first, "extension_labels." + key + ": an empty label would cover every key");
+          for (const char* std_name : kPalsOwnNames) {
+            const std::string n = std_name;
+            const bool covers = key == "names"      ? n == label
+                                : key == "prefixes" ? n.rfind(label, 0) == 0
+                                                    : n.size() >= label.size() &&
+                                                          n.compare(n.size() - label.size(), label.size(), label) == 0;
+            if (covers)
+              fail(l->first, "extension_labels." + key + ": '" + label + "' would cover PALS's own '" + n +
+                                 "' (an extension label marks another code's keys only)");
+          }
+          into->insert(label);
+        }
       }
     }
-    ext_prefixes.insert("sextant_");  // ours: read where it belongs, never reported as foreign
     const YAML::Node facility = pals["facility"];
     if (!facility || !facility.IsSequence()) fail(pals, "PALS needs 'facility' (a list)");
     std::optional<YAML::Node> use;
