@@ -144,5 +144,29 @@ TEST(Interchange, TfsTwissTableHasMadxLayoutAndTheOptics) {
   EXPECT_NEAR(std::stod(header.at("LENGTH")), ring.circumference(), 1e-9 * ring.circumference());
   EXPECT_EQ(header.at("TYPE"), "\"TWISS\"");
 }
+
+// A run's own beam.h5 could not start a run from its last iteration: the stored delta
+// was the injection label, which disagrees with ptau once the RF has moved it.
+TEST(Interchange, ALaterIterationCarriesItsOwnDeltaAndStartsARun) {
+  const Scenario sc = load_scenario("", {"beam.particles=4"});
+  const Ring ring = build_ring(sc);
+  std::vector<double> deltas;
+  const Particles start = build_beam(sc, ring, deltas);
+  Particles later = start;
+  const Kinematics k = ring.kinematics();
+  for (std::size_t i = 0; i < later.size(); ++i) later.ptau[i] = ptau_from_delta(k, deltas[i] + 3e-5);
+  const std::string path = test_helpers::write_tmp("later_iteration.h5", "");
+  write_openpmd_beam(path, {BeamSnapshot{0, 0.0, start, deltas}, BeamSnapshot{500, 1e-3, later, deltas}},
+                     ring.reference, ring.revolution_period(), "hybrid696", "test");
+  std::vector<double> d0, d1;
+  read_openpmd_beam(path, 0, ring.reference, d0);
+  EXPECT_EQ(d0, deltas);  // the generated labels, bit for bit
+  const Particles back = read_openpmd_beam(path, -1, ring.reference, d1);
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    EXPECT_EQ(d1[i], delta_from_ptau(k, later.ptau[i])) << i;
+    EXPECT_NEAR(d1[i], deltas[i] + 3e-5, 1e-15) << i;
+  }
+  std::remove(path.c_str());
+}
 }  // namespace
 }  // namespace sextant

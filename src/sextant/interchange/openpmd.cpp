@@ -126,7 +126,17 @@ void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>
     component("sextantCoordinates/py", b.py, 1.0);
     component("sextantCoordinates/tau", b.tau, 1.0);
     component("sextantCoordinates/ptau", b.ptau, 1.0);
-    if (snap.deltas.size() == n) component("sextantCoordinates/delta", snap.deltas, 1.0);
+    // The snapshot's own momentum offsets: the run's label of a particle (a generated
+    // beam's quantile, exact) while it agrees with ptau to 1e-12, else delta from ptau (the
+    // injection labels of a later iteration disagreed, so a run's beam.h5 could not start a
+    // run from its last iteration).
+    std::vector<double> delta(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double now = delta_from_ptau(k, b.ptau[i]);
+      const bool label = snap.deltas.size() == n && std::fabs(snap.deltas[i] - now) <= 1e-12 * (1.0 + std::fabs(now));
+      delta[i] = label ? snap.deltas[i] : now;
+    }
+    component("sextantCoordinates/delta", delta, 1.0);
   }
   h.close();
 }
