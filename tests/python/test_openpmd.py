@@ -148,6 +148,22 @@ def foreign_file(path, n=3, status=None, spin=(0.0, 0.0, 1.0), species="proton",
     return x, delta
 
 
+def big_constant(g):
+    """position/x a constant record declaring 1e8 particles."""
+    del g["position/x"]
+    c = g.create_group("position/x")
+    c.attrs.update({"value": 0.0, "shape": np.array([100000000], dtype=np.uint64), "unitSI": 1.0})
+
+
+def external_spin(g):
+    """spin/z an external link into another file (a run directory would keep the link)."""
+    other = g.file.filename + ".spin.h5"
+    with h5py.File(other, "w") as o:
+        o["z"] = np.ones(3)
+    del g["spin/z"]
+    g["spin/z"] = h5py.ExternalLink(other, "/z")
+
+
 def test_foreign_file_converts(tmp_path):
     path = tmp_path / "foreign.h5"
     x, delta = foreign_file(path)
@@ -174,6 +190,20 @@ ERRORS = [
     ("no spin", lambda p: foreign_file(p, extra=lambda g: g.__delitem__("spin/z")), [], r"spin/z is missing"),
     ("count", lambda p: foreign_file(p), ["--set", "beam.particles=4"],
      r"the file holds 3 particles, beam.particles is 4 \(set beam.particles = 3\)"),
+    # Each of these was read (exit 0) or allocated gigabytes before it was refused.
+    ("proton named, electron typed", lambda p: foreign_file(
+        p, extra=lambda g: g.attrs.__setitem__("speciesType", "electron")), [],
+     r"no particles of the scenario's species proton \(it has: proton \(electron\)\)"),
+    ("unitSI a string", lambda p: foreign_file(
+        p, extra=lambda g: g["position/x"].attrs.__setitem__("unitSI", "1e-3")), [],
+     r"position/x: unitSI must be one number"),
+    ("unitSI an array", lambda p: foreign_file(
+        p, extra=lambda g: g["position/x"].attrs.__setitem__("unitSI", np.array([1e-3, 1e-3]))), [],
+     r"position/x: unitSI must be one number"),
+    ("constant of 1e8 particles", lambda p: foreign_file(p, extra=big_constant), [],
+     r"the file holds 100000000 particles, beam.particles is 3"),
+    ("external link", lambda p: foreign_file(p, extra=external_spin), [],
+     r"spin/z is an HDF5 external link"),
 ]
 
 

@@ -161,13 +161,22 @@ class H5Reader {
   [[noreturn]] void fail(const std::string& msg) const { throw InputError(path_ + ": " + msg); }
 
   bool exists(const std::string& p) const {
-    // Each step of the path must exist (H5Lexists on a missing parent is an error).
+    // Each step of the path must exist (H5Lexists on a missing parent is an error), and be
+    // a hard link: an external link keeps the data in another file (a run directory's copy
+    // kept the link, not the data, and a link to a FIFO hung).
     std::string cur;
     std::size_t pos = 1;
     while (pos <= p.size()) {
       const std::size_t next = p.find('/', pos);
       cur = p.substr(0, next == std::string::npos ? p.size() : next);
       if (!cur.empty() && cur != "/" && H5Lexists(file_, cur.c_str(), H5P_DEFAULT) <= 0) return false;
+      if (!cur.empty() && cur != "/") {
+        H5L_info_t li;
+        if (H5Lget_info(file_, cur.c_str(), &li, H5P_DEFAULT) < 0) fail("cannot read the link " + cur);
+        if (li.type != H5L_TYPE_HARD)
+          fail(cur + " is an HDF5 " + std::string(li.type == H5L_TYPE_SOFT ? "soft" : "external") +
+               " link: sextant reads a beam file's records from the file itself (copy the data in)");
+      }
       if (next == std::string::npos) break;
       pos = next + 1;
     }
@@ -251,9 +260,23 @@ class H5Reader {
   }
   // A record component (a dataset, or a constant group with `value` and `shape`) of n
   // values, times its unitSI.
-  std::vector<double> component(const std::string& p, std::size_t& n, bool set_n) const {
+  // set_n: this component sets n, which must be `count` when that is not 0, else at most
+  // `max_count`; checked before anything is allocated.
+  std::vector<double> component(const std::string& p, std::size_t& n, bool set_n, std::size_t count = 0,
+                                std::size_t max_count = 0) const {
     if (!exists(p)) fail("record component " + p + " is missing");
+    // (a unitSI stored as a string or an array was ignored: mm read as m)
+    if (has_attribute(p, "unitSI") && !number_attribute(p, "unitSI"))
+      fail(p + ": unitSI must be one number");
     const double unit = number_attribute(p, "unitSI").value_or(1.0);
+    auto check_count = [&](uint64_t m) {
+      if (count != 0 && m != count)
+        fail("the file holds " + std::to_string(m) + " particles, beam.particles is " + std::to_string(count) +
+             " (set beam.particles = " + std::to_string(m) + ")");
+      if (count == 0 && m > max_count)
+        fail("the file declares " + std::to_string(m) + " particles, more than the " + std::to_string(max_count) +
+             " sextant reads");
+    };
     std::vector<double> v;
     if (is_group(p)) {
       const auto value = number_attribute(p, "value");
@@ -271,6 +294,7 @@ class H5Reader {
           fail(p + ": `shape` must be one number");
         }
         H5Aclose(a);
+        check_count(shape);
         m = static_cast<std::size_t>(shape);
         n = m;
       }
@@ -290,7 +314,10 @@ class H5Reader {
       H5Dclose(ds);
       fail(p + " must be a 1-D numeric dataset");
     }
-    if (set_n) n = static_cast<std::size_t>(k);
+    if (set_n) {
+      check_count(static_cast<uint64_t>(k));
+      n = static_cast<std::size_t>(k);
+    }
     if (static_cast<std::size_t>(k) != n) {
       H5Dclose(ds);
       fail(p + " has " + std::to_string(k) + " values, the particle group " + std::to_string(n));
@@ -316,7 +343,7 @@ std::string lower(std::string s) {
 }  // namespace
 
 Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Reference& ref,
-                            std::vector<double>& deltas) {
+                            std::vector<double>& deltas, std::size_t count, std::size_t max_count) {
   H5Reader f(path);
   const auto version = f.string_attribute("/", "openPMD");
   if (!version) f.fail("not an openPMD file (no `openPMD` attribute at /)");
@@ -344,9 +371,11 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
   std::string group;
   std::string found;
   for (const auto& sp : f.children(pdir.substr(0, pdir.size() - 1))) {
+    // speciesType decides where it is given (a group `proton` of speciesType electron was
+    // read as protons); the group's name only where it is not.
     const std::string type = f.string_attribute(pdir + sp, "speciesType").value_or(sp);
     found += (found.empty() ? "" : ", ") + sp + " (" + type + ")";
-    if (lower(type) == ref.species.name || lower(sp) == ref.species.name) {
+    if (lower(type) == ref.species.name) {
       if (!group.empty()) f.fail("more than one particle group of species " + ref.species.name);
       group = pdir + sp;
     }
@@ -355,7 +384,7 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
     f.fail("iteration " + std::to_string(it) + " has no particles of the scenario's species " + ref.species.name +
            " (it has: " + (found.empty() ? std::string("none") : found) + ")");
   std::size_t n = 0;
-  const auto x = f.component(group + "/position/x", n, true);
+  const auto x = f.component(group + "/position/x", n, true, count, max_count);
   auto with_offset = [&](std::vector<double> v, const char* c) {
     const std::string p = group + "/positionOffset/" + c;
     if (f.exists(p)) {

@@ -33,7 +33,10 @@ void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>
 /// coordinates for reference `ref`; `deltas` gets each particle's delta. InputError
 /// naming the file and what is wrong: not openPMD, no such iteration, no species of
 /// `ref`'s kind, missing records, a lost particle, a spin that is not a unit vector,
-/// records that disagree.
+/// records that disagree, a unitSI that is not one number, HDF5 links to other files.
+/// `count`: the particle count the caller expects (beam.particles), checked before any
+/// record is read; 0: any count up to `max_count` (a constant record's `shape: [1e8]`
+/// allocated every record before the count was seen).
 Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Reference& ref,
-                            std::vector<double>& deltas);
+                            std::vector<double>& deltas, std::size_t count = 0, std::size_t max_count = 100000000);
 }  // namespace sextant

@@ -863,7 +863,9 @@ PYBIND11_MODULE(_sextant, m) {
       "read_beam",
       [](const std::string& path, const Ring& ring, int64_t iteration) {
         std::vector<double> d;
-        return read_openpmd_beam(path, iteration, ring.reference, d);
+        // Any count whose records fit in this machine's memory (about 200 bytes per particle read).
+        return read_openpmd_beam(path, iteration, ring.reference, d, 0,
+                                 static_cast<std::size_t>(std::min(1e9, default_memory_limit_bytes() / 200.0)));
       },
       py::arg("path"), py::arg("ring"), py::arg("iteration") = -1,
       "the particles of an openPMD (BeamPhysics) file, iteration -1 = the last, in the coordinates of `ring`'s "

@@ -291,7 +291,7 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
     if (frame.counter_rotating)
       throw InputError(sc.where(&s.beam.file) +
                        ": a beam file holds one beam in its own frame; beam.direction ccw or both builds the beam");
-    Particles b = read_openpmd_beam(sc.resolve(s.beam.file), s.beam.file_iteration, ring.reference, deltas);
+    Particles b = read_openpmd_beam(sc.resolve(s.beam.file), s.beam.file_iteration, ring.reference, deltas, n);
     if (b.size() != n)
       throw InputError(sc.where(&s.beam.file) + ": the file holds " + std::to_string(b.size()) +
                        " particles, beam.particles is " + std::to_string(n) +
