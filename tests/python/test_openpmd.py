@@ -7,7 +7,9 @@ Run by ctest (the python test) with SEXTANT_BIN and PYTHONPATH set."""
 import json
 import os
 import re
+import signal
 import subprocess
+import time
 
 import h5py
 import numpy as np
@@ -236,3 +238,54 @@ def test_truncated_file_is_an_error(run, tmp_path, keep):
     r = sx("run", *SHORT, "--set", f"beam.file={path}", "-o", str(tmp_path / "r"), check=False)
     assert r.returncode == 2, (r.returncode, r.stderr)
     assert str(path) in r.stderr
+
+
+def global_heap_mutant(tmp_path, at, value=0xFF):
+    """A foreign file with one byte of HDF5's global heap (where h5py keeps variable-length
+    string attributes) changed: `at` bytes after the collection's GCOL signature."""
+    path = tmp_path / "good.h5"
+    foreign_file(path)
+    data = bytearray(path.read_bytes())
+    off = data.find(b"GCOL")
+    assert off > 0
+    data[off + at] = value
+    bad = tmp_path / f"heap{at}.h5"
+    bad.write_bytes(bytes(data))
+    return bad
+
+
+def test_a_corrupt_global_heap_is_refused_never_a_crash(tmp_path):
+    """One byte in the heap made libhdf5 crash (SIGSEGV in H5HG_read) in `run` and in
+    read_beam; the file is now read in a child process and a crash there is an InputError."""
+    ring = sextant.Ring.from_scenario(sextant.scenario())
+    corrupt = 0
+    for at in range(25, 32):
+        try:
+            sextant.read_beam(str(global_heap_mutant(tmp_path, at)), ring)
+        except sextant.InputError as e:
+            corrupt += "corrupt HDF5 file" in str(e)
+    assert corrupt >= 1
+    r = sx("run", *SHORT, "--set", f"beam.file={global_heap_mutant(tmp_path, 26)}", "--set", "beam.particles=3",
+           "-o", str(tmp_path / "r"), check=False)
+    assert r.returncode == 2 and "corrupt HDF5 file" in r.stderr, (r.returncode, r.stderr)
+
+
+def test_a_signal_ends_a_hanging_read_within_a_second(tmp_path):
+    """Another byte made libhdf5 loop forever, signals ignored."""
+    bad = global_heap_mutant(tmp_path, 24)
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("tracking:\n  duration: 1.0e-4\n")
+    # check keeps the default SIGINT action (it dies of it, its reader child with it); run
+    # ends the read and reports it (exit 130).
+    for cmd, codes in ((["check"], (-signal.SIGINT,)), (["run", "-o", str(tmp_path / "r")], (130,))):
+        p = subprocess.Popen([SX, *cmd, str(scenario), "--set", f"beam.file={bad}", "--set", "beam.particles=3"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        try:
+            err = p.communicate(timeout=5)[1]
+        finally:
+            p.kill()
+        assert time.monotonic() - t0 < 1.5, (cmd, err)
+        assert p.returncode in codes, (cmd, p.returncode, err)

@@ -21,6 +21,7 @@
 #include "sextant/app/map_check.hpp"
 #include "sextant/app/runner.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/core/signals.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/io/output.hpp"
@@ -73,7 +74,7 @@ void draw_figures(const Scenario& sc, const std::string& dir) {
                  dir.c_str(), dir.c_str());
 }
 
-std::atomic<int> g_stop{0};
+std::atomic<int>& g_stop = pending_signal();
 extern "C" void on_signal(int sig) { g_stop.store(sig); }
 
 int cmd_run(const std::string& file, const std::vector<std::string>& sets, const std::string& out_arg,
@@ -655,7 +656,7 @@ int run_main(int argc, char** argv) {
     return 2;
   } catch (const InputError& e) {
     std::fprintf(stderr, "sextant: error: %s\n", e.what());
-    return 2;
+    return g_stop.load() != 0 ? 128 + g_stop.load() : 2;  // a read a signal ended (a beam file's)
   } catch (const Interrupted& e) {
     std::fprintf(stderr, "sextant: %s\n", e.what());
     return 128 + e.signal;

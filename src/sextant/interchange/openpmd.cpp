@@ -2,13 +2,27 @@
 
 #include <hdf5.h>
 
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <chrono>
 #include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <optional>
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/core/serialize.hpp"
+#include "sextant/core/signals.hpp"
 #include "sextant/interchange/hdf5_writer.hpp"
 #include "sextant/physics/kinematics.hpp"
 
@@ -342,8 +356,9 @@ std::string lower(std::string s) {
 }
 }  // namespace
 
-Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Reference& ref,
-                            std::vector<double>& deltas, std::size_t count, std::size_t max_count) {
+namespace {
+Particles read_beam_here(const std::string& path, int64_t iteration, const Reference& ref,
+                         std::vector<double>& deltas, std::size_t count, std::size_t max_count) {
   H5Reader f(path);
   const auto version = f.string_attribute("/", "openPMD");
   if (!version) f.fail("not an openPMD file (no `openPMD` attribute at /)");
@@ -474,5 +489,127 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
     }
   }
   return b;
+}
+
+// Writes all of `data` to fd (EINTR retried); false when the reader has gone.
+bool write_all(int fd, const std::string& data) {
+  const char* p = data.data();
+  std::size_t left = data.size();
+  while (left > 0) {
+    const ssize_t w = ::write(fd, p, left);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    p += w;
+    left -= static_cast<std::size_t>(w);
+  }
+  return true;
+}
+}  // namespace
+
+// A foreign HDF5 file is read in a child process: libhdf5 follows the sizes and offsets
+// a file declares, and one corrupt byte made it crash (SIGSEGV in H5HG_read) or loop
+// forever ignoring signals. The child reads and sends back the beam or the error; the
+// parent waits in 100 ms slices, so that a crash, a hang past the time limit (10 s plus
+// 20 s per GiB of file) or a signal (pending_signal) ends the read with an InputError.
+// Under an MPI launcher the read is in-process (MPI and fork do not mix).
+Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Reference& ref,
+                            std::vector<double>& deltas, std::size_t count, std::size_t max_count) {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"})
+    if (std::getenv(v)) return read_beam_here(path, iteration, ref, deltas, count, max_count);
+  struct stat st {};
+  const double bytes = ::stat(path.c_str(), &st) == 0 ? static_cast<double>(st.st_size) : 0.0;
+  const double limit_s = 10.0 + 20.0 * bytes / (1024.0 * 1024.0 * 1024.0);
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) return read_beam_here(path, iteration, ref, deltas, count, max_count);
+  std::fflush(nullptr);
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return read_beam_here(path, iteration, ref, deltas, count, max_count);
+  }
+  if (pid == 0) {  // the child: read, send 'B' + the beam or 'E' + the message, leave without cleanup
+    ::close(fds[0]);
+    // Never outlive the parent (a parent killed by SIGINT left a looping child behind).
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(4);
+    // The default actions: a crash ends the child quietly (Python's faulthandler, inherited
+    // through fork, printed a traceback of the parent's threads).
+    for (int sig : {SIGINT, SIGTERM, SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL}) std::signal(sig, SIG_DFL);
+    Writer w;
+    try {
+      std::vector<double> d;
+      Particles b = read_beam_here(path, iteration, ref, d, count, max_count);
+      w.pod('B');
+      Particles empty;
+      b.each_array(empty, [&](const auto& mine, const auto&) { w.vec(mine); });
+      w.vec(d);
+    } catch (const std::exception& e) {
+      Writer err;
+      err.pod('E');
+      err.str(e.what());
+      w = err;
+    }
+    ::_exit(write_all(fds[1], w.data()) ? 0 : 3);
+  }
+  ::close(fds[1]);
+  std::string got;
+  char buf[1 << 16];
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string why;
+  for (;;) {
+    pollfd p{fds[0], POLLIN, 0};
+    const int r = ::poll(&p, 1, 100);
+    if (r > 0) {
+      const ssize_t k = ::read(fds[0], buf, sizeof buf);
+      if (k > 0) {
+        got.append(buf, static_cast<std::size_t>(k));
+        continue;
+      }
+      if (k == 0) break;  // the child closed its end: done, or gone
+      if (errno != EINTR && errno != EAGAIN) break;
+    }
+    if (const int sig = pending_signal().load(); sig != 0) {
+      why = "the read was interrupted by signal " + std::to_string(sig);
+      break;
+    }
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > limit_s) {
+      why = "the HDF5 library had not finished reading it after " + std::to_string(static_cast<int>(limit_s)) +
+            " s (a corrupt file makes it loop)";
+      break;
+    }
+  }
+  ::close(fds[0]);
+  if (!why.empty()) ::kill(pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!why.empty()) throw InputError(path + ": " + why);
+  if (WIFSIGNALED(status))
+    throw InputError(path + ": a corrupt HDF5 file (the HDF5 library failed reading it: signal " +
+                     std::to_string(WTERMSIG(status)) + ")");
+  try {
+    Reader r(got);
+    char tag = 0;
+    r.pod(tag);
+    if (tag == 'E') {
+      std::string msg;
+      r.str(msg);
+      throw InputError(msg);
+    }
+    if (tag != 'B') throw std::runtime_error("no result");
+    Particles b;
+    const Particles empty;
+    b.each_array(empty, [&](auto& mine, const auto&) { r.vec(mine); });
+    r.vec(deltas);
+    if (!r.done()) throw std::runtime_error("trailing data");
+    return b;
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception&) {
+    throw InputError(path + ": a corrupt HDF5 file (its reader ended without a result, exit status " +
+                     std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+  }
 }
 }  // namespace sextant

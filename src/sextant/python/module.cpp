@@ -18,6 +18,7 @@
 #include "sextant/app/runner.hpp"
 #include "sextant/app/summary_table.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/core/signals.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/diagnostics/beam_snapshots.hpp"
@@ -121,6 +122,7 @@ class PythonStop {
   PythonStop() {
     if (depth_++ == 0) {
       flag_.store(0);
+      pending_signal().store(0);
       previous_ = PyOS_setsig(SIGINT, &PythonStop::on_signal);
     }
   }
@@ -150,12 +152,18 @@ class PythonStop {
   }
 
  private:
-  static void on_signal(int sig) { flag_.store(sig); }
+  static void on_signal(int sig) {
+    flag_.store(sig);
+    pending_signal().store(sig);  // what a beam-file read in a child process polls
+  }
   void restore() {
     if (restored_) return;
     restored_ = true;
     signalled_ = flag_.load() != 0 && !error_;
-    if (--depth_ == 0) PyOS_setsig(SIGINT, previous_);
+    if (--depth_ == 0) {
+      PyOS_setsig(SIGINT, previous_);
+      pending_signal().store(0);
+    }
   }
   static inline std::atomic<int> flag_{0};
   static inline int depth_ = 0;
@@ -864,8 +872,17 @@ PYBIND11_MODULE(_sextant, m) {
       [](const std::string& path, const Ring& ring, int64_t iteration) {
         std::vector<double> d;
         // Any count whose records fit in this machine's memory (about 200 bytes per particle read).
-        return read_openpmd_beam(path, iteration, ring.reference, d, 0,
-                                 static_cast<std::size_t>(std::min(1e9, default_memory_limit_bytes() / 200.0)));
+        PythonStop stop;  // Ctrl-C ends the read (in its child process) within a second
+        Particles b;
+        try {
+          b = read_openpmd_beam(path, iteration, ring.reference, d, 0,
+                                static_cast<std::size_t>(std::min(1e9, default_memory_limit_bytes() / 200.0)));
+        } catch (const InputError&) {
+          stop.raise_if_stopped();
+          throw;
+        }
+        stop.raise_if_stopped();
+        return b;
       },
       py::arg("path"), py::arg("ring"), py::arg("iteration") = -1,
       "the particles of an openPMD (BeamPhysics) file, iteration -1 = the last, in the coordinates of `ring`'s "
