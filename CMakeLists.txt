@@ -162,11 +162,11 @@ if(SEXTANT_BUILD_TESTS)
 endif()
 
 # libFuzzer harnesses (clang with SEXTANT_SANITIZE): the scenario loader, the ring-file
-# reader, --set parsing and the checkpoint reader, each run for a bounded time in ctest
+# reader, --set parsing, the checkpoint reader and the beam-file reader, each run for a bounded time in ctest
 # (label `fuzz`) from the committed seeds in fuzz/corpus/.
 if(SEXTANT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND SEXTANT_BUILD_TESTS)
   set(SEXTANT_FUZZ_SECONDS 60 CACHE STRING "seconds each fuzzer runs in ctest")
-  foreach(target scenario ring_file set checkpoint)
+  foreach(target scenario ring_file set checkpoint beam_file)
     add_executable(fuzz_${target} fuzz/fuzz_${target}.cpp)
     target_link_libraries(fuzz_${target} PRIVATE sextant_core)
     target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)

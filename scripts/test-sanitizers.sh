@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The sanitizer half of the test command: sextant built with clang 14, AddressSanitizer and
 # UndefinedBehaviorSanitizer (any report fails the test) into build-san/, then the unit,
-# CLI and Python tests under it and the four libFuzzer harnesses for SEXTANT_FUZZ_SECONDS
+# CLI and Python tests under it and the five libFuzzer harnesses for SEXTANT_FUZZ_SECONDS
 # each (default 60). The physics tests and the examples run in the main build only (under
 # the sanitizers they would take most of an hour; they exercise the same code as the unit
 # tests with longer runs). The SSE2 baseline (SEXTANT_NATIVE=OFF, 2 SIMD lanes): see
