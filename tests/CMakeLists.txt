@@ -147,6 +147,8 @@ endforeach()
 
 # The floors of src/sextant against the layer table of docs/developing.md: no include
 # runs back up or sideways; and the check itself fails on such an include.
+add_test(NAME reliability_promises COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_reliability.py
+         ${CMAKE_SOURCE_DIR}/docs/reliability.md ${CMAKE_CURRENT_SOURCE_DIR} $<TARGET_FILE:sextant_tests>)
 add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py
                                --root ${CMAKE_SOURCE_DIR})
 add_test(NAME layering_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py

@@ -85,6 +85,9 @@ require(f"{name}: no particle lost", s["lost"] == 0, str(s["lost"]))
 require(f"{name}: every step converged",
         all(v == 0 for v in s["numerics"].values()) and all(v == 0 for v in s["map"]["build_numerics"].values()),
         str(s["numerics"]))
-require(f"{name}: one set of maps, never rebuilt",
-        s["map"]["builds"] == 1 and s["map"]["rebuilds_knob"] == 0 and s["map"]["rebuilds_ring"] == 0, str(s["map"]))
+# One set of maps per start (a resumed run's counts cover the whole run, the resume's own
+# build included), never rebuilt.
+require(f"{name}: one set of maps per start, never rebuilt",
+        (s["map"]["builds"] == 1 or ("resumed_from_turn" in s and s["map"]["builds"] >= 2))
+        and s["map"]["rebuilds_knob"] == 0 and s["map"]["rebuilds_ring"] == 0, str(s["map"]))
 done()

@@ -4,10 +4,13 @@
 Usage: /usr/bin/python3 python/sextant/plot.py DIR      (what `sextant plot DIR` runs)
        from sextant.plot import plot_dir; plot_dir("DIR")
 
-Run directory:  spin_rate_vs_delta.png, mean_sx.png, polarization.png, sx_per_particle.png
+Run directory:  spin_rate_vs_delta.png (the rates with the summary's quadratic and a cubic
+                fit, their R^2, the cubic's residuals, the fit window in synchrotron
+                periods), mean_sx.png, polarization.png, sx_per_particle.png
                 (needs run.h5 and python3-h5py), ks.png (controlled runs); time in ms, in s
                 for runs of over 10 s
-Scan directory: rate_vs_param.png (with the linear fit and its zero crossing),
+Scan directory: rate_vs_param.png (the linear fit of scan.json and a quadratic, with their
+                R^2; the zero crossing of the quadratic where the points curve),
                 rate_vs_delta_points.png (each point's rates vs delta)
 Signs: sextant's s_x points radially outward (Jackson's T-BMT sign); the paper's values
 compare as printed (docs/theory.md, "Reading the paper's signs").
@@ -19,11 +22,64 @@ import os
 import sys
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ["plot_dir", "plot_run", "plot_scan", "read_csv"]
+__all__ = ["plot_dir", "plot_run", "plot_scan", "read_csv", "polyfit_r2", "scan_zero_crossing", "fit_window_note"]
+
+
+def polyfit_r2(x, y, degree):
+    """Least-squares polynomial of `degree` through (x, y): (coefficients, lowest order
+    first; R^2; residuals). The figures fit the function the physics gives: a particle's
+    rate, averaged over a window of a non-integer number of synchrotron periods, is a
+    smooth function of its delta whose odd part does not average away, so a cubic is the
+    lowest order that follows it (the summary's quadratic is drawn beside it); a scan's
+    rate is smooth in the knob, linear to first order, and its curvature shows in a
+    quadratic."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    keep = np.isfinite(x) & np.isfinite(y)
+    x, y = x[keep], y[keep]
+    if x.size <= degree:
+        return None, float("nan"), np.array([])
+    scale = max(np.max(np.abs(x)), 1e-300)
+    c = np.polynomial.polynomial.polyfit(x / scale, y, degree)
+    res = y - np.polynomial.polynomial.polyval(x / scale, c)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(res ** 2)) / ss if ss > 0 else 1.0
+    return c / scale ** np.arange(degree + 1), r2, res
+
+
+def fit_window_note(summary):
+    """What the rate figure says of its fit window: its length in synchrotron periods and,
+    under 10, why its rates keep part of the oscillation (the run warns of it too)."""
+    periods = summary.get("fit_synchrotron_periods")
+    if periods is None:
+        return ""
+    note = f"; fit window {periods:.3g} synchrotron periods"
+    if periods < 10:
+        note += " (< 10: each rate keeps part of its synchrotron oscillation, within spin_rate_error)"
+    return note
+
+
+def scan_zero_crossing(x, y):
+    """(value, model) of a scan's zero crossing: the quadratic's root nearest the data when
+    a quadratic fits visibly better than the line (R^2 closer to 1 by a factor of 10 in
+    1 - R^2) and has a real root within the scanned range widened by its span, else the
+    line's; (None, None) without a crossing."""
+    lin, r2l, _ = polyfit_r2(x, y, 1)
+    quad, r2q, _ = polyfit_r2(x, y, 2) if len(x) >= 4 else (None, float("nan"), None)
+    lo, hi = float(np.min(x)), float(np.max(x))
+    if quad is not None and (1 - r2q) * 10 < (1 - r2l) and quad[2] != 0:
+        roots = [r.real for r in np.roots(quad[::-1]) if abs(r.imag) < 1e-12 * max(1.0, abs(r.real))]
+        roots = [r for r in roots if lo - (hi - lo) <= r <= hi + (hi - lo)]
+        if roots:
+            mid = 0.5 * (lo + hi)
+            return min(roots, key=lambda r: abs(r - mid)), "quadratic"
+    if lin is not None and lin[1] != 0:
+        return -lin[0] / lin[1], "linear"
+    return None, None
 
 
 def _value(text):
@@ -59,20 +115,30 @@ def plot_run(run_dir):
     summary = json.load(open(os.path.join(run_dir, "summary.json")))
     out = []
     p = read_csv(os.path.join(run_dir, "particles.csv"))
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, (ax, axr) = plt.subplots(2, 1, figsize=(6, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     d = [x * 1e4 for x in p["delta"]]
     ax.plot(d, [r * 1e3 for r in p["spin_rate"]], "o", ms=4, label="particles")
     c = summary.get("rate_vs_delta")
+    cubic, r2c, res = polyfit_r2(p["delta"], p["spin_rate"], 3)
     if c and len(d) > 2:
         lo, hi = min(p["delta"]), max(p["delta"])
-        xs = [lo + (hi - lo) * i / 100 for i in range(101)]
-        ax.plot([x * 1e4 for x in xs], [1e3 * (c["c0"] + c["slope"] * x + c["curvature"] * x * x) for x in xs], "-",
-                lw=1, label="quadratic fit")
+        xs = np.linspace(lo, hi, 101)
+        r2q = c.get("r2")
+        ax.plot(xs * 1e4, 1e3 * (c["c0"] + c["slope"] * xs + c["curvature"] * xs * xs), "-", lw=1,
+                label="quadratic (summary.json)" + (f", R$^2$ = {r2q:.4f}" if r2q is not None else ""))
+        if cubic is not None:
+            ax.plot(xs * 1e4, 1e3 * np.polynomial.polynomial.polyval(xs, cubic), "--", lw=1,
+                    label=f"cubic, R$^2$ = {r2c:.4f}")
+            axr.plot(d, res * 1e3, "o", ms=3)
         ax.legend(fontsize=8)
-    ax.set_xlabel(r"$\Delta p/p_0$ [$10^{-4}$]")
+    axr.axhline(0, color="k", lw=0.5)
+    axr.set_ylabel("cubic\nresidual", fontsize=8)
+    axr.set_xlabel(r"$\Delta p/p_0$ [$10^{-4}$]")
+    axr.grid(alpha=0.3)
     ax.set_ylabel(r"$d\theta/dt$ [mrad/s] ($\theta$ = atan2($s_x$, $s_s$), $s_x$ outward)")
+    window = fit_window_note(summary)
     ax.set_title(f"mean {summary['spin_rate_mean']:.3g} rad/s, rms {summary['spin_rate_rms']:.3g} rad/s "
-                 f"({summary.get('rate_fit', 'linear')} fit)", fontsize=9)
+                 f"({summary.get('rate_fit', 'linear')} fit){window}", fontsize=8, wrap=True)
     ax.grid(alpha=0.3)
     out.append(_save(fig, os.path.join(run_dir, "spin_rate_vs_delta.png")))
 
@@ -165,11 +231,16 @@ def plot_scan(scan_dir):
     f = meta["fit"]
     lo, hi = min(x), max(x)
     ax.plot([lo, hi], [1e3 * (f["intercept"] + f["slope"] * v) for v in (lo, hi)], "-", lw=1,
-            label=f"linear fit, R$^2$ = {f['r2']:.4f}")
-    zc = meta.get("zero_crossing")
+            label=f"linear fit (scan.json), R$^2$ = {f['r2']:.4f}")
+    quad, r2q, _ = polyfit_r2(x, s["spin_rate_mean"], 2) if len(x) >= 4 else (None, None, None)
+    if quad is not None:
+        xs = np.linspace(lo, hi, 101)
+        ax.plot(xs, 1e3 * np.polynomial.polynomial.polyval(xs, quad), "--", lw=1,
+                label=f"quadratic fit, R$^2$ = {r2q:.4f}")
+    zc, model = scan_zero_crossing(x, s["spin_rate_mean"])
     if zc is not None:
         ax.axvline(zc, color="gray", lw=0.8, ls=":")
-        ax.set_title(f"zero crossing at {key} = {zc:.5g}", fontsize=9)
+        ax.set_title(f"zero crossing ({model} fit) at {key} = {zc:.5g}", fontsize=9)
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel(key)
     ax.set_ylabel(r"$d\theta/dt$ [mrad/s] ($s_x$ outward)")

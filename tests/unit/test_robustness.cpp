@@ -652,3 +652,50 @@ TEST(Robustness, AMapModeEstimateUsesTheMapRateAndALongRunSaysSoAsItStarts) {
   run_scenario(load_scenario("", {"tracking.duration=1e-4"}), o);
   for (const auto& w : seen) EXPECT_EQ(w.find("estimated to take"), std::string::npos) << w;
 }
+
+// A Controller pattern of many names was matched element by element against every
+// alternative (1e6 names over a 99 000-element line: minutes); the names are now one
+// hash lookup, and a pattern of too many wildcard alternatives is refused.
+TEST(Robustness, AControllerPatternOfManyNamesIsFastAndManyWildcardsAreRefused) {
+  auto pals = [](const std::string& pattern) {
+    return "PALS:\n  facility:\n    - d:\n        kind: Drift\n        length: 1.0e-3\n"
+           "    - q:\n        kind: Quadrupole\n        length: 0.1\n        MagneticMultipoleP: {Kn1: 0.1}\n"
+           "    - k:\n        kind: Controller\n        variables: {v: 0.1}\n"
+           "        controls:\n          - {parameter: \"" +
+           pattern +
+           ">MagneticMultipoleP.Kn1\", expression: v}\n"
+           "    - ring:\n        kind: BeamLine\n        line:\n          - q\n          - d: {repeat: 99000}\n"
+           "    - use: ring\n";
+  };
+  const Reference ref = Reference::magic(Species::proton());
+  std::string names = "q";
+  for (int i = 0; i < 200000; ++i) names += "|x" + std::to_string(i);
+  const auto t0 = std::chrono::steady_clock::now();
+  const Ring ring = load_ring_text(pals(names), "t.pals.yaml", ref, {}, {});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  EXPECT_EQ(ring.knob("k"), 0.1);
+  std::string wild = "q";
+  for (int i = 0; i < 2000; ++i) wild += "|x" + std::to_string(i) + ".*";
+  EXPECT_THROW_MSG(load_ring_text(pals(wild), "t.pals.yaml", ref, {}, {}), "more than 1e8 matches");
+}
+
+// A checkpoint that cannot be written ends the run with an OutputError (exit 2) naming it,
+// and the previous checkpoint stays as it was (it resumes).
+TEST(Robustness, ACheckpointThatCannotBeWrittenEndsTheRunAndKeepsThePreviousOne) {
+  const std::string d = tmp_dir("ck_unwritable");
+  const Scenario sc = load_scenario("", {"tracking.duration=0.01", "beam.particles=2", "output.checkpoint_interval=1e-9"});
+  RunDirectory dir(d, RunDirectory::Mode::Fresh);
+  save_run_scenario(d, sc);
+  RunOptions o;
+  o.checkpoint_dir = d;
+  std::filesystem::create_directory(d + "/checkpoint.bin");  // what cannot be replaced
+  EXPECT_THROW_MSG(run_scenario(sc, o), "checkpoint not written, the run stops");
+  std::filesystem::remove(d + "/checkpoint.bin");
+  // A previous checkpoint and a write that fails (a file-size limit below its size).
+  std::ofstream(d + "/checkpoint.bin") << "previous";
+  {
+    FileSizeLimit limit(16);
+    EXPECT_THROW_MSG(run_scenario(sc, o), "checkpoint not written");
+  }
+  EXPECT_EQ(slurp(d + "/checkpoint.bin"), "previous");
+}

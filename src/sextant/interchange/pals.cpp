@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cstdlib>
 #include <tuple>
+#include <unordered_set>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -78,13 +79,34 @@ class NamePattern {
         alt.push_back({Lit, ch});
       }
     }
+    // Alternatives of plain characters go into a hash set: a pattern of 1e6 names over a
+    // 99 000-element line was matched element by element against every alternative
+    // (minutes; a 60 MB file, hours).
+    std::vector<std::vector<Tok>> wild;
+    for (auto& a : out.alts_) {
+      bool literal = true;
+      std::string text;
+      for (const Tok& t : a) {
+        literal = literal && t.kind == Lit;
+        text += t.c;
+      }
+      if (literal)
+        out.literals_.insert(text);
+      else
+        wild.push_back(std::move(a));
+    }
+    out.alts_ = std::move(wild);
     return out;
   }
   bool matches(const std::string& s) const {
+    if (literals_.count(s)) return true;
     for (const auto& a : alts_)
       if (match(a, s)) return true;
     return false;
   }
+  /// Alternatives with a wildcard: each is tried on every element (the literal names
+  /// are one hash lookup).
+  std::size_t wildcard_alternatives() const { return alts_.size(); }
 
  private:
   enum Kind { Lit, Any, Star };
@@ -113,6 +135,7 @@ class NamePattern {
     return j == t.size();
   }
   std::vector<std::vector<Tok>> alts_;
+  std::unordered_set<std::string> literals_;
 };
 
 const char* const kSupportedKinds =
@@ -739,6 +762,11 @@ struct PalsReader {
       if (!re)
         fail(c["parameter"], "Controller '" + name + "': pattern '" + pattern +
                                  "': sextant reads patterns of names with '.', '.*', '|' and '\\' escapes");
+      // Wildcard alternatives cost (alternatives x elements x name length): bounded.
+      if (static_cast<double>(re->wildcard_alternatives()) * static_cast<double>(ring.elements.size()) > 1e8)
+        fail(c["parameter"], "Controller '" + name + "': pattern with " + std::to_string(re->wildcard_alternatives()) +
+                                 " wildcard alternatives over " + std::to_string(ring.elements.size()) +
+                                 " elements: more than 1e8 matches to try (list the names, or use fewer wildcards)");
       std::size_t matched = 0;
       for (std::size_t i = 0; i < ring.elements.size(); ++i) {
         const Element& e = ring.elements[i];
