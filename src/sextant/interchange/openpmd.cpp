@@ -589,27 +589,31 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
   if (WIFSIGNALED(status))
     throw InputError(path + ": a corrupt HDF5 file (the HDF5 library failed reading it: signal " +
                      std::to_string(WTERMSIG(status)) + ")");
+  // A child that ended without a result (an exit by a sanitizer's report, say) is the
+  // same finding; the message of an 'E' result is the reader's own.
+  const std::string no_result = path + ": a corrupt HDF5 file (its reader ended without a result, exit status " +
+                                std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")";
+  std::string message;
+  Particles b;
   try {
     Reader r(got);
     char tag = 0;
     r.pod(tag);
     if (tag == 'E') {
-      std::string msg;
-      r.str(msg);
-      throw InputError(msg);
+      r.str(message);
+      if (message.empty()) message = no_result;
+    } else if (tag == 'B') {
+      const Particles empty;
+      b.each_array(empty, [&](auto& mine, const auto&) { r.vec(mine); });
+      r.vec(deltas);
+      if (!r.done()) message = no_result;
+    } else {
+      message = no_result;
     }
-    if (tag != 'B') throw std::runtime_error("no result");
-    Particles b;
-    const Particles empty;
-    b.each_array(empty, [&](auto& mine, const auto&) { r.vec(mine); });
-    r.vec(deltas);
-    if (!r.done()) throw std::runtime_error("trailing data");
-    return b;
-  } catch (const InputError&) {
-    throw;
-  } catch (const std::exception&) {
-    throw InputError(path + ": a corrupt HDF5 file (its reader ended without a result, exit status " +
-                     std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+  } catch (const std::exception&) {  // a result cut short (the Reader throws on truncation)
+    message = no_result;
   }
+  if (!message.empty()) throw InputError(message);
+  return b;
 }
 }  // namespace sextant
