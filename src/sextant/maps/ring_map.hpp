@@ -86,16 +86,33 @@ SegmentMap build_segment_map_here(const Ring& ring, std::size_t first, std::size
 void apply_segment_map(const double* coef, int monomials, ParticleStateT<Lanes>& p, bool spin);
 void apply_segment_map(const double* coef, int monomials, ParticleState& p, bool spin);
 
-struct MapStats {
+/// The counts of a run's maps that add up: over beams, and over a resume (the checkpoint
+/// writes them as they lie here: eight-byte fields, no padding).
+struct MapCounts {
   int64_t builds = 0;           // segment-map sets built (each: every node of the knob box)
   int64_t rebuilds_knob = 0;    // of them: a knob left its box
   int64_t rebuilds_ring = 0;    // of them: something else in the ring changed
   double build_seconds = 0.0;   // wall time of the builds
+  NumericsCounters numerics;    // the steppers' counters during the builds
+  int64_t outside_domain = 0;   // particle passes through a map from outside the box (+1 for a failed check)
+  MapCounts& operator+=(const MapCounts& o) {
+    builds += o.builds;
+    rebuilds_knob += o.rebuilds_knob;
+    rebuilds_ring += o.rebuilds_ring;
+    build_seconds += o.build_seconds;
+    numerics += o.numerics;
+    outside_domain += o.outside_domain;
+    return *this;
+  }
+};
+static_assert(sizeof(MapCounts) == 8 * 8, "MapCounts goes into checkpoints byte for byte");
+
+struct MapStats : MapCounts {
   int segments = 0;             // maps per turn
   int elements_tracked = 0;     // elements tracked element by element per turn (cavities)
-  NumericsCounters numerics;    // the steppers' counters during the builds
   MapDomain domain;             // of the last build
-  int64_t outside_domain = 0;   // particle passes through a map from outside the box (+1 for a failed check)
+  MapCounts& counts() { return *this; }
+  const MapCounts& counts() const { return *this; }
 };
 
 /// One ring in map mode: the turn loop's pusher (tracking/pusher.hpp) for a beam whose

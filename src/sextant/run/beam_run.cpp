@@ -197,19 +197,14 @@ struct BeamRun {
   std::unique_ptr<BeamView> view;
   std::unique_ptr<RingMap> map;
   std::vector<double> centres;  // the map's knob box, in the checkpoint
-  MapStats before;              // a resumed run: the maps' counts before its checkpoint
+  MapCounts before;             // a resumed run: the maps' counts before its checkpoint
 };
 
 // The counts of `b`'s maps over the whole run: those before a checkpoint it resumed from
 // and its own (the build at the resume included). A resumed run counted only its part.
 MapStats run_map_stats(const BeamRun& b) {
   MapStats s = b.map->stats();
-  s.builds += b.before.builds;
-  s.rebuilds_knob += b.before.rebuilds_knob;
-  s.rebuilds_ring += b.before.rebuilds_ring;
-  s.build_seconds += b.before.build_seconds;
-  s.numerics += b.before.numerics;
-  s.outside_domain += b.before.outside_domain;
+  s.counts() += b.before;
   return s;
 }
 
@@ -246,13 +241,8 @@ void transfer_state(Archive& a, std::vector<BeamRun>& beams, Particles& beam, Tu
     if (b.map) {
       if (!a.reading()) b.centres = b.map->centres();
       a.vec(b.centres);
-      MapStats c = a.reading() ? MapStats{} : run_map_stats(b);
-      a.pod(c.builds);
-      a.pod(c.rebuilds_knob);
-      a.pod(c.rebuilds_ring);
-      a.pod(c.build_seconds);
-      a.pod(c.numerics);
-      a.pod(c.outside_domain);
+      MapCounts c = a.reading() ? MapCounts{} : run_map_stats(b).counts();
+      a.pod(c);
       if (a.reading()) b.before = c;
     }
   for (auto* v : {&beam.x, &beam.px, &beam.y, &beam.py, &beam.tau, &beam.ptau, &beam.sx, &beam.sy, &beam.ss}) a.vec(*v);
@@ -389,12 +379,7 @@ void collect_results(RunResult& res, std::vector<BeamRun>& beams, const Particle
         res.map = o;
         continue;
       }
-      res.map->builds += o.builds;
-      res.map->rebuilds_knob += o.rebuilds_knob;
-      res.map->rebuilds_ring += o.rebuilds_ring;
-      res.map->build_seconds += o.build_seconds;
-      res.map->numerics += o.numerics;
-      res.map->outside_domain += o.outside_domain;
+      res.map->counts() += o.counts();
       // The beams' shadow checks: the worst errors, the smaller box.
       MapDomain& d = res.map->domain;
       d.shadows += o.domain.shadows;
