@@ -66,13 +66,11 @@ struct RunOptions {
 
 /// A signal (SIGINT, SIGTERM) arrived before the tracking began (nothing to resume), or
 /// during a scan (`during_scan`: the points not done were not run).
-struct Interrupted : std::runtime_error {
+struct Interrupted : SignalStop {
   Interrupted(int sig, const std::string& stage, bool during_scan = false)
-      : std::runtime_error("interrupted by signal " + std::to_string(sig) + " while " + stage +
-                           (during_scan ? " (a scan is not resumed: run it again)"
-                                        : " (before any tracking: nothing to resume)")),
-        signal(sig) {}
-  int signal;
+      : SignalStop(sig, "interrupted by signal " + std::to_string(sig) + " while " + stage +
+                            (during_scan ? " (a scan is not resumed: run it again)"
+                                         : " (before any tracking: nothing to resume)")) {}
 };
 
 /// What a checkpoint records of the run that wrote it: a hash of the scenario's

@@ -656,8 +656,8 @@ int run_main(int argc, char** argv) {
     return 2;
   } catch (const InputError& e) {
     std::fprintf(stderr, "sextant: error: %s\n", e.what());
-    return g_stop.load() != 0 ? 128 + g_stop.load() : 2;  // a read a signal ended (a beam file's)
-  } catch (const Interrupted& e) {
+    return 2;
+  } catch (const SignalStop& e) {  // the run's Interrupted, or a beam-file read a signal ended
     std::fprintf(stderr, "sextant: %s\n", e.what());
     return 128 + e.signal;
   } catch (const std::exception& e) {

@@ -17,4 +17,13 @@ class OutputError : public InputError {
  public:
   using InputError::InputError;
 };
+
+/// Work stopped because a signal asked the process to stop (core/signals.hpp): the CLI
+/// exits 128 + signal, Python hands the signal to its own handler. The runner's
+/// Interrupted is one; a beam-file read a signal ended is another.
+class SignalStop : public std::runtime_error {
+ public:
+  SignalStop(int sig, const std::string& what) : std::runtime_error(what), signal(sig) {}
+  int signal;
+};
 }  // namespace sextant

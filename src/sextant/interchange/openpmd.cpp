@@ -558,6 +558,7 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
   char buf[1 << 16];
   const auto t0 = std::chrono::steady_clock::now();
   std::string why;
+  int stopped_by = 0;  // the signal that ended the wait
   for (;;) {
     pollfd p{fds[0], POLLIN, 0};
     const int r = ::poll(&p, 1, 100);
@@ -570,8 +571,8 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
       if (k == 0) break;  // the child closed its end: done, or gone
       if (errno != EINTR && errno != EAGAIN) break;
     }
-    if (const int sig = pending_signal().load(); sig != 0) {
-      why = "the read was interrupted by signal " + std::to_string(sig);
+    if (pending_signal().load() != 0) {
+      stopped_by = pending_signal().load();
       break;
     }
     if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > limit_s) {
@@ -581,10 +582,12 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
     }
   }
   ::close(fds[0]);
-  if (!why.empty()) ::kill(pid, SIGKILL);
+  if (!why.empty() || stopped_by != 0) ::kill(pid, SIGKILL);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
+  if (stopped_by != 0)
+    throw SignalStop(stopped_by, path + ": the read was interrupted by signal " + std::to_string(stopped_by));
   if (!why.empty()) throw InputError(path + ": " + why);
   if (WIFSIGNALED(status))
     throw InputError(path + ": a corrupt HDF5 file (the HDF5 library failed reading it: signal " +

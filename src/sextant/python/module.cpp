@@ -121,7 +121,6 @@ class PythonStop {
  public:
   PythonStop() {
     if (depth_++ == 0) {
-      flag_.store(0);
       pending_signal().store(0);
       previous_ = PyOS_setsig(SIGINT, &PythonStop::on_signal);
     }
@@ -129,17 +128,19 @@ class PythonStop {
   ~PythonStop() { restore(); }
   PythonStop(const PythonStop&) = delete;
   PythonStop& operator=(const PythonStop&) = delete;
-  const std::atomic<int>* flag() const { return &flag_; }
-  bool stopped() const { return flag_.load() != 0; }
+  // The process's stop flag (core/signals.hpp): the tracker reads it every turn, run_scan
+  // before each point, a beam-file read in a child process while it waits.
+  const std::atomic<int>* flag() const { return &pending_signal(); }
+  bool stopped() const { return pending_signal().load() != 0; }
   // With the GIL held, inside the catch of `e`.
   void keep(py::error_already_set& e) {
     if (!error_) error_ = std::make_unique<py::error_already_set>(std::move(e));
-    flag_.store(SIGINT);
+    pending_signal().store(SIGINT);
   }
   // With the GIL held, after the run has returned (or thrown): Python's handler back, then
   // the kept exception, or the signal handed to Python's handler, is raised.
   void raise_if_stopped() {
-    const bool signalled = signalled_ || (flag_.load() != 0 && !error_);
+    const bool signalled = signalled_ || (stopped() && !error_);
     restore();
     if (error_) {
       auto e = std::move(error_);
@@ -152,20 +153,16 @@ class PythonStop {
   }
 
  private:
-  static void on_signal(int sig) {
-    flag_.store(sig);
-    pending_signal().store(sig);  // what a beam-file read in a child process polls
-  }
+  static void on_signal(int sig) { pending_signal().store(sig); }
   void restore() {
     if (restored_) return;
     restored_ = true;
-    signalled_ = flag_.load() != 0 && !error_;
+    signalled_ = stopped() && !error_;
     if (--depth_ == 0) {
       PyOS_setsig(SIGINT, previous_);
       pending_signal().store(0);
     }
   }
-  static inline std::atomic<int> flag_{0};
   static inline int depth_ = 0;
   static inline PyOS_sighandler_t previous_ = nullptr;
   bool restored_ = false, signalled_ = false;
@@ -548,7 +545,7 @@ PYBIND11_MODULE(_sextant, m) {
         try {
           py::gil_scoped_release release;
           r = run_scenario(sc, o);
-        } catch (const Interrupted&) {
+        } catch (const SignalStop&) {
           stop.raise_if_stopped();  // stopped during set-up: nothing tracked, nothing written
           throw;
         }
@@ -609,7 +606,7 @@ PYBIND11_MODULE(_sextant, m) {
         try {
           py::gil_scoped_release release;
           r = run_scan(sc, key, values, out, threads, report, nullptr, stop.flag());
-        } catch (const Interrupted&) {
+        } catch (const SignalStop&) {
           stop.raise_if_stopped();
           throw;
         }
