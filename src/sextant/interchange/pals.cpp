@@ -138,20 +138,56 @@ class NamePattern {
   std::unordered_set<std::string> literals_;
 };
 
-const char* const kSupportedKinds =
-    "Drift, Bend, Quadrupole, Sextupole, RFCavity, Marker, Instrument, BeginningEle, BeamLine, Lattice, Controller";
+// The element kinds sextant models, each with the parameter groups it reads (one table:
+// the kinds accepted, the groups each takes and the message that lists them).
+const std::vector<std::pair<std::string, std::set<std::string>>>& modelled_kinds() {
+  static const std::vector<std::pair<std::string, std::set<std::string>>> t = {
+      {"Drift", {}},
+      {"Bend", {"BendP", "MagneticMultipoleP", "ElectricMultipoleP"}},
+      {"Quadrupole", {"MagneticMultipoleP"}},
+      {"Sextupole", {"MagneticMultipoleP"}},
+      {"RFCavity", {"RFP"}},
+      {"Marker", {}},
+      {"Instrument", {}},
+      {"BeginningEle", {"ReferenceP"}}};
+  return t;
+}
+const std::set<std::string>* groups_of(const std::string& kind) {
+  for (const auto& [k, g] : modelled_kinds())
+    if (k == kind) return &g;
+  return nullptr;
+}
+// What a file may hold: the modelled element kinds and the structural ones.
+const std::string& supported_kinds() {
+  static const std::string s = [] {
+    std::string t;
+    for (const auto& [k, g] : modelled_kinds()) t += k + ", ";
+    return t + "BeamLine, Lattice, Controller";
+  }();
+  return s;
+}
 
 // The PALS standard's own names that sextant knows (kinds, parameter groups, structural
 // keys; the standard's text at kPalsRevision): keys sextant reads or refuses by name, which
-// no extension label may cover.
-const char* const kPalsOwnNames[] = {
-    "ACKicker", "BeamBeam", "BeginningEle", "Bend", "Converter", "CrabCavity", "Drift", "EGun", "Feedback",
-    "Fiducial", "FloorShift", "Foil", "Fork", "Girder", "Instrument", "Kicker", "Marker", "Mask", "Match",
-    "Multipole", "NullEle", "Octupole", "Patch", "Quadrupole", "RFCavity", "Sextupole", "Solenoid", "Taylor",
-    "UnionEle", "Wiggler", "BeamLine", "Lattice", "Controller", "ApertureP", "BendP", "BodyShiftP",
-    "ElectricMultipoleP", "FloorP", "MagneticMultipoleP", "MetaP", "PatchP", "ReferenceP", "ReferenceChangeP", "RFP",
-    "SolenoidP", "TrackingP", "kind", "length", "name", "description", "inherit", "multipass", "repeat", "direction",
-    "line", "use", "variables", "controls", "control_type", "branches", "facility", "version", "extension_labels"};
+// no extension label may cover. The modelled kinds and their groups come from
+// modelled_kinds(); the list below holds the rest.
+const std::vector<std::string>& pals_own_names() {
+  static const std::vector<std::string> names = [] {
+    std::set<std::string> n = {
+        "ACKicker", "BeamBeam", "Converter", "CrabCavity", "EGun", "Feedback", "Fiducial", "FloorShift", "Foil",
+        "Fork", "Girder", "Kicker", "Mask", "Match", "Multipole", "NullEle", "Octupole", "Patch", "Solenoid",
+        "Taylor", "UnionEle", "Wiggler", "BeamLine", "Lattice", "Controller", "ApertureP", "BodyShiftP", "FloorP",
+        "MetaP", "PatchP", "ReferenceChangeP", "SolenoidP", "TrackingP", "kind", "length", "name", "description",
+        "inherit", "multipass", "repeat", "direction", "line", "use", "variables", "controls", "control_type",
+        "branches", "facility", "version", "extension_labels"};
+    for (const auto& [kind, groups] : modelled_kinds()) {
+      n.insert(kind);
+      n.insert(groups.begin(), groups.end());
+    }
+    return std::vector<std::string>(n.begin(), n.end());
+  }();
+  return names;
+}
 
 struct PalsReader {
   std::string path;
@@ -437,36 +473,26 @@ struct PalsReader {
     const YAML::Node def = resolve_inherit(raw, 0);
     if (!def["kind"]) fail(raw, "element '" + name + "' has no 'kind'");
     const std::string kind = text(def["kind"], "kind");
-    static const std::set<std::string> elements = {"Drift",    "Bend",   "Quadrupole", "Sextupole",
-                                                   "RFCavity", "Marker", "Instrument", "BeginningEle"};
     if (kind == "Lattice" || kind == "Controller")
       fail(def["kind"], "'" + name + "' is a " + kind + ", not an element: a BeamLine's line holds elements and BeamLines (" +
                             (kind == "Lattice" ? "a Lattice is chosen with 'use: " + name + "'"
                                                : "a Controller sets element parameters from the facility list") +
                             ")");
-    if (!elements.count(kind)) {
+    const std::set<std::string>* groups = groups_of(kind);
+    if (!groups) {
       if (is_extension(kind)) fail(def["kind"], "element '" + name + "': kind '" + kind +
                                                     "' is an extension sextant cannot model (it models " +
-                                                    kSupportedKinds + ")");
+                                                    supported_kinds() + ")");
       fail(def["kind"], "element '" + name + "': kind '" + kind + "' is not supported (sextant models " +
-                            kSupportedKinds + ")");
+                            supported_kinds() + ")");
     }
-    static const std::map<std::string, std::set<std::string>> groups = {
-        {"Drift", {}},
-        {"Bend", {"BendP", "MagneticMultipoleP", "ElectricMultipoleP"}},
-        {"Quadrupole", {"MagneticMultipoleP"}},
-        {"Sextupole", {"MagneticMultipoleP"}},
-        {"RFCavity", {"RFP"}},
-        {"Marker", {}},
-        {"Instrument", {}},
-        {"BeginningEle", {"ReferenceP"}}};
     for (auto k = def.begin(); k != def.end(); ++k) {
       const std::string key = k->first.Scalar();
       if (key == "kind" || key == "length" || key == "sextant_P" || key == "name" || key == "description") continue;
-      if (groups.at(kind).count(key)) continue;
+      if ((*groups).count(key)) continue;
       if (is_extension(key)) continue;  // another code's data: not ours to read
       std::string list = "length";
-      for (const auto& g : groups.at(kind)) list += ", " + g;
+      for (const auto& g : (*groups)) list += ", " + g;
       fail(k->first, "element '" + name + "' (" + kind + "): '" + key + "' is not modelled by sextant (" + kind +
                          " reads " + list + ")");
     }
@@ -838,8 +864,7 @@ struct PalsReader {
           // A label must not cover the standard's own names: prefix "" made ApertureP,
           // SolenoidP and multipass vanish, suffix P every group (all with exit 0).
           if (label.empty()) fail(l->first, "extension_labels." + key + ": an empty label would cover every key");
-          for (const char* std_name : kPalsOwnNames) {
-            const std::string n = std_name;
+          for (const std::string& n : pals_own_names()) {
             const bool covers = key == "names"      ? n == label
                                 : key == "prefixes" ? n.rfind(label, 0) == 0
                                                     : n.size() >= label.size() &&
