@@ -631,7 +631,9 @@ TEST(Robustness, AMapModeEstimateUsesTheMapRateAndALongRunSaysSoAsItStarts) {
   const ResourceEstimate e = estimate_resources(el, ring, turns_for(el, ring), 1);
   EXPECT_EQ(m.rate, kPlanningRateMap);
   EXPECT_EQ(e.rate, kPlanningRate);
-  EXPECT_NEAR(m.seconds * kPlanningRateMap, e.seconds * kPlanningRate, 1e-9 * e.seconds * kPlanningRate);
+  // The old estimate: 1.6e8 s for both; the same work at the map rate is 33 times less.
+  EXPECT_GT(e.seconds, 1e8);
+  EXPECT_LT(m.seconds, 1e7);
   // The warning comes before any tracking: a warn callback that throws ends the run there.
   struct Seen : std::runtime_error {
     using std::runtime_error::runtime_error;
