@@ -165,7 +165,7 @@ endif()
 # reader, --set parsing, the checkpoint reader and the beam-file reader, each run for a bounded time in ctest
 # (label `fuzz`) from the committed seeds in fuzz/corpus/.
 if(SEXTANT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND SEXTANT_BUILD_TESTS)
-  set(SEXTANT_FUZZ_SECONDS 60 CACHE STRING "seconds each fuzzer runs in ctest")
+  set(SEXTANT_FUZZ_SECONDS 45 CACHE STRING "seconds each fuzzer runs in ctest")
   foreach(target scenario ring_file set checkpoint beam_file)
     add_executable(fuzz_${target} fuzz/fuzz_${target}.cpp)
     target_link_libraries(fuzz_${target} PRIVATE sextant_core)

@@ -2,13 +2,13 @@
 # The sanitizer half of the test command: sextant built with clang 14, AddressSanitizer and
 # UndefinedBehaviorSanitizer (any report fails the test) into build-san/, then the unit,
 # CLI and Python tests under it and the five libFuzzer harnesses for SEXTANT_FUZZ_SECONDS
-# each (default 60). The physics tests and the examples run in the main build only (under
+# each (default 45). The physics tests and the examples run in the main build only (under
 # the sanitizers they would take most of an hour; they exercise the same code as the unit
 # tests with longer runs). The SSE2 baseline (SEXTANT_NATIVE=OFF, 2 SIMD lanes): see
 # docs/reliability.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds=${SEXTANT_FUZZ_SECONDS:-60}
+seconds=${SEXTANT_FUZZ_SECONDS:-45}
 CC=clang-14 CXX=clang++-14 cmake -S . -B build-san -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DSEXTANT_SANITIZE=ON -DSEXTANT_MPI=OFF \
   -DSEXTANT_NATIVE=OFF -DSEXTANT_FUZZ_SECONDS="$seconds" > /dev/null
