@@ -68,6 +68,7 @@ add_library(sextant_core
   src/sextant/run/beam_run.cpp
   src/sextant/run/result_tables.cpp
   src/sextant/optics/optics.cpp
+  src/sextant/optics/spin_optics.cpp
   src/sextant/io/scenario.cpp
   src/sextant/setup/build.cpp
   src/sextant/io/output.cpp

@@ -20,7 +20,7 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 # compared bit for bit, 6 minutes under the sanitizers; the resume paths run here in the
 # faults test and the Robustness checkpoint tests), and install and pip_install (an installed sanitizer
 # binary loses the rpath of its sanitizer runtime). Three kill -9 rounds instead of six.
-skip='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinTune)\.'
+skip='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinOptics|SpinTune)\.'
 skip+='|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$|^pip_install$'
 export SEXTANT_KILL_ROUNDS=3
 ctest --test-dir build-san --output-on-failure -j2 -LE "example|long|benchmarks|docs" -E "$skip"

@@ -23,6 +23,7 @@ add_executable(sextant_tests
   physics/test_examples.cpp
   physics/test_errors.cpp
   physics/test_vertical_rate.cpp
+  physics/test_spin_optics.cpp
 )
 target_link_libraries(sextant_tests PRIVATE sextant_core GTest::gtest_main)
 target_compile_options(sextant_tests PRIVATE -Wall -Wextra)

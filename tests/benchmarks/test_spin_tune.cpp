@@ -6,6 +6,7 @@
 
 #include "../physics/helpers.hpp"
 #include "sextant/optics/optics.hpp"
+#include "sextant/optics/spin_optics.hpp"
 
 using namespace sextant;
 using namespace sextant::test_helpers;
@@ -136,4 +137,81 @@ TEST(SpinTune, ClosedOrbitRateInHybrid696MatchesFirstOrderEstimate) {
   EXPECT_NEAR(tracked / estimate, 1.0, 2e-3) << "tracked " << tracked << " estimate " << estimate;
   // And the rate the CLI reports for this case (tests/cli): angle over the period.
   EXPECT_NEAR(tracked * ring.revolution_frequency(), -51.05, 0.05);
+}
+
+// ---- Spin on the closed orbit (optics/spin_optics.hpp) against the same analytic cases ----
+
+TEST(SpinTune, RotationAxisOfKnownRotations) {
+  // Rotations about a known axis by angles from 1e-12 to pi - 1e-9 (the half turn is
+  // where the axis is read from the symmetric part): angle and axis back to round-off.
+  const Vector3 n = {0.48, -0.6, 0.64};  // a unit vector
+  for (double angle : {1e-12, 1e-6, 0.3, 1.5, 2.5, 3.0, constants::pi - 1e-9}) {
+    const double c = std::cos(angle), s = std::sin(angle);
+    Matrix3 r;
+    const double k[3][3] = {{0, -n[2], n[1]}, {n[2], 0, -n[0]}, {-n[1], n[0], 0}};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r[i][j] = (i == j ? c : 0.0) + s * k[i][j] + (1 - c) * n[i] * n[j];
+    const RotationAxis a = rotation_axis(r);
+    EXPECT_NEAR(a.angle, angle, 4e-16 + 1e-15 * angle) << angle;
+    const double tol = angle < 1e-6 ? 1e-3 : 1e-9;  // a tiny rotation's axis: round-off over its size
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(a.axis[i], n[i], tol) << angle << " " << i;
+  }
+  // The identity: no axis.
+  Matrix3 one{};
+  for (int i = 0; i < 3; ++i) one[i][i] = 1.0;
+  EXPECT_TRUE(std::isnan(rotation_axis(one).axis[0]));
+  EXPECT_EQ(rotation_axis(one).angle, 0.0);
+}
+
+TEST(SpinTune, ClosedOrbitSpinTuneOffMagicAndInAMagneticRing) {
+  // nu0 = |nu - round(nu)| about n0 = -sign(nu - round(nu)) y_hat, nu = G gamma - (G+1)/gamma
+  // (electric, E3) or G gamma (magnetic, M2): the spin turns by -2 pi nu about y. And
+  // Omega_y = -2 pi (nu - round(nu))/T.
+  struct Case {
+    const char* name;
+    Ring ring;
+    double nu;
+  };
+  const Reference e = Reference::with_momentum(Species::proton(), 400.0);
+  const Reference m = Reference::with_momentum(Species::proton(), 700.74);
+  const double G = e.species.anomaly;
+  const Case cases[] = {
+      {"E3 electric p = 400 MeV/c", bend_ring(e, 12, 20.0, Deflector{}), G * e.gamma0 - (G + 1) / e.gamma0},
+      {"M2 magnetic p = 700.74 MeV/c", bend_ring(m, 8, 10.0, SectorDipole{}), G * m.gamma0}};
+  for (const Case& c : cases) {
+    const ClosedOrbitSpin s = closed_orbit_spin(c.ring, 0.0);
+    const double frac = c.nu - std::round(c.nu);
+    EXPECT_NEAR(s.spin_tune(), std::abs(frac), 1e-11) << c.name;
+    EXPECT_NEAR(s.n0.axis[1], frac > 0 ? -1.0 : 1.0, 1e-12) << c.name;
+    EXPECT_NEAR(s.rate[1] * s.turn_time, -constants::two_pi * frac, 1e-10) << c.name;
+    EXPECT_NEAR(s.turn_time, c.ring.revolution_period(), 1e-15 * s.turn_time) << c.name;
+    // spin_optics on a ring whose maps cannot be built: the tracked result, the reason.
+    const SpinOptics so = spin_optics(c.ring, 3);
+    EXPECT_EQ(so.tracked.spin_tune(), s.spin_tune()) << c.name;
+    if (!so.no_maps.empty()) {
+      EXPECT_TRUE(std::isnan(so.map_rate_error)) << c.name;
+    }
+    std::printf("BENCHMARK %-44s sextant % .15e analytic % .15e (maps: %s)\n", c.name, s.spin_tune(), std::abs(frac),
+                so.no_maps.empty() ? "built" : so.no_maps.c_str());
+  }
+}
+
+TEST(SpinTune, ClosedOrbitAxisTiltsByTheEdm) {
+  // E4: off magic the EDM tilts n0 from the vertical by n_x/n_y = -(eta/2)/(beta (G - 1/(gamma^2-1)));
+  // at magic (SpinTune.EdmTiltsFrozenSpinWithJacksonSign) n0 is radial and the vertical
+  // rate of a longitudinal spin is -q eta E0/(2 m c): per turn -eta pi gamma0 beta0.
+  Species sp = Species::proton();
+  sp.edm_eta = 1e-5;
+  const Reference ref = Reference::with_momentum(sp, 400.0);
+  const ClosedOrbitSpin off = closed_orbit_spin(bend_ring(ref, 48, 40.0, Deflector{}), 0.0);
+  const double g = ref.gamma0;
+  const double tilt = -0.5 * sp.edm_eta / (ref.beta0 * (sp.anomaly - 1.0 / (g * g - 1.0)));
+  EXPECT_NEAR(off.n0.axis[0] / off.n0.axis[1] / tilt, 1.0, 1e-8);
+  EXPECT_NEAR(off.n0.axis[2], 0.0, 1e-12);
+  sp.edm_eta = 1e-8;
+  const Reference magic = Reference::magic(sp);
+  const ClosedOrbitSpin at = closed_orbit_spin(bend_ring(magic, 48, 52.33, Deflector{}), 0.0);
+  EXPECT_NEAR(std::abs(at.n0.axis[0]), 1.0, 1e-9);
+  const double per_turn = -1e-8 * constants::pi * magic.gamma0 * magic.beta0;
+  EXPECT_NEAR(at.vertical_rate() * at.turn_time / per_turn, 1.0, 1e-9);
 }

@@ -1,0 +1,103 @@
+#pragma once
+// Spin on the closed orbit (docs/theory.md, "Spin on the closed orbit"): the one-turn spin
+// rotation of a particle on the closed orbit at s = 0 (the polarimeter), its axis n0,
+// angle and spin tune, and the precession-rate vector in rad/s whose components are the
+// tracked diagnostics' rates: the in-plane rate (about the vertical) and the rotation that
+// moves s_y (the EDM signal and its false components). Two methods: element tracking of
+// three spins, and the ring's segment maps (map mode's own maps) evaluated on the closed
+// orbit; their difference is reported beside the result. And the dependence on the
+// momentum offset: the rates on the closed orbits at delta, their first and second
+// derivatives at delta = 0 with a truncation estimate, and from those the
+// synchrotron-averaged rate of a particle of momentum amplitude delta_hat.
+#include <array>
+#include <string>
+#include <vector>
+
+#include "sextant/core/frame.hpp"
+#include "sextant/maps/ring_map.hpp"
+#include "sextant/optics/optics.hpp"
+
+namespace sextant {
+using Matrix3 = std::array<std::array<double, 3>, 3>;
+using Vector3 = std::array<double, 3>;  // (x, y, s): radial, vertical, longitudinal (the beam's frame)
+
+/// A rotation's angle in [0, pi] and unit axis (right-handed: v turns towards axis x v).
+/// The axis is NaN when the rotation is the identity to round-off (no axis to speak of).
+struct RotationAxis {
+  double angle = 0;
+  Vector3 axis{};
+};
+RotationAxis rotation_axis(const Matrix3& r);
+
+struct ClosedOrbitSpin {
+  double delta = 0;      // the orbit's momentum offset at s = 0
+  Vector6 orbit{};       // the closed orbit at s = 0 (RF off: tau is free)
+  double turn_time = 0;  // s, one turn on it
+  Matrix3 rotation{};    // the one-turn spin rotation; column j is the image of e_j
+  RotationAxis n0;       // its angle and axis
+  Vector3 rate{};        // Omega = angle * axis / turn_time (rad/s): ds/dt = Omega x s per turn
+  /// nu0 = angle/(2 pi) in [0, 1/2]: the fractional spin tune about n0.
+  double spin_tune() const;
+  /// d atan2(s_x, s_s)/dt (rad/s): what the tracked spin_rate measures.
+  double in_plane_rate() const { return rate[1]; }
+  /// ds_y/dt of a longitudinal spin (rad/s, the beam's frame): -Omega_x.
+  double vertical_rate() const { return 0.0 - rate[0]; }
+};
+
+/// By element tracking (RF off) of three spins on the closed orbit at delta.
+ClosedOrbitSpin closed_orbit_spin(const Ring& ring, double delta);
+
+/// The ring's one-turn map as map mode builds it: segment maps of order `order` between
+/// the RF cavities, each cavity by itself (tracked with RF off here).
+struct OneTurnMaps {
+  int order = 0;
+  std::vector<SegmentMap> segments;  // in ring order; a gap between two is a cavity
+};
+OneTurnMaps build_one_turn_maps(const Ring& ring, int order);
+/// The same closed orbit's spin with the spin rotated by the maps (the orbit, found by
+/// element tracking, is the point the maps are evaluated at).
+ClosedOrbitSpin closed_orbit_spin(const Ring& ring, double delta, const OneTurnMaps& maps);
+
+/// A derivative at delta = 0 by finite differences over closed orbits at +-h, +-2h: the
+/// five-point value and, as its truncation estimate, its difference from the three-point
+/// value (which is the larger error of the two).
+struct Derivative {
+  Vector3 value{}, error{};
+};
+
+struct SpinOptics {
+  ClosedOrbitSpin tracked;     // delta = 0, element tracking
+  ClosedOrbitSpin mapped;      // delta = 0, the maps
+  int order = 0;               // of the maps
+  double step = 0;             // h of the differences
+  double map_rate_error = 0;   // max |Omega_maps - Omega_tracked| over delta = 0, +-h, +-2h (rad/s)
+  std::string no_maps;         // why the maps could not be built ("" when they were; then NaN above)
+  Derivative d_rate, d2_rate;  // dOmega/ddelta, d2Omega/ddelta2 at delta = 0 (rad/s): closed orbits, RF off
+  /// The turn time on the closed orbits, T(delta)/T(0) - 1 = slip delta + slip2 delta^2
+  /// (slip is the slip factor eta; slip2 the second-order one).
+  double slip = 0, slip2 = 0;
+  /// The coefficient K of the synchrotron-averaged rate Omega(0) + K delta_hat^2 of a
+  /// particle whose momentum oscillates with amplitude delta_hat (rad/s): to second order
+  /// in delta_hat and adiabatic (Q_s << 1), from the spin phase per turn phi(delta) =
+  /// Omega(delta) T(delta) and the condition that the oscillation is closed, <T(delta)> =
+  /// T(0) over the turns, i.e. <delta> = -(slip2/slip) <delta^2>, <delta^2> = delta_hat^2/2:
+  ///   K = (phi''/2 - phi' slip2/slip) / (2 T(0)).
+  /// The shift of <delta> is what the sextupoles tune (they change slip2): it is the larger
+  /// term on the paper's ring (docs/theory.md, "Spin on the closed orbit").
+  Derivative averaged;
+  Vector3 synchrotron_averaged_rate(double delta_hat) const;
+};
+
+/// One beam's spin optics and its frame: what optics --spin and Ring.spin_optics report
+/// (run/result_tables.hpp spin_optics_columns: vertical quantities in the lab frame, y up,
+/// as summary.json has them; vectors in the beam's own frame).
+struct BeamSpinOptics {
+  Frame frame;
+  SpinOptics so;
+};
+
+/// Spin on the closed orbit at delta = 0 and its momentum dependence (steps h), from
+/// element tracking, with the maps of order `order` beside it (a ring with an element
+/// that has no series form gets no maps: `no_maps` says why, the rest stands).
+SpinOptics spin_optics(const Ring& ring, int order, double h = 1e-4);
+}  // namespace sextant
