@@ -96,6 +96,8 @@ where = {
     "monitors": "run.h5 `/monitors/MONITOR` (per beam), `sextant.Run.monitors` and `Run.beam_monitors(NAME)`",
     "scan": "scan.csv (its first column named after the scanned key), `sextant.Scan` (the same names as "
             "attributes, `values` for the first)",
+    "spin_optics": "`sextant optics --spin --json` (`spin.BEAM`, one object per stored beam), "
+                   "`Ring.spin_optics()` (docs/theory.md, \"Spin on the closed orbit\")",
     "summary": "summary.json's scalars (their units in its `units` object; the optional ones only when they "
                "apply), the `sextant.Run` properties of the same names and `Run.summary`",
 }

@@ -340,6 +340,16 @@ def _ring_twiss(self):
     return Twiss(_sextant.twiss_table(self))
 
 
+def _ring_spin_optics(self, order=3, step=1e-4, direction="cw"):
+    """Spin on the closed orbit at s = 0 (docs/theory.md, "Spin on the closed orbit"): a
+    dict of TABLES["spin_optics"] (names, units and meanings there) -- spin tune nu0, axis
+    n0, precession rates (rad/s), their delta derivatives from closed orbits at 0, +-step,
+    +-2 step (RF off) with truncation estimates, the synchrotron-averaged rate coefficient,
+    and the maps of `order` against element tracking. direction "ccw": the ring as the
+    counter-clockwise beam sees it (vertical quantities in the lab frame, y up)."""
+    return _sextant.spin_optics(self, order, step, direction)
+
+
 _SPINS = {"longitudinal": (0.0, 0.0, 1.0), "radial": (1.0, 0.0, 0.0), "vertical": (0.0, 1.0, 0.0)}
 
 
@@ -391,5 +401,6 @@ def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None,
 Ring.from_file = staticmethod(_ring_from_file)
 Ring.preset = staticmethod(_ring_preset)
 Ring.twiss = _ring_twiss
+Ring.spin_optics = _ring_spin_optics
 Ring.build_particles = _ring_build_particles
 Ring.track = _ring_track

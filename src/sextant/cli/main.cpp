@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "sextant/app/resources.hpp"
+#include "sextant/app/summary_table.hpp"
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/map_check.hpp"
 #include "sextant/app/runner.hpp"
@@ -29,6 +30,7 @@
 #include "sextant/interchange/lattice_export.hpp"
 #include "sextant/interchange/pals.hpp"
 #include "sextant/optics/optics.hpp"
+#include "sextant/optics/spin_optics.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/run/beam_run.hpp"
 #ifdef _OPENMP
@@ -276,10 +278,37 @@ int cmd_lattice_export(const std::string& file, const std::vector<std::string>& 
   return 0;
 }
 
+// Spin on the closed orbit of each stored beam (optics --spin), its columns from
+// spin_optics_columns(): JSON by beam name, or text.
+nlohmann::json spin_optics_report(const Ring& cw_ring, const Scenario& sc, bool print) {
+  const auto& direction = sc.settings().beam.direction;
+  const int order = static_cast<int>(sc.settings().tracking.map.order);
+  nlohmann::json all = nlohmann::json::object();
+  for (const Frame frame : {Frame::cw(), Frame::ccw()}) {
+    if (direction != "both" && (direction == "ccw") != frame.counter_rotating) continue;
+    const BeamSpinOptics b{frame, spin_optics(frame.counter_rotating ? cw_ring.counter_rotating() : cw_ring, order)};
+    nlohmann::json& j = all[frame.direction()];
+    if (print) std::printf("spin on the closed orbit (%s), delta = 0, RF off, by element tracking:\n", frame.direction());
+    for (const auto& c : spin_optics_columns()) {
+      j[c.name] = json_cell(c, b);
+      if (!print) continue;
+      if (c.kind == ColumnKind::Text) {
+        if (!c.text(b).empty()) std::printf("  %-44s %s\n", c.name, c.text(b).c_str());
+      } else if (c.kind == ColumnKind::Integer) {
+        std::printf("  %-44s %d\n", c.name, static_cast<int>(c.value(b, 0)));
+      } else {
+        std::printf("  %-44s % .9e %s\n", c.name, c.value(b, 0), std::string(c.unit) == "1" ? "" : c.unit);
+      }
+    }
+  }
+  return all;
+}
+
 int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bool json, const std::string& twiss,
-               const std::string& tfs) {
+               const std::string& tfs, bool spin) {
   Scenario sc = load_scenario(file, sets);
   Ring ring = build_ring(sc);
+  const Ring cw_ring = ring;
   // beam.direction = ccw: the optics the counter-clockwise beam sees (its own frame for
   // s and the Twiss functions; the closed orbit's y in the lab frame, up).
   const auto& direction = sc.settings().beam.direction;
@@ -327,6 +356,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
                           {"x_max", x_max},
                           {"y_rms", y_rms},
                           {"y_max", y_max}}}};
+    if (spin) j["spin"] = spin_optics_report(cw_ring, sc, false);
     std::cout << j.dump(2) << "\n";
     return 0;
   }
@@ -341,6 +371,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   std::printf("closed orbit (%s)   x0 = %.4e m, y0 = %.4e m (lab, y up); rms x %.3e m, y %.3e m; max |y| %.3e m\n",
               frame.direction(), o.twiss.front().x_co, frame.vertical(o.twiss.front().y_co), x_rms, y_rms,
               y_max);
+  if (spin) spin_optics_report(cw_ring, sc, true);
   return 0;
 }
 
@@ -507,6 +538,7 @@ int run_main(int argc, char** argv) {
   std::string file, out = "sextant-run", twiss, tfs, scan_key, scan_values, plot_dir;
   std::vector<std::string> sets;
   bool json = false;
+  bool spin = false;
   int64_t bench_turns = 0;
   int bench_repeats = 3;
   double bench_check = 1.0;
@@ -535,6 +567,7 @@ int run_main(int argc, char** argv) {
   optics->add_option("--set", sets, "override a key (repeatable)");
   optics->add_flag("--json", json, "print JSON");
   optics->add_option("--twiss", twiss, "write Twiss and dispersion along s to this CSV file");
+  optics->add_flag("--spin", spin, "spin on the closed orbit of each beam: spin tune, n0, precession rates and their delta derivatives (element tracking, the maps beside it)");
   optics->add_option("--tfs", tfs, "write the Twiss table as a MAD-X TFS file (header Q1, Q2, DQ1, DQ2, ALFA, GAMMATR, LENGTH...)");
 
   auto* lattice = app.add_subcommand("lattice", "the resolved ring in other codes' formats");
@@ -597,7 +630,7 @@ int run_main(int argc, char** argv) {
     if (*scan) return cmd_scan(file, sets, scan_key, scan_values, out);
     if (*plot) return cmd_plot(plot_dir);
     if (*lexport) return cmd_lattice_export(file, sets, lattice_format, lattice_out);
-    if (*optics) return cmd_optics(file, sets, json, twiss, tfs);
+    if (*optics) return cmd_optics(file, sets, json, twiss, tfs, spin);
     if (*config) {
       std::cout << load_scenario(file, sets).to_yaml(true);
       return 0;

@@ -626,6 +626,7 @@ PYBIND11_MODULE(_sextant, m) {
         d["control"] = table_of(control_columns());
         d["beams"] = table_of(beam_columns());
         d["monitors"] = table_of(monitor_columns());
+        d["spin_optics"] = table_of(spin_optics_columns());
         d["scan"] = table_of(scan_columns());
         d["summary"] = table_of(summary_columns());
         return d;
@@ -893,6 +894,31 @@ PYBIND11_MODULE(_sextant, m) {
       },
       py::arg("path"), py::arg("ring"), py::arg("beam"), py::arg("turn") = 0,
       "write `beam` as openPMD 2.0 (BeamPhysics) to `path`, one iteration `turn` (its time turn * T_rev, s)");
+  m.def(
+      "spin_optics",
+      [](Ring& ring, int order, double step, const std::string& direction) {
+        if (direction != "cw" && direction != "ccw")
+          throw InputError("spin_optics: direction '" + direction + "' (cw or ccw)");
+        ensure_prepared(ring);
+        const Frame f = direction == "ccw" ? Frame::ccw() : Frame::cw();
+        BeamSpinOptics b{f, {}};
+        {
+          py::gil_scoped_release release;
+          b.so = spin_optics(f.counter_rotating ? ring.counter_rotating() : ring, order, step);
+        }
+        py::dict d;
+        for (const auto& c : spin_optics_columns()) {
+          if (c.kind == ColumnKind::Text)
+            d[c.name] = c.text(b);
+          else if (c.kind == ColumnKind::Integer)
+            d[c.name] = static_cast<int64_t>(c.value(b, 0));
+          else
+            d[c.name] = c.value(b, 0);
+        }
+        return d;
+      },
+      py::arg("ring"), py::arg("order") = 3, py::arg("step") = 1e-4, py::arg("direction") = "cw",
+      "spin on the closed orbit (TABLES['spin_optics'])");
   m.def("ptau_from_delta", [](const Ring& r, double d) { return ptau_from_delta(r.kinematics(), d); });
   m.def("delta_from_ptau", [](const Ring& r, double p) { return delta_from_ptau(r.kinematics(), p); });
 }

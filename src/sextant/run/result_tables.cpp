@@ -102,6 +102,71 @@ std::vector<ControlCell> control_cells(std::size_t families) {
   return cells;
 }
 
+const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
+  using S = BeamSpinOptics;
+  // The lab frame's vertical: rates about x turn s_s into -s_y (ds_y/dt = -Omega_x for s = s_hat).
+  static const std::vector<Column<S>> c = {
+      {"spin_tune", "1", "nu0: the one-turn spin rotation's angle over 2 pi (0..1/2), closed orbit, delta = 0, RF off",
+       K::Real, [](const S& r, std::size_t) { return r.so.tracked.spin_tune(); }},
+      {"angle_per_turn", "rad", "2 pi nu0", K::Real, [](const S& r, std::size_t) { return r.so.tracked.n0.angle; }},
+      {"n0_x", "1", "the rotation's axis n0, radial (beam's frame; NaN: the identity to round-off)", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.n0.axis[0]; }},
+      {"n0_y", "1", "n0, vertical (beam's frame)", K::Real, [](const S& r, std::size_t) { return r.so.tracked.n0.axis[1]; }},
+      {"n0_s", "1", "n0, longitudinal (beam's frame)", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.n0.axis[2]; }},
+      {"rate_x", "rad/s", "precession rate vector Omega = 2 pi nu0 n0 / T, radial (beam's frame)", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.rate[0]; }},
+      {"rate_y", "rad/s", "Omega, vertical (beam's frame)", K::Real, [](const S& r, std::size_t) { return r.so.tracked.rate[1]; }},
+      {"rate_s", "rad/s", "Omega, longitudinal (beam's frame)", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.rate[2]; }},
+      {"in_plane_rate", "rad/s", "d atan2(s_x, s_s)/dt = Omega_y: the tracked spin_rate of a particle on the closed orbit",
+       K::Real, [](const S& r, std::size_t) { return r.so.tracked.in_plane_rate(); }},
+      {"vertical_rate", "rad/s", "ds_y/dt of a longitudinal spin = -Omega_x (lab frame, s_y up): the EDM signal and its "
+       "false parts", K::Real, [](const S& r, std::size_t) { return r.frame.vertical(r.so.tracked.vertical_rate()); }},
+      {"d_in_plane_rate_ddelta", "rad/s", "d Omega_y/d delta on the closed orbits (five-point difference)", K::Real,
+       [](const S& r, std::size_t) { return r.so.d_rate.value[1]; }},
+      {"d_in_plane_rate_ddelta_error", "rad/s", "its truncation estimate (five- minus three-point)", K::Real,
+       [](const S& r, std::size_t) { return r.so.d_rate.error[1]; }},
+      {"d2_in_plane_rate_ddelta2", "rad/s", "d2 Omega_y/d delta2 on the closed orbits", K::Real,
+       [](const S& r, std::size_t) { return r.so.d2_rate.value[1]; }},
+      {"d2_in_plane_rate_ddelta2_error", "rad/s", "its truncation estimate", K::Real,
+       [](const S& r, std::size_t) { return r.so.d2_rate.error[1]; }},
+      {"d_vertical_rate_ddelta", "rad/s", "d(vertical_rate)/d delta (lab frame)", K::Real,
+       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.d_rate.value[0]); }},
+      {"d_vertical_rate_ddelta_error", "rad/s", "its truncation estimate", K::Real,
+       [](const S& r, std::size_t) { return r.so.d_rate.error[0]; }},
+      {"d2_vertical_rate_ddelta2", "rad/s", "d2(vertical_rate)/d delta2 (lab frame)", K::Real,
+       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.d2_rate.value[0]); }},
+      {"d2_vertical_rate_ddelta2_error", "rad/s", "its truncation estimate", K::Real,
+       [](const S& r, std::size_t) { return r.so.d2_rate.error[0]; }},
+      {"slip_factor", "1", "eta in T(delta)/T(0) - 1 = eta delta + eta_2 delta^2 (closed orbits, RF off)", K::Real,
+       [](const S& r, std::size_t) { return r.so.slip; }},
+      {"slip_factor_2", "1", "eta_2, the second-order slip factor", K::Real,
+       [](const S& r, std::size_t) { return r.so.slip2; }},
+      {"averaged_in_plane_rate_per_delta_hat2", "rad/s",
+       "K: with RF the synchrotron-averaged in-plane rate of a particle of momentum amplitude delta_hat is "
+       "in_plane_rate + K delta_hat^2 (second order, adiabatic)",
+       K::Real, [](const S& r, std::size_t) { return r.so.averaged.value[1]; }},
+      {"averaged_in_plane_rate_per_delta_hat2_error", "rad/s", "its truncation estimate", K::Real,
+       [](const S& r, std::size_t) { return r.so.averaged.error[1]; }},
+      {"averaged_vertical_rate_per_delta_hat2", "rad/s", "the same for vertical_rate (lab frame)", K::Real,
+       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.averaged.value[0]); }},
+      {"averaged_vertical_rate_per_delta_hat2_error", "rad/s", "its truncation estimate", K::Real,
+       [](const S& r, std::size_t) { return r.so.averaged.error[0]; }},
+      {"turn_time", "s", "one turn on the closed orbit at delta = 0", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.turn_time; }},
+      {"delta_step", "1", "h: the closed orbits at delta = 0, +-h, +-2h", K::Real,
+       [](const S& r, std::size_t) { return r.so.step; }},
+      {"map_order", "1", "order of the maps evaluated beside element tracking (tracking.map.order)", K::Integer,
+       [](const S& r, std::size_t) { return static_cast<double>(r.so.order); }},
+      {"map_rate_error", "rad/s", "largest |Omega(maps) - Omega(element tracking)| over the five closed orbits", K::Real,
+       [](const S& r, std::size_t) { return r.so.map_rate_error; }},
+      {"maps_not_built", "", "why the maps could not be built (empty when they were)", K::Text, nullptr,
+       [](const S& r) { return r.so.no_maps; }},
+  };
+  return c;
+}
+
 const std::vector<Column<BeamResult>>& beam_columns() {
   using B = BeamResult;
   static const std::vector<Column<B>> c = {

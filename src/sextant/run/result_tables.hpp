@@ -13,6 +13,7 @@
 #include "sextant/control/control_system.hpp"
 #include "sextant/diagnostics/monitor_record.hpp"
 #include "sextant/diagnostics/turn_record.hpp"
+#include "sextant/optics/spin_optics.hpp"
 #include "sextant/run/beam_run.hpp"
 
 namespace sextant {
@@ -49,6 +50,9 @@ const std::vector<Column<TurnSample>>& turn_columns();
 const std::vector<Column<ControlSample>>& control_columns();
 /// Per beam, its figures (summary.json beams.NAME, Run.beams[NAME]).
 const std::vector<Column<BeamResult>>& beam_columns();
+
+/// Spin on the closed orbit, per beam (sextant optics --spin, Ring.spin_optics).
+const std::vector<Column<BeamSpinOptics>>& spin_optics_columns();
 
 /// Per turn at a monitor (run.h5 /monitors/NAME, Run.monitors): columns of the series.
 struct SeriesColumn {
