@@ -191,6 +191,9 @@ TEST(SpinTune, ClosedOrbitSpinTuneOffMagicAndInAMagneticRing) {
     if (!so.no_maps.empty()) {
       EXPECT_TRUE(std::isnan(so.map_rate_error)) << c.name;
     }
+    // (no vertical focusing: no linear optics, so no betatron terms, and the reason)
+    EXPECT_NE(so.no_betatron.find("unstable"), std::string::npos) << c.name;
+    EXPECT_TRUE(std::isnan(so.action_x.value[1])) << c.name;
     std::printf("BENCHMARK %-44s sextant % .15e analytic % .15e (maps: %s)\n", c.name, s.spin_tune(), std::abs(frac),
                 so.no_maps.empty() ? "built" : so.no_maps.c_str());
   }

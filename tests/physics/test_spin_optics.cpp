@@ -4,8 +4,6 @@
 // average of the EDM rate, and the maps against element tracking order by order.
 #include <gtest/gtest.h>
 
-#include <Eigen/Dense>
-
 #include "helpers.hpp"
 #include "sextant/optics/spin_optics.hpp"
 #include "sextant/setup/build.hpp"
@@ -13,39 +11,42 @@
 using namespace sextant;
 
 namespace {
-// The synchrotron-averaged in-plane rate of a particle launched on the closed orbit at
-// delta_hat (tau = 0: the turning point of its synchrotron oscillation), by a
-// least-squares fit theta = a + w t + c tau over `periods` synchrotron periods of element
-// tracking with RF (the fit's tau term takes out the first-order oscillation of theta,
-// which follows tau; what it leaves oscillates at 2 omega_s).
-double tracked_rate(const Ring& ring, double delta_hat, int turns) {
+// The mean in-plane rate of a particle tracked `turns` turns from p (RF on or off): the
+// weighted Birkhoff average of its angle increments over its time increments (weights
+// exp(-1/(u (1 - u))), u the fraction of the turns: Das, Sander, Saiki and Yorke,
+// Nonlinearity 30 (2017) 2473), which converges faster than any power of the turns for a
+// quasi-periodic motion (betatron and synchrotron oscillations) where a straight-line fit
+// of the angle keeps an error of the oscillations' amplitude over the window.
+double tracked_rate(const Ring& ring, ParticleState p, int turns, bool rf) {
+  const double t0 = ring.revolution_period();
+  double angle = std::atan2(p.sx, p.ss), t = -p.tau / constants::c, sum_a = 0.0, sum_t = 0.0;
+  for (int n = 1; n <= turns; ++n) {
+    EXPECT_LT(track_turn(ring, p, n - 1, {true, rf}), 0);
+    const double a = std::atan2(p.sx, p.ss), tn = n * t0 - p.tau / constants::c;
+    const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
+    sum_a += w * std::remainder(a - angle, constants::two_pi);
+    sum_t += w * (tn - t);
+    angle = a;
+    t = tn;
+  }
+  return sum_a / sum_t;
+}
+
+// A particle on the closed orbit at delta_hat (tau = 0: the turning point of its
+// synchrotron oscillation), spin longitudinal.
+ParticleState on_closed_orbit(const Ring& ring, double delta_hat) {
   ParticleState p = to_state(closed_orbit(ring, delta_hat));
   p.tau = 0.0;
   p.sx = 0.0;
   p.sy = 0.0;
   p.ss = 1.0;
-  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  double theta = 0.0, prev = 0.0;
-  const double t0 = ring.revolution_period();
-  for (int n = 0; n <= turns; ++n) {
-    if (n > 0) EXPECT_LT(track_turn(ring, p, n - 1, {true, true}), 0);
-    const double ang = std::atan2(p.sx, p.ss);
-    theta += std::remainder(ang - prev, constants::two_pi);
-    prev = ang;
-    const Eigen::Vector3d f(1.0, n * t0 - p.tau / constants::c, p.tau);
-    a += f * f.transpose();
-    b += f * theta;
-  }
-  return a.ldlt().solve(b)(1);
+  return p;
 }
 }  // namespace
 
 // The prediction Omega(0) + K delta_hat^2 is second order in delta_hat: against tracking
 // the relative error of its averaged part is O(delta_hat) (third-order terms; measured
-// 1.2e-2 at 2e-4) and falls as delta_hat does (by 5.7 to 6.6 from 2e-4 to 5e-5, to a
-// 2e-3 part that scales as delta_hat^2 at k_s = -0.003: effects the closed-orbit picture
-// leaves out, e.g. the betatron motion the changing dispersion orbit excites). Two
+// 1.1e-2 to 1.2e-2 at 2e-4, 2e-3 at 1e-4, 7e-4 to 1.3e-3 at 5e-5). Two
 // sextupole settings: none (K > 0, the second-order slip's shift of <delta> is 26 times
 // the direct term) and k_s = -0.003 T/m^2, past the setting where K changes
 // sign (K < 0).
@@ -60,14 +61,16 @@ TEST(SpinOptics, SynchrotronAveragedRateAgainstTrackingWithRF) {
     const int turns = static_cast<int>(std::lround(20.0 / o.synchrotron_tune));
     double largest = 0.0;
     for (double dh : {2e-4, 1e-4, 5e-5}) {
-      const double w = tracked_rate(ring, dh, turns);
+      const double w = tracked_rate(ring, on_closed_orbit(ring, dh), turns, true);
       const double pred = so.synchrotron_averaged_rate(dh)[1];
       const double rel = (w - pred) / (pred - so.tracked.rate[1]);
       std::printf("SPIN_OPTICS %s delta_hat %.0e: tracked %.6e predicted %.6e rad/s, relative %.2e\n", ks, dh, w,
                   pred, rel);
       EXPECT_LT(std::abs(rel), 2e-2) << ks << " " << dh;
       if (dh == 2e-4) largest = std::abs(rel);
-      if (dh == 5e-5) EXPECT_LT(std::abs(rel), largest / 3) << ks;
+      if (dh == 5e-5) {
+        EXPECT_LT(std::abs(rel), largest / 3) << ks;
+      }
     }
   }
 }
@@ -81,14 +84,18 @@ TEST(SpinOptics, MapRatesConvergeToTrackingWithTheOrder) {
   for (int order = 1; order <= 5; ++order) {
     const double e = spin_optics(ring, order).map_rate_error;
     std::printf("SPIN_OPTICS map order %d: largest rate difference %.2e rad/s\n", order, e);
-    if (previous > 1e-8) EXPECT_LT(e, 0.1 * previous) << order;
-    if (order >= 4) EXPECT_LT(e, 1e-9) << order;
+    if (previous > 1e-8) {
+      EXPECT_LT(e, 0.1 * previous) << order;
+    }
+    if (order >= 4) {
+      EXPECT_LT(e, 1e-9) << order;
+    }
     previous = e;
   }
 }
 
 // docs/theory.md: K changes sign at k_s = -0.00184 T/m^2 (between -0.0018 and -0.0019),
-// and the EDM-free ideal ring has no vertical rate at any delta.
+// and the EDM-free ideal ring has no vertical rate at any delta or betatron amplitude.
 TEST(SpinOptics, AveragedRateCoefficientChangesSignNearMinus0p00184) {
   const SpinOptics a = spin_optics(build_ring(load_scenario("", {"ring.sextupole.strength=-0.0018"})), 3);
   const SpinOptics b = spin_optics(build_ring(load_scenario("", {"ring.sextupole.strength=-0.0019"})), 3);
@@ -99,5 +106,45 @@ TEST(SpinOptics, AveragedRateCoefficientChangesSignNearMinus0p00184) {
   for (const SpinOptics* s : {&a, &b}) {
     EXPECT_EQ(s->tracked.rate[0], 0.0);
     EXPECT_EQ(s->d_rate.value[0], 0.0);
+    // The betatron terms of the vertical rate vanish by midplane symmetry: zero within
+    // their error (the start phases' spread), which is 1e-11 of the in-plane term.
+    EXPECT_EQ(s->action_x.value[0], 0.0);
+    EXPECT_LE(std::abs(s->action_y.value[0]), s->action_y.error[0]);
+    EXPECT_LT(s->action_y.error[0], 1e-10 * std::abs(s->action_y.value[1]));
+  }
+}
+
+// The betatron terms against tracking with RF: particles with only an x or a y betatron
+// amplitude (launched on the closed orbit at delta = 0 plus 1 mm), and the default beam's
+// launch on the design orbit at delta (its betatron amplitude D delta about its closed
+// orbit: J_x ~ delta^2, so K_x J_x adds to K delta_hat^2 at the same order).
+TEST(SpinOptics, BetatronAndMomentumAveragedRateAgainstTrackingWithRF) {
+  for (const char* ks : {"ring.sextupole.strength=0", "ring.sextupole.strength=-0.003"}) {
+    const Ring ring = build_ring(load_scenario("", {ks}));
+    const SpinOptics so = spin_optics(ring, 3);
+    const OpticsResult o = compute_optics(ring, false);
+    const int turns = static_cast<int>(std::lround(20.0 / o.synchrotron_tune));
+    for (int plane = 0; plane < 2; ++plane) {
+      const Derivative& k = plane == 0 ? so.action_x : so.action_y;
+      EXPECT_LT(k.error[1], 1e-3 * std::abs(k.value[1])) << ks << plane;
+    }
+    struct Launch {
+      double x, y, delta, tolerance;
+    };
+    for (const Launch l : {Launch{1e-3, 0, 0, 2e-3}, Launch{0, 1e-3, 0, 2e-3}, Launch{0, 0, 1e-4, 5e-3},
+                           Launch{0, 0, -1e-4, 5e-3}, Launch{0, 0, 5e-5, 5e-3}}) {
+      ParticleState p;
+      p.x = l.x;
+      p.y = l.y;
+      p.ptau = ptau_from_delta(ring.kinematics(), l.delta);
+      p.ss = 1.0;
+      const auto j = so.actions(p.x, p.px, p.y, p.py, l.delta);
+      const double w = tracked_rate(ring, p, turns, true);
+      const double pred = so.averaged_rate(std::abs(l.delta), j[0], j[1])[1];
+      const double rel = (w - pred) / (pred - so.tracked.rate[1]);
+      std::printf("SPIN_OPTICS %s x %.0e y %.0e delta %.0e: J_x %.3e J_y %.3e m, tracked %.6e predicted %.6e rad/s, "
+                  "relative %.2e\n", ks, l.x, l.y, l.delta, j[0], j[1], w, pred, rel);
+      EXPECT_LT(std::abs(rel), l.tolerance) << ks << " " << l.x << " " << l.y << " " << l.delta;
+    }
   }
 }

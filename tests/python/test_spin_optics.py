@@ -25,6 +25,7 @@ def spin(*sets):
     return json.loads(r.stdout)["spin"]
 
 
+@pytest.mark.slow  # several spin optics of 1 s each: the main build runs it
 def test_every_column_for_each_beam_and_python_gives_the_same():
     names = [c[0] for c in sextant.TABLES["spin_optics"]]
     both = spin("beam.direction=both", "species.edm=1e-29")
@@ -44,6 +45,7 @@ def test_every_column_for_each_beam_and_python_gives_the_same():
         ring.spin_optics(direction="up")
 
 
+@pytest.mark.slow  # several spin optics of 1 s each: the main build runs it
 def test_edm_signal_against_the_ring_average_and_opposite_in_the_two_beams():
     expected = analytic_rate(1e-29)
     both = spin("beam.direction=both", "species.edm=1e-29")
@@ -78,3 +80,16 @@ def test_in_plane_rate_against_a_tracked_particle_on_its_closed_orbit():
     # -51.05 rad/s (tests/benchmarks SpinTune.ClosedOrbitRateInHybrid696MatchesFirstOrderEstimate)
     assert rate == pytest.approx(-51.05, abs=0.05)
     assert abs(rate - predicted) < 1e-7 * abs(rate), (rate, predicted)  # measured 8.5e-9
+
+
+@pytest.mark.slow  # several spin optics of 1 s each: the main build runs it
+def test_the_same_bits_on_one_thread_and_two():
+    """The betatron terms' tracking runs in parallel, each run by itself and summed in one
+    order: the JSON is the same whatever the thread count."""
+    out = []
+    for n in ("1", "2"):
+        r = subprocess.run([SX, "optics", "--spin", "--json"], capture_output=True, text=True,
+                           env={**os.environ, "OMP_NUM_THREADS": n})
+        assert r.returncode == 0, r.stderr
+        out.append(r.stdout)
+    assert out[0] == out[1]

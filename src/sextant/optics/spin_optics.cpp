@@ -4,6 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/maps/tpsa.hpp"
@@ -148,8 +152,95 @@ Differences differences(const double (&f)[5], double h) {
 }
 }  // namespace
 
-SpinOptics spin_optics(const Ring& ring, int order, double h) {
+std::array<double, 2> SpinOptics::actions(double x, double px, double y, double py, double delta) const {
+  const double xb = x - tracked.orbit[0] - dispersion * delta, pxb = px - tracked.orbit[1] - dispersion_prime * delta;
+  const double yb = y - tracked.orbit[2], pyb = py - tracked.orbit[3];
+  auto j = [](double u, double pu, double b, double a) {
+    return 0.5 * ((1.0 + a * a) / b * u * u + 2.0 * a * u * pu + b * pu * pu);
+  };
+  return {j(xb, pxb, beta_x, alpha_x), j(yb, pyb, beta_y, alpha_y)};
+}
+
+Vector3 SpinOptics::averaged_rate(double delta_hat, double jx, double jy) const {
+  Vector3 r = synchrotron_averaged_rate(delta_hat);
+  for (int i = 0; i < 3; ++i) r[i] += action_x.value[i] * jx + action_y.value[i] * jy;
+  return r;
+}
+
+namespace {
+// The spin phase per turn (angle vector) and turn time averaged over the turns of a
+// particle started on the linear ellipse of excursion `a` in plane `plane` (0: x, 1: y)
+// about the closed orbit z0, RF off: its turns lie on the true invariant curve (the linear
+// ellipse misses the amplitude-dependent shift of the orbit's centre, which the large
+// linear dependence of the rate on x turns into a term of the same order as the rest:
+// 1 to 4 % on hybrid696). Three spins give the accumulated rotation exactly (products of
+// rotations, no small-angle sum); the mean of its increments per turn is the mean phase
+// per turn.
+struct EllipseMean {
+  Vector3 phase{};
+  double time = 0;
+  Vector3 half_phase{};  // the same over the first half of the turns (its difference: the error)
+  double half_time = 0;
+};
+EllipseMean ellipse_mean(const Ring& ring, const Vector6& z0, int plane, double a, double beta, double alpha,
+                         double psi, int turns) {
+  Vector6 z = z0;
+  z[2 * plane] += a * std::cos(psi);
+  z[2 * plane + 1] += -a / beta * (std::sin(psi) + alpha * std::cos(psi));
+  ParticleState p[3];
+  for (int j = 0; j < 3; ++j) {
+    p[j] = to_state(z);
+    p[j].sx = j == 0;
+    p[j].sy = j == 1;
+    p[j].ss = j == 2;
+  }
+  const double t_design = ring.circumference() / ring.reference.velocity();
+  Vector3 before{};
+  double t_before = 0.0, wsum = 0.0, hsum = 0.0;
+  EllipseMean out;
+  const int half = turns / 2;
+  for (int n = 1; n <= turns; ++n) {
+    for (auto& q : p)
+      if (track_turn(ring, q, n - 1, {true, false}) >= 0)
+        throw InputError("spin optics: a particle of betatron excursion " + std::to_string(a) + " m is lost");
+    Matrix3 f;
+    for (int j = 0; j < 3; ++j) {
+      f[0][j] = p[j].sx;
+      f[1][j] = p[j].sy;
+      f[2][j] = p[j].ss;
+    }
+    const Vector3 v = angle_vector(f, rotation_axis(f));
+    const double t = n * t_design - (p[0].tau - z[4]) / constants::c;
+    // The weighted Birkhoff average (Das, Sander, Saiki, Yorke, Nonlinearity 30 (2017)
+    // 2473): weights exp(-1/(u (1 - u))), u = (n - 1/2)/turns, make the mean of a
+    // quasi-periodic sequence converge faster than any power of the turns.
+    const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
+    for (int i = 0; i < 3; ++i) out.phase[i] += w * (v[i] - before[i]);
+    out.time += w * (t - t_before);
+    wsum += w;
+    if (n <= half) {
+      const double uh = (n - 0.5) / half, wh = std::exp(-1.0 / (uh * (1.0 - uh)));
+      for (int i = 0; i < 3; ++i) out.half_phase[i] += wh * (v[i] - before[i]);
+      out.half_time += wh * (t - t_before);
+      hsum += wh;
+    }
+    before = v;
+    t_before = t;
+  }
+  for (int i = 0; i < 3; ++i) {
+    out.phase[i] /= wsum;
+    out.half_phase[i] /= hsum;
+  }
+  out.time /= wsum;
+  out.half_time /= hsum;
+  return out;
+}
+}  // namespace
+
+SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) {
   if (!(h > 0.0) || !(h < 0.01)) throw InputError("spin optics: the momentum step must be in (0, 0.01)");
+  if (!(amplitude > 0.0) || !(amplitude < 0.05))
+    throw InputError("spin optics: the betatron amplitude must be in (0, 0.05) m");
   SpinOptics out;
   out.order = order;
   out.step = h;
@@ -193,6 +284,77 @@ SpinOptics spin_optics(const Ring& ring, int order, double h) {
     const double ratio_error = (0.5 * dt.d2_error + std::abs(ratio) * dt.d1_error) / std::abs(out.slip);
     out.averaged.error[i] =
         (0.5 * p.d2_error + p.d1_error * std::abs(ratio) + std::abs(p.d1) * ratio_error) / (2.0 * t0);
+  }
+  // The betatron amplitudes (a ring without linear optics, e.g. no vertical focusing, has
+  // none: NaN, and why).
+  OpticsResult o;
+  try {
+    o = compute_optics(ring, true);
+  } catch (const InputError& e) {
+    out.no_betatron = e.what();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (Derivative* d : {&out.action_x, &out.action_y}) d->value = d->error = {nan, nan, nan};
+    out.beta_x = out.alpha_x = out.beta_y = out.alpha_y = out.dispersion = out.dispersion_prime = nan;
+    return out;
+  }
+  const TwissPoint& tw = o.twiss.front();
+  out.beta_x = tw.beta_x;
+  out.alpha_x = tw.alpha_x;
+  out.beta_y = tw.beta_y;
+  out.alpha_y = tw.alpha_y;
+  out.dispersion = tw.dx;
+  out.dispersion_prime = tw.dpx;
+  out.amplitude = amplitude;
+  // Per plane, two actions (J, J/2) and four start phases (0, pi/2, pi, 3 pi/2): the
+  // log of an accumulated rotation depends a little on where on the curve it starts (a
+  // fixed offset rotation does not add to a rate, but its angle vector does not add
+  // either); starts pi apart are mirror images in y, so in a ring with midplane symmetry
+  // the vertical-rate parts of the y plane cancel. Their spread goes into the error.
+  constexpr int kTurns = 1024, kStarts = 4;
+  EllipseMean runs[2][2][kStarts];
+#ifdef _OPENMP
+#pragma omp parallel for schedule(dynamic) if (omp_get_max_threads() > 1)
+#endif
+  for (int task = 0; task < 2 * 2 * kStarts; ++task) {
+    const int plane = task / (2 * kStarts), size = (task / kStarts) % 2, start = task % kStarts;
+    const double beta = plane == 0 ? tw.beta_x : tw.beta_y, alpha = plane == 0 ? tw.alpha_x : tw.alpha_y;
+    runs[plane][size][start] = ellipse_mean(ring, out.tracked.orbit, plane, size == 0 ? amplitude : amplitude / std::sqrt(2.0),
+                                            beta, alpha, constants::two_pi * start / kStarts, kTurns);
+  }
+  for (int plane = 0; plane < 2; ++plane) {
+    const double beta = plane == 0 ? tw.beta_x : tw.beta_y;
+    const double j1 = amplitude * amplitude / (2.0 * beta);
+    Derivative& d = plane == 0 ? out.action_x : out.action_y;
+    for (int i = 0; i < 3; ++i) {
+      double phase[5];
+      for (int k = 0; k < 5; ++k) phase[k] = at[k].rate[i] * at[k].turn_time;
+      const double dphi_ddelta = differences(phase, h).d1;
+      const double p0 = at[2].rate[i] * t0;
+      // The coefficient from the means of starts [first, last): extrapolated, at J/2, and
+      // from half the turns.
+      auto coefficient = [&](int first, int last) {
+        double p1 = 0, t1 = 0, p2 = 0, t2 = 0, hp1 = 0, ht1 = 0, hp2 = 0, ht2 = 0;
+        const double n = last - first;
+        for (int st = first; st < last; ++st) {
+          const EllipseMean &a = runs[plane][0][st], &b = runs[plane][1][st];
+          p1 += a.phase[i] / n, t1 += a.time / n, p2 += b.phase[i] / n, t2 += b.time / n;
+          hp1 += a.half_phase[i] / n, ht1 += a.half_time / n, hp2 += b.half_phase[i] / n, ht2 += b.half_time / n;
+        }
+        auto c = [&](double ph, double t, double j) { return ((ph - p0) / j - dphi_ddelta * (t / t0 - 1.0) / j / out.slip) / t0; };
+        return std::array<double, 3>{2.0 * c(p2, t2, 0.5 * j1) - c(p1, t1, j1), c(p2, t2, 0.5 * j1),
+                                     2.0 * c(hp2, ht2, 0.5 * j1) - c(hp1, ht1, j1)};
+      };
+      const auto all = coefficient(0, kStarts);
+      d.value[i] = all[0];
+      // The extrapolation in J, the average's convergence in the turns, the start phases
+      // (each mirror pair of starts against the whole).
+      double spread = 0.0;
+      for (int pair = 0; pair < kStarts / 2; ++pair) {
+        const auto one = coefficient(pair, pair + 1), mirror = coefficient(pair + kStarts / 2, pair + kStarts / 2 + 1);
+        spread = std::max(spread, std::abs(0.5 * (one[0] + mirror[0]) - all[0]));
+      }
+      d.error[i] = std::abs(all[0] - all[1]) + std::abs(all[0] - all[2]) + spread;
+    }
   }
   return out;
 }

@@ -86,6 +86,31 @@ struct SpinOptics {
   /// term on the paper's ring (docs/theory.md, "Spin on the closed orbit").
   Derivative averaged;
   Vector3 synchrotron_averaged_rate(double delta_hat) const;
+  /// The betatron amplitudes' part, with RF: the coefficients K_x, K_y (rad/s per m of
+  /// action) of Omega(0) + K_x J_x + K_y J_y. A particle started on the linear ellipse of
+  /// action J (Twiss at s = 0, about the closed orbit at delta = 0) is tracked 1024 turns
+  /// with RF off and three spins: the mean spin phase per turn (the accumulated rotation's
+  /// angle vector, exact products of rotations) and the mean turn time are the weighted
+  /// Birkhoff averages of their increments (its turns lie on the true invariant curve;
+  /// the linear ellipse's phases alone miss the amplitude-dependent shift of the orbit's
+  /// centre, 1 to 4 % here). The mean turn time is again the synchronous one, so the path
+  /// lengthening dT/dJ shifts <delta> by -(dT/dJ)/(T eta) J:
+  ///   K_J = (d phi_bar/dJ - phi' (dT_bar/dJ)/(T(0) eta)) / T(0),
+  /// extrapolated from J and J/2 (`amplitude`: the larger ellipse's excursion, m); the
+  /// error adds the extrapolation's step and the change from half the turns.
+  Derivative action_x, action_y;
+  std::string no_betatron;         // why the betatron terms are not computed (no linear optics: NaN then)
+  double amplitude = 0;            // m: the excursion sqrt(2 J beta) of the larger ellipse
+  double beta_x = 0, alpha_x = 0;  // Twiss at s = 0 the actions are taken with
+  double beta_y = 0, alpha_y = 0;
+  double dispersion = 0, dispersion_prime = 0;  // D, D' at s = 0 (m, 1)
+  /// The linear actions (m) of a particle at (x, px, y, py, delta) at s = 0: its
+  /// betatron part about the closed orbit at delta (D delta to first order).
+  std::array<double, 2> actions(double x, double px, double y, double py, double delta) const;
+  /// The predicted synchrotron- and betatron-averaged rate of a particle of momentum
+  /// amplitude delta_hat and actions J_x, J_y (the three terms added; their cross terms
+  /// are of higher order).
+  Vector3 averaged_rate(double delta_hat, double jx, double jy) const;
 };
 
 /// One beam's spin optics and its frame: what optics --spin and Ring.spin_optics report
@@ -99,5 +124,5 @@ struct BeamSpinOptics {
 /// Spin on the closed orbit at delta = 0 and its momentum dependence (steps h), from
 /// element tracking, with the maps of order `order` beside it (a ring with an element
 /// that has no series form gets no maps: `no_maps` says why, the rest stands).
-SpinOptics spin_optics(const Ring& ring, int order, double h = 1e-4);
+SpinOptics spin_optics(const Ring& ring, int order, double h = 1e-4, double amplitude = 1e-3);
 }  // namespace sextant
