@@ -35,4 +35,32 @@ check("predicted zero crossing (T/m^2)", zero, "-0.0016494")
 check("predicted slope (rad/s per T/m^2)", (k1 - k2) / 0.0001 * mean_d2, "16.88")
 require("predicted zero within 1e-3 of the tracked one", abs(zero / j["zero_crossing"] - 1) < 1e-3,
         f"{abs(zero / j['zero_crossing'] - 1):.1e}")
+
+# Each point's per-particle rates and spin coherence time predicted: K + K_x c is linear
+# in k_s (the coefficients are; measured: the two steps of 5e-5 around the zero differ by
+# 3e-4), so it is interpolated from the two k_s, and each particle's rate is
+# Omega(0) + (K + K_x c) delta^2.
+omega0 = json.load(open(os.path.join(sys.argv[1], "spin_optics_-0.0016.json")))["spin"]["cw"]["in_plane_rate"]
+readme_sct = {-0.004: ("21.69", "21.63"), -0.003: ("37.74", "37.64"), -0.002: ("145.0", "145.0"),
+              -0.001: ("78.69", "78.29"), 0.0: ("30.95", "30.82"), 0.001: ("19.26", "19.19"), 0.002: ("13.98", "13.93")}
+for i, r in enumerate(rows):
+    ks = r["ring.sextupole.strength"]
+    k = k1 + (ks + 0.0016) * (k1 - k2) / 0.0001
+    parts = list(csv.DictReader(open(os.path.join(sys.argv[1], "points", f"{i:03d}", "particles.csv"))))
+    tracked = [float(p["spin_rate"]) for p in parts]
+    predicted = [omega0 + k * float(p["delta"]) ** 2 for p in parts]
+    n = len(parts)
+
+    def rms(v):
+        m = sum(v) / len(v)
+        return (sum((x - m) ** 2 for x in v) / len(v)) ** 0.5
+
+    deviation = (sum((t - q) ** 2 for t, q in zip(tracked, predicted)) / n) ** 0.5
+    key = round(ks, 6)
+    check(f"k_s {ks:+.3f}: tracked SCT (s)", r["spin_coherence_time"], readme_sct[key][0])
+    check(f"k_s {ks:+.3f}: predicted SCT (s)", 1.0 / rms(predicted), readme_sct[key][1])
+    require(f"k_s {ks:+.3f}: predicted SCT within 1 % of the tracked one",
+            abs(1.0 / rms(predicted) / r["spin_coherence_time"] - 1) < 0.01)
+    require(f"k_s {ks:+.3f}: per-particle rates within 2 % of their spread", deviation < 0.02 * rms(tracked),
+            f"rms deviation / spread {deviation / rms(tracked):.1e}")
 done()
