@@ -65,6 +65,12 @@ if "$SX" bench --json --turns 5 --repeat 1 > "$T/b.json"; then
     json "$T/b.json" "$k" > /dev/null 2>&1 && ok "bench key $k" || bad "bench key $k missing"
   done
 else bad "bench exit code"; fi
+# tracking.threads = N is measured alone, and the storage-second figure is from it
+if "$SX" bench --json --turns 5 --repeat 1 --set tracking.threads=1 > "$T/b1.json" &&
+   /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(not (d['threads'] == 1 and [r['threads'] for r in d['runs']] == [1] and d['seconds_per_storage_second_74_threads'] == 1 and abs(d['seconds_per_storage_second_74'] - 74 * 257743.584107 / d['runs'][0]['particle_turns_per_second']) < 1e-6 * d['seconds_per_storage_second_74']))" "$T/b1.json"
+then ok "bench --set tracking.threads=1 measures one thread"; else bad "bench ignores tracking.threads"; fi
+/usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(not (d['seconds_per_storage_second_74_threads'] in ('auto', 1)))" "$T/b.json" \
+  && ok "bench: the storage-second figure is the default thread count's" || bad "bench storage-second threads"
 
 # bad input: exit code 2, message naming file, line and key; never a crash
 expect2 "malformed YAML" "malformed.yaml:[0-9]*:[0-9]*: malformed YAML" "$SX" run "$FIX/malformed.yaml" -o "$T/x"

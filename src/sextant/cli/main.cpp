@@ -397,9 +397,14 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
   nlohmann::json runs = nlohmann::json::array();
   double best = 0;
   // 1 thread, all threads, and the default (0: all, or 1 where that is faster, chosen
-  // as the run goes: ThreadChooser), each fixed count as asked.
-  for (int th : {1, max_threads, 0}) {
-    if (th == 0 && max_threads == 1) break;
+  // as the run goes: ThreadChooser), each fixed count as asked; with tracking.threads = N
+  // set, N alone (it was ignored).
+  const int asked = static_cast<int>(s.tracking.threads);
+  std::vector<int> counts = {1, max_threads, 0};
+  if (asked > 0) counts = {asked};
+  if (asked == 0 && max_threads == 1) counts = {1};
+  double storage_rate = 0;  // the rate seconds_per_storage_second_74 is from: the default's
+  for (int th : counts) {
     std::vector<double> rates, walls;
     std::string used;
     for (int rep = 0; rep < repeats; ++rep) {
@@ -423,7 +428,8 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                     {"samples_particle_turns_per_second", rates},
                     {"samples_wall_seconds", walls},
                     {"threads_used", used}});
-    if (th == max_threads) best = median;
+    if (th == (asked > 0 ? asked : max_threads)) best = median;
+    if (th == 0 || asked > 0 || counts.size() == 1) storage_rate = median;
   }
   const double f0 = ring.revolution_frequency();
   // The accuracy these settings give: the spin rate of delta = +-1e-4 closed-orbit
@@ -443,8 +449,13 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                                    {"units", "rad/s; odd part relative"}};
   nlohmann::json j = {{"particle_turns_per_second", best},
                       {"accuracy", accuracy},
-                      {"threads", max_threads},
-                      {"seconds_per_storage_second_74", 74.0 * f0 / best},
+                      {"threads", asked > 0 ? asked : max_threads},
+                      // What a run with these settings takes: the default thread count (or
+                      // the one asked), not the all-cores rate (2.7 times slower than one
+                      // thread on a machine where another job holds a core).
+                      {"seconds_per_storage_second_74", 74.0 * f0 / storage_rate},
+                      {"seconds_per_storage_second_74_threads",
+                       asked > 0 ? nlohmann::json(asked) : counts.size() == 1 ? nlohmann::json(1) : nlohmann::json("auto")},
                       {"particles", beam0.size()},
                       {"turns", turns},
                       {"repeats", repeats},
