@@ -1,12 +1,13 @@
 #include "sextant/maps/ring_map.hpp"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <exception>
 #include <iterator>
-#include <pthread.h>
 #include <sstream>
 #include <stdexcept>
 
@@ -52,8 +53,8 @@ SEXTANT_INLINE void apply_impl(const double* coef, int n, ParticleStateT<V>& p, 
   static_assert(kMapOutputs == 9);
   // Nine named accumulators (an array indexed in a loop was kept in memory: a store and
   // reload per term).
-  V a0 = coef[0], a1 = coef[1], a2 = coef[2], a3 = coef[3], a4 = coef[4], a5 = coef[5], a6 = coef[6],
-    a7 = coef[7], a8 = coef[8];
+  V a0 = coef[0], a1 = coef[1], a2 = coef[2], a3 = coef[3], a4 = coef[4], a5 = coef[5], a6 = coef[6], a7 = coef[7],
+    a8 = coef[8];
   m[0] = 1.0;
   for (int i = 1; i < n; ++i) {
     const V mi = m[t.parent[i]] * z[t.last_var[i]];
@@ -221,6 +222,19 @@ SegmentMap build_segment_map_here(const Ring& ring, std::size_t first, std::size
   return m;
 }
 
+std::vector<MapRun> map_runs(const Ring& ring, std::size_t first, std::size_t last) {
+  std::vector<MapRun> runs;
+  std::size_t run = first;
+  for (std::size_t i = first; i < last; ++i) {
+    if (!std::holds_alternative<RFCavity>(ring.elements[i])) continue;
+    if (i > run) runs.push_back({run, i, true});
+    runs.push_back({i, i + 1, false});
+    run = i + 1;
+  }
+  if (last > run) runs.push_back({run, last, true});
+  return runs;
+}
+
 void RingMap::plan(const Ring& ring, const std::vector<std::size_t>& cuts) {
   if (st_.order < 1 || st_.order > tpsa::kMaxOrder)
     throw InputError("tracking.map.order " + std::to_string(st_.order) + " outside 1.." +
@@ -238,16 +252,10 @@ void RingMap::plan(const Ring& ring, const std::vector<std::size_t>& cuts) {
   int segments = 0;
   stats_.elements_tracked = 0;
   for (std::size_t b : cuts) {
-    // [a, b): static runs as maps, each RF cavity by itself.
-    std::size_t run = a;
-    for (std::size_t i = a; i < b; ++i) {
-      if (!std::holds_alternative<RFCavity>(ring.elements[i])) continue;
-      if (i > run) pieces_.push_back({run, i, segments++});
-      pieces_.push_back({i, i + 1, -1});
-      ++stats_.elements_tracked;
-      run = i + 1;
+    for (const MapRun& r : map_runs(ring, a, b)) {
+      pieces_.push_back({r.first, r.last, r.map ? segments++ : -1});
+      if (!r.map) ++stats_.elements_tracked;  // one cavity
     }
-    if (b > run) pieces_.push_back({run, b, segments++});
     a = b;
   }
   stats_.segments = segments;
@@ -381,8 +389,8 @@ void RingMap::start(const Ring& ring, const Particles& beam, std::size_t first, 
   // The shadows: for each of x, px, y, py, ptau the particles of largest and smallest
   // value (the beam's extremes, at most 10 distinct), not lost.
   std::vector<std::size_t> pick;
-  double (ParticleState::*coord[])
-      = {&ParticleState::x, &ParticleState::px, &ParticleState::y, &ParticleState::py, &ParticleState::ptau};
+  double(ParticleState::*coord[]) = {&ParticleState::x, &ParticleState::px, &ParticleState::y, &ParticleState::py,
+                                     &ParticleState::ptau};
   for (auto c : coord) {
     std::size_t lo = last, hi = last;
     for (std::size_t i = first; i < last; ++i) {
@@ -462,10 +470,12 @@ std::string RingMap::refusal() const {
   const MapDomain& d = stats_.domain;
   std::ostringstream w;
   w.precision(3);
-  w << "map mode: the maps against element tracking on " << d.shadows << " shadow particle(s) (the beam's extremes) over "
-    << d.turns << " turns: in-plane spin rate " << d.spin_rate_error << " rad/s, vertical " << d.vertical_rate_error
+  w << "map mode: the maps against element tracking on " << d.shadows
+    << " shadow particle(s) (the beam's extremes) over " << d.turns << " turns: in-plane spin rate "
+    << d.spin_rate_error << " rad/s, vertical " << d.vertical_rate_error
     << " rad/s (tracking.map.tolerance = " << st_.tolerance << "), orbit " << d.orbit_error << " relative (limit "
-    << MapDomain::kOrbitTolerance << "): the beam is outside what the maps reproduce. Use tracking.mode = element, "
+    << MapDomain::kOrbitTolerance
+    << "): the beam is outside what the maps reproduce. Use tracking.mode = element, "
        "a higher tracking.map.order, a smaller beam, or tracking.map.outside = warn to run on with a count";
   return w.str();
 }

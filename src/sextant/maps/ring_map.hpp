@@ -81,6 +81,16 @@ SegmentMap build_segment_map(const Ring& ring, std::size_t first, std::size_t la
 SegmentMap build_segment_map_here(const Ring& ring, std::size_t first, std::size_t last, int order,
                                   NumericsCounters& numerics);
 
+/// How elements [first, last) fall into maps: the runs of elements between RF cavities
+/// (map = true, a segment map each) and each cavity by itself (map = false, tracked
+/// element by element: its field changes in time). Runs are in ring order; empty runs are
+/// left out.
+struct MapRun {
+  std::size_t first = 0, last = 0;
+  bool map = true;
+};
+std::vector<MapRun> map_runs(const Ring& ring, std::size_t first, std::size_t last);
+
 /// Applies a map (coefficients `coef`, `monomials` per output) to particles in lanes:
 /// orbit, tau, and with `spin` the spin rotated by the normalised quaternion.
 void apply_segment_map(const double* coef, int monomials, ParticleStateT<Lanes>& p, bool spin);
@@ -89,12 +99,12 @@ void apply_segment_map(const double* coef, int monomials, ParticleState& p, bool
 /// The counts of a run's maps that add up: over beams, and over a resume (the checkpoint
 /// writes them as they lie here: eight-byte fields, no padding).
 struct MapCounts {
-  int64_t builds = 0;           // segment-map sets built (each: every node of the knob box)
-  int64_t rebuilds_knob = 0;    // of them: a knob left its box
-  int64_t rebuilds_ring = 0;    // of them: something else in the ring changed
-  double build_seconds = 0.0;   // wall time of the builds
-  NumericsCounters numerics;    // the steppers' counters during the builds
-  int64_t outside_domain = 0;   // particle passes through a map from outside the box (+1 for a failed check)
+  int64_t builds = 0;          // segment-map sets built (each: every node of the knob box)
+  int64_t rebuilds_knob = 0;   // of them: a knob left its box
+  int64_t rebuilds_ring = 0;   // of them: something else in the ring changed
+  double build_seconds = 0.0;  // wall time of the builds
+  NumericsCounters numerics;   // the steppers' counters during the builds
+  int64_t outside_domain = 0;  // particle passes through a map from outside the box (+1 for a failed check)
   MapCounts& operator+=(const MapCounts& o) {
     builds += o.builds;
     rebuilds_knob += o.rebuilds_knob;
@@ -108,9 +118,9 @@ struct MapCounts {
 static_assert(sizeof(MapCounts) == 8 * 8, "MapCounts goes into checkpoints byte for byte");
 
 struct MapStats : MapCounts {
-  int segments = 0;             // maps per turn
-  int elements_tracked = 0;     // elements tracked element by element per turn (cavities)
-  MapDomain domain;             // of the last build
+  int segments = 0;          // maps per turn
+  int elements_tracked = 0;  // elements tracked element by element per turn (cavities)
+  MapDomain domain;          // of the last build
   MapCounts& counts() { return *this; }
   const MapCounts& counts() const { return *this; }
 };

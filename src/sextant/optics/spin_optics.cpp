@@ -19,7 +19,7 @@ RotationAxis rotation_axis(const Matrix3& r) {
   // r - r^T = 2 sin(angle) [axis]x and r + r^T = 2 cos(angle) I + 2 (1 - cos) axis axis^T.
   const Vector3 a = {r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]};
   const double s2 = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);  // 2 sin(angle)
-  const double c = 0.5 * (r[0][0] + r[1][1] + r[2][2] - 1.0);           // cos(angle)
+  const double c = 0.5 * (r[0][0] + r[1][1] + r[2][2] - 1.0);            // cos(angle)
   RotationAxis out;
   out.angle = std::atan2(0.5 * s2, c);
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -62,7 +62,7 @@ ClosedOrbitSpin finish(const Ring& ring, double delta, const Vector6& z, const M
   ClosedOrbitSpin o;
   o.delta = delta;
   o.orbit = z;
-  o.turn_time = ring.circumference() / ring.reference.velocity() - dtau / constants::c;
+  o.turn_time = ring.revolution_period() - dtau / constants::c;
   o.rotation = r;
   o.n0 = rotation_axis(r);
   const Vector3 v = angle_vector(r, o.n0);
@@ -70,24 +70,37 @@ ClosedOrbitSpin finish(const Ring& ring, double delta, const Vector6& z, const M
   return o;
 }
 
-// Three spins along x, y, s on the closed orbit z, one turn by `turn` (which tracks a
-// ParticleState one turn and returns false when it is lost).
+// Three particles on orbit z with spins along x, y and s: tracked, their spins are the
+// columns of the accumulated spin rotation (spin_matrix).
+using SpinFrame = std::array<ParticleState, 3>;
+SpinFrame unit_spins(const Vector6& z) {
+  SpinFrame p;
+  for (int j = 0; j < 3; ++j) {
+    p[j] = to_state(z);
+    p[j].sx = j == 0;
+    p[j].sy = j == 1;
+    p[j].ss = j == 2;
+  }
+  return p;
+}
+Matrix3 spin_matrix(const SpinFrame& p) {
+  Matrix3 r;
+  for (int j = 0; j < 3; ++j) {
+    r[0][j] = p[j].sx;
+    r[1][j] = p[j].sy;
+    r[2][j] = p[j].ss;
+  }
+  return r;
+}
+
+// The three spins on the closed orbit z, one turn by `turn` (which tracks a ParticleState
+// one turn and returns false when it is lost).
 template <class Turn>
 ClosedOrbitSpin spin_on(const Ring& ring, double delta, const Vector6& z, Turn&& turn) {
-  Matrix3 r{};
-  double dtau = 0.0;
-  for (int j = 0; j < 3; ++j) {
-    ParticleState p = to_state(z);
-    p.sx = j == 0;
-    p.sy = j == 1;
-    p.ss = j == 2;
-    if (!turn(p)) throw InputError("spin optics: the closed orbit at delta = " + std::to_string(delta) + " is lost");
-    r[0][j] = p.sx;
-    r[1][j] = p.sy;
-    r[2][j] = p.ss;
-    dtau = p.tau - z[4];
-  }
-  return finish(ring, delta, z, r, dtau);
+  SpinFrame p = unit_spins(z);
+  for (ParticleState& q : p)
+    if (!turn(q)) throw InputError("spin optics: the closed orbit at delta = " + std::to_string(delta) + " is lost");
+  return finish(ring, delta, z, spin_matrix(p), p[2].tau - z[4]);
 }
 }  // namespace
 
@@ -103,16 +116,11 @@ OneTurnMaps build_one_turn_maps(const Ring& ring, int order) {
   OneTurnMaps m;
   m.order = order;
   NumericsCounters numerics;
-  const std::size_t n = ring.elements.size();
-  std::size_t run = 0;
-  for (std::size_t i = 0; i <= n; ++i) {
-    if (i < n && !std::holds_alternative<RFCavity>(ring.elements[i])) continue;
-    if (i > run) m.segments.push_back(build_segment_map(ring, run, i, order, numerics));
-    run = i + 1;
-  }
+  for (const MapRun& r : map_runs(ring, 0, ring.elements.size()))
+    if (r.map) m.segments.push_back(build_segment_map(ring, r.first, r.last, order, numerics));
   if (numerics.total() != 0)
-    throw InputError("spin optics: the map build's stepper did not converge (" +
-                     std::to_string(numerics.total()) + " steps): no maps");
+    throw InputError("spin optics: the map build's stepper did not converge (" + std::to_string(numerics.total()) +
+                     " steps): no maps");
   return m;
 }
 
@@ -187,14 +195,8 @@ EllipseMean ellipse_mean(const Ring& ring, const Vector6& z0, int plane, double 
   Vector6 z = z0;
   z[2 * plane] += a * std::cos(psi);
   z[2 * plane + 1] += -a / beta * (std::sin(psi) + alpha * std::cos(psi));
-  ParticleState p[3];
-  for (int j = 0; j < 3; ++j) {
-    p[j] = to_state(z);
-    p[j].sx = j == 0;
-    p[j].sy = j == 1;
-    p[j].ss = j == 2;
-  }
-  const double t_design = ring.circumference() / ring.reference.velocity();
+  SpinFrame p = unit_spins(z);
+  const double t_design = ring.revolution_period();
   Vector3 before{};
   double t_before = 0.0, wsum = 0.0, hsum = 0.0;
   EllipseMean out;
@@ -203,12 +205,7 @@ EllipseMean ellipse_mean(const Ring& ring, const Vector6& z0, int plane, double 
     for (auto& q : p)
       if (track_turn(ring, q, n - 1, {true, false}) >= 0)
         throw InputError("spin optics: a particle of betatron excursion " + std::to_string(a) + " m is lost");
-    Matrix3 f;
-    for (int j = 0; j < 3; ++j) {
-      f[0][j] = p[j].sx;
-      f[1][j] = p[j].sy;
-      f[2][j] = p[j].ss;
-    }
+    const Matrix3 f = spin_matrix(p);
     const Vector3 v = angle_vector(f, rotation_axis(f));
     const double t = n * t_design - (p[0].tau - z[4]) / constants::c;
     // The weighted Birkhoff average (Das, Sander, Saiki, Yorke, Nonlinearity 30 (2017)
@@ -267,6 +264,7 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
   const Differences dt = differences(t, h);
   out.slip = dt.d1;
   out.slip2 = 0.5 * dt.d2;
+  Vector3 dphi_ddelta;  // d(phase per turn)/d(delta) on the closed orbit
   for (int i = 0; i < 3; ++i) {
     double rate[5], phase[5];
     for (int k = 0; k < 5; ++k) {
@@ -278,6 +276,7 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
     out.d_rate.error[i] = r.d1_error;
     out.d2_rate.value[i] = r.d2;
     out.d2_rate.error[i] = r.d2_error;
+    dphi_ddelta[i] = p.d1;
     const double ratio = out.slip2 / out.slip;
     out.averaged.value[i] = (0.5 * p.d2 - p.d1 * ratio) / (2.0 * t0);
     // The truncation of the phase derivatives and of the slip terms, added.
@@ -318,17 +317,15 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
   for (int task = 0; task < 2 * 2 * kStarts; ++task) {
     const int plane = task / (2 * kStarts), size = (task / kStarts) % 2, start = task % kStarts;
     const double beta = plane == 0 ? tw.beta_x : tw.beta_y, alpha = plane == 0 ? tw.alpha_x : tw.alpha_y;
-    runs[plane][size][start] = ellipse_mean(ring, out.tracked.orbit, plane, size == 0 ? amplitude : amplitude / std::sqrt(2.0),
-                                            beta, alpha, constants::two_pi * start / kStarts, kTurns);
+    runs[plane][size][start] =
+        ellipse_mean(ring, out.tracked.orbit, plane, size == 0 ? amplitude : amplitude / std::sqrt(2.0), beta, alpha,
+                     constants::two_pi * start / kStarts, kTurns);
   }
   for (int plane = 0; plane < 2; ++plane) {
     const double beta = plane == 0 ? tw.beta_x : tw.beta_y;
     const double j1 = amplitude * amplitude / (2.0 * beta);
     Derivative& d = plane == 0 ? out.action_x : out.action_y;
     for (int i = 0; i < 3; ++i) {
-      double phase[5];
-      for (int k = 0; k < 5; ++k) phase[k] = at[k].rate[i] * at[k].turn_time;
-      const double dphi_ddelta = differences(phase, h).d1;
       const double p0 = at[2].rate[i] * t0;
       // The coefficient from the means of starts [first, last): extrapolated, at J/2, and
       // from half the turns.
@@ -340,7 +337,9 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
           p1 += a.phase[i] / n, t1 += a.time / n, p2 += b.phase[i] / n, t2 += b.time / n;
           hp1 += a.half_phase[i] / n, ht1 += a.half_time / n, hp2 += b.half_phase[i] / n, ht2 += b.half_time / n;
         }
-        auto c = [&](double ph, double t, double j) { return ((ph - p0) / j - dphi_ddelta * (t / t0 - 1.0) / j / out.slip) / t0; };
+        auto c = [&](double ph, double t, double j) {
+          return ((ph - p0) / j - dphi_ddelta[i] * (t / t0 - 1.0) / j / out.slip) / t0;
+        };
         return std::array<double, 3>{2.0 * c(p2, t2, 0.5 * j1) - c(p1, t1, j1), c(p2, t2, 0.5 * j1),
                                      2.0 * c(hp2, ht2, 0.5 * j1) - c(hp1, ht1, j1)};
       };

@@ -68,8 +68,8 @@ const std::vector<Column<ControlSample>>& control_columns() {
        [](const S& s, std::size_t) { return s.measured; }},
       {"noise", "rad", "the measurement noise drawn for the period", K::Real,
        [](const S& s, std::size_t) { return s.noise; }},
-      {"error", "rad", "the loop's error signal", K::Real, [](const S& s, std::size_t f) { return fam(s, f, &F::error); },
-       nullptr, true},
+      {"error", "rad", "the loop's error signal", K::Real,
+       [](const S& s, std::size_t f) { return fam(s, f, &F::error); }, nullptr, true},
       {"p_term", "T/m^2", "the PID's proportional term", K::Real,
        [](const S& s, std::size_t f) { return fam(s, f, &F::p); }, nullptr, true},
       {"i_term", "T/m^2", "the PID's integral term", K::Real,
@@ -102,6 +102,21 @@ std::vector<ControlCell> control_cells(std::size_t families) {
   return cells;
 }
 
+namespace {
+// Component 1 of a rate's derivative (Omega_y: the in-plane rate) as it is, component 0 as
+// the vertical rate -Omega_x in the lab frame (rates about x turn s_s into -s_y), and their
+// truncation errors.
+template <Derivative SpinOptics::*D, int I>
+double rate_part(const BeamSpinOptics& r, std::size_t) {
+  const double v = (r.so.*D).value[I];
+  return I == 1 ? v : r.frame.vertical(0.0 - v);
+}
+template <Derivative SpinOptics::*D, int I>
+double rate_part_error(const BeamSpinOptics& r, std::size_t) {
+  return (r.so.*D).error[I];
+}
+}  // namespace
+
 const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
   using S = BeamSpinOptics;
   // The lab frame's vertical: rates about x turn s_s into -s_y (ds_y/dt = -Omega_x for s = s_hat).
@@ -111,34 +126,39 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
       {"angle_per_turn", "rad", "2 pi nu0", K::Real, [](const S& r, std::size_t) { return r.so.tracked.n0.angle; }},
       {"n0_x", "1", "the rotation's axis n0, radial (beam's frame; NaN: the identity to round-off)", K::Real,
        [](const S& r, std::size_t) { return r.so.tracked.n0.axis[0]; }},
-      {"n0_y", "1", "n0, vertical (beam's frame)", K::Real, [](const S& r, std::size_t) { return r.so.tracked.n0.axis[1]; }},
+      {"n0_y", "1", "n0, vertical (beam's frame)", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.n0.axis[1]; }},
       {"n0_s", "1", "n0, longitudinal (beam's frame)", K::Real,
        [](const S& r, std::size_t) { return r.so.tracked.n0.axis[2]; }},
       {"rate_x", "rad/s", "precession rate vector Omega = 2 pi nu0 n0 / T, radial (beam's frame)", K::Real,
        [](const S& r, std::size_t) { return r.so.tracked.rate[0]; }},
-      {"rate_y", "rad/s", "Omega, vertical (beam's frame)", K::Real, [](const S& r, std::size_t) { return r.so.tracked.rate[1]; }},
+      {"rate_y", "rad/s", "Omega, vertical (beam's frame)", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.rate[1]; }},
       {"rate_s", "rad/s", "Omega, longitudinal (beam's frame)", K::Real,
        [](const S& r, std::size_t) { return r.so.tracked.rate[2]; }},
-      {"in_plane_rate", "rad/s", "d atan2(s_x, s_s)/dt = Omega_y: the tracked spin_rate of a particle on the closed orbit",
-       K::Real, [](const S& r, std::size_t) { return r.so.tracked.in_plane_rate(); }},
-      {"vertical_rate", "rad/s", "ds_y/dt of a longitudinal spin = -Omega_x (lab frame, s_y up): the EDM signal and its "
-       "false parts", K::Real, [](const S& r, std::size_t) { return r.frame.vertical(r.so.tracked.vertical_rate()); }},
+      {"in_plane_rate", "rad/s",
+       "d atan2(s_x, s_s)/dt = Omega_y: the tracked spin_rate of a particle on the closed orbit", K::Real,
+       [](const S& r, std::size_t) { return r.so.tracked.in_plane_rate(); }},
+      {"vertical_rate", "rad/s",
+       "ds_y/dt of a longitudinal spin = -Omega_x (lab frame, s_y up): the EDM signal and its "
+       "false parts",
+       K::Real, [](const S& r, std::size_t) { return r.frame.vertical(r.so.tracked.vertical_rate()); }},
       {"d_in_plane_rate_ddelta", "rad/s", "d Omega_y/d delta on the closed orbits (five-point difference)", K::Real,
-       [](const S& r, std::size_t) { return r.so.d_rate.value[1]; }},
+       &rate_part<&SpinOptics::d_rate, 1>},
       {"d_in_plane_rate_ddelta_error", "rad/s", "its truncation estimate (five- minus three-point)", K::Real,
-       [](const S& r, std::size_t) { return r.so.d_rate.error[1]; }},
+       &rate_part_error<&SpinOptics::d_rate, 1>},
       {"d2_in_plane_rate_ddelta2", "rad/s", "d2 Omega_y/d delta2 on the closed orbits", K::Real,
-       [](const S& r, std::size_t) { return r.so.d2_rate.value[1]; }},
+       &rate_part<&SpinOptics::d2_rate, 1>},
       {"d2_in_plane_rate_ddelta2_error", "rad/s", "its truncation estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.d2_rate.error[1]; }},
+       &rate_part_error<&SpinOptics::d2_rate, 1>},
       {"d_vertical_rate_ddelta", "rad/s", "d(vertical_rate)/d delta (lab frame)", K::Real,
-       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.d_rate.value[0]); }},
+       &rate_part<&SpinOptics::d_rate, 0>},
       {"d_vertical_rate_ddelta_error", "rad/s", "its truncation estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.d_rate.error[0]; }},
+       &rate_part_error<&SpinOptics::d_rate, 0>},
       {"d2_vertical_rate_ddelta2", "rad/s", "d2(vertical_rate)/d delta2 (lab frame)", K::Real,
-       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.d2_rate.value[0]); }},
+       &rate_part<&SpinOptics::d2_rate, 0>},
       {"d2_vertical_rate_ddelta2_error", "rad/s", "its truncation estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.d2_rate.error[0]; }},
+       &rate_part_error<&SpinOptics::d2_rate, 0>},
       {"slip_factor", "1", "eta in T(delta)/T(0) - 1 = eta delta + eta_2 delta^2 (closed orbits, RF off)", K::Real,
        [](const S& r, std::size_t) { return r.so.slip; }},
       {"slip_factor_2", "1", "eta_2, the second-order slip factor", K::Real,
@@ -146,31 +166,31 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
       {"averaged_in_plane_rate_per_delta_hat2", "rad/s",
        "K: with RF the synchrotron-averaged in-plane rate of a particle of momentum amplitude delta_hat is "
        "in_plane_rate + K delta_hat^2 (second order, adiabatic)",
-       K::Real, [](const S& r, std::size_t) { return r.so.averaged.value[1]; }},
+       K::Real, &rate_part<&SpinOptics::averaged, 1>},
       {"averaged_in_plane_rate_per_delta_hat2_error", "rad/s", "its truncation estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.averaged.error[1]; }},
+       &rate_part_error<&SpinOptics::averaged, 1>},
       {"averaged_vertical_rate_per_delta_hat2", "rad/s", "the same for vertical_rate (lab frame)", K::Real,
-       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.averaged.value[0]); }},
+       &rate_part<&SpinOptics::averaged, 0>},
       {"averaged_vertical_rate_per_delta_hat2_error", "rad/s", "its truncation estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.averaged.error[0]; }},
+       &rate_part_error<&SpinOptics::averaged, 0>},
       {"averaged_in_plane_rate_per_jx", "rad/s/m",
        "K_x: with RF the betatron-averaged in-plane rate of a particle of linear action J_x adds K_x J_x (first order "
        "in J, the path lengthening's shift of <delta> included)",
-       K::Real, [](const S& r, std::size_t) { return r.so.action_x.value[1]; }},
+       K::Real, &rate_part<&SpinOptics::action_x, 1>},
       {"averaged_in_plane_rate_per_jx_error", "rad/s/m", "its error estimate (extrapolation in J, the turns' average)",
-       K::Real, [](const S& r, std::size_t) { return r.so.action_x.error[1]; }},
+       K::Real, &rate_part_error<&SpinOptics::action_x, 1>},
       {"averaged_in_plane_rate_per_jy", "rad/s/m", "K_y: the same for J_y", K::Real,
-       [](const S& r, std::size_t) { return r.so.action_y.value[1]; }},
+       &rate_part<&SpinOptics::action_y, 1>},
       {"averaged_in_plane_rate_per_jy_error", "rad/s/m", "its error estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.action_y.error[1]; }},
+       &rate_part_error<&SpinOptics::action_y, 1>},
       {"averaged_vertical_rate_per_jx", "rad/s/m", "the same for vertical_rate and J_x (lab frame)", K::Real,
-       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.action_x.value[0]); }},
+       &rate_part<&SpinOptics::action_x, 0>},
       {"averaged_vertical_rate_per_jx_error", "rad/s/m", "its error estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.action_x.error[0]; }},
+       &rate_part_error<&SpinOptics::action_x, 0>},
       {"averaged_vertical_rate_per_jy", "rad/s/m", "the same for vertical_rate and J_y (lab frame)", K::Real,
-       [](const S& r, std::size_t) { return r.frame.vertical(0.0 - r.so.action_y.value[0]); }},
+       &rate_part<&SpinOptics::action_y, 0>},
       {"averaged_vertical_rate_per_jy_error", "rad/s/m", "its error estimate", K::Real,
-       [](const S& r, std::size_t) { return r.so.action_y.error[0]; }},
+       &rate_part_error<&SpinOptics::action_y, 0>},
       {"beta_x", "m", "beta_x at s = 0: J_x = (gamma x^2 + 2 alpha x px + beta px^2)/2 about the closed orbit at delta",
        K::Real, [](const S& r, std::size_t) { return r.so.beta_x; }},
       {"alpha_x", "1", "alpha_x at s = 0", K::Real, [](const S& r, std::size_t) { return r.so.alpha_x; }},
@@ -185,8 +205,8 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
        [](const S& r, std::size_t) { return r.so.step; }},
       {"map_order", "1", "order of the maps evaluated beside element tracking (tracking.map.order)", K::Integer,
        [](const S& r, std::size_t) { return static_cast<double>(r.so.order); }},
-      {"map_rate_error", "rad/s", "largest |Omega(maps) - Omega(element tracking)| over the five closed orbits", K::Real,
-       [](const S& r, std::size_t) { return r.so.map_rate_error; }},
+      {"map_rate_error", "rad/s", "largest |Omega(maps) - Omega(element tracking)| over the five closed orbits",
+       K::Real, [](const S& r, std::size_t) { return r.so.map_rate_error; }},
       {"maps_not_built", "", "why the maps could not be built (empty when they were)", K::Text, nullptr,
        [](const S& r) { return r.so.no_maps; }},
       {"betatron_not_computed", "", "why the betatron terms are not computed (empty when they are)", K::Text, nullptr,
@@ -226,7 +246,8 @@ const std::vector<Column<BeamResult>>& beam_columns() {
 const std::vector<SeriesColumn>& monitor_columns() {
   using M = MonitorSeries;
   static const std::vector<SeriesColumn> c = {
-      {"turn", "turn", "the turn being tracked (0-based)", [](const M& m) -> const std::vector<double>& { return m.turn; }},
+      {"turn", "turn", "the turn being tracked (0-based)",
+       [](const M& m) -> const std::vector<double>& { return m.turn; }},
       {"x", "m", "beam-mean x", [](const M& m) -> const std::vector<double>& { return m.x; }},
       {"px", "1", "beam-mean P_x/p0", [](const M& m) -> const std::vector<double>& { return m.px; }},
       {"y", "m", "beam-mean y (lab frame)", [](const M& m) -> const std::vector<double>& { return m.y; }},
