@@ -162,96 +162,114 @@ int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSe
     const int64_t epoch_end = chooser.adaptive() ? std::min(st.turns, turns_done + chooser.epoch_turns()) : st.turns;
     const int64_t epoch_start = turns_done;
     const auto t0 = std::chrono::steady_clock::now();
-#pragma omp parallel num_threads(threads)
-    {
-      const NumericsCounters before = numerics_counters;
-      for (int64_t turn = epoch_start; turn < epoch_end; ++turn) {
-        if (stop_loop) break;  // every thread reads it after the same barrier
-        for (std::size_t seg = 0; seg + 1 < cuts.size(); ++seg) {
-          const std::size_t first_el = cuts[seg], last_el = cuts[seg + 1];
-          const bool turn_end = last_el == ring.elements.size();
-#pragma omp for schedule(static)
-          for (std::size_t g = 0; g < groups.size(); ++g) {
-            // kLanes consecutive particles in SIMD lanes; each lane's result is that of
-            // tracking the particle alone, so neither the grouping nor the thread matters.
-            const std::size_t first = groups[g].first, end = groups[g].end;
-            const std::size_t b = groups[g].beam;
-            ParticleStateT<Lanes> p;
-            LaneMask alive(false);
-            int32_t where[kLanes];
-            for (int l = 0; l < kLanes; ++l) {
-              const std::size_t i = first + static_cast<std::size_t>(l);
-              where[l] = -1;
-              if (i >= end || beam.lost[i]) continue;
-              alive[l] = true;
-              set_lane(p, l, beam.get(i));
-            }
-            const LaneMask tracked = alive;
-            pushers[b]->track(*beams[b].ring, p, alive, first_el, last_el, turn, opt, where);
-            for (int l = 0; l < kLanes; ++l) {
-              if (!tracked[l]) continue;
-              const std::size_t i = first + static_cast<std::size_t>(l);
-              beam.set(i, lane(p, l));
-              if (!alive[l]) {
-                beam.lost[i] = 1;
-                beam.lost_turn[i] = turn;
-                beam.lost_element[i] = where[l];
-                continue;
-              }
-              if (turn_end)
-                for (Observer* o : observers) o->particle(i, turn + 1, beam);
-            }
-          }
-          if (!turn_end) {
-#pragma omp single
-            if (!failure) {
-              try {
-                ctx.new_turn(turn, static_cast<double>(turn) * T0);
-                for (const auto& w : watch)
-                  if (w.element + 1 == last_el) w.observer->at_element(w.element, ctx);
-              } catch (...) {
-                failure = std::current_exception();
-              }
-            }
-          }
-        }
-#pragma omp single
-        {
-          try {
-            if (failure) std::rethrow_exception(failure);
-            // Watchers of the last element see the beam before the turn's observers.
-            ctx.new_turn(turn, static_cast<double>(turn) * T0);
-            for (const auto& w : watch)
-              if (w.element + 1 == ring.elements.size()) w.observer->at_element(w.element, ctx);
-            ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
-            for (Observer* o : observers) o->turn(ctx);
-            turns_done = turn + 1;
-            // An observer that edited elements without prepare() (knobs re-prepare) would
-            // leave stale constants for the next turn: never track them (each pusher
-            // says what it would track stale; map mode checks less often, so such an
-            // edit ends the run with this error a few turns later).
-            for (std::size_t k = 0; k < beams.size(); ++k) {
-              const std::string why = pushers[k]->stale(*beams[k].ring, turn + 1, turn + 1 == st.turns);
-              if (!why.empty())
-                throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
-                                 "): call prepare()");
-            }
-            for (std::size_t k = 0; k < beams.size(); ++k)
-              if (const std::string why = pushers[k]->refuse(); !why.empty())
-                throw InputError(why + " (after turn " + std::to_string(turn + 1) + ")");
-            // The pushers follow the knobs the observers set (map mode: the maps).
-            for (std::size_t k = 0; k < beams.size(); ++k) pushers[k]->update(*beams[k].ring);
-            if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
-          } catch (...) {
-            // An exception must not leave the parallel region: end the loop, rethrow after.
-            if (!failure) failure = std::current_exception();
-            stop_loop = true;
-          }
-        }
+    // One lane group over one turn segment, the watchers between segments, and the end
+    // of a turn: the same code on one thread (no OpenMP region: its two barriers a turn
+    // cost a futex call each even alone) and on a team.
+    auto track_group = [&](std::size_t first_el, std::size_t last_el, int64_t turn, std::size_t g) {
+      const bool turn_end = last_el == ring.elements.size();
+      // kLanes consecutive particles in SIMD lanes; each lane's result is that of
+      // tracking the particle alone, so neither the grouping nor the thread matters.
+      const std::size_t first = groups[g].first, end = groups[g].end;
+      const std::size_t b = groups[g].beam;
+      ParticleStateT<Lanes> p;
+      LaneMask alive(false);
+      int32_t where[kLanes];
+      for (int l = 0; l < kLanes; ++l) {
+        const std::size_t i = first + static_cast<std::size_t>(l);
+        where[l] = -1;
+        if (i >= end || beam.lost[i]) continue;
+        alive[l] = true;
+        set_lane(p, l, beam.get(i));
       }
-      const NumericsCounters mine = numerics_counters - before;
+      const LaneMask tracked = alive;
+      pushers[b]->track(*beams[b].ring, p, alive, first_el, last_el, turn, opt, where);
+      for (int l = 0; l < kLanes; ++l) {
+        if (!tracked[l]) continue;
+        const std::size_t i = first + static_cast<std::size_t>(l);
+        beam.set(i, lane(p, l));
+        if (!alive[l]) {
+          beam.lost[i] = 1;
+          beam.lost_turn[i] = turn;
+          beam.lost_element[i] = where[l];
+          continue;
+        }
+        if (turn_end)
+          for (Observer* o : observers) o->particle(i, turn + 1, beam);
+      }
+    };
+    auto between_segments = [&](std::size_t last_el, int64_t turn) {
+      if (failure) return;
+      try {
+        ctx.new_turn(turn, static_cast<double>(turn) * T0);
+        for (const auto& w : watch)
+          if (w.element + 1 == last_el) w.observer->at_element(w.element, ctx);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+    };
+    auto end_turn = [&](int64_t turn) {
+      try {
+        if (failure) std::rethrow_exception(failure);
+        // Watchers of the last element see the beam before the turn's observers.
+        ctx.new_turn(turn, static_cast<double>(turn) * T0);
+        for (const auto& w : watch)
+          if (w.element + 1 == ring.elements.size()) w.observer->at_element(w.element, ctx);
+        ctx.new_turn(turn + 1, static_cast<double>(turn + 1) * T0);
+        for (Observer* o : observers) o->turn(ctx);
+        turns_done = turn + 1;
+        // An observer that edited elements without prepare() (knobs re-prepare) would
+        // leave stale constants for the next turn: never track them (each pusher
+        // says what it would track stale; map mode checks less often, so such an
+        // edit ends the run with this error a few turns later).
+        for (std::size_t k = 0; k < beams.size(); ++k) {
+          const std::string why = pushers[k]->stale(*beams[k].ring, turn + 1, turn + 1 == st.turns);
+          if (!why.empty())
+            throw InputError("ring: " + why + " (by an observer after turn " + std::to_string(turn + 1) +
+                             "): call prepare()");
+        }
+        for (std::size_t k = 0; k < beams.size(); ++k)
+          if (const std::string why = pushers[k]->refuse(); !why.empty())
+            throw InputError(why + " (after turn " + std::to_string(turn + 1) + ")");
+        // The pushers follow the knobs the observers set (map mode: the maps).
+        for (std::size_t k = 0; k < beams.size(); ++k) pushers[k]->update(*beams[k].ring);
+        if (ctx.alive() == 0 || ctx.stop_requested()) stop_loop = true;
+      } catch (...) {
+        // An exception must not leave the parallel region: end the loop, rethrow after.
+        if (!failure) failure = std::current_exception();
+        stop_loop = true;
+      }
+    };
+    if (threads == 1) {
+      const NumericsCounters before = numerics_counters;
+      for (int64_t turn = epoch_start; turn < epoch_end && !stop_loop; ++turn) {
+        for (std::size_t seg = 0; seg + 1 < cuts.size(); ++seg) {
+          for (std::size_t g = 0; g < groups.size(); ++g) track_group(cuts[seg], cuts[seg + 1], turn, g);
+          if (cuts[seg + 1] != ring.elements.size()) between_segments(cuts[seg + 1], turn);
+        }
+        end_turn(turn);
+      }
+      ctx.numerics += numerics_counters - before;
+    } else {
+#pragma omp parallel num_threads(threads)
+      {
+        const NumericsCounters before = numerics_counters;
+        for (int64_t turn = epoch_start; turn < epoch_end; ++turn) {
+          if (stop_loop) break;  // every thread reads it after the same barrier
+          for (std::size_t seg = 0; seg + 1 < cuts.size(); ++seg) {
+#pragma omp for schedule(static)
+            for (std::size_t g = 0; g < groups.size(); ++g) track_group(cuts[seg], cuts[seg + 1], turn, g);
+            if (cuts[seg + 1] != ring.elements.size()) {
+#pragma omp single
+              between_segments(cuts[seg + 1], turn);
+            }
+          }
+#pragma omp single
+          end_turn(turn);
+        }
+        const NumericsCounters mine = numerics_counters - before;
 #pragma omp critical(sextant_numerics)
-      ctx.numerics += mine;
+        ctx.numerics += mine;
+      }
     }
     chooser.measured(threads, turns_done - epoch_start,
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
