@@ -1,12 +1,11 @@
 // Observers of the turn loop a user sets up from a scenario: knob ramps and beam monitors.
 #include <gtest/gtest.h>
 
-#include "tmp_file.hpp"
-
 #include <fstream>
 
 #include "sextant/app/runner.hpp"
 #include "sextant/control/knob_ramp.hpp"
+#include "tmp_file.hpp"
 
 using namespace sextant;
 
@@ -61,9 +60,8 @@ TEST(Ramp, AKnobALoopDrivesCannotBeRamped) {
   const std::string ramp = write_tmp("ramp_s.csv", "time,knob,value\n0,sextupole.strength,0.001\n");
   const Scenario sc = load_scenario("", {"tracking.duration=0.0002", "control.ramp.file=" + ramp});
   EXPECT_THROW(run_scenario(sc), InputError);
-  const Scenario unknown =
-      load_scenario("", {"tracking.duration=0.0002", "control.ramp.file=" + write_tmp("ramp_u.csv",
-                                                                                       "time,knob,value\n0,nope,1\n")});
+  const Scenario unknown = load_scenario(
+      "", {"tracking.duration=0.0002", "control.ramp.file=" + write_tmp("ramp_u.csv", "time,knob,value\n0,nope,1\n")});
   EXPECT_THROW(run_scenario(unknown), InputError);
 }
 
@@ -107,9 +105,9 @@ TEST(Monitors, AMonitorInARingFile) {
                                      "sequence:\n"
                                      "  - {repeat: 24, sequence: [D, O, QF, O, D, O, QD, O]}\n"
                                      "  - BPM\n");
-  const Scenario sc = load_scenario(write_tmp("mon_sc.yaml", "ring:\n  preset: file\n  lattice_file: " + ring +
-                                                                 "\n  rf:\n    enabled: false\n"),
-                                    {"tracking.duration=0.0002", "output.hdf5=false", "control.pid.enabled=false"});
+  const Scenario sc = load_scenario(
+      write_tmp("mon_sc.yaml", "ring:\n  preset: file\n  lattice_file: " + ring + "\n  rf:\n    enabled: false\n"),
+      {"tracking.duration=0.0002", "output.hdf5=false", "control.pid.enabled=false"});
   const RunOutcome r = run_scenario(sc);
   ASSERT_EQ(r.result.monitors.size(), 1u);
   EXPECT_EQ(r.result.monitors[0].name, "BPM");
@@ -130,7 +128,7 @@ TEST(LongRuns, TheBeamMeanStrideKeepsTheRecordBounded) {
   EXPECT_EQ(turn_stride_for(kMaxTurnSamples), 2);
   for (int64_t turns : {kMaxTurnSamples, int64_t{257814}, int64_t{257814000}, int64_t{1} << 40}) {
     const int64_t s = turn_stride_for(turns);
-    EXPECT_LE(turns / s + 1, kMaxTurnSamples) << turns;     // samples at turns 0, s, 2s, ...
+    EXPECT_LE(turns / s + 1, kMaxTurnSamples) << turns;  // samples at turns 0, s, 2s, ...
     if (s > 1) {
       EXPECT_GT(turns / (s - 1) + 1, kMaxTurnSamples) << turns;  // the smallest such stride
     }
@@ -169,3 +167,35 @@ TEST(LongRuns, ControlSamplesThinnedTheLoopUnchanged) {
 }
 }  // namespace
 }  // namespace sextant
+
+#include <random>
+
+#include "sextant/diagnostics/spin_rate_fit.hpp"
+
+// The spin-rate fit's per-turn angle: the wrapped difference of the two atan2 angles, by a
+// series below 0.01 rad and atan2 above, to round-off on both sides of the switch, at
+// the wrap through +-pi, for spins of any in-plane length.
+TEST(RateFitAngle, InPlaneTurnIsTheWrappedAngleDifference) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-constants::pi, constants::pi), len(1e-3, 1.0);
+  double worst_series = 0.0, worst_atan2 = 0.0;
+  for (int n = 0; n < 200000; ++n) {
+    const double a0 = u(rng);
+    // Steps from 1e-12 rad to 3 rad, on both sides of the 0.01 switch.
+    const double step = std::pow(10.0, -12.0 + 12.5 * (n % 1000) / 1000.0) * (n % 2 ? 1.0 : -1.0);
+    const double a1 = a0 + step, l0 = len(rng), l1 = len(rng);
+    const double got = in_plane_turn(l0 * std::sin(a0), l0 * std::cos(a0), l1 * std::sin(a1), l1 * std::cos(a1));
+    // The exact turn is `step` (|step| < pi); the inputs carry the sin/cos round-off,
+    // about 1e-16 rad.
+    const double err = std::abs(got - step);
+    double& worst = std::abs(step) < 0.0099 ? worst_series : worst_atan2;
+    worst = std::max(worst, err);
+  }
+  EXPECT_LT(worst_series, 1e-15);
+  EXPECT_LT(worst_atan2, 2e-15);
+  // Across the wrap: from just below +pi to just above -pi is a small positive turn.
+  const double a0 = constants::pi - 1e-3, a1 = -constants::pi + 2e-3;
+  EXPECT_NEAR(in_plane_turn(std::sin(a0), std::cos(a0), std::sin(a1), std::cos(a1)), 3e-3, 1e-15);
+  EXPECT_EQ(in_plane_turn(0.0, 1.0, 0.0, 1.0), 0.0);
+  EXPECT_NEAR(in_plane_turn(0.0, 1.0, 0.0, -1.0), constants::pi, 1e-15);  // half a turn: +pi
+}

@@ -3,9 +3,8 @@
 #include <cmath>
 #include <limits>
 
-#include "sextant/core/error.hpp"
-
 #include "sextant/core/constants.hpp"
+#include "sextant/core/error.hpp"
 #include "sextant/core/serialize.hpp"
 #include "sextant/parallel/comm.hpp"
 
@@ -38,15 +37,24 @@ SpinRateFit::SpinRateFit(const Particles& beam, std::size_t first, std::size_t l
   }
 }
 
+double in_plane_turn(double sx0, double ss0, double sx1, double ss1) {
+  const double cross = ss0 * sx1 - sx0 * ss1, dot = ss0 * ss1 + sx0 * sx1;
+  // atan(r), r = cross/dot, by its series where |r| <= 1e-2 (an angle below 0.01 rad, a
+  // frozen spin's turn: the terms past r^9/9 are below 1e-20 of the sum, under its
+  // round-off), atan2 beyond: no library call on the turns that matter for speed.
+  if (dot > 0.0 && std::abs(cross) <= 1e-2 * dot) {
+    const double r = cross / dot, r2 = r * r;
+    return r * (1.0 + r2 * (-1.0 / 3.0 + r2 * (1.0 / 5.0 + r2 * (-1.0 / 7.0 + r2 * (1.0 / 9.0)))));
+  }
+  return std::atan2(cross, dot);
+}
+
 void SpinRateFit::observe(std::size_t i, int64_t turn, const Particles& beam) {
   const std::size_t k = i - first_;  // this fit's index of beam particle i
   const double t = static_cast<double>(turn) * T0_ - (beam.tau[i] - tau0_[k]) / constants::c;
-  const double th = std::atan2(beam.sx[i], beam.ss[i]);
-  // Unwrap: the in-plane angle changes by far less than pi per turn.
-  double d = th - std::remainder(angle_[k], constants::two_pi);
-  // remainder(d, 2 pi) is d itself for |d| <= pi (the same bits): the library call only when it wraps.
-  if (!(std::abs(d) <= 0.5 * constants::two_pi)) d = std::remainder(d, constants::two_pi);
-  angle_[k] += d;
+  // The unwrapped angle grows by the angle from the last sample's in-plane spin to this
+  // one's (in (-pi, pi]: the in-plane angle changes by far less than pi per turn).
+  angle_[k] += in_plane_turn(prev_sx_[k], prev_ss_[k], beam.sx[i], beam.ss[i]);
   if (turn > 0) {
     const double dt = t - prev_t_[k];
     int_s_[k] += 0.5 * (prev_ss_[k] + beam.ss[i]) * dt;
@@ -116,9 +124,9 @@ void SpinRateFit::transfer(Archive& a) {
   for (auto* v : {&int_s_, &int_x_, &prev_t_, &prev_ss_, &prev_sx_}) a.vec(*v);
   a.vec(vertical_fit_);
   const std::size_t n = n_;
-  if (angle_.size() != n || tau0_.size() != n || angle_fit_.size() != n || sx_fit_.size() != n ||
-      int_s_.size() != n || int_x_.size() != n || prev_t_.size() != n || prev_ss_.size() != n ||
-      prev_sx_.size() != n || vertical_fit_.size() != n)
+  if (angle_.size() != n || tau0_.size() != n || angle_fit_.size() != n || sx_fit_.size() != n || int_s_.size() != n ||
+      int_x_.size() != n || prev_t_.size() != n || prev_ss_.size() != n || prev_sx_.size() != n ||
+      vertical_fit_.size() != n)
     throw InputError("checkpoint: the spin-rate fits do not match the beam");
 }
 }  // namespace sextant

@@ -74,9 +74,7 @@ struct VerticalRateFit {
     syj += y * j;
   }
   /// w (rad/s): NaN with fewer than 2 samples or all at one time.
-  double slope() const {
-    return line.n >= 2 && line.ctt > 0 ? line.slope() : std::numeric_limits<double>::quiet_NaN();
-  }
+  double slope() const { return line.n >= 2 && line.ctt > 0 ? line.slope() : std::numeric_limits<double>::quiet_NaN(); }
   /// The slope's error: its standard error and, with omega > 0, the bound on the bias an
   /// oscillation of s_y at omega of the residuals' size gives a line over the window
   /// (SpinRateFit::oscillation_bias_bound); NaN without a slope.
@@ -101,6 +99,11 @@ struct VerticalRateFit {
   }
   double rate(VerticalFit f) const { return f == VerticalFit::Slope ? slope() : coupled(); }
 };
+
+/// The angle (rad, in (-pi, pi]) that turns the in-plane spin direction (sx0, ss0) into
+/// (sx1, ss1), positive from s towards x: atan2(sx1, ss1) - atan2(sx0, ss0) wrapped, in
+/// one call (and by a series, without a library call, below 0.01 rad).
+double in_plane_turn(double sx0, double ss0, double sx1, double ss1);
 
 class SpinRateFit : public Observer {
  public:
