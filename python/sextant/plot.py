@@ -37,18 +37,21 @@ def polyfit_r2(x, y, degree):
     smooth function of its delta whose odd part does not average away, so a cubic is the
     lowest order that follows it (the summary's quadratic is drawn beside it); a scan's
     rate is smooth in the knob, linear to first order, and its curvature shows in a
-    quadratic."""
+    quadratic. The residuals are one per point, NaN where x or y is not finite (a lost
+    particle), so they plot against x as given."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     keep = np.isfinite(x) & np.isfinite(y)
+    residuals = np.full(x.shape, np.nan)
     x, y = x[keep], y[keep]
     if x.size <= degree:
-        return None, float("nan"), np.array([])
+        return None, float("nan"), residuals
     scale = max(np.max(np.abs(x)), 1e-300)
     c = np.polynomial.polynomial.polyfit(x / scale, y, degree)
     res = y - np.polynomial.polynomial.polyval(x / scale, c)
     ss = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(np.sum(res ** 2)) / ss if ss > 0 else 1.0
-    return c / scale ** np.arange(degree + 1), r2, res
+    residuals[keep] = res
+    return c / scale ** np.arange(degree + 1), r2, residuals
 
 
 def fit_window_note(summary):

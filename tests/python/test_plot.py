@@ -24,6 +24,17 @@ def test_polyfit_r2_recovers_a_cubic_and_its_r2():
     assert r2q < 0.99  # the quadratic misses the odd part
 
 
+def test_lost_particles_leave_the_fit_and_keep_their_place():
+    # A lost particle's rate is NaN in particles.csv: the fit leaves it out, its residual
+    # is NaN in its place (the rate figure plots residuals against every delta).
+    x = np.linspace(-3e-4, 3e-4, 21)
+    y = 1e-3 + 2.0 * x - 4e7 * x ** 3
+    y[[3, 10]] = np.nan
+    c, r2, res = polyfit_r2(x, y, 3)
+    assert res.shape == x.shape and np.isnan(res[[3, 10]]).all()
+    assert np.nanmax(np.abs(res)) < 1e-15 and np.allclose(c, [1e-3, 2.0, 0.0, -4e7], rtol=1e-8, atol=1e-8)
+
+
 def test_a_curved_scan_crosses_zero_where_its_quadratic_does():
     x = np.linspace(0.0, 2.0, 7)
     y = (x - 1.2) * (x + 5.0)  # the line through these crosses elsewhere
