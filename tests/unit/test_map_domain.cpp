@@ -12,6 +12,8 @@
 #include "sextant/io/scenario.hpp"
 #include "sextant/lattice/ring.hpp"
 #include "sextant/maps/ring_map.hpp"
+#include "sextant/optics/optics.hpp"
+#include "sextant/tracking/tracker.hpp"
 
 using namespace sextant;
 
@@ -107,4 +109,74 @@ TEST(MapDomain, OrderTwoIsRefusedForVerticalRates) {
   EXPECT_THROW(run({"tracking.map.order=2", "beam.direction=both", "tracking.duration=0.0002"}), InputError);
   EXPECT_NO_THROW(run({"tracking.map.order=2", "tracking.duration=0.0002", "tracking.map.outside=warn"}));
   EXPECT_NO_THROW(run({"tracking.map.order=3", "species.edm=1e-29", "tracking.duration=0.0002"}));
+}
+
+// A map sees its segment's ends only: a particle whose orbit leaves the aperture inside a
+// segment and comes back would be kept. Lanes whose linear envelope inside a segment
+// nears the aperture go element by element there, so map mode loses each particle on
+// the turn and at the element element mode does, and small amplitudes never pay for it.
+TEST(MapDomain, LossesInsideASegmentAreWhereElementModeHasThem) {
+  Ring ring = make_hybrid696(Reference::magic(Species::proton()), Hybrid696Options{});
+  MapSettings ms;
+  ms.linear_optics = map_linear_optics;  // as run_beam gives them
+  RingMap map(ms);
+  map.plan(ring, {ring.elements.size()});
+  const TrackOptions opt;
+  constexpr int kTurns = 40, kRuns = 4;
+  int lost_element_mode = 0;
+  for (int run = 0; run < kRuns; ++run) {
+    ParticleStateT<Lanes> pe, pm;
+    LaneMask alive_e(false), alive_m(false);
+    int32_t where_e[kLanes], where_m[kLanes];
+    int64_t turn_e[kLanes], turn_m[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      // Amplitudes from 5 to 11 cm, with momentum offsets and vertical motion: some
+      // are lost on the first turn, some later, some never.
+      const int k = run * kLanes + l;
+      ParticleState p;
+      p.x = 0.05 + 0.06 * k / (kRuns * kLanes - 1.0);
+      p.px = (k % 3 - 1) * 2e-4;
+      p.y = (k % 5) * 4e-3;
+      p.ptau = (k % 4 - 1.5) * 2e-4;
+      set_lane(pe, l, p);
+      set_lane(pm, l, p);
+      alive_e[l] = alive_m[l] = true;
+      where_e[l] = where_m[l] = -1;
+      turn_e[l] = turn_m[l] = -1;
+    }
+    for (int turn = 0; turn < kTurns; ++turn) {
+      const LaneMask before_e = alive_e, before_m = alive_m;
+      track_lanes(ring, pe, alive_e, 0, ring.elements.size(), turn, opt, where_e);
+      map.track(ring, pm, alive_m, 0, ring.elements.size(), turn, opt, where_m);
+      for (int l = 0; l < kLanes; ++l) {
+        if (before_e[l] && !alive_e[l]) turn_e[l] = turn;
+        if (before_m[l] && !alive_m[l]) turn_m[l] = turn;
+      }
+    }
+    for (int l = 0; l < kLanes; ++l) {
+      SCOPED_TRACE("particle " + std::to_string(run * kLanes + l));
+      EXPECT_EQ(turn_m[l], turn_e[l]);
+      EXPECT_EQ(where_m[l], where_e[l]);
+      lost_element_mode += turn_e[l] >= 0;
+    }
+  }
+  // The case is a case: some of the 32 are lost, not all.
+  EXPECT_GT(lost_element_mode, 4);
+  EXPECT_LT(lost_element_mode, kRuns * kLanes - 4);
+  EXPECT_GT(map.stats().near_aperture, 0);
+  // A 1 mm particle never goes element by element.
+  RingMap small(ms);
+  small.plan(ring, {ring.elements.size()});
+  ParticleStateT<Lanes> p;
+  ParticleState one;
+  one.x = 1e-3;
+  LaneMask alive(false);
+  int32_t where[kLanes];
+  for (int l = 0; l < kLanes; ++l) {
+    set_lane(p, l, one);
+    alive[l] = true;
+  }
+  for (int turn = 0; turn < 10; ++turn) small.track(ring, p, alive, 0, ring.elements.size(), turn, opt, where);
+  EXPECT_EQ(small.stats().near_aperture, 0);
+  EXPECT_TRUE(all(alive));
 }

@@ -96,6 +96,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                   {"amplitude_y", number_or_null(m.domain.amplitude_y)},
                   {"ptau", number_or_null(m.domain.ptau)}}},
                 {"outside_domain", m.outside_domain},
+                {"near_aperture", m.near_aperture},
                 {"build_numerics",
                  {{"nonconverged_steps", m.numerics.nonconverged_steps},
                   {"stalled_steps", m.numerics.stalled_steps},

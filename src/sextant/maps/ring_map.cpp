@@ -322,9 +322,59 @@ void RingMap::build(const Ring& ring) {
   blended_at_.assign(K, std::nan(""));
   blended_.assign(static_cast<std::size_t>(stats_.segments), {});
   blend_valid_ = false;
+  build_guards(ring);
   ++stats_.builds;
   stats_.build_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   update(ring);
+}
+
+void RingMap::build_guards(const Ring& ring) {
+  guards_.clear();
+  if (!st_.linear_optics) return;  // the entrance rule (near_aperture)
+  std::vector<LinearOpticsPoint> o;
+  try {
+    o = st_.linear_optics(ring);
+  } catch (const InputError&) {
+    return;  // no linear optics: the entrance rule
+  }
+  if (o.size() != ring.elements.size() + 1) throw std::logic_error("map mode: linear optics of another ring");
+  guards_.assign(static_cast<std::size_t>(stats_.segments), {});
+  for (const Piece& pc : pieces_) {
+    if (pc.segment < 0) continue;
+    ApertureGuard& g = guards_[static_cast<std::size_t>(pc.segment)];
+    // o[i] is at the entrance of element i (the exit of element i - 1).
+    const LinearOpticsPoint& a = o[pc.first];
+    g = {a.beta_x, a.alpha_x, a.beta_y, a.alpha_y, a.dx, a.dpx, a.x_co, a.px_co, a.y_co, a.py_co};
+    for (std::size_t i = pc.first; i <= pc.last; ++i) {
+      const LinearOpticsPoint& t = o[i];
+      g.beta_x_max = std::max(g.beta_x_max, t.beta_x);
+      g.beta_y_max = std::max(g.beta_y_max, t.beta_y);
+      g.d_max = std::max(g.d_max, std::abs(t.dx));
+      g.x_co_max = std::max(g.x_co_max, std::abs(t.x_co));
+      g.y_co_max = std::max(g.y_co_max, std::abs(t.y_co));
+    }
+  }
+}
+
+LaneMask RingMap::near_aperture(const ParticleStateT<Lanes>& p, int segment, double aperture, double inv_beta0) const {
+  const double limit = kGuard * aperture;
+  if (guards_.empty()) return vabs(p.x) > limit || vabs(p.y) > limit;
+  const ApertureGuard& g = guards_[static_cast<std::size_t>(segment)];
+  // delta from ptau: (1 + delta)^2 = 1 + 2 ptau / beta0 + ptau^2.
+  const Lanes delta = vsqrt(1.0 + 2.0 * inv_beta0 * p.ptau + p.ptau * p.ptau) - 1.0;
+  const Lanes xb = p.x - g.x_co - g.d * delta, pxb = p.px - g.px_co - g.dp * delta;
+  const Lanes yb = p.y - g.y_co, pyb = p.py - g.py_co;
+  // 2 J = gamma u^2 + 2 alpha u pu + beta pu^2.
+  const Lanes jx2 =
+      ((1.0 + g.alpha_x * g.alpha_x) / g.beta_x) * xb * xb + (2.0 * g.alpha_x) * xb * pxb + g.beta_x * pxb * pxb;
+  const Lanes jy2 =
+      ((1.0 + g.alpha_y * g.alpha_y) / g.beta_y) * yb * yb + (2.0 * g.alpha_y) * yb * pyb + g.beta_y * pyb * pyb;
+  // sqrt(2 J beta_max) + rest <= limit, squared (no square roots): room = limit - rest.
+  const Lanes room_x = (limit - g.x_co_max) - g.d_max * vabs(delta);
+  const double room_y = limit - g.y_co_max;
+  // Not finite (a lane the map would lose anyway) counts as near: element tracking says where.
+  if (!(room_y >= 0.0)) return LaneMask(true);
+  return !(room_x >= 0.0 && jx2 * g.beta_x_max <= room_x * room_x && jy2 * g.beta_y_max <= room_y * room_y);
 }
 
 uint64_t RingMap::other_prepares(const Ring& ring) const {
@@ -518,10 +568,20 @@ void RingMap::track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive,
             alive && !(vabs(p.x) <= d.amplitude_x && vabs(p.y) <= d.amplitude_y && vabs(p.ptau) <= d.ptau);
         if (any(out)) outside_.fetch_add(count(out), std::memory_order_relaxed);
       }
+      // Lanes whose envelope inside the segment nears the aperture: element by element
+      // (lost where element mode loses them); the rest through the map.
+      const LaneMask near = alive && near_aperture(p, pc.segment, ap, ring.kinematics().inv_beta0);
+      LaneMask mapped = alive && !near;
+      if (any(near)) {
+        near_aperture_.fetch_add(count(near), std::memory_order_relaxed);
+        LaneMask kept = near;
+        track_lanes(ring, p, kept, pc.first, pc.last, turn, opt, lost_element);
+        alive = mapped || kept;
+      }
       ParticleStateT<Lanes> q = p;
       apply_impl(blended_[static_cast<std::size_t>(pc.segment)].data(), n, q, opt.spin);
-      assign_where(alive, p, q);
-      const LaneMask lost = alive && !(orbit_kept(q, ap) && vfinite(q.sx));
+      assign_where(mapped, p, q);
+      const LaneMask lost = mapped && !(orbit_kept(q, ap) && vfinite(q.sx));
       if (any(lost)) mark_lost(lost, static_cast<int32_t>(pc.last - 1), alive, lost_element);
     }
     if (!any(alive)) return;

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,16 @@
 #include "sextant/tracking/pusher.hpp"
 
 namespace sextant {
+
+/// The linear optics at the entrance of every element and at the ring's end (n + 1
+/// points) that the aperture guard (RingMap::track) bounds a particle's excursion
+/// with. optics/ is a floor below maps/: the caller passes them in (run_beam: from
+/// compute_optics). The source throws InputError for a ring without linear optics.
+struct LinearOpticsPoint {
+  double beta_x, alpha_x, beta_y, alpha_y, dx, dpx;  // Twiss, dispersion (m, 1)
+  double x_co, px_co, y_co, py_co;                   // the closed orbit at delta = 0
+};
+using LinearOpticsSource = std::function<std::vector<LinearOpticsPoint>(const Ring&)>;
 
 struct MapSettings {
   int order = 3;       // truncation order (1..tpsa::kMaxOrder)
@@ -41,6 +52,8 @@ struct MapSettings {
   // and warned about.
   double tolerance = 1e-7;
   bool stop_outside = true;
+  // The linear optics for the aperture guard (none: the guard's entrance rule).
+  LinearOpticsSource linear_optics;
 };
 
 /// The maps checked against element tracking on the beam itself (RingMap::start): the
@@ -105,6 +118,9 @@ struct MapCounts {
   double build_seconds = 0.0;  // wall time of the builds
   NumericsCounters numerics;   // the steppers' counters during the builds
   int64_t outside_domain = 0;  // particle passes through a map from outside the box (+1 for a failed check)
+  // Particle passes through a map segment tracked element by element instead: its linear
+  // envelope inside the segment came near the aperture (RingMap::track).
+  int64_t near_aperture = 0;
   MapCounts& operator+=(const MapCounts& o) {
     builds += o.builds;
     rebuilds_knob += o.rebuilds_knob;
@@ -112,10 +128,11 @@ struct MapCounts {
     build_seconds += o.build_seconds;
     numerics += o.numerics;
     outside_domain += o.outside_domain;
+    near_aperture += o.near_aperture;
     return *this;
   }
 };
-static_assert(sizeof(MapCounts) == 8 * 8, "MapCounts goes into checkpoints byte for byte");
+static_assert(sizeof(MapCounts) == 9 * 8, "MapCounts goes into checkpoints byte for byte");
 
 struct MapStats : MapCounts {
   int segments = 0;          // maps per turn
@@ -139,14 +156,31 @@ class RingMap final : public Pusher {
   void update(const Ring& ring) override;
   /// Tracks lanes through elements [first, last) (piece boundaries), like track_lanes:
   /// a lane whose orbit leaves the aperture or is not finite at the end of a piece is
-  /// lost there (lost_element = the piece's last element).
+  /// lost there (lost_element = the piece's last element). A map sees only its ends, so
+  /// a lane whose linear envelope inside a segment (ApertureGuard) reaches kGuard of the
+  /// aperture is tracked through that segment element by element instead, and lost
+  /// where element mode loses it (counted: near_aperture).
   void track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive, std::size_t first, std::size_t last,
              int64_t turn, const TrackOptions& opt, int32_t* lost_element) const override;
   MapStats stats() const {
     MapStats s = stats_;
     s.outside_domain = outside_.load(std::memory_order_relaxed);
+    s.near_aperture = near_aperture_.load(std::memory_order_relaxed);
     return s;
   }
+  /// The fraction of the aperture a lane's envelope inside a segment may reach before
+  /// the segment is tracked element by element for it.
+  static constexpr double kGuard = 0.7;
+  /// Per map segment, the linear optics that bound a particle's excursion inside it:
+  /// at the entrance (Twiss, dispersion, closed orbit) and the largest beta, |D| and
+  /// closed-orbit excursion at the element ends inside it, from the settings'
+  /// linear_optics at each build. The excursion of a particle of actions J_x, J_y and momentum deviation delta
+  /// at the entrance is at most sqrt(2 J beta_max) + |D|_max |delta| + |co|_max.
+  struct ApertureGuard {
+    double beta_x = 1, alpha_x = 0, beta_y = 1, alpha_y = 0, d = 0, dp = 0;
+    double x_co = 0, px_co = 0, y_co = 0, py_co = 0;
+    double beta_x_max = 0, beta_y_max = 0, d_max = 0, x_co_max = 0, y_co_max = 0;
+  };
   /// The shadow check (MapDomain), before the first turn of the run: InputError when it
   /// fails and stop_outside, else counted.
   static constexpr int64_t kShadowTurns = 256;
@@ -179,6 +213,13 @@ class RingMap final : public Pusher {
   std::string refusal() const;
   bool checked_ = false;  // start() ran: the box is the shadows'
   mutable std::atomic<int64_t> outside_{0};
+  mutable std::atomic<int64_t> near_aperture_{0};
+  // [segment]; empty without linear optics (none given, or the ring has none): every
+  // lane beyond kGuard of the aperture at a segment's entrance then goes element by
+  // element.
+  std::vector<ApertureGuard> guards_;
+  void build_guards(const Ring& ring);
+  LaneMask near_aperture(const ParticleStateT<Lanes>& p, int segment, double aperture, double inv_beta0) const;
   // Ring::parameters() with the map knobs' entries zeroed: the ring the maps were built from.
   std::vector<double> fingerprint(const Ring& ring) const;
   MapSettings st_;

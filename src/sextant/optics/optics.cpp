@@ -109,6 +109,13 @@ TuneData tune_data(const Ring& ring, const Vector6& co) {
   return d;
 }
 
+void set_orbit(TwissPoint& t, const Vector6& z) {
+  t.x_co = z[0];
+  t.px_co = z[1];
+  t.y_co = z[2];
+  t.py_co = z[3];
+}
+
 // Integer part of the tunes from the phase advance accumulated element by element.
 std::array<double, 2> integrated_phase(const Ring& ring, const Vector6& co, TwissPlane tx, TwissPlane ty,
                                        std::vector<TwissPoint>* out, const std::vector<Vector6>* disp) {
@@ -117,8 +124,7 @@ std::array<double, 2> integrated_phase(const Ring& ring, const Vector6& co, Twis
   const std::size_t n = ring.elements.size();
   if (out) {
     out->push_back({0.0, "start", tx.beta, tx.alpha, ty.beta, ty.alpha, 0, 0, (*disp)[0][0], (*disp)[0][1]});
-    out->back().x_co = z[0];
-    out->back().y_co = z[2];
+    set_orbit(out->back(), z);
   }
   for (std::size_t i = 0; i < n; ++i) {
     const double L = element_length(ring.elements[i]);
@@ -128,8 +134,7 @@ std::array<double, 2> integrated_phase(const Ring& ring, const Vector6& co, Twis
       if (out) {
         out->push_back({s, element_name(ring.elements[i]), tx.beta, tx.alpha, ty.beta, ty.alpha,
                         mux / constants::two_pi, muy / constants::two_pi, (*disp)[i + 1][0], (*disp)[i + 1][1]});
-        out->back().x_co = z[0];
-        out->back().y_co = z[2];
+        set_orbit(out->back(), z);
       }
       continue;
     }
@@ -140,8 +145,7 @@ std::array<double, 2> integrated_phase(const Ring& ring, const Vector6& co, Twis
     if (out) {
       out->push_back({s, element_name(ring.elements[i]), tx.beta, tx.alpha, ty.beta, ty.alpha, mux / constants::two_pi,
                       muy / constants::two_pi, (*disp)[i + 1][0], (*disp)[i + 1][1]});
-      out->back().x_co = z[0];
-      out->back().y_co = z[2];
+      set_orbit(out->back(), z);
     }
   }
   return {mux / constants::two_pi, muy / constants::two_pi};
@@ -232,5 +236,13 @@ OpticsResult compute_optics(const Ring& ring, bool with_twiss) {
     r.synchrotron_tune = best / constants::two_pi;
   }
   return r;
+}
+std::vector<LinearOpticsPoint> map_linear_optics(const Ring& ring) {
+  const OpticsResult o = compute_optics(ring, true);
+  std::vector<LinearOpticsPoint> out;
+  out.reserve(o.twiss.size());
+  for (const TwissPoint& t : o.twiss)
+    out.push_back({t.beta_x, t.alpha_x, t.beta_y, t.alpha_y, t.dx, t.dpx, t.x_co, t.px_co, t.y_co, t.py_co});
+  return out;
 }
 }  // namespace sextant

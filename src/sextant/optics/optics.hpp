@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "sextant/lattice/ring.hpp"
+#include "sextant/maps/ring_map.hpp"
 
 namespace sextant {
 using Matrix6 = std::array<std::array<double, 6>, 6>;
@@ -38,7 +39,8 @@ struct TwissPoint {
   std::string name;
   double beta_x, alpha_x, beta_y, alpha_y, mu_x, mu_y;  // mu in units of 2 pi
   double dx, dpx;                                       // dispersion dx/d(delta) (m), dpx/d(delta)
-  double x_co = 0, y_co = 0;  // the closed orbit (delta = 0) here, m (the ring's own frame)
+  double x_co = 0, y_co = 0;                            // the closed orbit (delta = 0) here, m (the ring's own frame)
+  double px_co = 0, py_co = 0;                          // and its P_x/p0, P_y/p0
 };
 
 struct OpticsResult {
@@ -54,6 +56,9 @@ struct OpticsResult {
 
 /// Linear optics from the tracker's own maps. Throws InputError for an unstable lattice.
 OpticsResult compute_optics(const Ring& ring, bool with_twiss = true);
+/// The same at every element's entrance and the ring's end, as map mode's aperture
+/// guard takes them (MapSettings::linear_optics).
+std::vector<LinearOpticsPoint> map_linear_optics(const Ring& ring);
 
 /// Horizontal and vertical tunes (fractional part from the one-turn map, integer part
 /// from the phase advance along the ring) on the closed orbit at delta.

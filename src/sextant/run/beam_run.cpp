@@ -11,6 +11,7 @@
 #include "sextant/core/serialize.hpp"
 #include "sextant/io/checkpoint.hpp"
 #include "sextant/maps/ring_map.hpp"
+#include "sextant/optics/optics.hpp"
 #include "sextant/parallel/beam_gather.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/tracking/progress.hpp"
@@ -218,8 +219,9 @@ std::vector<BeamSpec> resolve_beams(Ring& ring, std::size_t n, const RunSettings
     if (b.last == 0) b.last = n;
     if (b.first != (k == 0 ? 0 : specs[k - 1].last) || b.last <= b.first || b.last > n ||
         (k + 1 == specs.size() && b.last != n))
-      throw InputError("beams: each beam is a non-empty range of the particles, the first from 0, each next where "
-                       "the one before ends, the last to the end");
+      throw InputError(
+          "beams: each beam is a non-empty range of the particles, the first from 0, each next where "
+          "the one before ends, the last to the end");
     if (b.ring->elements.size() != ring.elements.size())
       throw InputError("beams: beam '" + b.name + "' goes round a ring with a different number of elements");
     for (std::size_t j = 0; j < k; ++j)
@@ -228,11 +230,18 @@ std::vector<BeamSpec> resolve_beams(Ring& ring, std::size_t n, const RunSettings
   return specs;
 }
 
+// The ring's maps, their aperture guard fed by the linear optics (compute_optics at
+// each build).
+std::unique_ptr<RingMap> make_map(MapSettings ms) {
+  ms.linear_optics = map_linear_optics;
+  return std::make_unique<RingMap>(ms);
+}
+
 // Layout: magic, fingerprint, payload size, payload checksum, then the payload (the
 // turn, the particle count, the whole state after that turn in one order for writing
 // and reading: the maps' knob boxes, the beam, every observer's state, the rings'
 // strengths).
-constexpr uint64_t kCheckpointMagic = 0x37304B4354584553ull;  // "SEXTCK07"
+constexpr uint64_t kCheckpointMagic = 0x38304B4354584553ull;  // "SEXTCK08"
 
 void transfer_state(Archive& a, std::vector<BeamRun>& beams, Particles& beam, TurnContext& ctx,
                     const std::vector<Observer*>& observers) {
@@ -344,7 +353,7 @@ int64_t read_snapshot(const std::string& blob, std::vector<BeamRun>& beams, Part
       if (b.centres.size() != ms.knobs.size())
         throw InputError("checkpoint: its map knob boxes do not match the scenario's");
       ms.knob_centre = b.centres;
-      b.map = std::make_unique<RingMap>(ms);
+      b.map = make_map(ms);
     }
   return start_turn;
 }
@@ -366,11 +375,10 @@ void collect_results(RunResult& res, std::vector<BeamRun>& beams, const Particle
     // NaN (null in summary.json) without two samples in the fit window, as the rates:
     // a 0 would read as a frozen spin.
     out.sx_drift = b.record->drift.n >= 2 && b.record->drift.ctt > 0 ? b.record->drift.slope()
-                                                                      : std::numeric_limits<double>::quiet_NaN();
+                                                                     : std::numeric_limits<double>::quiet_NaN();
     out.record = std::move(b.record->record);
     out.monitors = std::move(b.monitors->series);
-    if (b.record->mean_y_samples > 0)
-      out.mean_y = b.record->sum_mean_y / static_cast<double>(b.record->mean_y_samples);
+    if (b.record->mean_y_samples > 0) out.mean_y = b.record->sum_mean_y / static_cast<double>(b.record->mean_y_samples);
     summarize_beam(out, beam, b.spec.first, *b.fit, *b.spec.ring);
     to_lab_frame(out, b.spec.frame);
     if (b.map) {
@@ -447,7 +455,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
                                           st.vertical_fit);
     b.record = std::make_unique<TurnRecord>(r.kinematics(), st.record_stride, st.turns, st.fit_start);
     b.monitors = std::make_unique<MonitorRecord>(r);
-    if (st.map) b.map = std::make_unique<RingMap>(*st.map);
+    if (st.map) b.map = make_map(*st.map);
     std::vector<Observer*> own = {b.fit.get(), b.record.get()};
     if (!b.monitors->empty()) own.push_back(b.monitors.get());
     if (views) {
