@@ -63,4 +63,13 @@ for i, r in enumerate(rows):
             abs(1.0 / rms(predicted) / r["spin_coherence_time"] - 1) < 0.01)
     require(f"k_s {ks:+.3f}: per-particle rates within 2 % of their spread", deviation < 0.02 * rms(tracked),
             f"rms deviation / spread {deviation / rms(tracked):.1e}")
+    if key == -0.003:
+        # optics --spin predicts the scenario beam's SCT itself (each particle's actions
+        # and synchrotron amplitude from its coordinates): the same as this arithmetic.
+        lib = json.load(open(os.path.join(sys.argv[1], "spin_optics_-0.003.json")))["spin"]["cw"]
+        check("k_s -0.003: optics --spin predicted SCT (s)", lib["predicted_spin_coherence_time"], "37.63")
+        require("k_s -0.003: optics --spin's prediction within 1e-3 of the interpolated one",
+                abs(lib["predicted_spin_coherence_time"] * rms(predicted) - 1) < 1e-3)
+        require("k_s -0.003: optics --spin's prediction within 1 % of the tracked SCT",
+                abs(lib["predicted_spin_coherence_time"] / r["spin_coherence_time"] - 1) < 0.01)
 done()

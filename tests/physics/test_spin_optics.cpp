@@ -64,8 +64,8 @@ TEST(SpinOptics, SynchrotronAveragedRateAgainstTrackingWithRF) {
       const double w = tracked_rate(ring, on_closed_orbit(ring, dh), turns, true);
       const double pred = so.synchrotron_averaged_rate(dh)[1];
       const double rel = (w - pred) / (pred - so.tracked.rate[1]);
-      std::printf("SPIN_OPTICS %s delta_hat %.0e: tracked %.6e predicted %.6e rad/s, relative %.2e\n", ks, dh, w,
-                  pred, rel);
+      std::printf("SPIN_OPTICS %s delta_hat %.0e: tracked %.6e predicted %.6e rad/s, relative %.2e\n", ks, dh, w, pred,
+                  rel);
       EXPECT_LT(std::abs(rel), 2e-2) << ks << " " << dh;
       if (dh == 2e-4) largest = std::abs(rel);
       if (dh == 5e-5) {
@@ -142,9 +142,48 @@ TEST(SpinOptics, BetatronAndMomentumAveragedRateAgainstTrackingWithRF) {
       const double w = tracked_rate(ring, p, turns, true);
       const double pred = so.averaged_rate(std::abs(l.delta), j[0], j[1])[1];
       const double rel = (w - pred) / (pred - so.tracked.rate[1]);
-      std::printf("SPIN_OPTICS %s x %.0e y %.0e delta %.0e: J_x %.3e J_y %.3e m, tracked %.6e predicted %.6e rad/s, "
-                  "relative %.2e\n", ks, l.x, l.y, l.delta, j[0], j[1], w, pred, rel);
+      std::printf(
+          "SPIN_OPTICS %s x %.0e y %.0e delta %.0e: J_x %.3e J_y %.3e m, tracked %.6e predicted %.6e rad/s, "
+          "relative %.2e\n",
+          ks, l.x, l.y, l.delta, j[0], j[1], w, pred, rel);
       EXPECT_LT(std::abs(rel), l.tolerance) << ks << " " << l.x << " " << l.y << " " << l.delta;
     }
   }
+}
+
+// A beam's predicted rates take each particle's synchrotron amplitude from its delta and
+// its tau: delta_hat^2 = delta^2 + (omega_s tau / (eta c))^2. A particle at delta_hat,
+// tau = 0 and one at delta = 0, tau = eta c delta_hat / omega_s lie on one linear
+// synchrotron ellipse: the same predicted rate, and tracking with RF gives both within
+// the second-order prediction's error (5e-3 of the averaged part). The ellipse is the
+// small-phase limit of the bucket: at delta_hat = 5e-5 the tau launch is 0.26 rad of RF
+// phase (measured: 1.3e-3 and 1.0e-3 here); at 1e-4 (0.52 rad) the tau launch's rate is
+// 0.7 % off the delta launch's. Without RF nothing is predicted.
+TEST(SpinOptics, PredictedRatesFollowTheSynchrotronEllipse) {
+  const Ring ring = build_ring(load_scenario("", {"ring.sextupole.strength=-0.003"}));
+  const SpinOptics so = spin_optics(ring, 3);
+  const OpticsResult o = compute_optics(ring, false);
+  const double omega_s = constants::two_pi * o.synchrotron_tune / ring.revolution_period();
+  const double delta_hat = 5e-5;
+  Particles beam;
+  beam.resize(2);
+  beam.set(0, on_closed_orbit(ring, delta_hat));
+  ParticleState b = on_closed_orbit(ring, 0.0);
+  b.tau = so.slip * constants::c * delta_hat / omega_s;
+  beam.set(1, b);
+  const PredictedRates pr = predict_in_plane_rates(so, beam, 0, 2, ring.kinematics(), omega_s);
+  ASSERT_EQ(pr.not_predicted, "");
+  ASSERT_EQ(pr.rate.size(), 2u);
+  // Equal but for the closed orbit's second-order dispersion in the delta launch's actions.
+  EXPECT_NEAR(pr.rate[1], pr.rate[0], 1e-6 * std::abs(pr.rate[0] - so.tracked.rate[1]));
+  const int turns = static_cast<int>(std::lround(20.0 / o.synchrotron_tune));
+  for (int i = 0; i < 2; ++i) {
+    const double w = tracked_rate(ring, beam.get(static_cast<std::size_t>(i)), turns, true);
+    const double rel =
+        (w - pr.rate[static_cast<std::size_t>(i)]) / (pr.rate[static_cast<std::size_t>(i)] - so.tracked.rate[1]);
+    std::printf("SPIN_OPTICS predicted, particle %d (tau %.3e m): tracked %.6e predicted %.6e rad/s, relative %.2e\n",
+                i, beam.tau[static_cast<std::size_t>(i)], w, pr.rate[static_cast<std::size_t>(i)], rel);
+    EXPECT_LT(std::abs(rel), 5e-3) << i;
+  }
+  EXPECT_NE(predict_in_plane_rates(so, beam, 0, 2, ring.kinematics(), 0.0).not_predicted, "");
 }

@@ -36,7 +36,16 @@ def test_every_column_for_each_beam_and_python_gives_the_same():
     for direction in ("cw", "ccw"):
         py = ring.spin_optics(direction=direction)
         assert sorted(py) == sorted(names)
+        # The beam's predicted rates: optics --spin predicts the scenario's beam, a Ring
+        # has none (it says so).
+        beam_keys = [k for k in names if "predicted" in k]
+        assert both[direction]["predicted_particles"] == 74 and both[direction]["spin_rates_not_predicted"] == ""
+        assert both[direction]["predicted_spin_coherence_time"] > 0
+        assert py["predicted_particles"] == 0 and py["spin_rates_not_predicted"] == "no beam given"
+        assert np.isnan(py["predicted_spin_coherence_time"])
         for k in names:
+            if k in beam_keys:
+                continue
             if isinstance(py[k], float) and np.isnan(py[k]):
                 assert both[direction][k] is None, k
             else:

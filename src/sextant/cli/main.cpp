@@ -16,23 +16,23 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "sextant/app/resources.hpp"
-#include "sextant/app/summary_table.hpp"
-#include "sextant/app/run_directory.hpp"
 #include "sextant/app/map_check.hpp"
+#include "sextant/app/resources.hpp"
+#include "sextant/app/run_directory.hpp"
+#include "sextant/app/run_outputs.hpp"
 #include "sextant/app/runner.hpp"
+#include "sextant/app/summary_table.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/core/signals.hpp"
-#include "sextant/setup/build.hpp"
-#include "sextant/app/run_outputs.hpp"
-#include "sextant/io/output.hpp"
-#include "sextant/interchange/tfs.hpp"
 #include "sextant/interchange/lattice_export.hpp"
 #include "sextant/interchange/pals.hpp"
+#include "sextant/interchange/tfs.hpp"
+#include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
 #include "sextant/optics/spin_optics.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/run/beam_run.hpp"
+#include "sextant/setup/build.hpp"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -105,7 +105,8 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
     std::stringstream b;
     b << in.rdbuf();
     blob = b.str();
-    if (blob.empty()) throw InputError(ck + ": empty (a checkpoint whose write never finished): nothing to resume from");
+    if (blob.empty())
+      throw InputError(ck + ": empty (a checkpoint whose write never finished): nothing to resume from");
     sc = load_scenario(resume_dir + "/scenario.yaml", {});
     out = resume_dir;
   } else {
@@ -134,7 +135,8 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
     std::fprintf(stderr,
                  "sextant: interrupted at turn %lld of %lld: partial outputs in %s/ (runs on several MPI ranks write "
                  "no checkpoint: run again to continue)\n",
-                 static_cast<long long>(run.result.turns), static_cast<long long>(turns_for(sc, run.ring)), out.c_str());
+                 static_cast<long long>(run.result.turns), static_cast<long long>(turns_for(sc, run.ring)),
+                 out.c_str());
     return 128 + g_stop.load();
   }
   if (run.result.interrupted) {
@@ -152,8 +154,7 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets, const
   if (run.control->active())
     std::printf("  PID (K_P = %g, K_I = %g, K_D = %g, tau = %.4g s): final k_s %.6g T/m^2 (+k_s at QF)\n",
                 sc.settings().control.pid.kp, sc.settings().control.pid.ki, sc.settings().control.pid.kd,
-                run.control->period(),
-                r.final_sextupole_strength);
+                run.control->period(), r.final_sextupole_strength);
   std::printf(
       "  spin rate (d theta/dt, theta = atan2(s_x, s_s), %s fit from t = %.4g s): mean %.6e rad/s, rms %.6e "
       "rad/s\n",
@@ -286,9 +287,18 @@ nlohmann::json spin_optics_report(const Ring& cw_ring, const Scenario& sc, bool 
   nlohmann::json all = nlohmann::json::object();
   for (const Frame frame : {Frame::cw(), Frame::ccw()}) {
     if (direction != "both" && (direction == "ccw") != frame.counter_rotating) continue;
-    const BeamSpinOptics b{frame, spin_optics(frame.counter_rotating ? cw_ring.counter_rotating() : cw_ring, order)};
+    const Ring ring = frame.counter_rotating ? cw_ring.counter_rotating() : cw_ring;
+    BeamSpinOptics b{frame, spin_optics(ring, order)};
+    // The scenario's beam (this direction's), its rates predicted.
+    std::vector<double> deltas;
+    const Particles beam = build_beam(sc, ring, deltas, frame);
+    const OpticsResult o = compute_optics(ring, false);
+    b.predicted = predict_in_plane_rates(b.so, beam, 0, beam.size(), ring.kinematics(),
+                                         constants::two_pi * o.synchrotron_tune / ring.revolution_period());
+    b.predicted_particles = beam.size();
     nlohmann::json& j = all[frame.direction()];
-    if (print) std::printf("spin on the closed orbit (%s), delta = 0, RF off, by element tracking:\n", frame.direction());
+    if (print)
+      std::printf("spin on the closed orbit (%s), delta = 0, RF off, by element tracking:\n", frame.direction());
     for (const auto& c : spin_optics_columns()) {
       j[c.name] = json_cell(c, b);
       if (!print) continue;
@@ -329,8 +339,9 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
     t.precision(10);
     t << "s,name,beta_x,alpha_x,beta_y,alpha_y,mu_x,mu_y,dx,dpx,x_co,y_co\n";
     for (const auto& p : o.twiss)
-      t << p.s << ',' << csv_field(p.name) << ',' << p.beta_x << ',' << p.alpha_x << ',' << p.beta_y << ',' << p.alpha_y << ','
-        << p.mu_x << ',' << p.mu_y << ',' << p.dx << ',' << p.dpx << ',' << p.x_co << ',' << frame.vertical(p.y_co) << '\n';
+      t << p.s << ',' << csv_field(p.name) << ',' << p.beta_x << ',' << p.alpha_x << ',' << p.beta_y << ',' << p.alpha_y
+        << ',' << p.mu_x << ',' << p.mu_y << ',' << p.dx << ',' << p.dpx << ',' << p.x_co << ','
+        << frame.vertical(p.y_co) << '\n';
     write_file_atomic(twiss, t.str());
   }
   if (!tfs.empty()) write_file_atomic(tfs, tfs_twiss(ring, o));
@@ -369,8 +380,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   std::printf("slip factor          eta = %.6f (dT/T = eta delta)\n", o.slip_factor);
   std::printf("synchrotron tune     Qs = %.6e (RF phase %.4f rad)\n", o.synchrotron_tune, o.rf_stable_phase);
   std::printf("closed orbit (%s)   x0 = %.4e m, y0 = %.4e m (lab, y up); rms x %.3e m, y %.3e m; max |y| %.3e m\n",
-              frame.direction(), o.twiss.front().x_co, frame.vertical(o.twiss.front().y_co), x_rms, y_rms,
-              y_max);
+              frame.direction(), o.twiss.front().x_co, frame.vertical(o.twiss.front().y_co), x_rms, y_rms, y_max);
   if (spin) spin_optics_report(cw_ring, sc, true);
   return 0;
 }
@@ -454,8 +464,9 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                       // the one asked), not the all-cores rate (2.7 times slower than one
                       // thread on a machine where another job holds a core).
                       {"seconds_per_storage_second_74", 74.0 * f0 / storage_rate},
-                      {"seconds_per_storage_second_74_threads",
-                       asked > 0 ? nlohmann::json(asked) : counts.size() == 1 ? nlohmann::json(1) : nlohmann::json("auto")},
+                      {"seconds_per_storage_second_74_threads", asked > 0            ? nlohmann::json(asked)
+                                                                : counts.size() == 1 ? nlohmann::json(1)
+                                                                                     : nlohmann::json("auto")},
                       {"particles", beam0.size()},
                       {"turns", turns},
                       {"repeats", repeats},
@@ -578,13 +589,17 @@ int run_main(int argc, char** argv) {
   optics->add_option("--set", sets, "override a key (repeatable)");
   optics->add_flag("--json", json, "print JSON");
   optics->add_option("--twiss", twiss, "write Twiss and dispersion along s to this CSV file");
-  optics->add_flag("--spin", spin, "spin on the closed orbit of each beam: spin tune, n0, precession rates and their delta derivatives (element tracking, the maps beside it)");
-  optics->add_option("--tfs", tfs, "write the Twiss table as a MAD-X TFS file (header Q1, Q2, DQ1, DQ2, ALFA, GAMMATR, LENGTH...)");
+  optics->add_flag("--spin", spin,
+                   "spin on the closed orbit of each beam: spin tune, n0, precession rates and their delta derivatives "
+                   "(element tracking, the maps beside it)");
+  optics->add_option("--tfs", tfs,
+                     "write the Twiss table as a MAD-X TFS file (header Q1, Q2, DQ1, DQ2, ALFA, GAMMATR, LENGTH...)");
 
   auto* lattice = app.add_subcommand("lattice", "the resolved ring in other codes' formats");
   lattice->require_subcommand(1);
   auto* lexport = lattice->add_subcommand(
-      "export", "write the resolved ring as PALS (exact: it reads back to the same bits), Bmad or MAD-X (see its header)");
+      "export",
+      "write the resolved ring as PALS (exact: it reads back to the same bits), Bmad or MAD-X (see its header)");
   std::string lattice_format, lattice_out;
   lexport->add_option("scenario", file, "scenario YAML (default: the built-in default)");
   lexport->add_option("--set", sets, "override a key (repeatable)");
@@ -611,9 +626,10 @@ int run_main(int argc, char** argv) {
   bench->add_option("--repeat", bench_repeats, "measurements per thread count (the median is reported)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
-  bench->add_option("--check-duration", bench_check,
-                    "map mode: seconds of storage of the default study (PID on) tracked both ways to measure the "
-                    "map's error (0: skip)")
+  bench
+      ->add_option("--check-duration", bench_check,
+                   "map mode: seconds of storage of the default study (PID on) tracked both ways to measure the "
+                   "map's error (0: skip)")
       ->check(CLI::Range(0.0, 1e4));
   bench->add_option("--set", sets, "override a key, e.g. integrator.deflector_steps=2 (repeatable)");
 
@@ -656,8 +672,8 @@ int run_main(int argc, char** argv) {
       std::vector<double> deltas;
       build_beam(sc, ring, deltas);
       const OpticsResult o = compute_optics(ring, false);
-      const ResourceEstimate est = estimate_resources(sc, ring, turns_for(sc, ring),
-                                                      resolve_threads(static_cast<int>(sc.settings().tracking.threads)));
+      const ResourceEstimate est = estimate_resources(
+          sc, ring, turns_for(sc, ring), resolve_threads(static_cast<int>(sc.settings().tracking.threads)));
       check_resources(est, sc);
       std::printf("%s: OK (Qx = %.4f, Qy = %.4f, %zu elements, %.3f m)\n  needs %s\n", file.c_str(), o.qx, o.qy,
                   ring.elements.size(), ring.circumference(), est.describe().c_str());

@@ -357,4 +357,26 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
   }
   return out;
 }
+
+PredictedRates predict_in_plane_rates(const SpinOptics& so, const Particles& beam, std::size_t first, std::size_t last,
+                                      const Kinematics& kin, double synchrotron_omega) {
+  PredictedRates out;
+  if (!so.no_betatron.empty()) {
+    out.not_predicted = "no betatron terms: " + so.no_betatron;
+    return out;
+  }
+  if (!(synchrotron_omega > 0.0)) {
+    out.not_predicted = "no RF: the averaged rates need the synchrotron oscillation";
+    return out;
+  }
+  const double tau_scale = synchrotron_omega / (so.slip * constants::c);
+  for (std::size_t i = first; i < last; ++i) {
+    const ParticleState p = beam.get(i);
+    const double delta = delta_from_ptau(kin, p.ptau);
+    const double z = tau_scale * p.tau;
+    const auto j = so.actions(p.x, p.px, p.y, p.py, delta);
+    out.rate.push_back(so.averaged_rate(std::sqrt(delta * delta + z * z), j[0], j[1])[1]);
+  }
+  return out;
+}
 }  // namespace sextant

@@ -14,8 +14,10 @@
 #include <vector>
 
 #include "sextant/core/frame.hpp"
+#include "sextant/core/particles.hpp"
 #include "sextant/maps/ring_map.hpp"
 #include "sextant/optics/optics.hpp"
+#include "sextant/physics/kinematics.hpp"
 
 namespace sextant {
 using Matrix3 = std::array<std::array<double, 3>, 3>;
@@ -113,12 +115,31 @@ struct SpinOptics {
   Vector3 averaged_rate(double delta_hat, double jx, double jy) const;
 };
 
+/// A beam's averaged in-plane rates predicted from the spin optics, without tracking:
+/// for each particle Omega_y(0) + K delta_hat^2 + K_x J_x + K_y J_y, with its actions
+/// about the closed orbit at its delta (SpinOptics::actions) and its synchrotron
+/// amplitude delta_hat^2 = delta^2 + (omega_s tau / (eta c))^2 (the linear synchrotron
+/// ellipse: tau' = -eta c delta, delta'' = -omega_s^2 delta); their spread sets the spin
+/// coherence time, 1 rad over their rms (docs/theory.md, "Spin on the closed orbit").
+struct PredictedRates {
+  std::vector<double> rate;   // rad/s, per particle
+  std::string not_predicted;  // why there is no prediction ("" when there is)
+};
+/// For particles [first, last) of `beam` at s = 0; omega_s the synchrotron angular
+/// frequency (rad/s): without RF (omega_s = 0) no prediction (the averages need the
+/// synchrotron oscillation), and none without the betatron terms.
+PredictedRates predict_in_plane_rates(const SpinOptics& so, const Particles& beam, std::size_t first, std::size_t last,
+                                      const Kinematics& kin, double synchrotron_omega);
+
 /// One beam's spin optics and its frame: what optics --spin and Ring.spin_optics report
 /// (run/result_tables.hpp spin_optics_columns: vertical quantities in the lab frame, y up,
-/// as summary.json has them; vectors in the beam's own frame).
+/// as summary.json has them; vectors in the beam's own frame), and the rates predicted for
+/// the scenario's beam (optics --spin; empty where no beam was given).
 struct BeamSpinOptics {
   Frame frame;
   SpinOptics so;
+  PredictedRates predicted;
+  std::size_t predicted_particles = 0;  // the beam's size (0: no beam given)
 };
 
 /// Spin on the closed orbit at delta = 0 and its momentum dependence (steps h), from

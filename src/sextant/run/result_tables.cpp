@@ -1,5 +1,10 @@
 #include "sextant/run/result_tables.hpp"
 
+#include <cmath>
+#include <limits>
+
+#include "sextant/run/beam_run.hpp"
+
 namespace sextant {
 namespace {
 using K = ColumnKind;
@@ -103,6 +108,18 @@ std::vector<ControlCell> control_cells(std::size_t families) {
 }
 
 namespace {
+double mean_of(const std::vector<double>& v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  double m = 0;
+  for (double x : v) m += x;
+  return m / static_cast<double>(v.size());
+}
+double rms_of(const std::vector<double>& v) {
+  const double m = mean_of(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return v.empty() ? m : std::sqrt(s / static_cast<double>(v.size()));
+}
 // Component 1 of a rate's derivative (Omega_y: the in-plane rate) as it is, component 0 as
 // the vertical rate -Omega_x in the lab frame (rates about x turn s_s into -s_y), and their
 // truncation errors.
@@ -207,6 +224,23 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
        [](const S& r, std::size_t) { return static_cast<double>(r.so.order); }},
       {"map_rate_error", "rad/s", "largest |Omega(maps) - Omega(element tracking)| over the five closed orbits",
        K::Real, [](const S& r, std::size_t) { return r.so.map_rate_error; }},
+      {"predicted_particles", "1", "particles of the scenario's beam the rates below are predicted for (0: none given)",
+       K::Integer, [](const S& r, std::size_t) { return static_cast<double>(r.predicted_particles); }},
+      {"predicted_spin_rate_mean", "rad/s",
+       "mean over the beam of each particle's predicted averaged in-plane rate in_plane_rate + K delta_hat^2 + K_x J_x "
+       "+ K_y J_y (its actions and synchrotron amplitude from its coordinates at s = 0); NaN: not predicted",
+       K::Real, [](const S& r, std::size_t) { return mean_of(r.predicted.rate); }},
+      {"predicted_spin_rate_rms", "rad/s", "their rms spread about that mean", K::Real,
+       [](const S& r, std::size_t) { return rms_of(r.predicted.rate); }},
+      {"predicted_spin_coherence_time", "s", "1 rad over predicted_spin_rate_rms (summary.json's definition)", K::Real,
+       [](const S& r, std::size_t) {
+         return r.predicted.rate.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                         : spin_coherence_time(r.predicted.rate);
+       }},
+      {"spin_rates_not_predicted", "", "why the beam's rates are not predicted (empty when they are)", K::Text, nullptr,
+       [](const S& r) {
+         return r.predicted_particles == 0 ? std::string("no beam given") : r.predicted.not_predicted;
+       }},
       {"maps_not_built", "", "why the maps could not be built (empty when they were)", K::Text, nullptr,
        [](const S& r) { return r.so.no_maps; }},
       {"betatron_not_computed", "", "why the betatron terms are not computed (empty when they are)", K::Text, nullptr,
