@@ -122,7 +122,9 @@ TEST(MapDomain, LossesInsideASegmentAreWhereElementModeHasThem) {
   RingMap map(ms);
   map.plan(ring, {ring.elements.size()});
   const TrackOptions opt;
-  constexpr int kTurns = 40, kRuns = 4;
+  // 32 particles whatever the lanes (8 with AVX-512, 2 in the portable build).
+  constexpr int kTurns = 40, kParticles = 32, kRuns = kParticles / kLanes;
+  static_assert(kParticles % kLanes == 0);
   int lost_element_mode = 0;
   for (int run = 0; run < kRuns; ++run) {
     ParticleStateT<Lanes> pe, pm;
@@ -134,7 +136,7 @@ TEST(MapDomain, LossesInsideASegmentAreWhereElementModeHasThem) {
       // are lost on the first turn, some later, some never.
       const int k = run * kLanes + l;
       ParticleState p;
-      p.x = 0.05 + 0.06 * k / (kRuns * kLanes - 1.0);
+      p.x = 0.05 + 0.06 * k / (kParticles - 1.0);
       p.px = (k % 3 - 1) * 2e-4;
       p.y = (k % 5) * 4e-3;
       p.ptau = (k % 4 - 1.5) * 2e-4;
@@ -162,7 +164,7 @@ TEST(MapDomain, LossesInsideASegmentAreWhereElementModeHasThem) {
   }
   // The case is a case: some of the 32 are lost, not all.
   EXPECT_GT(lost_element_mode, 4);
-  EXPECT_LT(lost_element_mode, kRuns * kLanes - 4);
+  EXPECT_LT(lost_element_mode, kParticles - 4);
   EXPECT_GT(map.stats().near_aperture, 0);
   // A 1 mm particle never goes element by element.
   RingMap small(ms);
