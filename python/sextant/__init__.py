@@ -258,15 +258,20 @@ def optics(path=None, set=None):
 # ---------------------------------------------------------------------------------
 # The ring-level API (in the shape of Xsuite's Line: twiss(), track()).
 
-TWISS_COLUMNS = ("s", "betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx")
+TWISS_COLUMNS = ("s", "betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx", "dy", "dpy", "x", "px", "y", "py")
 
 
 class Twiss:
     """The Twiss table of a ring at s = 0 and every element exit, from the tracker's own
-    one-turn map. Columns (numpy arrays): name, s (m), betx, bety (m), alfx, alfy,
-    mux, muy (units of 2 pi), dx (m), dpx (1), dispersion with respect to delta = dp/p0.
-    Scalars: qx, qy (full tunes), dqx, dqy (dQ/d delta), slip_factor (dT/T per delta),
-    gamma_transition, circumference (m), synchrotron_tune."""
+    one-turn map. Columns (numpy arrays): name (unique: a repeated name carries its
+    occurrence, "QF0:1", "QF0:2", as in the TFS file), s (m), betx, bety (m), alfx, alfy,
+    mux, muy (units of 2 pi), dx, dy (m), dpx, dpy (1): dispersion with respect to
+    delta = dp/p0, as Xsuite's; x, px, y, py: the closed orbit (m, P/p0, the beam's own
+    frame). Scalars: qx, qy (full tunes), dqx, dqy (dQ/d delta), slip_factor (dT/T per
+    delta), gamma_transition, circumference (m), synchrotron_tune.
+
+    tw["betx"] is a column; tw["betx", "DEF0"] the value at an element's exit, by its
+    unique name."""
 
     def __init__(self, d):
         import numpy as np
@@ -280,8 +285,16 @@ class Twiss:
     def __len__(self):
         return len(self.s)
 
-    def __getitem__(self, column):
-        return getattr(self, column)
+    def __getitem__(self, key):
+        if not isinstance(key, tuple):
+            return getattr(self, key)
+        column, name = key
+        rows = [i for i, n in enumerate(self.name) if n == name]
+        if not rows:
+            near = [n for n in self.name if n.split(":")[0] == name]
+            hint = f" (it repeats: {', '.join(near)})" if near else ""
+            raise KeyError(f"no row named {name!r} in the Twiss table{hint}")
+        return getattr(self, column)[rows[0]]
 
     def to_pandas(self):
         """The columns as a pandas DataFrame (name first); the scalars in df.attrs."""

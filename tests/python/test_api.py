@@ -27,13 +27,14 @@ def test_twiss_matches_the_command_line(ring, tmp_path):
     assert t.qx == o["qx"] and t.qy == o["qy"] and t.slip_factor == o["slip_factor"]
     assert t.dqx == o["chromaticity_x"] and t.circumference == o["circumference"]
     assert len(t) == 196 and t.s[0] == 0.0 and t.s[-1] == pytest.approx(696.0)
-    for c in ("betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx"):
+    for c in ("betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx", "dy", "dpy", "x", "px", "y", "py"):
         assert isinstance(t[c], np.ndarray) and t[c].shape == (196,)
     # the phase advance over the ring is the tune (both from central-difference maps, steps 1e-6:
     # they agree to 3.4e-9)
     assert t.mux[-1] == pytest.approx(t.qx, abs=1e-8)
     df = t.to_pandas()
-    assert list(df.columns) == ["name", "s", "betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx"]
+    assert list(df.columns) == ["name", "s", "betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx", "dy", "dpy",
+                                "x", "px", "y", "py"]
     assert df.attrs["qx"] == t.qx
     subprocess.run([SX, "optics", "--tfs", str(tmp_path / "cli.tfs")], check=True)
     assert t.to_tfs(tmp_path / "py.tfs") == (tmp_path / "cli.tfs").read_text()

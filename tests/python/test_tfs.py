@@ -1,6 +1,8 @@
 """`sextant optics --tfs`: the MAD-X TFS layout read back with pandas, header values equal
-to `sextant optics --json`, columns equal to the --twiss CSV. Run by ctest (the python
-test) with SEXTANT_BIN set."""
+to `sextant optics --json`, columns equal to the --twiss CSV, and the rules tfs-pandas
+(github pylhc/tfs, the reader of the LHC optics tools) enforces when it validates a
+frame for MAD-X: a TYPE header, string column names without spaces, no NaN, and an index
+by NAME with no repeats. Run by ctest (the python test) with SEXTANT_BIN set."""
 import json
 import os
 import subprocess
@@ -26,7 +28,7 @@ def read_tfs(path):
             elif line.startswith("$"):
                 formats = line[1:].split()
                 assert len(formats) == len(names)
-                assert formats[0] == "%s" and all(x == "%le" for x in formats[1:])
+                assert formats[:2] == ["%s", "%s"] and all(x == "%le" for x in formats[2:])
             else:
                 break
             skip += 1
@@ -46,10 +48,14 @@ def optics(tmp_path_factory):
 def test_tfs_header_equals_optics_json(optics):
     (h, _), _, j = optics
     assert h["TYPE"] == "TWISS" and h["PARTICLE"] == "PROTON"
-    for key, name in (("Q1", "qx"), ("Q2", "qy"), ("DQ1", "chromaticity_x"), ("DQ2", "chromaticity_y"),
+    for key, name in (("Q1", "qx"), ("Q2", "qy"), ("DQ1_DELTA", "chromaticity_x"), ("DQ2_DELTA", "chromaticity_y"),
                       ("LENGTH", "circumference"), ("ETA", "slip_factor"), ("GAMMATR", "gamma_transition"),
                       ("QS", "synchrotron_tune"), ("GAMMA", "gamma")):
         assert h[key] == pytest.approx(j[name], rel=1e-13, abs=1e-15), key
+    # MAD-X's chromaticity is dQ/dPT = (1/beta0) dQ/d(delta).
+    beta0 = np.sqrt(1 - 1 / j["gamma"] ** 2)
+    assert h["DQ1"] == pytest.approx(j["chromaticity_x"] / beta0, rel=1e-13)
+    assert h["DQ2"] == pytest.approx(j["chromaticity_y"] / beta0, rel=1e-13)
     # alpha_c = eta + 1/gamma^2 and gamma_t = 1/sqrt(alpha_c); PC and ENERGY in GeV.
     assert h["ALFA"] == pytest.approx(j["slip_factor"] + 1 / j["gamma"] ** 2, rel=1e-13)
     assert h["GAMMATR"] == pytest.approx(h["ALFA"] ** -0.5, rel=1e-12)
@@ -58,14 +64,43 @@ def test_tfs_header_equals_optics_json(optics):
 
 
 def test_tfs_columns_equal_the_twiss_csv(optics):
-    (h, t), csv, _ = optics
-    assert list(t.columns) == ["NAME", "S", "BETX", "ALFX", "MUX", "BETY", "ALFY", "MUY", "DX", "DPX"]
-    assert len(t) == len(csv) == 196  # START and the 195 elements of the paper's ring
-    assert t["NAME"].iloc[0] == "START" and t["NAME"].iloc[3] == "O0a"
+    (h, t), csv, j = optics
+    assert list(t.columns) == ["NAME", "KEYWORD", "S", "L", "BETX", "ALFX", "MUX", "BETY", "ALFY", "MUY", "X", "PX",
+                               "Y", "PY", "DX", "DPX", "DY", "DPY", "DX_DELTA", "DPX_DELTA", "DY_DELTA", "DPY_DELTA"]
+    # RING$START, the 195 elements of the paper's ring, RING$END (MAD-X's sequence markers).
+    assert len(t) == len(csv) + 1 == 197
+    assert t["NAME"].iloc[0] == "RING$START" and t["NAME"].iloc[3] == "O0a" and t["NAME"].iloc[-1] == "RING$END"
+    body = t.iloc[:-1]
     for tfs_col, csv_col in (("S", "s"), ("BETX", "beta_x"), ("ALFX", "alpha_x"), ("MUX", "mu_x"), ("BETY", "beta_y"),
-                             ("ALFY", "alpha_y"), ("MUY", "mu_y"), ("DX", "dx"), ("DPX", "dpx")):
-        np.testing.assert_allclose(t[tfs_col], csv[csv_col], rtol=1e-9, atol=1e-12, err_msg=tfs_col)
-    # One turn: the last row closes the ring, its phase advances are the tunes.
+                             ("ALFY", "alpha_y"), ("MUY", "mu_y"), ("DX_DELTA", "dx"), ("DPX_DELTA", "dpx"),
+                             ("X", "x_co"), ("Y", "y_co")):
+        np.testing.assert_allclose(body[tfs_col], csv[csv_col], rtol=1e-9, atol=1e-12, err_msg=tfs_col)
+    beta0 = np.sqrt(1 - 1 / j["gamma"] ** 2)
+    np.testing.assert_allclose(t["DX"], t["DX_DELTA"] / beta0, rtol=1e-14)
+    np.testing.assert_allclose(t["DPX"], t["DPX_DELTA"] / beta0, rtol=1e-14)
+    # The lengths add up to the circumference; one turn: the phase advances are the tunes.
+    assert t["L"].sum() == pytest.approx(h["LENGTH"], rel=1e-13)
     assert t["S"].iloc[-1] == pytest.approx(h["LENGTH"], rel=1e-14)
     assert t["MUX"].iloc[-1] == pytest.approx(h["Q1"], rel=1e-8)
     assert t["MUY"].iloc[-1] == pytest.approx(h["Q2"], rel=1e-8)
+    assert set(t["KEYWORD"]) == {"MARKER", "DEFLECTOR", "DRIFT", "QUADRUPOLE", "RFCAVITY"}
+
+
+def test_tfs_follows_the_rules_of_a_reader_that_indexes_by_name(optics):
+    (h, t), _, _ = optics
+    assert "TYPE" in h
+    assert all(isinstance(c, str) and " " not in c for c in t.columns)
+    assert not t.drop(columns=["NAME", "KEYWORD"]).isna().to_numpy().any()
+    frame = t.set_index("NAME", verify_integrity=True)  # raises on a repeated name
+    assert frame.loc["QF0:2", "S"] > frame.loc["QF0:1", "S"]
+    assert frame.loc["DEF0", "KEYWORD"] == "DEFLECTOR"
+
+
+def test_python_twiss_names_and_rows_are_the_tfs_file_s():
+    sextant = pytest.importorskip("sextant")
+    tw = sextant.Ring.preset("hybrid696").twiss()
+    assert tw.name[4] == "QF0:1" and tw.name[6] == "QF0:2"
+    assert tw["betx", "QF0:2"] == tw.betx[6]
+    assert tw["dy", "DEF0"] == 0.0 and tw["x", "DEF0"] == tw.x[2]
+    with pytest.raises(KeyError, match="QF0:1"):
+        tw["betx", "QF0"]

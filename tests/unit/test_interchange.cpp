@@ -8,6 +8,8 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <map>
+#include <set>
 #include <sstream>
 
 #include "sextant/core/error.hpp"
@@ -15,6 +17,7 @@
 #include "sextant/interchange/tfs.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/optics/optics.hpp"
+#include "sextant/physics/kinematics.hpp"
 #include "sextant/setup/build.hpp"
 #include "tmp_file.hpp"
 
@@ -112,8 +115,8 @@ TEST(Interchange, TfsTwissTableHasMadxLayoutAndTheOptics) {
   const OpticsResult o = compute_optics(ring, true);
   std::istringstream in(tfs_twiss(ring, o));
   std::map<std::string, std::string> header;
-  std::vector<std::string> names, formats;
-  std::size_t rows = 0;
+  std::vector<std::string> names, formats, rows;
+  std::vector<std::map<std::string, std::string>> table;
   for (std::string line; std::getline(in, line);) {
     std::istringstream l(line);
     std::string first;
@@ -129,20 +132,76 @@ TEST(Interchange, TfsTwissTableHasMadxLayoutAndTheOptics) {
     } else if (first == "$") {
       for (std::string f; l >> f;) formats.push_back(f);
     } else if (!first.empty()) {
-      ++rows;
+      std::map<std::string, std::string> r;
+      std::istringstream all(line);
+      for (const auto& n : names) all >> r[n];
+      table.push_back(r);
+      rows.push_back(r["NAME"]);
     }
   }
-  const std::vector<std::string> want = {"NAME", "S", "BETX", "ALFX", "MUX", "BETY", "ALFY", "MUY", "DX", "DPX"};
+  const std::vector<std::string> want = {"NAME", "KEYWORD", "S",  "L",  "BETX",     "ALFX",      "MUX",
+                                         "BETY", "ALFY",    "MUY", "X", "PX",       "Y",         "PY",
+                                         "DX",   "DPX",     "DY",  "DPY", "DX_DELTA", "DPX_DELTA", "DY_DELTA",
+                                         "DPY_DELTA"};
   EXPECT_EQ(names, want);
   ASSERT_EQ(formats.size(), names.size());
   EXPECT_EQ(formats[0], "%s");
-  EXPECT_EQ(rows, ring.elements.size() + 1);  // START, then every element's exit
+  EXPECT_EQ(formats[1], "%s");
+  // MAD-X's $START and $END markers around every element's exit; names unique, so that a
+  // reader can index by NAME (tfs-pandas refuses a repeated index in its MAD-X validation).
+  ASSERT_EQ(rows.size(), ring.elements.size() + 2);
+  EXPECT_EQ(rows.front(), "\"RING$START\"");
+  EXPECT_EQ(rows.back(), "\"RING$END\"");
+  EXPECT_EQ(std::set<std::string>(rows.begin(), rows.end()).size(), rows.size());
+  EXPECT_EQ(table[2]["KEYWORD"], "\"DEFLECTOR\"");
+  EXPECT_EQ(std::stod(table[2]["L"]), element_length(ring.elements[1]));
   for (const char* k : {"NAME", "TYPE", "PARTICLE", "PC", "GAMMA", "LENGTH", "Q1", "Q2", "DQ1", "DQ2", "ETA"})
     EXPECT_TRUE(header.count(k)) << k;
   EXPECT_NEAR(std::stod(header.at("Q1")), o.qx, 1e-9 * std::abs(o.qx));
   EXPECT_NEAR(std::stod(header.at("Q2")), o.qy, 1e-9 * std::abs(o.qy));
   EXPECT_NEAR(std::stod(header.at("LENGTH")), ring.circumference(), 1e-9 * ring.circumference());
   EXPECT_EQ(header.at("TYPE"), "\"TWISS\"");
+  // DX and DQ1 have MAD-X's meaning, derivatives by PT = Delta E/(p0 c) (Xsuite's tests
+  // compare its delta-based dx with MAD-X's dx times beta0). A second method: closed
+  // orbits and tunes at PT = +-h, differenced in PT directly.
+  const Kinematics k = ring.kinematics();
+  const double h = 1e-6;
+  const double dx_pt = (closed_orbit(ring, delta_from_ptau(k, h))[0] - closed_orbit(ring, delta_from_ptau(k, -h))[0]) /
+                       (2 * h);
+  EXPECT_NEAR(std::stod(table[0]["DX"]), dx_pt, 1e-6 * std::abs(dx_pt));
+  EXPECT_NEAR(std::stod(table[0]["DX_DELTA"]) / ring.reference.beta0, dx_pt, 1e-6 * std::abs(dx_pt));
+  const double hq = 1e-4;
+  const auto qp = tunes(ring, delta_from_ptau(k, hq)), qm = tunes(ring, delta_from_ptau(k, -hq));
+  EXPECT_NEAR(std::stod(header.at("DQ1")), (qp[0] - qm[0]) / (2 * hq), 1e-4 * std::abs(o.chromaticity_x));
+  EXPECT_NEAR(std::stod(header.at("DQ2")), (qp[1] - qm[1]) / (2 * hq), 1e-4 * std::abs(o.chromaticity_y) + 1e-7);
+  EXPECT_NEAR(std::stod(header.at("DQ1_DELTA")), o.chromaticity_x, 1e-9 * std::abs(o.chromaticity_x));
+}
+
+// Vertical dispersion from a tilted deflector: the TwissPoint's dy against closed orbits
+// at delta = +-h, and TFS's DY = dy/beta0 (per PT).
+TEST(Interchange, TfsVerticalDispersionOfATiltedDeflector) {
+  const Ring ring = build_ring(load_scenario("", {"ring.errors.elements=DEF1.tilt=1e-4"}));
+  const OpticsResult o = compute_optics(ring, true);
+  const double h = 1e-6;
+  const double dy = (closed_orbit(ring, h)[2] - closed_orbit(ring, -h)[2]) / (2 * h);
+  ASSERT_GT(std::abs(dy), 1e-6);
+  EXPECT_NEAR(o.twiss.front().dy, dy, 1e-6 * std::abs(dy));
+  const std::string text = tfs_twiss(ring, o);
+  const std::string row = text.substr(text.find("\"RING$START\""));
+  std::istringstream l(row.substr(0, row.find('\n')));
+  std::vector<std::string> v;
+  for (std::string f; l >> f;) v.push_back(f);
+  ASSERT_EQ(v.size(), 22u);
+  EXPECT_NEAR(std::stod(v[16]), dy / ring.reference.beta0, 1e-6 * std::abs(dy / ring.reference.beta0));  // DY
+  EXPECT_NEAR(std::stod(v[20]), dy, 1e-6 * std::abs(dy));                                                 // DY_DELTA
+}
+
+TEST(Interchange, TfsRowNamesAreUniqueByOccurrence) {
+  std::vector<TwissPoint> rows(5);
+  const char* n[] = {"start", "QF0", "RF", "QF0", ""};
+  for (int i = 0; i < 5; ++i) rows[i].name = n[i];
+  const std::vector<std::string> want = {"start", "QF0:1", "RF", "QF0:2", "ELEMENT4"};
+  EXPECT_EQ(unique_row_names(rows), want);
 }
 
 // A run's own beam.h5 could not start a run from its last iteration: the stored delta

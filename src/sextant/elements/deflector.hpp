@@ -30,6 +30,8 @@ BendField make_bend_field(const PrepareContext& c, double length, double radius,
 /// `fringe_steps` steps per half ramp.
 struct Deflector {
   static constexpr const char* kind = "deflector";
+  // The TFS KEYWORD: not one of MAD-X's, which has no electrostatic bend.
+  static constexpr const char* madx_keyword = "DEFLECTOR";
   static constexpr const char* doc = "electrostatic sector deflector (exact potential, curved frame)";
   std::string name;
   double length = 0.0;  // arc length on the design orbit, m

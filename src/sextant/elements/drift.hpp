@@ -14,6 +14,7 @@ namespace sextant {
 /// exact drift map.
 struct Drift {
   static constexpr const char* kind = "drift";
+  static constexpr const char* madx_keyword = "DRIFT";
   static constexpr const char* doc = "field-free straight section (exact drift; the stepper with stray fields)";
   std::string name;
   double length = 0.0;  // m

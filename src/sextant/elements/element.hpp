@@ -71,6 +71,10 @@ inline const std::string& element_name(const Element& e) {
 inline std::string element_kind(const Element& e) {
   return std::visit([](const auto& x) -> std::string { return std::decay_t<decltype(x)>::kind; }, e);
 }
+/// The element's MAD-X keyword (DRIFT, QUADRUPOLE, SBEND, ...; DEFLECTOR, which MAD-X lacks).
+inline const char* element_madx_keyword(const Element& e) {
+  return std::visit([](const auto& x) -> const char* { return std::decay_t<decltype(x)>::madx_keyword; }, e);
+}
 /// Every kind name, in the variant's order ("drift", "quadrupole", ...).
 inline std::vector<std::string> element_kinds() { return detail::KindList<Element>::names(); }
 

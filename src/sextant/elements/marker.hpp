@@ -9,6 +9,7 @@ namespace sextant {
 /// Zero-length marker (the polarimeter location when named so).
 struct Marker {
   static constexpr const char* kind = "marker";
+  static constexpr const char* madx_keyword = "MARKER";
   static constexpr const char* doc = "zero-length marker";
   std::string name;
   static const std::vector<Param<Marker>>& params() {
@@ -27,6 +28,7 @@ inline mask_t<V> push(const Prepared<Marker>&, const TrackContext&, ParticleStat
 /// here after every turn (run.h5 /monitors/NAME).
 struct Monitor {
   static constexpr const char* kind = "monitor";
+  static constexpr const char* madx_keyword = "MONITOR";
   static constexpr const char* doc = "zero-length beam monitor: beam means of orbit and spin every turn";
   std::string name;
   static const std::vector<Param<Monitor>>& params() {

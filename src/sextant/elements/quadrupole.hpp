@@ -19,6 +19,7 @@ enum class Family { None = 0, F = 1, D = 2 };
 ///   B_x = g y - 2 k_s x y,   B_y = g x - k_s (x^2 - y^2).
 struct Quadrupole {
   static constexpr const char* kind = "quadrupole";
+  static constexpr const char* madx_keyword = "QUADRUPOLE";
   static constexpr const char* doc = "thick quadrupole with an overlapping sextupole (exact kinematics)";
   std::string name;
   double length = 0.0;     // m (> 0)

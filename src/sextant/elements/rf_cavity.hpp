@@ -20,6 +20,7 @@ namespace sextant {
 /// deflector edge).
 struct RFCavity {
   static constexpr const char* kind = "rf_cavity";
+  static constexpr const char* madx_keyword = "RFCAVITY";
   static constexpr const char* doc = "thin RF cavity (energy kick and the spin kick of its gap field)";
   std::string name;
   bool enabled = true;

@@ -15,6 +15,7 @@ namespace sextant {
 /// (a Wien-filter-like bend, cylindrical potential).
 struct SectorDipole {
   static constexpr const char* kind = "sector_dipole";
+  static constexpr const char* madx_keyword = "SBEND";
   static constexpr const char* doc = "magnetic sector dipole (uniform B, hard edges), optional radial E";
   std::string name;
   double length = 0.0;          // arc length, m

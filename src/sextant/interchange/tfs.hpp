@@ -4,18 +4,26 @@
 // guide, "Table File System"): `@ NAME %type value` header lines, a `*` line of column
 // names, a `$` line of column formats, then one row per element exit, strings quoted.
 #include <string>
+#include <vector>
 
 #include "sextant/lattice/ring.hpp"
 #include "sextant/optics/optics.hpp"
 
 namespace sextant {
 
-/// The TFS text of the Twiss table of `ring` from `o` (compute_optics with Twiss).
-/// Header: NAME, TYPE, SEQUENCE, PARTICLE, MASS, CHARGE, ENERGY, PC, GAMMA (GeV, e),
-/// LENGTH, ALFA (momentum compaction), GAMMATR, Q1, Q2, DQ1, DQ2, ETA (slip factor), QS,
-/// ORIGIN and DISPERSION (the definition of DX, DPX). Columns: NAME S BETX ALFX MUX BETY
-/// ALFY MUY DX DPX (MU in units of 2 pi, DX and DPX with respect to delta = dp/p0, DQ
-/// with respect to delta). A first row "START" at s = 0, then every element's exit.
+/// The Twiss rows' names made unique as MAD-X's tables make them: a name that occurs more
+/// than once gets its occurrence, "QF0:1", "QF0:2"; an unnamed element is "ELEMENT<row>".
+std::vector<std::string> unique_row_names(const std::vector<TwissPoint>& rows);
+
+/// The TFS text of the Twiss table of `ring` from `o` (compute_optics with Twiss), with
+/// MAD-X's names and meanings: DX, DPX, DY, DPY, DQ1, DQ2 are derivatives by PT = Delta E
+/// / (p0 c), as MAD-X's (1/beta0 times the derivative by delta); the same by delta = dp/p0
+/// are DX_DELTA, DPX_DELTA, DY_DELTA, DPY_DELTA, DQ1_DELTA, DQ2_DELTA. X, PX, Y, PY: the
+/// closed orbit (m, P/p0) in the beam's own frame. Header: MAD-X's TWISS summary (NAME,
+/// TYPE, SEQUENCE, PARTICLE, MASS, CHARGE, ENERGY, PC, GAMMA in GeV and e; LENGTH, ALFA,
+/// GAMMATR, Q1, Q2, DQ1, DQ2, DXMAX ... DYRMS, DELTAP) and ETA (slip factor), QS,
+/// DISPERSION, ORIGIN. Rows: RING$START at s = 0, every element's exit (NAME unique,
+/// KEYWORD, L), RING$END.
 std::string tfs_twiss(const Ring& ring, const OpticsResult& o);
 
 }  // namespace sextant

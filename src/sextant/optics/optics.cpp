@@ -122,31 +122,30 @@ std::array<double, 2> integrated_phase(const Ring& ring, const Vector6& co, Twis
   Vector6 z = co;
   double mux = 0, muy = 0, s = 0;
   const std::size_t n = ring.elements.size();
-  if (out) {
-    out->push_back({0.0, "start", tx.beta, tx.alpha, ty.beta, ty.alpha, 0, 0, (*disp)[0][0], (*disp)[0][1]});
+  // One row: the Twiss here, the closed orbit z and the dispersion of row `row`.
+  auto record = [&](const std::string& name, std::size_t row) {
+    if (!out) return;
+    const Vector6& d = (*disp)[row];
+    out->push_back({s, name, tx.beta, tx.alpha, ty.beta, ty.alpha, mux / constants::two_pi, muy / constants::two_pi,
+                    d[0], d[1]});
+    out->back().dy = d[2];
+    out->back().dpy = d[3];
     set_orbit(out->back(), z);
-  }
+  };
+  record("start", 0);
   for (std::size_t i = 0; i < n; ++i) {
     const double L = element_length(ring.elements[i]);
     s += L;
     if (L == 0.0) {
       z = track_map(ring, z, i, i + 1, false);
-      if (out) {
-        out->push_back({s, element_name(ring.elements[i]), tx.beta, tx.alpha, ty.beta, ty.alpha,
-                        mux / constants::two_pi, muy / constants::two_pi, (*disp)[i + 1][0], (*disp)[i + 1][1]});
-        set_orbit(out->back(), z);
-      }
+      record(element_name(ring.elements[i]), i + 1);
       continue;
     }
     const Matrix6 m = transfer_matrix(ring, z, i, i + 1, false);
     mux += advance(tx, m[0][0], m[0][1], m[1][0], m[1][1]);
     muy += advance(ty, m[2][2], m[2][3], m[3][2], m[3][3]);
     z = track_map(ring, z, i, i + 1, false);
-    if (out) {
-      out->push_back({s, element_name(ring.elements[i]), tx.beta, tx.alpha, ty.beta, ty.alpha, mux / constants::two_pi,
-                      muy / constants::two_pi, (*disp)[i + 1][0], (*disp)[i + 1][1]});
-      set_orbit(out->back(), z);
-    }
+    record(element_name(ring.elements[i]), i + 1);
   }
   return {mux / constants::two_pi, muy / constants::two_pi};
 }

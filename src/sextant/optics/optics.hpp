@@ -39,6 +39,7 @@ struct TwissPoint {
   std::string name;
   double beta_x, alpha_x, beta_y, alpha_y, mu_x, mu_y;  // mu in units of 2 pi
   double dx, dpx;                                       // dispersion dx/d(delta) (m), dpx/d(delta)
+  double dy = 0, dpy = 0;                               // and dy/d(delta), dpy/d(delta) (errors, rolls)
   double x_co = 0, y_co = 0;                            // the closed orbit (delta = 0) here, m (the ring's own frame)
   double px_co = 0, py_co = 0;                          // and its P_x/p0, P_y/p0
 };

@@ -829,30 +829,20 @@ PYBIND11_MODULE(_sextant, m) {
         ensure_prepared(ring);
         const OpticsResult o = compute_optics(ring, true);
         py::dict d;
-        std::vector<std::string> names;
-        std::vector<double> s, bx, ax, mx, by, ay, my, dx, dpx;
-        for (const auto& p : o.twiss) {
-          names.push_back(p.name);
-          s.push_back(p.s);
-          bx.push_back(p.beta_x);
-          ax.push_back(p.alpha_x);
-          mx.push_back(p.mu_x);
-          by.push_back(p.beta_y);
-          ay.push_back(p.alpha_y);
-          my.push_back(p.mu_y);
-          dx.push_back(p.dx);
-          dpx.push_back(p.dpx);
+        // One column per TwissPoint member, in Python's (Xsuite's) names.
+        static const std::pair<const char*, double TwissPoint::*> columns[] = {
+            {"s", &TwissPoint::s},         {"betx", &TwissPoint::beta_x}, {"alfx", &TwissPoint::alpha_x},
+            {"mux", &TwissPoint::mu_x},    {"bety", &TwissPoint::beta_y}, {"alfy", &TwissPoint::alpha_y},
+            {"muy", &TwissPoint::mu_y},    {"dx", &TwissPoint::dx},       {"dpx", &TwissPoint::dpx},
+            {"dy", &TwissPoint::dy},       {"dpy", &TwissPoint::dpy},     {"x", &TwissPoint::x_co},
+            {"px", &TwissPoint::px_co},    {"y", &TwissPoint::y_co},      {"py", &TwissPoint::py_co}};
+        for (const auto& [key, member] : columns) {
+          std::vector<double> v;
+          v.reserve(o.twiss.size());
+          for (const auto& p : o.twiss) v.push_back(p.*member);
+          d[key] = py::array(py::cast(v));
         }
-        d["name"] = names;
-        d["s"] = py::array(py::cast(s));
-        d["betx"] = py::array(py::cast(bx));
-        d["alfx"] = py::array(py::cast(ax));
-        d["mux"] = py::array(py::cast(mx));
-        d["bety"] = py::array(py::cast(by));
-        d["alfy"] = py::array(py::cast(ay));
-        d["muy"] = py::array(py::cast(my));
-        d["dx"] = py::array(py::cast(dx));
-        d["dpx"] = py::array(py::cast(dpx));
+        d["name"] = unique_row_names(o.twiss);
         d["qx"] = o.qx;
         d["qy"] = o.qy;
         d["dqx"] = o.chromaticity_x;
