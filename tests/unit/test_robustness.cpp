@@ -422,6 +422,48 @@ TEST(Robustness, ARunDirectoryRemovesOnlyItsOwnTemporaries) {
   EXPECT_FALSE(std::filesystem::exists(d + "/inputs/ring-h.yaml.tmp.77"));
 }
 
+// A run into a finished run's folder left the older run's beam.h5, figures and scan points
+// to be read as its own. The manifest names what a run wrote; the next removes exactly that.
+TEST(Robustness, ANewRunRemovesWhatTheLastRunWroteAndNothingElse) {
+  const std::string d = tmp_dir("rundir_manifest"), outside = tmp_dir("rundir_outside");
+  write_file_atomic(d + "/notes.txt", "the user's");
+  write_file_atomic(outside + "/victim", "elsewhere");
+  std::filesystem::create_symlink(outside + "/victim", d + "/link.csv");
+  const char* const wrote[] = {"summary.json", "beam.h5", "rate.png", "inputs/ring-r.yaml", "points/000/summary.json",
+                               "points/001/summary.json"};
+  {
+    RunDirectory r(d, RunDirectory::Mode::Fresh);
+    for (const char* n : wrote) {
+      std::filesystem::create_directories(std::filesystem::path(d + "/" + n).parent_path());
+      write_file_atomic(d + "/" + n, "run 1");
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(d + "/.lock"));  // removed at exit
+  std::string manifest = slurp(d + "/manifest.txt");
+  for (const char* n : wrote) EXPECT_NE(manifest.find(std::string("\n") + n + "\n"), std::string::npos) << n;
+  EXPECT_EQ(manifest.find("notes.txt"), std::string::npos);
+  EXPECT_EQ(manifest.find("link.csv"), std::string::npos);
+  // Lines a corrupt or hand-edited manifest might hold remove nothing outside the run's files.
+  write_file_atomic(d + "/manifest.txt", manifest + "../" + std::filesystem::path(outside).filename().string() +
+                                             "/victim\n" + outside + "/victim\nlink.csv\ninputs\n");
+  std::vector<std::string> warnings;
+  {
+    RunDirectory r(d, RunDirectory::Mode::Fresh, [&](const std::string& w) { warnings.push_back(w); });
+    ASSERT_EQ(warnings.size(), 1u);
+    EXPECT_NE(warnings[0].find("replacing the finished run"), std::string::npos) << warnings[0];
+    EXPECT_NE(warnings[0].find("6 files"), std::string::npos) << warnings[0];
+    for (const char* n : wrote) EXPECT_FALSE(std::filesystem::exists(d + "/" + n)) << n;
+    EXPECT_FALSE(std::filesystem::exists(d + "/points"));  // the folders it emptied
+    EXPECT_FALSE(std::filesystem::exists(d + "/inputs"));
+    EXPECT_EQ(slurp(d + "/notes.txt"), "the user's");
+    EXPECT_EQ(slurp(outside + "/victim"), "elsewhere");
+    EXPECT_TRUE(std::filesystem::is_symlink(d + "/link.csv"));
+    write_file_atomic(d + "/summary.json", "run 2");
+  }
+  EXPECT_EQ(slurp(d + "/manifest.txt").find("beam.h5"), std::string::npos);
+  EXPECT_NE(slurp(d + "/manifest.txt").find("\nsummary.json\n"), std::string::npos);
+}
+
 TEST(Robustness, ARunDirectoryKeepsItsRingFile) {
   // A relative ring.lattice_file could not be resumed or re-run from the run directory,
   // and a changed ring file resumed silently.

@@ -8,6 +8,8 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "sextant/core/error.hpp"
 #include "sextant/core/yaml_document.hpp"
@@ -32,7 +34,7 @@ bool is_own_temporary(const std::string& name, bool inputs) {
   if (inputs) return base.rfind("ring-", 0) == 0 || base.rfind("ramp-", 0) == 0 || base.rfind("beam-", 0) == 0;
   static const char* const own[] = {"summary.json", "particles.csv",   "timeseries.csv", "run.h5",
                                     "beam.h5",      "scenario.yaml",   "provenance.json", "checkpoint.bin",
-                                    "scan.csv",     "scan.json"};
+                                    "scan.csv",     "scan.json",       "manifest.txt"};
   for (const char* o : own)
     if (base == o) return true;
   return false;
@@ -46,12 +48,23 @@ RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::functio
   if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
     throw InputError(dir + ": not a run directory (" + std::strerror(errno) + ")");
   const std::string lock = dir + "/.lock";
-  lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
-  if (lock_fd_ < 0) throw OutputError(lock + ": cannot write in the run directory (" + std::strerror(errno) + ")");
-  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+  // The holder removes the lock file at exit, so a lock taken on a file that is no longer
+  // DIR/.lock (removed between our open and our flock) is no lock: take it again.
+  for (int attempt = 0;; ++attempt) {
+    lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (lock_fd_ < 0) throw OutputError(lock + ": cannot write in the run directory (" + std::strerror(errno) + ")");
+    if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(lock_fd_);
+      lock_fd_ = -1;
+      throw InputError(dir + ": another sextant run is writing this directory (choose another -o)");
+    }
+    struct stat held {}, named {};
+    if (::fstat(lock_fd_, &held) == 0 && ::lstat(lock.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
+        held.st_dev == named.st_dev)
+      break;
     ::close(lock_fd_);
     lock_fd_ = -1;
-    throw InputError(dir + ": another sextant run is writing this directory (choose another -o)");
+    if (attempt == 10) throw InputError(dir + ": another sextant run is writing this directory (choose another -o)");
   }
   // A constructor that throws runs no destructor: release the lock here.
   struct Release {
@@ -80,18 +93,112 @@ RunDirectory::RunDirectory(const std::string& dir, Mode mode, const std::functio
       throw InputError(dir +
                        " holds an interrupted run (checkpoint.bin): continue it with `sextant run --resume " + dir +
                        "`, or remove the directory, or write elsewhere with -o");
-    if (exists(dir + "/summary.json")) {
-      if (warn) warn("replacing the finished run in " + dir + "/");
-      if (::unlink((dir + "/summary.json").c_str()) != 0)
-        throw OutputError(dir + "/summary.json: cannot remove the previous run's summary (" +
-                          std::strerror(errno) + ")");
-    }
+    // The last run's files go first (its manifest names them), so that nothing of it is
+    // read as this run's: a scan of 10 points followed by one of 3 leaves no points/003.
+    const bool finished = exists(dir + "/summary.json");
+    const std::size_t removed = remove_listed_files(dir);
+    if (warn && finished)
+      warn("replacing the finished run in " + dir + "/ (" + std::to_string(removed) + " files it wrote removed)");
+    else if (warn && removed > 0)
+      warn("removed the " + std::to_string(removed) + " files the last run wrote in " + dir + "/");
+    if (exists(dir + "/summary.json") && ::unlink((dir + "/summary.json").c_str()) != 0)
+      throw OutputError(dir + "/summary.json: cannot remove the previous run's summary (" + std::strerror(errno) +
+                        ")");
+  } else {
+    previous_ = read_manifest(dir);  // a resumed run lists what the interrupted one wrote too
   }
+  before_ = stamps(dir);
   release.keep = true;
 }
 
 RunDirectory::~RunDirectory() {
-  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the lock (the file stays: removing it would race)
+  if (lock_fd_ < 0) return;
+  try {
+    write_manifest();
+  } catch (const std::exception&) {
+    // A full disk: the next run then replaces only summary.json and the files it writes.
+  }
+  ::unlink((dir_ + "/.lock").c_str());  // while still held: see the constructor
+  ::close(lock_fd_);
+}
+
+namespace {
+constexpr const char* kManifest = "manifest.txt";
+
+// The folders a run writes below DIR; nothing else is walked (`-o .` in a home folder).
+bool own_folder(const std::string& rel) { return rel == "inputs" || rel == "points" || rel.rfind("points/", 0) == 0; }
+
+void walk(const std::string& dir, const std::string& rel, std::map<std::string, RunDirectory::Stamp>& out) {
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(rel.empty() ? dir : dir + "/" + rel, ec)) {
+    const std::string name = e.path().filename().string();
+    const std::string r = rel.empty() ? name : rel + "/" + name;
+    struct stat st {};
+    if (::lstat(e.path().c_str(), &st) != 0) continue;
+    if (S_ISDIR(st.st_mode)) {
+      if (own_folder(r)) walk(dir, r, out);
+    } else if (S_ISREG(st.st_mode) && r != kManifest && r != ".lock") {
+      out[r] = {st.st_ino, st.st_size, st.st_mtim.tv_sec * 1000000000LL + st.st_mtim.tv_nsec};
+    }
+  }
+}
+}  // namespace
+
+std::map<std::string, RunDirectory::Stamp> RunDirectory::stamps(const std::string& dir) {
+  std::map<std::string, Stamp> out;
+  walk(dir, "", out);
+  return out;
+}
+
+std::set<std::string> RunDirectory::read_manifest(const std::string& dir) {
+  std::set<std::string> out;
+  std::ifstream in(dir + "/" + kManifest);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty() && line[0] != '#') out.insert(line);
+  return out;
+}
+
+std::size_t RunDirectory::remove_listed_files(const std::string& dir) {
+  std::size_t removed = 0;
+  std::set<std::string> folders;
+  for (const std::string& rel : read_manifest(dir)) {
+    // Only a plain relative path inside DIR's own folders, through real folders (no
+    // symbolic link), to a regular file: a hand-edited or corrupt manifest removes nothing else.
+    const std::filesystem::path p(rel);
+    if (p.is_absolute() || rel.find("..") != std::string::npos) continue;
+    const std::string parent = p.parent_path().string();
+    if (!parent.empty() && !own_folder(parent)) continue;
+    bool plain = true;
+    std::string at = dir;
+    for (const auto& part : p.parent_path()) {
+      at += "/" + part.string();
+      struct stat st {};
+      if (::lstat(at.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) plain = false;
+    }
+    struct stat st {};
+    const std::string path = dir + "/" + rel;
+    if (!plain || ::lstat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) continue;
+    if (::unlink(path.c_str()) != 0)
+      throw OutputError(path + ": cannot remove the last run's file (" + std::strerror(errno) + ")");
+    ++removed;
+    for (std::filesystem::path f = p.parent_path(); !f.empty(); f = f.parent_path()) folders.insert(f.string());
+  }
+  // Folders it leaves empty, deepest first (rmdir refuses one that still holds anything).
+  for (auto f = folders.rbegin(); f != folders.rend(); ++f) ::rmdir((dir + "/" + *f).c_str());
+  ::unlink((dir + "/" + kManifest).c_str());
+  return removed;
+}
+
+void RunDirectory::write_manifest() const {
+  std::set<std::string> wrote;
+  for (const auto& [rel, now] : stamps(dir_)) {
+    const auto was = before_.find(rel);
+    if (was == before_.end() || !(was->second == now) || previous_.count(rel)) wrote.insert(rel);
+  }
+  std::ostringstream o;
+  o << "# The files the last sextant run wrote in this folder; the next run into it removes them first.\n";
+  for (const std::string& rel : wrote) o << rel << "\n";
+  write_file_atomic(dir_ + "/" + kManifest, o.str());
 }
 
 namespace {
