@@ -44,11 +44,13 @@ if(SEXTANT_MPI)
   endif()
 endif()
 
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE SEXTANT_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT SEXTANT_GIT_REVISION)
-  set(SEXTANT_GIT_REVISION "unknown")
-endif()
+# The git revision, read at every build (cmake/git_revision.cmake), not only at configure.
+set(SEXTANT_REVISION_HEADER ${CMAKE_BINARY_DIR}/generated/sextant_git_revision.h)
+add_custom_target(sextant_git_revision
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${SEXTANT_REVISION_HEADER} -P
+                          ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
+                  BYPRODUCTS ${SEXTANT_REVISION_HEADER}
+                  COMMENT "git revision")
 
 add_library(sextant_core
   src/sextant/elements/element.cpp
@@ -90,10 +92,12 @@ target_include_directories(sextant_core PUBLIC src)
 # The schema table lists only the KeySpec fields each key needs; the rest keep their defaults.
 set_source_files_properties(src/sextant/io/scenario.cpp PROPERTIES COMPILE_OPTIONS -Wno-missing-field-initializers)
 target_compile_options(sextant_core PRIVATE -Wall -Wextra -Wpedantic)
-# Only the two files that write provenance see the revision: a new commit then rebuilds
-# two files, not the whole tree.
-set_source_files_properties(src/sextant/io/output.cpp src/sextant/app/run_outputs.cpp PROPERTIES
-                            COMPILE_DEFINITIONS "SEXTANT_VERSION=\"${PROJECT_VERSION}\";SEXTANT_GIT_REVISION=\"${SEXTANT_GIT_REVISION}\"")
+# Only output.cpp sees the version and the revision (sextant_version(),
+# sextant_git_revision()): a new commit then rebuilds one file, not the whole tree.
+set_source_files_properties(src/sextant/io/output.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "SEXTANT_VERSION=\"${PROJECT_VERSION}\"")
+add_dependencies(sextant_core sextant_git_revision)
+target_include_directories(sextant_core PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(sextant_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
 target_include_directories(sextant_core PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(sextant_core PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})

@@ -6,6 +6,7 @@ Release, without the tests). A configured folder is built as it is configured: a
 when it is up to date."""
 import glob
 import os
+import re
 import shutil
 import subprocess
 
@@ -14,6 +15,16 @@ from setuptools.command.build_py import build_py
 from setuptools.dist import Distribution
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
+
+
+def version():
+    """The one version of sextant: CMakeLists.txt's project(sextant VERSION x.y.z), which the
+    program (`sextant --version`) and the module (sextant.__version__) are built with."""
+    with open(os.path.join(ROOT, "CMakeLists.txt")) as f:
+        m = re.search(r"project\(sextant VERSION ([0-9.]+)", f.read())
+    if not m:
+        raise RuntimeError("CMakeLists.txt: no project(sextant VERSION ...) line")
+    return m.group(1)
 
 
 class CMakeBuildPy(build_py):
@@ -43,4 +54,4 @@ class BinaryDistribution(Distribution):
         return True  # a platform wheel: the package holds a compiled module and program
 
 
-setup(cmdclass={"build_py": CMakeBuildPy}, distclass=BinaryDistribution)
+setup(version=version(), cmdclass={"build_py": CMakeBuildPy}, distclass=BinaryDistribution)

@@ -21,10 +21,11 @@ import types
 import numpy as np
 
 from . import _sextant
+__version__ = _sextant.__version__  # CMakeLists.txt's project VERSION, as `sextant --version` and pip's
 from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles, Quadrupole, RFCavity, Ring,
                        Scenario, SectorDipole, read_beam, track, write_beam)
 
-__all__ = ["Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", "SectorDipole", "RFCavity",
+__all__ = ["__version__", "Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", "SectorDipole", "RFCavity",
            "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan",
            "read_beam", "write_beam", "Twiss", "TrackResult"]
 

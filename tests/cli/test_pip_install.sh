@@ -20,6 +20,10 @@ q=$("$T/venv/bin/python" -c "import sextant; print(sextant.Ring.preset('hybrid69
 # Q_x of the paper's ring: docs/reference-optics.md (1.9246)
 /usr/bin/python3 -c "import sys; sys.exit(0 if abs(float(sys.argv[1]) - 1.9246) < 5e-4 else 1)" "$q" \
   && ok "Ring.preset('hybrid696').twiss().qx = $q" || bad "twiss().qx = $q"
+v=$("$T/venv/bin/python" -c "import importlib.metadata as m, sextant; print(m.version('sextant'), sextant.__version__)")
+set -- $v
+[ "$1" = "$2" ] && "$T/venv/bin/sextant" --version | grep -q "^sextant $1 (" && ok "one version: metadata, __version__, --version ($1)" \
+  || bad "versions differ: metadata/__version__ '$v', --version '$("$T/venv/bin/sextant" --version)'"
 for s in sextant sextant-plot; do [ -x "$T/venv/bin/$s" ] && ok "console script $s" || bad "no console script $s"; done
 sed -i 's/^import sys$/import sys\nif len(sys.argv) > 1: open(os.path.join(sys.argv[1], "package-script-ran"), "w").close()/' \
   "$pkg/plot.py"

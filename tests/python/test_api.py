@@ -102,3 +102,14 @@ def test_map_mode_from_python_matches_the_elements():
     assert abs(m.spin_rate_mean - e.spin_rate_mean) < 1e-7
     assert e.threads_used != ""
     assert m.turn_stride == 1 and len(m.turns_data["mean_sx"]) == m.turns + 1  # every turn up to 2^20
+
+
+def test_one_version_everywhere():
+    # CMakeLists.txt's project VERSION is the one place; the program and the module are
+    # built with it, and pip's metadata takes it (setup.py; tests/cli/test_pip_install.sh).
+    import re
+    with open(os.path.join(os.path.dirname(__file__), "..", "..", "CMakeLists.txt")) as f:
+        want = re.search(r"project\(sextant VERSION ([0-9.]+)", f.read()).group(1)
+    assert sextant.__version__ == want
+    out = subprocess.run([SX, "--version"], check=True, capture_output=True, text=True).stdout
+    assert out.startswith(f"sextant {want} (")

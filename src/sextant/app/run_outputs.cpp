@@ -147,11 +147,11 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     const auto& rs = sc.settings().ring;
     write_openpmd_beam(dir + "/beam.h5", run.snapshots->snapshots(), ring.reference, ring.revolution_period(),
                        rs.preset == "file" ? rs.lattice_file : rs.preset,
-                       std::string(SEXTANT_VERSION) + " (" + SEXTANT_GIT_REVISION + ")");
+                       std::string(sextant_version()) + " (" + sextant_git_revision() + ")");
   }
   if (sc.settings().output.hdf5) {
     Hdf5File h(dir + "/run.h5");
-    h.attribute("/", "program", std::string("sextant ") + SEXTANT_VERSION + " (" + SEXTANT_GIT_REVISION + ")");
+    h.attribute("/", "program", std::string("sextant ") + sextant_version() + " (" + sextant_git_revision() + ")");
     h.attribute("/", "s_x_sign",
                 "s_x radially outward, Jackson's T-BMT sign (the paper's s_x values compare as printed: its inward "
                 "s_x and its printed T-BMT sign cancel)");

@@ -556,6 +556,7 @@ int main(int argc, char** argv) {
 
 int run_main(int argc, char** argv) {
   CLI::App app{"sextant: beam and spin dynamics in frozen-spin storage rings"};
+  app.set_version_flag("--version", std::string("sextant ") + sextant_version() + " (" + sextant_git_revision() + ")");
   app.require_subcommand(1);
   std::string file, out = "sextant-run", twiss, tfs, scan_key, scan_values, plot_dir;
   std::vector<std::string> sets;

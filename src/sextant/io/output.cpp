@@ -1,5 +1,7 @@
 #include "sextant/io/output.hpp"
 
+#include "sextant_git_revision.h"  // generated at build time (cmake/git_revision.cmake)
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -91,13 +93,16 @@ void copy_file_atomic(const std::string& from, const std::string& to) {
 
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
+const char* sextant_version() { return SEXTANT_VERSION; }
+const char* sextant_git_revision() { return SEXTANT_GIT_REVISION; }
+
 nlohmann::json provenance(const Scenario& sc, int threads) {
   const std::time_t now = std::time(nullptr);
   char buf[64];
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
   return {{"program", "sextant"},
-          {"version", SEXTANT_VERSION},
-          {"git_revision", SEXTANT_GIT_REVISION},
+          {"version", sextant_version()},
+          {"git_revision", sextant_git_revision()},
           {"seed", sc.settings().beam.seed},
           {"threads", threads},
           {"scenario_file", sc.source_file},

@@ -15,6 +15,11 @@ void write_file_atomic(const std::string& path, const std::string& text);
 /// A copy of the file `from` at `to`, written as write_file_atomic writes.
 void copy_file_atomic(const std::string& from, const std::string& to);
 
+/// The version (CMakeLists.txt's project VERSION, which pip's metadata and Python's
+/// sextant.__version__ take too) and the git revision it was built from.
+const char* sextant_version();
+const char* sextant_git_revision();
+
 /// Version, git revision, seed, threads, host time.
 nlohmann::json provenance(const Scenario& sc, int threads);
 

@@ -439,7 +439,7 @@ void RingMap::start(const Ring& ring, const Particles& beam, std::size_t first, 
   // The shadows: for each of x, px, y, py, ptau the particles of largest and smallest
   // value (the beam's extremes, at most 10 distinct), not lost.
   std::vector<std::size_t> pick;
-  double(ParticleState::*coord[]) = {&ParticleState::x, &ParticleState::px, &ParticleState::y, &ParticleState::py,
+  double ParticleState::*coord[] = {&ParticleState::x, &ParticleState::px, &ParticleState::y, &ParticleState::py,
                                      &ParticleState::ptau};
   for (auto c : coord) {
     std::size_t lo = last, hi = last;

@@ -306,6 +306,7 @@ void bind_element(py::module_& m) {
 
 PYBIND11_MODULE(_sextant, m) {
   m.doc() = "sextant C++ core (use the sextant package)";
+  m.attr("__version__") = sextant_version();
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
 
   py::class_<Scenario>(m, "Scenario", "A resolved scenario: every key of `sextant config` with a value.")
