@@ -199,3 +199,31 @@ TEST(RateFitAngle, InPlaneTurnIsTheWrappedAngleDifference) {
   EXPECT_EQ(in_plane_turn(0.0, 1.0, 0.0, 1.0), 0.0);
   EXPECT_NEAR(in_plane_turn(0.0, 1.0, 0.0, -1.0), constants::pi, 1e-15);  // half a turn: +pi
 }
+
+// tracking.pace: the loop never runs ahead of the paced clock, says how late it ran, and
+// moves no bit of the physics.
+TEST(Pace, APacedRunKeepsTheClockAndTheBits) {
+  const std::vector<std::string> base = {"tracking.duration=0.002", "output.hdf5=false"};
+  const RunOutcome fast = run_scenario(load_scenario("", base));
+  EXPECT_EQ(fast.pacer->factor(), 0.0);
+  EXPECT_GT(fast.pacer->real_time_factor(), 0.0);  // timed even when not paced
+  // 2 ms of storage at 0.02 storage seconds per wall second: 0.1 s of wall time at least.
+  std::vector<std::string> paced = base;
+  paced.push_back("tracking.pace=0.02");
+  const RunOutcome slow = run_scenario(load_scenario("", paced));
+  ASSERT_EQ(slow.pacer->factor(), 0.02);
+  // sleep_until never returns early; the last turn may end up to Pacer::kSlack early.
+  const double timed = slow.result.duration - slow.result.duration / static_cast<double>(slow.result.turns);
+  const double slack = std::chrono::duration<double>(Pacer::kSlack).count();
+  EXPECT_LE(slow.pacer->real_time_factor(), timed / (timed / 0.02 - slack) * (1 + 1e-9));
+  EXPECT_EQ(slow.pacer->periods(), slow.control->periods());
+  EXPECT_GE(slow.pacer->lag_max(), 0.0);
+  ASSERT_EQ(slow.result.particles.size(), fast.result.particles.size());
+  for (std::size_t i = 0; i < fast.result.particles.size(); ++i)
+    EXPECT_EQ(slow.result.particles[i].spin_rate, fast.result.particles[i].spin_rate) << i;
+  EXPECT_EQ(slow.result.final_sextupole_strength, fast.result.final_sextupole_strength);
+  for (const char* bad : {"fast", "-1", "0", "1x"})
+    EXPECT_THROW(run_scenario(load_scenario("", {"tracking.duration=0.0001", std::string("tracking.pace=") + bad})),
+                 InputError)
+        << bad;
+}

@@ -303,6 +303,11 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   if (stride == 0) stride = std::max<int64_t>(1, (st.turns + 19999) / 20000);  // auto: at most 20000 records
   st.record_stride = opt.record && s.output.hdf5 ? stride : 0;
   if (opt.controller) out.control->set_controller(opt.controller, opt.comm);
+  // The pacer first: a controller period is published when its time on the clock has come.
+  // (As fast as possible it only times the loop: summary.json real_time_factor.)
+  out.pacer = std::make_unique<Pacer>(pace_factor(s.tracking.pace, sc.where(&s.tracking.pace)),
+                                      out.control->polarimeter().turns_per_period, ring.revolution_period());
+  st.observers.push_back(out.pacer.get());
   st.observers.push_back(out.control.get());
   std::unique_ptr<KnobRamp> ramp = build_ramp(sc, ring, *out.control);
   if (ramp) st.observers.push_back(ramp.get());

@@ -478,6 +478,30 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                         {"magnet_steps", s.integrator.magnet_steps}}},
                       {"runs", runs}};
   j["tracking_mode"] = map_mode ? "map" : "element";
+  // The real-time factor of whole runs, as `sextant run` reports it (the scenario's PID
+  // loop, records and observers included; the maps' build and checks left out): storage
+  // seconds per wall second for 16, 74 and 296 particles, `turns` turns each, on the
+  // threads asked (tracking.threads; 0 = the adaptive default). Median of `repeats`.
+  {
+    nlohmann::json rt = nlohmann::json::array();
+    const double duration = static_cast<double>(turns) / f0;
+    for (const int n : {16, 74, 296}) {
+      std::vector<std::string> run_sets = sets;
+      for (const std::string& k : {"beam.particles=" + std::to_string(n), "tracking.duration=" + std::to_string(duration),
+                                   std::string("tracking.pace=as_fast_as_possible")})
+        run_sets.push_back(k);
+      const Scenario rs = load_scenario("", run_sets);
+      std::vector<double> factors;
+      for (int rep = 0; rep < repeats; ++rep) factors.push_back(run_scenario(rs).pacer->real_time_factor());
+      std::vector<double> sorted = factors;
+      std::sort(sorted.begin(), sorted.end());
+      rt.push_back({{"particles", n}, {"real_time_factor", sorted[sorted.size() / 2]}, {"samples", factors}});
+    }
+    j["real_time"] = {{"runs", rt},
+                      {"threads", asked > 0 ? nlohmann::json(asked) : nlohmann::json("auto")},
+                      {"turns", turns},
+                      {"units", "storage seconds per wall second of the turn loop (>= 1: as fast as the beam)"}};
+  }
   if (map_mode) {
     j["map"] = {{"order", ms.order}, {"knob_nodes", ms.knob_nodes}, {"build_seconds", build_seconds}};
     // The proof: the default study (its PID on) for check_duration s, element by element
@@ -523,6 +547,9 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                   r["particle_turns_per_second"].get<double>(), repeats, kLanes);
     }
     std::printf("1 s of storage, 74 particles: %.1f s wall\n", 74.0 * f0 / best);
+    for (const auto& r : j["real_time"]["runs"])
+      std::printf("real-time factor, whole run with %d particles: %.3g (storage s per wall s)\n",
+                  r["particles"].get<int>(), r["real_time_factor"].get<double>());
     if (j.contains("map_accuracy")) {
       const auto& a = j["map_accuracy"];
       std::printf(
@@ -665,6 +692,7 @@ int run_main(int argc, char** argv) {
     }
     if (*check) {
       Scenario sc = load_scenario(file, sets);
+      pace_factor(sc.settings().tracking.pace, sc.where(&sc.settings().tracking.pace));
       Ring ring = build_ring(sc);
       const auto control = build_control(sc, ring);
       // The files a run reads, read as the run reads them (a missing ramp file or a beam

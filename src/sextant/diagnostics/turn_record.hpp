@@ -56,5 +56,6 @@ class TurnRecord : public Observer {
   void sample(TurnContext& ctx);
   Kinematics kin_;
   double fit_start_ = 0.0;
+  int64_t turns_ = 0;
 };
 }  // namespace sextant

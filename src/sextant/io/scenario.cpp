@@ -165,6 +165,11 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"tracking.mode", K::Choice, "element", "",
        "element: every element integrated every turn; map: the static stretches between the RF cavities and the "
        "observers' cuts replaced by their Taylor maps of orbit and spin (docs/theory.md, \"Map mode\")"}, [](Settings& x) -> auto& { return x.tracking.mode; }),
+      at({"tracking.pace", K::String, "as_fast_as_possible", "",
+       "as_fast_as_possible; real_time: each turn ends no earlier than its time on the beam's clock after the "
+       "start (T_rev per turn), each controller period on time; or a factor F > 0 (simulated seconds per wall "
+       "second). summary.json reports real_time_factor and, when paced, the lag behind that clock"},
+       [](Settings& x) -> auto& { return x.tracking.pace; }),
       at({"tracking.map.order", K::Integer, "3", "1",
        "truncation order of the maps (docs/performance.md: order against accuracy and cost)", 1, 5}, [](Settings& x) -> auto& { return x.tracking.map.order; }),
       at({"tracking.map.tolerance", K::Real, "1e-7", "rad/s",

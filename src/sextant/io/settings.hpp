@@ -119,6 +119,7 @@ struct Settings {
     Choice<"slope", "coupled"> vertical_rate_fit{};
     double memory_limit{};
     Choice<"element", "map"> mode{};
+    std::string pace{};
     struct Map {
       int64_t order{};
       int64_t knob_nodes{};
