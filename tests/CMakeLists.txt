@@ -56,6 +56,13 @@ if(TARGET _sextant)
     list(APPEND py_env "LD_PRELOAD=${SEXTANT_ASAN_RUNTIME}" "ASAN_OPTIONS=detect_leaks=0")
   endif()
   set_tests_properties(python PROPERTIES TIMEOUT 900 ENVIRONMENT "${py_env}")
+  # sextant serve's Tango device (python3-tango): PyTango and omniORB are not built with
+  # the sanitizers, so the sanitizer build leaves this one out.
+  if(NOT SEXTANT_SANITIZE)
+    add_test(NAME serve_tango COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider
+                                      ${CMAKE_CURRENT_SOURCE_DIR}/serve)
+    set_tests_properties(serve_tango PROPERTIES TIMEOUT 300 ENVIRONMENT "${py_env}")
+  endif()
 endif()
 
 # The documentation site, built with warnings as errors (scripts/build-docs.sh).

@@ -260,6 +260,45 @@ int cmd_plot(const std::string& dir) {
   return 1;
 }
 
+// sextant serve: the Tango device server of sextant/serve.py, run by /usr/bin/python3 (or
+// $SEXTANT_PYTHON) with the package this binary belongs to on PYTHONPATH: build/python
+// beside a build tree's build/sextant, or the site folder of a pip install's
+// PACKAGE/bin/sextant.
+int cmd_serve(const std::string& file, const std::vector<std::string>& sets, const std::string& pace, int port) {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  std::string root;
+  if (!ec)
+    for (const std::filesystem::path& c : {exe.parent_path() / "python", exe.parent_path().parent_path().parent_path()})
+      if (std::filesystem::is_regular_file(c / "sextant" / "serve.py", ec)) {
+        root = c.string();
+        break;
+      }
+  if (root.empty())
+    throw InputError("serve: the sextant Python package is not beside this program (build it, or pip install it)");
+  std::string py = "/usr/bin/python3";
+  if (const char* e = std::getenv("SEXTANT_PYTHON")) py = e;
+  std::vector<std::string> args = {py, "-m", "sextant.serve", "--port", std::to_string(port)};
+  if (!pace.empty()) {
+    args.push_back("--pace");
+    args.push_back(pace);
+  }
+  if (!file.empty()) args.push_back(file);
+  for (const auto& kv : sets) {
+    args.push_back("--set");
+    args.push_back(kv);
+  }
+  const char* old = std::getenv("PYTHONPATH");
+  const std::string path = root + (old && *old ? std::string(":") + old : std::string());
+  ::setenv("PYTHONPATH", path.c_str(), 1);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::fflush(stdout);
+  ::execvp(argv[0], argv.data());
+  throw InputError("serve: cannot run " + py + " (" + std::strerror(errno) + "; set SEXTANT_PYTHON)");
+}
+
 int cmd_lattice_export(const std::string& file, const std::vector<std::string>& sets, const std::string& format,
                        const std::string& out) {
   Scenario sc = load_scenario(file, sets);
@@ -612,6 +651,14 @@ int run_main(int argc, char** argv) {
   auto* plot = app.add_subcommand("plot", "render the standard figures of a run or scan directory to PNG");
   plot->add_option("dir", plot_dir, "run or scan directory")->required();
 
+  std::string serve_pace;  // empty: the --set tracking.pace, else real_time
+  int serve_port = 45450;
+  auto* serve = app.add_subcommand("serve", "the ring as a Tango device that control-room software drives (python3-tango)");
+  serve->add_option("scenario", file, "scenario YAML");
+  serve->add_option("--set", sets, "override a key (repeatable)");
+  serve->add_option("--pace", serve_pace, "tracking.pace of the served run (default: the --set one, else real_time)");
+  serve->add_option("--port", serve_port, "the device server's port (no Tango database)")->check(CLI::Range(1, 65535));
+
   auto* optics = app.add_subcommand("optics", "linear optics from the tracker's one-turn map");
   optics->add_option("scenario", file, "scenario YAML");
   optics->add_option("--set", sets, "override a key (repeatable)");
@@ -684,6 +731,7 @@ int run_main(int argc, char** argv) {
     if (*run) return cmd_run(file, sets, out, resume_dir);
     if (*scan) return cmd_scan(file, sets, scan_key, scan_values, out);
     if (*plot) return cmd_plot(plot_dir);
+    if (*serve) return cmd_serve(file, sets, serve_pace, serve_port);
     if (*lexport) return cmd_lattice_export(file, sets, lattice_format, lattice_out);
     if (*optics) return cmd_optics(file, sets, json, twiss, tfs, spin);
     if (*config) {
@@ -692,7 +740,6 @@ int run_main(int argc, char** argv) {
     }
     if (*check) {
       Scenario sc = load_scenario(file, sets);
-      pace_factor(sc.settings().tracking.pace, sc.where(&sc.settings().tracking.pace));
       Ring ring = build_ring(sc);
       const auto control = build_control(sc, ring);
       // The files a run reads, read as the run reads them (a missing ramp file or a beam

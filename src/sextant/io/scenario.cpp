@@ -15,6 +15,7 @@
 #include "sextant/core/error.hpp"
 #include "sextant/core/parse.hpp"
 #include "sextant/core/yaml_document.hpp"
+#include "sextant/tracking/pacer.hpp"
 
 namespace sextant {
 
@@ -33,6 +34,10 @@ KeySpec at(KeySpec k, F f) {
     if (k.type == KeySpec::Choice) throw std::logic_error("scenario schema: key '" + k.key + "' needs a Choice field");
     k.field = +f;
   }
+  return k;
+}
+KeySpec checked(KeySpec k, std::string (*check)(const std::string&)) {
+  k.check = check;
   return k;
 }
 }  // namespace
@@ -165,11 +170,20 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"tracking.mode", K::Choice, "element", "",
        "element: every element integrated every turn; map: the static stretches between the RF cavities and the "
        "observers' cuts replaced by their Taylor maps of orbit and spin (docs/theory.md, \"Map mode\")"}, [](Settings& x) -> auto& { return x.tracking.mode; }),
-      at({"tracking.pace", K::String, "as_fast_as_possible", "",
-       "as_fast_as_possible; real_time: each turn ends no earlier than its time on the beam's clock after the "
-       "start (T_rev per turn), each controller period on time; or a factor F > 0 (simulated seconds per wall "
-       "second). summary.json reports real_time_factor and, when paced, the lag behind that clock"},
-       [](Settings& x) -> auto& { return x.tracking.pace; }),
+      checked(at({"tracking.pace", K::String, "as_fast_as_possible", "",
+                  "as_fast_as_possible; real_time: each turn ends no earlier than its time on the beam's clock "
+                  "after the start (T_rev per turn), each controller period on time; or a factor F > 0 (simulated "
+                  "seconds per wall second). summary.json reports real_time_factor and, when paced, the lag behind "
+                  "that clock"},
+                 [](Settings& x) -> auto& { return x.tracking.pace; }),
+              +[](const std::string& t) -> std::string {
+                try {
+                  pace_factor(t, "");
+                } catch (const InputError&) {
+                  return "as_fast_as_possible, real_time or a number > 0";
+                }
+                return "";
+              }),
       at({"tracking.map.order", K::Integer, "3", "1",
        "truncation order of the maps (docs/performance.md: order against accuracy and cost)", 1, 5}, [](Settings& x) -> auto& { return x.tracking.map.order; }),
       at({"tracking.map.tolerance", K::Real, "1e-7", "rad/s",
@@ -348,6 +362,8 @@ std::string validate(const KeySpec& k, const std::string& text, const std::strin
       }
     }
     case KeySpec::String:
+      if (k.check)
+        if (const std::string why = k.check(text); !why.empty()) return fail(why);
       return text;
     case KeySpec::Choice:
       if (std::find(k.choices.begin(), k.choices.end(), text) == k.choices.end()) return fail("");

@@ -20,6 +20,8 @@ struct KeySpec {
   bool min_exclusive = false;
   std::vector<std::string> choices;
   SettingsField field{};  // the key's field in Settings
+  // A String key's own rule: the reason a text is refused, or "" when it is valid.
+  std::string (*check)(const std::string&) = nullptr;
 };
 
 /// The full list of scenario keys (`sextant config` prints them; the README's contract).
