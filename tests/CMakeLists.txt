@@ -106,7 +106,7 @@ endif()
 find_program(JUPYTER_NBCONVERT jupyter-nbconvert)
 set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
     beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep rf-voltage long-storage
-    edm-two-beams radial-field quad-misalignment geometric-phase full-fill)
+    edm-two-beams radial-field quad-misalignment geometric-phase full-fill outside-loop)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/examples ${CMAKE_BINARY_DIR}/example-py/examples SYMBOLIC)
 foreach(ex ${SEXTANT_EXAMPLES})

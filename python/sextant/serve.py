@@ -32,7 +32,7 @@ class RingSession:
     """One simulated fill driven from outside (module docstring). Thread-safe: the run
     goes on in a thread of its own; every method may be called from any thread."""
 
-    def __init__(self, scenario=None, set=None, pace="real_time", output=None):
+    def __init__(self, scenario=None, set=None, pace="real_time", output=None, lock_step=False):
         self._path = scenario
         self._sets = dict(set or {})
         self._sets["tracking.pace"] = pace
@@ -48,6 +48,12 @@ class RingSession:
         self.readouts = []    # one dict per controller period
         self.setpoint_log = []  # (period, time s, knob, value): every change, in order
         self._stop = threading.Event()
+        # Lock-step: each period's readout waits for step() before the loop takes the
+        # setpoints, so an outside controller acts on every period as one inside would.
+        self._lock_step = lock_step
+        self._stepped = 0
+        self._ended = False
+        self._turn = threading.Condition(self._lock)
         self._thread = None
         self.result = None    # the sextant.Run when the run ended
         self.error = None     # the exception that ended it, if one did
@@ -82,7 +88,8 @@ class RingSession:
 
     # -- readouts and clock ------------------------------------------------------------
     def latest(self):
-        """The last period's readout: period, time (s), mean_sx, measured (rad), knobs."""
+        """The last period's readout: period, time (s), mean_sx, measured (rad), period_s
+        (the controller period, s), knobs (as applied during it)."""
         with self._lock:
             return dict(self.readouts[-1]) if self.readouts else None
 
@@ -104,13 +111,35 @@ class RingSession:
     def stop(self, timeout=None):
         """Ends the run at the next controller period and waits for it."""
         self._stop.set()
+        with self._turn:
+            self._turn.notify_all()
         self.wait(timeout)
+
+    def step(self):
+        """Lock-step: the setpoints written for the last period are complete; go on."""
+        with self._turn:
+            self._stepped = self._period
+            self._turn.notify_all()
+
+    def wait_period(self, n, timeout=None):
+        """Blocks until period n has been published or the run ended; the last period."""
+        with self._turn:
+            self._turn.wait_for(lambda: self._period >= n or self._ended, timeout)
+            return self._period
 
     def wait(self, timeout=None):
         if self._thread is not None:
             self._thread.join(timeout)
 
     def _run(self):
+        try:
+            self._run_scenario()
+        finally:
+            with self._turn:
+                self._ended = True
+                self._turn.notify_all()
+
+    def _run_scenario(self):
         try:
             self.result = sextant.run(self._path, set=self._sets, output=self._output, controller=self._controller,
                                       with_progress=False)
@@ -121,11 +150,18 @@ class RingSession:
     def _controller(self, m):
         if self._stop.is_set():
             raise Stopped("stopped from outside")
-        with self._lock:
+        with self._turn:
             self._period += 1
             if self._knobs is None:
                 self._knobs = list(m.knobs)
                 self._held = dict(m.knobs)
+            self.readouts.append({"period": self._period, "time": m.time, "mean_sx": m.mean_sx,
+                                  "measured": m.measured, "period_s": m.period, "knobs": dict(m.knobs)})
+            self._turn.notify_all()
+            if self._lock_step:
+                self._turn.wait_for(lambda: self._stepped >= self._period or self._stop.is_set())
+                if self._stop.is_set():
+                    raise Stopped("stopped from outside")
             out = {}
             for k in self._knobs:
                 if k in self._asked:
@@ -134,8 +170,6 @@ class RingSession:
                         self.setpoint_log.append((self._period, m.time, k, v))
                     self._held[k] = v
                 out[k] = self._held[k]
-            self.readouts.append({"period": self._period, "time": m.time, "mean_sx": m.mean_sx,
-                                  "measured": m.measured, "knobs": dict(m.knobs)})
             return out
 
 
@@ -157,27 +191,33 @@ def replay_controller(log, knobs):
     return controller
 
 
-def tango_device(scenario="", set=None, pace="real_time"):
+def tango_device(scenario="", set=None, pace="real_time", output="", lock_step=False):
     """The Tango device class over a session of `scenario` with overrides `set` at `pace`
     (its device properties' defaults; PyTango is imported only when a device is wanted)."""
     from tango import AttrWriteType, DevState
     from tango.server import Device, attribute, command, device_property
-    defaults = {"scenario": scenario or "", "sets": json.dumps(set or {}), "pace": pace}
+    defaults = {"scenario": scenario or "", "sets": json.dumps(set or {}), "pace": pace, "output": output or "",
+                "lock_step": bool(lock_step)}
 
     class SextantRing(Device):
         """The ring of a sextant scenario, run at tracking.pace (real_time by default).
         Attributes: the first loop knob as `sextupole_strength` (write: setpoint; read:
         the value applied at the last period), time, period, mean_sx, measured_sx.
         Commands: Start, Stop, SetKnob([name, value]), Knobs, Readouts, SetpointLog
-        (JSON). State: ON before Start, RUNNING, OFF when the run ended, FAULT on error."""
+        (JSON), WaitPeriod(n), Step (lock-step: the loop waits for it every period). State:
+        ON before Start, RUNNING, OFF when the run ended (its outputs written), FAULT on
+        error."""
 
         scenario = device_property(dtype=str, default_value=defaults["scenario"])
         sets = device_property(dtype=str, default_value=defaults["sets"])  # JSON {key: value}
         pace = device_property(dtype=str, default_value=defaults["pace"])
+        output = device_property(dtype=str, default_value=defaults["output"])  # the run directory ("": none)
+        lock_step = device_property(dtype=bool, default_value=defaults["lock_step"])
 
         def init_device(self):
             super().init_device()
-            self.session = RingSession(self.scenario or None, json.loads(self.sets), pace=self.pace)
+            self.session = RingSession(self.scenario or None, json.loads(self.sets), pace=self.pace,
+                                       output=self.output or None, lock_step=self.lock_step)
             self.set_state(DevState.ON)
 
         def dev_state(self):
@@ -219,6 +259,20 @@ def tango_device(scenario="", set=None, pace="real_time"):
             r = self.session.latest()
             return r["measured"] if r else float("nan")
 
+        @attribute(dtype=float, unit="s", doc="the controller period (NaN before the first)")
+        def controller_period(self):
+            r = self.session.latest()
+            return r["period_s"] if r else float("nan")
+
+        @command(dtype_in=int, dtype_out=int,
+                 doc_in="a period", doc_out="the last period published (less than asked: the run ended)")
+        def WaitPeriod(self, n):
+            return self.session.wait_period(n, timeout=2.0)
+
+        @command(doc_in="lock-step: this period's setpoints are written; the loop goes on")
+        def Step(self):
+            self.session.step()
+
         @command
         def Start(self):
             self.session.start()
@@ -258,6 +312,9 @@ def main(argv=None):
                    help="tracking.pace of the served run (default: the --set one, else real_time)")
     p.add_argument("--port", type=int, default=45450, help="the device server's port (no Tango database)")
     p.add_argument("--device", default="sextant/ring/1", help="the device name")
+    p.add_argument("-o", "--output", default="", help="the run directory the served run writes (default: none)")
+    p.add_argument("--lock-step", action="store_true",
+                   help="each controller period waits for the client's Step: an outside loop, bit for bit")
     a = p.parse_args(argv)
     sets = {}
     for kv in a.set:
@@ -268,7 +325,7 @@ def main(argv=None):
     pace = a.pace or sets.pop("tracking.pace", None) or "real_time"
     RingSession(a.scenario or None, sets, pace=pace)  # bad input: exit 2 before serving
     from tango.server import run
-    device = tango_device(a.scenario, sets, pace)
+    device = tango_device(a.scenario, sets, pace, a.output, a.lock_step)
     print(f"sextant serve: {a.device} at tango://localhost:{a.port}/{a.device}#dbase=no", flush=True)
     run((device,), args=["sextant-serve", "ring", "-nodb", "-port", str(a.port), "-dlist", a.device])
 

@@ -63,3 +63,26 @@ def test_a_session_stops_at_the_next_period():
 def test_bad_input_is_refused_before_the_run():
     with pytest.raises(sextant.InputError, match="tracking.pace"):
         RingSession(None, SETS, pace="soon")
+
+
+def test_lock_step_an_outside_pid_is_the_builtin_loop_to_the_bit():
+    # A client thread running the built-in law (control/pid.hpp, as client.py of
+    # examples/outside-loop does over Tango) through the session's methods alone.
+    s = RingSession(None, SETS, pace="as_fast_as_possible", lock_step=True)
+    s.start()
+    offset, e1, n = None, 0.0, 0
+    while s.wait_period(n + 1, timeout=30) >= n + 1:
+        r = s.latest()
+        if offset is None:
+            offset = r["knobs"]["sextupole.strength"]
+        e = 0.0 - r["measured"]
+        diff = e - e1 if n > 0 else 0.0
+        s.set("sextupole.strength", offset + 300.0 * e + 0.0 * (e * r["period_s"]) + 300.0 * diff)
+        s.step()
+        e1, n = e, n + 1
+    s.wait()
+    assert s.error is None and n == 19
+    builtin = sextant.run(None, set=SETS)
+    for c in ("ks_set", "ks_applied", "mean_sx"):
+        np.testing.assert_array_equal(s.result.control[c], builtin.control[c])
+    np.testing.assert_array_equal(s.result.particles["spin_rate"], builtin.particles["spin_rate"])

@@ -264,7 +264,8 @@ int cmd_plot(const std::string& dir) {
 // $SEXTANT_PYTHON) with the package this binary belongs to on PYTHONPATH: build/python
 // beside a build tree's build/sextant, or the site folder of a pip install's
 // PACKAGE/bin/sextant.
-int cmd_serve(const std::string& file, const std::vector<std::string>& sets, const std::string& pace, int port) {
+int cmd_serve(const std::string& file, const std::vector<std::string>& sets, const std::string& pace, int port,
+              const std::string& out, bool lock_step) {
   std::error_code ec;
   const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   std::string root;
@@ -283,6 +284,11 @@ int cmd_serve(const std::string& file, const std::vector<std::string>& sets, con
     args.push_back("--pace");
     args.push_back(pace);
   }
+  if (!out.empty()) {
+    args.push_back("--output");
+    args.push_back(out);
+  }
+  if (lock_step) args.push_back("--lock-step");
   if (!file.empty()) args.push_back(file);
   for (const auto& kv : sets) {
     args.push_back("--set");
@@ -658,6 +664,11 @@ int run_main(int argc, char** argv) {
   serve->add_option("--set", sets, "override a key (repeatable)");
   serve->add_option("--pace", serve_pace, "tracking.pace of the served run (default: the --set one, else real_time)");
   serve->add_option("--port", serve_port, "the device server's port (no Tango database)")->check(CLI::Range(1, 65535));
+  std::string serve_out;
+  bool serve_lock_step = false;
+  serve->add_option("-o,--output", serve_out, "the run directory the served run writes (default: none)");
+  serve->add_flag("--lock-step", serve_lock_step,
+                  "each controller period waits for the client's Step (an outside loop, bit for bit)");
 
   auto* optics = app.add_subcommand("optics", "linear optics from the tracker's one-turn map");
   optics->add_option("scenario", file, "scenario YAML");
@@ -731,7 +742,7 @@ int run_main(int argc, char** argv) {
     if (*run) return cmd_run(file, sets, out, resume_dir);
     if (*scan) return cmd_scan(file, sets, scan_key, scan_values, out);
     if (*plot) return cmd_plot(plot_dir);
-    if (*serve) return cmd_serve(file, sets, serve_pace, serve_port);
+    if (*serve) return cmd_serve(file, sets, serve_pace, serve_port, serve_out, serve_lock_step);
     if (*lexport) return cmd_lattice_export(file, sets, lattice_format, lattice_out);
     if (*optics) return cmd_optics(file, sets, json, twiss, tfs, spin);
     if (*config) {
