@@ -33,7 +33,8 @@ def same_run(a, b):
     for f in ("particles.csv", "timeseries.csv"):
         assert (a / f).read_bytes() == (b / f).read_bytes(), f
     sa, sb = json.loads((a / "summary.json").read_text()), json.loads((b / "summary.json").read_text())
-    for k in ("wall_seconds", "threads_used"):  # how long, and on how many threads (chosen by speed)
+    # How long, how fast against the beam's clock, and on how many threads (chosen by speed).
+    for k in ("wall_seconds", "threads_used", "real_time_factor"):
         sa.pop(k), sb.pop(k)
     assert sa == sb
 

@@ -53,7 +53,7 @@ def test_required_attributes_and_units(run):
         assert its == list(range(0, turns, 100)) + ([turns] if turns % 100 else [])
         dims = {"position": [1, 0, 0, 0, 0, 0, 0], "positionOffset": [1, 0, 0, 0, 0, 0, 0],
                 "momentum": [1, 1, -1, 0, 0, 0, 0], "spin": [0] * 7, "time": [0, 0, 1, 0, 0, 0, 0],
-                "particleStatus": [0] * 7, "weight": [0] * 7}
+                "particleStatus": [0] * 7, "weight": [0, 0, 1, 1, 0, 0, 0]}
         for it in its:
             g = f[f"data/{it}"]
             for k in ("time", "dt", "timeUnitSI"):
@@ -71,8 +71,57 @@ def test_required_attributes_and_units(run):
             assert sorted(p["position"]) == ["x", "y", "z"]
             assert sorted(p["momentum"]) == ["x", "y", "z"]
             assert sorted(p["spin"]) == ["x", "y", "z"]
-            # a constant record component: value and shape
-            assert p["weight"].attrs["value"] == 1.0 and list(p["weight"].attrs["shape"]) == [74]
+            # a constant record component: value and shape. BeamPhysics' weight is a
+            # macro-particle's charge (C): one proton each without beam.intensity.
+            assert p["weight"].attrs["value"] == E_CHARGE and list(p["weight"].attrs["shape"]) == [74]
+            live = int(np.sum(p["particleStatus"][:] == 1))
+            assert p.attrs["totalCharge"] == 74 * E_CHARGE and p.attrs["chargeLive"] == live * E_CHARGE
+            assert p.attrs["chargeUnitSI"] == 1.0
+            # openPMD's recommended particlePatches (the validator's rules): one patch of
+            # every particle, offset and extent per position component, each with unitSI.
+            pp = p["particlePatches"]
+            assert list(pp["numParticles"][:]) == [74] and list(pp["numParticlesOffset"][:]) == [0]
+            for c in ("x", "y", "z"):
+                lo, ext = pp["offset"][c][0], pp["extent"][c][0]
+                v = p["position"][c][:] if c != "z" else np.zeros(74)
+                assert lo == v.min() and lo + ext == pytest.approx(v.max(), rel=1e-15, abs=1e-18)
+                assert pp["offset"][c].attrs["unitSI"] == 1.0 and pp["extent"][c].attrs["unitSI"] == 1.0
+        # openPMD's recommended author and date ("YYYY-MM-DD HH:MM:SS +ZZZZ").
+        assert a["author"].decode()
+        assert re.fullmatch(r"[0-9]{4}-[0-9]{2}-[0-9]{2} [0-9]{2}:[0-9]{2}:[0-9]{2} [+-][0-9]{4}", a["date"].decode())
+
+
+def beamphysics_paths(f):
+    """The particle groups of a file as openPMD-beamphysics finds them (its particle_paths:
+    basePath's %T expanded over the groups there, then particlesPath, then one group per
+    species); ParticleGroup(FILE) takes a file with exactly one."""
+    base, pp = f.attrs["basePath"].decode(), f.attrs["particlesPath"].decode()
+    if "%T" not in base:
+        roots = [base + pp]
+    else:
+        head, tail = base.split("%T")
+        roots = [head + t + tail + pp for t in f[head]]
+    return [r + sp for r in roots for sp in f[r]]
+
+
+def test_a_file_per_snapshot_and_the_beam_intensity(tmp_path):
+    sx("run", *SHORT, "--set", "output.openpmd=true", "--set", "output.openpmd_encoding=file",
+       "--set", "beam.intensity=1e10", "--set", "output.figures=false", "-o", str(tmp_path / "r"))
+    turns = json.loads((tmp_path / "r" / "summary.json").read_text())["turns"]
+    files = sorted(p.name for p in (tmp_path / "r").glob("beam_*.h5"))
+    assert files == sorted([f"beam_0.h5", f"beam_{turns}.h5"]) and not (tmp_path / "r" / "beam.h5").exists()
+    with h5py.File(tmp_path / "r" / f"beam_{turns}.h5") as f:
+        assert f.attrs["iterationEncoding"].decode() == "fileBased"
+        assert f.attrs["iterationFormat"].decode() == "beam_%T.h5"
+        paths = beamphysics_paths(f)
+        assert paths == [f"/data/{turns}/particles/proton"]
+        p = f[paths[0]]
+        # 1e10 protons in 74 macro-particles: beamphysics' charge is totalCharge.
+        assert p.attrs["totalCharge"] == pytest.approx(1e10 * E_CHARGE, rel=1e-15)
+        assert p["weight"].attrs["value"] == pytest.approx(1e10 / 74 * E_CHARGE, rel=1e-15)
+    # and a run starts from one of them, as from beam.h5
+    sx("run", *SHORT, "--set", f"beam.file={tmp_path / 'r' / f'beam_{turns}.h5'}", "--set", "output.figures=false",
+       "-o", str(tmp_path / "r2"))
 
 
 def test_records_are_the_run(run):

@@ -37,7 +37,9 @@ bool is_own_temporary(const std::string& name, bool inputs) {
                                     "scan.csv",     "scan.json",       "manifest.txt"};
   for (const char* o : own)
     if (base == o) return true;
-  return false;
+  // output.openpmd_encoding = file: beam_TURN.h5
+  return base.size() > 8 && base.rfind("beam_", 0) == 0 && base.ends_with(".h5") &&
+         base.find_first_not_of("0123456789", 5) == base.size() - 3;
 }
 }  // namespace
 

@@ -145,9 +145,20 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
 
   if (run.snapshots) {
     const auto& rs = sc.settings().ring;
-    write_openpmd_beam(dir + "/beam.h5", run.snapshots->snapshots(), ring.reference, ring.revolution_period(),
-                       rs.preset == "file" ? rs.lattice_file : rs.preset,
-                       std::string(sextant_version()) + " (" + sextant_git_revision() + ")");
+    OpenPmdMeta meta;
+    const auto& beam = sc.settings().beam;
+    if (beam.intensity > 0) meta.particles_per_macro = beam.intensity / static_cast<double>(beam.particles);
+    const std::string lattice = rs.preset == "file" ? rs.lattice_file : rs.preset;
+    const std::string version = std::string(sextant_version()) + " (" + sextant_git_revision() + ")";
+    if (sc.settings().output.openpmd_encoding == "file") {
+      meta.file_format = "beam_%T.h5";
+      for (const BeamSnapshot& snap : run.snapshots->snapshots())
+        write_openpmd_beam(dir + "/beam_" + std::to_string(snap.turn) + ".h5", {snap}, ring.reference,
+                           ring.revolution_period(), lattice, version, meta);
+    } else {
+      write_openpmd_beam(dir + "/beam.h5", run.snapshots->snapshots(), ring.reference, ring.revolution_period(),
+                         lattice, version, meta);
+    }
   }
   if (sc.settings().output.hdf5) {
     Hdf5File h(dir + "/run.h5");

@@ -17,6 +17,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <optional>
 
 #include "sextant/core/constants.hpp"
@@ -35,19 +36,38 @@ const std::vector<double> kLength = {1, 0, 0, 0, 0, 0, 0};
 const std::vector<double> kMomentum = {1, 1, -1, 0, 0, 0, 0};
 const std::vector<double> kTime = {0, 0, 1, 0, 0, 0, 0};
 const std::vector<double> kNone = {0, 0, 0, 0, 0, 0, 0};
+const std::vector<double> kCharge = {0, 0, 1, 1, 0, 0, 0};  // A s
 
 double p0_si(const Reference& ref) { return ref.p0_MeV * 1e6 * kElementaryCharge / constants::c; }
 }  // namespace
 
 void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>& snapshots, const Reference& ref,
-                        double revolution_period, const std::string& lattice_name, const std::string& software_version) {
+                        double revolution_period, const std::string& lattice_name, const std::string& software_version,
+                        const OpenPmdMeta& meta) {
+  if (!(meta.particles_per_macro > 0) || !std::isfinite(meta.particles_per_macro))
+    throw InputError("openPMD: the particles per macro-particle must be a positive number (got " +
+                     std::to_string(meta.particles_per_macro) + ")");
   Hdf5File h(path);
+  std::string author = meta.author;
+  for (const char* v : {"USER", "LOGNAME"})
+    if (author.empty())
+      if (const char* e = std::getenv(v)) author = e;
+  h.attribute("/", "author", author.empty() ? std::string("unknown") : author);
+  {
+    // openPMD's date: "YYYY-MM-DD HH:mm:ss tz", the zone as +HHMM.
+    const std::time_t now = std::time(nullptr);
+    std::tm local{};
+    localtime_r(&now, &local);
+    char date[64];
+    std::strftime(date, sizeof date, "%Y-%m-%d %H:%M:%S %z", &local);
+    h.attribute("/", "date", std::string(date));
+  }
   h.attribute("/", "openPMD", std::string("2.0.0"));
   h.attribute("/", "openPMDextension", std::string("BeamPhysics;SpeciesType"));
   h.attribute("/", "basePath", std::string("/data/%T/"));
   h.attribute("/", "particlesPath", std::string("particles/"));
-  h.attribute("/", "iterationEncoding", std::string("groupBased"));
-  h.attribute("/", "iterationFormat", std::string("/data/%T/"));
+  h.attribute("/", "iterationEncoding", std::string(meta.file_format.empty() ? "groupBased" : "fileBased"));
+  h.attribute("/", "iterationFormat", meta.file_format.empty() ? std::string("/data/%T/") : meta.file_format);
   h.attribute("/", "fileType", std::string("openPMD"));
   h.attribute("/", "software", std::string("sextant"));
   h.attribute("/", "softwareVersion", software_version);
@@ -72,6 +92,13 @@ void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>
     const std::size_t n = b.size();
     h.attribute(g, "speciesType", ref.species.name);
     h.attribute(g, "numParticles", static_cast<int64_t>(n));
+    // BeamPhysics: `weight` is a macro-particle's charge; totalCharge counts every
+    // particle, chargeLive those not lost (C: chargeUnitSI 1).
+    const double macro_charge = meta.particles_per_macro * ref.species.charge * kElementaryCharge;
+    std::size_t live = 0;
+    for (std::size_t i = 0; i < n; ++i) live += b.lost[i] ? 0 : 1;
+    h.attribute(g, "totalCharge", macro_charge * static_cast<double>(n));
+    h.attribute(g, "chargeLive", macro_charge * static_cast<double>(live));
     h.attribute(g, "chargeUnitSI", 1.0);
     auto record = [&](const std::string& name, const std::vector<double>& dim) {
       h.group(g + "/" + name);
@@ -128,8 +155,36 @@ void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>
     scalar_record("particleStatus", kNone);
     h.write(g + "/id", id, "");
     scalar_record("id", kNone);
-    constant("weight", 1.0, 1.0);
-    scalar_record("weight", kNone, false);
+    constant("weight", macro_charge, 1.0);
+    scalar_record("weight", kCharge, false);
+    // One patch: every particle, inside the bounding box of the positions.
+    const std::string pp = g + "/particlePatches";
+    h.group(pp);
+    h.write(pp + "/numParticles", std::vector<int64_t>{static_cast<int64_t>(n)}, "");
+    h.attribute(pp + "/numParticles", "unitSI", 1.0);
+    h.write(pp + "/numParticlesOffset", std::vector<int64_t>{0}, "");
+    h.attribute(pp + "/numParticlesOffset", "unitSI", 1.0);
+    auto box = [&](const std::vector<double>* v, double& lo, double& hi) {
+      lo = hi = 0.0;
+      if (!v || v->empty()) return;
+      lo = hi = (*v)[0];
+      for (double x : *v) {
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+      }
+    };
+    for (const char* part : {"offset", "extent"}) {
+      h.group(pp + "/" + part);
+      h.attribute(pp + "/" + part, "unitDimension", kLength);
+    }
+    for (const auto& [c, v] : {std::pair<const char*, const std::vector<double>*>{"x", &b.x}, {"y", &b.y}, {"z", nullptr}}) {
+      double lo = 0, hi = 0;
+      box(v, lo, hi);
+      h.write(pp + "/offset/" + c, std::vector<double>{lo}, 1, 1, "");
+      h.attribute(pp + "/offset/" + c, "unitSI", 1.0);
+      h.write(pp + "/extent/" + c, std::vector<double>{hi - lo}, 1, 1, "");
+      h.attribute(pp + "/extent/" + c, "unitSI", 1.0);
+    }
     record("sextantCoordinates", kNone);
     h.attribute(g + "/sextantCoordinates", "description",
                 std::string("sextant's canonical coordinates: x (m), px = P_x/p0, y (m), py = P_y/p0, tau = s/beta0 - "

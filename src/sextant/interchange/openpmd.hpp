@@ -25,9 +25,25 @@
 
 namespace sextant {
 
+/// What a beam file says of itself beyond the particles.
+struct OpenPmdMeta {
+  /// Real particles per macro-particle: BeamPhysics' `weight` is each macro-particle's
+  /// charge, this times the species' charge (C); `totalCharge` and `chargeLive` follow.
+  double particles_per_macro = 1.0;
+  /// The root's `author` ("": the login name, $USER or $LOGNAME, else "unknown").
+  std::string author;
+  /// openPMD's fileBased encoding: this file is one of a series named `file_format`
+  /// ("beam_%T.h5"), each with one iteration; empty: groupBased, every iteration here.
+  std::string file_format;
+};
+
 /// Writes the snapshots to `path` (atomically). `revolution_period` is written as dt.
+/// Besides the records: the root's `author` and `date` (openPMD's format, local time),
+/// one `particlePatches` patch per snapshot (all particles; the positions' bounding box),
+/// `totalCharge` (every particle) and `chargeLive` (those not lost) on each species group.
 void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>& snapshots, const Reference& ref,
-                        double revolution_period, const std::string& lattice_name, const std::string& software_version);
+                        double revolution_period, const std::string& lattice_name, const std::string& software_version,
+                        const OpenPmdMeta& meta = {});
 
 /// The particles of iteration `iteration` (-1: the last) of an openPMD file, in sextant's
 /// coordinates for reference `ref`; `deltas` gets each particle's delta. InputError

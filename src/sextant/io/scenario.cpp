@@ -117,6 +117,9 @@ const std::vector<KeySpec>& scenario_schema() {
        100000}, [](Settings& x) -> auto& { return x.integrator.magnet_steps; }),
       at({"integrator.fringe_steps", K::Integer, "16", "1", "steps per soft-edge ramp", 1, 100000}, [](Settings& x) -> auto& { return x.integrator.fringe_steps; }),
       at({"beam.particles", K::Integer, "74", "1", "number of particles", 1, 1e9}, [](Settings& x) -> auto& { return x.beam.particles; }),
+      at({"beam.intensity", K::Real, "0", "1",
+       "real particles the tracked ones stand for (beam.h5's BeamPhysics weight, totalCharge and chargeLive); 0 = "
+       "one each", 0, 1e20}, [](Settings& x) -> auto& { return x.beam.intensity; }),
       at({"beam.momentum.sigma", K::Real, "1e-4", "1", "rms of the Gaussian delta = dp/p0", 0, 1}, [](Settings& x) -> auto& { return x.beam.momentum.sigma; }),
       at({"beam.momentum.cut", K::Real, "2", "sigma", "truncation of the Gaussian", 0, 1e3, true}, [](Settings& x) -> auto& { return x.beam.momentum.cut; }),
       at({"beam.momentum.distribution",
@@ -272,6 +275,10 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"output.openpmd", K::Boolean, "false", "",
        "write beam.h5: the beam (orbit and spin) as openPMD 2.0 with the BeamPhysics extension at injection, every "
        "output.openpmd_every turns and at the end"}, [](Settings& x) -> auto& { return x.output.openpmd; }),
+      at({"output.openpmd_encoding", K::Choice, "group", "",
+       "group: beam.h5 holds every snapshot (openPMD groupBased); file: one file per snapshot, beam_TURN.h5 "
+       "(fileBased: what openPMD-beamphysics' ParticleGroup(FILE) reads)"},
+       [](Settings& x) -> auto& { return x.output.openpmd_encoding; }),
       at({"output.openpmd_every", K::Integer, "0", "turns", "beam.h5 snapshots every this many turns; 0 = injection and end only", 0, 1e12}, [](Settings& x) -> auto& { return x.output.openpmd_every; }),
   };
   return s;

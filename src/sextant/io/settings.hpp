@@ -93,6 +93,7 @@ struct Settings {
   } integrator;
   struct Beam {
     int64_t particles{};
+    double intensity{};
     struct Momentum {
       double sigma{};
       double cut{};
@@ -176,6 +177,7 @@ struct Settings {
     int64_t record_stride{};
     bool openpmd{};
     int64_t openpmd_every{};
+    Choice<"group", "file"> openpmd_encoding{};
   } output;
 };
 
