@@ -230,6 +230,27 @@ def test_foreign_file_converts(tmp_path):
     assert r.returncode == 0
 
 
+def test_a_file_as_openpmd_beamphysics_writes_it_starts_a_run(tmp_path):
+    # ParticleGroup.write: basePath "/" (one iteration, no %T), particlesPath "particles",
+    # numpy's fixed-length strings (NULLPAD: their last character was lost), no spin.
+    path = tmp_path / "bp.h5"
+    x, delta = foreign_file(path, extra=lambda g: [g.__delitem__("spin")])
+    with h5py.File(path, "a") as f:
+        f.move("data/5/particles", "particles")
+        del f["data"]
+        for k, v in (("basePath", "/"), ("particlesPath", "particles"), ("openPMD", "2.0.0")):
+            f.attrs[k] = np.bytes_(v)
+        f["particles/proton"].attrs["speciesType"] = np.bytes_("proton")
+    r = sx("run", *SHORT, "--set", f"beam.file={path}", "--set", "beam.particles=3", "--set", "beam.spin=radial",
+           "--set", "control.pid.enabled=false", "--set", "output.figures=false", "-o", str(tmp_path / "r"))
+    assert "has no spin record: every particle starts with beam.spin = radial" in r.stderr
+    parts = read_csv(tmp_path / "r" / "particles.csv")
+    np.testing.assert_allclose(parts["x0"], x, rtol=0, atol=1e-18)
+    ring = sextant.Ring.from_scenario(sextant.scenario())
+    with pytest.raises(sextant.InputError, match="spin/x is missing"):  # no scenario spin to take
+        sextant.read_beam(str(path), ring)
+
+
 ERRORS = [
     ("not hdf5", lambda p: p.write_text("not a beam"), [], r"not a readable HDF5 file"),
     ("no iteration", lambda p: foreign_file(p), ["--set", "beam.file_iteration=3"],

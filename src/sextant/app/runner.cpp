@@ -244,7 +244,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   }
   uint64_t fingerprint = run_fingerprint(sc, ring);
   std::vector<double> deltas;
-  Particles beam = build_beam(sc, ring, deltas, direction == "ccw" ? Frame::ccw() : Frame::cw());
+  Particles beam = build_beam(sc, ring, deltas, direction == "ccw" ? Frame::ccw() : Frame::cw(), warn);
   const std::size_t first_beam = beam.size();
   if (out.counter_ring) {
     fingerprint = fnv1a(std::to_string(run_fingerprint(sc, *out.counter_ring)), fingerprint);

@@ -279,7 +279,9 @@ class H5Reader {
         }
         H5Tclose(mt);
       } else {
-        const std::size_t n = H5Tget_size(t);
+        // One byte more than the file's: a NULLPAD string of n characters (numpy's, h5py's
+        // fixed-length bytes) converted to a NULLTERM one of n lost its last character.
+        const std::size_t n = H5Tget_size(t) + 1;
         std::string s(n, '\0');
         const hid_t mt = H5Tcopy(H5T_C_S1);
         H5Tset_size(mt, n);
@@ -413,31 +415,50 @@ std::string lower(std::string s) {
 
 namespace {
 Particles read_beam_here(const std::string& path, int64_t iteration, const Reference& ref,
-                         std::vector<double>& deltas, std::size_t count, std::size_t max_count) {
+                         std::vector<double>& deltas, std::size_t count, std::size_t max_count,
+                         const double* spin_if_missing, bool& spin_defaulted) {
+  spin_defaulted = false;
   H5Reader f(path);
   const auto version = f.string_attribute("/", "openPMD");
   if (!version) f.fail("not an openPMD file (no `openPMD` attribute at /)");
   if (version->rfind("1.", 0) != 0 && version->rfind("2.", 0) != 0)
     f.fail("openPMD version " + *version + " is not read (1.x and 2.x are)");
-  const std::string base = f.string_attribute("/", "basePath").value_or("");
-  if (base != "/data/%T/") f.fail("basePath '" + base + "' is not openPMD's /data/%T/");
+  // basePath: openPMD's "/data/%T/" (every iteration a group), or any path with %T in
+  // it, or one without (a file of one iteration, e.g. "/" as openPMD-beamphysics writes).
+  const auto base_attr = f.string_attribute("/", "basePath");
+  if (!base_attr) f.fail("no basePath attribute at / (openPMD requires one, e.g. /data/%T/)");
+  std::string base = *base_attr;
+  if (base.empty() || base.front() != '/') base = "/" + base;
+  if (base.back() != '/') base += '/';
   std::string ppath = f.string_attribute("/", "particlesPath").value_or("particles/");
-  if (ppath.empty() || ppath.back() != '/') ppath += '/';
-  std::vector<int64_t> its;
-  for (const auto& name : f.children("/data")) {
-    bool digits = !name.empty() && name.size() < 19;
-    for (char c : name) digits = digits && std::isdigit(static_cast<unsigned char>(c));
-    if (digits) its.push_back(std::stoll(name));
+  while (ppath.rfind("./", 0) == 0) ppath.erase(0, 2);  // "./": the iteration's own group
+  if (!ppath.empty() && ppath.back() != '/') ppath += '/';
+  std::string pdir;
+  const std::size_t pct = base.find("%T");
+  if (pct == std::string::npos) {
+    if (iteration > 0)
+      f.fail("basePath '" + base + "' holds one iteration (no %T): beam.file_iteration must be -1 or 0");
+    pdir = base + ppath;
+  } else {
+    const std::string head = base.substr(0, pct), tail = base.substr(pct + 2);
+    std::vector<int64_t> its;
+    if (f.exists(head.size() > 1 ? head.substr(0, head.size() - 1) : head))
+      for (const auto& name : f.children(head.size() > 1 ? head.substr(0, head.size() - 1) : head)) {
+        bool digits = !name.empty() && name.size() < 19;
+        for (char c : name) digits = digits && std::isdigit(static_cast<unsigned char>(c));
+        if (digits) its.push_back(std::stoll(name));
+      }
+    if (its.empty()) f.fail("no iterations under " + head + " (basePath '" + base + "')");
+    std::sort(its.begin(), its.end());
+    const int64_t it = iteration < 0 ? its.back() : iteration;
+    if (!std::binary_search(its.begin(), its.end(), it)) {
+      std::string list;
+      for (auto i : its) list += (list.empty() ? "" : ", ") + std::to_string(i);
+      f.fail("no iteration " + std::to_string(it) + " (the file has " + list + ")");
+    }
+    pdir = head + std::to_string(it) + tail + ppath;
   }
-  if (its.empty()) f.fail("no iterations under /data/");
-  std::sort(its.begin(), its.end());
-  const int64_t it = iteration < 0 ? its.back() : iteration;
-  if (!std::binary_search(its.begin(), its.end(), it)) {
-    std::string list;
-    for (auto i : its) list += (list.empty() ? "" : ", ") + std::to_string(i);
-    f.fail("no iteration " + std::to_string(it) + " (the file has " + list + ")");
-  }
-  const std::string pdir = "/data/" + std::to_string(it) + "/" + ppath;
+  const std::string it_name = pdir;
   std::string group;
   std::string found;
   for (const auto& sp : f.children(pdir.substr(0, pdir.size() - 1))) {
@@ -451,7 +472,7 @@ Particles read_beam_here(const std::string& path, int64_t iteration, const Refer
     }
   }
   if (group.empty())
-    f.fail("iteration " + std::to_string(it) + " has no particles of the scenario's species " + ref.species.name +
+    f.fail(it_name + " has no particles of the scenario's species " + ref.species.name +
            " (it has: " + (found.empty() ? std::string("none") : found) + ")");
   std::size_t n = 0;
   const auto x = f.component(group + "/position/x", n, true, count, max_count);
@@ -467,9 +488,15 @@ Particles read_beam_here(const std::string& path, int64_t iteration, const Refer
   const auto ys = with_offset(f.component(group + "/position/y", n, false), "y");
   for (const char* c : {"x", "y", "z"})
     if (!f.exists(group + "/momentum/" + c)) f.fail(group + "/momentum/" + c + " is missing (sextant needs the momentum)");
-  for (const char* c : {"x", "y", "z"})
-    if (!f.exists(group + "/spin/" + c))
-      f.fail(group + "/spin/" + c + " is missing (sextant tracks spin: the file must carry spin/x, y, z)");
+  bool has_spin = true;
+  for (const char* c : {"x", "y", "z"}) has_spin = has_spin && f.exists(group + "/spin/" + c);
+  if (!has_spin && !f.exists(group + "/spin") && spin_if_missing) {
+    spin_defaulted = true;  // no spin record at all: the caller's (the scenario's beam.spin)
+  } else {
+    for (const char* c : {"x", "y", "z"})
+      if (!f.exists(group + "/spin/" + c))
+        f.fail(group + "/spin/" + c + " is missing (sextant tracks spin: the file must carry spin/x, y, z)");
+  }
   auto momentum = [&](const char* c) {
     std::vector<double> v = f.component(group + "/momentum/" + c, n, false);
     const std::string off = group + "/momentumOffset/" + c;
@@ -480,8 +507,10 @@ Particles read_beam_here(const std::string& path, int64_t iteration, const Refer
     return v;
   };
   const auto mx = momentum("x"), my = momentum("y"), mz = momentum("z");
-  const auto sx = f.component(group + "/spin/x", n, false), sy = f.component(group + "/spin/y", n, false),
-             sz = f.component(group + "/spin/z", n, false);
+  auto spin = [&](const char* c, int j) {
+    return spin_defaulted ? std::vector<double>(n, spin_if_missing[j]) : f.component(group + "/spin/" + c, n, false);
+  };
+  const auto sx = spin("x", 0), sy = spin("y", 1), sz = spin("z", 2);
   std::vector<double> t(n, 0.0);
   if (f.exists(group + "/time")) t = f.component(group + "/time", n, false);
   if (f.exists(group + "/particleStatus")) {
@@ -568,21 +597,25 @@ bool write_all(int fd, const std::string& data) {
 // 20 s per GiB of file) or a signal (pending_signal) ends the read with an InputError.
 // Under an MPI launcher the read is in-process (MPI and fork do not mix).
 Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Reference& ref,
-                            std::vector<double>& deltas, std::size_t count, std::size_t max_count) {
+                            std::vector<double>& deltas, std::size_t count, std::size_t max_count,
+                            const double* spin_if_missing, bool* spin_defaulted) {
+  bool defaulted_here = false;
+  bool& defaulted = spin_defaulted ? *spin_defaulted : defaulted_here;
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"})
-    if (std::getenv(v)) return read_beam_here(path, iteration, ref, deltas, count, max_count);
+    if (std::getenv(v)) return read_beam_here(path, iteration, ref, deltas, count, max_count, spin_if_missing, defaulted);
   struct stat st {};
   const double bytes = ::stat(path.c_str(), &st) == 0 ? static_cast<double>(st.st_size) : 0.0;
   const double limit_s = 10.0 + 20.0 * bytes / (1024.0 * 1024.0 * 1024.0);
   int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) return read_beam_here(path, iteration, ref, deltas, count, max_count);
+  if (::pipe2(fds, O_CLOEXEC) != 0)
+    return read_beam_here(path, iteration, ref, deltas, count, max_count, spin_if_missing, defaulted);
   std::fflush(nullptr);
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fds[0]);
     ::close(fds[1]);
-    return read_beam_here(path, iteration, ref, deltas, count, max_count);
+    return read_beam_here(path, iteration, ref, deltas, count, max_count, spin_if_missing, defaulted);
   }
   if (pid == 0) {  // the child: read, send 'B' + the beam or 'E' + the message, leave without cleanup
     ::close(fds[0]);
@@ -595,11 +628,13 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
     Writer w;
     try {
       std::vector<double> d;
-      Particles b = read_beam_here(path, iteration, ref, d, count, max_count);
+      bool dflt = false;
+      Particles b = read_beam_here(path, iteration, ref, d, count, max_count, spin_if_missing, dflt);
       w.pod('B');
       Particles empty;
       b.each_array(empty, [&](const auto& mine, const auto&) { w.vec(mine); });
       w.vec(d);
+      w.pod(dflt);
     } catch (const std::exception& e) {
       Writer err;
       err.pod('E');
@@ -664,6 +699,7 @@ Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Re
       const Particles empty;
       b.each_array(empty, [&](auto& mine, const auto&) { r.vec(mine); });
       r.vec(deltas);
+      r.pod(defaulted);
       if (!r.done()) message = no_result;
     } else {
       message = no_result;

@@ -53,6 +53,11 @@ void write_openpmd_beam(const std::string& path, const std::vector<BeamSnapshot>
 /// `count`: the particle count the caller expects (beam.particles), checked before any
 /// record is read; 0: any count up to `max_count` (a constant record's `shape: [1e8]`
 /// allocated every record before the count was seen).
+/// Any basePath openPMD allows: "/data/%T/" or another with %T (iterations), or one
+/// without (the file's one iteration). `spin_if_missing` (s_x, s_y, s_s): the spin of
+/// every particle when the group has no spin record at all (a file of a code without
+/// spin); `*spin_defaulted` then says so. Without it, a missing spin is an error.
 Particles read_openpmd_beam(const std::string& path, int64_t iteration, const Reference& ref,
-                            std::vector<double>& deltas, std::size_t count = 0, std::size_t max_count = 100000000);
+                            std::vector<double>& deltas, std::size_t count = 0, std::size_t max_count = 100000000,
+                            const double* spin_if_missing = nullptr, bool* spin_defaulted = nullptr);
 }  // namespace sextant

@@ -284,14 +284,23 @@ std::string unstartable(const Ring& ring, const ParticleState& p, double delta) 
   return {};
 }
 
-Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame) {
+Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame,
+                     const std::function<void(const std::string&)>& warn) {
   const Settings& s = sc.settings();
   const auto n = static_cast<std::size_t>(s.beam.particles);
+  const auto& spin = s.beam.spin;
+  const double spin0[3] = {spin == "radial" ? 1.0 : 0.0, spin == "vertical" ? 1.0 : 0.0,
+                           spin == "longitudinal" ? 1.0 : 0.0};
   if (!s.beam.file.empty()) {
     if (frame.counter_rotating)
       throw InputError(sc.where(&s.beam.file) +
                        ": a beam file holds one beam in its own frame; beam.direction ccw or both builds the beam");
-    Particles b = read_openpmd_beam(sc.resolve(s.beam.file), s.beam.file_iteration, ring.reference, deltas, n);
+    bool defaulted = false;
+    Particles b = read_openpmd_beam(sc.resolve(s.beam.file), s.beam.file_iteration, ring.reference, deltas, n,
+                                    100000000, spin0, &defaulted);
+    if (defaulted && warn)
+      warn(sc.where(&s.beam.file) + ": the file has no spin record: every particle starts with beam.spin = " +
+           std::string(spin) + " (" + std::string(spin) + " unit vector)");
     if (b.size() != n)
       throw InputError(sc.where(&s.beam.file) + ": the file holds " + std::to_string(b.size()) +
                        " particles, beam.particles is " + std::to_string(n) +
@@ -334,7 +343,6 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Kinematics k = ring.kinematics();
   const bool closed = s.beam.launch == "closed_orbit";
-  const auto& spin = s.beam.spin;
   Particles beam;
   beam.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -359,9 +367,9 @@ Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& 
       p.y += std::sqrt(ey * by) * a;
       p.py += -std::sqrt(ey / by) * (ay * a + b);
     }
-    p.sx = spin == "radial" ? 1.0 : 0.0;
-    p.sy = spin == "vertical" ? 1.0 : 0.0;
-    p.ss = spin == "longitudinal" ? 1.0 : 0.0;
+    p.sx = spin0[0];
+    p.sy = spin0[1];
+    p.ss = spin0[2];
     if (frame.counter_rotating) {  // the lab-frame draws in the beam's own frame (y down)
       const ParticleState co = closed ? to_state(closed_orbit(ring, deltas[i])) : ParticleState{};
       p.y = frame.vertical_about(p.y, co.y);

@@ -27,7 +27,8 @@ Ring build_ring(const Scenario& sc);
 /// frame (y down): the same draws as the clockwise beam's in the lab frame (its vertical
 /// offsets, angles and a vertical spin point the same way in the lab), the closed orbit
 /// that of `ring`.
-Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame = Frame::cw());
+Particles build_beam(const Scenario& sc, const Ring& ring, std::vector<double>& deltas, Frame frame = Frame::cw(),
+                     const std::function<void(const std::string&)>& warn = {});
 /// Why the ring cannot start particle `p` ("" when it can): a coordinate not finite,
 /// outside the aperture, a momentum offset `delta` (NaN: from p.ptau) outside (-1, 1),
 /// a spin not near a unit vector. Checked for beam files and for Python's Particles.
