@@ -104,6 +104,7 @@ def beamphysics_paths(f):
     return [r + sp for r in roots for sp in f[r]]
 
 
+@pytest.mark.slow
 def test_a_file_per_snapshot_and_the_beam_intensity(tmp_path):
     sx("run", *SHORT, "--set", "output.openpmd=true", "--set", "output.openpmd_encoding=file",
        "--set", "beam.intensity=1e10", "--set", "output.figures=false", "-o", str(tmp_path / "r"))

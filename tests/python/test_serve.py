@@ -23,6 +23,7 @@ def wait_for(cond, timeout=60.0):
         time.sleep(0.002)
 
 
+@pytest.mark.slow
 def test_a_setpoint_from_outside_acts_at_the_next_period_and_replays_bit_for_bit():
     s = RingSession(None, SETS, pace="0.001")
     assert s.knobs() == ["sextupole.strength"]
@@ -65,6 +66,7 @@ def test_bad_input_is_refused_before_the_run():
         RingSession(None, SETS, pace="soon")
 
 
+@pytest.mark.slow
 def test_lock_step_an_outside_pid_is_the_builtin_loop_to_the_bit():
     # A client thread running the built-in law (control/pid.hpp, as client.py of
     # examples/outside-loop does over Tango) through the session's methods alone.

@@ -203,11 +203,12 @@ TEST(RateFitAngle, InPlaneTurnIsTheWrappedAngleDifference) {
 // tracking.pace: the loop never runs ahead of the paced clock, says how late it ran, and
 // moves no bit of the physics.
 TEST(Pace, APacedRunKeepsTheClockAndTheBits) {
-  const std::vector<std::string> base = {"tracking.duration=0.002", "output.hdf5=false"};
+  // Four particles (the test's cost under the sanitizers), the PID on.
+  const std::vector<std::string> base = {"tracking.duration=0.001", "output.hdf5=false", "beam.particles=4"};
   const RunOutcome fast = run_scenario(load_scenario("", base));
   EXPECT_EQ(fast.pacer->factor(), 0.0);
   EXPECT_GT(fast.pacer->real_time_factor(), 0.0);  // timed even when not paced
-  // 2 ms of storage at 0.02 storage seconds per wall second: 0.1 s of wall time at least.
+  // 1 ms of storage at 0.02 storage seconds per wall second: 0.05 s of wall time at least.
   std::vector<std::string> paced = base;
   paced.push_back("tracking.pace=0.02");
   const RunOutcome slow = run_scenario(load_scenario("", paced));
