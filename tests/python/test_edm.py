@@ -45,12 +45,14 @@ def analytic_rate(d_e_cm):
     return -f * eta * e0 * C / (2 * MC2)
 
 
+@pytest.mark.slow  # a physics comparison over whole runs: the main build runs it
 def test_ideal_ring_without_edm_has_no_vertical_rate(tmp_path):
     s, parts = run(tmp_path, "off")
     assert abs(s["beams"]["cw"]["vertical_spin_rate_mean"]) < 1e-13
     assert max(abs(float(p["vertical_spin_rate"])) for p in parts) < 1e-13
 
 
+@pytest.mark.slow  # a physics comparison over whole runs: the main build runs it
 def test_edm_rate_against_the_ring_average(tmp_path):
     expected = analytic_rate(1e-29)
     assert expected == pytest.approx(-1.1502e-9, rel=1e-4)

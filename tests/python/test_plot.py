@@ -53,6 +53,7 @@ def test_the_rate_figure_says_when_its_window_is_short():
     assert fit_window_note({"fit_synchrotron_periods": None}) == ""
 
 
+@pytest.mark.slow  # a run and a scan drawn: the main build runs it
 def test_figures_of_a_run_and_a_scan_are_drawn(tmp_path):
     run = tmp_path / "run"
     subprocess.run([SX, "run", "--set", "tracking.duration=0.002", "--set", "output.figures=false", "-o", str(run)],

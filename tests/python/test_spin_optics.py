@@ -72,6 +72,7 @@ def test_edm_signal_against_the_ring_average_and_opposite_in_the_two_beams():
     assert off["rate_x"] == 0.0 and off["rate_s"] == 0.0
 
 
+@pytest.mark.slow  # a tracked particle against the spin optics: the main build runs it
 def test_in_plane_rate_against_a_tracked_particle_on_its_closed_orbit():
     """RF off: a particle at delta on its closed orbit turns at Omega_y(delta); the
     closed-orbit expansion in_plane_rate + d delta + d2 delta^2/2 gives it to third order
