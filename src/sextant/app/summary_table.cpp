@@ -18,6 +18,8 @@ bool complete(const O& o) {
   for (const BeamResult* b : o.result.beams()) c = c && b->lost < b->particles.size() && b->nonfinite == 0;
   return c;
 }
+// tracking.pace other than as_fast_as_possible: the pace_* rows.
+bool paced(const O& o) { return o.pacer && o.pacer->factor() > 0; }
 bool two_beams(const O& o) {
   const TwoBeamFigures t = two_beam_figures(o.result);
   return t.cw && t.ccw;
@@ -56,20 +58,20 @@ const std::vector<Column<O>>& summary_columns() {
        [](const O& o) { return o.pacer != nullptr; }},
       {"pace_factor", "1", "tracking.pace as a factor (1: real_time; absent: as_fast_as_possible)", K::Real,
        [](const O& o, std::size_t) { return o.pacer->factor(); }, nullptr, false, nullptr,
-       [](const O& o) { return o.pacer && o.pacer->factor() > 0; }},
+       paced},
       {"pace_lag_max", "s",
        "the most the loop was behind the paced clock at a controller period's end (0: every period on time)",
        K::Real, [](const O& o, std::size_t) { return o.pacer->lag_max(); }, nullptr, false, nullptr,
-       [](const O& o) { return o.pacer && o.pacer->factor() > 0; }},
+       paced},
       {"pace_lag_mean", "s", "the mean lag behind the paced clock over the controller periods", K::Real,
        [](const O& o, std::size_t) { return o.pacer->lag_mean(); }, nullptr, false, nullptr,
-       [](const O& o) { return o.pacer && o.pacer->factor() > 0; }},
+       paced},
       {"pace_periods", "1", "controller periods the paced loop published", K::Integer,
        [](const O& o, std::size_t) { return static_cast<double>(o.pacer->periods()); }, nullptr, false, nullptr,
-       [](const O& o) { return o.pacer && o.pacer->factor() > 0; }},
+       paced},
       {"pace_late_periods", "1", "controller periods published more than one period late (the loop fell behind)",
        K::Integer, [](const O& o, std::size_t) { return static_cast<double>(o.pacer->late_periods()); }, nullptr,
-       false, nullptr, [](const O& o) { return o.pacer && o.pacer->factor() > 0; }},
+       false, nullptr, paced},
       {"threads", "1", "threads asked for (tracking.threads; 0 = adaptive)", K::Integer,
        [](const O& o, std::size_t) { return static_cast<double>(o.result.threads); }},
       {"threads_used", "", "the threads the turn loop ran on: the count, or how the adaptive choice went", K::Text,

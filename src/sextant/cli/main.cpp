@@ -238,9 +238,14 @@ std::string plot_script() {
                    "; install with cmake --install BUILD --prefix PREFIX)");
 }
 
+// The interpreter sextant's Python parts run under: /usr/bin/python3, or $SEXTANT_PYTHON.
+std::string python_program() {
+  const char* e = std::getenv("SEXTANT_PYTHON");
+  return e && *e ? e : "/usr/bin/python3";
+}
+
 int cmd_plot(const std::string& dir) {
-  std::string py = "/usr/bin/python3";
-  if (const char* e = std::getenv("SEXTANT_PYTHON")) py = e;
+  const std::string py = python_program();
   const std::string script = plot_script();
   std::vector<std::string> args = {py, script, dir};
   std::vector<char*> argv;
@@ -277,8 +282,7 @@ int cmd_serve(const std::string& file, const std::vector<std::string>& sets, con
       }
   if (root.empty())
     throw InputError("serve: the sextant Python package is not beside this program (build it, or pip install it)");
-  std::string py = "/usr/bin/python3";
-  if (const char* e = std::getenv("SEXTANT_PYTHON")) py = e;
+  const std::string py = python_program();
   std::vector<std::string> args = {py, "-m", "sextant.serve", "--port", std::to_string(port)};
   if (!pace.empty()) {
     args.push_back("--pace");
