@@ -218,3 +218,31 @@ TEST(Knobs, TheRingsParametersAreOneVectorThatKnobsIndex) {
   EXPECT_EQ(Ring::ring_parameter_index("radial_field"), 1u);
   EXPECT_THROW(Ring::ring_parameter_index("aperture"), InputError);
 }
+
+// ring.knobs sets any knob of the ring after the other keys (the two sextupole families
+// here, which ring.sextupole.strength cannot set apart), and refuses what it cannot do:
+// an unknown knob (naming the ring's), one given twice, a value that is not a number.
+TEST(Knobs, TheScenarioSetsAnyKnobByName) {
+  const Ring ring = build_ring(load_scenario(
+      "", {"ring.sextupole.strength=0.004", "ring.knobs=sextupole.qf=0.002, sextupole.qd=-0.001,rf.voltage=2000"}));
+  EXPECT_EQ(ring.knob("sextupole.qf"), 0.002);
+  EXPECT_EQ(ring.knob("sextupole.qd"), -0.001);
+  EXPECT_EQ(ring.knob("rf.voltage"), 2000.0);
+  // The bound elements carry it: QF +k, QD -k (the family sign of sextupole.strength).
+  for (const auto& e : ring.elements)
+    if (const auto* q = std::get_if<Quadrupole>(&e); q && q->family != Family::None)
+      EXPECT_EQ(q->sextupole, q->family == Family::F ? 0.002 : 0.001) << q->name;
+  auto refused = [](const std::string& knobs, const std::string& says) {
+    try {
+      build_ring(load_scenario("", {"ring.knobs=" + knobs}));
+      ADD_FAILURE() << knobs << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("ring.knobs"), std::string::npos) << e.what();
+    }
+  };
+  refused("sextupole.qx=1", "knobs: imperfections.vertical_field");
+  refused("sextupole.qf=1e-3,sextupole.qf=2e-3", "given twice");
+  refused("sextupole.qf=abc", "not a finite number");
+  refused("sextupole.qf", "not KNOB=VALUE");
+}

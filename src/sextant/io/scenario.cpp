@@ -105,6 +105,10 @@ const std::vector<KeySpec>& scenario_schema() {
        "per-element errors (or any element parameter): NAME.PARAM=VALUE, comma-separated; NAME may end in * (every "
        "element whose name starts so), e.g. QF2.dy=1e-5,DEF0.tilt=1e-6,O0a.longitudinal_field=1e-9; applied after the "
        "random draws"}, [](Settings& x) -> auto& { return x.ring.errors.elements; }),
+      at({"ring.knobs", K::String, "", "",
+       "knob settings: KNOB=VALUE, comma-separated, any knob of the ring (a name it lacks is refused with the list), e.g. "
+       "sextupole.qf=0.002,sextupole.qd=-0.001 (the two sextupole families); applied last, after ring.errors, over "
+       "the keys that set the same knob"}, [](Settings& x) -> auto& { return x.ring.knobs; }),
       at({"ring.quadrupole.polarity", K::Choice, "normal", "",
        "normal or reversed: every quadrupole's gradient negated (QF <-> QD), the polarity flip of the EDM combinations"}, [](Settings& x) -> auto& { return x.ring.quadrupole.polarity; }),
       at({"ring.monitors", K::Boolean, "false", "",

@@ -82,6 +82,7 @@ struct Settings {
       } drift;
       std::string elements{};
     } errors;
+    std::string knobs{};
     bool monitors{};
     double aperture{};
   } ring;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "sextant/core/constants.hpp"
@@ -194,6 +195,41 @@ void apply_ring_errors(const Scenario& sc, Ring& ring) {
   }
 }
 
+namespace {
+std::string knob_list(const Ring& ring) {
+  std::string list;
+  for (const auto& k : ring.knobs()) list += (list.empty() ? "" : ", ") + k.name;
+  return list;
+}
+}  // namespace
+
+void apply_knob_settings(const Scenario& sc, Ring& ring) {
+  const std::string& text = sc.settings().ring.knobs;
+  if (text.empty()) return;
+  const std::string where = sc.where(&sc.settings().ring.knobs);
+  std::stringstream ss(text);
+  std::set<std::string> given;
+  for (std::string item; std::getline(ss, item, ',');) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (item.empty()) continue;
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0) throw InputError(where + ": '" + item + "' is not KNOB=VALUE");
+    std::string name = item.substr(0, eq);
+    name.erase(name.find_last_not_of(" \t") + 1);
+    const auto value = parse_finite(item.substr(eq + 1));
+    if (!value) throw InputError(where + ": '" + item + "': the value is not a finite number");
+    if (!ring.has_knob(name))
+      throw InputError(where + ": the ring has no knob '" + name + "' (knobs: " + knob_list(ring) + ")");
+    if (!given.insert(name).second) throw InputError(where + ": knob '" + name + "' is given twice");
+    try {
+      ring.set_knob(name, *value);
+    } catch (const InputError& x) {
+      throw InputError(where + ": '" + item + "': " + x.what());
+    }
+  }
+}
+
 Ring build_ring(const Scenario& sc) {
   const Settings& s = sc.settings();
   const Reference ref = build_reference(sc);
@@ -237,6 +273,7 @@ Ring build_ring(const Scenario& sc) {
   ring.aperture = s.ring.aperture;
   ring.set_knob("imperfections.vertical_field", s.ring.imperfections.vertical_field);
   ring.set_knob("imperfections.radial_field", s.ring.imperfections.radial_field);
+  apply_knob_settings(sc, ring);
   try {
     ring.set_rf_stable_phase(slip_factor(ring));
   } catch (const InputError& e) {
@@ -422,8 +459,7 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
     FamilySettings f;
     f.knob = loop.knob;
     if (!ring.has_knob(f.knob)) {
-      std::string list;
-      for (const auto& k : ring.knobs()) list += (list.empty() ? "" : ", ") + k.name;
+      const std::string list = knob_list(ring);
       bool unfamilied = false;
       for (const auto& e : ring.elements)
         if (const auto* q = std::get_if<Quadrupole>(&e); q && q->family == Family::None) unfamilied = true;

@@ -36,6 +36,8 @@ std::string unstartable(const Ring& ring, const ParticleState& p, double delta =
 /// The scenario's misalignments and per-element settings (ring.errors.*) and the
 /// quadrupole polarity (ring.quadrupole.polarity) applied to a built ring.
 void apply_ring_errors(const Scenario& sc, Ring& ring);
+/// ring.knobs: KNOB=VALUE settings, each knob once, after the errors and the other keys.
+void apply_knob_settings(const Scenario& sc, Ring& ring);
 
 /// delta_i = sigma * Phi^-1(Phi(-c) + (i + 1/2)/N (Phi(c) - Phi(-c))), i = 0..N-1.
 std::vector<double> truncated_gaussian_quantiles(std::size_t n, double sigma, double cut);
