@@ -36,6 +36,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(NLopt REQUIRED)
 option(SEXTANT_MPI "Build with MPI (OpenMPI) for mpirun -np N sextant scan|run" ON)
 if(SEXTANT_MPI)
   find_package(MPI COMPONENTS C)
@@ -71,6 +72,7 @@ add_library(sextant_core
   src/sextant/run/result_tables.cpp
   src/sextant/optics/optics.cpp
   src/sextant/optics/spin_optics.cpp
+  src/sextant/optics/spin_optimize.cpp
   src/sextant/io/scenario.cpp
   src/sextant/setup/build.cpp
   src/sextant/io/output.cpp
@@ -81,6 +83,7 @@ add_library(sextant_core
   src/sextant/control/knob_ramp.cpp
   src/sextant/app/runner.cpp
   src/sextant/app/map_check.cpp
+  src/sextant/app/optimize.cpp
   src/sextant/app/run_outputs.cpp
   src/sextant/app/summary_table.cpp
   src/sextant/app/run_directory.cpp
@@ -101,7 +104,7 @@ target_include_directories(sextant_core PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(sextant_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
 target_include_directories(sextant_core PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(sextant_core PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
-target_link_libraries(sextant_core PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
+target_link_libraries(sextant_core PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} NLopt::nlopt)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(sextant_core PUBLIC OpenMP::OpenMP_CXX)
 endif()

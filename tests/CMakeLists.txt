@@ -24,6 +24,7 @@ add_executable(sextant_tests
   physics/test_errors.cpp
   physics/test_vertical_rate.cpp
   physics/test_spin_optics.cpp
+  physics/test_spin_optimize.cpp
 )
 target_link_libraries(sextant_tests PRIVATE sextant_core GTest::gtest_main)
 target_compile_options(sextant_tests PRIVATE -Wall -Wextra)
@@ -106,7 +107,7 @@ endif()
 find_program(JUPYTER_NBCONVERT jupyter-nbconvert)
 set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
     beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep rf-voltage long-storage
-    edm-two-beams radial-field quad-misalignment geometric-phase full-fill outside-loop)
+    edm-two-beams radial-field quad-misalignment geometric-phase full-fill outside-loop spin-analysis)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/examples ${CMAKE_BINARY_DIR}/example-py/examples SYMBOLIC)
 foreach(ex ${SEXTANT_EXAMPLES})

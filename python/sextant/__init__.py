@@ -27,7 +27,7 @@ from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles,
 
 __all__ = ["__version__", "Scenario", "Ring", "Particles", "Drift", "Quadrupole", "Deflector", "SectorDipole", "RFCavity",
            "Marker", "Monitor", "InputError", "scenario", "run", "scan", "optics", "track", "Run", "Scan",
-           "read_beam", "write_beam", "Twiss", "TrackResult"]
+           "read_beam", "write_beam", "Twiss", "TrackResult", "optimize"]
 
 # The result tables, from C++ (run/result_tables.hpp): {table: [(name, unit, meaning)]}.
 TABLES = _sextant.tables()
@@ -250,6 +250,31 @@ def scan(path, param, values, set=None, output=None, threads=0, with_progress=No
     return Scan(out)
 
 
+def optimize(path=None, knobs="sextupole.strength", objective="sct", set=None, max_evaluations=200,
+             confirm_duration=None):
+    """Knobs of a scenario's ring chosen from the spin optics, as `sextant optimize` does:
+    `knobs` "KNOB[=LOWER:UPPER],..." or a list of names or (name, lower, upper) (a T/m^2
+    knob without bounds gets its start +- 0.01); objective "sct" (maximise the predicted
+    spin coherence time) or "mean_rate" (zero the predicted beam-mean rate). NLopt's
+    BOBYQA minimises from the ring's values; a tracked run of the scenario at the optimum
+    (loops off, confirm_duration s; None: the scenario's tracking.duration, 0: none)
+    checks it. Returns the dict of `sextant optimize --json`: knobs (start, optimum,
+    bounds), start and optimum (TABLES["spin_optics"]), history (every evaluation),
+    confirm (the tracked run's summary), sct_ratio, confirmed, verdict, ring_knobs (the
+    ring.knobs setting of the optimum); a disagreement between tracked and predicted SCT
+    is also issued as a warning."""
+    import json
+    import warnings
+    if not isinstance(knobs, str):
+        knobs = ",".join(k if isinstance(k, str) else f"{k[0]}={float(k[1])!r}:{float(k[2])!r}" for k in knobs)
+    sc = scenario(path, set)
+    out = json.loads(_sextant.optimize(sc, knobs, objective, int(max_evaluations),
+                                       -1.0 if confirm_duration is None else float(confirm_duration)))
+    for w in out.get("warnings", []):
+        warnings.warn(w, RuntimeWarning, stacklevel=2)
+    return out
+
+
 def optics(path=None, set=None):
     """Linear optics of a scenario's ring (dict: qx, qy, chromaticity_x/y, slip_factor,
     circumference in m, revolution_frequency in Hz, synchrotron_tune)."""
@@ -272,7 +297,8 @@ class Twiss:
     delta), gamma_transition, circumference (m), synchrotron_tune.
 
     tw["betx"] is a column; tw["betx", "DEF0"] the value at an element's exit, by its
-    unique name."""
+    unique name. Ring.twiss(spin=True) adds spin_x, spin_y, spin_z, spin_tune and
+    spin_optics."""
 
     def __init__(self, d):
         import numpy as np
@@ -281,6 +307,11 @@ class Twiss:
             setattr(self, c, np.asarray(d[c]))
         for k in ("qx", "qy", "dqx", "dqy", "slip_factor", "gamma_transition", "circumference", "synchrotron_tune"):
             setattr(self, k, d[k])
+        if "spin_x" in d:  # twiss(spin=True)
+            for c in ("spin_x", "spin_y", "spin_z"):
+                setattr(self, c, np.asarray(d[c]))
+            self.spin_tune, self.spin_axis_undefined, self.spin_optics = (
+                d["spin_tune"], d["spin_axis_undefined"], d["spin_optics"])
         self._tfs = d["tfs"]
 
     def __len__(self):
@@ -300,7 +331,8 @@ class Twiss:
     def to_pandas(self):
         """The columns as a pandas DataFrame (name first); the scalars in df.attrs."""
         import pandas as pd
-        df = pd.DataFrame({"name": self.name, **{c: getattr(self, c) for c in TWISS_COLUMNS}})
+        cols = TWISS_COLUMNS + (("spin_x", "spin_y", "spin_z") if hasattr(self, "spin_x") else ())
+        df = pd.DataFrame({"name": self.name, **{c: getattr(self, c) for c in cols}})
         df.attrs.update({k: getattr(self, k) for k in ("qx", "qy", "dqx", "dqy", "slip_factor", "circumference")})
         return df
 
@@ -349,19 +381,60 @@ def _ring_preset(name="hybrid696", set=None, **keys):
     return Ring.from_scenario(scenario(None, overrides))
 
 
-def _ring_twiss(self):
-    """The Twiss table (a Twiss: numpy columns, scalars, to_pandas(), to_tfs())."""
-    return Twiss(_sextant.twiss_table(self))
+def _ring_twiss(self, spin=False):
+    """The Twiss table (a Twiss: numpy columns, scalars, to_pandas(), to_tfs()). spin=True
+    adds the closed spin solution n0 along the ring as columns spin_x, spin_y, spin_z
+    (Xsuite's names: the beam's frame, x radial, y vertical, z along s), the scalar
+    spin_tune (nu0) and spin_optics (Ring.spin_optics()'s dict). Where the one-turn spin
+    rotation is the identity to round-off (a frozen spin with no EDM or field error:
+    every direction is closed) the columns are NaN and spin_axis_undefined says so."""
+    return Twiss(_sextant.twiss_table(self, bool(spin)))
 
 
-def _ring_spin_optics(self, order=3, step=1e-4, direction="cw"):
+def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
+    """The spin motion against the momentum offset and the betatron actions (dict of numpy
+    arrays over the points, broadcast together).
+
+    delta: the closed orbit at each delta (RF off, element tracking): spin_tune (nu0 in
+    [0, 1/2]), in_plane_rate and vertical_rate (rad/s, lab frame; Omega of the one-turn
+    rotation), exact to the tracker. jx, jy (m): with RF, the in-plane rate averaged over
+    the betatron oscillation of those actions about the closed orbit at delta = 0 to first
+    order, Omega(0) + K_x J_x + K_y J_y (Ring.spin_optics()'s coefficients; returned as
+    averaged_in_plane_rate), whose spread over a beam sets its coherence time."""
+    d = np.atleast_1d(np.asarray(delta, dtype=float))
+    if jx is None and jy is None:
+        rows = [_sextant.closed_orbit_spin(self, float(v), direction) for v in d]
+        return {"delta": d, **{k: np.array([r[k] for r in rows]) for k in rows[0]}}
+    so = _sextant.spin_optics(self, 3, 1e-4, direction, None)
+    jx = np.asarray(0.0 if jx is None else jx, dtype=float)
+    jy = np.asarray(0.0 if jy is None else jy, dtype=float)
+    jx, jy = np.broadcast_arrays(jx, jy)
+    rate = so["in_plane_rate"] + so["averaged_in_plane_rate_per_jx"] * jx + so["averaged_in_plane_rate_per_jy"] * jy
+    return {"jx": jx, "jy": jy, "averaged_in_plane_rate": rate}
+
+
+def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None):
     """Spin on the closed orbit at s = 0 (docs/theory.md, "Spin on the closed orbit"): a
     dict of TABLES["spin_optics"] (names, units and meanings there) -- spin tune nu0, axis
     n0, precession rates (rad/s), their delta derivatives from closed orbits at 0, +-step,
-    +-2 step (RF off) with truncation estimates, the synchrotron-averaged rate coefficient,
-    and the maps of `order` against element tracking. direction "ccw": the ring as the
-    counter-clockwise beam sees it (vertical quantities in the lab frame, y up)."""
-    return _sextant.spin_optics(self, order, step, direction)
+    +-2 step (RF off) with truncation estimates, the synchrotron- and betatron-averaged
+    rate coefficients, and the maps of `order` against element tracking. direction "ccw":
+    the ring as the counter-clockwise beam sees it (vertical quantities in the lab frame,
+    y up). With `beam` (Particles at s = 0, in that beam's frame) also each particle's
+    predicted averaged in-plane rate ("predicted_rates", rad/s) and their mean, rms and
+    the spin coherence time they give (predicted_spin_*)."""
+    return _sextant.spin_optics(self, order, step, direction, beam)
+
+
+def _ring_predicted_sct(self, beam, order=3, direction="cw"):
+    """The spin coherence time (s) predicted for `beam` from the spin optics, without
+    tracking: 1 rad over the rms of its particles' predicted averaged in-plane rates (the
+    tracked SCT's definition). InputError where the rates cannot be predicted (no RF, no
+    linear optics), with the reason. Ring.spin_optics(beam=...) gives the rates."""
+    d = _sextant.spin_optics(self, order, 1e-4, direction, beam)
+    if d["spin_rates_not_predicted"]:
+        raise InputError("predicted_sct: " + d["spin_rates_not_predicted"])
+    return d["predicted_spin_coherence_time"]
 
 
 _SPINS = {"longitudinal": (0.0, 0.0, 1.0), "radial": (1.0, 0.0, 0.0), "vertical": (0.0, 1.0, 0.0)}
@@ -416,5 +489,7 @@ Ring.from_file = staticmethod(_ring_from_file)
 Ring.preset = staticmethod(_ring_preset)
 Ring.twiss = _ring_twiss
 Ring.spin_optics = _ring_spin_optics
+Ring.predicted_sct = _ring_predicted_sct
+Ring.spin_tune_vs = _ring_spin_tune_vs
 Ring.build_particles = _ring_build_particles
 Ring.track = _ring_track

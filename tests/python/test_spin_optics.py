@@ -103,3 +103,106 @@ def test_the_same_bits_on_one_thread_and_two():
         assert r.returncode == 0, r.stderr
         out.append(r.stdout)
     assert out[0] == out[1]
+
+
+SMALL_RING = {"ring.cells": 12, "ring.circumference": 174, "ring.rf.harmonic": 20, "control.pid.enabled": False,
+              "beam.particles": 24, "beam.transverse.emittance_x": 1e-9, "beam.transverse.emittance_y": 1e-9}
+
+
+@pytest.mark.slow  # an optimisation and two short tracked runs: the main build runs it
+def test_optimize_from_python_and_the_cli_agree_and_the_tracked_run_confirms_it():
+    """sextant.optimize and `sextant optimize --json` are one computation (the same
+    optimum to the bit); the confirming run's SCT agrees with the prediction (10 %), and
+    Ring.predicted_sct at the optimum is the reported one. A 12-cell version of the
+    paper's ring (0.4 s per evaluation; its optimum near -0.03 T/m^2)."""
+    sets = dict(SMALL_RING, **{"tracking.duration": 0.005})
+    py = sextant.optimize(knobs="sextupole.strength=-0.05:0.01", set=sets)
+    args = [SX, "optimize", "--json", "--knobs", "sextupole.strength=-0.05:0.01"]
+    for k, v in sets.items():
+        args += ["--set", f"{k}={str(v).lower() if isinstance(v, bool) else v}"]
+    r = subprocess.run(args, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    cli = json.loads(r.stdout)
+    assert py["knobs"] == cli["knobs"]
+    assert py["converged"] and py["objective"] == "sct"
+    (k,) = py["knobs"]
+    assert -0.05 < k["optimum"] < 0.01 and k["start"] == 0.0
+    assert len(py["history"]) == py["evaluations"] >= 3
+    best = max(h["predicted_spin_coherence_time"] for h in py["history"])
+    assert py["optimum"]["predicted_spin_coherence_time"] == pytest.approx(best, rel=1e-12)
+    assert py["optimum"]["predicted_spin_coherence_time"] > 10 * py["start"]["predicted_spin_coherence_time"]
+    # The tracked run at the optimum (its ring.knobs in the JSON) confirms it.
+    assert py["ring_knobs"] == f"sextupole.strength={k['optimum']!r}"
+    assert py["confirmed"], py["verdict"]
+    assert abs(py["sct_ratio"] - 1) < 0.1
+    assert py["confirm"]["spin_coherence_time"] == pytest.approx(
+        py["sct_ratio"] * py["optimum"]["predicted_spin_coherence_time"], rel=1e-12)
+    # Ring.predicted_sct at the optimum's ring.knobs: the optimum's prediction, for the
+    # beam the optimiser held fixed (matched to the start's ring: the finite-difference
+    # Twiss functions it is matched with move by 1e-9 with the sextupoles).
+    start = sextant.scenario(None, sets)
+    beam = sextant.Particles.from_scenario(start, sextant.Ring.from_scenario(start))
+    ring = sextant.Ring.from_scenario(sextant.scenario(None, dict(sets, **{"ring.knobs": py["ring_knobs"]})))
+    assert ring.predicted_sct(beam) == pytest.approx(py["optimum"]["predicted_spin_coherence_time"], rel=1e-12)
+    d = ring.spin_optics(beam=beam)
+    assert len(d["predicted_rates"]) == 24
+    assert np.std(d["predicted_rates"]) == pytest.approx(d["predicted_spin_rate_rms"], rel=1e-12)
+
+
+def test_optimize_refuses_a_knob_without_bounds_and_an_unpredictable_beam():
+    with pytest.raises(sextant.InputError, match="needs its bounds"):
+        sextant.optimize(knobs="rf.voltage", set=SMALL_RING, confirm_duration=0)
+    with pytest.raises(sextant.InputError, match="no RF"):
+        sextant.optimize(knobs="sextupole.qf", set=dict(SMALL_RING, **{"ring.rf.enabled": False}),
+                         confirm_duration=0)
+    ring = sextant.Ring.preset("hybrid696", set=dict(SMALL_RING, **{"ring.rf.enabled": False}))
+    with pytest.raises(sextant.InputError, match="no RF"):
+        ring.predicted_sct(ring.build_particles(delta=[1e-4, -1e-4]))
+
+
+def test_twiss_with_spin_closes_n0_and_says_when_it_has_no_direction():
+    """Ring.twiss(spin=True): where nothing turns the spin on the closed orbit (a ring of
+    quadrupoles and drifts: no field on the axis) the one-turn rotation is the identity and
+    n0 has no direction (NaN columns and the reason); with a uniform vertical field of
+    1 nT on the small hybrid ring the spin precesses about the vertical, so n0 is vertical
+    everywhere, unit, and closed after one turn."""
+    fodo = sextant.Ring()
+    for i in range(4):
+        fodo.append(sextant.Quadrupole(f"QF{i}", length=0.4, gradient=0.05, family="F"))
+        fodo.append(sextant.Drift(f"A{i}", length=5.0))
+        fodo.append(sextant.Quadrupole(f"QD{i}", length=0.4, gradient=-0.05, family="D"))
+        fodo.append(sextant.Drift(f"B{i}", length=5.0))
+    frozen = fodo.twiss(spin=True)
+    assert np.all(np.isnan(frozen.spin_y)) and "identity" in frozen.spin_axis_undefined
+    assert frozen.spin_tune == 0.0
+    ring = sextant.Ring.preset("hybrid696", set=dict(SMALL_RING, **{"ring.imperfections.vertical_field": 1e-9}))
+    tw = ring.twiss(spin=True)
+    assert tw.spin_axis_undefined == "" and len(tw.spin_x) == len(tw.s)
+    n = np.stack([tw.spin_x, tw.spin_y, tw.spin_z])
+    assert np.allclose(np.linalg.norm(n, axis=0), 1.0, atol=1e-12)
+    assert np.all(np.abs(tw.spin_y) > 1 - 1e-9)
+    assert np.allclose(n[:, -1], n[:, 0], atol=1e-12)
+    assert tw.spin_tune == pytest.approx(tw.spin_optics["spin_tune"], rel=1e-15)
+    assert tw.spin_tune * 2 * np.pi / tw.spin_optics["turn_time"] == pytest.approx(
+        abs(tw.spin_optics["in_plane_rate"]), rel=1e-9)
+    assert list(tw.to_pandas().columns[-3:]) == ["spin_x", "spin_y", "spin_z"]
+
+
+def test_spin_tune_vs_delta_and_actions_against_the_spin_optics():
+    """Ring.spin_tune_vs: the closed orbits' rates at delta = 0, +-1e-4 give the spin
+    optics' in-plane rate and (by their central difference) its delta derivative within
+    its truncation estimate; the action dependence is the spin optics' K_x, K_y."""
+    ring = sextant.Ring.preset("hybrid696", set=SMALL_RING)
+    so = ring.spin_optics()
+    v = ring.spin_tune_vs(delta=[-5e-5, 0.0, 5e-5])
+    assert v["in_plane_rate"][1] == so["in_plane_rate"]
+    assert v["spin_tune"][1] == so["spin_tune"]
+    # A three-point difference at half the spin optics' step: its truncation is a quarter
+    # of the three-point one at the full step, which is the reported error of the
+    # five-point derivative.
+    d1 = (v["in_plane_rate"][2] - v["in_plane_rate"][0]) / 1e-4
+    assert abs(d1 - so["d_in_plane_rate_ddelta"]) < 0.5 * so["d_in_plane_rate_ddelta_error"]
+    a = ring.spin_tune_vs(jx=[0.0, 1e-8], jy=[2e-8, 0.0])
+    assert a["averaged_in_plane_rate"] == pytest.approx(
+        [so["in_plane_rate"] + 2e-8 * so["averaged_in_plane_rate_per_jy"],
+         so["in_plane_rate"] + 1e-8 * so["averaged_in_plane_rate_per_jx"]], rel=1e-14)

@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "sextant/app/map_check.hpp"
+#include "sextant/app/optimize.hpp"
 #include "sextant/app/resources.hpp"
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/run_outputs.hpp"
@@ -29,7 +30,7 @@
 #include "sextant/interchange/tfs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
-#include "sextant/optics/spin_optics.hpp"
+#include "sextant/optics/spin_optimize.hpp"
 #include "sextant/parallel/comm.hpp"
 #include "sextant/run/beam_run.hpp"
 #include "sextant/setup/build.hpp"
@@ -336,15 +337,11 @@ nlohmann::json spin_optics_report(const Ring& cw_ring, const Scenario& sc, bool 
   nlohmann::json all = nlohmann::json::object();
   for (const Frame frame : {Frame::cw(), Frame::ccw()}) {
     if (direction != "both" && (direction == "ccw") != frame.counter_rotating) continue;
-    const Ring ring = frame.counter_rotating ? cw_ring.counter_rotating() : cw_ring;
-    BeamSpinOptics b{frame, spin_optics(ring, order)};
     // The scenario's beam (this direction's), its rates predicted.
     std::vector<double> deltas;
-    const Particles beam = build_beam(sc, ring, deltas, frame);
-    const OpticsResult o = compute_optics(ring, false);
-    b.predicted = predict_in_plane_rates(b.so, beam, 0, beam.size(), ring.kinematics(),
-                                         constants::two_pi * o.synchrotron_tune / ring.revolution_period());
-    b.predicted_particles = beam.size();
+    const Particles beam =
+        build_beam(sc, frame.counter_rotating ? cw_ring.counter_rotating() : cw_ring, deltas, frame);
+    const BeamSpinOptics b = beam_spin_optics(cw_ring, frame, order, &beam);
     nlohmann::json& j = all[frame.direction()];
     if (print)
       std::printf("spin on the closed orbit (%s), delta = 0, RF off, by element tracking:\n", frame.direction());
@@ -431,6 +428,50 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   std::printf("closed orbit (%s)   x0 = %.4e m, y0 = %.4e m (lab, y up); rms x %.3e m, y %.3e m; max |y| %.3e m\n",
               frame.direction(), o.twiss.front().x_co, frame.vertical(o.twiss.front().y_co), x_rms, y_rms, y_max);
   if (spin) spin_optics_report(cw_ring, sc, true);
+  return 0;
+}
+
+// sextant optimize: the knobs from the spin optics, then a tracked run at the optimum.
+int cmd_optimize(const std::string& file, const std::vector<std::string>& sets, const OptimizeRequest& req, bool json) {
+  const Scenario sc = load_scenario(file, sets);
+  std::size_t shown = 0;
+  auto progress = [&](const SpinOptimizeStep& st) {
+    if (json || g_quiet) return;
+    if (shown++ == 0) std::printf("  eval  knobs%*s  predicted mean (rad/s)  rms (rad/s)     SCT (s)\n", 20, "");
+    std::string k;
+    for (double v : st.knobs) {
+      char b[32];
+      std::snprintf(b, sizeof b, " % .8e", v);
+      k += b;
+    }
+    std::printf("  %4zu %-26s  % .6e  %.6e  %.6g\n", shown, k.c_str(), st.figures.mean, st.figures.rms, st.figures.sct);
+    std::fflush(stdout);
+  };
+  auto warn = [](const std::string& w) { std::fprintf(stderr, "sextant: warning: %s\n", w.c_str()); };
+  if (!json) {
+    std::printf("optimize: objective %s over", req.objective.c_str());
+    std::printf(" %s (NLopt BOBYQA, bounded, from the spin optics; no tracking)\n", req.knobs.c_str());
+  }
+  const OptimizeOutcome o = optimize_scenario(sc, req, progress, warn);
+  if (json) {
+    std::cout << o.to_json().dump(2) << "\n";
+    return 0;
+  }
+  const PredictedFigures a = predicted_figures(o.result.at_start.predicted);
+  const PredictedFigures b = predicted_figures(o.result.at_optimum.predicted);
+  std::printf("start    predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s\n", a.mean, a.rms, a.sct);
+  std::printf("optimum  predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s\n", b.mean, b.rms, b.sct);
+  std::printf("         %zu evaluations in %.3g s (%s)\n", o.result.history.size(), o.seconds, o.result.stop.c_str());
+  std::printf("         --set \"ring.knobs=%s\"\n", o.ring_knobs.c_str());
+  if (o.confirm) {
+    const BeamResult& r = o.confirm->result;
+    std::printf("confirm  tracked %.6g s (%s mode, loops off) in %.3g s: mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s, "
+                "%.3g synchrotron periods, lost %zu\n",
+                o.confirm->result.duration, o.confirm_scenario.settings().tracking.mode.str().c_str(), o.confirm_seconds,
+                r.spin_rate_mean, r.spin_rate_rms, r.spin_coherence_time, r.fit_synchrotron_periods, r.lost);
+    if (o.confirmed) std::printf("         %s\n", o.verdict.c_str());
+  }
+  if (!o.result.converged) std::printf("warning: the minimiser did not converge: %s\n", o.result.stop.c_str());
   return 0;
 }
 
@@ -685,6 +726,31 @@ int run_main(int argc, char** argv) {
   optics->add_option("--tfs", tfs,
                      "write the Twiss table as a MAD-X TFS file (header Q1, Q2, DQ1, DQ2, ALFA, GAMMATR, LENGTH...)");
 
+  OptimizeRequest opt_req;
+  auto* optimize = app.add_subcommand(
+      "optimize", "knobs (e.g. sextupole families) that maximise the spin coherence time predicted from the spin optics");
+  optimize->add_option("scenario", file, "scenario YAML (default: the built-in default)");
+  optimize->add_option("--set", sets, "override a key (repeatable)");
+  optimize
+      ->add_option("--knobs", opt_req.knobs,
+                   "KNOB[=LOWER:UPPER],...: the knobs and their bounds (a T/m^2 knob without bounds: its start "
+                   "+- 0.01), e.g. sextupole.qf,sextupole.qd")
+      ->required();
+  optimize->add_option("--objective", opt_req.objective, "sct (maximise the predicted SCT) or mean_rate (zero the "
+                                                         "predicted beam-mean rate)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"sct", "mean_rate"}));
+  optimize->add_option("--max-evaluations", opt_req.max_evaluations, "limit on the spin-optics evaluations")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 100000));
+  optimize
+      ->add_option("--confirm-duration", opt_req.confirm_duration,
+                   "seconds of the tracked run at the optimum (loops off); default the scenario's tracking.duration, "
+                   "0 none")
+      ->check(CLI::Range(0.0, 1e6));
+  optimize->add_flag("--json", json, "print JSON (every evaluation, the start and the optimum, the tracked run)");
+  optimize->add_flag("-q,--quiet", g_quiet, "no table of evaluations");
+
   auto* lattice = app.add_subcommand("lattice", "the resolved ring in other codes' formats");
   lattice->require_subcommand(1);
   auto* lexport = lattice->add_subcommand(
@@ -749,6 +815,7 @@ int run_main(int argc, char** argv) {
     if (*serve) return cmd_serve(file, sets, serve_pace, serve_port, serve_out, serve_lock_step);
     if (*lexport) return cmd_lattice_export(file, sets, lattice_format, lattice_out);
     if (*optics) return cmd_optics(file, sets, json, twiss, tfs, spin);
+    if (*optimize) return cmd_optimize(file, sets, opt_req, json);
     if (*config) {
       std::cout << load_scenario(file, sets).to_yaml(true);
       return 0;

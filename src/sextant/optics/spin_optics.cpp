@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #ifdef _OPENMP
@@ -107,6 +108,28 @@ ClosedOrbitSpin spin_on(const Ring& ring, double delta, const Vector6& z, Turn&&
 ClosedOrbitSpin closed_orbit_spin(const Ring& ring, double delta) {
   const Vector6 z = closed_orbit(ring, delta);
   return spin_on(ring, delta, z, [&](ParticleState& p) { return track_turn(ring, p, 0, {true, false}) < 0; });
+}
+
+SpinAlong spin_along(const Ring& ring, const ClosedOrbitSpin& co) {
+  SpinAlong out;
+  if (std::isnan(co.n0.axis[0])) {
+    char angle[32];
+    std::snprintf(angle, sizeof angle, "%.3g", co.n0.angle);
+    out.why = std::string("the one-turn spin rotation on the closed orbit is the identity to round-off (angle ") +
+              angle + " rad): every spin direction is closed, n0 has none";
+    return out;
+  }
+  ParticleState p = to_state(co.orbit);
+  p.sx = co.n0.axis[0];
+  p.sy = co.n0.axis[1];
+  p.ss = co.n0.axis[2];
+  out.n0.push_back(co.n0.axis);
+  for (std::size_t i = 0; i < ring.elements.size(); ++i) {
+    if (track_elements(ring, p, i, i + 1, 0, {true, false}) >= 0)
+      throw InputError("spin optics: the closed orbit is lost at element " + element_name(ring.elements[i]));
+    out.n0.push_back({p.sx, p.sy, p.ss});
+  }
+  return out;
 }
 
 OneTurnMaps build_one_turn_maps(const Ring& ring, int order) {

@@ -49,6 +49,17 @@ struct ClosedOrbitSpin {
 /// By element tracking (RF off) of three spins on the closed orbit at delta.
 ClosedOrbitSpin closed_orbit_spin(const Ring& ring, double delta);
 
+/// The closed spin solution n0 along the ring: n0 at s = 0 carried on the closed orbit
+/// through each element, at s = 0 and every element's exit (the Twiss table's rows).
+/// Empty with `why` set when n0 has no direction: a one-turn rotation that is the
+/// identity to round-off (a frozen spin on a ring without EDM or field errors: every
+/// direction is closed then).
+struct SpinAlong {
+  std::vector<Vector3> n0;
+  std::string why;
+};
+SpinAlong spin_along(const Ring& ring, const ClosedOrbitSpin& co);
+
 /// The ring's one-turn map as map mode builds it: segment maps of order `order` between
 /// the RF cavities, each cavity by itself (tracked with RF off here).
 struct OneTurnMaps {

@@ -13,6 +13,7 @@
 #include <memory>
 #include <sstream>
 
+#include "sextant/app/optimize.hpp"
 #include "sextant/app/resources.hpp"
 #include "sextant/app/run_directory.hpp"
 #include "sextant/app/runner.hpp"
@@ -55,6 +56,25 @@ py::array_t<double> column(const std::vector<T>& rows, F f) {
   auto m = a.mutable_unchecked<1>();
   for (std::size_t i = 0; i < rows.size(); ++i) m(static_cast<py::ssize_t>(i)) = f(rows[i]);
   return a;
+}
+// A beam's frame by its name, "cw" or "ccw" (`where` names the caller in the error).
+Frame frame_named(const std::string& direction, const char* where) {
+  if (direction != "cw" && direction != "ccw")
+    throw InputError(std::string(where) + ": direction '" + direction + "' (cw or ccw)");
+  return direction == "ccw" ? Frame::ccw() : Frame::cw();
+}
+// One beam's spin optics as TABLES["spin_optics"]'s dict (NaN where the table has none).
+py::dict spin_optics_dict(const BeamSpinOptics& b) {
+  py::dict d;
+  for (const auto& c : spin_optics_columns()) {
+    if (c.kind == ColumnKind::Text)
+      d[c.name] = c.text(b);
+    else if (c.kind == ColumnKind::Integer)
+      d[c.name] = static_cast<int64_t>(c.value(b, 0));
+    else
+      d[c.name] = c.value(b, 0);
+  }
+  return d;
 }
 // The beam of a run named `name` ("": the first).
 const BeamResult& beam_named(const RunResult& r, const std::string& name) {
@@ -826,10 +846,31 @@ PYBIND11_MODULE(_sextant, m) {
       "track the beam in place; the beam at turn 0, every `every` turns and at the end (records x particles)");
   m.def(
       "twiss_table",
-      [](Ring& ring) {
+      [](Ring& ring, bool spin) {
         ensure_prepared(ring);
         const OpticsResult o = compute_optics(ring, true);
         py::dict d;
+        if (spin) {
+          // The closed spin solution along the ring (Xsuite's spin_x, spin_y, spin_z: the
+          // beam's frame x radial, y vertical, z along s), NaN with the reason where n0 has
+          // no direction, and the spin optics' scalars.
+          BeamSpinOptics b;
+          SpinAlong along;
+          {
+            py::gil_scoped_release release;
+            b = beam_spin_optics(ring, Frame::cw(), 3, nullptr);
+            along = spin_along(ring, b.so.tracked);
+          }
+          const double nan = std::numeric_limits<double>::quiet_NaN();
+          for (int c = 0; c < 3; ++c) {
+            std::vector<double> v(o.twiss.size(), nan);
+            for (std::size_t i = 0; i < v.size() && i < along.n0.size(); ++i) v[i] = along.n0[i][c];
+            d[c == 0 ? "spin_x" : c == 1 ? "spin_y" : "spin_z"] = py::array(py::cast(v));
+          }
+          d["spin_tune"] = b.so.tracked.spin_tune();
+          d["spin_axis_undefined"] = along.why;
+          d["spin_optics"] = spin_optics_dict(b);
+        }
         // One column per TwissPoint member, in Python's (Xsuite's) names.
         static const std::pair<const char*, double TwissPoint::*> columns[] = {
             {"s", &TwissPoint::s},         {"betx", &TwissPoint::beta_x}, {"alfx", &TwissPoint::alpha_x},
@@ -855,7 +896,29 @@ PYBIND11_MODULE(_sextant, m) {
         d["tfs"] = tfs_twiss(ring, o);
         return d;
       },
-      "the Twiss table at every element exit (s = 0 first) with the optics scalars and its TFS text");
+      py::arg("ring"), py::arg("spin") = false,
+      "the Twiss table at every element exit (s = 0 first) with the optics scalars and its TFS text; spin: the "
+      "closed spin solution's columns and the spin optics");
+  m.def(
+      "closed_orbit_spin",
+      [](Ring& ring, double delta, const std::string& direction) {
+        const Frame f = frame_named(direction, "spin_tune_vs");
+        ensure_prepared(ring);
+        ClosedOrbitSpin c;
+        {
+          py::gil_scoped_release release;
+          c = closed_orbit_spin(f.counter_rotating ? ring.counter_rotating() : ring, delta);
+        }
+        py::dict d;
+        d["spin_tune"] = c.spin_tune();
+        d["in_plane_rate"] = c.in_plane_rate();
+        d["vertical_rate"] = f.vertical(c.vertical_rate());
+        d["turn_time"] = c.turn_time;
+        return d;
+      },
+      py::arg("ring"), py::arg("delta"), py::arg("direction") = "cw",
+      "spin on the closed orbit at delta (RF off, element tracking): spin_tune, in_plane_rate, vertical_rate "
+      "(rad/s, lab frame), turn_time (s)");
   m.def(
       "read_beam",
       [](const std::string& path, const Ring& ring, int64_t iteration) {
@@ -887,29 +950,42 @@ PYBIND11_MODULE(_sextant, m) {
       "write `beam` as openPMD 2.0 (BeamPhysics) to `path`, one iteration `turn` (its time turn * T_rev, s)");
   m.def(
       "spin_optics",
-      [](Ring& ring, int order, double step, const std::string& direction) {
-        if (direction != "cw" && direction != "ccw")
-          throw InputError("spin_optics: direction '" + direction + "' (cw or ccw)");
+      [](Ring& ring, int order, double step, const std::string& direction, const Particles* beam) {
+        const Frame f = frame_named(direction, "spin_optics");
         ensure_prepared(ring);
-        const Frame f = direction == "ccw" ? Frame::ccw() : Frame::cw();
-        BeamSpinOptics b{f, {}};
+        BeamSpinOptics b;
         {
           py::gil_scoped_release release;
-          b.so = spin_optics(f.counter_rotating ? ring.counter_rotating() : ring, order, step);
+          b = beam_spin_optics(ring, f, order, beam, step);
         }
-        py::dict d;
-        for (const auto& c : spin_optics_columns()) {
-          if (c.kind == ColumnKind::Text)
-            d[c.name] = c.text(b);
-          else if (c.kind == ColumnKind::Integer)
-            d[c.name] = static_cast<int64_t>(c.value(b, 0));
-          else
-            d[c.name] = c.value(b, 0);
-        }
+        py::dict d = spin_optics_dict(b);
+        if (beam) d["predicted_rates"] = py::array_t<double>(b.predicted.rate.size(), b.predicted.rate.data());
         return d;
       },
       py::arg("ring"), py::arg("order") = 3, py::arg("step") = 1e-4, py::arg("direction") = "cw",
-      "spin on the closed orbit (TABLES['spin_optics'])");
+      py::arg("beam") = nullptr, "spin on the closed orbit (TABLES['spin_optics']); with a beam its predicted rates");
+  m.def(
+      "optimize",
+      [](const Scenario& sc, const std::string& knobs, const std::string& objective, int max_evaluations,
+         double confirm_duration) {
+        OptimizeRequest req{knobs, objective, max_evaluations, confirm_duration};
+        std::vector<std::string> warnings;
+        OptimizeOutcome o;
+        PythonStop stop;  // Ctrl-C ends the confirming run after its current turn
+        try {
+          py::gil_scoped_release release;
+          o = optimize_scenario(sc, req, {}, [&](const std::string& w) { warnings.push_back(w); });
+        } catch (const InputError&) {
+          stop.raise_if_stopped();
+          throw;
+        }
+        stop.raise_if_stopped();
+        nlohmann::json j = o.to_json();
+        j["warnings"] = warnings;
+        return j.dump();
+      },
+      py::arg("scenario"), py::arg("knobs"), py::arg("objective") = "sct", py::arg("max_evaluations") = 200,
+      py::arg("confirm_duration") = -1.0, "sextant optimize --json, as text");
   m.def("ptau_from_delta", [](const Ring& r, double d) { return ptau_from_delta(r.kinematics(), d); });
   m.def("delta_from_ptau", [](const Ring& r, double p) { return delta_from_ptau(r.kinematics(), p); });
 }

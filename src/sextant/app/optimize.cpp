@@ -1,0 +1,194 @@
+#include "sextant/app/optimize.hpp"
+
+#include <chrono>
+#include <sstream>
+
+#include "sextant/app/summary_table.hpp"
+#include "sextant/core/error.hpp"
+#include "sextant/core/parse.hpp"
+#include "sextant/io/output.hpp"
+#include "sextant/setup/build.hpp"
+
+namespace sextant {
+namespace {
+std::string trim(std::string s) {
+  s.erase(0, s.find_first_not_of(" \t"));
+  s.erase(s.find_last_not_of(" \t") + 1);
+  return s;
+}
+
+std::vector<std::string> split(const std::string& text, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, sep);)
+    if (!trim(item).empty()) out.push_back(trim(item));
+  return out;
+}
+
+std::string shortest(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  for (int p = 1; p <= 17; ++p) {
+    char c[40];
+    std::snprintf(c, sizeof c, "%.*g", p, v);
+    if (std::stod(c) == v) return c;
+  }
+  return b;
+}
+
+std::vector<OptimizedKnob> parse_knobs(const std::string& text, const Ring& ring) {
+  std::vector<OptimizedKnob> out;
+  for (const std::string& item : split(text, ',')) {
+    OptimizedKnob k;
+    const auto eq = item.find('=');
+    k.name = trim(item.substr(0, eq));
+    if (!ring.has_knob(k.name)) {
+      std::string list;
+      for (const auto& kn : ring.knobs()) list += (list.empty() ? "" : ", ") + kn.name;
+      throw InputError("optimize --knobs: the ring has no knob '" + k.name + "' (knobs: " + list + ")");
+    }
+    std::string unit;
+    for (const auto& kn : ring.knobs())
+      if (kn.name == k.name) unit = kn.unit;
+    if (eq == std::string::npos) {
+      if (unit != "T/m^2")
+        throw InputError("optimize --knobs: knob '" + k.name + "' (" + unit + ") needs its bounds: " + k.name +
+                         "=LOWER:UPPER");
+      const double v = ring.knob(k.name);
+      k.lower = v - 0.01;
+      k.upper = v + 0.01;
+    } else {
+      const std::string range = item.substr(eq + 1);
+      const auto colon = range.find(':');
+      const auto lo = colon == std::string::npos ? std::nullopt : parse_finite(trim(range.substr(0, colon)));
+      const auto hi = colon == std::string::npos ? std::nullopt : parse_finite(trim(range.substr(colon + 1)));
+      if (!lo || !hi || !(*lo < *hi))
+        throw InputError("optimize --knobs: '" + item + "' is not KNOB=LOWER:UPPER with LOWER < UPPER");
+      k.lower = *lo;
+      k.upper = *hi;
+    }
+    out.push_back(k);
+  }
+  if (out.empty()) throw InputError("optimize --knobs: no knob given (e.g. --knobs sextupole.qf,sextupole.qd)");
+  return out;
+}
+
+nlohmann::json prediction_json(const BeamSpinOptics& b) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& c : spin_optics_columns()) j[c.name] = json_cell(c, b);
+  return j;
+}
+}  // namespace
+
+OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req,
+                                  const std::function<void(const SpinOptimizeStep&)>& progress,
+                                  const std::function<void(const std::string&)>& warn) {
+  OptimizeOutcome out;
+  const Settings& s = sc.settings();
+  const Ring ring = build_ring(sc);
+  out.frame = s.beam.direction == "ccw" ? Frame::ccw() : Frame::cw();
+  out.settings.knobs = parse_knobs(req.knobs, ring);
+  out.settings.objective = req.objective;
+  out.settings.order = static_cast<int>(s.tracking.map.order);
+  out.settings.max_evaluations = req.max_evaluations;
+  std::vector<double> deltas;
+  const Ring beam_ring = out.frame.counter_rotating ? ring.counter_rotating() : ring;
+  const Particles beam = build_beam(sc, beam_ring, deltas, out.frame, warn);
+  const auto t0 = std::chrono::steady_clock::now();
+  out.result = optimize_spin(ring, out.frame, beam, out.settings, progress);
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // ring.knobs at the optimum: the scenario's own settings of other knobs kept.
+  std::string knobs;
+  for (const std::string& item : split(s.ring.knobs, ',')) {
+    const std::string name = trim(item.substr(0, item.find('=')));
+    bool optimized = false;
+    for (const auto& k : out.settings.knobs) optimized = optimized || k.name == name;
+    if (!optimized) knobs += (knobs.empty() ? "" : ",") + item;
+  }
+  for (std::size_t i = 0; i < out.settings.knobs.size(); ++i)
+    knobs += (knobs.empty() ? "" : ",") + out.settings.knobs[i].name + "=" + shortest(out.result.optimum[i]);
+  out.ring_knobs = knobs;
+  const double duration = req.confirm_duration < 0 ? s.tracking.duration : req.confirm_duration;
+  if (duration > 0) {
+    Scenario c = sc;
+    c.set_field(&c.settings().ring.knobs, knobs, "optimize");
+    c.set_field(&c.settings().control.pid.enabled, "false", "optimize");
+    c.set_field(&c.settings().control.pid2.enabled, "false", "optimize");
+    c.set_field(&c.settings().tracking.duration, shortest(duration), "optimize");
+    c.set_field(&c.settings().output.hdf5, "false", "optimize");
+    RunOptions opt;
+    opt.record = false;
+    opt.warn = warn;
+    const auto t1 = std::chrono::steady_clock::now();
+    out.confirm = std::make_unique<RunOutcome>(run_scenario(c, opt));
+    out.confirm_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    out.confirm_scenario = c;
+    const double predicted = predicted_figures(out.result.at_optimum.predicted).sct;
+    const BeamResult& r = out.confirm->result;
+    out.sct_ratio = r.spin_coherence_time / predicted;
+    out.confirmed = std::abs(out.sct_ratio - 1.0) <= kConfirmTolerance;
+    std::ostringstream v;
+    v.precision(4);
+    if (out.confirmed) {
+      v << "the tracked SCT is " << out.sct_ratio << " times the predicted one (within " << kConfirmTolerance * 100
+        << " %)";
+    } else {
+      v << "the tracked SCT (" << r.spin_coherence_time << " s) is " << out.sct_ratio << " times the predicted one ("
+        << predicted << " s), outside " << kConfirmTolerance * 100
+        << " %: the optimum is not confirmed. Where the minimiser cancels the terms the prediction has, what is left "
+           "is set by the terms it leaves out (higher orders in delta_hat and the actions, their cross terms) or is "
+           "below what a tracked run of "
+        << r.fit_synchrotron_periods
+        << " synchrotron periods resolves; docs/theory.md, \"Knobs from the spin optics\"";
+    }
+    out.verdict = v.str();
+    if (!out.confirmed && warn) warn(out.verdict);
+  } else {
+    out.verdict = "not confirmed by tracking (no confirming run)";
+  }
+  return out;
+}
+
+nlohmann::json OptimizeOutcome::to_json() const {
+  nlohmann::json j;
+  j["objective"] = settings.objective;
+  j["beam"] = frame.direction();
+  j["minimiser"] = "NLopt LN_BOBYQA";
+  j["stop"] = result.stop;
+  j["converged"] = result.converged;
+  j["evaluations"] = result.history.size();
+  j["seconds"] = seconds;
+  j["ring_knobs"] = ring_knobs;
+  j["sct_ratio"] = number_or_null(sct_ratio);
+  j["confirmed"] = confirmed;
+  j["verdict"] = verdict;
+  nlohmann::json ks = nlohmann::json::array();
+  for (std::size_t i = 0; i < settings.knobs.size(); ++i)
+    ks.push_back({{"name", settings.knobs[i].name},
+                  {"lower", settings.knobs[i].lower},
+                  {"upper", settings.knobs[i].upper},
+                  {"start", result.start[i]},
+                  {"optimum", result.optimum[i]}});
+  j["knobs"] = ks;
+  j["start"] = prediction_json(result.at_start);
+  j["optimum"] = prediction_json(result.at_optimum);
+  nlohmann::json h = nlohmann::json::array();
+  for (const auto& st : result.history)
+    h.push_back({{"knobs", st.knobs},
+                 {"objective", number_or_null(st.objective)},
+                 {"predicted_spin_rate_mean", number_or_null(st.figures.mean)},
+                 {"predicted_spin_rate_rms", number_or_null(st.figures.rms)},
+                 {"predicted_spin_coherence_time", number_or_null(st.figures.sct)}});
+  j["history"] = h;
+  if (confirm) {
+    nlohmann::json c = nlohmann::json::object();
+    for (const auto& col : summary_columns()) c[col.name] = json_cell(col, *confirm);
+    c["seconds"] = confirm_seconds;
+    c["warnings"] = confirm->warnings;
+    j["confirm"] = c;
+  } else {
+    j["confirm"] = nullptr;
+  }
+  return j;
+}
+}  // namespace sextant
