@@ -119,6 +119,13 @@ else bad "default run exit code"; fi
 # A deliberately wrong gain sign is warned about.
 "$SX" run --set control.pid.kp=-300 --set control.pid.kd=-300 --set tracking.duration=1e-5 -o "$T/wrong" 2> "$T/wrong.err" > /dev/null
 grep -q "positive feedback" "$T/wrong.err" && ok "wrong gain sign warned" || bad "no warning for a wrong gain sign"
+# sextant check says so too, before anything runs (and not for the right sign).
+"$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set control.pid.kp=-300 --set control.pid.kd=-300 \
+  2> "$T/check_wrong.err" > /dev/null && grep -q "positive feedback" "$T/check_wrong.err" \
+  && ok "check warns of a wrong gain sign" || bad "check: no warning for a wrong gain sign"
+"$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" 2> "$T/check_right.err" > /dev/null \
+  && ! grep -q "positive feedback" "$T/check_right.err" && ok "check: no warning for the right sign" \
+  || bad "check warned of the right gain sign"
 
 # scan: range syntax, scan.csv, scan.json, figure.
 if "$SX" scan "$FIX/../../examples/fixed-sextupole-scan/scenario.yaml" --set beam.particles=4 \

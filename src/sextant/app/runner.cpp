@@ -201,6 +201,44 @@ MapSettings map_settings(const Scenario& sc, const ControlSystem& control, const
   return m;
 }
 
+std::string polarimeter_beam(const Scenario& sc) {
+  const Settings& s = sc.settings();
+  const auto& direction = s.beam.direction;
+  auto pol = s.control.polarimeter.beam;  // "auto" resolved to the beam stored
+  if (pol == "auto") pol.set(direction == "ccw" ? "ccw" : "cw");
+  if ((pol == "cw" && direction == "ccw") || (pol == "ccw" && direction == "cw") ||
+      (pol == "mean" && direction != "both"))
+    throw InputError(sc.where(&s.control.polarimeter.beam) + ": the polarimeter reads the " + pol.str() +
+                     " beam, but beam.direction = " + direction.str() + " stores " +
+                     (direction == "both" ? std::string("both") : "only the " + direction.str() + " beam"));
+  return pol.str();
+}
+
+LoopSign check_loop_sign(const Scenario& sc, const Ring& ring, const Ring* counter, const std::string& pol,
+                         const ControlSystem& control) {
+  const Settings& s = sc.settings();
+  // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
+  // negative feedback needs S K > 0 for K = K_P and K_D, S = d(rate)/dk_s.
+  const auto& f = control.families().front();
+  const double sigma = s.beam.particles == 1 ? s.beam.momentum.delta : s.beam.momentum.sigma;
+  // The slope for the beam the polarimeter reads (the mean of both for "mean").
+  const double dl = sigma != 0.0 ? sigma : 1e-4;
+  LoopSign out;
+  out.slope = pol == "ccw" && counter ? knob_rate_slope(*counter, f.knob, dl, 1e-3)
+              : pol == "mean" && counter
+                  ? 0.5 * (knob_rate_slope(ring, f.knob, dl, 1e-3) + knob_rate_slope(*counter, f.knob, dl, 1e-3))
+                  : knob_rate_slope(ring, f.knob, dl, 1e-3);
+  const double S = out.slope;
+  if (S * f.pid.kp < 0 || S * f.pid.kd < 0) {
+    std::ostringstream w;
+    w << "control.pid: the gains give positive feedback: d(rate)/dk_s = " << S << " rad/s per T/m^2 at delta = +-"
+      << sigma << ", so K_P and K_D need the sign of " << (S > 0 ? "+" : "-")
+      << "1 for <s_x> to be driven to zero (K_P = " << f.pid.kp << ", K_D = " << f.pid.kd << ")";
+    out.warning = w.str();
+  }
+  return out;
+}
+
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   const Settings& s = sc.settings();
   RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}, nullptr, nullptr, "cw"};
@@ -213,13 +251,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     out.counter_ring = std::make_unique<Ring>(ring.counter_rotating());
     ring.share_knobs(*out.counter_ring);
   }
-  auto pol = s.control.polarimeter.beam;  // "auto" resolved to the beam stored
-  if (pol == "auto") pol.set(direction == "ccw" ? "ccw" : "cw");
-  if ((pol == "cw" && direction == "ccw") || (pol == "ccw" && direction == "cw") ||
-      (pol == "mean" && direction != "both"))
-    throw InputError(sc.where(&s.control.polarimeter.beam) + ": the polarimeter reads the " + pol.str() +
-                     " beam, but beam.direction = " + direction.str() + " stores " +
-                     (direction == "both" ? std::string("both") : "only the " + direction.str() + " beam"));
+  const std::string pol = polarimeter_beam(sc);
   out.polarimeter_beam = pol;
   auto warn = [&](const std::string& w) {
     out.warnings.push_back(w);
@@ -258,25 +290,9 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   out.control->limit_samples(turns / std::max<int64_t>(1, out.control->polarimeter().turns_per_period));
   const bool pid = out.control->active();
   if (pid && !opt.controller && s.control.pid.check_sign) {
-    // With e = -<s_x>, k_s = K e + ..., so d<s_x>/dt = S (k_s - k_opt) = -S K <s_x> + ...:
-    // negative feedback needs S K > 0 for K = K_P and K_D, S = d(rate)/dk_s.
-    const auto& f = out.control->families().front();
-    const double sigma = s.beam.particles == 1 ? s.beam.momentum.delta : s.beam.momentum.sigma;
-    // The slope for the beam the polarimeter reads (the mean of both for "mean").
-    const double dl = sigma != 0.0 ? sigma : 1e-4;
-    const double S =
-        pol == "ccw" && out.counter_ring ? knob_rate_slope(*out.counter_ring, f.knob, dl, 1e-3)
-        : pol == "mean"
-            ? 0.5 * (knob_rate_slope(ring, f.knob, dl, 1e-3) + knob_rate_slope(*out.counter_ring, f.knob, dl, 1e-3))
-            : knob_rate_slope(ring, f.knob, dl, 1e-3);
-    out.summary.loop_rate_slope = S;
-    if (S * f.pid.kp < 0 || S * f.pid.kd < 0) {
-      std::ostringstream w;
-      w << "control.pid: the gains give positive feedback: d(rate)/dk_s = " << S << " rad/s per T/m^2 at delta = +-"
-        << sigma << ", so K_P and K_D need the sign of " << (S > 0 ? "+" : "-")
-        << "1 for <s_x> to be driven to zero (K_P = " << f.pid.kp << ", K_D = " << f.pid.kd << ")";
-      warn(w.str());
-    }
+    const LoopSign ls = check_loop_sign(sc, ring, out.counter_ring.get(), pol, *out.control);
+    out.summary.loop_rate_slope = ls.slope;
+    if (!ls.warning.empty()) warn(ls.warning);
   }
   check_stop(opt, "checking the loop sign");
   RunSettings st;

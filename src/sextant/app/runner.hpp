@@ -82,6 +82,21 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring);
 /// Number of turns for tracking.duration.
 int64_t turns_for(const Scenario& sc, const Ring& ring);
 
+/// The beam the polarimeter reads, control.polarimeter.beam with auto resolved (cw, ccw
+/// or mean); InputError when beam.direction does not store it.
+std::string polarimeter_beam(const Scenario& sc);
+
+/// control.pid.check_sign: d(rate)/dk_s of the polarimeter's beam for the first loop's
+/// knob (knob_rate_slope at delta = +-sigma) and, when the gains give positive feedback,
+/// the warning (empty otherwise). `ring` is the first beam's, `counter` the ccw beam's of
+/// a two-beam run (else null). What run prints and check prints.
+struct LoopSign {
+  double slope = 0;
+  std::string warning;
+};
+LoopSign check_loop_sign(const Scenario& sc, const Ring& ring, const Ring* counter, const std::string& pol,
+                         const class ControlSystem& control);
+
 /// Builds the ring, beam and control loops of a scenario, checks the loop sign, tracks,
 /// and summarises.
 RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt = {});

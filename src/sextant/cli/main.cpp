@@ -824,6 +824,16 @@ int run_main(int argc, char** argv) {
       Scenario sc = load_scenario(file, sets);
       Ring ring = build_ring(sc);
       const auto control = build_control(sc, ring);
+      // The loop's sign, as run checks it before tracking (the same warning).
+      const std::string pol = polarimeter_beam(sc);
+      if (control->active() && sc.settings().control.pid.check_sign) {
+        const auto& direction = sc.settings().beam.direction;
+        const Ring first = direction == "ccw" ? ring.counter_rotating() : ring;
+        const std::unique_ptr<Ring> counter =
+            direction == "both" ? std::make_unique<Ring>(ring.counter_rotating()) : nullptr;
+        const LoopSign ls = check_loop_sign(sc, first, counter.get(), pol, *control);
+        if (!ls.warning.empty()) std::fprintf(stderr, "sextant: warning: %s\n", ls.warning.c_str());
+      }
       // The files a run reads, read as the run reads them (a missing ramp file or a beam
       // file's NaN spin passed as "OK").
       build_ramp(sc, ring, *control);
