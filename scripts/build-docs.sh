@@ -17,7 +17,7 @@ cp docs/*.md docs/conf.py "$SRC/"
   echo "# Command line"
   echo
   echo "Every subcommand's \`--help\`, as this build prints it."
-  for sub in "" run scan plot optics config check elements bench "lattice export"; do
+  for sub in "" run scan plot serve optics optimize config check elements bench "lattice export"; do
     echo
     if [ -z "$sub" ]; then echo "## sextant"; else echo "## sextant $sub"; fi
     echo

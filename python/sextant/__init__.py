@@ -381,6 +381,25 @@ def _ring_preset(name="hybrid696", set=None, **keys):
     return Ring.from_scenario(scenario(None, overrides))
 
 
+def _ring_to_file(self, path, format="pals"):
+    """Write the ring to `path` as `sextant lattice export` does: "pals" (a PALS lattice
+    that Ring.from_file reads back to the same elements, bit for bit, with the scenario's
+    default integrator settings), "bmad" or "madx" (for those codes: their headers say
+    what they approximate). The file is replaced atomically."""
+    _sextant.write_ring(self, os.fspath(path), format)
+
+
+def _ring_repr(self):
+    names = self.element_names
+    return (f"<sextant.Ring {len(names)} elements, {self.circumference:.6g} m, "
+            f"{self.revolution_frequency:.6g} Hz; knobs {', '.join(self.knobs)}>")
+
+
+def _particles_repr(self):
+    lost = sum(self.lost)
+    return f"<sextant.Particles {len(self)} particles, {lost} lost>"
+
+
 def _ring_twiss(self, spin=False):
     """The Twiss table (a Twiss: numpy columns, scalars, to_pandas(), to_tfs()). spin=True
     adds the closed spin solution n0 along the ring as columns spin_x, spin_y, spin_z
@@ -488,6 +507,9 @@ def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None,
 Ring.from_file = staticmethod(_ring_from_file)
 Ring.preset = staticmethod(_ring_preset)
 Ring.twiss = _ring_twiss
+Ring.to_file = _ring_to_file
+Ring.__repr__ = _ring_repr
+Particles.__repr__ = _particles_repr
 Ring.spin_optics = _ring_spin_optics
 Ring.predicted_sct = _ring_predicted_sct
 Ring.spin_tune_vs = _ring_spin_tune_vs

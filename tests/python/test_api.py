@@ -113,3 +113,33 @@ def test_one_version_everywhere():
     assert sextant.__version__ == want
     out = subprocess.run([SX, "--version"], check=True, capture_output=True, text=True).stdout
     assert out.startswith(f"sextant {want} (")
+
+
+def test_a_ring_built_in_python_is_saved_and_read_back_to_the_same_bits(tmp_path):
+    """Ring.to_file writes PALS (as `sextant lattice export`): a ring built element by
+    element in Python reads back with Ring.from_file to the same Twiss table, bit for bit;
+    bmad and madx are written too, an unknown format refused. Rings and beams print what
+    they are."""
+    ring = sextant.Ring()
+    for i in range(4):
+        ring.append(sextant.Quadrupole(f"QF{i}", length=0.4, gradient=0.05, family="F", sextupole=0.01))
+        ring.append(sextant.Drift(f"A{i}", length=5.0))
+        ring.append(sextant.Quadrupole(f"QD{i}", length=0.4, gradient=-0.05, family="D"))
+        ring.append(sextant.Drift(f"B{i}", length=5.0))
+    path = tmp_path / "fodo.pals.yaml"
+    ring.to_file(path)
+    back = sextant.Ring.from_file(path)
+    assert back.element_names == ring.element_names
+    a, b = ring.twiss(), back.twiss()
+    for c in ("s", "betx", "bety", "mux", "muy", "dx"):
+        assert np.array_equal(getattr(a, c), getattr(b, c)), c
+    assert a.qx == b.qx and a.qy == b.qy
+    for fmt, ext in (("bmad", "bmad"), ("madx", "madx")):
+        ring.to_file(tmp_path / f"fodo.{ext}", format=fmt)
+        assert (tmp_path / f"fodo.{ext}").stat().st_size > 0
+    with pytest.raises(sextant.InputError, match="format 'xsuite'"):
+        ring.to_file(tmp_path / "x", format="xsuite")
+    assert repr(ring).startswith("<sextant.Ring 17 elements, 43.2 m") and "imperfections.vertical_field" in repr(ring)
+    # read from a file the ring gets the family knobs of its F and D quadrupoles
+    assert "sextupole.qf" in back.knobs and "sextupole.qf" in repr(back)
+    assert repr(ring.build_particles(delta=[0.0, 1e-4])) == "<sextant.Particles 2 particles, 0 lost>"

@@ -229,9 +229,11 @@ TEST(Knobs, TheScenarioSetsAnyKnobByName) {
   EXPECT_EQ(ring.knob("sextupole.qd"), -0.001);
   EXPECT_EQ(ring.knob("rf.voltage"), 2000.0);
   // The bound elements carry it: QF +k, QD -k (the family sign of sextupole.strength).
-  for (const auto& e : ring.elements)
-    if (const auto* q = std::get_if<Quadrupole>(&e); q && q->family != Family::None)
+  for (const auto& e : ring.elements) {
+    if (const auto* q = std::get_if<Quadrupole>(&e); q && q->family != Family::None) {
       EXPECT_EQ(q->sextupole, q->family == Family::F ? 0.002 : 0.001) << q->name;
+    }
+  }
   auto refused = [](const std::string& knobs, const std::string& says) {
     try {
       build_ring(load_scenario("", {"ring.knobs=" + knobs}));

@@ -23,7 +23,9 @@
 #include "sextant/setup/build.hpp"
 #include "sextant/app/run_outputs.hpp"
 #include "sextant/diagnostics/beam_snapshots.hpp"
+#include "sextant/interchange/lattice_export.hpp"
 #include "sextant/interchange/openpmd.hpp"
+#include "sextant/interchange/pals.hpp"
 #include "sextant/interchange/tfs.hpp"
 #include "sextant/io/output.hpp"
 #include "sextant/optics/optics.hpp"
@@ -899,6 +901,24 @@ PYBIND11_MODULE(_sextant, m) {
       py::arg("ring"), py::arg("spin") = false,
       "the Twiss table at every element exit (s = 0 first) with the optics scalars and its TFS text; spin: the "
       "closed spin solution's columns and the spin optics");
+  m.def(
+      "write_ring",
+      [](Ring& ring, const std::string& path, const std::string& format) {
+        ensure_prepared(ring);
+        const StepperSettings defaults{3, 1};  // the scenario's default integrator settings
+        std::string text;
+        if (format == "pals")
+          text = write_pals(ring, defaults, defaults, "python");
+        else if (format == "bmad")
+          text = write_bmad(ring, "python");
+        else if (format == "madx")
+          text = write_madx(ring, "python");
+        else
+          throw InputError("Ring.to_file: format '" + format + "' (pals, bmad or madx)");
+        write_file_atomic(path, text);
+      },
+      py::arg("ring"), py::arg("path"), py::arg("format") = "pals",
+      "write the ring as `sextant lattice export` does (pals reads back to the same bits)");
   m.def(
       "closed_orbit_spin",
       [](Ring& ring, double delta, const std::string& direction) {
