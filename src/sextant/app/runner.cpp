@@ -201,6 +201,16 @@ MapSettings map_settings(const Scenario& sc, const ControlSystem& control, const
   return m;
 }
 
+ResourceEstimate checked_run_resources(const Scenario& sc, const Ring& ring, int threads) {
+  Scenario beams = sc;  // two beams: twice the particles
+  if (sc.settings().beam.direction == "both")
+    beams.set_field(&beams.settings().beam.particles, std::to_string(2 * sc.settings().beam.particles),
+                    "beam.direction = both");
+  const ResourceEstimate est = estimate_resources(beams, ring, turns_for(sc, ring), resolve_threads(threads));
+  check_resources(est, sc);
+  return est;
+}
+
 std::string polarimeter_beam(const Scenario& sc) {
   const Settings& s = sc.settings();
   const auto& direction = s.beam.direction;
@@ -260,12 +270,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   check_stop(opt, "building the ring");
   const int64_t turns = turns_for(sc, ring);
   {
-    Scenario beams = sc;  // two beams: twice the particles
-    if (out.counter_ring)
-      beams.set_field(&beams.settings().beam.particles, std::to_string(2 * s.beam.particles), "beam.direction = both");
-    const ResourceEstimate est = estimate_resources(
-        beams, ring, turns, resolve_threads(opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads)));
-    check_resources(est, sc);
+    const ResourceEstimate est =
+        checked_run_resources(sc, ring, opt.threads >= 0 ? opt.threads : static_cast<int>(s.tracking.threads));
     // A run of 1e6 s of storage started without a word.
     if (est.seconds > kLongRunSeconds && !opt.resume) {
       char h[32];

@@ -82,6 +82,11 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring);
 /// Number of turns for tracking.duration.
 int64_t turns_for(const Scenario& sc, const Ring& ring);
 
+/// What the run of `sc` would need (both beams' particles when beam.direction = both),
+/// refused with InputError beyond its limits (check_resources): what run and check do
+/// before the beam is built.
+struct ResourceEstimate checked_run_resources(const Scenario& sc, const Ring& ring, int threads);
+
 /// The beam the polarimeter reads, control.polarimeter.beam with auto resolved (cw, ccw
 /// or mean); InputError when beam.direction does not store it.
 std::string polarimeter_beam(const Scenario& sc);

@@ -824,6 +824,10 @@ int run_main(int argc, char** argv) {
       Scenario sc = load_scenario(file, sets);
       Ring ring = build_ring(sc);
       const auto control = build_control(sc, ring);
+      // What the run would need, before anything is built for the beam (a beam too large
+      // to fit is refused at once, not after it is drawn).
+      const ResourceEstimate est =
+          checked_run_resources(sc, ring, static_cast<int>(sc.settings().tracking.threads));
       // The loop's sign, as run checks it before tracking (the same warning).
       const std::string pol = polarimeter_beam(sc);
       if (control->active() && sc.settings().control.pid.check_sign) {
@@ -840,9 +844,6 @@ int run_main(int argc, char** argv) {
       std::vector<double> deltas;
       build_beam(sc, ring, deltas);
       const OpticsResult o = compute_optics(ring, false);
-      const ResourceEstimate est = estimate_resources(
-          sc, ring, turns_for(sc, ring), resolve_threads(static_cast<int>(sc.settings().tracking.threads)));
-      check_resources(est, sc);
       std::printf("%s: OK (Qx = %.4f, Qy = %.4f, %zu elements, %.3f m)\n  needs %s\n", file.c_str(), o.qx, o.qy,
                   ring.elements.size(), ring.circumference(), est.describe().c_str());
       return 0;
