@@ -85,9 +85,12 @@ if(TARGET _sextant)
 endif()
 set_tests_properties(install PROPERTIES TIMEOUT 300)
 
-# Map mode against element tracking over 1 s of storage (the bench's proof; ~2 min).
+# Map mode against element tracking over 1 s of storage (the bench's proof; ~2 min,
+# labelled long) and over its first 0.2 s.
 add_test(NAME map_accuracy_1s COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_map_accuracy.sh $<TARGET_FILE:sextant>)
 set_tests_properties(map_accuracy_1s PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE LABELS long)
+add_test(NAME map_accuracy_0.2s COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_map_accuracy.sh $<TARGET_FILE:sextant> 0.2)
+set_tests_properties(map_accuracy_0.2s PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 add_test(NAME checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_resume.sh $<TARGET_FILE:sextant>)
 set_tests_properties(checkpoint_resume PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
@@ -100,9 +103,10 @@ endif()
 
 # Examples are tests: each example's run.sh (the command its README gives), into
 # build/examples/NAME, then its check.py, which asserts the numbers its README prints
-# (tests/examples/readme_check.py says how close, and why). The 1 s storage example
-# (about 200 s) carries the label `long` (ctest -LE long leaves it out); the full fill
-# runs 20 s of its 1000 s here. Each example's
+# (tests/examples/readme_check.py says how close, and why). The 1 s storage example runs
+# its first 0.2 s here; its whole second (about 200 s) is example:long-storage:full with
+# the label `long` (the test command leaves `long` out; ctest -L long runs them). The full
+# fill runs 20 s of its 1000 s here. Each example's
 # example.py (the same study from Python) runs too, from a scratch folder.
 find_program(JUPYTER_NBCONVERT jupyter-nbconvert)
 set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
@@ -115,6 +119,8 @@ foreach(ex ${SEXTANT_EXAMPLES})
   set(extra "")
   if(ex STREQUAL "fixed-sextupole-sensitivity")
     set(extra " -0.00164862")  # study 1's zero crossing, as the README uses
+  elseif(ex STREQUAL "long-storage")
+    set(extra " 0.2")  # the first 0.2 s of storage
   endif()
   if(ex STREQUAL "full-fill")
     # The first 20 s of the 1000 s fill (its README's first table), stopped by SIGTERM
@@ -129,9 +135,6 @@ foreach(ex ${SEXTANT_EXAMPLES})
   endif()
   add_test(NAME example:${ex}:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/${ex}/check.py ${out})
   set(labels example)
-  if(ex STREQUAL "long-storage")
-    list(APPEND labels long)
-  endif()
   # Each example tracks on both cores: run them one at a time.
   set_tests_properties(example:${ex} PROPERTIES FIXTURES_SETUP example_${ex} TIMEOUT 1200 RUN_SERIAL TRUE
                        LABELS "${labels}")
@@ -153,6 +156,16 @@ foreach(ex ${SEXTANT_EXAMPLES})
                          ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MPLBACKEND=Agg")
   endif()
 endforeach()
+
+# The 1 s storage study's whole second (its README's table), labelled long.
+add_test(NAME example:long-storage:full
+         COMMAND bash -c "rm -rf '${CMAKE_BINARY_DIR}/examples/long-storage-full' && bash '${CMAKE_SOURCE_DIR}/examples/long-storage/run.sh' '${CMAKE_BINARY_DIR}/examples/long-storage-full'")
+add_test(NAME example:long-storage:full:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/long-storage/check.py
+         ${CMAKE_BINARY_DIR}/examples/long-storage-full)
+set_tests_properties(example:long-storage:full PROPERTIES FIXTURES_SETUP example_long_storage_full TIMEOUT 1200
+                     RUN_SERIAL TRUE LABELS "example;long")
+set_tests_properties(example:long-storage:full:check PROPERTIES FIXTURES_REQUIRED example_long_storage_full TIMEOUT 60
+                     LABELS "example;long")
 
 # The floors of src/sextant against the layer table of docs/developing.md: no include
 # runs back up or sideways; and the check itself fails on such an include.
