@@ -81,6 +81,7 @@ add_library(sextant_core
   src/sextant/interchange/hdf5_writer.cpp
   src/sextant/control/control_system.cpp
   src/sextant/control/knob_ramp.cpp
+  src/sextant/control/polarimeter.cpp
   src/sextant/app/runner.cpp
   src/sextant/app/map_check.cpp
   src/sextant/app/optimize.cpp

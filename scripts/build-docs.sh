@@ -92,6 +92,9 @@ where = {
     "turns": "run.h5 `/turn` (per beam), `sextant.Run.turns_data` and `Run.beam_turns(NAME)`",
     "control": "timeseries.csv and run.h5 `/control` (per-family columns again as `NAME_2`, ... for a "
                "second family), `sextant.Run.control`",
+    "polarimeter_counts": "timeseries.csv and run.h5 `/control` after the control columns, when "
+                          "`control.polarimeter.model` is `counting` (docs/theory.md, \"Control\"), "
+                          "`sextant.Run.control`",
     "beams": "summary.json `beams.NAME`, `sextant.Run.beams[NAME]`",
     "monitors": "run.h5 `/monitors/MONITOR` (per beam), `sextant.Run.monitors` and `Run.beam_monitors(NAME)`",
     "scan": "scan.csv (its first column named after the scanned key), `sextant.Scan` (the same names as "

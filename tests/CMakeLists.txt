@@ -5,6 +5,7 @@ add_executable(sextant_tests
   unit/test_scenario.cpp
   unit/test_beam.cpp
   unit/test_control.cpp
+  unit/test_polarimeter.cpp
   unit/test_numerics.cpp
   unit/test_knobs.cpp
   unit/test_observers.cpp

@@ -34,6 +34,8 @@ TABLES = _sextant.tables()
 PARTICLE_COLUMNS = tuple(c[0] for c in TABLES["particles"])
 TURN_COLUMNS = tuple(c[0] for c in TABLES["turns"])
 CONTROL_COLUMNS = tuple(c[0] for c in TABLES["control"])
+# The counting polarimeter's further control columns (control.polarimeter.model = counting).
+COUNTING_COLUMNS = tuple(c[0] for c in TABLES["polarimeter_counts"])
 MONITOR_COLUMNS = tuple(c[0] for c in TABLES["monitors"])
 SCAN_COLUMNS = tuple(c[0] for c in TABLES["scan"])
 SUMMARY_SCALARS = tuple(c[0] for c in TABLES["summary"])
@@ -122,7 +124,7 @@ def _under_mpi_launcher():
 
 def _controller_adapter(controller):
     """Wraps a user controller: it gets a Measurement (attributes time [s], mean_sx,
-    window_sx, measured, noise [rad], period [s], knobs {name: value}) and returns the new
+    window_sx, measured, noise, measured_error [rad], period [s], knobs {name: value}) and returns the new
     knob values: a float (one family), a sequence (one per family, in order) or a dict
     {knob: value}."""
     def number(v, knob):
@@ -200,7 +202,9 @@ def run(path=None, set=None, output=None, threads=None, record=True, controller=
 
     controller: a callable in place of the built-in PID, called once per controller
     period (control.pid.period) with what the polarimeter measured (a Measurement: time
-    in s, mean_sx, window_sx, measured and noise in rad, period in s, knobs {name: value
+    in s, mean_sx, window_sx, measured, noise and measured_error (the measurement's
+    stated error: the Gaussian noise's rms, or the counting polarimeter's error from its
+    counts) in rad, period in s, knobs {name: value
     in the knob's unit}) and returning the new set values of the loop's knobs (a float,
     a sequence or a dict). The actuator model (delay, slew, hysteresis, ripple) still
     applies. Under mpirun the particles are split over the ranks as with the CLI; the

@@ -125,4 +125,17 @@ assert b["map"]["builds"] == a["map"]["builds"] + 1, (a["map"], b["map"])
 ' --set beam.particles=16 --set tracking.duration=1.5 --set tracking.threads=2 --set output.figures=false \
   --set tracking.mode=map --set tracking.map.knob_width=4e-4 --set tracking.map.knob_nodes=3 \
   --set control.actuator.ripple_amplitude=1e-5 --set output.checkpoint_interval=0.2 --set output.hdf5=false
+
+# The counting polarimeter: its Poisson draws and the counts summed in a cumulative window
+# travel in the checkpoint (the resumed run's counts, timeseries.csv, are the same bits).
+term_resume "counting polarimeter" 2.0 '
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:3])
+for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"):
+    assert a[k] == b[k], k
+assert "resumed_from_turn" in b
+' --set beam.particles=16 --set tracking.duration=4.0 --set tracking.threads=2 --set output.figures=false \
+  --set tracking.mode=map --set control.polarimeter.model=counting --set control.pid.period=0.01 \
+  --set control.pid.kp=0.6 --set control.pid.kd=0 --set control.polarimeter.lifetime=2 \
+  --set output.checkpoint_interval=0.2 --set output.hdf5=false
 finish

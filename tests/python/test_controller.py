@@ -81,6 +81,39 @@ def test_controller_sees_the_measurement_and_can_hold_a_knob():
     assert r.final_sextupole_strength == 0.0015
 
 
+def test_a_counting_polarimeter_gives_the_controller_its_error_and_the_run_its_counts():
+    # The counting model (docs/theory.md, "A polarimeter that counts"): the controller
+    # gets the window's estimate and its error from the counts, which the control table
+    # carries beside the intensity.
+    seen = []
+
+    def hold(m):
+        seen.append((m.measured, m.measured_error, m.window_sx, m.noise))
+        return 0.0
+
+    cfg = dict(SHORT, **{"control.polarimeter.model": "counting", "control.polarimeter.window": "period",
+                         "control.polarimeter.intensity": 1e13})
+    r = sextant.run(set=cfg, controller=hold)
+    c = r.control
+    assert len(seen) == 19
+    for k, (measured, error, window, noise) in enumerate(seen):
+        assert measured == c["measured_sx"][k] and error == c["measured_sx_error"][k]
+        assert noise == measured - window
+        up, down = c["counts_up"][k], c["counts_down"][k]
+        # 1e13 stored, 1000 s, 1 %: 1e4 counted per 0.1 ms period, half in the down-up pair.
+        assert 4000 < up + down < 6000
+        eps = (down - up) / (down + up)
+        assert measured == eps / 0.6
+        assert error == pytest.approx(np.sqrt((1 - eps * eps) / (down + up)) / 0.6, rel=1e-12)
+    assert c["intensity"][-1] == pytest.approx(1e13 * np.exp(-c["time"][-1] / 1000.0), rel=1e-12)
+    assert set(sextant.COUNTING_COLUMNS) <= set(c) and "counts_up" in sextant.COUNTING_COLUMNS
+    # The Gaussian model's table has none of them, and its stated error is its noise's rms.
+    assert "counts_up" not in sextant.run(set=SHORT).control
+    seen.clear()
+    sextant.run(set=dict(SHORT, **{"control.polarimeter.noise": 1e-4}), controller=hold)
+    assert all(e == 1e-4 for _, e, _, _ in seen)
+
+
 def test_a_controller_error_ends_the_run_with_its_message():
     def broken(m):
         raise RuntimeError("polarimeter offline")

@@ -130,7 +130,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   std::ostringstream t;
   t.precision(12);
   // The control table (run/result_tables.hpp, control_cells).
-  const auto cells = control_cells(run.control ? run.control->families().size() : 0);
+  const auto cells = control_cells(run.control.get());
   for (std::size_t k = 0; k < cells.size(); ++k) t << (k ? "," : "") << cells[k].name;
   t << '\n';
   if (run.control)
@@ -232,7 +232,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     if (run.control) {
       h.group("/control");
       const auto& cs = run.control->samples();
-      for (const auto& c : control_cells(run.control->families().size()))
+      for (const auto& c : control_cells(run.control.get()))
         h.write("/control/" + c.name, column_values(*c.column, cs, c.family), cs.size(), 1, c.column->unit);
     }
     h.close();

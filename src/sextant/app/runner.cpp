@@ -396,6 +396,11 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     nonfinite += b->nonfinite;
   }
   if (lost > 0) warn(std::to_string(lost) + " particle(s) lost: see particles.csv (lost_turn, lost_element)");
+  if (out.control && out.control->empty_periods() > 0)
+    warn("the counting polarimeter counted no up or down events in " + std::to_string(out.control->empty_periods()) +
+         " of " + std::to_string(out.control->periods()) +
+         " periods: the loop held its last measurement (raise control.polarimeter.intensity, efficiency or "
+         "control.pid.period)");
   if (r.map && r.map->outside_domain > 0) {
     std::ostringstream w;
     w.precision(3);

@@ -17,6 +17,9 @@ ControlSystem::ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::ve
       noise_rng_(pol.seed ^ 0xA5A5A5A55A5A5A5Aull),
       field_rng_(pol.seed ^ 0x0123456789ABCDEFull) {
   if (pol_.turns_per_period < 1) throw InputError("controller period must be at least one turn");
+  if (pol_.counting && !(pol_.intensity > 0 && pol_.lifetime > 0 && pol_.efficiency > 0 && pol_.efficiency <= 1 &&
+                         pol_.analysing_power > 0 && pol_.analysing_power <= 1))
+    throw InputError("counting polarimeter: intensity and lifetime must be positive, efficiency and analysing power in (0, 1]");
   period_ = static_cast<double>(pol_.turns_per_period) * ring.revolution_period();
   for (auto& f : fam_) {
     if (!ring.has_knob(f.knob)) throw InputError("control: the ring has no knob '" + f.knob + "'");
@@ -64,7 +67,23 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       std::normal_distribution<double> g(0.0, pol_.noise);
       s.noise = g(noise_rng_);
     }
-    if (pol_.noise_per_period && pol_.cumulative) {
+    if (pol_.counting) {
+      // This period's events, from the injected intensity's share extracted onto the
+      // target in the period, into the four counters; the window's counts estimate <s_x>.
+      const double events =
+          pol_.intensity * extracted_fraction(time - period_, time, pol_.lifetime) * pol_.efficiency;
+      s.intensity = pol_.intensity * std::exp(-time / pol_.lifetime);
+      s.counts = draw_counts(events, s.mean_sx, s.mean_sy, pol_.analysing_power, noise_rng_);
+      cum_counts_ += s.counts;
+      s.estimate = estimate_polarization(pol_.cumulative ? cum_counts_ : s.counts, pol_.analysing_power);
+      if (std::isfinite(s.estimate.px)) {
+        held_ = s.estimate.px;
+      } else {
+        ++empty_periods_;  // no counts to measure with: the last measurement holds
+      }
+      s.measured = held_;
+      s.noise = s.measured - s.window_sx;
+    } else if (pol_.noise_per_period && pol_.cumulative) {
       // Each period's estimate carries its own draw; the cumulative window is the mean of
       // the periods' estimates (every period has turns_per_period turns).
       noise_sum_ += s.noise;
@@ -81,6 +100,7 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       in.window_sx = s.window_sx;
       in.measured = s.measured;
       in.noise = s.noise;
+      in.measured_error = pol_.counting ? s.estimate.px_error : pol_.noise;
       in.period = period_;
       for (std::size_t f = 0; f < fam_.size(); ++f) {
         in.knobs.push_back(fam_[f].knob);
@@ -184,6 +204,19 @@ void ControlSystem::transfer(Archive& a) {
     a.vec(s.family);
     if (a.reading() && s.family.size() != pid_.size())
       throw InputError("checkpoint: a control sample's families differ from the scenario's sextupole loops");
+  }
+  if (pol_.counting) {
+    for (auto& x : samples_) {
+      a.pod(x.intensity);
+      a.pod(x.counts);
+      a.pod(x.estimate);
+    }
+    a.pod(cum_counts_);
+    a.pod(held_);
+    a.pod(empty_periods_);
+    a.pod(last_.intensity);
+    a.pod(last_.counts);
+    a.pod(last_.estimate);
   }
   a.pod(periods_);
   a.pod(noise_sum_);

@@ -7,6 +7,7 @@
 
 #include "sextant/control/actuator.hpp"
 #include "sextant/control/pid.hpp"
+#include "sextant/control/polarimeter.hpp"
 #include "sextant/lattice/ring.hpp"
 #include "sextant/tracking/observer.hpp"
 
@@ -21,7 +22,11 @@ namespace sextant {
 /// loop to be stable, which is the same loop.
 /// Polarimeter at s = 0 (docs/theory.md, "Control"): the beam-average spin every turn, averaged over each
 /// controller period (or cumulatively since injection), plus Gaussian noise of rms
-/// `noise` (rad) on each period's <s_x>, from its own seeded generator.
+/// `noise` (rad) on each period's <s_x>, from its own seeded generator. Or (counting) a
+/// polarimeter that counts scattering events (docs/theory.md, "A polarimeter that
+/// counts"): each period the beam loses exp(-t0/lifetime) - exp(-t1/lifetime) of its
+/// injected `intensity` onto the target, `efficiency` of those are counted in four
+/// counters (draw_counts), and the window's counts give <s_x> (estimate_polarization).
 /// Defaults: the scenario schema's (control.polarimeter.*, control.pid.period at the
 /// paper's ring's revolution period).
 struct PolarimeterSettings {
@@ -33,6 +38,11 @@ struct PolarimeterSettings {
   // cumulative window then averages the noise down as 1/sqrt(periods)).
   bool noise_per_period = false;
   uint64_t seed = 1;
+  bool counting = false;        // the counting model (else Gaussian noise)
+  double intensity = 1e10;      // particles stored at injection
+  double lifetime = 1000;       // s: the beam's decay by the extraction onto the target
+  double efficiency = 0.01;     // counted events per extracted particle
+  double analysing_power = 0.6; // A
 };
 
 /// One sextupole family with its own loop: the knob it drives, the PID, the actuator.
@@ -61,6 +71,11 @@ struct ControlSample {
   double noise = 0;      // the noise drawn for this period
   double mean_sy = 0, mean_ss = 0, polarization = 0, inplane_polarization = 0;
   double vertical_field = 0;
+  // The counting polarimeter: the particles stored at the period's end, this period's
+  // counts and the window's estimate (its asymmetries and <s_x>, <s_y> with errors).
+  double intensity = 0;
+  PolarimeterCounts counts;
+  PolarizationEstimate estimate;
   struct Family {
     double error = 0, p = 0, i = 0, d = 0, set = 0, applied = 0;
   };
@@ -74,6 +89,7 @@ struct ControllerInput {
   double window_sx = 0;  // over the polarimeter's window
   double measured = 0;   // window_sx + noise: what the polarimeter reports
   double noise = 0;
+  double measured_error = 0;  // its stated error: the Gaussian noise's rms, or the counts' error
   double period = 0;                // controller period, s
   std::vector<std::string> knobs;   // the families' knobs
   std::vector<double> knob_values;  // their values now (as applied, without ripple)
@@ -109,6 +125,9 @@ class ControlSystem : public Observer {
   /// Record at most about `most` samples over a run of `periods` periods.
   void limit_samples(int64_t periods, int64_t most = kMaxControlSamples);
   int64_t sample_stride() const { return sample_stride_; }
+  /// Counting polarimeter: the periods whose window had no up or down counts (the loop
+  /// then held the last measurement).
+  int64_t empty_periods() const { return empty_periods_; }
   /// Periods done, and the last one's sample (whether recorded or not).
   int64_t periods() const { return periods_; }
   const ControlSample& last_sample() const { return last_; }
@@ -132,6 +151,9 @@ class ControlSystem : public Observer {
   double acc_[3] = {0, 0, 0}, cum_[3] = {0, 0, 0};
   int64_t acc_n_ = 0, cum_n_ = 0;
   double noise_sum_ = 0.0;  // sum of the per-period draws (noise_per_period; rebuilt from samples_ on resume)
+  PolarimeterCounts cum_counts_;  // counting: since injection
+  double held_ = 0.0;             // counting: the last measurement (held through an empty window)
+  int64_t empty_periods_ = 0;
   std::mt19937_64 noise_rng_, field_rng_;
   std::vector<ControlSample> samples_;
   int64_t periods_ = 0, sample_stride_ = 1;

@@ -258,6 +258,14 @@ const std::vector<KeySpec>& scenario_schema() {
        "",
        "where the noise enters: on each measurement of the window's <s_x> at every update, or on each period's "
        "<s_x> before the window averages it (the paper's section 5: it then averages down in a cumulative window)"}, [](Settings& x) -> auto& { return x.control.polarimeter.noise_placement; }),
+      at({"control.polarimeter.model", K::Choice, "gaussian", "",
+       "gaussian: <s_x> plus Gaussian noise (control.polarimeter.noise); counting: a polarimeter that counts "
+       "scattering events off a target in four counters, the beam decaying as it is extracted onto the target"}, [](Settings& x) -> auto& { return x.control.polarimeter.model; }),
+      at({"control.polarimeter.intensity", K::Real, "1e10", "1", "counting: particles stored at injection", 1, 1e16}, [](Settings& x) -> auto& { return x.control.polarimeter.intensity; }),
+      at({"control.polarimeter.lifetime", K::Real, "1000", "s",
+       "counting: the beam's lifetime by the extraction onto the target (the intensity falls as exp(-t/lifetime))", 1e-6, 1e12}, [](Settings& x) -> auto& { return x.control.polarimeter.lifetime; }),
+      at({"control.polarimeter.efficiency", K::Real, "0.01", "1", "counting: counted events per extracted particle, the four counters together", 1e-12, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.efficiency; }),
+      at({"control.polarimeter.analysing_power", K::Real, "0.6", "1", "counting: the analysing power A of the scattering", 1e-6, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.analysing_power; }),
       at({"control.actuator.hysteresis_width", K::Real, "0", "T/m^2", "half-width w of the hysteresis loop", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.hysteresis_width; }),
       at({"control.actuator.saturation", K::Real, "0", "T/m^2",
        "k_sat of the saturating curve k_sat tanh(k/k_sat) (0 = linear)", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.saturation; }),

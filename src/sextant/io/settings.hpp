@@ -158,6 +158,11 @@ struct Settings {
       Choice<"auto", "cw", "ccw", "mean"> beam{};
       Choice<"period", "cumulative"> window{};
       Choice<"measurement", "period"> noise_placement{};
+      Choice<"gaussian", "counting"> model{};
+      double intensity{};
+      double lifetime{};
+      double efficiency{};
+      double analysing_power{};
     } polarimeter;
     struct Actuator {
       double hysteresis_width{};

@@ -460,7 +460,7 @@ PYBIND11_MODULE(_sextant, m) {
           [](const RunOutcome& r, const std::string& name) {
             // NAME for the first family, NAME_2, ... for the per-family columns of the others.
             const auto& samples = r.control->samples();
-            for (const auto& c : control_cells(r.control->families().size()))
+            for (const auto& c : control_cells(r.control.get()))
               if (c.name == name)
                 return column(samples, [&c](const ControlSample& x) { return c.column->value(x, c.family); });
             throw InputError("no control column '" + name + "'");
@@ -468,7 +468,7 @@ PYBIND11_MODULE(_sextant, m) {
       .def("control_column_names",
            [](const RunOutcome& r) {
              std::vector<std::string> n;
-             for (const auto& c : control_cells(r.control->families().size())) n.push_back(c.name);
+             for (const auto& c : control_cells(r.control.get())) n.push_back(c.name);
              return n;
            })
       .def(
@@ -551,6 +551,7 @@ PYBIND11_MODULE(_sextant, m) {
               d["window_sx"] = in.window_sx;
               d["measured"] = in.measured;
               d["noise"] = in.noise;
+              d["measured_error"] = in.measured_error;
               d["period"] = in.period;
               d["knobs"] = knobs;
               py::object r = controller(d);
@@ -647,6 +648,7 @@ PYBIND11_MODULE(_sextant, m) {
         d["particles"] = table_of(particle_columns());
         d["turns"] = table_of(turn_columns());
         d["control"] = table_of(control_columns());
+        d["polarimeter_counts"] = table_of(counting_columns());
         d["beams"] = table_of(beam_columns());
         d["monitors"] = table_of(monitor_columns());
         d["spin_optics"] = table_of(spin_optics_columns());

@@ -98,13 +98,50 @@ const std::vector<Column<ControlSample>>& control_columns() {
   return c;
 }
 
-std::vector<ControlCell> control_cells(std::size_t families) {
+const std::vector<Column<ControlSample>>& counting_columns() {
+  using S = ControlSample;
+  static const std::vector<Column<S>> c = {
+      {"intensity", "1", "particles stored at the end of the period (the injected intensity decayed by extraction)",
+       K::Real, [](const S& s, std::size_t) { return s.intensity; }},
+      {"counts_left", "1", "events counted towards +x in the period", K::Real,
+       [](const S& s, std::size_t) { return s.counts.left; }},
+      {"counts_right", "1", "events counted towards -x in the period", K::Real,
+       [](const S& s, std::size_t) { return s.counts.right; }},
+      {"counts_up", "1", "events counted towards +y in the period", K::Real,
+       [](const S& s, std::size_t) { return s.counts.up; }},
+      {"counts_down", "1", "events counted towards -y in the period", K::Real,
+       [](const S& s, std::size_t) { return s.counts.down; }},
+      {"asymmetry_x", "1", "the window's (down - up)/(down + up): A <s_x>", K::Real,
+       [](const S& s, std::size_t) { return s.estimate.asym_x; }},
+      {"asymmetry_x_error", "1", "its binomial error sqrt((1 - asymmetry_x^2)/(down + up))", K::Real,
+       [](const S& s, std::size_t) { return s.estimate.asym_x_error; }},
+      {"asymmetry_y", "1", "the window's (left - right)/(left + right): A <s_y>", K::Real,
+       [](const S& s, std::size_t) { return s.estimate.asym_y; }},
+      {"asymmetry_y_error", "1", "its binomial error", K::Real,
+       [](const S& s, std::size_t) { return s.estimate.asym_y_error; }},
+      {"measured_sx_error", "rad", "the error of the window's <s_x> estimate, asymmetry_x_error / A", K::Real,
+       [](const S& s, std::size_t) { return s.estimate.px_error; }},
+      {"measured_sy", "1", "the window's <s_y> estimate, asymmetry_y / A", K::Real,
+       [](const S& s, std::size_t) { return s.estimate.py; }},
+      {"measured_sy_error", "1", "its error, asymmetry_y_error / A", K::Real,
+       [](const S& s, std::size_t) { return s.estimate.py_error; }},
+  };
+  return c;
+}
+
+std::vector<ControlCell> control_cells(std::size_t families, bool counting) {
   std::vector<ControlCell> cells;
   for (const auto& c : control_columns()) cells.push_back({&c, 0, c.name});
   for (std::size_t f = 1; f < families; ++f)
     for (const auto& c : control_columns())
       if (c.per_family) cells.push_back({&c, f, column_name(c, f)});
+  if (counting)
+    for (const auto& c : counting_columns()) cells.push_back({&c, 0, c.name});
   return cells;
+}
+
+std::vector<ControlCell> control_cells(const ControlSystem* control) {
+  return control ? control_cells(control->families().size(), control->polarimeter().counting) : control_cells(std::size_t{0});
 }
 
 namespace {

@@ -99,10 +99,16 @@ struct ControlCell {
   std::size_t family;
   std::string name;  // NAME, or NAME_2, ... for a further family
 };
+/// The counting polarimeter's columns of the control table (present when
+/// control.polarimeter.model = counting).
+const std::vector<Column<ControlSample>>& counting_columns();
 /// The control table's cells for a run of `families` families, in timeseries.csv's
 /// order: every column for the first family, then the per-family columns of each
-/// further family. timeseries.csv, run.h5 /control and sextant.Run.control use it.
-std::vector<ControlCell> control_cells(std::size_t families);
+/// further family, then (`counting`) the counting polarimeter's. timeseries.csv, run.h5
+/// /control and sextant.Run.control use it.
+std::vector<ControlCell> control_cells(std::size_t families, bool counting = false);
+/// The cells of a run's control system (none: the first family's columns).
+std::vector<ControlCell> control_cells(const ControlSystem* control);
 
 /// A Real or Integer column's values over rows.
 template <class Row>

@@ -439,6 +439,22 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   pol.noise = s.control.polarimeter.noise;
   pol.noise_per_period = s.control.polarimeter.noise_placement == "period";
   pol.seed = static_cast<uint64_t>(s.beam.seed);
+  const auto& p = s.control.polarimeter;
+  pol.counting = p.model == "counting";
+  if (pol.counting) {
+    // The counting model's noise is its counts' statistics: a Gaussian noise beside it
+    // would be counted twice.
+    if (p.noise != 0.0)
+      throw InputError(sc.where(&p.noise) + ": control.polarimeter.noise is the gaussian model's; the counting "
+                       "model's noise comes from its counts (set control.polarimeter.noise: 0)");
+    if (p.noise_placement == "period")
+      throw InputError(sc.where(&p.noise_placement) + ": control.polarimeter.noise_placement is the gaussian "
+                       "model's; the counting model's window sums its counts");
+  }
+  pol.intensity = p.intensity;
+  pol.lifetime = p.lifetime;
+  pol.efficiency = p.efficiency;
+  pol.analysing_power = p.analysing_power;
   const double period = static_cast<double>(pol.turns_per_period) * ring.revolution_period();
   ActuatorSettings act;
   // Whole periods, in double first: a delay longer than the run means the set value

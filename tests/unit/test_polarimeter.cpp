@@ -1,0 +1,162 @@
+// The counting polarimeter (control/polarimeter.hpp) against its statistics: the scatter
+// of the estimated polarization against the binomial error of an asymmetry,
+// sigma(P) = sqrt((1 - A^2 P^2) / N) / A for N counts in a pair of counters (for small
+// A P the familiar 1/(A sqrt(N)), i.e. a relative error 1/(A P sqrt(N)); e.g. Ohlsen,
+// Rep. Prog. Phys. 35 (1972) 717, on the asymmetry of a polarimeter's counts), the
+// stated errors covering the truth at their level, the beam's exponential decay by the
+// extraction, and the loop's state through a checkpoint.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "sextant/control/control_system.hpp"
+#include "sextant/control/polarimeter.hpp"
+#include "sextant/core/serialize.hpp"
+#include "sextant/lattice/ring.hpp"
+
+using namespace sextant;
+
+TEST(CountingPolarimeter, TheScatterOfTheEstimateIsTheBinomialErrorFrom1e3To1e9Events) {
+  const double A = 0.6, px = 0.3, py = -0.2;
+  std::mt19937_64 g(7);
+  constexpr int kDraws = 20000;
+  for (double events : {1e3, 1e5, 1e7, 1e9}) {
+    double sx = 0, sxx = 0, sy = 0, syy = 0;
+    for (int k = 0; k < kDraws; ++k) {
+      const PolarizationEstimate e = estimate_polarization(draw_counts(events, px, py, A, g), A);
+      sx += e.px, sxx += e.px * e.px, sy += e.py, syy += e.py * e.py;
+    }
+    const double mx = sx / kDraws, my = sy / kDraws;
+    const double rx = std::sqrt(sxx / kDraws - mx * mx), ry = std::sqrt(syy / kDraws - my * my);
+    // Each pair of counters sees half the events.
+    const double want_x = std::sqrt((1 - A * A * px * px) / (0.5 * events)) / A;
+    const double want_y = std::sqrt((1 - A * A * py * py) / (0.5 * events)) / A;
+    // 2 %: the scatter of an rms over 20000 draws is 0.5 %.
+    EXPECT_NEAR(rx / want_x, 1.0, 0.02) << events;
+    EXPECT_NEAR(ry / want_y, 1.0, 0.02) << events;
+    // Unbiased to the mean's own scatter (4 sigma) and the ratio's O(1/N) bias.
+    EXPECT_NEAR(mx, px, 4 * want_x / std::sqrt(kDraws) + 2.0 / events) << events;
+    EXPECT_NEAR(my, py, 4 * want_y / std::sqrt(kDraws) + 2.0 / events) << events;
+  }
+}
+
+TEST(CountingPolarimeter, TheStatedErrorsCoverTheTruthAtTheirLevel) {
+  const double A = 0.55, px = -0.4, py = 0.1;
+  std::mt19937_64 g(11);
+  constexpr int kDraws = 20000;
+  for (double events : {400.0, 1e6}) {
+    int in_x = 0, in_y = 0, in2_x = 0;
+    for (int k = 0; k < kDraws; ++k) {
+      const PolarizationEstimate e = estimate_polarization(draw_counts(events, px, py, A, g), A);
+      in_x += std::abs(e.px - px) <= e.px_error;
+      in2_x += std::abs(e.px - px) <= 2 * e.px_error;
+      in_y += std::abs(e.py - py) <= e.py_error;
+      // The asymmetry's error is the estimate's times A.
+      EXPECT_DOUBLE_EQ(e.asym_x_error, A * e.px_error);
+    }
+    // One and two sigma of a Gaussian, to 4 binomial sigma of the fraction (0.013, 0.0063).
+    EXPECT_NEAR(in_x / double(kDraws), 0.6827, 0.013) << events;
+    EXPECT_NEAR(in_y / double(kDraws), 0.6827, 0.013) << events;
+    EXPECT_NEAR(in2_x / double(kDraws), 0.9545, 0.0063) << events;
+  }
+}
+
+TEST(CountingPolarimeter, ACounterPairWithoutCountsIsNotAMeasurement) {
+  const PolarizationEstimate e = estimate_polarization(PolarimeterCounts{3, 1, 0, 0}, 0.6);
+  EXPECT_TRUE(std::isnan(e.px) && std::isnan(e.px_error) && std::isnan(e.asym_x));
+  EXPECT_DOUBLE_EQ(e.asym_y, 0.5);
+  EXPECT_DOUBLE_EQ(e.py, 0.5 / 0.6);
+  EXPECT_DOUBLE_EQ(e.asym_y_error, std::sqrt(0.75 / 4));
+}
+
+namespace {
+Ring paper_ring() { return make_hybrid696(Reference::magic(Species::proton()), Hybrid696Options{}); }
+PolarimeterSettings counting(double lifetime) {
+  PolarimeterSettings p;
+  p.turns_per_period = 26;
+  p.cumulative = false;
+  p.counting = true;
+  p.intensity = 1e10;
+  p.lifetime = lifetime;
+  p.efficiency = 0.01;
+  p.analysing_power = 0.6;
+  return p;
+}
+// A fixed beam polarization for `periods` periods.
+void feed(ControlSystem& cs, Ring& ring, int64_t& turn, int64_t periods, const double s[3]) {
+  for (int64_t k = 0; k < periods * cs.polarimeter().turns_per_period; ++k) {
+    ++turn;
+    cs.on_turn(turn, turn * ring.revolution_period(), s, ring);
+  }
+}
+}  // namespace
+
+TEST(CountingPolarimeter, TheBeamAndTheCountsDecayAsTheExtractionSays) {
+  Ring ring = paper_ring();
+  // A lifetime of 100 periods, to see the decay over 300.
+  const double period = 26 * ring.revolution_period(), lifetime = 100 * period;
+  ControlSystem cs(ring, counting(lifetime), {}, {});
+  const double s[3] = {0.2, 0.05, 0.97};
+  int64_t turn = 0;
+  feed(cs, ring, turn, 300, s);
+  ASSERT_EQ(cs.samples().size(), 300u);
+  // The intensity at each period's end, and the events of each third against the model:
+  // I0 (exp(-t0/T) - exp(-t1/T)) efficiency, Poisson within 4 sigma.
+  double events[3] = {0, 0, 0};
+  for (std::size_t k = 0; k < 300; ++k) {
+    const ControlSample& x = cs.samples()[k];
+    EXPECT_NEAR(x.intensity, 1e10 * std::exp(-x.time / lifetime), 1e-12 * 1e10) << k;
+    events[k / 100] += x.counts.total();
+  }
+  for (int third = 0; third < 3; ++third) {
+    const double t0 = third * 100 * period, t1 = (third + 1) * 100 * period;
+    const double want = 1e10 * (std::exp(-t0 / lifetime) - std::exp(-t1 / lifetime)) * 0.01;
+    EXPECT_NEAR(events[third], want, 4 * std::sqrt(want)) << third;
+  }
+  // So the measurement's error grows as the beam is used up: e^(1/2) per lifetime.
+  const double e_first = cs.samples()[10].estimate.px_error, e_last = cs.samples()[210].estimate.px_error;
+  EXPECT_NEAR(e_last / e_first, std::exp(1.0), 0.1 * std::exp(1.0));
+}
+
+TEST(CountingPolarimeter, TheWindowCountsGiveWhatTheLoopReadsAndACheckpointKeepsThem) {
+  for (bool cumulative : {false, true}) {
+    Ring ring = paper_ring();
+    PolarimeterSettings p = counting(1000.0);
+    p.cumulative = cumulative;
+    ControlSystem a(ring, p, {}, {});
+    const double s[3] = {-0.1, 0.0, 0.99};
+    int64_t turn = 0;
+    feed(a, ring, turn, 40, s);
+    PolarimeterCounts sum;
+    for (const auto& x : a.samples()) sum += x.counts;
+    const ControlSample& last = a.samples().back();
+    const PolarizationEstimate want = estimate_polarization(cumulative ? sum : last.counts, 0.6);
+    EXPECT_EQ(last.measured, want.px);
+    EXPECT_EQ(last.estimate.px_error, want.px_error);
+    EXPECT_EQ(last.noise, last.measured - last.window_sx);
+    // Through a checkpoint: the same draws and sums after it.
+    Writer w;
+    {
+      Archive ar(w);
+      a.transfer(ar);
+    }
+    Ring ring_b = paper_ring();
+    ControlSystem b(ring_b, p, {}, {});
+    Reader r(w.data());
+    {
+      Archive ar(r);
+      b.transfer(ar);
+    }
+    EXPECT_TRUE(r.done());
+    int64_t turn_b = turn;
+    feed(a, ring, turn, 20, s);
+    feed(b, ring_b, turn_b, 20, s);
+    ASSERT_EQ(a.samples().size(), b.samples().size());
+    for (std::size_t k = 0; k < a.samples().size(); ++k) {
+      EXPECT_EQ(a.samples()[k].counts.up, b.samples()[k].counts.up) << k;
+      EXPECT_EQ(a.samples()[k].measured, b.samples()[k].measured) << k;
+    }
+  }
+}
