@@ -127,6 +127,21 @@ grep -q "positive feedback" "$T/wrong.err" && ok "wrong gain sign warned" || bad
   && ! grep -q "positive feedback" "$T/check_right.err" && ok "check: no warning for the right sign" \
   || bad "check warned of the right gain sign"
 
+# A counting polarimeter whose loop would wait so long for its counts that its P term
+# overshoots (the loop factor over 2 by the run's end: 0.6 s * 14 rad/s/(T/m^2) * 0.6):
+# warned; at a tenth of the gain not; the update error without the counting model refused.
+CNT=(--set control.polarimeter.model=counting --set control.polarimeter.window=period --set control.pid.kd=0
+     --set control.pid.period=0.05 --set control.polarimeter.intensity=1e11 --set control.polarimeter.lifetime=100
+     --set control.polarimeter.update_error=1e-3 --set tracking.duration=1e-5 --set beam.particles=4)
+"$SX" run "${CNT[@]}" --set control.pid.kp=0.6 -o "$T/cnt-fast" 2> "$T/cnt-fast.err" > /dev/null
+grep -q "loop factor .* exceeds 2" "$T/cnt-fast.err" && ok "counting: an unstable waiting loop warned" \
+  || bad "counting: no loop-factor warning: $(cat "$T/cnt-fast.err")"
+"$SX" run "${CNT[@]}" --set control.pid.kp=0.06 -o "$T/cnt-slow" 2> "$T/cnt-slow.err" > /dev/null
+! grep -q "loop factor" "$T/cnt-slow.err" && ok "counting: no warning at a tenth of the gain" \
+  || bad "counting: warned at a stable gain"
+expect2 "update_error without the counting model" "needs the counting model" \
+  "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set control.polarimeter.update_error=1e-3
+
 # scan: range syntax, scan.csv, scan.json, figure.
 if "$SX" scan "$FIX/../../examples/fixed-sextupole-scan/scenario.yaml" --set beam.particles=4 \
     --set tracking.duration=1e-3 --param ring.sextupole.strength --values -0.004:0.002:4 -o "$T/scan" > /dev/null; then

@@ -160,3 +160,68 @@ TEST(CountingPolarimeter, TheWindowCountsGiveWhatTheLoopReadsAndACheckpointKeeps
     }
   }
 }
+
+TEST(CountingPolarimeter, AnUpdateErrorMakesTheLoopWaitForItsCountsAndHoldTheKnobMeanwhile) {
+  Ring ring = paper_ring();
+  PolarimeterSettings p = counting(1000.0);
+  // About 200 counts in the down-up pair per period: sigma(<s_x>) = 0.118 per period, so
+  // an error of 0.03 needs about 16 periods' counts.
+  p.efficiency = 400 * 1000.0 / (1e10 * 26 * ring.revolution_period());
+  p.update_error = 0.03;
+  FamilySettings f;
+  f.pid.kp = 0.01;
+  f.pid.kd = 0;
+  f.pid.ki = 5.0;  // the integral term sees the interval
+  ControlSystem cs(ring, p, {f}, {});
+  const double s[3] = {0.01, 0.0, 0.99};
+  int64_t turn = 0;
+  feed(cs, ring, turn, 200, s);
+  const double period = 26 * ring.revolution_period();
+  int updates = 0;
+  double e_tot = 0, last_set = 0.0;  // k_s at injection
+  PolarimeterCounts since;
+  for (const ControlSample& x : cs.samples()) {
+    since += x.counts;
+    const PolarizationEstimate e = estimate_polarization(since, p.analysing_power);
+    EXPECT_EQ(x.estimate.px_error, e.px_error);
+    EXPECT_EQ(x.updated, e.px_error <= 0.03);
+    if (x.updated) {
+      ++updates;
+      EXPECT_GT(x.update_periods, 8);  // (0.118 / 0.03)^2 = 15.5 periods, give or take the counts
+      EXPECT_EQ(x.measured, e.px);
+      // The PID's integral over the interval since its last update.
+      e_tot += (0.0 - e.px) * period * x.update_periods;
+      EXPECT_NEAR(x.family[0].i, 5.0 * e_tot, 1e-15);
+      last_set = x.family[0].set;
+      since = {};
+    } else {
+      EXPECT_EQ(x.family[0].set, last_set);  // held
+    }
+  }
+  EXPECT_GE(updates, 8);
+  EXPECT_LE(updates, 20);
+  // Through a checkpoint in the middle of an interval: the counts since the last update,
+  // the held set value and the draws continue to the same bits.
+  feed(cs, ring, turn, 7, s);
+  Writer w;
+  {
+    Archive ar(w);
+    cs.transfer(ar);
+  }
+  Ring ring_b = paper_ring();  // rebuilt from the scenario, as a resume does; its knob from the checkpoint
+  ControlSystem b(ring_b, p, {f}, {});
+  Reader r(w.data());
+  {
+    Archive ar(r);
+    b.transfer(ar);
+  }
+  ring_b.set_knob("sextupole.strength", ring.knob("sextupole.strength"));
+  int64_t turn_b = turn;
+  feed(cs, ring, turn, 60, s);
+  feed(b, ring_b, turn_b, 60, s);
+  ASSERT_EQ(cs.samples().size(), b.samples().size());
+  for (std::size_t k = 0; k < cs.samples().size(); ++k) {
+    EXPECT_EQ(cs.samples()[k].updated, b.samples()[k].updated) << k;
+    EXPECT_EQ(cs.samples()[k].family[0].set, b.samples()[k].family[0].set) << k;
+  }
+}

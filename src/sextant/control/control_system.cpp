@@ -30,6 +30,7 @@ ControlSystem::ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::ve
     f.pid.offset = k0;
     pid_.emplace_back(f.pid);
     act_.emplace_back(f.actuator, k0);
+    last_set_.push_back(k0);
     if (f.actuator.ripple_amplitude != 0.0) ripple_ = true;
     if (f.enabled || act_.back().static_value() != k0) ring.set_knob(f.knob, act_.back().applied(0.0));
   }
@@ -75,11 +76,25 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       s.intensity = pol_.intensity * std::exp(-time / pol_.lifetime);
       s.counts = draw_counts(events, s.mean_sx, s.mean_sy, pol_.analysing_power, noise_rng_);
       cum_counts_ += s.counts;
-      s.estimate = estimate_polarization(pol_.cumulative ? cum_counts_ : s.counts, pol_.analysing_power);
+      since_update_ += s.counts;
+      ++periods_since_update_;
+      const bool adaptive = pol_.update_error > 0.0;
+      s.estimate = estimate_polarization(pol_.cumulative ? cum_counts_ : adaptive ? since_update_ : s.counts,
+                                         pol_.analysing_power);
+      s.update_periods = static_cast<double>(periods_since_update_);
       if (std::isfinite(s.estimate.px)) {
-        held_ = s.estimate.px;
+        if (adaptive && !(s.estimate.px_error <= pol_.update_error)) {
+          s.updated = false;  // not yet measured well enough: gather the next period's counts too
+        } else {
+          held_ = s.estimate.px;
+        }
       } else {
         ++empty_periods_;  // no counts to measure with: the last measurement holds
+        s.updated = !adaptive;
+      }
+      if (s.updated) {
+        since_update_ = {};
+        periods_since_update_ = 0;
       }
       s.measured = held_;
       s.noise = s.measured - s.window_sx;
@@ -93,7 +108,9 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
     }
     s.family.resize(fam_.size());
     std::vector<double> user;
-    if (controller_) {
+    // The loop's interval: the periods since its last update.
+    const double interval = period_ * s.update_periods;
+    if (controller_ && s.updated) {
       ControllerInput in;
       in.time = time;
       in.mean_sx = s.mean_sx;
@@ -101,7 +118,7 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       in.measured = s.measured;
       in.noise = s.noise;
       in.measured_error = pol_.counting ? s.estimate.px_error : pol_.noise;
-      in.period = period_;
+      in.period = interval;
       for (std::size_t f = 0; f < fam_.size(); ++f) {
         in.knobs.push_back(fam_[f].knob);
         in.knob_values.push_back(act_[f].static_value());
@@ -115,18 +132,24 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
     }
     for (std::size_t f = 0; f < fam_.size(); ++f) {
       auto& out = s.family[f];
-      if (fam_[f].enabled) {
+      if (fam_[f].enabled && !s.updated) {
+        // Between updates the set value holds (the actuator still follows it).
+        out.set = last_set_[f];
+        act_[f].set(out.set, period_);
+        ring.set_knob(fam_[f].knob, act_[f].applied(time));
+      } else if (fam_[f].enabled) {
         if (controller_) {
           out.error = fam_[f].pid.target - s.measured;
           out.set = user[f];
         } else {
-          const PidTerms t = pid_[f].update(s.measured);
+          const PidTerms t = pid_[f].update(s.measured, interval);
           out.error = t.error;
           out.p = t.p;
           out.i = t.i;
           out.d = t.d;
           out.set = t.output;
         }
+        last_set_[f] = out.set;
         act_[f].set(out.set, period_);
         ring.set_knob(fam_[f].knob, act_[f].applied(time));
       } else {
@@ -206,17 +229,21 @@ void ControlSystem::transfer(Archive& a) {
       throw InputError("checkpoint: a control sample's families differ from the scenario's sextupole loops");
   }
   if (pol_.counting) {
-    for (auto& x : samples_) {
+    auto counted = [&a](ControlSample& x) {
       a.pod(x.intensity);
       a.pod(x.counts);
       a.pod(x.estimate);
-    }
+      a.pod(x.updated);
+      a.pod(x.update_periods);
+    };
+    for (auto& x : samples_) counted(x);
+    counted(last_);
     a.pod(cum_counts_);
     a.pod(held_);
     a.pod(empty_periods_);
-    a.pod(last_.intensity);
-    a.pod(last_.counts);
-    a.pod(last_.estimate);
+    a.pod(since_update_);
+    a.pod(periods_since_update_);
+    a.vec(last_set_);
   }
   a.pod(periods_);
   a.pod(noise_sum_);

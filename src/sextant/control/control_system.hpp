@@ -43,6 +43,10 @@ struct PolarimeterSettings {
   double lifetime = 1000;       // s: the beam's decay by the extraction onto the target
   double efficiency = 0.01;     // counted events per extracted particle
   double analysing_power = 0.6; // A
+  // Counting, `period` window: the loop acts only once the counts gathered since its last
+  // update measure <s_x> to this error (rad) or better; until then the knobs hold
+  // (0: every period).
+  double update_error = 0;
 };
 
 /// One sextupole family with its own loop: the knob it drives, the PID, the actuator.
@@ -76,6 +80,8 @@ struct ControlSample {
   double intensity = 0;
   PolarimeterCounts counts;
   PolarizationEstimate estimate;
+  bool updated = true;      // the loop acted at this period's end
+  double update_periods = 1;  // the periods the measurement's counts span
   struct Family {
     double error = 0, p = 0, i = 0, d = 0, set = 0, applied = 0;
   };
@@ -154,6 +160,9 @@ class ControlSystem : public Observer {
   PolarimeterCounts cum_counts_;  // counting: since injection
   double held_ = 0.0;             // counting: the last measurement (held through an empty window)
   int64_t empty_periods_ = 0;
+  PolarimeterCounts since_update_;  // update_error: the counts since the last update
+  int64_t periods_since_update_ = 0;
+  std::vector<double> last_set_;    // each family's last set value (held between updates)
   std::mt19937_64 noise_rng_, field_rng_;
   std::vector<ControlSample> samples_;
   int64_t periods_ = 0, sample_stride_ = 1;

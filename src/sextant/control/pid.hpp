@@ -58,9 +58,11 @@ class Pid {
   }
 
   /// One controller update with the measurement of this period.
-  PidTerms update(double measurement) {
+  PidTerms update(double measurement) { return update(measurement, s_.period); }
+  /// One update `tau` after the last (a loop that waits for its measurement to reach an
+  /// error: several periods): tau in e_tot and in the rate derivative.
+  PidTerms update(double measurement, double tau) {
     PidTerms t;
-    const double tau = s_.period;
     const double e = s_.target - measurement;
     t.error = e;
     double diff = 0.0;

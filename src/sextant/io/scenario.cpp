@@ -266,6 +266,10 @@ const std::vector<KeySpec>& scenario_schema() {
        "counting: the beam's lifetime by the extraction onto the target (the intensity falls as exp(-t/lifetime))", 1e-6, 1e12}, [](Settings& x) -> auto& { return x.control.polarimeter.lifetime; }),
       at({"control.polarimeter.efficiency", K::Real, "0.01", "1", "counting: counted events per extracted particle, the four counters together", 1e-12, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.efficiency; }),
       at({"control.polarimeter.analysing_power", K::Real, "0.6", "1", "counting: the analysing power A of the scattering", 1e-6, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.analysing_power; }),
+      at({"control.polarimeter.update_error", K::Real, "0", "rad",
+       "counting, period window: the loop acts only once the counts gathered since its last update measure <s_x> "
+       "to this error or better, holding the knobs until then (a period that lengthens as the beam is used up); "
+       "0: every period", 0, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.update_error; }),
       at({"control.actuator.hysteresis_width", K::Real, "0", "T/m^2", "half-width w of the hysteresis loop", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.hysteresis_width; }),
       at({"control.actuator.saturation", K::Real, "0", "T/m^2",
        "k_sat of the saturating curve k_sat tanh(k/k_sat) (0 = linear)", 0, 1e308}, [](Settings& x) -> auto& { return x.control.actuator.saturation; }),

@@ -163,6 +163,7 @@ struct Settings {
       double lifetime{};
       double efficiency{};
       double analysing_power{};
+      double update_error{};
     } polarimeter;
     struct Actuator {
       double hysteresis_width{};

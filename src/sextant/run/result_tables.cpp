@@ -125,6 +125,11 @@ const std::vector<Column<ControlSample>>& counting_columns() {
        [](const S& s, std::size_t) { return s.estimate.py; }},
       {"measured_sy_error", "1", "its error, asymmetry_y_error / A", K::Real,
        [](const S& s, std::size_t) { return s.estimate.py_error; }},
+      {"updated", "", "whether the loop acted at the period's end (control.polarimeter.update_error: only once "
+       "the counts since its last update measure <s_x> well enough)", K::Boolean,
+       [](const S& s, std::size_t) { return s.updated ? 1.0 : 0.0; }},
+      {"update_periods", "1", "the periods whose counts the window's estimate sums", K::Integer,
+       [](const S& s, std::size_t) { return s.update_periods; }},
   };
   return c;
 }

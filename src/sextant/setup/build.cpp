@@ -455,6 +455,11 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   pol.lifetime = p.lifetime;
   pol.efficiency = p.efficiency;
   pol.analysing_power = p.analysing_power;
+  pol.update_error = p.update_error;
+  if (p.update_error > 0 && !(pol.counting && !pol.cumulative))
+    throw InputError(sc.where(&p.update_error) + ": control.polarimeter.update_error needs the counting model "
+                     "(control.polarimeter.model: counting) and the period window (control.polarimeter.window: "
+                     "period), whose error is that of the counts since the last update");
   const double period = static_cast<double>(pol.turns_per_period) * ring.revolution_period();
   ActuatorSettings act;
   // Whole periods, in double first: a delay longer than the run means the set value
