@@ -182,7 +182,8 @@ nlohmann::json OptimizeOutcome::to_json() const {
   j["history"] = h;
   if (confirm) {
     nlohmann::json c = nlohmann::json::object();
-    for (const auto& col : summary_columns()) c[col.name] = json_cell(col, *confirm);
+    for (const auto& col : summary_columns())
+      if (!col.present || col.present(*confirm)) c[col.name] = json_cell(col, *confirm);
     c["seconds"] = confirm_seconds;
     c["warnings"] = confirm->warnings;
     j["confirm"] = c;
