@@ -82,6 +82,8 @@ add_library(sextant_core
   src/sextant/control/control_system.cpp
   src/sextant/control/knob_ramp.cpp
   src/sextant/control/polarimeter.cpp
+  src/sextant/physics/residual_gas.cpp
+  src/sextant/tracking/gas_scattering.cpp
   src/sextant/app/runner.cpp
   src/sextant/app/map_check.cpp
   src/sextant/app/optimize.cpp

@@ -131,7 +131,7 @@ grep -q "positive feedback" "$T/wrong.err" && ok "wrong gain sign warned" || bad
 # overshoots (the loop factor over 2 by the run's end: 0.6 s * 14 rad/s/(T/m^2) * 0.6):
 # warned; at a tenth of the gain not; the update error without the counting model refused.
 CNT=(--set control.polarimeter.model=counting --set control.polarimeter.window=period --set control.pid.kd=0
-     --set control.pid.period=0.05 --set control.polarimeter.intensity=1e11 --set control.polarimeter.lifetime=100
+     --set control.pid.period=0.05 --set beam.intensity=1e11 --set control.polarimeter.lifetime=100
      --set control.polarimeter.update_error=1e-3 --set tracking.duration=1e-5 --set beam.particles=4)
 "$SX" run "${CNT[@]}" --set control.pid.kp=0.6 -o "$T/cnt-fast" 2> "$T/cnt-fast.err" > /dev/null
 grep -q "loop factor .* exceeds 2" "$T/cnt-fast.err" && ok "counting: an unstable waiting loop warned" \

@@ -135,7 +135,7 @@ for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"
     assert a[k] == b[k], k
 assert "resumed_from_turn" in b
 ' --set beam.particles=16 --set tracking.duration=4.0 --set tracking.threads=2 --set output.figures=false \
-  --set tracking.mode=map --set control.polarimeter.model=counting --set control.pid.period=0.01 \
+  --set tracking.mode=map --set control.polarimeter.model=counting --set beam.intensity=1e10 --set control.pid.period=0.01 \
   --set control.pid.kp=0.6 --set control.pid.kd=0 --set control.polarimeter.lifetime=2 \
   --set output.checkpoint_interval=0.2 --set output.hdf5=false
 finish

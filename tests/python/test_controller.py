@@ -92,7 +92,7 @@ def test_a_counting_polarimeter_gives_the_controller_its_error_and_the_run_its_c
         return 0.0
 
     cfg = dict(SHORT, **{"control.polarimeter.model": "counting", "control.polarimeter.window": "period",
-                         "control.polarimeter.intensity": 1e13})
+                         "beam.intensity": 1e13})
     r = sextant.run(set=cfg, controller=hold)
     c = r.control
     assert len(seen) == 19

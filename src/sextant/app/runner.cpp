@@ -353,6 +353,8 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
                                       out.control->polarimeter().turns_per_period, ring.revolution_period());
   st.observers.push_back(out.pacer.get());
   st.observers.push_back(out.control.get());
+  out.gas = build_gas(sc, ring);
+  if (out.gas) st.observers.push_back(out.gas.get());
   std::unique_ptr<KnobRamp> ramp = build_ramp(sc, ring, *out.control);
   if (ramp) st.observers.push_back(ramp.get());
   if (s.output.openpmd) {
@@ -421,7 +423,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   if (out.control && out.control->empty_periods() > 0)
     warn("the counting polarimeter counted no up or down events in " + std::to_string(out.control->empty_periods()) +
          " of " + std::to_string(out.control->periods()) +
-         " periods: the loop held its last measurement (raise control.polarimeter.intensity, efficiency or "
+         " periods: the loop held its last measurement (raise beam.intensity, control.polarimeter.efficiency or "
          "control.pid.period)");
   if (r.map && r.map->outside_domain > 0) {
     std::ostringstream w;

@@ -13,6 +13,7 @@
 #include "sextant/lattice/ring.hpp"
 #include "sextant/run/beam_run.hpp"
 #include "sextant/run/result_tables.hpp"
+#include "sextant/tracking/gas_scattering.hpp"
 #include "sextant/tracking/pacer.hpp"
 
 namespace sextant {
@@ -45,6 +46,7 @@ struct RunOutcome {
   std::unique_ptr<Ring> counter_ring;
   std::string polarimeter_beam = "cw";  // the beam the polarimeter read: cw, ccw or mean
   std::unique_ptr<Pacer> pacer;         // tracking.pace (and the loop's timing: real_time_factor)
+  std::unique_ptr<GasScattering> gas;   // ring.gas: the residual gas's kicks (null: none)
 };
 
 struct RunOptions {

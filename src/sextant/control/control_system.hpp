@@ -39,7 +39,7 @@ struct PolarimeterSettings {
   bool noise_per_period = false;
   uint64_t seed = 1;
   bool counting = false;        // the counting model (else Gaussian noise)
-  double intensity = 1e10;      // particles stored at injection
+  double intensity = 1e10;      // particles stored at injection (beam.intensity)
   double lifetime = 1000;       // s: the beam's decay by the extraction onto the target
   double efficiency = 0.01;     // counted events per extracted particle
   double analysing_power = 0.6; // A

@@ -52,6 +52,10 @@ inline void set_lane(ParticleStateT<Lanes>& p, int l, const ParticleState& s) {
   p.ss[l] = s.ss;
 }
 
+/// lost_element of a particle lost between turns to a single scattering on the residual
+/// gas (no element): particles.csv names it "residual gas".
+inline constexpr int32_t kLostToGas = -2;
+
 /// Beam as a struct of arrays (one contiguous column per coordinate), the layout for
 /// SIMD and for threads over particles. Lost particles keep their last state and are
 /// flagged with the turn and element index where they were lost.

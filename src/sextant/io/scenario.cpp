@@ -62,6 +62,16 @@ const std::vector<KeySpec>& scenario_schema() {
        "hybrid696",
        "",
        "hybrid696 (the paper's ring) or file (ring.lattice_file)"}, [](Settings& x) -> auto& { return x.ring.preset; }),
+      at({"ring.gas.pressure", K::Real, "0", "Pa",
+       "residual gas pressure (1e-9 Pa = 1e-11 mbar); 0: no gas. Each turn: multiple Coulomb scattering, the "
+       "mean energy loss, single scattering beyond ring.gas.acceptance_angle as a loss", 0, 1e5}, [](Settings& x) -> auto& { return x.ring.gas.pressure; }),
+      at({"ring.gas.composition", K::String, "H2", "",
+       "the gas's molecules by molecular fraction: H2, or e.g. H2:0.9,CO:0.1 (H2, He, N2, O2, CO, CO2, H2O, CH4, Ar)"}, [](Settings& x) -> auto& { return x.ring.gas.composition; }),
+      at({"ring.gas.temperature", K::Real, "293", "K", "the gas's temperature", 1, 1e4}, [](Settings& x) -> auto& { return x.ring.gas.temperature; }),
+      at({"ring.gas.acceptance_angle", K::Real, "0", "rad",
+       "the smallest scattering angle that takes a particle out of the ring's acceptance (e.g. a / beta for an "
+       "aperture a at the largest beta, with beta the mean beta): single scatterings beyond it are losses; 0: none",
+       0, 1}, [](Settings& x) -> auto& { return x.ring.gas.acceptance_angle; }),
       at({"ring.lattice_file", K::String, "", "", "ring description (ring.preset = file), relative to the scenario: sextant's ring YAML or a PALS lattice (top-level key PALS)"}, [](Settings& x) -> auto& { return x.ring.lattice_file; }),
       at({"ring.layout",
        K::Choice,
@@ -261,7 +271,6 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"control.polarimeter.model", K::Choice, "gaussian", "",
        "gaussian: <s_x> plus Gaussian noise (control.polarimeter.noise); counting: a polarimeter that counts "
        "scattering events off a target in four counters, the beam decaying as it is extracted onto the target"}, [](Settings& x) -> auto& { return x.control.polarimeter.model; }),
-      at({"control.polarimeter.intensity", K::Real, "1e10", "1", "counting: particles stored at injection", 1, 1e16}, [](Settings& x) -> auto& { return x.control.polarimeter.intensity; }),
       at({"control.polarimeter.lifetime", K::Real, "1000", "s",
        "counting: the beam's lifetime by the extraction onto the target (the intensity falls as exp(-t/lifetime))", 1e-6, 1e12}, [](Settings& x) -> auto& { return x.control.polarimeter.lifetime; }),
       at({"control.polarimeter.efficiency", K::Real, "0.01", "1", "counting: counted events per extracted particle, the four counters together", 1e-12, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.efficiency; }),
@@ -615,20 +624,22 @@ std::string Scenario::to_yaml(bool with_comments) const {
     for (std::size_t d = key.find('.'); d != std::string::npos; d = key.find('.', d + 1))
       first.emplace(key.substr(0, d), i);
   }
-  auto rank = [&](const KeySpec* k) {
+  // A key's place: the first positions of its sections, outermost first, then its own
+  // (a section sits where its first key is, a key directly in a section where it is
+  // itself). Compared lexicographically: a strict weak order (the comparison that let a
+  // key directly in a section tie with every subsection's keys was not one, and put a
+  // subsection in two places once a new subsection came first).
+  std::map<const KeySpec*, std::vector<std::size_t>> place;
+  for (std::size_t i = 0; i < order.size(); ++i) {
     std::vector<std::size_t> r;
-    for (std::size_t d = k->key.find('.'); d != std::string::npos; d = k->key.find('.', d + 1))
-      r.push_back(first.at(k->key.substr(0, d)));
-    return r;
-  };
-  std::stable_sort(order.begin(), order.end(), [&](const KeySpec* a, const KeySpec* b) {
-    const auto ra = rank(a), rb = rank(b);
-    // Compare the section path; a key directly in a section sorts with its siblings.
-    const std::size_t m = std::min(ra.size(), rb.size());
-    for (std::size_t i = 0; i < m; ++i)
-      if (ra[i] != rb[i]) return ra[i] < rb[i];
-    return false;
-  });
+    const std::string& key = order[i]->key;
+    for (std::size_t d = key.find('.'); d != std::string::npos; d = key.find('.', d + 1))
+      r.push_back(first.at(key.substr(0, d)));
+    r.push_back(i);
+    place[order[i]] = r;
+  }
+  std::sort(order.begin(), order.end(),
+            [&](const KeySpec* a, const KeySpec* b) { return place.at(a) < place.at(b); });
   std::ostringstream o;
   std::vector<std::string> open;  // current section path
   for (const KeySpec* kp : order) {

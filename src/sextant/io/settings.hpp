@@ -33,6 +33,12 @@ struct Settings {
     Choice<"hybrid696", "file"> preset{};
     std::string lattice_file{};
     Choice<"tune_matched", "literal"> layout{};
+    struct Gas {
+      double pressure{};
+      std::string composition{};
+      double temperature{};
+      double acceptance_angle{};
+    } gas;
     int64_t cells{};
     double circumference{};
     struct Quadrupole {
@@ -159,7 +165,6 @@ struct Settings {
       Choice<"period", "cumulative"> window{};
       Choice<"measurement", "period"> noise_placement{};
       Choice<"gaussian", "counting"> model{};
-      double intensity{};
       double lifetime{};
       double efficiency{};
       double analysing_power{};

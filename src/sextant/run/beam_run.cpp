@@ -133,7 +133,9 @@ void summarize_beam(BeamResult& res, const Particles& beam, std::size_t first, c
       pr.lost = true;
       pr.lost_turn = beam.lost_turn[i];
       const auto e = static_cast<std::size_t>(beam.lost_element[i]);
-      pr.lost_element = e < ring.elements.size() ? element_name(ring.elements[e]) : "?";
+      pr.lost_element = beam.lost_element[i] == kLostToGas ? "residual gas"
+                        : e < ring.elements.size()         ? element_name(ring.elements[e])
+                                                           : "?";
       ++res.lost;
       continue;
     }
@@ -300,7 +302,7 @@ void check_resumed_beam(const Particles& beam, const Ring& ring, int64_t start_t
     const std::string who = "checkpoint: particle " + std::to_string(i) + ": ";
     if (beam.lost[i] > 1) throw InputError(who + "lost flag is neither 0 nor 1");
     if (beam.lost[i]) {
-      if (beam.lost_element[i] < 0 || beam.lost_element[i] >= ne)
+      if ((beam.lost_element[i] < 0 && beam.lost_element[i] != kLostToGas) || beam.lost_element[i] >= ne)
         throw InputError(who + "lost at element " + std::to_string(beam.lost_element[i]) + ", not one of the ring's " +
                          std::to_string(ne));
       if (beam.lost_turn[i] < 0 || beam.lost_turn[i] > start_turn)

@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "sextant/physics/residual_gas.hpp"
+#include "sextant/tracking/gas_scattering.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/parse.hpp"
@@ -451,7 +453,11 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
       throw InputError(sc.where(&p.noise_placement) + ": control.polarimeter.noise_placement is the gaussian "
                        "model's; the counting model's window sums its counts");
   }
-  pol.intensity = p.intensity;
+  // The particles stored: beam.intensity, the real particles the tracked ones stand for.
+  pol.intensity = s.beam.intensity;
+  if (pol.counting && !(s.beam.intensity > 0))
+    throw InputError(sc.where(&s.beam.intensity) + ": the counting polarimeter counts the stored particles: give "
+                     "beam.intensity (e.g. 1e10)");
   pol.lifetime = p.lifetime;
   pol.efficiency = p.efficiency;
   pol.analysing_power = p.analysing_power;
@@ -520,5 +526,46 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   stray.base = s.ring.imperfections.vertical_field;
   stray.spread = s.ring.imperfections.vertical_field_spread;
   return std::make_unique<ControlSystem>(ring, pol, std::move(fams), stray);
+}
+}  // namespace sextant
+
+namespace sextant {
+std::unique_ptr<GasScattering> build_gas(const Scenario& sc, const Ring& ring) {
+  const auto& g = sc.settings().ring.gas;
+  if (!(g.pressure > 0)) return nullptr;
+  std::vector<GasComponent> gas;
+  try {
+    gas = parse_gas(g.composition);
+  } catch (const InputError& e) {
+    throw InputError(sc.where(&g.composition) + ": " + e.what());
+  }
+  const GasProperties p = gas_properties(gas);
+  const Reference& ref = ring.reference;
+  const double z = ref.species.charge, length = ring.circumference();
+  // The turn's thickness, g/cm^2: density (kg/m^3 = 1e-3 g/cm^3) times the path (m = 100 cm).
+  const double x = gas_mass_density(p, g.pressure, g.temperature) * 0.1 * length;
+  GasScatteringSettings s;
+  // Rossi-Greisen (Highland's formula without its logarithm): the mean square angle adds
+  // over the turns (docs/theory.md, "Residual gas").
+  s.angle_rms = 13.6 / (ref.beta0 * ref.p0_MeV) * std::abs(z) * std::sqrt(x / p.radiation_length);
+  // The lumped kick at s = 0 that grows the emittance as the scattering round the ring
+  // does: d<J>/dturn = <beta> theta^2 / 2 (the ring-average beta, trapezoids over the
+  // Twiss points at the element ends).
+  const OpticsResult o = compute_optics(ring, true);
+  double bx = 0, by = 0;
+  for (std::size_t k = 1; k < o.twiss.size(); ++k) {
+    const double ds = o.twiss[k].s - o.twiss[k - 1].s;
+    bx += 0.5 * ds * (o.twiss[k].beta_x + o.twiss[k - 1].beta_x);
+    by += 0.5 * ds * (o.twiss[k].beta_y + o.twiss[k - 1].beta_y);
+  }
+  const TwissPoint& t0 = o.twiss.front();
+  s.kick_x = s.angle_rms * std::sqrt(bx / length / t0.beta_x);
+  s.kick_y = s.angle_rms * std::sqrt(by / length / t0.beta_y);
+  s.energy_loss = bethe_stopping_power(p, ref.beta0, ref.gamma0, ref.species.mass_MeV, z) * x / ref.p0_MeV;
+  if (g.acceptance_angle > 0)
+    s.loss_probability = gas_number_density(g.pressure, g.temperature) * length *
+                         single_scattering_cross_section(p, ref.beta0, ref.p0_MeV, z, g.acceptance_angle);
+  s.seed = static_cast<uint64_t>(sc.settings().beam.seed) ^ 0x6A5D39EAE116586Dull;
+  return std::make_unique<GasScattering>(s);
 }
 }  // namespace sextant

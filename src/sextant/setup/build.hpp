@@ -49,4 +49,8 @@ std::unique_ptr<KnobRamp> build_ramp(const Scenario& sc, const Ring& ring, const
 /// The polarimeter and sextupole loops of a scenario (control.*, the stray-field
 /// keys). With control.pid.enabled = false it only measures.
 std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring);
+
+/// ring.gas.*: the residual gas's kicks per turn for `ring` (null when the pressure is 0),
+/// seeded with beam.seed.
+std::unique_ptr<class GasScattering> build_gas(const Scenario& sc, const Ring& ring);
 }  // namespace sextant
