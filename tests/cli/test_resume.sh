@@ -127,8 +127,9 @@ assert b["map"]["builds"] == a["map"]["builds"] + 1, (a["map"], b["map"])
   --set control.actuator.ripple_amplitude=1e-5 --set output.checkpoint_interval=0.2 --set output.hdf5=false
 
 # The counting polarimeter: its Poisson draws and the counts summed in a cumulative window
-# travel in the checkpoint (the resumed run's counts, timeseries.csv, are the same bits).
-term_resume "counting polarimeter" 2.0 '
+# travel in the checkpoint (the resumed run's counts, timeseries.csv, are the same bits);
+# with RF noise, whose frequency noise's running sum travels too.
+term_resume "counting polarimeter and RF noise" 2.0 '
 import json, sys
 a, b = (json.load(open(f)) for f in sys.argv[1:3])
 for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"):
@@ -137,5 +138,6 @@ assert "resumed_from_turn" in b
 ' --set beam.particles=16 --set tracking.duration=4.0 --set tracking.threads=2 --set output.figures=false \
   --set tracking.mode=map --set control.polarimeter.model=counting --set beam.intensity=1e10 --set control.pid.period=0.01 \
   --set control.pid.kp=0.6 --set control.pid.kd=0 --set control.polarimeter.lifetime=2 \
-  --set output.checkpoint_interval=0.2 --set output.hdf5=false
+  --set ring.rf.noise.phase=1e-4 --set ring.rf.noise.frequency=1e-9 --set ring.rf.noise.frequency_spectrum=pink \
+  --set ring.rf.noise.stretch=3 --set output.checkpoint_interval=0.2 --set output.hdf5=false
 finish

@@ -355,6 +355,13 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.observers.push_back(out.control.get());
   out.gas = build_gas(sc, ring);
   if (out.gas) st.observers.push_back(out.gas.get());
+  out.rf_noise = build_rf_noise(sc, ring);
+  if (out.rf_noise) {
+    st.observers.push_back(out.rf_noise.get());
+    st.rf_noise = out.rf_noise.get();
+    const double qs = st.synchrotron_frequency / ring.revolution_frequency();
+    if (qs > 0) out.rf_noise_growth = rf_noise_growth(out.rf_noise->settings(), qs, ring.active_rf()->harmonic);
+  }
   std::unique_ptr<KnobRamp> ramp = build_ramp(sc, ring, *out.control);
   if (ramp) st.observers.push_back(ramp.get());
   if (s.output.openpmd) {

@@ -14,6 +14,7 @@
 #include "sextant/run/beam_run.hpp"
 #include "sextant/run/result_tables.hpp"
 #include "sextant/tracking/gas_scattering.hpp"
+#include "sextant/tracking/rf_noise.hpp"
 #include "sextant/tracking/pacer.hpp"
 
 namespace sextant {
@@ -47,6 +48,8 @@ struct RunOutcome {
   std::string polarimeter_beam = "cw";  // the beam the polarimeter read: cw, ccw or mean
   std::unique_ptr<Pacer> pacer;         // tracking.pace (and the loop's timing: real_time_factor)
   std::unique_ptr<GasScattering> gas;   // ring.gas: the residual gas's kicks (null: none)
+  std::unique_ptr<RfNoise> rf_noise;    // ring.rf.noise: the RF system's noise (null: none)
+  RfNoiseGrowth rf_noise_growth;        // its predicted growth of synchrotron oscillations (per turn)
 };
 
 struct RunOptions {

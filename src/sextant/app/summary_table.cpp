@@ -83,6 +83,18 @@ const std::vector<Column<O>>& summary_columns() {
        K::Real,
        [](const O& o, std::size_t) { return o.ring.revolution_period() / o.gas->settings().loss_probability; },
        nullptr, false, nullptr, [](const O& o) { return o.gas != nullptr && o.gas->settings().loss_probability > 0; }},
+      {"rf_noise_phase_diffusion", "rad^2/s",
+       "ring.rf.noise: the predicted growth of a particle's squared synchrotron-phase amplitude (RF radians) from "
+       "the phase and frequency noise, small amplitudes (docs/theory.md, RF noise)",
+       K::Real,
+       [](const O& o, std::size_t) { return o.rf_noise_growth.phase_diffusion * o.ring.revolution_frequency(); },
+       nullptr, false, nullptr, [](const O& o) { return o.rf_noise != nullptr && o.rf_noise_growth.phase_diffusion > 0; }},
+      {"rf_noise_amplitude_growth_rate", "1/s",
+       "ring.rf.noise: the predicted rate d ln<J>/dt of the synchrotron action from the amplitude noise, small "
+       "amplitudes (docs/theory.md, RF noise)",
+       K::Real,
+       [](const O& o, std::size_t) { return o.rf_noise_growth.amplitude_growth * o.ring.revolution_frequency(); },
+       nullptr, false, nullptr, [](const O& o) { return o.rf_noise != nullptr && o.rf_noise_growth.amplitude_growth > 0; }},
       {"threads", "1", "threads asked for (tracking.threads; 0 = adaptive)", K::Integer,
        [](const O& o, std::size_t) { return static_cast<double>(o.result.threads); }},
       {"threads_used", "", "the threads the turn loop ran on: the count, or how the adaptive choice went", K::Text,

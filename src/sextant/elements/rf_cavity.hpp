@@ -10,9 +10,11 @@
 #include "sextant/physics/thomas_bmt.hpp"
 
 namespace sextant {
-/// Thin RF cavity: delta(ptau) = (q V/(p0 c)) sin(phi),
-///   phi = phi_s + 2 pi h (df/f) n - omega_RF tau / c,
-/// with f_RF = h f_rev (1 + df/f), n the turn. (A particle with tau < 0 arrives late
+/// Thin RF cavity: delta(ptau) = (q V/(p0 c)) (1 + a_n) sin(phi),
+///   phi = phi_s + 2 pi h ((df/f) n + sum_{m<n} y_m) + phi_n - omega_RF tau / c,
+/// with f_RF = h f_rev (1 + df/f), n the turn, and a_n, phi_n, y_n the RF system's
+/// amplitude, phase and frequency noise (TrackContext; 0 without ring.rf.noise; the
+/// frequency noise's change of omega_RF, y_n omega_RF tau / c, left out). (A particle with tau < 0 arrives late
 /// and sees a later phase.) The stable phase phi_s is pi above transition (slip factor
 /// > 0: the falling zero crossing) and 0 below; NaN means "choose from the slip
 /// factor", which Ring set-up does from the tracker's own optics.
@@ -63,13 +65,14 @@ template <class V>
 inline mask_t<V> push(const Prepared<RFCavity>& prf, const TrackContext& c, ParticleStateT<V>& p, mask_t<V> active) {
   const RFCavity& rf = prf.e;
   if (!rf.enabled || prf.c.kick == 0.0) return active;
-  // 2 pi h (df/f) n reduced modulo 2 pi before use so that long runs keep precision.
-  const double cycles = rf.harmonic * rf.frequency_offset * static_cast<double>(c.turn);
+  // 2 pi h ((df/f) n + the frequency noise's sum of df/f) reduced modulo 2 pi before use
+  // so that long runs keep precision.
+  const double cycles = rf.harmonic * rf.frequency_offset * static_cast<double>(c.turn) + rf.harmonic * c.rf_frequency_sum;
   const double drift_phase = 6.283185307179586477 * (cycles - std::floor(cycles));
-  const V phi = prf.c.phase_s + drift_phase - prf.c.wave_number * p.tau;
+  const V phi = prf.c.phase_s + drift_phase + c.rf_phase_noise - prf.c.wave_number * p.tau;
   const V sin_phi = apply_where(mask_t<V>(true), phi, phi, [](double a) { return std::sin(a); });
   const V eps_before = mechanical_energy(c.kin, p.ptau, V(0.0));
-  p.ptau += prf.c.kick * sin_phi;
+  p.ptau += prf.c.kick * (1.0 + c.rf_amplitude_noise) * sin_phi;
   if (c.spin)
     rotate_spin(p,
                 longitudinal_field_spin_kick(c.kin, p.px, p.py, eps_before, mechanical_energy(c.kin, p.ptau, V(0.0))));

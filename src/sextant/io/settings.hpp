@@ -59,6 +59,16 @@ struct Settings {
       double voltage{};
       int64_t harmonic{};
       double frequency_offset{};
+      struct Noise {
+        double phase{};
+        Choice<"white", "pink"> phase_spectrum{};
+        double amplitude{};
+        Choice<"white", "pink"> amplitude_spectrum{};
+        double frequency{};
+        Choice<"white", "pink"> frequency_spectrum{};
+        int64_t stretch{};
+        int64_t octaves{};
+      } noise;
     } rf;
     struct Imperfections {
       double vertical_field{};

@@ -435,7 +435,11 @@ void RingMap::update(const Ring& ring) {
 }
 
 void RingMap::start(const Ring& ring, const Particles& beam, std::size_t first, std::size_t last,
-                    const TrackOptions& opt) {
+                    const TrackOptions& run_opt) {
+  // The shadows compare the maps with the elements over the same turns: without the RF
+  // noise (the same in both, and a resumed run's noise is past those turns).
+  TrackOptions opt = run_opt;
+  opt.rf_noise = nullptr;
   // The shadows: for each of x, px, y, py, ptau the particles of largest and smallest
   // value (the beam's extremes, at most 10 distinct), not lost.
   std::vector<std::size_t> pick;

@@ -494,6 +494,7 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   loop.turns = st.turns;
   loop.start = start_turn;
   loop.threads = threads;
+  loop.rf_noise = st.rf_noise;
   loop.adaptive_threads = st.threads <= 0;  // the default: all cores, or 1 where that is faster
   if (multi) std::tie(loop.first, loop.last) = st.comm->block(n);
   std::vector<LoopBeam> loop_beams;

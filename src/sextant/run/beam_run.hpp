@@ -67,6 +67,9 @@ struct RunSettings {
   // Map mode (tracking.mode = map): the settings of each ring's maps; nullptr: element
   // by element.
   const MapSettings* map = nullptr;
+  // The RF system's noise the cavities add (null: none); it must also be one of
+  // `observers` (it advances its frequency noise's phase after every turn).
+  const RfNoise* rf_noise = nullptr;
 };
 
 struct ParticleResult {

@@ -10,6 +10,7 @@
 
 #include "sextant/physics/residual_gas.hpp"
 #include "sextant/tracking/gas_scattering.hpp"
+#include "sextant/tracking/rf_noise.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/parse.hpp"
@@ -567,5 +568,23 @@ std::unique_ptr<GasScattering> build_gas(const Scenario& sc, const Ring& ring) {
                          single_scattering_cross_section(p, ref.beta0, ref.p0_MeV, z, g.acceptance_angle);
   s.seed = static_cast<uint64_t>(sc.settings().beam.seed) ^ 0x6A5D39EAE116586Dull;
   return std::make_unique<GasScattering>(s);
+}
+}  // namespace sextant
+
+namespace sextant {
+std::unique_ptr<RfNoise> build_rf_noise(const Scenario& sc, const Ring& ring) {
+  const auto& n = sc.settings().ring.rf.noise;
+  RfNoiseSettings s;
+  s.phase = {n.phase, parse_noise_spectrum(n.phase_spectrum)};
+  s.amplitude = {n.amplitude, parse_noise_spectrum(n.amplitude_spectrum)};
+  s.frequency = {n.frequency, parse_noise_spectrum(n.frequency_spectrum)};
+  if (!s.any()) return nullptr;
+  if (!ring.active_rf())
+    throw InputError(sc.where(n.phase != 0 ? &n.phase : n.amplitude != 0 ? &n.amplitude : &n.frequency) +
+                     ": RF noise needs an RF cavity with a voltage (ring.rf.enabled, ring.rf.voltage)");
+  s.stretch = n.stretch;
+  s.octaves = static_cast<int>(n.octaves);
+  s.seed = static_cast<uint64_t>(sc.settings().beam.seed) ^ 0x3C6EF372FE94F82Bull;
+  return std::make_unique<RfNoise>(s);
 }
 }  // namespace sextant

@@ -53,4 +53,8 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring);
 /// ring.gas.*: the residual gas's kicks per turn for `ring` (null when the pressure is 0),
 /// seeded with beam.seed.
 std::unique_ptr<class GasScattering> build_gas(const Scenario& sc, const Ring& ring);
+
+/// ring.rf.noise.*: the RF system's noise for `ring` (null when every rms is 0), seeded
+/// with beam.seed. InputError when it is asked for and `ring` has no cavity with a voltage.
+std::unique_ptr<class RfNoise> build_rf_noise(const Scenario& sc, const Ring& ring);
 }  // namespace sextant

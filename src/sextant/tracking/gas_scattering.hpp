@@ -7,6 +7,7 @@
 // depend on threads, lanes, ranks or a resume.
 #include <cstdint>
 
+#include "sextant/core/counter_random.hpp"
 #include "sextant/tracking/observer.hpp"
 
 namespace sextant {
@@ -34,11 +35,7 @@ class GasScattering : public Observer {
   int64_t lost_ = 0;
 };
 
-/// Three numbers in [0, 1) and two standard normals for (seed, particle, turn): the
-/// generator the kicks use (splitmix64 over the key; Box-Muller).
-struct GasDraws {
-  double normal[2];
-  double uniform;
-};
-GasDraws gas_draws(uint64_t seed, uint64_t particle, uint64_t turn);
+/// The generator the kicks use: the counter-based draws for (seed, particle, turn).
+using GasDraws = CounterDraws;
+inline GasDraws gas_draws(uint64_t seed, uint64_t particle, uint64_t turn) { return counter_draws(seed, particle, turn); }
 }  // namespace sextant

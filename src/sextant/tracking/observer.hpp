@@ -120,6 +120,7 @@ class Observer {
 };
 
 class Pusher;
+class RfNoise;
 
 /// One beam of the turn loop: particles [first, last) of the loop's particle set go round
 /// `ring` (every beam's ring has as many elements: observers' element indices hold for
@@ -144,6 +145,7 @@ struct LoopSettings {
   // The particles this process tracks, [first, last) (MPI: its rank's block); last = 0: all.
   std::size_t first = 0, last = 0;
   bool spin = true, rf = true;
+  const RfNoise* rf_noise = nullptr;  // the RF system's noise (an observer of the loop too)
 };
 
 /// The turn loop's choice of thread count on a shared machine: the run is cut into

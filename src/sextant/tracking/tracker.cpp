@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "sextant/tracking/rf_noise.hpp"
+
 namespace sextant {
 namespace {
 template <class V>
@@ -9,6 +11,12 @@ void track_range(const Ring& ring, const std::vector<PreparedElement>& elements,
                  mask_t<V>& alive, std::size_t first, std::size_t last, int64_t turn, const TrackOptions& opt,
                  int32_t* lost_element) {
   TrackContext ctx{ring.kinematics(), opt.spin, turn};
+  if (opt.rf_noise) {
+    const RfNoiseTurn noise = opt.rf_noise->at(turn);
+    ctx.rf_phase_noise = noise.phase;
+    ctx.rf_amplitude_noise = noise.amplitude;
+    ctx.rf_frequency_sum = noise.frequency_sum;
+  }
   const double ap = ring.aperture;
   for (std::size_t i = first; i < last; ++i) {
     const PreparedElement& el = elements[i];

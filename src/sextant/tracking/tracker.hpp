@@ -6,9 +6,12 @@
 
 namespace sextant {
 
+class RfNoise;
+
 struct TrackOptions {
   bool spin = true;
   bool rf = true;  // false: cavities are skipped (4D optics, RF-off studies)
+  const RfNoise* rf_noise = nullptr;  // the RF system's noise (null: none)
 };
 
 /// Tracks one particle through elements [first, last) of the ring. Returns -1, or the

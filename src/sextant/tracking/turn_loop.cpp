@@ -114,7 +114,7 @@ int64_t run_turns(std::span<const LoopBeam> beams, Particles& beam, const LoopSe
       throw InputError("turn loop: beam " + std::to_string(k) + "'s ring has a different number of elements");
   }
   const std::size_t lo = st.first, hi = st.last == 0 ? n : std::min(st.last, n);
-  const TrackOptions opt{st.spin, st.rf};
+  const TrackOptions opt{st.spin, st.rf, st.rf_noise};
   const double T0 = ring.revolution_period();
   // The turn is cut after each element some observer watches: segments [cut_k, cut_k+1).
   struct Watch {
