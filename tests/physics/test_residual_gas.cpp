@@ -55,6 +55,7 @@ TEST(ResidualGas, BethesMinimumIsThePdgsMinimumIonisation) {
 TEST(ResidualGas, HighlandAndRutherfordWrittenOut) {
   // Highland at x/X0 = 0.01, beta = 1, p = 1 GeV, z = 1: 13.6e-3 * 0.1 * (1 + 0.038 ln 0.01).
   EXPECT_NEAR(highland_angle(0.01, 1.0, 1000.0, 1.0), 1.36e-3 * (1 + 0.038 * std::log(0.01)), 1e-15);
+  EXPECT_NEAR(rossi_greisen_angle(0.01, 1.0, 1000.0, 1.0), 1.36e-3, 1e-15);
   // Rutherford beyond theta: 4 pi (alpha hbar c / (p v))^2 (Z^2 + Z) / theta^2; for H2 at
   // p v = 419.3 MeV and 0.5 mrad: 2.37e-27 m^2.
   const GasProperties h2 = gas_properties(parse_gas("H2"));
@@ -127,14 +128,7 @@ TEST(ResidualGas, TheTrackedActionsGrowByBetaThetaSquaredOverTwoPerTurn) {
   // The kick at s = 0 stands for the scattering round the ring: <J> grows by
   // <beta> theta^2 / 2 a turn, <beta> the ring's mean (trapezoids over the Twiss table's
   // points at the element ends; near the smooth approximation C / (2 pi Q), within 5 %).
-  double bx = 0, by = 0;
-  for (std::size_t k = 1; k < op.twiss.size(); ++k) {
-    const double ds = op.twiss[k].s - op.twiss[k - 1].s;
-    bx += 0.5 * ds * (op.twiss[k].beta_x + op.twiss[k - 1].beta_x);
-    by += 0.5 * ds * (op.twiss[k].beta_y + op.twiss[k - 1].beta_y);
-  }
-  bx /= r.ring.circumference();
-  by /= r.ring.circumference();
+  const double bx = ring_mean_beta(op).x, by = ring_mean_beta(op).y;
   EXPECT_NEAR(bx / (r.ring.circumference() / (2 * constants::pi * op.qx)), 1.0, 0.05);
   EXPECT_NEAR(by / (r.ring.circumference() / (2 * constants::pi * op.qy)), 1.0, 0.05);
   const double theta = g.angle_rms;

@@ -57,6 +57,13 @@ struct OpticsResult {
 
 /// Linear optics from the tracker's own maps. Throws InputError for an unstable lattice.
 OpticsResult compute_optics(const Ring& ring, bool with_twiss = true);
+
+/// The ring-mean beta functions, (1/C) integral of beta ds, by trapezoids over the Twiss
+/// points at the element ends (an OpticsResult with its Twiss table over the ring).
+struct RingMeanBeta {
+  double x = 0, y = 0;
+};
+RingMeanBeta ring_mean_beta(const OpticsResult& o);
 /// The same at every element's entrance and the ring's end, as map mode's aperture
 /// guard takes them (MapSettings::linear_optics).
 std::vector<LinearOpticsPoint> map_linear_optics(const Ring& ring);

@@ -106,8 +106,12 @@ double gas_mass_density(const GasProperties& g, double pressure, double temperat
   return gas_number_density(pressure, temperature) * g.molar_mass * 1e-3 / constants::avogadro;
 }
 
+double rossi_greisen_angle(double x, double beta, double p_MeV, double z) {
+  return 13.6 / (beta * p_MeV) * std::abs(z) * std::sqrt(x);
+}
+
 double highland_angle(double x, double beta, double p_MeV, double z) {
-  return 13.6 / (beta * p_MeV) * std::abs(z) * std::sqrt(x) * (1.0 + 0.038 * std::log(x * z * z / (beta * beta)));
+  return rossi_greisen_angle(x, beta, p_MeV, z) * (1.0 + 0.038 * std::log(x * z * z / (beta * beta)));
 }
 
 double bethe_stopping_power(const GasProperties& g, double beta, double gamma, double mass_MeV, double z) {

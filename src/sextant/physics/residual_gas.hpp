@@ -39,6 +39,9 @@ double gas_number_density(double pressure, double temperature);
 /// (1 + 0.038 ln(x z^2/(X0 beta^2))); PDG's accuracy statement: 11 % for
 /// 1e-5 < x/X0 < 100.
 double highland_angle(double x_over_x0, double beta, double p_MeV, double z);
+/// The same without its logarithm, 13.6 MeV/(beta c p) z sqrt(x/X0): the Rossi-Greisen
+/// angle, whose mean square adds over layers (the residual gas's kick per turn).
+double rossi_greisen_angle(double x_over_x0, double beta, double p_MeV, double z);
 
 /// Bethe's mean energy loss, MeV cm^2/g, without the density effect (a gas) and the
 /// shell corrections: K z^2 <Z/A> / beta^2 (ln(2 m_e c^2 beta^2 gamma^2 W_max / I^2)/2 - beta^2),

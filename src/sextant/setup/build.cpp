@@ -548,20 +548,14 @@ std::unique_ptr<GasScattering> build_gas(const Scenario& sc, const Ring& ring) {
   GasScatteringSettings s;
   // Rossi-Greisen (Highland's formula without its logarithm): the mean square angle adds
   // over the turns (docs/theory.md, "Residual gas").
-  s.angle_rms = 13.6 / (ref.beta0 * ref.p0_MeV) * std::abs(z) * std::sqrt(x / p.radiation_length);
+  s.angle_rms = rossi_greisen_angle(x / p.radiation_length, ref.beta0, ref.p0_MeV, z);
   // The lumped kick at s = 0 that grows the emittance as the scattering round the ring
-  // does: d<J>/dturn = <beta> theta^2 / 2 (the ring-average beta, trapezoids over the
-  // Twiss points at the element ends).
+  // does: d<J>/dturn = <beta> theta^2 / 2 (the ring-average beta).
   const OpticsResult o = compute_optics(ring, true);
-  double bx = 0, by = 0;
-  for (std::size_t k = 1; k < o.twiss.size(); ++k) {
-    const double ds = o.twiss[k].s - o.twiss[k - 1].s;
-    bx += 0.5 * ds * (o.twiss[k].beta_x + o.twiss[k - 1].beta_x);
-    by += 0.5 * ds * (o.twiss[k].beta_y + o.twiss[k - 1].beta_y);
-  }
+  const RingMeanBeta mean = ring_mean_beta(o);
   const TwissPoint& t0 = o.twiss.front();
-  s.kick_x = s.angle_rms * std::sqrt(bx / length / t0.beta_x);
-  s.kick_y = s.angle_rms * std::sqrt(by / length / t0.beta_y);
+  s.kick_x = s.angle_rms * std::sqrt(mean.x / t0.beta_x);
+  s.kick_y = s.angle_rms * std::sqrt(mean.y / t0.beta_y);
   s.energy_loss = bethe_stopping_power(p, ref.beta0, ref.gamma0, ref.species.mass_MeV, z) * x / ref.p0_MeV;
   if (g.acceptance_angle > 0)
     s.loss_probability = gas_number_density(g.pressure, g.temperature) * length *

@@ -20,7 +20,6 @@ void GasScattering::turn(TurnContext& ctx) {
       beam.lost[i] = 1;
       beam.lost_turn[i] = ctx.turn - 1;  // lost in the turn just done
       beam.lost_element[i] = kLostToGas;
-      ++lost_;
     }
   }
 }

@@ -27,12 +27,9 @@ class GasScattering : public Observer {
   explicit GasScattering(const GasScatteringSettings& s) : s_(s) {}
   void turn(TurnContext& ctx) override;
   const GasScatteringSettings& settings() const { return s_; }
-  /// Particles lost to single scattering (this process's count since the start or resume).
-  int64_t lost() const { return lost_; }
 
  private:
   GasScatteringSettings s_;
-  int64_t lost_ = 0;
 };
 
 /// The generator the kicks use: the counter-based draws for (seed, particle, turn).
