@@ -92,13 +92,6 @@ int64_t turns_for(const Scenario& sc, const Ring& ring);
 /// before the beam is built.
 struct ResourceEstimate checked_run_resources(const Scenario& sc, const Ring& ring, int threads);
 
-/// control.polarimeter.update_error: the warning (empty if none) when, by the run's end
-/// (`duration`), the loop would wait so long for its counts that the P term's loop factor
-/// interval * |slope| * K_P (slope = d(rate)/dk_s) reaches 2, beyond which a P loop on
-/// this integrating plant oscillates with growing amplitude.
-std::string adaptive_loop_warning(const PolarimeterSettings& p, double period, double kp, double slope,
-                                  double duration);
-
 /// The beam the polarimeter reads, control.polarimeter.beam with auto resolved (cw, ccw
 /// or mean); InputError when beam.direction does not store it.
 std::string polarimeter_beam(const Scenario& sc);

@@ -1,6 +1,7 @@
 #include "sextant/control/control_system.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include "sextant/core/error.hpp"
@@ -264,4 +265,23 @@ void ControlSystem::finish(TurnContext&) {
     last_appended_ = true;
   }
 }
+std::string adaptive_loop_warning(const PolarimeterSettings& p, double period, double kp, double slope,
+                                  double duration) {
+  if (!p.counting || !(p.update_error > 0.0)) return {};
+  // The counts in the down-up pair that give the error (small A P), at the pair's rate at
+  // the run's end: the longest interval, in whole periods.
+  const double needed = 1.0 / (p.analysing_power * p.update_error * p.analysing_power * p.update_error);
+  const double rate = 0.5 * p.efficiency * p.intensity * std::exp(-duration / p.lifetime) / p.lifetime;
+  const double interval = std::max(1.0, std::ceil(needed / rate / period)) * period;
+  const double factor = interval * std::abs(slope) * std::abs(kp);
+  if (factor < 2.0) return {};
+  char b[400];
+  std::snprintf(b, sizeof b,
+                "control.polarimeter.update_error: by the run's end the loop waits about %.3g s for its counts, and "
+                "its P term's loop factor interval * |d(rate)/dk_s| * K_P = %.3g * %.3g * %.3g = %.2g exceeds 2: the "
+                "loop oscillates with growing amplitude there; lower control.pid.kp below %.3g or the error's demand",
+                interval, interval, std::abs(slope), std::abs(kp), factor, 2.0 / (interval * std::abs(slope)));
+  return b;
+}
+
 }  // namespace sextant

@@ -173,4 +173,10 @@ class ControlSystem : public Observer {
   const class Comm* comm_ = nullptr;
   std::vector<double> call_controller(const ControllerInput& in);
 };
+/// control.polarimeter.update_error: the warning (empty if none) when, by the run's end
+/// (`duration`), the loop would wait so long for its counts that the P term's loop factor
+/// interval * |slope| * K_P (slope = d(rate)/dk_s) reaches 2, beyond which a P loop on
+/// this integrating plant oscillates with growing amplitude.
+std::string adaptive_loop_warning(const PolarimeterSettings& p, double period, double kp, double slope,
+                                  double duration);
 }  // namespace sextant
