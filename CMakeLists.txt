@@ -85,7 +85,9 @@ add_library(sextant_core
   src/sextant/physics/residual_gas.cpp
   src/sextant/tracking/gas_scattering.cpp
   src/sextant/physics/rf_noise.cpp
+  src/sextant/physics/ibs.cpp
   src/sextant/tracking/rf_noise.cpp
+  src/sextant/tracking/ibs_kicks.cpp
   src/sextant/app/runner.cpp
   src/sextant/app/map_check.cpp
   src/sextant/app/optimize.cpp

@@ -18,6 +18,7 @@ add_executable(sextant_tests
   physics/test_hybrid696.cpp
   physics/test_residual_gas.cpp
   physics/test_rf_noise.cpp
+  physics/test_ibs.cpp
   physics/test_edges.cpp
   physics/test_convergence.cpp
   physics/test_optics.cpp

@@ -336,6 +336,22 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   st.observers.push_back(out.control.get());
   out.gas = build_gas(sc, ring);
   if (out.gas) st.observers.push_back(out.gas.get());
+  out.ibs = build_ibs(sc, ring);
+  if (out.ibs) {
+    st.observers.push_back(out.ibs.get());
+    // The rates are the injected bunch's: say so when the run is long enough to change it.
+    const IbsRates& r = out.ibs->settings().rates;
+    const double change = std::expm1(std::max({std::abs(r.x), std::abs(r.y), std::abs(r.z)}) * s.tracking.duration);
+    if (change > 0.1) {
+      char b[400];
+      std::snprintf(b, sizeof b,
+                    "ring.ibs: the rates are held at the injected bunch's (x %.3g, y %.3g, z %.3g 1/s), but over "
+                    "tracking.duration they change an emittance or the momentum spread by %.3g %%, and the rates "
+                    "with it: the later growth is approximate",
+                    r.x, r.y, r.z, 100 * change);
+      warn(b);
+    }
+  }
   out.rf_noise = build_rf_noise(sc, ring);
   if (out.rf_noise) {
     st.observers.push_back(out.rf_noise.get());

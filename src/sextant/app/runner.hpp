@@ -15,6 +15,7 @@
 #include "sextant/run/result_tables.hpp"
 #include "sextant/tracking/gas_scattering.hpp"
 #include "sextant/tracking/rf_noise.hpp"
+#include "sextant/tracking/ibs_kicks.hpp"
 #include "sextant/tracking/pacer.hpp"
 
 namespace sextant {
@@ -50,6 +51,7 @@ struct RunOutcome {
   std::unique_ptr<GasScattering> gas;   // ring.gas: the residual gas's kicks (null: none)
   std::unique_ptr<RfNoise> rf_noise;    // ring.rf.noise: the RF system's noise (null: none)
   RfNoiseGrowth rf_noise_growth;        // its predicted growth of synchrotron oscillations (per turn)
+  std::unique_ptr<IbsKicks> ibs;        // ring.ibs: intrabeam scattering's kicks (null: none)
 };
 
 struct RunOptions {

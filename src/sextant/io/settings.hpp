@@ -39,6 +39,12 @@ struct Settings {
       double temperature{};
       double acceptance_angle{};
     } gas;
+    struct Ibs {
+      Choice<"none", "nagaitsev"> model{};
+      double coulomb_log{};
+      double bunch_length{};
+      int64_t bunches{};
+    } ibs;
     int64_t cells{};
     double circumference{};
     struct Quadrupole {

@@ -11,6 +11,8 @@
 #include "sextant/physics/residual_gas.hpp"
 #include "sextant/tracking/gas_scattering.hpp"
 #include "sextant/tracking/rf_noise.hpp"
+#include "sextant/tracking/ibs_kicks.hpp"
+#include "sextant/physics/ibs.hpp"
 #include "sextant/core/constants.hpp"
 #include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/parse.hpp"
@@ -580,5 +582,45 @@ std::unique_ptr<RfNoise> build_rf_noise(const Scenario& sc, const Ring& ring) {
   s.octaves = static_cast<int>(n.octaves);
   s.seed = static_cast<uint64_t>(sc.settings().beam.seed) ^ 0x3C6EF372FE94F82Bull;
   return std::make_unique<RfNoise>(s);
+}
+}  // namespace sextant
+
+namespace sextant {
+std::unique_ptr<IbsKicks> build_ibs(const Scenario& sc, const Ring& ring) {
+  const Settings& st = sc.settings();
+  const auto& c = st.ring.ibs;
+  if (c.model == "none") return nullptr;
+  const auto need = [&](bool ok, const void* key, const char* what) {
+    if (!ok) throw InputError(sc.where(key) + ": " + what + " (ring.ibs.model = nagaitsev)");
+  };
+  need(st.beam.intensity > 0, &st.beam.intensity, "intrabeam scattering needs the bunch's particles");
+  need(st.beam.transverse.emittance_x > 0, &st.beam.transverse.emittance_x, "intrabeam scattering needs the emittance");
+  need(st.beam.transverse.emittance_y > 0, &st.beam.transverse.emittance_y, "intrabeam scattering needs the emittance");
+  need(st.beam.momentum.sigma > 0, &st.beam.momentum.sigma, "intrabeam scattering needs the momentum spread");
+  need(ring.active_rf() != nullptr, &c.model,
+       "intrabeam scattering is computed for a bunch: the ring needs an RF cavity with a voltage");
+  const OpticsResult o = compute_optics(ring, true);
+  const Reference& ref = ring.reference;
+  IbsBeam b;
+  b.particles = st.beam.intensity / static_cast<double>(c.bunches);
+  b.emittance_x = st.beam.transverse.emittance_x;
+  b.emittance_y = st.beam.transverse.emittance_y;
+  b.sigma_delta = st.beam.momentum.sigma;
+  b.bunch_length = c.bunch_length > 0 ? c.bunch_length
+                                      : std::abs(o.slip_factor) * o.circumference * b.sigma_delta /
+                                            (constants::two_pi * o.synchrotron_tune);
+  b.beta = ref.beta0;
+  b.gamma = ref.gamma0;
+  b.mass_MeV = ref.species.mass_MeV;
+  b.charge = ref.species.charge;
+  const double log = c.coulomb_log > 0 ? c.coulomb_log : ibs_coulomb_log(o, b);
+  if (!(log > 0)) throw InputError(sc.where(&c.coulomb_log) + ": the bunch's Coulomb logarithm is " +
+                                   std::to_string(log) + " (not > 0): give ring.ibs.coulomb_log");
+  IbsKickSettings k = ibs_kicks(ibs_rates(o, b, log), o.twiss.front(), b.emittance_x, b.emittance_y, b.sigma_delta,
+                                ref.beta0, ring.revolution_period(), true);
+  k.coulomb_log = log;
+  k.bunch_length = b.bunch_length;
+  k.seed = static_cast<uint64_t>(st.beam.seed) ^ 0xA54FF53A5F1D36F1ull;
+  return std::make_unique<IbsKicks>(k);
 }
 }  // namespace sextant

@@ -57,4 +57,9 @@ std::unique_ptr<class GasScattering> build_gas(const Scenario& sc, const Ring& r
 /// ring.rf.noise.*: the RF system's noise for `ring` (null when every rms is 0), seeded
 /// with beam.seed. InputError when it is asked for and `ring` has no cavity with a voltage.
 std::unique_ptr<class RfNoise> build_rf_noise(const Scenario& sc, const Ring& ring);
+
+/// ring.ibs.*: intrabeam scattering's kicks and damping per turn for `ring` (null for model
+/// none), from the rates of the injected bunch, seeded with beam.seed. InputError when the
+/// bunch has no intensity, emittance or momentum spread, or the ring no RF.
+std::unique_ptr<class IbsKicks> build_ibs(const Scenario& sc, const Ring& ring);
 }  // namespace sextant
