@@ -141,6 +141,13 @@ grep -q "loop factor .* exceeds 2" "$T/cnt-fast.err" && ok "counting: an unstabl
   || bad "counting: warned at a stable gain"
 expect2 "update_error without the counting model" "needs the counting model" \
   "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set control.polarimeter.update_error=1e-3
+# check refuses the stochastic effects' set-ups as run does.
+expect2 "check: intrabeam scattering without the bunch's particles" "needs the bunch's particles" \
+  "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set ring.ibs.model=nagaitsev
+expect2 "check: RF noise without a cavity" "RF noise needs an RF cavity" \
+  "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set ring.rf.enabled=false --set ring.rf.noise.phase=1e-4
+expect2 "check: an unknown gas" "unknown molecule 'Xe'" \
+  "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set ring.gas.pressure=1e-9 --set ring.gas.composition=Xe
 
 # scan: range syntax, scan.csv, scan.json, figure.
 if "$SX" scan "$FIX/../../examples/fixed-sextupole-scan/scenario.yaml" --set beam.particles=4 \

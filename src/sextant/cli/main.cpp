@@ -34,6 +34,9 @@
 #include "sextant/parallel/comm.hpp"
 #include "sextant/run/beam_run.hpp"
 #include "sextant/setup/build.hpp"
+#include "sextant/tracking/ibs_kicks.hpp"
+#include "sextant/tracking/rf_noise.hpp"
+#include "sextant/tracking/gas_scattering.hpp"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -841,6 +844,11 @@ int run_main(int argc, char** argv) {
       // The files a run reads, read as the run reads them (a missing ramp file or a beam
       // file's NaN spin passed as "OK").
       build_ramp(sc, ring, *control);
+      // The stochastic effects' set-up, refused as run refuses it (a gas it does not know,
+      // noise without a cavity, scattering of a bunch with no emittance).
+      build_gas(sc, ring);
+      build_rf_noise(sc, ring);
+      build_ibs(sc, ring);
       std::vector<double> deltas;
       build_beam(sc, ring, deltas);
       const OpticsResult o = compute_optics(ring, false);
