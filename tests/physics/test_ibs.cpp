@@ -66,7 +66,7 @@ double trace_product(const M3& a, const M3& b) {
 }
 
 // The three Bjorken-Mtingwa lambda integrals (x, y, z = momentum) at one Twiss point.
-std::array<double, 3> bm_integrals(const TwissPoint& t, const IbsBeam& b) {
+std::array<double, 3> bm_integrals(const IbsPoint& t, const IbsBeam& b) {
   const double g = b.gamma, phi = t.dpx + t.alpha_x * t.dx / t.beta_x;
   const double hx = (t.dx * t.dx + t.beta_x * t.beta_x * phi * phi) / t.beta_x;
   const double ax = t.beta_x / b.emittance_x, ay = t.beta_y / b.emittance_y;
@@ -103,11 +103,11 @@ std::array<double, 3> bm_integrals(const TwissPoint& t, const IbsBeam& b) {
 }
 
 // Bjorken-Mtingwa's rates, ring-averaged by trapezoids like the library's.
-IbsRates bm_rates(const OpticsResult& o, const IbsBeam& b, double log) {
-  std::array<double, 3> acc{0, 0, 0}, prev = bm_integrals(o.twiss.front(), b);
-  for (std::size_t k = 1; k < o.twiss.size(); ++k) {
-    const std::array<double, 3> cur = bm_integrals(o.twiss[k], b);
-    const double ds = o.twiss[k].s - o.twiss[k - 1].s;
+IbsRates bm_rates(const IbsLattice& o, const IbsBeam& b, double log) {
+  std::array<double, 3> acc{0, 0, 0}, prev = bm_integrals(o.points.front(), b);
+  for (std::size_t k = 1; k < o.points.size(); ++k) {
+    const std::array<double, 3> cur = bm_integrals(o.points[k], b);
+    const double ds = o.points[k].s - o.points[k - 1].s;
     for (std::size_t i = 0; i < 3; ++i) acc[i] += 0.5 * ds * (cur[i] + prev[i]);
     prev = cur;
   }
@@ -137,7 +137,7 @@ IbsBeam proton_bunch(const Reference& ref) {
 
 TEST(Ibs, NagaitsevsFormEqualsTheBjorkenMtingwaIntegralRoundThePapersRing) {
   const Ring ring = build_ring(load_scenario("", {}));
-  const OpticsResult o = compute_optics(ring, true);
+  const IbsLattice o = ibs_lattice(compute_optics(ring, true));
   IbsBeam b = proton_bunch(ring.reference);
   // The default bunch, and one so cold longitudinally that the heat flows into delta.
   for (double sd : {1e-4, 1e-5}) {
@@ -158,12 +158,12 @@ TEST(Ibs, NagaitsevsFormEqualsTheBjorkenMtingwaIntegralRoundThePapersRing) {
 }
 
 TEST(Ibs, WithoutDispersionScatteringOnlyExchangesTheBeamFrameTemperatures) {
-  OpticsResult o;
-  TwissPoint t{};
+  IbsLattice o;
+  IbsPoint t;
   t.beta_x = 20;
   t.beta_y = 30;
-  o.twiss = {t, t};
-  o.twiss[1].s = o.circumference = 100;
+  o.points = {t, t};
+  o.points[1].s = o.circumference = 100;
   const Reference ref = Reference::magic(Species::proton());
   IbsBeam b = proton_bunch(ref);
   for (double sd : {1e-3, 1e-4, 1e-5}) {
@@ -186,7 +186,7 @@ namespace {
 struct Moments {
   double jx = 0, jy = 0, d2 = 0;
 };
-Moments moments(const Particles& beam, const TwissPoint& t, double beta0) {
+Moments moments(const Particles& beam, const IbsPoint& t, double beta0) {
   Moments m;
   const std::size_t n = beam.size();
   for (std::size_t i = 0; i < n; ++i) {
@@ -229,8 +229,7 @@ TEST(Ibs, TheKicksAndTheDampingGrowAndShrinkTheTrackedBeamAtTheRates) {
   // much as their means (exponential, chi-square of one degree): 4000 particles give them
   // to 1.6 % and 2.2 %; 10 % allowed.
   const Ring ring = build_ring(load_scenario("", {"ring.rf.enabled=false"}));
-  const OpticsResult o = compute_optics(ring, true);
-  const TwissPoint& t = o.twiss.front();
+  const IbsPoint t = ibs_lattice(compute_optics(ring, true)).points.front();
   const double t_rev = ring.revolution_period(), beta0 = ring.reference.beta0;
   const double ex = 1e-6, ey = 5e-7, sd = 1e-4;
   const double rate = 0.1 / t_rev;

@@ -153,3 +153,25 @@ TEST(ResidualGas, TheTrackedActionsGrowByBetaThetaSquaredOverTwoPerTurn) {
   EXPECT_EQ(one.beam.px, two.beam.px);
   EXPECT_NE(two.beam.y[3], 0.0);
 }
+
+TEST(ResidualGas, MapModeChecksTheBeamTheGasWillMakeAndMatchesElementTracking) {
+  // A flat beam (no emittance) in a gas dense enough to grow y to ~1.7 mm in 515 turns,
+  // far beyond the 0.1 mm box the injected beam's extremes alone would give map mode (which
+  // then stopped the run). The shadows now include particles at three sigma of the beam
+  // the gas is expected to make, so the box covers it, and the map-mode run gives element
+  // tracking's spin rates (the gas's kicks are the same draws in both modes).
+  std::vector<std::string> sets = {"ring.gas.pressure=1e-4", "tracking.duration=0.002", "output.hdf5=false",
+                                   "control.pid.enabled=false"};
+  RunOutcome element = run_scenario(load_scenario("", sets), RunOptions{});
+  sets.push_back("tracking.mode=map");
+  RunOutcome map = run_scenario(load_scenario("", sets), RunOptions{});
+  ASSERT_EQ(map.result.turns, element.result.turns);
+  EXPECT_EQ(map.result.lost, 0u);
+  double worst = 0;
+  for (std::size_t i = 0; i < element.result.particles.size(); ++i)
+    worst = std::max(worst, std::abs(map.result.particles[i].spin_rate - element.result.particles[i].spin_rate));
+  // The map's shadow-check tolerance, tracking.map.tolerance = 1e-7 rad/s.
+  EXPECT_LT(worst, 1e-7);
+  std::printf("map against element tracking in the gas: worst particle's spin rate %.3g rad/s\n", worst);
+  EXPECT_LT(std::abs(map.result.spin_rate_mean - element.result.spin_rate_mean), 1e-7);
+}

@@ -116,6 +116,51 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
 }
 
 namespace {
+// Map mode's shadows where a growing beam is expected to be at the run's end (the
+// residual gas's kicks add <J> = turns beta(0) kick^2 / 2 a plane; intrabeam scattering's
+// heating rates multiply eps_x, eps_y, sigma_delta^2 by e^(T t)): one particle at three
+// sigma of that beam in each plane that grows (x and px on the ellipse's x extreme, y
+// likewise, delta with its dispersion orbit), and one with all of them. None when nothing
+// grows. (The RF noise's growth of the synchrotron amplitude is not included.)
+std::vector<ParticleState> grown_beam_shadows(const Scenario& sc, const Ring& ring, const GasScattering* gas,
+                                              const IbsKicks* ibs, int64_t turns) {
+  if (!gas && !ibs) return {};
+  const Settings& s = sc.settings();
+  const TwissPoint t = compute_optics(ring, true).twiss.front();
+  double ex = s.beam.transverse.emittance_x, ey = s.beam.transverse.emittance_y;
+  double sd2 = s.beam.momentum.sigma * s.beam.momentum.sigma;
+  double dex = 0, dey = 0, dsd2 = 0;
+  const double n = static_cast<double>(turns), duration = n * ring.revolution_period();
+  if (gas) {
+    dex += n * t.beta_x * gas->settings().kick_x * gas->settings().kick_x / 2;
+    dey += n * t.beta_y * gas->settings().kick_y * gas->settings().kick_y / 2;
+  }
+  if (ibs) {
+    const IbsRates& r = ibs->settings().rates;
+    dex += ex * std::expm1(std::max(r.x, 0.0) * duration);
+    dey += ey * std::expm1(std::max(r.y, 0.0) * duration);
+    dsd2 += sd2 * std::expm1(std::max(r.z, 0.0) * duration);
+  }
+  const double jx = dex > 0 ? 4.5 * (ex + dex) : 0, jy = dey > 0 ? 4.5 * (ey + dey) : 0;
+  const double delta = dsd2 > 0 ? 3 * std::sqrt(sd2 + dsd2) : 0;
+  auto at = [&](double j_x, double j_y, double d) {
+    ParticleState p;
+    const double ax = std::sqrt(2 * j_x * t.beta_x), ay = std::sqrt(2 * j_y * t.beta_y);
+    p.x = t.x_co + ax + t.dx * d;
+    p.px = t.px_co - t.alpha_x * ax / t.beta_x + t.dpx * d;
+    p.y = t.y_co + ay;
+    p.py = t.py_co - t.alpha_y * ay / t.beta_y;
+    p.ptau = ring.reference.beta0 * d;
+    return p;
+  };
+  std::vector<ParticleState> out;
+  if (jx > 0) out.push_back(at(jx, 0, 0));
+  if (jy > 0) out.push_back(at(0, jy, 0));
+  if (delta > 0) out.push_back(at(0, 0, delta));
+  if (out.size() > 1) out.push_back(at(jx, jy, delta));
+  return out;
+}
+
 // A signal during set-up ends the run before any tracking (nothing to resume).
 void check_stop(const RunOptions& opt, const char* stage) {
   if (opt.stop && opt.stop->load() != 0) throw Interrupted(opt.stop->load(), stage);
@@ -373,6 +418,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   MapSettings map;
   if (s.tracking.mode == "map") {
     map = map_settings(sc, *out.control, ramp.get());
+    map.extra_shadows = grown_beam_shadows(sc, ring, out.gas.get(), out.ibs.get(), st.turns);
     st.map = &map;
   }
   if (direction == "ccw") st.beams = {BeamSpec{"ccw", &ring, 0, beam.size(), Frame::ccw()}};

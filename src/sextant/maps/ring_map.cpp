@@ -456,19 +456,22 @@ void RingMap::start(const Ring& ring, const Particles& beam, std::size_t first, 
     for (std::size_t i : {lo, hi})
       if (i != last && std::find(pick.begin(), pick.end(), i) == pick.end()) pick.push_back(i);
   }
+  std::vector<ParticleState> shadows;
+  for (std::size_t i : pick) shadows.push_back(beam.get(i));
+  shadows.insert(shadows.end(), st_.extra_shadows.begin(), st_.extra_shadows.end());
   MapDomain& d = stats_.domain;
   d = MapDomain{};
-  d.shadows = pick.size();
+  d.shadows = shadows.size();
   d.turns = kShadowTurns;
   double box[3] = {0.0, 0.0, 0.0};  // the largest |x|, |y|, |ptau| the shadows reach at a map's entrance
   const double T = static_cast<double>(kShadowTurns) * ring.revolution_period();
-  for (std::size_t g = 0; g < pick.size(); g += kLanes) {
+  for (std::size_t g = 0; g < shadows.size(); g += kLanes) {
     ParticleStateT<Lanes> pe, pm;
     LaneMask alive_e(false), alive_m(false);
     int32_t where[kLanes];
-    std::size_t n = std::min<std::size_t>(kLanes, pick.size() - g);
+    std::size_t n = std::min<std::size_t>(kLanes, shadows.size() - g);
     for (std::size_t l = 0; l < n; ++l) {
-      set_lane(pe, static_cast<int>(l), beam.get(pick[g + l]));
+      set_lane(pe, static_cast<int>(l), shadows[g + l]);
       alive_e[static_cast<int>(l)] = true;
     }
     pm = pe;

@@ -54,11 +54,16 @@ struct MapSettings {
   bool stop_outside = true;
   // The linear optics for the aperture guard (none: the guard's entrance rule).
   LinearOpticsSource linear_optics;
+  // More shadows, at s = 0, besides the beam's extremes: particles where a beam that
+  // grows during the run (residual gas, intrabeam scattering) is expected to reach, so
+  // that the check and the box cover what the beam will be, not only what it was.
+  std::vector<ParticleState> extra_shadows;
 };
 
 /// The maps checked against element tracking on the beam itself (RingMap::start): the
 /// shadows are the beam's extremes (the particles of largest and smallest x, px, y, py,
-/// ptau), tracked kShadowTurns turns both ways from the beam as the run starts; their
+/// ptau) and MapSettings::extra_shadows, tracked kShadowTurns turns both ways from the
+/// beam as the run starts; their
 /// largest differences of the in-plane spin angle and of s_y over those turns, as rates,
 /// and of the orbit, relative to the shadow's amplitude. The box they covered (|x|, |y|,
 /// |ptau| at the maps' entrances, with a tenth to spare) is the domain the run then

@@ -5,7 +5,6 @@
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
-#include "sextant/optics/optics.hpp"
 
 namespace sextant {
 
@@ -44,19 +43,33 @@ void check_beam(const IbsBeam& b) {
 }
 }  // namespace
 
-double ibs_coulomb_log(const OpticsResult& o, const IbsBeam& b) {
+namespace {
+// The ring average (1/C) integral of f ds, trapezoids over the points.
+template <class F>
+double ring_average(const IbsLattice& o, F f) {
+  double sum = 0;
+  for (std::size_t k = 1; k < o.points.size(); ++k)
+    sum += 0.5 * (o.points[k].s - o.points[k - 1].s) * (f(o.points[k]) + f(o.points[k - 1]));
+  return sum / o.circumference;
+}
+void check_lattice(const IbsLattice& o) {
+  if (o.points.size() < 2 || !(o.circumference > 0))
+    throw InputError("intrabeam scattering: the optics have no Twiss table");
+}
+}  // namespace
+
+double ibs_coulomb_log(const IbsLattice& o, const IbsBeam& b) {
   check_beam(b);
-  const RingMeanBeta mean = ring_mean_beta(o);
-  double d = 0;  // the ring-mean horizontal dispersion (trapezoids)
-  for (std::size_t k = 1; k < o.twiss.size(); ++k)
-    d += 0.5 * (o.twiss[k].s - o.twiss[k - 1].s) * (o.twiss[k].dx + o.twiss[k - 1].dx);
-  d /= o.circumference;
+  check_lattice(o);
+  const double bx = ring_average(o, [](const IbsPoint& p) { return p.beta_x; });
+  const double by = ring_average(o, [](const IbsPoint& p) { return p.beta_y; });
+  const double d = ring_average(o, [](const IbsPoint& p) { return p.dx; });
   const double mc2 = b.mass_MeV * 1e6;  // eV
   const double hbar_c = constants::hbar_c_MeV_m * 1e6;  // eV m
-  const double e_trans = 0.5 * (b.gamma * b.gamma - 1) * mc2 * b.emittance_x / mean.x;  // eV, beam frame
+  const double e_trans = 0.5 * (b.gamma * b.gamma - 1) * mc2 * b.emittance_x / bx;  // eV, beam frame
   const double temperature = 2 * e_trans;
-  const double sx = std::sqrt(b.emittance_x * mean.x + d * d * b.sigma_delta * b.sigma_delta);
-  const double sy = std::sqrt(b.emittance_y * mean.y);
+  const double sx = std::sqrt(b.emittance_x * bx + d * d * b.sigma_delta * b.sigma_delta);
+  const double sy = std::sqrt(b.emittance_y * by);
   const double density = b.particles / (8 * std::pow(constants::pi, 1.5) * sx * sy * b.bunch_length);  // 1/m^3
   // Debye length sqrt(eps0 T/(n q^2)) with eps0 = e / (4 pi alpha hbar c[eV m]), T in eV.
   const double debye =
@@ -66,7 +79,7 @@ double ibs_coulomb_log(const OpticsResult& o, const IbsBeam& b) {
   return std::log(std::min(sx, debye) / std::max(closest, quantum));
 }
 
-IbsLocal ibs_nagaitsev_local(const TwissPoint& t, const IbsBeam& b) {
+IbsLocal ibs_nagaitsev_local(const IbsPoint& t, const IbsBeam& b) {
   const double g2 = b.gamma * b.gamma, sd2 = b.sigma_delta * b.sigma_delta;
   const double phi = t.dpx + t.alpha_x * t.dx / t.beta_x;  // D' - beta' D / (2 beta)
   const double ax = t.beta_x / b.emittance_x, ay = t.beta_y / b.emittance_y;
@@ -86,18 +99,20 @@ IbsLocal ibs_nagaitsev_local(const TwissPoint& t, const IbsBeam& b) {
   return {t.beta_x / area * (sx + sp * dd + sxp), t.beta_y / area * (r2 + r3 - 2 * r1), sp / area};
 }
 
-IbsRates ibs_rates(const OpticsResult& o, const IbsBeam& b, double coulomb_log) {
+IbsRates ibs_rates(const IbsLattice& o, const IbsBeam& b, double coulomb_log) {
   check_beam(b);
-  if (o.twiss.size() < 2) throw InputError("intrabeam scattering: the optics have no Twiss table");
+  check_lattice(o);
   if (!(coulomb_log > 0)) throw InputError("intrabeam scattering: the Coulomb logarithm must be > 0");
-  IbsLocal sum, prev = ibs_nagaitsev_local(o.twiss.front(), b);
-  for (std::size_t k = 1; k < o.twiss.size(); ++k) {
-    const IbsLocal cur = ibs_nagaitsev_local(o.twiss[k], b);
-    const double ds = o.twiss[k].s - o.twiss[k - 1].s;
-    sum.x += 0.5 * ds * (cur.x + prev.x);
-    sum.y += 0.5 * ds * (cur.y + prev.y);
-    sum.z += 0.5 * ds * (cur.z + prev.z);
-    prev = cur;
+  // One pass: the three local integrands at each point, averaged by trapezoids.
+  std::vector<IbsLocal> local;
+  local.reserve(o.points.size());
+  for (const IbsPoint& p : o.points) local.push_back(ibs_nagaitsev_local(p, b));
+  IbsLocal sum;
+  for (std::size_t k = 1; k < local.size(); ++k) {
+    const double ds = o.points[k].s - o.points[k - 1].s;
+    sum.x += 0.5 * ds * (local[k].x + local[k - 1].x);
+    sum.y += 0.5 * ds * (local[k].y + local[k - 1].y);
+    sum.z += 0.5 * ds * (local[k].z + local[k - 1].z);
   }
   // N r0^2 c ln(Lambda) / (12 pi beta^3 gamma^5 sigma_s) (Eq. 28), r0 = Z^2 alpha hbar c / (m c^2).
   const double r0 = b.charge * b.charge * constants::fine_structure * constants::hbar_c_MeV_m / b.mass_MeV;

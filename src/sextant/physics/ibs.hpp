@@ -15,8 +15,19 @@
 
 namespace sextant {
 
-struct OpticsResult;
-struct TwissPoint;
+/// The linear optics at one point of the ring, as the rates need them (from the Twiss
+/// table: setup/build.hpp's ibs_lattice), and the closed orbit there for the kicks.
+struct IbsPoint {
+  double s = 0;
+  double beta_x = 0, alpha_x = 0, beta_y = 0, alpha_y = 0;
+  double dx = 0, dpx = 0;  // dispersion dx/d(delta), dpx/d(delta)
+  double x_co = 0, px_co = 0, y_co = 0, py_co = 0;
+};
+/// The points round the ring, s from 0 to the circumference.
+struct IbsLattice {
+  std::vector<IbsPoint> points;
+  double circumference = 0;
+};
 
 /// Carlson's symmetric elliptic integral of the second kind,
 /// R_D(x, y, z) = (3/2) int_0^inf dt / ((t + x)^(1/2) (t + y)^(1/2) (t + z)^(3/2)),
@@ -42,15 +53,15 @@ struct IbsRates {
 /// smaller of the rms horizontal size and the beam-frame Debye length, b_min the larger of
 /// the classical distance of closest approach and the quantum diffraction limit, at a
 /// beam-frame temperature of twice the transverse kinetic energy (gamma^2 - 1) m c^2 eps_x / (2 <beta_x>).
-double ibs_coulomb_log(const OpticsResult& o, const IbsBeam& b);
+double ibs_coulomb_log(const IbsLattice& o, const IbsBeam& b);
 
 /// The local integrands of Nagaitsev's Eqs. 30-32 at one Twiss point (per m^2 of the beam's
 /// cross-section; the rates are their ring averages times the common constant).
 struct IbsLocal {
   double x = 0, y = 0, z = 0;
 };
-IbsLocal ibs_nagaitsev_local(const TwissPoint& t, const IbsBeam& b);
+IbsLocal ibs_nagaitsev_local(const IbsPoint& t, const IbsBeam& b);
 
-/// The ring-averaged rates (needs the Twiss table), with coulomb_log (> 0).
-IbsRates ibs_rates(const OpticsResult& o, const IbsBeam& b, double coulomb_log);
+/// The ring-averaged rates (trapezoids over the points), with coulomb_log (> 0).
+IbsRates ibs_rates(const IbsLattice& o, const IbsBeam& b, double coulomb_log);
 }  // namespace sextant

@@ -586,6 +586,14 @@ std::unique_ptr<RfNoise> build_rf_noise(const Scenario& sc, const Ring& ring) {
 }  // namespace sextant
 
 namespace sextant {
+IbsLattice ibs_lattice(const OpticsResult& o) {
+  IbsLattice l;
+  l.circumference = o.circumference;
+  for (const TwissPoint& t : o.twiss)
+    l.points.push_back({t.s, t.beta_x, t.alpha_x, t.beta_y, t.alpha_y, t.dx, t.dpx, t.x_co, t.px_co, t.y_co, t.py_co});
+  return l;
+}
+
 std::unique_ptr<IbsKicks> build_ibs(const Scenario& sc, const Ring& ring) {
   const Settings& st = sc.settings();
   const auto& c = st.ring.ibs;
@@ -613,10 +621,11 @@ std::unique_ptr<IbsKicks> build_ibs(const Scenario& sc, const Ring& ring) {
   b.gamma = ref.gamma0;
   b.mass_MeV = ref.species.mass_MeV;
   b.charge = ref.species.charge;
-  const double log = c.coulomb_log > 0 ? c.coulomb_log : ibs_coulomb_log(o, b);
+  const IbsLattice lattice = ibs_lattice(o);
+  const double log = c.coulomb_log > 0 ? c.coulomb_log : ibs_coulomb_log(lattice, b);
   if (!(log > 0)) throw InputError(sc.where(&c.coulomb_log) + ": the bunch's Coulomb logarithm is " +
                                    std::to_string(log) + " (not > 0): give ring.ibs.coulomb_log");
-  IbsKickSettings k = ibs_kicks(ibs_rates(o, b, log), o.twiss.front(), b.emittance_x, b.emittance_y, b.sigma_delta,
+  IbsKickSettings k = ibs_kicks(ibs_rates(lattice, b, log), lattice.points.front(), b.emittance_x, b.emittance_y, b.sigma_delta,
                                 ref.beta0, ring.revolution_period(), true);
   k.coulomb_log = log;
   k.bunch_length = b.bunch_length;

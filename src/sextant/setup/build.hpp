@@ -62,4 +62,7 @@ std::unique_ptr<class RfNoise> build_rf_noise(const Scenario& sc, const Ring& ri
 /// none), from the rates of the injected bunch, seeded with beam.seed. InputError when the
 /// bunch has no intensity, emittance or momentum spread, or the ring no RF.
 std::unique_ptr<class IbsKicks> build_ibs(const Scenario& sc, const Ring& ring);
+
+/// The Twiss table's points as intrabeam scattering takes them (physics/ibs.hpp).
+struct IbsLattice ibs_lattice(const struct OpticsResult& o);
 }  // namespace sextant

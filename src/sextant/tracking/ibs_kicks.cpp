@@ -3,11 +3,10 @@
 #include <cmath>
 
 #include "sextant/core/counter_random.hpp"
-#include "sextant/optics/optics.hpp"
 
 namespace sextant {
 
-IbsKickSettings ibs_kicks(const IbsRates& r, const TwissPoint& t, double eps_x, double eps_y, double sigma_delta,
+IbsKickSettings ibs_kicks(const IbsRates& r, const IbsPoint& t, double eps_x, double eps_y, double sigma_delta,
                           double beta0, double t_rev, bool bunched) {
   IbsKickSettings k;
   k.rates = r;

@@ -29,10 +29,10 @@ struct IbsKickSettings {
 };
 
 /// The per-turn kicks and damping factors that give `rates` for a beam of emittances
-/// eps_x, eps_y and momentum spread sigma_delta at the Twiss point t (s = 0), one turn
+/// eps_x, eps_y and momentum spread sigma_delta at the optics t of s = 0, one turn
 /// lasting t_rev; `bunched`: the momentum kick's variance is shared with the bunch length
 /// by the synchrotron motion (twice the variance for the same sigma_delta^2 rate).
-IbsKickSettings ibs_kicks(const IbsRates& rates, const struct TwissPoint& t, double eps_x, double eps_y,
+IbsKickSettings ibs_kicks(const IbsRates& rates, const IbsPoint& t, double eps_x, double eps_y,
                           double sigma_delta, double beta0, double t_rev, bool bunched);
 
 class IbsKicks : public Observer {
