@@ -22,6 +22,7 @@
 
 #include "sextant/core/constants.hpp"
 #include "sextant/core/reference.hpp"
+#include "sextant/core/serialize.hpp"
 #include "sextant/core/species.hpp"
 #include "sextant/io/scenario.hpp"
 #include "sextant/optics/optics.hpp"
@@ -264,4 +265,89 @@ TEST(Ibs, TheKicksAndTheDampingGrowAndShrinkTheTrackedBeamAtTheRates) {
   EXPECT_NEAR(c.jx / m.jx / std::pow(1 - 0.02, turns), 1.0, 0.01);
   EXPECT_NEAR(c.jy / m.jy / std::pow(1 - 0.03, turns), 1.0, 0.01);
   EXPECT_NEAR(c.d2 / m.d2 / std::pow(1 - 0.01, turns), 1.0, 0.01);
+}
+
+namespace {
+// The bunch's evolution d eps/dt = T(eps) eps by classical Runge-Kutta (the matched bunch
+// length following sigma_delta), the rates from ibs_rates at every stage.
+IbsBeam integrate(const IbsLattice& l, IbsBeam b, double log, double duration, int steps) {
+  const double h = duration / steps, s0 = b.bunch_length / b.sigma_delta;
+  auto f = [&](const std::array<double, 3>& y) {  // y = (eps_x, eps_y, sigma_delta^2)
+    IbsBeam c = b;
+    c.emittance_x = y[0];
+    c.emittance_y = y[1];
+    c.sigma_delta = std::sqrt(y[2]);
+    c.bunch_length = s0 * c.sigma_delta;
+    const IbsRates r = ibs_rates(l, c, log);
+    return std::array<double, 3>{r.x * y[0], r.y * y[1], r.z * y[2]};
+  };
+  std::array<double, 3> y{b.emittance_x, b.emittance_y, b.sigma_delta * b.sigma_delta};
+  for (int i = 0; i < steps; ++i) {
+    auto add = [](std::array<double, 3> a, const std::array<double, 3>& d, double w) {
+      for (std::size_t k = 0; k < 3; ++k) a[k] += w * d[k];
+      return a;
+    };
+    const auto k1 = f(y), k2 = f(add(y, k1, h / 2)), k3 = f(add(y, k2, h / 2)), k4 = f(add(y, k3, h));
+    for (std::size_t k = 0; k < 3; ++k) y[k] += h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
+  }
+  b.emittance_x = y[0];
+  b.emittance_y = y[1];
+  b.sigma_delta = std::sqrt(y[2]);
+  b.bunch_length = s0 * b.sigma_delta;
+  return b;
+}
+}  // namespace
+
+TEST(Ibs, TheRatesFollowTheBunchAsAnIntegratorOfTheirEquationsDoes) {
+  // 3e10 protons: over 1e6 turns (3.9 s) eps_y grows by 60 % and the rates fall with it. The
+  // model (advanced every turn at rates recomputed after every 1 % change) against
+  // Runge-Kutta on the same rates (200 steps): the held rates are up to ~1.5 % off
+  // between recomputations, so the model is within 1 % (measured 0.34 %) and, at 0.1 %,
+  // ten times closer (0.035 %).
+  const Ring ring = build_ring(load_scenario("", {}));
+  IbsModel m;
+  m.lattice = ibs_lattice(compute_optics(ring, true));
+  m.beam = proton_bunch(ring.reference);
+  m.beam.particles = 3e10;
+  m.coulomb_log = 20.0;
+  m.t_rev = ring.revolution_period();
+  const int64_t turns = 1000000;
+  const IbsBeam want = integrate(m.lattice, m.beam, 20.0, static_cast<double>(turns) * m.t_rev, 200);
+  EXPECT_GT(want.emittance_y / m.beam.emittance_y, 1.5);
+  double error[2];
+  int i = 0;
+  for (double threshold : {1e-2, 1e-3}) {
+    m.recompute = threshold;
+    IbsKicks k(m);
+    const IbsBeam predicted = k.predict(turns);
+    for (int64_t n = 0; n < turns; ++n) k.advance();
+    const IbsBeam& got = k.bunch();
+    error[i] = std::max({std::abs(got.emittance_x / want.emittance_x - 1), std::abs(got.emittance_y / want.emittance_y - 1),
+                         std::abs(got.sigma_delta / want.sigma_delta - 1)});
+    std::printf("recompute at %g: %lld recomputations, largest relative difference from Runge-Kutta %.3g; "
+                "predicted eps_y %.4g of the advanced\n",
+                threshold, static_cast<long long>(k.recomputations()), error[i],
+                predicted.emittance_y / got.emittance_y);
+    EXPECT_NEAR(predicted.emittance_y / got.emittance_y, 1.0, 2 * threshold);
+    ++i;
+  }
+  EXPECT_LT(error[0], 1e-2);
+  EXPECT_LT(error[1], 0.2 * error[0]);
+  // A checkpoint of the model halfway, read into a fresh one: the same bits at the end.
+  m.recompute = 1e-2;
+  IbsKicks a(m), b(m);
+  for (int64_t n = 0; n < turns / 2; ++n) a.advance();
+  Writer w;
+  Archive out(w);
+  a.transfer(out);
+  Reader r(w.data());
+  Archive in(r);
+  b.transfer(in);
+  for (int64_t n = turns / 2; n < turns; ++n) {
+    a.advance();
+    b.advance();
+  }
+  EXPECT_EQ(a.bunch().emittance_y, b.bunch().emittance_y);
+  EXPECT_EQ(a.settings().kick_y, b.settings().kick_y);
+  EXPECT_EQ(a.recomputations(), b.recomputations());
 }

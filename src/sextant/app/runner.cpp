@@ -116,33 +116,47 @@ uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
 }
 
 namespace {
-// Map mode's shadows where a growing beam is expected to be at the run's end (the
-// residual gas's kicks add <J> = turns beta(0) kick^2 / 2 a plane; intrabeam scattering's
-// heating rates multiply eps_x, eps_y, sigma_delta^2 by e^(T t)): one particle at three
-// sigma of that beam in each plane that grows (x and px on the ellipse's x extreme, y
-// likewise, delta with its dispersion orbit), and one with all of them. None when nothing
-// grows. (The RF noise's growth of the synchrotron amplitude is not included.)
-std::vector<ParticleState> grown_beam_shadows(const Scenario& sc, const Ring& ring, const GasScattering* gas,
-                                              const IbsKicks* ibs, int64_t turns) {
+// Map mode's shadows where a growing beam's extremes are expected to be at the run's end:
+// the injected beam's largest action in each plane (about each particle's closed orbit)
+// and largest |delta|, plus the three-sigma tail of the growth the residual gas (<J> by
+// turns beta(0) kick^2 / 2) and intrabeam scattering's heating (its bunch model's
+// prediction) add by diffusion. One shadow per plane that grows, and one with all of
+// them; none when nothing grows. (The RF noise's growth of the synchrotron amplitude is
+// not included.)
+std::vector<ParticleState> grown_beam_shadows(const Ring& ring, const Particles& beam,
+                                              const GasScattering* gas, const IbsKicks* ibs, int64_t turns) {
   if (!gas && !ibs) return {};
-  const Settings& s = sc.settings();
   const TwissPoint t = compute_optics(ring, true).twiss.front();
-  double ex = s.beam.transverse.emittance_x, ey = s.beam.transverse.emittance_y;
-  double sd2 = s.beam.momentum.sigma * s.beam.momentum.sigma;
+  const double beta0 = ring.reference.beta0;
+  double jx = 0, jy = 0, dmax = 0;  // the injected extremes
+  for (std::size_t i = 0; i < beam.size(); ++i) {
+    if (beam.lost[i]) continue;
+    const double d = beam.ptau[i] / beta0;
+    const double x = beam.x[i] - t.x_co - t.dx * d, xp = beam.px[i] - t.px_co - t.dpx * d;
+    const double y = beam.y[i] - t.y_co, yp = beam.py[i] - t.py_co;
+    jx = std::max(jx, 0.5 * ((1 + t.alpha_x * t.alpha_x) / t.beta_x * x * x + 2 * t.alpha_x * x * xp + t.beta_x * xp * xp));
+    jy = std::max(jy, 0.5 * ((1 + t.alpha_y * t.alpha_y) / t.beta_y * y * y + 2 * t.alpha_y * y * yp + t.beta_y * yp * yp));
+    dmax = std::max(dmax, std::abs(d));
+  }
+  // The growth of <J> (and of sigma_delta^2) over the run: the gas's, and intrabeam
+  // scattering's by its bunch model (heating only).
   double dex = 0, dey = 0, dsd2 = 0;
-  const double n = static_cast<double>(turns), duration = n * ring.revolution_period();
+  const double n = static_cast<double>(turns);
   if (gas) {
     dex += n * t.beta_x * gas->settings().kick_x * gas->settings().kick_x / 2;
     dey += n * t.beta_y * gas->settings().kick_y * gas->settings().kick_y / 2;
   }
   if (ibs) {
-    const IbsRates& r = ibs->settings().rates;
-    dex += ex * std::expm1(std::max(r.x, 0.0) * duration);
-    dey += ey * std::expm1(std::max(r.y, 0.0) * duration);
-    dsd2 += sd2 * std::expm1(std::max(r.z, 0.0) * duration);
+    const IbsBeam& now = ibs->bunch();
+    const IbsBeam end = ibs->predict(turns);
+    dex += std::max(0.0, end.emittance_x - now.emittance_x);
+    dey += std::max(0.0, end.emittance_y - now.emittance_y);
+    dsd2 += std::max(0.0, end.sigma_delta * end.sigma_delta - now.sigma_delta * now.sigma_delta);
   }
-  const double jx = dex > 0 ? 4.5 * (ex + dex) : 0, jy = dey > 0 ? 4.5 * (ey + dey) : 0;
-  const double delta = dsd2 > 0 ? 3 * std::sqrt(sd2 + dsd2) : 0;
+  // Both grow by diffusion (random kicks): the extreme particle's J by the growth's
+  // three-sigma tail, 4.5 times its mean; |delta| by three sigma of its growth.
+  const double jxe = jx + 4.5 * dex, jye = jy + 4.5 * dey, de = std::sqrt(dmax * dmax + 9 * dsd2);
+  const bool grow_x = dex > 0, grow_y = dey > 0, grow_d = dsd2 > 0;
   auto at = [&](double j_x, double j_y, double d) {
     ParticleState p;
     const double ax = std::sqrt(2 * j_x * t.beta_x), ay = std::sqrt(2 * j_y * t.beta_y);
@@ -150,14 +164,14 @@ std::vector<ParticleState> grown_beam_shadows(const Scenario& sc, const Ring& ri
     p.px = t.px_co - t.alpha_x * ax / t.beta_x + t.dpx * d;
     p.y = t.y_co + ay;
     p.py = t.py_co - t.alpha_y * ay / t.beta_y;
-    p.ptau = ring.reference.beta0 * d;
+    p.ptau = beta0 * d;
     return p;
   };
   std::vector<ParticleState> out;
-  if (jx > 0) out.push_back(at(jx, 0, 0));
-  if (jy > 0) out.push_back(at(0, jy, 0));
-  if (delta > 0) out.push_back(at(0, 0, delta));
-  if (out.size() > 1) out.push_back(at(jx, jy, delta));
+  if (grow_x) out.push_back(at(jxe, 0, 0));
+  if (grow_y) out.push_back(at(0, jye, 0));
+  if (grow_d) out.push_back(at(0, 0, de));
+  if (out.size() > 1) out.push_back(at(jxe, jye, de));
   return out;
 }
 
@@ -384,18 +398,6 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   out.ibs = build_ibs(sc, ring);
   if (out.ibs) {
     st.observers.push_back(out.ibs.get());
-    // The rates are the injected bunch's: say so when the run is long enough to change it.
-    const IbsRates& r = out.ibs->settings().rates;
-    const double change = std::expm1(std::max({std::abs(r.x), std::abs(r.y), std::abs(r.z)}) * s.tracking.duration);
-    if (change > 0.1) {
-      char b[400];
-      std::snprintf(b, sizeof b,
-                    "ring.ibs: the rates are held at the injected bunch's (x %.3g, y %.3g, z %.3g 1/s), but over "
-                    "tracking.duration they change an emittance or the momentum spread by %.3g %%, and the rates "
-                    "with it: the later growth is approximate",
-                    r.x, r.y, r.z, 100 * change);
-      warn(b);
-    }
   }
   out.rf_noise = build_rf_noise(sc, ring);
   if (out.rf_noise) {
@@ -418,7 +420,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   MapSettings map;
   if (s.tracking.mode == "map") {
     map = map_settings(sc, *out.control, ramp.get());
-    map.extra_shadows = grown_beam_shadows(sc, ring, out.gas.get(), out.ibs.get(), st.turns);
+    map.extra_shadows = grown_beam_shadows(ring, beam, out.gas.get(), out.ibs.get(), st.turns);
     st.map = &map;
   }
   if (direction == "ccw") st.beams = {BeamSpec{"ccw", &ring, 0, beam.size(), Frame::ccw()}};

@@ -90,7 +90,7 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"ring.ibs.model", K::Choice, "none", "",
        "intrabeam scattering: none, or nagaitsev (Bjorken-Mtingwa in Nagaitsev's form, no vertical dispersion): "
        "rates for the injected bunch (beam.intensity / ring.ibs.bunches particles, beam.transverse.emittance_x/_y, "
-       "beam.momentum.sigma), applied as kicks and damping every turn"},
+       "beam.momentum.sigma), recomputed as the bunch grows, applied as kicks and damping every turn"},
        [](Settings& x) -> auto& { return x.ring.ibs.model; }),
       at({"ring.ibs.coulomb_log", K::Real, "0", "1",
        "the Coulomb logarithm; 0: from the bunch (its Debye length and closest approach)", 0, 100},

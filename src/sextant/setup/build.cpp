@@ -621,15 +621,13 @@ std::unique_ptr<IbsKicks> build_ibs(const Scenario& sc, const Ring& ring) {
   b.gamma = ref.gamma0;
   b.mass_MeV = ref.species.mass_MeV;
   b.charge = ref.species.charge;
-  const IbsLattice lattice = ibs_lattice(o);
-  const double log = c.coulomb_log > 0 ? c.coulomb_log : ibs_coulomb_log(lattice, b);
-  if (!(log > 0)) throw InputError(sc.where(&c.coulomb_log) + ": the bunch's Coulomb logarithm is " +
-                                   std::to_string(log) + " (not > 0): give ring.ibs.coulomb_log");
-  IbsKickSettings k = ibs_kicks(ibs_rates(lattice, b, log), lattice.points.front(), b.emittance_x, b.emittance_y, b.sigma_delta,
-                                ref.beta0, ring.revolution_period(), true);
-  k.coulomb_log = log;
-  k.bunch_length = b.bunch_length;
-  k.seed = static_cast<uint64_t>(st.beam.seed) ^ 0xA54FF53A5F1D36F1ull;
-  return std::make_unique<IbsKicks>(k);
+  IbsModel m;
+  m.lattice = ibs_lattice(o);
+  m.beam = b;
+  m.coulomb_log = c.coulomb_log;  // 0: the bunch's, recomputed with the rates
+  m.t_rev = ring.revolution_period();
+  m.bunched = true;
+  m.seed = static_cast<uint64_t>(st.beam.seed) ^ 0xA54FF53A5F1D36F1ull;
+  return std::make_unique<IbsKicks>(m);
 }
 }  // namespace sextant

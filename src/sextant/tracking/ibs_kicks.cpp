@@ -1,8 +1,12 @@
 #include "sextant/tracking/ibs_kicks.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "sextant/core/counter_random.hpp"
+#include "sextant/core/error.hpp"
+#include "sextant/core/serialize.hpp"
 
 namespace sextant {
 
@@ -41,6 +45,71 @@ IbsKickSettings ibs_kicks(const IbsRates& r, const IbsPoint& t, double eps_x, do
   return k;
 }
 
+IbsKicks::IbsKicks(const IbsModel& m) : model_(true), m_(m), now_(m.beam), ref_(m.beam) {
+  compute();
+  initial_ = s_;
+}
+
+void IbsKicks::compute() {
+  const double log = m_.coulomb_log > 0 ? m_.coulomb_log : ibs_coulomb_log(m_.lattice, ref_);
+  if (!(log > 0)) throw InputError("intrabeam scattering: the bunch's Coulomb logarithm is " + std::to_string(log) +
+                                   " (not > 0): give ring.ibs.coulomb_log");
+  s_ = ibs_kicks(ibs_rates(m_.lattice, ref_, log), m_.lattice.points.front(), ref_.emittance_x, ref_.emittance_y,
+                 ref_.sigma_delta, ref_.beta, m_.t_rev, m_.bunched);
+  s_.coulomb_log = log;
+  s_.bunch_length = ref_.bunch_length;
+  s_.seed = m_.seed;
+}
+
+void IbsKicks::advance() {
+  if (!model_) return;
+  const IbsRates& r = s_.rates;
+  now_.emittance_x *= 1 + r.x * m_.t_rev;
+  now_.emittance_y *= 1 + r.y * m_.t_rev;
+  const double f = std::sqrt(1 + r.z * m_.t_rev);  // sigma_delta; a matched bunch's length with it
+  now_.sigma_delta *= f;
+  now_.bunch_length *= f;
+  follow();
+}
+
+void IbsKicks::follow() {
+  const auto moved = [&](double a, double b) { return std::abs(a / b - 1) > m_.recompute; };
+  if (moved(now_.emittance_x, ref_.emittance_x) || moved(now_.emittance_y, ref_.emittance_y) ||
+      moved(now_.sigma_delta * now_.sigma_delta, ref_.sigma_delta * ref_.sigma_delta)) {
+    ref_ = now_;
+    compute();
+    ++recomputations_;
+  }
+}
+
+IbsBeam IbsKicks::predict(int64_t turns) const {
+  IbsKicks k = *this;
+  while (turns > 0 && k.model_) {
+    // Chunks of turns over which no rate moves the bunch by more than a tenth of the
+    // recomputation threshold: (1 + T t_rev)^n at the held rates, then the check.
+    const IbsRates& r = k.s_.rates;
+    const double fastest = std::max({std::abs(r.x), std::abs(r.y), std::abs(r.z), 1e-300}) * m_.t_rev;
+    const int64_t n = std::clamp<int64_t>(static_cast<int64_t>(0.1 * m_.recompute / fastest), 1, turns);
+    const double dn = static_cast<double>(n);
+    k.now_.emittance_x *= std::pow(1 + r.x * m_.t_rev, dn);
+    k.now_.emittance_y *= std::pow(1 + r.y * m_.t_rev, dn);
+    const double f = std::pow(1 + r.z * m_.t_rev, 0.5 * dn);
+    k.now_.sigma_delta *= f;
+    k.now_.bunch_length *= f;
+    k.follow();
+    turns -= n;
+  }
+  return k.now_;
+}
+
+void IbsKicks::transfer(Archive& a) {
+  if (!model_) return;
+  for (IbsBeam* b : {&now_, &ref_})
+    for (double* v : {&b->emittance_x, &b->emittance_y, &b->sigma_delta, &b->bunch_length}) a.pod(*v);
+  a.pod(recomputations_);
+  if (a.reading()) compute();
+}
+
 void IbsKicks::turn(TurnContext& ctx) {
   Particles& beam = ctx.beam();
   const uint64_t turn = static_cast<uint64_t>(ctx.turn);
@@ -66,5 +135,6 @@ void IbsKicks::turn(TurnContext& ctx) {
     p.py += s_.kick_y * a.normal[1];
     beam.set(i, p);
   }
+  advance();
 }
 }  // namespace sextant

@@ -5,8 +5,11 @@
 // each plane whose rate cools gets its betatron (or momentum) deviation scaled down by the
 // factor that shrinks the emittance at its rate. The momentum kicks at s = 0 also heat x
 // through the dispersion there (H(0) Delta delta^2 / 2 per kick); the x kick or damping
-// makes up the rest of the x rate. The rates are held at their values for the injected
-// beam (physics/ibs.hpp). Random numbers: counter-based, keyed by (seed, particle, turn).
+// makes up the rest of the x rate. The rates follow the bunch: a model of it (its
+// emittances and momentum spread, advanced every turn at the rates) recomputes them
+// (physics/ibs.hpp) whenever it has changed by IbsModel::recompute since they were last
+// computed; the model is in the checkpoints. Random numbers: counter-based, keyed by
+// (seed, particle, turn).
 #include <cstdint>
 
 #include "sextant/physics/ibs.hpp"
@@ -35,13 +38,45 @@ struct IbsKickSettings {
 IbsKickSettings ibs_kicks(const IbsRates& rates, const IbsPoint& t, double eps_x, double eps_y,
                           double sigma_delta, double beta0, double t_rev, bool bunched);
 
+/// What the rates are computed from as the bunch evolves: the ring's optics, the bunch
+/// at injection, the Coulomb logarithm (fixed, or 0: recomputed from the bunch each time).
+struct IbsModel {
+  IbsLattice lattice;
+  IbsBeam beam;
+  double coulomb_log = 0;
+  double t_rev = 0;
+  bool bunched = true;
+  double recompute = 0.01;  // relative change of eps_x, eps_y or sigma_delta^2 that recomputes the rates
+  uint64_t seed = 1;
+};
+
 class IbsKicks : public Observer {
  public:
-  explicit IbsKicks(const IbsKickSettings& s) : s_(s) {}
+  /// Rates held at s.rates (the kicks' own tests).
+  explicit IbsKicks(const IbsKickSettings& s) : s_(s), initial_(s) {}
+  /// Rates that follow the bunch model m (the run's).
+  explicit IbsKicks(const IbsModel& m);
   void turn(TurnContext& ctx) override;
+  void transfer(Archive& a) override;
   const IbsKickSettings& settings() const { return s_; }
+  /// The rates and the bunch at injection (summary.json's ibs_rate_*), and the model's
+  /// bunch now and how often it recomputed the rates.
+  const IbsKickSettings& initial() const { return initial_; }
+  const IbsBeam& bunch() const { return now_; }
+  int64_t recomputations() const { return recomputations_; }
+  /// Advances the model one turn (and recomputes the rates when it has moved enough).
+  void advance();
+  /// The model's bunch `turns` turns from now (in chunks over which no rate moves it by
+  /// more than a tenth of the threshold), this observer unchanged.
+  IbsBeam predict(int64_t turns) const;
 
  private:
-  IbsKickSettings s_;
+  void compute();
+  void follow();  // recompute the rates if the bunch has moved enough since
+  IbsKickSettings s_, initial_;
+  bool model_ = false;
+  IbsModel m_;
+  IbsBeam now_, ref_;  // the bunch now, and where the rates were last computed
+  int64_t recomputations_ = 0;
 };
 }  // namespace sextant
