@@ -30,10 +30,13 @@ if "$MPI" "${FLAGS[@]}" -np 2 "$SX" scan "${SCAN[@]}" -o "$T/s2" > "$T/s2.log" 2
 else bad "mpirun scan: $(cat "$T/s2.log")"; fi
 # SIGTERM under MPI: multi-rank runs write no checkpoint, so the message must not offer
 # --resume (it did), and the partial outputs say incomplete.
-"$MPI" "${FLAGS[@]}" -np 2 "$SX" run --set tracking.duration=1 --set output.figures=false -o "$T/term" \
+"$MPI" "${FLAGS[@]}" -np 2 "$SX" run --set tracking.duration=3 --set output.figures=false -o "$T/term" \
   > "$T/term.log" 2>&1 &
 pid=$!
-sleep 2.5
+# Signal once the run is under way (its directory's scenario.yaml written), not after a
+# fixed time: a loaded machine starts mpirun's ranks late.
+for _ in $(seq 200); do [ -e "$T/term/scenario.yaml" ] && break; sleep 0.1; done
+sleep 1
 kill -TERM $pid
 wait $pid
 if grep -q "write no checkpoint" "$T/term.log" && ! grep -q -- "--resume" "$T/term.log"; then
