@@ -34,57 +34,55 @@ int64_t turns_for(const Scenario& sc, const Ring& ring) {
   return std::max<int64_t>(1, std::llround(std::ceil(s.tracking.duration * ring.revolution_frequency() - 1e-9)));
 }
 
-double closed_orbit_rate(const Ring& ring, double delta) {
+namespace {
+// In-plane spin rate of a particle launched on its closed orbit at delta (tau = 0) and
+// tracked `turns` turns (with RF or not): the spin angle gathered element by element over
+// the particle's own time.
+double tracked_spin_rate(const Ring& ring, double delta, int64_t turns, bool rf) {
   ParticleState p = to_state(closed_orbit(ring, delta));
   const double tau0 = p.tau;
   double total = 0.0;
-  for (std::size_t i = 0; i < ring.elements.size(); ++i) {
-    const double before = std::atan2(p.sx, p.ss);
-    track_elements(ring, p, i, i + 1, 0, TrackOptions{true, false});
-    total += std::remainder(std::atan2(p.sx, p.ss) - before, constants::two_pi);
-  }
-  const double period = ring.revolution_period() - (p.tau - tau0) / constants::c;
-  return total / period;
-}
-
-double knob_rate_slope(const Ring& ring0, const std::string& knob, double delta, double dk) {
-  Ring ring = ring0;
-  const double k0 = ring.knob(knob);
-  auto even = [&](double k) {
-    ring.set_knob(knob, k);
-    return 0.5 * (closed_orbit_rate(ring, delta) + closed_orbit_rate(ring, -delta));
-  };
-  return (even(k0 + dk) - even(k0 - dk)) / (2.0 * dk);
-}
-
-double synchrotron_averaged_rate(const Ring& ring, double delta, int64_t turns) {
-  // Launched on its closed orbit at delta, tau = 0: over whole synchrotron periods it
-  // goes round its ellipse, and the spin angle over the time taken is the averaged rate.
-  ParticleState p = to_state(closed_orbit(ring, delta));
-  const double tau0 = p.tau;
-  double total = 0.0;
-  const TrackOptions opt{true, true};
+  const TrackOptions opt{true, rf};
   for (int64_t t = 0; t < turns; ++t)
     for (std::size_t i = 0; i < ring.elements.size(); ++i) {
       const double before = std::atan2(p.sx, p.ss);
       if (track_elements(ring, p, i, i + 1, t, opt) >= 0)
-        throw InputError("the loop's sign check: a particle at delta = " + std::to_string(delta) + " is lost");
+        throw InputError("the spin rate at delta = " + std::to_string(delta) + ": the particle is lost");
       total += std::remainder(std::atan2(p.sx, p.ss) - before, constants::two_pi);
     }
   const double time = static_cast<double>(turns) * ring.revolution_period() - (p.tau - tau0) / constants::c;
   return total / time;
 }
 
-double averaged_knob_rate_slope(const Ring& ring0, const std::string& knob, double delta, double dk) {
+// d/dk of the even part of rate(ring, +-delta), by a central difference (+-dk).
+template <class Rate>
+double even_rate_slope(const Ring& ring0, const std::string& knob, double delta, double dk, Rate rate) {
   Ring ring = ring0;
-  const double qs = compute_optics(ring, false).synchrotron_tune;
-  const int64_t turns = std::max<int64_t>(1, std::llround(1.0 / qs));
   const double k0 = ring.knob(knob);
   auto even = [&](double k) {
     ring.set_knob(knob, k);
-    return 0.5 * (synchrotron_averaged_rate(ring, delta, turns) + synchrotron_averaged_rate(ring, -delta, turns));
+    return 0.5 * (rate(ring, delta) + rate(ring, -delta));
   };
   return (even(k0 + dk) - even(k0 - dk)) / (2.0 * dk);
+}
+}  // namespace
+
+double closed_orbit_rate(const Ring& ring, double delta) { return tracked_spin_rate(ring, delta, 1, false); }
+
+double knob_rate_slope(const Ring& ring, const std::string& knob, double delta, double dk) {
+  return even_rate_slope(ring, knob, delta, dk, closed_orbit_rate);
+}
+
+double synchrotron_averaged_rate(const Ring& ring, double delta, int64_t turns) {
+  // Over whole synchrotron periods the particle goes round its ellipse: the averaged rate.
+  return tracked_spin_rate(ring, delta, turns, true);
+}
+
+double averaged_knob_rate_slope(const Ring& ring, const std::string& knob, double delta, double dk) {
+  const int64_t turns = std::max<int64_t>(1, std::llround(1.0 / synchrotron_mode(ring).tune));
+  return even_rate_slope(ring, knob, delta, dk, [turns](const Ring& r, double d) {
+    return synchrotron_averaged_rate(r, d, turns);
+  });
 }
 
 uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {

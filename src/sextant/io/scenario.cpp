@@ -1,5 +1,7 @@
 #include "sextant/io/scenario.hpp"
 
+#include "sextant/io/ring_presets.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -17,6 +19,7 @@
 #include "sextant/core/error.hpp"
 #include "sextant/core/parse.hpp"
 #include "sextant/core/yaml_document.hpp"
+#include "sextant/io/ring_presets.hpp"
 #include "sextant/tracking/pacer.hpp"
 
 namespace sextant {
@@ -551,12 +554,10 @@ Scenario load_scenario_text(const std::optional<std::string>& text, const std::s
     sc.set(s.substr(0, eq), s.substr(eq + 1), "--set");
   }
   // A preset's own defaults for the keys the scenario leaves out (so that the resolved
-  // scenario a run writes holds them): pedm800's, docs/reference-optics.md.
-  static const std::map<std::string, std::vector<std::pair<std::string, std::string>>> preset_defaults = {
-      {"pedm800", {{"ring.circumference", "800"}, {"ring.quadrupole.gradient", "0.2048"}}}};
-  if (const auto p = preset_defaults.find(sc.settings().ring.preset.str()); p != preset_defaults.end())
-    for (const auto& [key, value] : p->second)
-      if (sc.origin(key) == "default") sc.set(key, value, "ring.preset " + p->first);
+  // scenario a run writes holds them).
+  if (const RingPreset* p = find_ring_preset(sc.settings().ring.preset.str()))
+    for (const auto& [key, value] : p->key_defaults)
+      if (sc.origin(key) == "default") sc.set(key, value, "ring.preset " + std::string(p->name));
   return sc;
 }
 

@@ -364,14 +364,19 @@ void add_standard_knobs(Ring& ring) {
   if (!qd.empty()) ring.add_knob("sextupole.qd", "T/m^2", qd);
 }
 
+double deflector_length(const Hybrid696Options& opt) {
+  const double cell = opt.circumference / opt.cells;
+  return opt.deflector_length > 0 ? opt.deflector_length
+         : opt.literal_layout     ? 0.5 * cell
+                                  : 0.5 * cell - opt.quad_length;
+}
+
 Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt) {
   Ring ring;
   ring.reference = ref;
   const double cell = opt.circumference / opt.cells;
   const double lq = opt.quad_length;
-  const double ld = opt.deflector_length > 0 ? opt.deflector_length
-                    : opt.literal_layout      ? 0.5 * cell
-                                              : 0.5 * cell - lq;  // deflector length
+  const double ld = deflector_length(opt);
   // Each drift; a soft-edge deflector reaches fringe/2 into each neighbouring drift.
   const double lo = 0.5 * (cell - ld - lq) - (opt.edge == EdgeModel::Soft ? 0.5 * opt.fringe_length : 0.0);
   const double radius = opt.cells * ld / constants::two_pi;

@@ -197,12 +197,10 @@ struct Hybrid696Options {
 /// F, D); one thin RF cavity at the centre of the first straight (splitting that QF in
 /// two halves); the standard knobs (add_standard_knobs).
 Ring make_hybrid696(const Reference& ref, const Hybrid696Options& opt);
+/// The deflectors' length the generator uses: deflector_length if set, else the layout's
+/// (literal: half a cell; tune-matched: half a cell less the quadrupole).
+double deflector_length(const Hybrid696Options& opt);
 
-/// The proton-EDM collaboration's 800 m symmetric-hybrid ring (ring.preset pedm800) is
-/// this generator with deflector_length = 12.5 m: 600 m of deflectors, R = 95.49 m; its
-/// circumference (800 m) and gradient (0.2048 T/m, which gives the published tunes) are
-/// the preset's defaults of the scenario keys. Sources and choices: docs/reference-optics.md.
-inline constexpr double kPedm800DeflectorLength = 12.5;
 
 /// The knobs every ring gets, by one rule for presets and ring files:
 ///   imperfections.vertical_field, imperfections.radial_field (T): the ring's uniform fields;

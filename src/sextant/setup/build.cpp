@@ -18,6 +18,7 @@
 #include "sextant/control/knob_ramp.hpp"
 #include "sextant/core/parse.hpp"
 #include "sextant/interchange/openpmd.hpp"
+#include "sextant/io/ring_presets.hpp"
 #include "sextant/interchange/ring_input.hpp"
 #include "sextant/optics/optics.hpp"
 
@@ -49,11 +50,15 @@ Hybrid696Options hybrid696_options(const Scenario& sc, const StepperSettings& de
   const Settings& s = sc.settings();
   // pedm800 is the same generator with its deflectors' length fixed (its defaults of
   // other keys come with the scenario: load_scenario).
-  const bool pedm = s.ring.preset == "pedm800";
+  const RingPreset* preset = find_ring_preset(s.ring.preset.str());
   Hybrid696Options o;
-  if (pedm && s.ring.layout == "literal")
-    throw InputError(sc.where(&s.ring.layout) + " is hybrid696's: pedm800 has one layout (12.5 m deflectors)");
-  o.deflector_length = pedm ? kPedm800DeflectorLength : 0.0;
+  if (preset && s.ring.layout == "literal") {
+    std::ostringstream m;
+    m << sc.where(&s.ring.layout) << " is hybrid696's: " << preset->name << " has one layout ("
+      << preset->deflector_length << " m deflectors)";
+    throw InputError(m.str());
+  }
+  o.deflector_length = preset ? preset->deflector_length : 0.0;
   o.literal_layout = s.ring.layout == "literal";
   o.cells = static_cast<int>(s.ring.cells);
   if (o.cells % 2 != 0) throw InputError(sc.where(&s.ring.cells) + " must be even (F and D alternate)");
@@ -266,9 +271,7 @@ Ring build_ring(const Scenario& sc) {
   } else {
     const Hybrid696Options o = hybrid696_options(sc, defl, mag);
     const double cell = o.circumference / o.cells;
-    const double ld = o.deflector_length > 0 ? o.deflector_length
-                      : o.literal_layout     ? 0.5 * cell
-                                             : 0.5 * cell - o.quad_length;
+    const double ld = deflector_length(o);
     if (!(o.quad_length < cell - ld) || !(ld > 0))
       throw InputError(sc.where(&s.ring.quadrupole.length) + " leaves no room for the drifts in a " +
                        std::to_string(cell) + " m cell");
