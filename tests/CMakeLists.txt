@@ -23,6 +23,7 @@ add_executable(sextant_tests
   physics/test_convergence.cpp
   physics/test_optics.cpp
   physics/test_control_loop.cpp
+  physics/test_several_families.cpp
   physics/test_rf.cpp
   physics/test_examples.cpp
   physics/test_errors.cpp

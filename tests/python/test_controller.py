@@ -156,3 +156,42 @@ def test_python_pid_under_mpirun_np2_gives_the_single_process_bits(tmp_path):
     assert got["spin_rate"] == ref.particles["spin_rate"].tobytes().hex()
     assert got["ks"] == ref.control["ks_set"].tobytes().hex()
     assert got["final"] == ref.final_sextupole_strength.hex()
+
+
+# Two families on two signals (control.scheme = response_matrix, docs/theory.md, "Several
+# families"): the beam and a pilot bunch of four times its vertical emittance; the matrix
+# given (so no test runs), 4 ms of storage.
+TWO = {"beam.particles": 12, "beam.momentum.sigma": 1e-4, "beam.transverse.emittance_x": 1e-7,
+       "beam.transverse.emittance_y": 1e-7, "beam.pilot.particles": 12, "beam.pilot.emittance_y_factor": 4,
+       "control.pid.knob": "sextupole.qf", "control.pid2.enabled": True, "control.pid2.kp": 30,
+       "control.pid2.kd": 30, "control.scheme": "response_matrix",
+       "control.response.matrix": "30.5 3.95; -368 425", "tracking.duration": 4e-3, "output.hdf5": False}
+
+
+def test_a_python_decoupled_loop_gives_the_builtin_knobs():
+    # The same law in Python: e_b = 0 - signal b, the decoupled errors W e with
+    # W = diag(R) R^-1 (numpy's inverse: the knobs agree to round-off, not bit for bit),
+    # each family's positional PD (the built-in gains) on its own.
+    gains = [(300.0, 300.0), (30.0, 30.0)]
+    state = {"offset": None, "e1": None}
+
+    def decoupled(m):
+        R = np.array(m.response)
+        W = np.diag(np.diag(R)) @ np.linalg.inv(R)
+        e = W @ (0.0 - np.array(m.signals))
+        if state["offset"] is None:
+            state["offset"] = list(m.knobs.values())
+        diff = e - state["e1"] if state["e1"] is not None else np.zeros(2)
+        state["e1"] = e
+        return [state["offset"][f] + gains[f][0] * e[f] + gains[f][1] * diff[f] for f in range(2)]
+
+    builtin = sextant.run(set=TWO)
+    user = sextant.run(set=TWO, controller=decoupled)
+    assert list(builtin.beams) == ["cw", "pilot"]
+    assert builtin.summary["response_matrix"] == "30.5 3.9500000000000002; -368 425"
+    for c in ("ks_applied", "ks_applied_2"):
+        np.testing.assert_allclose(user.control[c], builtin.control[c], rtol=1e-9, atol=1e-15)
+    # Each family's signal in the control table: the beam's <s_x> is the measured one.
+    assert np.array_equal(builtin.control["signal"], builtin.control["measured_sx"])
+    assert not np.array_equal(builtin.control["signal_2"], builtin.control["measured_sx"])
+    assert abs(builtin.control["ks_applied_2"][-1]) > 1e-5  # the second loop acted

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <iterator>
 #include <limits>
+#include <random>
 #include <sstream>
 
 #include "sextant/app/resources.hpp"
@@ -83,6 +84,123 @@ double averaged_knob_rate_slope(const Ring& ring, const std::string& knob, doubl
   return even_rate_slope(ring, knob, delta, dk, [turns](const Ring& r, double d) {
     return synchrotron_averaged_rate(r, d, turns);
   });
+}
+
+namespace {
+std::string exact(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+}  // namespace
+
+Scenario pilot_scenario(const Scenario& sc) {
+  const Settings& s = sc.settings();
+  Scenario p = sc;
+  const std::string origin = "beam.pilot";
+  const auto& pl = s.beam.pilot;
+  p.set(sc.key_of(&s.beam.particles), std::to_string(pl.particles), origin);
+  p.set(sc.key_of(&s.beam.pilot.particles), "0", origin);
+  auto scale = [&](const double& key, double factor) {
+    if (key != 0.0) p.set(sc.key_of(&key), exact(key * factor), origin);
+  };
+  scale(s.beam.transverse.emittance_x, pl.emittance_x_factor);
+  scale(s.beam.transverse.normalized_emittance_x, pl.emittance_x_factor);
+  scale(s.beam.transverse.emittance_y, pl.emittance_y_factor);
+  scale(s.beam.transverse.normalized_emittance_y, pl.emittance_y_factor);
+  scale(s.beam.momentum.sigma, pl.momentum_spread_factor);
+  // Its own draws (a transverse disk, a random momentum distribution, a bunch).
+  p.set(sc.key_of(&s.beam.seed), std::to_string(s.beam.seed ^ 0x5A17), origin);
+  return p;
+}
+
+std::vector<std::vector<double>> response_matrix(const Scenario& sc, const Ring& ring, const ControlSystem& control,
+                                                 const RunOptions& opt) {
+  const Settings& s = sc.settings();
+  const auto& fams = control.families();
+  const std::size_t n = fams.size();
+  if (!s.control.response.matrix.empty()) {
+    // Rows separated by ';', numbers by spaces or commas.
+    std::vector<std::vector<double>> r;
+    std::stringstream rows(s.control.response.matrix);
+    std::string row;
+    while (std::getline(rows, row, ';')) {
+      for (char& c : row)
+        if (c == ',') c = ' ';
+      std::istringstream in(row);
+      std::vector<double> v;
+      std::string tok;
+      while (in >> tok) {
+        const std::optional<double> x = parse_finite(tok);
+        if (!x) throw InputError(sc.where(&s.control.response.matrix) + ": '" + tok + "' is not a number");
+        v.push_back(*x);
+      }
+      r.push_back(v);
+    }
+    if (r.size() != n)
+      throw InputError(sc.where(&s.control.response.matrix) + ": " + std::to_string(r.size()) + " row(s) for " +
+                       std::to_string(n) + " signals");
+    for (const auto& v : r)
+      if (v.size() != n)
+        throw InputError(sc.where(&s.control.response.matrix) + ": each row needs " + std::to_string(n) +
+                         " responses (one per family)");
+    return r;
+  }
+  // The test runs: every loop off, the polarimeter as the scenario has it.
+  const double T0 = ring.revolution_period();
+  double test = s.control.response.test_time;
+  if (test == 0.0) test = ring.active_rf() ? 2.0 / synchrotron_mode(ring).tune * T0 : 1000.0 * T0;
+  Scenario t = sc;
+  const std::string origin = "control.response (test run)";
+  for (const bool* b : {&s.control.pid.enabled, &s.control.pid2.enabled, &s.control.pid.check_sign,
+                        &s.output.hdf5, &s.output.figures, &s.output.openpmd})
+    t.set(sc.key_of(b), "false", origin);
+  t.set(sc.key_of(&s.control.scheme), "one_signal", origin);
+  // Element tracking: a few synchrotron periods cost less than the maps' set-up.
+  t.set(sc.key_of(&s.tracking.mode), "element", origin);
+  t.set(sc.key_of(&s.tracking.duration), exact(test), origin);
+  RunOptions o;
+  o.threads = opt.threads;
+  o.record = false;
+  o.stop = opt.stop;
+  const PolarimeterSettings& pol = control.polarimeter();
+  std::mt19937_64 rng(pol.seed ^ 0x7E57E57E57E57E57ull);
+  std::normal_distribution<double> g(0.0, pol.noise > 0 ? pol.noise : 1.0);
+  // Slope of each signal: the period means of <s_x> plus noise, fitted against time.
+  auto slopes = [&](const std::string& knob, double value) {
+    o.knobs = {{knob, value}};
+    const RunOutcome r = run_scenario(t, o);
+    std::vector<double> out;
+    for (const BeamResult* b : r.result.beams()) {
+      const auto& tm = b->turn_means;
+      if (b->turn_stride != 1 || tm.size() < 3)
+        throw InputError("control.response: the test run recorded too few turns to fit (lengthen control.response.test_time)");
+      const auto per = static_cast<std::size_t>(pol.turns_per_period);
+      OnlineLinearFit fit;
+      for (std::size_t k = 1; k + per <= tm.size(); k += per) {
+        double y = 0, time = 0;
+        for (std::size_t j = k; j < k + per; ++j) {
+          y += tm[j].mean_sx;
+          time += tm[j].time;
+        }
+        y /= static_cast<double>(per);
+        if (pol.noise > 0) y += g(rng);
+        fit.add(time / static_cast<double>(per), y);
+      }
+      if (fit.n < 3) throw InputError("control.response: the test run spans fewer than 3 controller periods (lengthen control.response.test_time)");
+      out.push_back(fit.slope());
+    }
+    return out;
+  };
+  std::vector<std::vector<double>> R(n, std::vector<double>(n, 0.0));
+  const double dk = s.control.response.step;
+  for (std::size_t f = 0; f < n; ++f) {
+    const double k0 = ring.knob(fams[f].knob);
+    const auto up = slopes(fams[f].knob, k0 + dk), down = slopes(fams[f].knob, k0 - dk);
+    if (up.size() != n) throw InputError("control.response: the test run has " + std::to_string(up.size()) + " signals for " + std::to_string(n) + " families");
+    for (std::size_t b = 0; b < n; ++b) R[b][f] = (up[b] - down[b]) / (2.0 * dk);
+  }
+  return R;
 }
 
 uint64_t run_fingerprint(const Scenario& sc, const Ring& ring) {
@@ -350,6 +468,7 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   const Settings& s = sc.settings();
   RunOutcome out{sc, build_ring(sc), {}, nullptr, {}, {}, nullptr, nullptr, "cw"};
   Ring& ring = out.ring;
+  for (const auto& [knob, value] : opt.knobs) ring.set_knob(knob, value);
   // The beams: cw round the ring as built; ccw round its counter-rotating image
   // (Ring::counter_rotating), alone or beside the cw beam, following its knobs.
   const auto& direction = s.beam.direction;
@@ -388,11 +507,63 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     beam.append(b2);
     deltas.insert(deltas.end(), d2.begin(), d2.end());
   }
+  // A pilot bunch: the same builder with the pilot's factors, its own draws, tracked as
+  // a beam of its own (the polarimeter's loop reads it apart).
+  const std::size_t main_last = beam.size();
+  if (s.beam.pilot.particles > 0) {
+    if (out.counter_ring)
+      throw InputError(sc.where(&s.beam.pilot.particles) + ": a pilot bunch is tracked beside one beam (beam.direction cw or ccw)");
+    if (!s.beam.file.empty())
+      throw InputError(sc.where(&s.beam.pilot.particles) + ": a pilot bunch is built from the beam's keys, not beside a beam file");
+    std::vector<double> dp;
+    const Particles pb = build_beam(pilot_scenario(sc), ring, dp, direction == "ccw" ? Frame::ccw() : Frame::cw());
+    beam.append(pb);
+    deltas.insert(deltas.end(), dp.begin(), dp.end());
+  }
   check_stop(opt, "building the beam");
   out.control = build_control(sc, ring);
+  if (s.control.scheme == "response_matrix") {
+    if (s.beam.pilot.particles == 0)
+      throw InputError(sc.where(&s.control.scheme) + " needs a second signal: a pilot bunch (beam.pilot.particles)");
+    SignalSettings sg;
+    sg.bunches = {{main_last, beam.size()}};
+    out.control->check_signals(sg.bunches.size());
+    sg.response = response_matrix(sc, ring, *out.control, opt);
+    out.control->set_signals(sg);
+    for (std::size_t b = 0; b < sg.response.size(); ++b)
+      for (std::size_t f = 0; f < sg.response[b].size(); ++f)
+        out.summary.response_matrix += (f ? " " : b ? "; " : "") + exact(sg.response[b][f]);
+    // The sign of each decoupled loop: family f's knob moves (W e)_f at -R[f][f] per unit.
+    for (std::size_t f = 0; f < sg.response.size(); ++f) {
+      const auto& p = out.control->families()[f].pid;
+      const double r = sg.response[f][f];
+      if (r * p.kp < 0 || r * p.kd < 0) {
+        std::ostringstream w;
+        w << "control.scheme = response_matrix: family " << f + 1 << " (" << out.control->families()[f].knob
+          << ") has d(rate)/dk = " << r << " rad/s per knob unit on its signal, so its K_P and K_D need the sign of "
+          << (r > 0 ? "+" : "-") << "1 for negative feedback (K_P = " << p.kp << ", K_D = " << p.kd << ")";
+        warn(w.str());
+      }
+      // A period window: e_{n+1} = e_n - a k_n with a = |R_ff| tau is stable for
+      // a (K_P + 2 K_D) < 2 (K_D per period; docs/theory.md, "Several families").
+      const double tau = out.control->period();
+      const double kd = p.derivative_per_period ? std::abs(p.kd) : std::abs(p.kd) / tau;
+      const double factor = std::abs(r) * tau * (std::abs(p.kp) + 2.0 * kd);
+      if (!out.control->polarimeter().cumulative && factor >= 2.0) {
+        std::ostringstream w;
+        w.precision(3);
+        w << "control.scheme = response_matrix: family " << f + 1 << " (" << out.control->families()[f].knob
+          << ")'s loop factor |R_ff| tau (K_P + 2 K_D) = " << factor
+          << " is 2 or more: with a period window the loop oscillates with growing amplitude; lower its gains below "
+          << 2.0 / (std::abs(r) * tau) << " for K_P + 2 K_D";
+        warn(w.str());
+      }
+    }
+  }
+  check_stop(opt, "measuring the response matrix");
   out.control->limit_samples(turns / std::max<int64_t>(1, out.control->polarimeter().turns_per_period));
   const bool pid = out.control->active();
-  if (pid && !opt.controller && s.control.pid.check_sign) {
+  if (pid && !opt.controller && s.control.pid.check_sign && s.control.scheme == "one_signal") {
     const LoopSign ls = check_loop_sign(sc, ring, out.counter_ring.get(), pol, *out.control);
     out.summary.loop_rate_slope = ls.slope;
     if (!ls.warning.empty()) warn(ls.warning);
@@ -461,6 +632,12 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     st.map = &map;
   }
   if (direction == "ccw") st.beams = {BeamSpec{"ccw", &ring, 0, beam.size(), Frame::ccw()}};
+  if (main_last < beam.size()) {
+    const Frame fr = direction == "ccw" ? Frame::ccw() : Frame::cw();
+    st.beams = {BeamSpec{std::string(direction), &ring, 0, main_last, fr},
+                BeamSpec{"pilot", &ring, main_last, beam.size(), fr}};
+    st.polarimeter_last = main_last;  // the beam's signal is the beam's alone
+  }
   if (out.counter_ring) {
     st.beams = {BeamSpec{"cw", &ring, 0, first_beam, Frame::cw()},
                 BeamSpec{"ccw", out.counter_ring.get(), first_beam, beam.size(), Frame::ccw()}};

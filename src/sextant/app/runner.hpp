@@ -32,6 +32,9 @@ struct RunSummary {
   double fit_start_time = 0;   // s
   std::string rate_fit;        // "linear" or "synchrotron"
   double loop_rate_slope = 0;  // d(rate)/dk_s of the sign check (rad/s per T/m^2), 0 if not run
+  // control.scheme = response_matrix: the loop's response matrix as control.response.matrix
+  // takes it ("R00 R01; R10 R11", rad/s per knob unit; empty otherwise).
+  std::string response_matrix;
 };
 
 /// Everything a run produced.
@@ -71,6 +74,9 @@ struct RunOptions {
   Controller controller;
   // Observers of the caller's own, after the control system (e.g. Python callbacks).
   std::vector<Observer*> observers;
+  // Knob values set on the built ring before anything else (a response test run's
+  // stepped family).
+  std::vector<std::pair<std::string, double>> knobs;
 };
 
 /// A signal (SIGINT, SIGTERM) arrived before the tracking began (nothing to resume), or
@@ -120,6 +126,18 @@ MapSettings map_settings(const Scenario& sc, const class ControlSystem& control,
 /// The maps' own settings (tracking.map.order, knob_nodes) without map knobs: the ring
 /// as it is (sextant bench).
 MapSettings map_settings(const Scenario& sc);
+
+/// The scenario of the pilot bunch (beam.pilot.*): the beam's keys with its particles,
+/// its factors on the emittances and the momentum spread, and its own seed.
+Scenario pilot_scenario(const Scenario& sc);
+/// The response matrix of control.scheme = response_matrix: control.response.matrix, or
+/// measured by test runs of the scenario (every loop off, control.response.test_time
+/// long), family f's knob at its start +-control.response.step: each signal's <s_x>
+/// (the beam's, the pilot bunch's) averaged over each controller period with the
+/// polarimeter's noise, its slope fitted by least squares; R[b][f] the central
+/// difference of signal b's slopes (rad/s per knob unit).
+std::vector<std::vector<double>> response_matrix(const Scenario& sc, const Ring& ring, const class ControlSystem& control,
+                                                 const RunOptions& opt);
 
 /// In-plane spin rate of a particle on its closed orbit at delta, RF off: the one-turn
 /// angle advance over its own revolution time (rad/s).

@@ -154,6 +154,11 @@ const std::vector<Column<O>>& summary_columns() {
       {"loop_rate_slope", "rad/s per T/m^2", "d(rate)/dk_s of the loop's sign check (absent when not run)", K::Real,
        [](const O& o, std::size_t) { return o.summary.loop_rate_slope; }, nullptr, false, nullptr,
        [](const O& o) { return o.summary.loop_rate_slope != 0.0; }},
+      {"response_matrix", "rad/s per knob unit",
+       "control.scheme = response_matrix: the loop's response matrix, rows the signals (beam, pilot), columns the "
+       "families, as control.response.matrix takes it (absent otherwise)",
+       K::Text, nullptr, [](const O& o) { return o.summary.response_matrix; }, false, nullptr,
+       [](const O& o) { return !o.summary.response_matrix.empty(); }},
       {"polarimeter_beam", "", "the beam the polarimeter read: cw, ccw or mean", K::Text, nullptr,
        [](const O& o) { return o.polarimeter_beam; }},
       {"tracking_mode", "", "element, or map (tracking.mode)", K::Text, nullptr,

@@ -54,6 +54,12 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
   }
   ++acc_n_;
   ++cum_n_;
+  for (Signal& b : bunch_) {
+    b.acc += b.now;
+    b.cum += b.now;
+    ++b.acc_n;
+    ++b.cum_n;
+  }
   const bool period_end = turns_done % pol_.turns_per_period == 0;
   if (period_end) {
     const double n = static_cast<double>(acc_n_);
@@ -108,6 +114,33 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       s.measured = s.window_sx + s.noise;
     }
     s.family.resize(fam_.size());
+    // The bunches' signals, measured as the beam's (their own noise draws after its).
+    std::vector<double> signal{s.measured};
+    for (Signal& b : bunch_) {
+      const double window = pol_.cumulative ? b.cum / static_cast<double>(b.cum_n) : b.acc / static_cast<double>(b.acc_n);
+      double noise = 0.0;
+      if (pol_.noise > 0.0) {
+        std::normal_distribution<double> g(0.0, pol_.noise);
+        noise = g(noise_rng_);
+      }
+      if (pol_.noise_per_period && pol_.cumulative) {
+        b.noise_sum += noise;
+        signal.push_back(window + b.noise_sum * static_cast<double>(pol_.turns_per_period) / static_cast<double>(b.cum_n));
+      } else {
+        signal.push_back(window + noise);
+      }
+      b.acc = 0.0;
+      b.acc_n = 0;
+    }
+    // The decoupled errors (W e)_f of a response-matrix loop.
+    std::vector<double> decoupled;
+    if (!w_.empty())
+      for (std::size_t f = 0; f < fam_.size(); ++f) {
+        double e = 0.0;
+        for (std::size_t b = 0; b < signal.size(); ++b) e += w_[f][b] * (fam_[b].pid.target - signal[b]);
+        decoupled.push_back(e);
+        s.family[f].signal = signal[f];
+      }
     std::vector<double> user;
     // The loop's interval: the periods since its last update.
     const double interval = period_ * s.update_periods;
@@ -120,6 +153,8 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       in.noise = s.noise;
       in.measured_error = pol_.counting ? s.estimate.px_error : pol_.noise;
       in.period = interval;
+      in.signals = signal;
+      in.response = sig_.response;
       for (std::size_t f = 0; f < fam_.size(); ++f) {
         in.knobs.push_back(fam_[f].knob);
         in.knob_values.push_back(act_[f].static_value());
@@ -140,10 +175,11 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
         ring.set_knob(fam_[f].knob, act_[f].applied(time));
       } else if (fam_[f].enabled) {
         if (controller_) {
-          out.error = fam_[f].pid.target - s.measured;
+          out.error = w_.empty() ? fam_[f].pid.target - s.measured : decoupled[f];
           out.set = user[f];
         } else {
-          const PidTerms t = pid_[f].update(s.measured, interval);
+          // The PID's measurement is the one whose error is its signal's (decoupled) error.
+          const PidTerms t = pid_[f].update(w_.empty() ? s.measured : fam_[f].pid.target - decoupled[f], interval);
           out.error = t.error;
           out.p = t.p;
           out.i = t.i;
@@ -204,7 +240,84 @@ std::vector<double> ControlSystem::call_controller(const ControllerInput& in) {
 }
 
 void ControlSystem::turn(TurnContext& ctx) {
-  if (ctx.alive() > 0) on_turn(ctx.turn, ctx.time, ctx.mean_spin(), ctx.ring());
+  if (ctx.alive() == 0) return;
+  // Each bunch's <s_x> over its particles not lost, in index order (a bunch with none
+  // left keeps its last value).
+  const Particles& beam = ctx.beam();
+  for (std::size_t k = 0; k < bunch_.size(); ++k) {
+    const auto& r = sig_.bunches[k];
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (std::size_t i = r.first; i < std::min(r.last, beam.size()); ++i)
+      if (!beam.lost[i]) {
+        sum += beam.sx[i];
+        ++n;
+      }
+    if (n > 0) bunch_[k].now = sum / static_cast<double>(n);
+  }
+  on_turn(ctx.turn, ctx.time, ctx.mean_spin(), ctx.ring());
+}
+
+void ControlSystem::set_signals(const SignalSettings& sg) {
+  check_signals(sg.bunches.size());
+  w_ = decoupling_matrix(sg.response);
+  sig_ = sg;
+  bunch_.assign(sg.bunches.size(), Signal{});
+}
+
+void ControlSystem::check_signals(std::size_t bunches) const {
+  if (pol_.counting)
+    throw InputError("control.scheme = response_matrix reads each bunch's <s_x> with the Gaussian polarimeter "
+                     "(control.polarimeter.model = gaussian): the counting model counts one beam");
+  const std::size_t n = 1 + bunches;
+  if (fam_.size() != n)
+    throw InputError("control.scheme = response_matrix: " + std::to_string(n) + " signals (the beam and " +
+                     std::to_string(bunches) + " pilot bunch(es)) for " + std::to_string(fam_.size()) + " famil" +
+                     (fam_.size() == 1 ? "y" : "ies") + ": one signal per family");
+  for (const auto& f : fam_)
+    if (!f.enabled) throw InputError("control.scheme = response_matrix: every family's loop must be enabled");
+}
+
+std::vector<std::vector<double>> decoupling_matrix(const std::vector<std::vector<double>>& r) {
+  const std::size_t n = r.size();
+  for (const auto& row : r)
+    if (row.size() != n) throw InputError("control.response.matrix: the response matrix must be square (signals x families)");
+  for (const auto& row : r)
+    for (double v : row)
+      if (!std::isfinite(v)) throw InputError("control.response.matrix: a response is not finite");
+  // Gauss-Jordan with partial pivoting on [R | I]; singular to working accuracy when a
+  // pivot falls below 1e-9 of the largest response.
+  double scale = 0.0;
+  for (const auto& row : r)
+    for (double v : row) scale = std::max(scale, std::abs(v));
+  std::vector<std::vector<double>> a = r, inv(n, std::vector<double>(n, 0.0));
+  for (std::size_t i = 0; i < n; ++i) inv[i][i] = 1.0;
+  for (std::size_t c = 0; c < n; ++c) {
+    std::size_t p = c;
+    for (std::size_t i = c + 1; i < n; ++i)
+      if (std::abs(a[i][c]) > std::abs(a[p][c])) p = i;
+    if (!(std::abs(a[p][c]) > 1e-9 * scale))
+      throw InputError("control.response.matrix is singular: the signals do not tell the families apart (give the "
+                       "pilot bunch a different emittance or momentum spread from the beam's)");
+    std::swap(a[p], a[c]);
+    std::swap(inv[p], inv[c]);
+    const double d = a[c][c];
+    for (std::size_t j = 0; j < n; ++j) {
+      a[c][j] /= d;
+      inv[c][j] /= d;
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      if (i != c) {
+        const double m = a[i][c];
+        for (std::size_t j = 0; j < n; ++j) {
+          a[i][j] -= m * a[c][j];
+          inv[i][j] -= m * inv[c][j];
+        }
+      }
+  }
+  for (std::size_t f = 0; f < n; ++f)
+    for (std::size_t b = 0; b < n; ++b) inv[f][b] *= r[f][f];
+  return inv;
 }
 
 void ControlSystem::transfer(Archive& a) {
@@ -248,6 +361,13 @@ void ControlSystem::transfer(Archive& a) {
   }
   a.pod(periods_);
   a.pod(noise_sum_);
+  a.expect(bunch_.size(), "the pilot bunches the polarimeter reads");
+  for (Signal& b : bunch_)
+    for (double* v : {&b.now, &b.acc, &b.cum, &b.noise_sum}) a.pod(*v);
+  for (Signal& b : bunch_) {
+    a.pod(b.acc_n);
+    a.pod(b.cum_n);
+  }
   for (double* v : {&last_.time, &last_.mean_sx, &last_.window_sx, &last_.measured, &last_.noise, &last_.mean_sy,
                     &last_.mean_ss, &last_.polarization, &last_.inplane_polarization, &last_.vertical_field})
     a.pod(*v);

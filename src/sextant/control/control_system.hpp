@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -84,6 +85,9 @@ struct ControlSample {
   double update_periods = 1;  // the periods the measurement's counts span
   struct Family {
     double error = 0, p = 0, i = 0, d = 0, set = 0, applied = 0;
+    // A response-matrix loop: the measured <s_x> of this family's signal (signal f: the
+    // beam for the first family, the pilot bunch for the second); NaN otherwise.
+    double signal = std::numeric_limits<double>::quiet_NaN();
   };
   std::vector<Family> family;
 };
@@ -99,7 +103,29 @@ struct ControllerInput {
   double period = 0;                // controller period, s
   std::vector<std::string> knobs;   // the families' knobs
   std::vector<double> knob_values;  // their values now (as applied, without ripple)
+  // Every signal the polarimeter reads, measured as `measured` is: the beam's <s_x>
+  // (= measured) first, then each bunch of set_signals (the pilot bunch).
+  std::vector<double> signals;
+  // control.scheme = response_matrix: the response matrix R[b][f] the run measured (or
+  // was given), rad/s per knob unit; empty otherwise.
+  std::vector<std::vector<double>> response;
 };
+
+/// A response-matrix loop (control.scheme = response_matrix): the polarimeter reads the
+/// beam and `bunches` apart, one signal per family, and family f's PID acts on the
+/// decoupled error (W e)_f, W = diag(R) R^-1, R[b][f] = d(rate of signal b)/d(knob f):
+/// with a diagonal R each family sees its own signal's error, and in general a change
+/// of (W e)_f moves only family f (docs/theory.md, "Several families").
+struct SignalSettings {
+  struct Range {
+    std::size_t first = 0, last = 0;  // particles [first, last) of the tracked beam
+  };
+  std::vector<Range> bunches;              // the signals after the beam's
+  std::vector<std::vector<double>> response;  // R, (1 + bunches) x families
+};
+/// W = diag(R) R^-1 of a square response matrix, or InputError when R is singular to
+/// working accuracy (the signals do not tell the families apart).
+std::vector<std::vector<double>> decoupling_matrix(const std::vector<std::vector<double>>& response);
 /// A controller in place of the built-in PIDs: returns the new set value of each
 /// family's knob (one per family, in order), handed to each family's actuator.
 using Controller = std::function<std::vector<double>(const ControllerInput&)>;
@@ -120,6 +146,12 @@ class ControlSystem : public Observer {
   /// Replaces the PIDs of the enabled families by `c`, called once per period. With MPI
   /// ranks (`comm`) it is called on rank 0 only and its output broadcast, so every rank
   /// applies the same values (and an exception on rank 0 ends every rank's run).
+  /// The response-matrix loop's signals (checked against the families; see SignalSettings).
+  void set_signals(const SignalSettings& s);
+  /// Whether this loop can read `bunches` signals beside the beam's (InputError if not).
+  void check_signals(std::size_t bunches) const;
+  const SignalSettings& signals() const { return sig_; }
+  const std::vector<std::vector<double>>& decoupling() const { return w_; }
   void set_controller(Controller c, const class Comm* comm = nullptr) {
     controller_ = std::move(c);
     comm_ = comm;
@@ -171,6 +203,14 @@ class ControlSystem : public Observer {
   bool ripple_ = false;
   Controller controller_;
   const class Comm* comm_ = nullptr;
+  // Response-matrix signals after the beam's: per bunch its <s_x> this turn and sums.
+  struct Signal {
+    double now = 0, acc = 0, cum = 0, noise_sum = 0;
+    int64_t acc_n = 0, cum_n = 0;
+  };
+  SignalSettings sig_;
+  std::vector<std::vector<double>> w_;
+  std::vector<Signal> bunch_;
   std::vector<double> call_controller(const ControllerInput& in);
 };
 /// control.polarimeter.update_error: the warning (empty if none) when, by the run's end

@@ -210,6 +210,18 @@ const std::vector<KeySpec>& scenario_schema() {
        "the beam's Twiss beta and alpha at s = 0 are the ring's times this factor F (the same emittance): 1 = "
        "matched; F != 1 filaments to (F + 1/F)/2 times the emittance", 0, 1e6, true},
        [](Settings& x) -> auto& { return x.beam.transverse.mismatch; }),
+      at({"beam.pilot.particles", K::Integer, "0", "1",
+       "particles of a pilot bunch (0: none): tracked in the ring beside the beam, built as the beam is but with "
+       "the factors below, and read apart by the polarimeter (its own <s_x>): the second signal of "
+       "control.scheme = response_matrix; summary.json and run.h5 report it as the beam 'pilot'", 0, 1e9},
+       [](Settings& x) -> auto& { return x.beam.pilot.particles; }),
+      at({"beam.pilot.emittance_x_factor", K::Real, "1", "1", "the pilot bunch's emittance_x over the beam's", 0, 1e6},
+       [](Settings& x) -> auto& { return x.beam.pilot.emittance_x_factor; }),
+      at({"beam.pilot.emittance_y_factor", K::Real, "1", "1", "the pilot bunch's emittance_y over the beam's", 0, 1e6},
+       [](Settings& x) -> auto& { return x.beam.pilot.emittance_y_factor; }),
+      at({"beam.pilot.momentum_spread_factor", K::Real, "1", "1",
+       "the pilot bunch's beam.momentum.sigma over the beam's", 0, 1e6},
+       [](Settings& x) -> auto& { return x.beam.pilot.momentum_spread_factor; }),
       at({"beam.launch",
        K::Choice,
        "design",
@@ -316,6 +328,22 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"control.pid2.kp", K::Real, "0", "T/m^2/rad", "K_P of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.kp; }),
       at({"control.pid2.ki", K::Real, "0", "T/m^2/(rad s)", "K_I of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.ki; }),
       at({"control.pid2.kd", K::Real, "0", "T/m^2 s/rad", "K_D of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.kd; }),
+      at({"control.scheme", K::Choice, "one_signal", "",
+       "one_signal: every family's PID acts on the beam's <s_x> (the paper's loop, control.pid and control.pid2); "
+       "response_matrix: one signal per family, the beam's <s_x> and the pilot bunch's (beam.pilot.*), decoupled "
+       "by the inverse of their response to the families, so that family f's PID sees the error of signal f "
+       "alone (docs/theory.md, \"Several families\")"},
+       [](Settings& x) -> auto& { return x.control.scheme; }),
+      at({"control.response.matrix", K::String, "", "rad/s per knob unit",
+       "control.scheme = response_matrix: d(rate of signal b)/d(knob of family f), rows b (beam, pilot) "
+       "separated by ';', columns f (control.pid's knob, control.pid2's); empty: measured at set-up by a test run "
+       "(each family stepped by +-control.response.step, the polarimeter's <s_x> of each bunch fitted)"},
+       [](Settings& x) -> auto& { return x.control.response.matrix; }),
+      at({"control.response.step", K::Real, "1e-4", "knob unit", "the test run's step of each family", 1e-12, 1e3},
+       [](Settings& x) -> auto& { return x.control.response.step; }),
+      at({"control.response.test_time", K::Real, "0", "s",
+       "the length of each test run (0: two synchrotron periods, or 1000 turns without RF)", 0, 1e3},
+       [](Settings& x) -> auto& { return x.control.response.test_time; }),
       at({"control.polarimeter.noise", K::Real, "0", "rad", "rms Gaussian noise on each <s_x> measurement", 0, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.noise; }),
       at({"control.polarimeter.beam", K::Choice, "auto", "",
        "the beam whose <s_x> the polarimeter (and the sextupole loop) reads: cw, ccw, mean (both beams' particles "

@@ -136,6 +136,12 @@ struct Settings {
       Choice<"gaussian", "waterbag"> distribution{};
       double mismatch{};
     } transverse;
+    struct Pilot {
+      int64_t particles{};
+      double emittance_x_factor{};
+      double emittance_y_factor{};
+      double momentum_spread_factor{};
+    } pilot;
     Choice<"design", "closed_orbit"> launch{};
     Choice<"cw", "ccw", "both"> direction{};
     Choice<"longitudinal", "radial", "vertical"> spin{};
@@ -183,6 +189,12 @@ struct Settings {
       double ki{};
       double kd{};
     } pid2;
+    Choice<"one_signal", "response_matrix"> scheme{};
+    struct Response {
+      std::string matrix{};
+      double step{};
+      double test_time{};
+    } response;
     struct Polarimeter {
       double noise{};
       Choice<"auto", "cw", "ccw", "mean"> beam{};

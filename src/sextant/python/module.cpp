@@ -554,6 +554,9 @@ PYBIND11_MODULE(_sextant, m) {
               d["measured_error"] = in.measured_error;
               d["period"] = in.period;
               d["knobs"] = knobs;
+              // control.scheme = response_matrix: each signal measured (the beam's, the pilot's).
+              d["signals"] = in.signals;
+              d["response"] = in.response;
               py::object r = controller(d);
               return r.cast<std::vector<double>>();
             } catch (py::error_already_set& e) {

@@ -85,6 +85,10 @@ const std::vector<Column<ControlSample>>& control_columns() {
        [](const S& s, std::size_t f) { return fam(s, f, &F::set); }, nullptr, true},
       {"ks_applied", "T/m^2", "the knob value applied (after the actuator)", K::Real,
        [](const S& s, std::size_t f) { return fam(s, f, &F::applied); }, nullptr, true},
+      {"signal", "rad",
+       "control.scheme = response_matrix: the measured <s_x> of the family's signal (the beam's for the first family, "
+       "the pilot bunch's for the second; NaN otherwise)",
+       K::Real, [](const S& s, std::size_t f) { return fam(s, f, &F::signal); }, nullptr, true},
       {"mean_sy", "1", "<s_y> over the period (lab frame, up)", K::Real,
        [](const S& s, std::size_t) { return s.mean_sy; }},
       {"mean_ss", "1", "<s_s> over the period", K::Real, [](const S& s, std::size_t) { return s.mean_ss; }},
