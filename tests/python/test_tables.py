@@ -58,7 +58,7 @@ def test_every_table_in_every_output(tmp_path, which):
     # timeseries.csv and Run.control: the control table, per-family columns for the second family.
     head = next(csv.reader(open(out / "timeseries.csv")))
     families = 2 if which == "one" else 1
-    per_family = ["error", "p_term", "i_term", "d_term", "ks_set", "ks_applied"]
+    per_family = ["error", "p_term", "i_term", "d_term", "ks_set", "ks_applied", "signal"]
     assert head == columns("control") + [f"{c}_2" for c in per_family if families == 2]
     assert set(r.control) == set(head)
 
@@ -86,7 +86,7 @@ def test_every_table_in_every_output(tmp_path, which):
 
     # summary.json's scalars, their units and Run.summary / Run.<name>: the summary table.
     s = json.load(open(out / "summary.json"))
-    optional = {"resumed_from_turn", "loop_rate_slope", "controller_period", "edm_estimate",
+    optional = {"resumed_from_turn", "loop_rate_slope", "response_matrix", "controller_period", "edm_estimate",
                 "vertical_spin_rate_sum", "vertical_orbit_separation",
                 "pace_factor", "pace_lag_max", "pace_lag_mean", "pace_periods", "pace_late_periods",
                 "gas_angle_per_turn", "gas_energy_loss_per_turn", "gas_single_scattering_lifetime",
