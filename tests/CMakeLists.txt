@@ -116,7 +116,7 @@ endif()
 find_program(JUPYTER_NBCONVERT jupyter-nbconvert)
 set(SEXTANT_EXAMPLES fixed-sextupole-scan rate-vs-delta fixed-sextupole-sensitivity pid-single-particle pid-beam
     beam-size rf-frequency-offset vertical-field actuator-and-noise gain-sweep rf-voltage long-storage
-    edm-two-beams radial-field quad-misalignment geometric-phase full-fill outside-loop spin-analysis)
+    edm-two-beams radial-field quad-misalignment geometric-phase full-fill outside-loop spin-analysis two-families)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/examples ${CMAKE_BINARY_DIR}/example-py/examples SYMBOLIC)
 foreach(ex ${SEXTANT_EXAMPLES})
@@ -126,6 +126,8 @@ foreach(ex ${SEXTANT_EXAMPLES})
     set(extra " -0.00164862")  # study 1's zero crossing, as the README uses
   elseif(ex STREQUAL "long-storage")
     set(extra " 0.2")  # the first 0.2 s of storage
+  elseif(ex STREQUAL "two-families")
+    set(extra " 0.1 element")  # 0.1 s of its 1 s (its README's first table)
   endif()
   if(ex STREQUAL "full-fill")
     # The first 20 s of the 1000 s fill (its README's first table), stopped by SIGTERM

@@ -9,11 +9,11 @@ for d in examples/*/; do
   [ -f "$d/$n.ipynb" ] || none="$none $n"
 done
 echo "studies without a notebook:$none"
-[ "$none" = " edm-two-beams full-fill geometric-phase outside-loop quad-misalignment radial-field spin-analysis" ]
+[ "$none" = " edm-two-beams full-fill geometric-phase outside-loop quad-misalignment radial-field spin-analysis two-families" ]
 # and its claim about example.py (the study from Python)
 nopy=""
 for d in examples/*/; do
   [ -f "$d/example.py" ] || nopy="$nopy $(basename "$d")"
 done
 echo "studies without an example.py:$nopy"
-[ "$nopy" = " edm-two-beams full-fill geometric-phase long-storage outside-loop quad-misalignment radial-field rf-voltage spin-analysis" ]
+[ "$nopy" = " edm-two-beams full-fill geometric-phase long-storage outside-loop quad-misalignment radial-field rf-voltage spin-analysis two-families" ]

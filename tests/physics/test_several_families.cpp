@@ -46,8 +46,9 @@ TEST(SeveralFamilies, TheDecouplingMatrixLeavesEachFamilyItsOwnSignalsResponse) 
 std::vector<std::string> two_family_keys() {
   return {"beam.particles=24",           "beam.momentum.sigma=1e-4",        "beam.transverse.emittance_x=1e-7",
           "beam.transverse.emittance_y=1e-7", "beam.pilot.particles=24",     "beam.pilot.emittance_y_factor=4",
-          "control.pid.knob=sextupole.qf", "control.pid2.enabled=true",      "control.pid2.kp=30",
-          "control.pid2.kd=30",          "control.scheme=response_matrix", "output.hdf5=false"};
+          "control.pid.knob=sextupole.qf", "control.pid.kp=100",             "control.pid.kd=100",
+          "control.pid2.enabled=true",   "control.pid2.kp=8",               "control.pid2.kd=8",
+          "control.scheme=response_matrix", "output.hdf5=false"};
 }
 
 TEST(SeveralFamilies, TheMeasuredResponseMatrixAgreesWithTheSpinOpticsPrediction) {
@@ -87,37 +88,74 @@ TEST(SeveralFamilies, TheMeasuredResponseMatrixAgreesWithTheSpinOpticsPrediction
   EXPECT_GT(std::abs(R[1][1] - R[0][1]), 2.0 * std::abs(R[0][1]));
 }
 
-TEST(SeveralFamilies, TwoFamiliesOnTwoSignalsOutlastTheOneFamilyLoopAsTheOptimiserPredicts) {
-  // 40 ms of storage (23 synchrotron periods; the fit on the second half), the paper's
-  // gains on sextupole.qf, a tenth of them on sextupole.qd (its signal's response, the
-  // pilot's, is 14 times the beam's: the same loop factor), cumulative window.
+// The knobs' mean over the rate fit's window: the setting whose predicted rates the
+// tracked ones average to (the rates are linear in the knobs).
+std::vector<double> window_mean_knobs(const RunOutcome& r) {
+  std::vector<double> mean(r.control->families().size(), 0.0);
+  double n = 0;
+  for (const ControlSample& s : r.control->samples())
+    if (s.time >= r.summary.fit_start_time) {
+      for (std::size_t f = 0; f < mean.size(); ++f) mean[f] += s.family[f].applied;
+      n += 1;
+    }
+  for (double& m : mean) m /= n;
+  return mean;
+}
+
+double predicted_sct(const Scenario& sc, double qf, double qd) {
+  Ring ring = build_ring(sc);
+  ring.set_knob("sextupole.qf", qf);
+  ring.set_knob("sextupole.qd", qd);
+  std::vector<double> d;
+  const Particles beam = build_beam(sc, ring, d);
+  return predicted_figures(beam_spin_optics(ring, Frame::cw(), 3, &beam).predicted).sct;
+}
+
+TEST(SeveralFamilies, TwoFamiliesOnTwoSignalsReachTheOptimisersOptimumFromZero) {
+  // 100 ms of storage (58 synchrotron periods; the fit on the second half), both families
+  // from k = 0, gains for a loop factor |R_ff| tau (K_P + 2 K_D) of about 1 each (R_00
+  // = 30.5, R_11 = 425 rad/s per T/m^2), cumulative window.
   std::vector<std::string> keys = two_family_keys();
-  keys.push_back("tracking.duration=0.04");
-  const RunOutcome two = run_scenario(load_scenario("", keys), RunOptions{});
+  keys.push_back("tracking.duration=0.1");
+  const Scenario sc = load_scenario("", keys);
+  const RunOutcome two = run_scenario(sc, RunOptions{});
   const RunOutcome one = run_scenario(
       load_scenario("", {"beam.particles=24", "beam.momentum.sigma=1e-4", "beam.transverse.emittance_x=1e-7",
-                         "beam.transverse.emittance_y=1e-7", "tracking.duration=0.04", "output.hdf5=false"}),
+                         "beam.transverse.emittance_y=1e-7", "tracking.duration=0.1", "output.hdf5=false"}),
       RunOptions{});
   ASSERT_EQ(two.result.beams().size(), 2u);
   EXPECT_EQ(two.result.beams()[1]->name, "pilot");
   EXPECT_EQ(two.result.lost, 0u);
   const double sct_two = two.result.beams()[0]->spin_coherence_time, sct_one = one.result.spin_coherence_time;
-  // The independent estimate: the optimiser's two-family optimum of this beam (74
-  // particles, examples/spin-analysis) predicts 629 s against 73.5 s where the one-family
-  // loop drives the mean rate to zero, 8.6 times. Tracked here: 567 s against 68.9 s
-  // (8.2 times; the loop has not settled in 40 ms). Asserted: more than 7 times.
+  // Tracked: 631.6 s against 66.8 s for the paper's one-family loop (which drives the
+  // beam-mean rate to zero; the optimiser, examples/spin-analysis, predicts 629 s and
+  // 73.5 s for the 74-particle beam, 8.6 times). Asserted: more than 7 times.
   EXPECT_GT(sct_two, 7.0 * sct_one) << sct_two << " s against " << sct_one << " s";
+  // The second method: the spin optics' SCT at the knobs' mean over the window (628.0 s,
+  // 0.6 % from the tracked), and at the optimiser's two-family optimum of the 74-particle
+  // beam (qf -0.001106, qd -0.001006 T/m^2: 632 s for this beam). The loop, which knows
+  // neither, sits within 1.2e-5 and 1.4e-5 T/m^2 of that optimum.
+  const std::vector<double> k = window_mean_knobs(two);
+  const double at_loop = predicted_sct(sc, k[0], k[1]), at_optimum = predicted_sct(sc, -0.001106, -0.001006);
+  EXPECT_NEAR(at_loop, sct_two, 0.05 * sct_two);
+  EXPECT_GT(at_loop, 0.95 * at_optimum) << at_loop << " s against " << at_optimum << " s";
   // Each family's sample holds its signal and the decoupled error; the summary the matrix.
   const ControlSample& last = two.control->last_sample();
   ASSERT_EQ(last.family.size(), 2u);
   for (const auto& f : last.family) EXPECT_TRUE(std::isfinite(f.signal));
   EXPECT_EQ(last.family[0].signal, last.measured);
   EXPECT_FALSE(two.summary.response_matrix.empty());
-  // The recorded matrix as the key takes it gives the same run, without its test runs.
-  keys.push_back("control.response.matrix=" + two.summary.response_matrix);
+}
+
+TEST(SeveralFamilies, TheRecordedMatrixGivesTheSameLoopWithoutItsTestRuns) {
+  std::vector<std::string> keys = two_family_keys();
+  keys.push_back("tracking.duration=0.005");
+  const RunOutcome measured = run_scenario(load_scenario("", keys), RunOptions{});
+  keys.push_back("control.response.matrix=" + measured.summary.response_matrix);
   const RunOutcome given = run_scenario(load_scenario("", keys), RunOptions{});
-  EXPECT_EQ(given.control->applied(0), two.control->applied(0));
-  EXPECT_EQ(given.control->applied(1), two.control->applied(1));
+  EXPECT_EQ(given.control->applied(0), measured.control->applied(0));
+  EXPECT_EQ(given.control->applied(1), measured.control->applied(1));
+  EXPECT_EQ(given.summary.response_matrix, measured.summary.response_matrix);
 }
 
 TEST(SeveralFamilies, TheSchemeRefusesWhatItCannotRead) {

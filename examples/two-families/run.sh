@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# One family against two, on one signal and on two (the beam and a pilot bunch, the
+# response-matrix loop), on the paper's ring (hybrid696) and the 800 m ring (pedm800),
+# every loop starting from k_s = 0; then the spin optics' predicted SCT at each loop's
+# knobs averaged over the rate fit's window (optics --spin, no tracking), and the
+# optimiser's two-family optimum (its knobs from sextant optimize, run once).
+# Usage: bash examples/two-families/run.sh [OUT] [DURATION_S MODE]
+#   (default: 1 s of storage, element mode, about 10 min here; ctest runs 0.04 s)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+OUT=${1:-runs/two-families}
+SC=examples/two-families/scenario.yaml
+mkdir -p "$OUT"
+EXTRA=()
+if [ $# -ge 3 ]; then EXTRA=(--set "tracking.duration=$2" --set "tracking.mode=$3"); fi
+# Gains. One family: the paper's (K_P = K_D = 300 T/m^2/rad) on hybrid696; below
+# transition (pedm800) the loop's sign turns (docs/reference-optics.md): -10. Two
+# families: each set for a loop factor |R_ff| tau (K_P + 2 K_D) near 1 or below on its
+# signal's response (docs/theory.md, "Several families").
+for ring in hybrid696 pedm800; do
+  if [ $ring = hybrid696 ]; then g1=300; g=100; g2=8; else g1=-10; g=-30; g2=-20; fi
+  R=(--set ring.preset=$ring)
+  TWO=(--set control.pid.knob=sextupole.qf --set control.pid.kp=$g --set control.pid.kd=$g
+       --set control.pid2.enabled=true --set control.pid2.kp=$g2 --set control.pid2.kd=$g2)
+  build/sextant run -q $SC "${R[@]}" "${EXTRA[@]}" --set control.pid.kp=$g1 --set control.pid.kd=$g1 \
+    --set beam.pilot.particles=0 -o "$OUT/$ring/one" > /dev/null
+  build/sextant run -q $SC "${R[@]}" "${EXTRA[@]}" "${TWO[@]}" --set beam.pilot.particles=0 -o "$OUT/$ring/shared" > /dev/null
+  build/sextant run -q $SC "${R[@]}" "${EXTRA[@]}" "${TWO[@]}" --set control.scheme=response_matrix \
+    -o "$OUT/$ring/matrix" > /dev/null
+  for case in one shared matrix; do
+    knobs=$(/usr/bin/python3 examples/two-families/final_knobs.py "$OUT/$ring/$case")
+    build/sextant optics $SC --set ring.preset=$ring --set beam.pilot.particles=0 --set "ring.knobs=$knobs" --spin \
+      --json > "$OUT/$ring/$case/predicted.json.tmp"
+    mv "$OUT/$ring/$case/predicted.json.tmp" "$OUT/$ring/$case/predicted.json"
+  done
+  # The spin optics at the optimiser's two-family optimum of this beam (sextant optimize
+  # $SC --set ring.preset=RING --set beam.pilot.particles=0 --knobs sextupole.qf,sextupole.qd,
+  # about a minute each; its knobs, from the README, here).
+  if [ $ring = hybrid696 ]; then opt=sextupole.qf=-0.0011024191407482272,sextupole.qd=-0.0010011460258096713
+  else opt=sextupole.qf=-0.0022982829453309195,sextupole.qd=-0.0033864235399995416; fi
+  build/sextant optics $SC "${R[@]}" --set beam.pilot.particles=0 --set "ring.knobs=$opt" --spin --json \
+    > "$OUT/$ring/optimum.json.tmp"
+  mv "$OUT/$ring/optimum.json.tmp" "$OUT/$ring/optimum.json"
+done
+/usr/bin/python3 examples/two-families/figures.py "$OUT"
