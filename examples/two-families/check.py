@@ -33,6 +33,9 @@ TABLES = {
     },
 }
 
+# README: the measured response matrices, rows beam, pilot; columns qf, qd.
+MATRICES = {"hybrid696": ("30.53", "3.949", "-368.3", "425.0"), "pedm800": ("-35.49", "3.167", "6.766", "-49.06")}
+
 
 def predicted(*parts):
     return json.load(open(os.path.join(out_dir(), *parts)))["spin"]["cw"]["predicted_spin_coherence_time"]
@@ -52,6 +55,9 @@ for ring, rows in (table or {}).items():
         require(f"{ring} {case}: no particle lost", s["lost"] == 0)
         for (knob, value), readme in zip(window_mean(os.path.join(out_dir(), ring, case)), rows[case][2]):
             check(f"{ring} {case}: {knob} over the window (T/m^2)", value, readme)
+    got = [float(v) for row in summary(ring, "matrix")["response_matrix"].split(";") for v in row.split()]
+    for name, value, readme in zip(("beam qf", "beam qd", "pilot qf", "pilot qd"), got, MATRICES[ring]):
+        check(f"{ring}: response of the {name} (rad/s per T/m^2)", value, readme)
     optimum = predicted(ring, "optimum.json")
     check(f"{ring}: SCT predicted at the optimiser's optimum (s)", optimum, rows["optimum"])
     one, shared, matrix = sct["one"][0], sct["shared"][0], sct["matrix"][0]

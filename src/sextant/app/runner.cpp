@@ -544,8 +544,9 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
           << (r > 0 ? "+" : "-") << "1 for negative feedback (K_P = " << p.kp << ", K_D = " << p.kd << ")";
         warn(w.str());
       }
-      // A period window: e_{n+1} = e_n - a k_n with a = |R_ff| tau is stable for
-      // a (K_P + 2 K_D) < 2 (K_D per period; docs/theory.md, "Several families").
+      // A period window: e_{n+1} = e_n - a k_n with a = |R_ff| tau is unstable for
+      // a (K_P + 2 K_D) >= 2 (K_D per period; necessary, not sufficient: docs/theory.md,
+      // "Several families").
       const double tau = out.control->period();
       const double kd = p.derivative_per_period ? std::abs(p.kd) : std::abs(p.kd) / tau;
       const double factor = std::abs(r) * tau * (std::abs(p.kp) + 2.0 * kd);
