@@ -174,6 +174,16 @@ set_tests_properties(example:long-storage:full PROPERTIES FIXTURES_SETUP example
 set_tests_properties(example:long-storage:full:check PROPERTIES FIXTURES_REQUIRED example_long_storage_full TIMEOUT 60
                      LABELS "example;long")
 
+# The two-family study's whole second (its README's second table), labelled long.
+add_test(NAME example:two-families:full
+         COMMAND bash -c "rm -rf '${CMAKE_BINARY_DIR}/examples/two-families-full' && bash '${CMAKE_SOURCE_DIR}/examples/two-families/run.sh' '${CMAKE_BINARY_DIR}/examples/two-families-full'")
+add_test(NAME example:two-families:full:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/two-families/check.py
+         ${CMAKE_BINARY_DIR}/examples/two-families-full)
+set_tests_properties(example:two-families:full PROPERTIES FIXTURES_SETUP example_two_families_full TIMEOUT 1200
+                     RUN_SERIAL TRUE LABELS "example;long")
+set_tests_properties(example:two-families:full:check PROPERTIES FIXTURES_REQUIRED example_two_families_full TIMEOUT 60
+                     LABELS "example;long")
+
 # The floors of src/sextant against the layer table of docs/developing.md: no include
 # runs back up or sideways; and the check itself fails on such an include.
 add_test(NAME reliability_promises COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_reliability.py
