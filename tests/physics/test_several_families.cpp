@@ -5,6 +5,7 @@
 // tracking) and against the optimiser's two-family optimum of the same beam.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -156,6 +157,24 @@ TEST(SeveralFamilies, TheRecordedMatrixGivesTheSameLoopWithoutItsTestRuns) {
   EXPECT_EQ(given.control->applied(0), measured.control->applied(0));
   EXPECT_EQ(given.control->applied(1), measured.control->applied(1));
   EXPECT_EQ(given.summary.response_matrix, measured.summary.response_matrix);
+}
+
+TEST(SeveralFamilies, EachFamilyHasItsOwnStrengthLimits) {
+  // The paper's "limiting the maximum sextupole strength ... for each sextupole family":
+  // the second family held above -2e-4 T/m^2 (it goes to about -1e-3 unlimited), the
+  // first family free; the matrix given (no test runs).
+  std::vector<std::string> keys = two_family_keys();
+  for (const char* k : {"control.response.matrix=30.53 3.949; -368.3 425.0", "control.pid2.output_min=-2e-4",
+                        "tracking.duration=0.02"})
+    keys.push_back(k);
+  const RunOutcome r = run_scenario(load_scenario("", keys), RunOptions{});
+  double low[2] = {0.0, 0.0};
+  for (const ControlSample& s : r.control->samples())
+    for (std::size_t f = 0; f < 2; ++f) low[f] = std::min(low[f], s.family[f].set);
+  EXPECT_EQ(low[1], -2e-4);   // held at its limit
+  EXPECT_LT(low[0], -5e-4);   // the first family is not
+  EXPECT_THROW(run_scenario(load_scenario("", {"control.pid2.output_min=1", "control.pid2.output_max=0"}), RunOptions{}),
+               InputError);
 }
 
 TEST(SeveralFamilies, TheSchemeRefusesWhatItCannotRead) {

@@ -328,6 +328,11 @@ const std::vector<KeySpec>& scenario_schema() {
       at({"control.pid2.kp", K::Real, "0", "T/m^2/rad", "K_P of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.kp; }),
       at({"control.pid2.ki", K::Real, "0", "T/m^2/(rad s)", "K_I of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.ki; }),
       at({"control.pid2.kd", K::Real, "0", "T/m^2 s/rad", "K_D of the second family"}, [](Settings& x) -> auto& { return x.control.pid2.kd; }),
+      at({"control.pid2.output_min", K::Real, "-1e300", "T/m^2",
+       "lower limit of the second family's set value (control.pid.output_min is the first's)"},
+       [](Settings& x) -> auto& { return x.control.pid2.output_min; }),
+      at({"control.pid2.output_max", K::Real, "1e300", "T/m^2", "upper limit of the second family's set value"},
+       [](Settings& x) -> auto& { return x.control.pid2.output_max; }),
       at({"control.scheme", K::Choice, "one_signal", "",
        "one_signal: every family's PID acts on the beam's <s_x> (the paper's loop, control.pid and control.pid2); "
        "response_matrix: one signal per family, the beam's <s_x> and the pilot bunch's (beam.pilot.*), decoupled "

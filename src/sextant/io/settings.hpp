@@ -188,6 +188,8 @@ struct Settings {
       double kp{};
       double ki{};
       double kd{};
+      double output_min{};
+      double output_max{};
     } pid2;
     Choice<"one_signal", "response_matrix"> scheme{};
     struct Response {

@@ -445,7 +445,8 @@ RunResult run_beam(Ring& ring, Particles& beam, const std::vector<double>& delta
   const bool views = beams.size() > 1 || beams.front().spec.frame.counter_rotating;
   if (views && multi)
     throw InputError(
-        "beam.direction: the counter-rotating beam (ccw, both) runs on one MPI rank (threads parallelise it)");
+        "a run of several beams or a counter-rotating one (beam.direction ccw or both, beam.pilot.particles) runs on "
+        "one MPI rank (threads parallelise it)");
   std::unique_ptr<BeamGather> gather;
   if (multi) gather = std::make_unique<BeamGather>(*st.comm, st.record_stride);
   std::vector<Observer*> observers;

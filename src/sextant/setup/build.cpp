@@ -560,8 +560,8 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   act.ripple_amplitude = s.control.actuator.ripple_amplitude;
   act.ripple_frequency = s.control.actuator.ripple_frequency;
   std::vector<FamilySettings> fams;
-  // One family from control.pid or control.pid2 (the loop's form, limits and actuator
-  // are control.pid's for both).
+  // One family from control.pid or control.pid2 (its gains and strength limits its own;
+  // the loop's form, anti-windup and actuator control.pid's for both).
   auto family = [&](const auto& loop) {
     FamilySettings f;
     f.knob = loop.knob;
@@ -583,14 +583,16 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
     f.pid.accumulate = s.control.pid.form == "accumulate";
     f.pid.derivative_on_measurement = s.control.pid.derivative == "measurement";
     f.pid.derivative_per_period = s.control.pid.derivative_form == "difference";
-    f.pid.out_min = s.control.pid.output_min;
-    f.pid.out_max = s.control.pid.output_max;
+    f.pid.out_min = loop.output_min;  // each family's own strength limits
+    f.pid.out_max = loop.output_max;
     f.pid.anti_windup = s.control.pid.anti_windup;
     f.actuator = act;
     return f;
   };
   if (!(s.control.pid.output_min < s.control.pid.output_max))
     throw InputError(sc.where(&s.control.pid.output_min) + " must be below control.pid.output_max");
+  if (!(s.control.pid2.output_min < s.control.pid2.output_max))
+    throw InputError(sc.where(&s.control.pid2.output_min) + " must be below control.pid2.output_max");
   // A ring without the first loop's knob (a ring file whose quadrupoles have no family)
   // runs with the loop off and no ripple: no family at all, so nothing sets or reads a
   // sextupole (timeseries.csv's per-family columns are then NaN, summary.json has no
