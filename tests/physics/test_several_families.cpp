@@ -177,6 +177,22 @@ TEST(SeveralFamilies, EachFamilyHasItsOwnStrengthLimits) {
                InputError);
 }
 
+TEST(SeveralFamilies, AnIllConditionedMatrixIsWarnedAbout) {
+  // A pilot of twice the momentum spread on a beam without vertical emittance (hybrid696,
+  // measured): the two families act on both signals almost alike, condition number 3.2e4.
+  auto warned = [](const std::string& matrix) {
+    std::vector<std::string> keys = two_family_keys();
+    keys.push_back("control.response.matrix=" + matrix);
+    keys.push_back("tracking.duration=1e-4");
+    const RunOutcome r = run_scenario(load_scenario("", keys), RunOptions{});
+    for (const auto& w : r.warnings)
+      if (w.find("condition number") != std::string::npos) return true;
+    return false;
+  };
+  EXPECT_TRUE(warned("159.25 -132.44; 443.27 -368.74"));
+  EXPECT_FALSE(warned("30.53 3.949; -368.3 425.0"));  // the vertical pilot's: ~24
+}
+
 TEST(SeveralFamilies, TheSchemeRefusesWhatItCannotRead) {
   // Each refused with its own reason.
   auto refused = [](const std::string& extra, const std::string& why) {

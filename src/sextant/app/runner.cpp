@@ -530,6 +530,30 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     out.control->check_signals(sg.bunches.size());
     sg.response = response_matrix(sc, ring, *out.control, opt);
     out.control->set_signals(sg);
+    {
+      // The condition number (max-row-sum norms) of R: how much the decoupling can
+      // amplify the signals' noise and the matrix's own error (R^-1 = diag(R)^-1 W).
+      const auto& w = out.control->decoupling();
+      double norm = 0.0, inv = 0.0;
+      for (std::size_t b = 0; b < w.size(); ++b) {
+        double r = 0.0, q = 0.0;
+        for (std::size_t f = 0; f < w.size(); ++f) {
+          r += std::abs(sg.response[b][f]);
+          q += std::abs(w[b][f] / sg.response[b][b]);
+        }
+        norm = std::max(norm, r);
+        inv = std::max(inv, q);
+      }
+      if (norm * inv > 100.0) {
+        std::ostringstream m;
+        m.precision(3);
+        m << "control.scheme = response_matrix: the response matrix's condition number is " << norm * inv
+          << ": the signals barely tell the families apart, and the decoupled errors amplify the signals' noise "
+             "and the matrix's error up to that much (give the pilot bunch a stronger difference from the beam, in "
+             "another plane)";
+        warn(m.str());
+      }
+    }
     for (std::size_t b = 0; b < sg.response.size(); ++b)
       for (std::size_t f = 0; f < sg.response[b].size(); ++f)
         out.summary.response_matrix += (f ? " " : b ? "; " : "") + exact(sg.response[b][f]);
