@@ -45,7 +45,9 @@ gtest_discover_tests(sextant_benchmarks DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 
 add_test(NAME cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:sextant>
          ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-set_tests_properties(cli_contract PROPERTIES TIMEOUT 600)
+# COST: the longest tests start first, so that with -j2 they run beside the short ones
+# instead of after them (a fresh clone has no ctest timing history).
+set_tests_properties(cli_contract PROPERTIES TIMEOUT 600 COST 300)
 
 # Python tests (pytest from Debian's python3-pytest) against the module in build/python.
 if(TARGET _sextant)
@@ -61,7 +63,7 @@ if(TARGET _sextant)
     # interpreter itself are not ours.
     list(APPEND py_env "LD_PRELOAD=${SEXTANT_ASAN_RUNTIME}" "ASAN_OPTIONS=detect_leaks=0")
   endif()
-  set_tests_properties(python PROPERTIES TIMEOUT 900 ENVIRONMENT "${py_env}")
+  set_tests_properties(python PROPERTIES TIMEOUT 900 COST 400 ENVIRONMENT "${py_env}")
   # sextant serve's Tango device (python3-tango): PyTango and omniORB are not built with
   # the sanitizers, so the sanitizer build leaves this one out.
   if(NOT SEXTANT_SANITIZE)
