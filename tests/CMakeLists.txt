@@ -166,25 +166,19 @@ foreach(ex ${SEXTANT_EXAMPLES})
   endif()
 endforeach()
 
-# The 1 s storage study's whole second (its README's table), labelled long.
-add_test(NAME example:long-storage:full
-         COMMAND bash -c "rm -rf '${CMAKE_BINARY_DIR}/examples/long-storage-full' && bash '${CMAKE_SOURCE_DIR}/examples/long-storage/run.sh' '${CMAKE_BINARY_DIR}/examples/long-storage-full'")
-add_test(NAME example:long-storage:full:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/long-storage/check.py
-         ${CMAKE_BINARY_DIR}/examples/long-storage-full)
-set_tests_properties(example:long-storage:full PROPERTIES FIXTURES_SETUP example_long_storage_full TIMEOUT 1200
-                     RUN_SERIAL TRUE LABELS "example;long")
-set_tests_properties(example:long-storage:full:check PROPERTIES FIXTURES_REQUIRED example_long_storage_full TIMEOUT 60
-                     LABELS "example;long")
-
-# The two-family study's whole second (its README's second table), labelled long.
-add_test(NAME example:two-families:full
-         COMMAND bash -c "rm -rf '${CMAKE_BINARY_DIR}/examples/two-families-full' && bash '${CMAKE_SOURCE_DIR}/examples/two-families/run.sh' '${CMAKE_BINARY_DIR}/examples/two-families-full'")
-add_test(NAME example:two-families:full:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/two-families/check.py
-         ${CMAKE_BINARY_DIR}/examples/two-families-full)
-set_tests_properties(example:two-families:full PROPERTIES FIXTURES_SETUP example_two_families_full TIMEOUT 1200
-                     RUN_SERIAL TRUE LABELS "example;long")
-set_tests_properties(example:two-families:full:check PROPERTIES FIXTURES_REQUIRED example_two_families_full TIMEOUT 60
-                     LABELS "example;long")
+# The studies' full runs (the README tables ctest's short runs do not reach), labelled
+# long: the 1 s storage study's whole second, the two-family study's whole second.
+foreach(ex long-storage two-families)
+  string(REPLACE "-" "_" fixture "example_${ex}_full")
+  set(full ${CMAKE_BINARY_DIR}/examples/${ex}-full)
+  add_test(NAME example:${ex}:full
+           COMMAND bash -c "rm -rf '${full}' && bash '${CMAKE_SOURCE_DIR}/examples/${ex}/run.sh' '${full}'")
+  add_test(NAME example:${ex}:full:check COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/examples/${ex}/check.py ${full})
+  set_tests_properties(example:${ex}:full PROPERTIES FIXTURES_SETUP ${fixture} TIMEOUT 1200 RUN_SERIAL TRUE
+                       LABELS "example;long")
+  set_tests_properties(example:${ex}:full:check PROPERTIES FIXTURES_REQUIRED ${fixture} TIMEOUT 60
+                       LABELS "example;long")
+endforeach()
 
 # The floors of src/sextant against the layer table of docs/developing.md: no include
 # runs back up or sideways; and the check itself fails on such an include.
