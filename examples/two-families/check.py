@@ -1,8 +1,9 @@
 """The README's numbers of examples/two-families from the outputs run.sh wrote (its first
 table from ctest's 0.1 s, its second from the whole second), and its claims: two
 families on two signals outlast one family, the spin optics' SCT at the loop's knobs is
-the tracked one, and the loop, which knows no optimum, comes within a few per cent of
-the optimiser's. python3 check.py OUT"""
+the tracked one, the loop, which knows no optimum, comes within a few per cent of the
+optimiser's, and the matrix the lock-in measures in the fill is the test runs' and gives
+the same loop. python3 check.py OUT"""
 import json
 import os
 import sys
@@ -18,23 +19,30 @@ TABLES = {
     0.1: {
         "hybrid696": {"one": ("66.84", "66.96", ["-0.001086"]),
                       "shared": ("6.973", "6.983", ["-0.001178", "-9.426e-05"]),
-                      "matrix": ("631.6", "628.0", ["-0.001094", "-0.0009916"]), "optimum": "634.7"},
+                      "matrix": ("631.6", "628.0", ["-0.001094", "-0.0009916"]),
+                    "lockin": ("549.7", "583.2", ["-0.001102", "-0.001005"]), "optimum": "634.7"},
         "pedm800": {"one": ("56.20", "55.90", ["-0.002087"]),
                     "shared": ("34.40", "34.45", ["-0.002113", "-0.001409"]),
-                    "matrix": ("128.0", "123.9", ["-0.002318", "-0.003512"]), "optimum": "126.2"},
+                    "matrix": ("128.0", "123.9", ["-0.002318", "-0.003512"]),
+                    "lockin": ("127.0", "123.5", ["-0.002318", "-0.003520"]), "optimum": "126.2"},
     },
     1.0: {
         "hybrid696": {"one": ("67.16", "67.02", ["-0.001087"]),
                       "shared": ("6.942", "6.926", ["-0.001186", "-9.491e-05"]),
-                      "matrix": ("595.3", "568.3", ["-0.001096", "-0.0009997"]), "optimum": "634.7"},
+                      "matrix": ("595.3", "568.3", ["-0.001096", "-0.0009997"]),
+                      "lockin": ("593.6", "579.1", ["-0.001096", "-0.0009994"]), "optimum": "634.7"},
         "pedm800": {"one": ("53.11", "53.21", ["-0.002193"]),
                     "shared": ("34.30", "34.32", ["-0.002120", "-0.001414"]),
-                    "matrix": ("126.5", "123.5", ["-0.002318", "-0.003519"]), "optimum": "126.2"},
+                    "matrix": ("126.5", "123.5", ["-0.002318", "-0.003519"]),
+                    "lockin": ("126.6", "123.6", ["-0.002319", "-0.003519"]), "optimum": "126.2"},
     },
 }
 
-# README: the measured response matrices, rows beam, pilot; columns qf, qd.
+# README: the measured response matrices, rows beam, pilot; columns qf, qd: by the test
+# runs, and by the lock-in with each response's standard error.
 MATRICES = {"hybrid696": ("30.53", "3.949", "-368.3", "425.0"), "pedm800": ("-35.49", "3.167", "6.766", "-49.06")}
+LOCK_IN = {"hybrid696": (("30.50", "0.02944"), ("3.262", "0.1139"), ("-360.8", "0.4945"), ("414.4", "0.3302")),
+           "pedm800": (("-36.57", "0.5362"), ("2.620", "1.564"), ("3.234", "2.326"), ("-47.70", "3.937"))}
 
 
 def predicted(*parts):
@@ -46,7 +54,7 @@ table = TABLES.get(round(duration, 3))  # whole turns: a little over
 require("the run is one the README tabulates (0.1 s or 1 s)", table is not None, f"{duration} s")
 for ring, rows in (table or {}).items():
     sct = {}
-    for case in ("one", "shared", "matrix"):
+    for case in ("one", "shared", "matrix", "lockin"):
         s = summary(ring, case)
         tracked, pred = s["beams"]["cw"]["spin_coherence_time"], predicted(ring, case, "predicted.json")
         sct[case] = (tracked, pred)
@@ -55,9 +63,37 @@ for ring, rows in (table or {}).items():
         require(f"{ring} {case}: no particle lost", s["lost"] == 0)
         for (knob, value), readme in zip(window_mean(os.path.join(out_dir(), ring, case)), rows[case][2]):
             check(f"{ring} {case}: {knob} over the window (T/m^2)", value, readme)
-    got = [float(v) for row in summary(ring, "matrix")["response_matrix"].split(";") for v in row.split()]
-    for name, value, readme in zip(("beam qf", "beam qd", "pilot qf", "pilot qd"), got, MATRICES[ring]):
+    def matrix(case, key="response_matrix"):
+        return [float(v) for row in summary(ring, case)[key].split(";") for v in row.split()]
+
+    names = ("beam qf", "beam qd", "pilot qf", "pilot qd")
+    got, lock, lock_error = matrix("matrix"), matrix("lockin"), matrix("lockin", "response_matrix_error")
+    for name, value, readme in zip(names, got, MATRICES[ring]):
         check(f"{ring}: response of the {name} (rad/s per T/m^2)", value, readme)
+    for name, value, error, readme in zip(names, lock, lock_error, LOCK_IN[ring]):
+        check(f"{ring}: lock-in response of the {name} (rad/s per T/m^2)", value, readme[0])
+        check(f"{ring}: its standard error (rad/s per T/m^2)", error, readme[1])
+    worst_share = 0.0
+    for row in (0, 2):
+        largest = max(abs(got[row]), abs(got[row + 1]))
+        worst = max(abs(lock[row] - got[row]), abs(lock[row + 1] - got[row + 1]))
+        worst_share = max(worst_share, worst / largest)
+        require(f"{ring}: the lock-in's {names[row][:5]} responses are the test runs' to 10 % of the largest",
+                worst < 0.1 * largest, f"{worst:.3g} against {largest:.3g}")
+        require(f"{ring}: the lock-in's stated errors of that row are under 10 % of it (no warning)",
+                max(lock_error[row], lock_error[row + 1]) < 0.1 * largest)
+    check(f"{ring}: the lock-in's largest difference from the test runs, per row's largest (%)", 100 * worst_share,
+          {"hybrid696": "2.5", "pedm800": "7.2"}[ring])
+    if duration > 0.5:  # after 0.1 s the lock-in loop, closed at 28 ms, still settles
+        k_lock = [v for _, v in window_mean(os.path.join(out_dir(), ring, "lockin"))]
+        k_test = [v for _, v in window_mean(os.path.join(out_dir(), ring, "matrix"))]
+        check(f"{ring}: the lock-in and test-run loops' window-mean knobs, largest difference (T/m^2)",
+              max(abs(a - b) for a, b in zip(k_lock, k_test)), {"hybrid696": "4e-7", "pedm800": "8e-7"}[ring])
+        require(f"{ring}: the lock-in loop's SCT is the test-run loop's to 5 % (the loops' fixed point is where "
+                "both signals are zero, whatever R)", abs(sct["lockin"][0] - sct["matrix"][0]) < 0.05 * sct["matrix"][0],
+                f"{sct['lockin'][0]:.4g} s against {sct['matrix'][0]:.4g} s")
+        require(f"{ring} lockin: the tracked SCT is its knobs' predicted one to 5 %",
+                abs(sct["lockin"][1] - sct["lockin"][0]) < 0.05 * sct["lockin"][0])
     optimum = predicted(ring, "optimum.json")
     check(f"{ring}: SCT predicted at the optimiser's optimum (s)", optimum, rows["optimum"])
     one, shared, matrix = sct["one"][0], sct["shared"][0], sct["matrix"][0]

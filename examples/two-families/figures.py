@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 out = sys.argv[1]
-cases = {"one": "one family", "shared": "two families, one signal", "matrix": "two families, two signals"}
+cases = {"one": "one family", "shared": "two families, one signal", "matrix": "two families, two signals",
+         "lockin": "two signals, lock-in"}
 fig, axes = plt.subplots(1, 2, figsize=(11, 4))
 for ax, ring in zip(axes, ("hybrid696", "pedm800")):
     for case, label in cases.items():

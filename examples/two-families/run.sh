@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One family against two, on one signal and on two (the beam and a pilot bunch, the
-# response-matrix loop), on the paper's ring (hybrid696) and the 800 m ring (pedm800),
+# response-matrix loop, its matrix from test runs or from a lock-in in the fill), on the
+# paper's ring (hybrid696) and the 800 m ring (pedm800),
 # every loop starting from k_s = 0; then the spin optics' predicted SCT at each loop's
 # knobs averaged over the rate fit's window (optics --spin, no tracking), and the
 # optimiser's two-family optimum (its knobs from sextant optimize, run once).
@@ -27,7 +28,11 @@ for ring in hybrid696 pedm800; do
   build/sextant run -q $SC "${R[@]}" "${EXTRA[@]}" "${TWO[@]}" --set beam.pilot.particles=0 -o "$OUT/$ring/shared" > /dev/null
   build/sextant run -q $SC "${R[@]}" "${EXTRA[@]}" "${TWO[@]}" --set control.scheme=response_matrix \
     -o "$OUT/$ring/matrix" > /dev/null
-  for case in one shared matrix; do
+  # The same loop with its matrix measured in the fill (the families dithered by
+  # +-1e-3 T/m^2 with the loops open for two cycles, then closed): no test runs.
+  build/sextant run -q $SC "${R[@]}" "${EXTRA[@]}" "${TWO[@]}" --set control.scheme=response_matrix \
+    --set control.response.measure=lock_in --set control.response.step=1e-3 -o "$OUT/$ring/lockin" > /dev/null
+  for case in one shared matrix lockin; do
     knobs=$(/usr/bin/python3 examples/two-families/final_knobs.py "$OUT/$ring/$case")
     build/sextant optics $SC --set ring.preset=$ring --set beam.pilot.particles=0 --set "ring.knobs=$knobs" --spin \
       --json > "$OUT/$ring/$case/predicted.json.tmp"

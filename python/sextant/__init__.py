@@ -126,7 +126,8 @@ def _controller_adapter(controller):
     """Wraps a user controller: it gets a Measurement (attributes time [s], mean_sx,
     window_sx, measured, noise, measured_error [rad], period [s], knobs {name: value}, and for
     control.scheme = response_matrix signals [rad] (each signal measured: the beam's, the
-    pilot bunch's) and response (the run's response matrix, rad/s per knob unit)) and returns the new
+    pilot bunch's), targets [rad] (each signal's target) and response (the run's response
+    matrix, rad/s per knob unit)) and returns the new
     knob values: a float (one family), a sequence (one per family, in order) or a dict
     {knob: value}."""
     def number(v, knob):
@@ -208,8 +209,11 @@ def run(path=None, set=None, output=None, threads=None, record=True, controller=
     stated error: the Gaussian noise's rms, or the counting polarimeter's error from its
     counts) in rad, period in s, knobs {name: value
     in the knob's unit}; with control.scheme = response_matrix also signals, the beam's
-    and the pilot bunch's measured <s_x> in rad, and response, the run's response matrix
-    R[signal][family] in rad/s per knob unit) and returning the new set values of the loop's knobs (a float,
+    and the pilot bunch's measured <s_x> in rad, targets, each signal's target in rad
+    (control.pid.target; with control.response.measure = lock_in shifted by the signal's
+    value when the loops closed), and response, the run's response matrix R[signal][family]
+    in rad/s per knob unit; with lock_in the controller is first called when the dither
+    has measured it) and returning the new set values of the loop's knobs (a float,
     a sequence or a dict). The actuator model (delay, slew, hysteresis, ripple) still
     applies. Under mpirun the particles are split over the ranks as with the CLI; the
     controller runs on rank 0 and its answer is broadcast.

@@ -168,23 +168,28 @@ TWO = {"beam.particles": 12, "beam.momentum.sigma": 1e-4, "beam.transverse.emitt
        "control.response.matrix": "30.5 3.95; -368 425", "tracking.duration": 4e-3, "output.hdf5": False}
 
 
-def test_a_python_decoupled_loop_gives_the_builtin_knobs():
-    # The same law in Python: e_b = 0 - signal b, the decoupled errors W e with
+def decoupled_loop(targets=(0.0, 0.0), gains=((300.0, 300.0), (30.0, 30.0))):
+    # The built-in law in Python: e_b = target_b - signal b (targets None: the run's), the decoupled errors W e with
     # W = diag(R) R^-1 (numpy's inverse: the knobs agree to round-off, not bit for bit),
     # each family's positional PD (the built-in gains) on its own.
-    gains = [(300.0, 300.0), (30.0, 30.0)]
-    state = {"offset": None, "e1": None}
+    state = {"offset": None, "e1": None, "calls": []}
 
     def decoupled(m):
+        state["calls"].append((m.time, m.response))
         R = np.array(m.response)
         W = np.diag(np.diag(R)) @ np.linalg.inv(R)
-        e = W @ (0.0 - np.array(m.signals))
+        e = W @ (np.array(m.targets if targets is None else targets) - np.array(m.signals))
         if state["offset"] is None:
             state["offset"] = list(m.knobs.values())
         diff = e - state["e1"] if state["e1"] is not None else np.zeros(2)
         state["e1"] = e
         return [state["offset"][f] + gains[f][0] * e[f] + gains[f][1] * diff[f] for f in range(2)]
 
+    return decoupled, state
+
+
+def test_a_python_decoupled_loop_gives_the_builtin_knobs():
+    decoupled, _ = decoupled_loop()
     builtin = sextant.run(set=TWO)
     user = sextant.run(set=TWO, controller=decoupled)
     assert list(builtin.beams) == ["cw", "pilot"]
@@ -195,3 +200,30 @@ def test_a_python_decoupled_loop_gives_the_builtin_knobs():
     assert np.array_equal(builtin.control["signal"], builtin.control["measured_sx"])
     assert not np.array_equal(builtin.control["signal_2"], builtin.control["measured_sx"])
     assert abs(builtin.control["ks_applied_2"][-1]) > 1e-5  # the second loop acted
+
+
+def test_a_python_loop_closes_on_the_matrix_the_builtin_lock_in_measured():
+    # control.response.measure = lock_in: the built-in dither (half period two synchrotron
+    # periods, 35 controller periods; one cycle: 140 periods) measures the matrix with the
+    # loops open; the controller is first called when they close, with that matrix and
+    # the targets shifted by each signal's value at the close (as the built-in loop's),
+    # and gives the built-in loop's knobs.
+    keys = {k: v for k, v in TWO.items() if k != "control.response.matrix"}
+    keys.update({"control.response.measure": "lock_in", "control.response.cycles": 1, "tracking.duration": 0.02,
+                 "control.pid.kp": 100, "control.pid.kd": 100, "control.pid2.kp": 8, "control.pid2.kd": 8})
+    builtin = sextant.run(set=keys)
+    t = builtin.control["time"]
+    stretch = 140
+    decoupled, state = decoupled_loop(None, ((100.0, 100.0), (8.0, 8.0)))
+    user = sextant.run(set=keys, controller=decoupled)
+    R = [[float(x) for x in row.split()] for row in builtin.summary["response_matrix"].split(";")]
+    assert state["calls"][0][0] > t[stretch - 1]  # not called while the dither ran
+    assert len(state["calls"]) == len(t) - stretch
+    assert all(c[1] == R for c in state["calls"])
+    for c in ("ks_applied", "ks_applied_2"):
+        np.testing.assert_array_equal(user.control[c][:stretch], builtin.control[c][:stretch])
+        # Round-off of numpy's inverse against Gauss-Jordan, on the knobs' scale (they
+        # cross zero).
+        scale = np.max(np.abs(builtin.control[c]))
+        np.testing.assert_allclose(user.control[c], builtin.control[c], rtol=1e-9, atol=1e-9 * scale)
+    assert abs(builtin.control["ks_applied_2"][-1]) > 1e-4  # the second loop acted

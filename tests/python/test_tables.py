@@ -86,7 +86,7 @@ def test_every_table_in_every_output(tmp_path, which):
 
     # summary.json's scalars, their units and Run.summary / Run.<name>: the summary table.
     s = json.load(open(out / "summary.json"))
-    optional = {"resumed_from_turn", "loop_rate_slope", "response_matrix", "controller_period", "edm_estimate",
+    optional = {"resumed_from_turn", "loop_rate_slope", "response_matrix", "response_matrix_error", "controller_period", "edm_estimate",
                 "vertical_spin_rate_sum", "vertical_orbit_separation",
                 "pace_factor", "pace_lag_max", "pace_lag_mean", "pace_periods", "pace_late_periods",
                 "gas_angle_per_turn", "gas_energy_loss_per_turn", "gas_single_scattering_lifetime",

@@ -114,6 +114,11 @@ Scenario pilot_scenario(const Scenario& sc) {
   return p;
 }
 
+double response_test_time(const Ring& ring) {
+  const double T0 = ring.revolution_period();
+  return ring.active_rf() ? 2.0 / synchrotron_mode(ring).tune * T0 : 1000.0 * T0;
+}
+
 std::vector<std::vector<double>> response_matrix(const Scenario& sc, const Ring& ring, const ControlSystem& control,
                                                  const RunOptions& opt) {
   const Settings& s = sc.settings();
@@ -147,9 +152,8 @@ std::vector<std::vector<double>> response_matrix(const Scenario& sc, const Ring&
     return r;
   }
   // The test runs: every loop off, the polarimeter as the scenario has it.
-  const double T0 = ring.revolution_period();
   double test = s.control.response.test_time;
-  if (test == 0.0) test = ring.active_rf() ? 2.0 / synchrotron_mode(ring).tune * T0 : 1000.0 * T0;
+  if (test == 0.0) test = response_test_time(ring);
   Scenario t = sc;
   const std::string origin = "control.response (test run)";
   for (const bool* b : {&s.control.pid.enabled, &s.control.pid2.enabled, &s.control.pid.check_sign,
@@ -528,61 +532,37 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
     SignalSettings sg;
     sg.bunches = {{main_last, beam.size()}};
     out.control->check_signals(sg.bunches.size());
-    sg.response = response_matrix(sc, ring, *out.control, opt);
-    out.control->set_signals(sg);
-    {
-      // The condition number (max-row-sum norms) of R: how much the decoupling can
-      // amplify the signals' noise and the matrix's own error (R^-1 = diag(R)^-1 W).
-      const auto& w = out.control->decoupling();
-      double norm = 0.0, inv = 0.0;
-      for (std::size_t b = 0; b < w.size(); ++b) {
-        double r = 0.0, q = 0.0;
-        for (std::size_t f = 0; f < w.size(); ++f) {
-          r += std::abs(sg.response[b][f]);
-          q += std::abs(w[b][f] / sg.response[b][b]);
-        }
-        norm = std::max(norm, r);
-        inv = std::max(inv, q);
-      }
-      if (norm * inv > 100.0) {
-        std::ostringstream m;
-        m.precision(3);
-        m << "control.scheme = response_matrix: the response matrix's condition number is " << norm * inv
-          << ": the signals barely tell the families apart, and the decoupled errors amplify the signals' noise "
-             "and the matrix's error up to that much (give the pilot bunch a stronger difference from the beam, in "
-             "another plane)";
-        warn(m.str());
+    if (s.control.response.matrix.empty() && s.control.response.test_time > 0.0 && ring.active_rf()) {
+      // The loop acts on synchrotron-averaged rates: a response fitted over less than a
+      // synchrotron period holds the oscillation's phase, not the average.
+      const double ts = ring.revolution_period() / synchrotron_mode(ring).tune;
+      if (s.control.response.test_time < ts) {
+        char b[120];
+        std::snprintf(b, sizeof b, " = %.3g s is shorter than a synchrotron period (%.3g s)", s.control.response.test_time, ts);
+        warn(sc.where(&s.control.response.test_time) + b +
+             ": the measured responses are not synchrotron-averaged and the matrix can be far from the one the loop "
+             "sees (0: two synchrotron periods)");
       }
     }
-    for (std::size_t b = 0; b < sg.response.size(); ++b)
-      for (std::size_t f = 0; f < sg.response[b].size(); ++f)
-        out.summary.response_matrix += (f ? " " : b ? "; " : "") + exact(sg.response[b][f]);
-    // The sign of each decoupled loop: family f's knob moves (W e)_f at -R[f][f] per unit.
-    for (std::size_t f = 0; f < sg.response.size(); ++f) {
-      const auto& p = out.control->families()[f].pid;
-      const double r = sg.response[f][f];
-      if (r * p.kp < 0 || r * p.kd < 0) {
-        std::ostringstream w;
-        w << "control.scheme = response_matrix: family " << f + 1 << " (" << out.control->families()[f].knob
-          << ") has d(rate)/dk = " << r << " rad/s per knob unit on its signal, so its K_P and K_D need the sign of "
-          << (r > 0 ? "+" : "-") << "1 for negative feedback (K_P = " << p.kp << ", K_D = " << p.kd << ")";
-        warn(w.str());
-      }
-      // A period window: e_{n+1} = e_n - a k_n with a = |R_ff| tau is unstable for
-      // a (K_P + 2 K_D) >= 2 (K_D per period; necessary, not sufficient: docs/theory.md,
-      // "Several families").
+    if (s.control.response.measure == "lock_in" && s.control.response.matrix.empty()) {
+      // The dither's shortest half period: the test time in whole controller periods.
       const double tau = out.control->period();
-      const double kd = p.derivative_per_period ? std::abs(p.kd) : std::abs(p.kd) / tau;
-      const double factor = std::abs(r) * tau * (std::abs(p.kp) + 2.0 * kd);
-      if (!out.control->polarimeter().cumulative && factor >= 2.0) {
-        std::ostringstream w;
-        w.precision(3);
-        w << "control.scheme = response_matrix: family " << f + 1 << " (" << out.control->families()[f].knob
-          << ")'s loop factor |R_ff| tau (K_P + 2 K_D) = " << factor
-          << " is 2 or more: with a period window the loop oscillates with growing amplitude; lower its gains below "
-          << 2.0 / (std::abs(r) * tau) << " for K_P + 2 K_D";
-        warn(w.str());
-      }
+      double half = s.control.response.test_time;
+      if (half == 0.0) half = response_test_time(ring);
+      sg.lock_in.half_period = std::max<int64_t>(2, static_cast<int64_t>(std::ceil(half / tau - 1e-9)));
+      sg.lock_in.cycles = s.control.response.cycles;
+      sg.lock_in.amplitude = s.control.response.step;
+      out.control->set_signals(sg, ring);
+      if (out.control->lock_in_periods() * out.control->polarimeter().turns_per_period >= turns)
+        throw InputError(sc.where(&s.control.response.measure) + ": the dither lasts " +
+                         std::to_string(out.control->lock_in_periods()) + " controller periods (" +
+                         exact(static_cast<double>(out.control->lock_in_periods()) * tau) +
+                         " s), the whole run or more: lengthen tracking.duration or shorten control.response.test_time "
+                         "or .cycles");
+    } else {
+      sg.response = response_matrix(sc, ring, *out.control, opt);
+      out.control->set_signals(sg, ring);
+      for (const std::string& w : response_warnings(*out.control)) warn(w);
     }
   }
   check_stop(opt, "measuring the response matrix");
@@ -700,6 +680,16 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   out.result = run_beam(ring, beam, deltas, st);
   RunResult& r = out.result;
   if (!out.control->families().empty()) r.final_sextupole_strength = out.control->applied(0);
+  // The response-matrix loop's matrix (given, from the test runs, or measured by the lock-in).
+  for (const std::string& w : out.control->response_notes()) warn(w);
+  const auto& rm = out.control->signals().response;
+  for (std::size_t b = 0; b < rm.size(); ++b)
+    for (std::size_t f = 0; f < rm[b].size(); ++f)
+      out.summary.response_matrix += (f ? " " : b ? "; " : "") + exact(rm[b][f]);
+  const auto& re = out.control->response_error();
+  for (std::size_t b = 0; b < re.size(); ++b)
+    for (std::size_t f = 0; f < re[b].size(); ++f)
+      out.summary.response_matrix_error += (f ? " " : b ? "; " : "") + exact(re[b][f]);
   if (r.numerics.total() > 0)
     warn("integrator: " + std::to_string(r.numerics.nonconverged_steps) + " step(s) did not converge, " +
          std::to_string(r.numerics.stalled_steps) + " stalled above round-off, " +

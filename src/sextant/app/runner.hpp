@@ -35,6 +35,9 @@ struct RunSummary {
   // control.scheme = response_matrix: the loop's response matrix as control.response.matrix
   // takes it ("R00 R01; R10 R11", rad/s per knob unit; empty otherwise).
   std::string response_matrix;
+  // control.response.measure = lock_in, two cycles or more: each response's standard error
+  // from the cycles' spread, in the same layout.
+  std::string response_matrix_error;
 };
 
 /// Everything a run produced.
@@ -130,6 +133,8 @@ MapSettings map_settings(const Scenario& sc);
 /// The scenario of the pilot bunch (beam.pilot.*): the beam's keys with its particles,
 /// its factors on the emittances and the momentum spread, and its own seed.
 Scenario pilot_scenario(const Scenario& sc);
+/// control.response.test_time's default: two synchrotron periods (1000 turns without RF).
+double response_test_time(const Ring& ring);
 /// The response matrix of control.scheme = response_matrix: control.response.matrix, or
 /// measured by test runs of the scenario (every loop off, control.response.test_time
 /// long), family f's knob at its start +-control.response.step: each signal's <s_x>

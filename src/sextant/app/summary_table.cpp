@@ -159,6 +159,11 @@ const std::vector<Column<O>>& summary_columns() {
        "families, as control.response.matrix takes it (absent otherwise)",
        K::Text, nullptr, [](const O& o) { return o.summary.response_matrix; }, false, nullptr,
        [](const O& o) { return !o.summary.response_matrix.empty(); }},
+      {"response_matrix_error", "rad/s per knob unit",
+       "control.response.measure = lock_in with two cycles or more: each response's standard error, from the spread "
+       "of the dither's cycles' own fits, laid out as response_matrix (absent otherwise)",
+       K::Text, nullptr, [](const O& o) { return o.summary.response_matrix_error; }, false, nullptr,
+       [](const O& o) { return !o.summary.response_matrix_error.empty(); }},
       {"polarimeter_beam", "", "the beam the polarimeter read: cw, ccw or mean", K::Text, nullptr,
        [](const O& o) { return o.polarimeter_beam; }},
       {"tracking_mode", "", "element, or map (tracking.mode)", K::Text, nullptr,

@@ -116,6 +116,9 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
     s.family.resize(fam_.size());
     // The bunches' signals, measured as the beam's (their own noise draws after its).
     std::vector<double> signal{s.measured};
+    // Each signal's own period: its mean over the period plus this period's draw (what
+    // the lock-in fits).
+    std::vector<double> own{s.mean_sx + s.noise};
     for (Signal& b : bunch_) {
       const double window = pol_.cumulative ? b.cum / static_cast<double>(b.cum_n) : b.acc / static_cast<double>(b.acc_n);
       double noise = 0.0;
@@ -129,17 +132,26 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       } else {
         signal.push_back(window + noise);
       }
+      own.push_back(b.acc / static_cast<double>(b.acc_n) + noise);
       b.acc = 0.0;
       b.acc_n = 0;
     }
-    // The decoupled errors (W e)_f of a response-matrix loop.
+    if (!bunch_.empty())
+      for (std::size_t f = 0; f < fam_.size(); ++f) s.family[f].signal = signal[f];
+    if (measuring_response()) {
+      lock_in_period(own, time, s, ring);
+    } else {
+    // The decoupled errors (W e)_f of a response-matrix loop, on each signal's target.
+    std::vector<double> target;
+    if (!bunch_.empty())
+      for (std::size_t b = 0; b < signal.size(); ++b)
+        target.push_back(fam_[b].pid.target + (held_at_close_.empty() ? 0.0 : held_at_close_[b]));
     std::vector<double> decoupled;
     if (!w_.empty())
       for (std::size_t f = 0; f < fam_.size(); ++f) {
         double e = 0.0;
-        for (std::size_t b = 0; b < signal.size(); ++b) e += w_[f][b] * (fam_[b].pid.target - signal[b]);
+        for (std::size_t b = 0; b < signal.size(); ++b) e += w_[f][b] * (target[b] - signal[b]);
         decoupled.push_back(e);
-        s.family[f].signal = signal[f];
       }
     std::vector<double> user;
     // The loop's interval: the periods since its last update.
@@ -154,6 +166,7 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       in.measured_error = pol_.counting ? s.estimate.px_error : pol_.noise;
       in.period = interval;
       in.signals = signal;
+      in.targets = target;
       in.response = sig_.response;
       for (std::size_t f = 0; f < fam_.size(); ++f) {
         in.knobs.push_back(fam_[f].knob);
@@ -193,6 +206,7 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
         out.set = ring.knob(fam_[f].knob);
       }
       out.applied = act_[f].static_value();
+    }
     }
     s.vertical_field = ring.vertical_field;  // the field during this period
     if (stray_.spread > 0.0) {
@@ -258,11 +272,207 @@ void ControlSystem::turn(TurnContext& ctx) {
   on_turn(ctx.turn, ctx.time, ctx.mean_spin(), ctx.ring());
 }
 
-void ControlSystem::set_signals(const SignalSettings& sg) {
+void ControlSystem::set_signals(const SignalSettings& sg, Ring& ring) {
   check_signals(sg.bunches.size());
-  w_ = decoupling_matrix(sg.response);
   sig_ = sg;
   bunch_.assign(sg.bunches.size(), Signal{});
+  const std::size_t n = fam_.size();
+  const auto& li = sg.lock_in;
+  if (li.half_period <= 0) {
+    w_ = decoupling_matrix(sg.response);
+    return;
+  }
+  if (!(li.cycles >= 1 && li.amplitude > 0.0 && n < 20))
+    throw InputError("control.response: the lock-in needs a positive amplitude, at least one cycle and fewer than 20 families");
+  sig_.response.clear();
+  lock_in_periods_ = li.cycles * (li.half_period << n);
+  const std::size_t m = n + 1, cycles = static_cast<std::size_t>(li.cycles);
+  xtx_.assign(cycles * m * m, 0.0);
+  xty_.assign(cycles * m * n, 0.0);
+  v_prev_.assign(n, 0.0);
+  k0_ = last_set_;
+  x_now_.assign(n, 0.0);
+  // The first period's dither, set at injection.
+  for (std::size_t f = 0; f < n; ++f) {
+    last_set_[f] = k0_[f] + li.amplitude;  // c_f(0) = +1
+    act_[f].set(last_set_[f], period_);
+    ring.set_knob(fam_[f].knob, act_[f].applied(0.0));
+    x_now_[f] = act_[f].static_value();
+  }
+  x_prev_ = x_now_;
+}
+
+void ControlSystem::lock_in_period(const std::vector<double>& v, double time, ControlSample& s, Ring& ring) {
+  const std::size_t n = fam_.size(), m = n + 1;
+  const int64_t k = periods_;  // this period, from 0
+  const auto& li = sig_.lock_in;
+  if (k > 0) {
+    // This period's rate per signal, on the knobs of this period and the last (about
+    // their start values) and a constant, into its cycle's sums.
+    const std::size_t cycle = static_cast<std::size_t>(k / (li.half_period << n));
+    double* a = xtx_.data() + cycle * m * m;
+    double* y = xty_.data() + cycle * m * n;
+    std::vector<double> row(m, 1.0);
+    for (std::size_t f = 0; f < n; ++f) row[1 + f] = 0.5 * (x_now_[f] + x_prev_[f]) - k0_[f];
+    for (std::size_t i = 0; i < m; ++i) {
+      for (std::size_t j = 0; j < m; ++j) a[i * m + j] += row[i] * row[j];
+      for (std::size_t b = 0; b < n; ++b) y[i * n + b] += row[i] * (v[b] - v_prev_[b]) / period_;
+    }
+  }
+  v_prev_ = v;
+  x_prev_ = x_now_;
+  const bool last = k + 1 == lock_in_periods_;
+  for (std::size_t f = 0; f < n; ++f) {
+    const bool up = ((k + 1) / (li.half_period << f)) % 2 == 0;
+    auto& out = s.family[f];
+    out.set = last ? k0_[f] : k0_[f] + (up ? li.amplitude : -li.amplitude);
+    last_set_[f] = out.set;
+    act_[f].set(out.set, period_);
+    ring.set_knob(fam_[f].knob, act_[f].applied(time));
+    x_now_[f] = out.applied = act_[f].static_value();
+  }
+  if (!last) return;
+  // The loops close without a bump: each signal's target moves by where the open stretch
+  // left it (its last period's value), and a cumulative window starts again from the next
+  // period. (Closing on the targets themselves, the stretch's drift of <s_x>, 5e-4 rad in
+  // examples/two-families, is an error the loops ring on for the rest of a 0.3 s run.)
+  held_at_close_ = v;
+  cum_[0] = cum_[1] = cum_[2] = 0.0;
+  cum_n_ = 0;
+  noise_sum_ = 0.0;
+  for (Signal& b : bunch_) b.cum = b.cum_n = b.noise_sum = 0;
+  // The whole stretch's fit, and each cycle's alone: their spread estimates the matrix's
+  // error (the residuals are not white: the bunch-mean rate's synchrotron oscillation
+  // leaks into the fit, so the fit's own standard errors would understate it).
+  const std::size_t cycles = static_cast<std::size_t>(li.cycles);
+  std::vector<double> a(m * m, 0.0), y(m * n, 0.0);
+  for (std::size_t c = 0; c < cycles; ++c) {
+    for (std::size_t i = 0; i < m * m; ++i) a[i] += xtx_[c * m * m + i];
+    for (std::size_t i = 0; i < m * n; ++i) y[i] += xty_[c * m * n + i];
+  }
+  std::vector<std::vector<double>> r = lock_in_fit(a, y, n);
+  error_.clear();
+  if (cycles >= 2) {
+    error_.assign(n, std::vector<double>(n, 0.0));
+    for (std::size_t c = 0; c < cycles; ++c) {
+      const auto rc = lock_in_fit(std::vector<double>(xtx_.begin() + c * m * m, xtx_.begin() + (c + 1) * m * m),
+                                  std::vector<double>(xty_.begin() + c * m * n, xty_.begin() + (c + 1) * m * n), n);
+      for (std::size_t b = 0; b < n; ++b)
+        for (std::size_t f = 0; f < n; ++f) error_[b][f] += (rc[b][f] - r[b][f]) * (rc[b][f] - r[b][f]);
+    }
+    // The standard error of the mean of the cycles' estimates.
+    const double kc = static_cast<double>(cycles);
+    for (auto& row : error_)
+      for (double& e : row) e = std::sqrt(e / (kc - 1.0) / kc);
+  }
+  measured_response(std::move(r));
+}
+
+std::vector<std::vector<double>> ControlSystem::lock_in_fit(std::vector<double> a, std::vector<double> y,
+                                                            std::size_t n) {
+  // The normal equations' solution (Gauss-Jordan, partial pivoting): R[b][f] = theta_b[1 + f].
+  const std::size_t m = n + 1;
+  double scale = 0.0;
+  for (double x : a) scale = std::max(scale, std::abs(x));
+  for (std::size_t c = 0; c < m; ++c) {
+    std::size_t p = c;
+    for (std::size_t i = c + 1; i < m; ++i)
+      if (std::abs(a[i * m + c]) > std::abs(a[p * m + c])) p = i;
+    if (!(std::abs(a[p * m + c]) > 1e-12 * scale))
+      throw InputError("control.response (lock_in): the dither did not move the knobs apart (an actuator's "
+                       "hysteresis wider than control.response.step, a slew limit or a delay longer than the "
+                       "dither's half period?): no response matrix to decouple with");
+    for (std::size_t j = 0; j < m; ++j) std::swap(a[p * m + j], a[c * m + j]);
+    for (std::size_t b = 0; b < n; ++b) std::swap(y[p * n + b], y[c * n + b]);
+    const double d = a[c * m + c];
+    for (std::size_t j = 0; j < m; ++j) a[c * m + j] /= d;
+    for (std::size_t b = 0; b < n; ++b) y[c * n + b] /= d;
+    for (std::size_t i = 0; i < m; ++i)
+      if (i != c) {
+        const double q = a[i * m + c];
+        for (std::size_t j = 0; j < m; ++j) a[i * m + j] -= q * a[c * m + j];
+        for (std::size_t b = 0; b < n; ++b) y[i * n + b] -= q * y[c * n + b];
+      }
+  }
+  std::vector<std::vector<double>> r(n, std::vector<double>(n));
+  for (std::size_t b = 0; b < n; ++b)
+    for (std::size_t f = 0; f < n; ++f) r[b][f] = y[(1 + f) * n + b];
+  return r;
+}
+
+void ControlSystem::measured_response(std::vector<std::vector<double>> r) {
+  w_ = decoupling_matrix(r);
+  sig_.response = std::move(r);
+  notes_ = response_warnings(*this);
+}
+
+std::vector<std::string> response_warnings(const ControlSystem& control) {
+  std::vector<std::string> out;
+  const auto& r = control.signals().response;
+  const auto& w = control.decoupling();
+  const std::string who = "control.scheme = response_matrix: ";
+  // The condition number (max-row-sum norms) of R: R^-1 = diag(R)^-1 W.
+  double norm = 0.0, inv = 0.0;
+  for (std::size_t b = 0; b < w.size(); ++b) {
+    double x = 0.0, q = 0.0;
+    for (std::size_t f = 0; f < w.size(); ++f) {
+      x += std::abs(r[b][f]);
+      q += std::abs(w[b][f] / r[b][b]);
+    }
+    norm = std::max(norm, x);
+    inv = std::max(inv, q);
+  }
+  char m[600];
+  if (norm * inv > 100.0) {
+    std::snprintf(m, sizeof m,
+                  "%sthe response matrix's condition number is %.3g: the signals barely tell the families apart, and "
+                  "the decoupled errors amplify the signals' noise and the matrix's error up to that much (give the "
+                  "pilot bunch a stronger difference from the beam, in another plane)",
+                  who.c_str(), norm * inv);
+    out.push_back(m);
+  }
+  // The lock-in's matrix against its cycles' spread.
+  const auto& err = control.response_error();
+  for (std::size_t b = 0; b < err.size(); ++b) {
+    double largest = 0.0, worst = 0.0;
+    for (std::size_t f = 0; f < err[b].size(); ++f) {
+      largest = std::max(largest, std::abs(r[b][f]));
+      worst = std::max(worst, err[b][f]);
+    }
+    if (worst > 0.1 * largest) {
+      std::snprintf(m, sizeof m,
+                    "%sthe lock-in's responses of signal %zu are uncertain: the dither's cycles give them to +-%.3g "
+                    "(standard error) against its largest response %.3g; the decoupling is that far off (raise "
+                    "control.response.step or .cycles: the bunch-mean rate's synchrotron oscillation is in the fit)",
+                    who.c_str(), b + 1, worst, largest);
+      out.push_back(m);
+    }
+  }
+  for (std::size_t f = 0; f < r.size(); ++f) {
+    const auto& fam = control.families()[f];
+    const auto& p = fam.pid;
+    const double rf = r[f][f];
+    if (rf * p.kp < 0 || rf * p.kd < 0) {
+      std::snprintf(m, sizeof m,
+                    "%sfamily %zu (%s) has d(rate)/dk = %g rad/s per knob unit on its signal, so its K_P and K_D "
+                    "need the sign of %s1 for negative feedback (K_P = %g, K_D = %g)",
+                    who.c_str(), f + 1, fam.knob.c_str(), rf, rf > 0 ? "+" : "-", p.kp, p.kd);
+      out.push_back(m);
+    }
+    // A period window: e_{n+1} = e_n - a k_n with a = |R_ff| tau is unstable for
+    // a (K_P + 2 K_D) >= 2 (K_D per period; necessary, not sufficient).
+    const double tau = control.period();
+    const double kd = p.derivative_per_period ? std::abs(p.kd) : std::abs(p.kd) / tau;
+    const double factor = std::abs(rf) * tau * (std::abs(p.kp) + 2.0 * kd);
+    if (!control.polarimeter().cumulative && factor >= 2.0) {
+      std::snprintf(m, sizeof m,
+                    "%sfamily %zu (%s)'s loop factor |R_ff| tau (K_P + 2 K_D) = %.3g is 2 or more: with a period "
+                    "window the loop oscillates with growing amplitude; lower its gains below %.3g for K_P + 2 K_D",
+                    who.c_str(), f + 1, fam.knob.c_str(), factor, 2.0 / (std::abs(rf) * tau));
+      out.push_back(m);
+    }
+  }
+  return out;
 }
 
 void ControlSystem::check_signals(std::size_t bunches) const {
@@ -372,6 +582,36 @@ void ControlSystem::transfer(Archive& a) {
                     &last_.mean_ss, &last_.polarization, &last_.inplane_polarization, &last_.vertical_field})
     a.pod(*v);
   a.vec(last_.family);
+  if (lock_in_periods_ > 0) {
+    // The lock-in's sums and knobs, and the matrix once measured (its W and warnings
+    // follow from it).
+    for (std::vector<double>* v : {&k0_, &x_now_, &x_prev_, &v_prev_, &xtx_, &xty_, &last_set_, &held_at_close_})
+      a.vec(*v);
+    const std::size_t n = fam_.size();
+    std::vector<double> flat, flat_error;
+    for (const auto& row : sig_.response) flat.insert(flat.end(), row.begin(), row.end());
+    for (const auto& row : error_) flat_error.insert(flat_error.end(), row.begin(), row.end());
+    a.vec(flat);
+    a.vec(flat_error);
+    if (a.reading()) {
+      const std::size_t m = n + 1, cycles = static_cast<std::size_t>(sig_.lock_in.cycles);
+      if (k0_.size() != n || x_now_.size() != n || x_prev_.size() != n || v_prev_.size() != n ||
+          xtx_.size() != cycles * m * m || xty_.size() != cycles * m * n || last_set_.size() != n ||
+          held_at_close_.size() != (measuring_response() ? 0 : n) ||
+          !(flat.empty() || flat.size() == n * n) || flat.empty() != measuring_response())
+        throw InputError("checkpoint: the lock-in's state does not fit the scenario's families");
+      if (!(flat_error.empty() || flat_error.size() == n * n))
+        throw InputError("checkpoint: the lock-in's state does not fit the scenario's families");
+      error_.clear();
+      for (std::size_t b = 0; b < flat_error.size() / std::max<std::size_t>(1, n); ++b)
+        error_.emplace_back(flat_error.begin() + b * n, flat_error.begin() + (b + 1) * n);
+      if (!flat.empty()) {
+        std::vector<std::vector<double>> r(n);
+        for (std::size_t b = 0; b < n; ++b) r[b].assign(flat.begin() + b * n, flat.begin() + (b + 1) * n);
+        measured_response(std::move(r));
+      }
+    }
+  }
 }
 
 void ControlSystem::limit_samples(int64_t periods, int64_t most) {

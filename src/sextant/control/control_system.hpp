@@ -106,6 +106,9 @@ struct ControllerInput {
   // Every signal the polarimeter reads, measured as `measured` is: the beam's <s_x>
   // (= measured) first, then each bunch of set_signals (the pilot bunch).
   std::vector<double> signals;
+  // Each signal's target: its family's control.pid target (with lock_in shifted by the
+  // signal's value when the loops closed).
+  std::vector<double> targets;
   // control.scheme = response_matrix: the response matrix R[b][f] the run measured (or
   // was given), rad/s per knob unit; empty otherwise.
   std::vector<std::vector<double>> response;
@@ -121,7 +124,23 @@ struct SignalSettings {
     std::size_t first = 0, last = 0;  // particles [first, last) of the tracked beam
   };
   std::vector<Range> bunches;              // the signals after the beam's
-  std::vector<std::vector<double>> response;  // R, (1 + bunches) x families
+  std::vector<std::vector<double>> response;  // R, (1 + bunches) x families (empty: lock_in)
+  // Measuring R in the fill (control.response.measure = lock_in): for the first
+  // cycles * 2^families * half_period controller periods the loops are open and family f's
+  // knob is its start value + amplitude * c_f(n), c_f(n) = +1 for even n / (half_period 2^f),
+  // else -1 (square waves orthogonal over a cycle); each signal's per-period rate
+  // y_b(n) = (v_b(n) - v_b(n-1)) / tau (v: the period's <s_x> plus its noise draw) is fitted
+  // by least squares on c_b + sum_f R_bf x_f(n), x_f(n) the knob applied over periods n-1
+  // and n averaged (the mean of s_x over period n moves by tau (rate_{n-1} + rate_n) / 2),
+  // over the whole stretch and over each cycle alone (their spread: response_error()).
+  // Then the knobs return to their start values and the loops close on W of that R,
+  // bumplessly: each signal's target is shifted by its value at the close, and a
+  // cumulative window restarts there.
+  struct LockIn {
+    int64_t half_period = 0;  // controller periods; 0: no lock-in (R given)
+    int64_t cycles = 0;
+    double amplitude = 0.0;   // knob units
+  } lock_in;
 };
 /// W = diag(R) R^-1 of a square response matrix, or InputError when R is singular to
 /// working accuracy (the signals do not tell the families apart).
@@ -147,11 +166,20 @@ class ControlSystem : public Observer {
   /// ranks (`comm`) it is called on rank 0 only and its output broadcast, so every rank
   /// applies the same values (and an exception on rank 0 ends every rank's run).
   /// The response-matrix loop's signals (checked against the families; see SignalSettings).
-  void set_signals(const SignalSettings& s);
+  /// With lock_in, `ring`'s knobs start the dither.
+  void set_signals(const SignalSettings& s, Ring& ring);
   /// Whether this loop can read `bunches` signals beside the beam's (InputError if not).
   void check_signals(std::size_t bunches) const;
   const SignalSettings& signals() const { return sig_; }
   const std::vector<std::vector<double>>& decoupling() const { return w_; }
+  /// lock_in: the controller periods the dither lasts, and whether it still runs.
+  int64_t lock_in_periods() const { return lock_in_periods_; }
+  bool measuring_response() const { return periods_ < lock_in_periods_; }
+  /// The warnings of response_warnings() on the matrix the lock-in measured (when it ended).
+  const std::vector<std::string>& response_notes() const { return notes_; }
+  /// lock_in with two cycles or more: each response's standard error from the spread of
+  /// the cycles' own fits (empty otherwise).
+  const std::vector<std::vector<double>>& response_error() const { return error_; }
   void set_controller(Controller c, const class Comm* comm = nullptr) {
     controller_ = std::move(c);
     comm_ = comm;
@@ -211,8 +239,25 @@ class ControlSystem : public Observer {
   SignalSettings sig_;
   std::vector<std::vector<double>> w_;
   std::vector<Signal> bunch_;
+  // lock_in: the stretch's length, the knobs' start values, the knobs applied this period
+  // and the last, the signals' last period values, and the normal equations' sums
+  // (row-major (1 + F)^2, and (1 + F) x signals) of the fit about the start values.
+  int64_t lock_in_periods_ = 0;
+  std::vector<double> k0_, x_now_, x_prev_, v_prev_, xtx_, xty_;
+  std::vector<double> held_at_close_;  // each signal's value when the loops closed (their targets' shift)
+  std::vector<std::string> notes_;
+  std::vector<std::vector<double>> error_;
+  static std::vector<std::vector<double>> lock_in_fit(std::vector<double> a, std::vector<double> y, std::size_t n);
   std::vector<double> call_controller(const ControllerInput& in);
+  void lock_in_period(const std::vector<double>& v, double time, ControlSample& s, Ring& ring);
+  void measured_response(std::vector<std::vector<double>> r);
 };
+/// What a response matrix says of the loop that decouples with it, as warnings (none:
+/// empty): its condition number above 100 (max-row-sum norms: the decoupling amplifies the
+/// signals' noise and the matrix's own error that much), a family whose K_P or K_D has the
+/// sign of positive feedback on its signal, and with a period window a loop factor
+/// |R_ff| tau (K_P + 2 K_D) of 2 or more (docs/theory.md, "Several families").
+std::vector<std::string> response_warnings(const ControlSystem& control);
 /// control.polarimeter.update_error: the warning (empty if none) when, by the run's end
 /// (`duration`), the loop would wait so long for its counts that the P term's loop factor
 /// interval * |slope| * K_P (slope = d(rate)/dk_s) reaches 2, beyond which a P loop on

@@ -341,14 +341,27 @@ const std::vector<KeySpec>& scenario_schema() {
        [](Settings& x) -> auto& { return x.control.scheme; }),
       at({"control.response.matrix", K::String, "", "rad/s per knob unit",
        "control.scheme = response_matrix: d(rate of signal b)/d(knob of family f), rows b (beam, pilot) "
-       "separated by ';', columns f (control.pid's knob, control.pid2's); empty: measured at set-up by a test run "
-       "(each family stepped by +-control.response.step, the polarimeter's <s_x> of each bunch fitted)"},
+       "separated by ';', columns f (control.pid's knob, control.pid2's); empty: measured as "
+       "control.response.measure says"},
        [](Settings& x) -> auto& { return x.control.response.matrix; }),
-      at({"control.response.step", K::Real, "1e-4", "knob unit", "the test run's step of each family", 1e-12, 1e3},
+      at({"control.response.measure", K::Choice, "test_runs", "",
+       "how an empty control.response.matrix is measured: test_runs, at set-up, in runs of their own with every "
+       "loop off (each family stepped by +-control.response.step, each bunch's <s_x> fitted against time); "
+       "lock_in, in the fill itself: the loops open at injection while every family is dithered by "
+       "+-control.response.step in a square wave of its own (family f's flips every 2^f test times, orthogonal "
+       "to the others'), each signal's per-period rate fitted on the applied knobs, then the loops close from the "
+       "knobs' start values (docs/theory.md, \"Several families\")"},
+       [](Settings& x) -> auto& { return x.control.response.measure; }),
+      at({"control.response.step", K::Real, "1e-4", "knob unit",
+       "each family's step in the test runs, or the amplitude of its dither (lock_in)", 1e-12, 1e3},
        [](Settings& x) -> auto& { return x.control.response.step; }),
       at({"control.response.test_time", K::Real, "0", "s",
-       "the length of each test run (0: two synchrotron periods, or 1000 turns without RF)", 0, 1e3},
+       "the length of each test run, or the dither's shortest half period (lock_in, rounded up to whole "
+       "controller periods); 0: two synchrotron periods, or 1000 turns without RF", 0, 1e3},
        [](Settings& x) -> auto& { return x.control.response.test_time; }),
+      at({"control.response.cycles", K::Integer, "2", "1",
+       "lock_in: the dither's cycles before the loops close (a cycle: 2^families test times)", 1, 1000},
+       [](Settings& x) -> auto& { return x.control.response.cycles; }),
       at({"control.polarimeter.noise", K::Real, "0", "rad", "rms Gaussian noise on each <s_x> measurement", 0, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.noise; }),
       at({"control.polarimeter.beam", K::Choice, "auto", "",
        "the beam whose <s_x> the polarimeter (and the sextupole loop) reads: cw, ccw, mean (both beams' particles "

@@ -194,8 +194,10 @@ struct Settings {
     Choice<"one_signal", "response_matrix"> scheme{};
     struct Response {
       std::string matrix{};
+      Choice<"test_runs", "lock_in"> measure{};
       double step{};
       double test_time{};
+      int64_t cycles{};
     } response;
     struct Polarimeter {
       double noise{};

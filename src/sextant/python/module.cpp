@@ -556,6 +556,7 @@ PYBIND11_MODULE(_sextant, m) {
               d["knobs"] = knobs;
               // control.scheme = response_matrix: each signal measured (the beam's, the pilot's).
               d["signals"] = in.signals;
+              d["targets"] = in.targets;
               d["response"] = in.response;
               py::object r = controller(d);
               return r.cast<std::vector<double>>();
