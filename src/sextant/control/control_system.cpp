@@ -1,5 +1,6 @@
 #include "sextant/control/control_system.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -9,6 +10,33 @@
 #include "sextant/parallel/comm.hpp"
 
 namespace sextant {
+namespace {
+// Solves A X = Y in place (A m x m, Y m x k, both row-major; X left in y) by Gauss-Jordan
+// with partial pivoting: false when a pivot falls below `tiny` times A's largest entry
+// (singular to working accuracy).
+bool gauss_jordan(std::vector<double>& a, std::vector<double>& y, std::size_t m, std::size_t k, double tiny) {
+  double scale = 0.0;
+  for (double x : a) scale = std::max(scale, std::abs(x));
+  for (std::size_t c = 0; c < m; ++c) {
+    std::size_t p = c;
+    for (std::size_t i = c + 1; i < m; ++i)
+      if (std::abs(a[i * m + c]) > std::abs(a[p * m + c])) p = i;
+    if (!(std::abs(a[p * m + c]) > tiny * scale)) return false;
+    for (std::size_t j = 0; j < m; ++j) std::swap(a[p * m + j], a[c * m + j]);
+    for (std::size_t j = 0; j < k; ++j) std::swap(y[p * k + j], y[c * k + j]);
+    const double d = a[c * m + c];
+    for (std::size_t j = 0; j < m; ++j) a[c * m + j] /= d;
+    for (std::size_t j = 0; j < k; ++j) y[c * k + j] /= d;
+    for (std::size_t i = 0; i < m; ++i)
+      if (i != c) {
+        const double q = a[i * m + c];
+        for (std::size_t j = 0; j < m; ++j) a[i * m + j] -= q * a[c * m + j];
+        for (std::size_t j = 0; j < k; ++j) y[i * k + j] -= q * y[c * k + j];
+      }
+  }
+  return true;
+}
+}  // namespace
 
 ControlSystem::ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::vector<FamilySettings> families,
                              const StrayFieldSettings& stray)
@@ -340,7 +368,10 @@ void ControlSystem::lock_in_period(const std::vector<double>& v, double time, Co
   cum_[0] = cum_[1] = cum_[2] = 0.0;
   cum_n_ = 0;
   noise_sum_ = 0.0;
-  for (Signal& b : bunch_) b.cum = b.cum_n = b.noise_sum = 0;
+  for (Signal& b : bunch_) {
+    b.cum = b.noise_sum = 0.0;
+    b.cum_n = 0;
+  }
   // The whole stretch's fit, and each cycle's alone: their spread estimates the matrix's
   // error (the residuals are not white: the bunch-mean rate's synchrotron oscillation
   // leaks into the fit, so the fit's own standard errors would understate it).
@@ -370,30 +401,11 @@ void ControlSystem::lock_in_period(const std::vector<double>& v, double time, Co
 
 std::vector<std::vector<double>> ControlSystem::lock_in_fit(std::vector<double> a, std::vector<double> y,
                                                             std::size_t n) {
-  // The normal equations' solution (Gauss-Jordan, partial pivoting): R[b][f] = theta_b[1 + f].
-  const std::size_t m = n + 1;
-  double scale = 0.0;
-  for (double x : a) scale = std::max(scale, std::abs(x));
-  for (std::size_t c = 0; c < m; ++c) {
-    std::size_t p = c;
-    for (std::size_t i = c + 1; i < m; ++i)
-      if (std::abs(a[i * m + c]) > std::abs(a[p * m + c])) p = i;
-    if (!(std::abs(a[p * m + c]) > 1e-12 * scale))
-      throw InputError("control.response (lock_in): the dither did not move the knobs apart (an actuator's "
-                       "hysteresis wider than control.response.step, a slew limit or a delay longer than the "
-                       "dither's half period?): no response matrix to decouple with");
-    for (std::size_t j = 0; j < m; ++j) std::swap(a[p * m + j], a[c * m + j]);
-    for (std::size_t b = 0; b < n; ++b) std::swap(y[p * n + b], y[c * n + b]);
-    const double d = a[c * m + c];
-    for (std::size_t j = 0; j < m; ++j) a[c * m + j] /= d;
-    for (std::size_t b = 0; b < n; ++b) y[c * n + b] /= d;
-    for (std::size_t i = 0; i < m; ++i)
-      if (i != c) {
-        const double q = a[i * m + c];
-        for (std::size_t j = 0; j < m; ++j) a[i * m + j] -= q * a[c * m + j];
-        for (std::size_t b = 0; b < n; ++b) y[i * n + b] -= q * y[c * n + b];
-      }
-  }
+  // The normal equations' solution: R[b][f] = theta_b[1 + f].
+  if (!gauss_jordan(a, y, n + 1, n, 1e-12))
+    throw InputError("control.response (lock_in): the dither did not move the knobs apart (an actuator's "
+                     "hysteresis wider than control.response.step, a slew limit or a delay longer than the "
+                     "dither's half period?): no response matrix to decouple with");
   std::vector<std::vector<double>> r(n, std::vector<double>(n));
   for (std::size_t b = 0; b < n; ++b)
     for (std::size_t f = 0; f < n; ++f) r[b][f] = y[(1 + f) * n + b];
@@ -495,39 +507,18 @@ std::vector<std::vector<double>> decoupling_matrix(const std::vector<std::vector
   for (const auto& row : r)
     for (double v : row)
       if (!std::isfinite(v)) throw InputError("control.response.matrix: a response is not finite");
-  // Gauss-Jordan with partial pivoting on [R | I]; singular to working accuracy when a
-  // pivot falls below 1e-9 of the largest response.
-  double scale = 0.0;
-  for (const auto& row : r)
-    for (double v : row) scale = std::max(scale, std::abs(v));
-  std::vector<std::vector<double>> a = r, inv(n, std::vector<double>(n, 0.0));
-  for (std::size_t i = 0; i < n; ++i) inv[i][i] = 1.0;
-  for (std::size_t c = 0; c < n; ++c) {
-    std::size_t p = c;
-    for (std::size_t i = c + 1; i < n; ++i)
-      if (std::abs(a[i][c]) > std::abs(a[p][c])) p = i;
-    if (!(std::abs(a[p][c]) > 1e-9 * scale))
-      throw InputError("control.response.matrix is singular: the signals do not tell the families apart (give the "
-                       "pilot bunch a different emittance or momentum spread from the beam's)");
-    std::swap(a[p], a[c]);
-    std::swap(inv[p], inv[c]);
-    const double d = a[c][c];
-    for (std::size_t j = 0; j < n; ++j) {
-      a[c][j] /= d;
-      inv[c][j] /= d;
-    }
-    for (std::size_t i = 0; i < n; ++i)
-      if (i != c) {
-        const double m = a[i][c];
-        for (std::size_t j = 0; j < n; ++j) {
-          a[i][j] -= m * a[c][j];
-          inv[i][j] -= m * inv[c][j];
-        }
-      }
-  }
+  // [R | I] by Gauss-Jordan; singular to working accuracy when a pivot falls below 1e-9
+  // of the largest response.
+  std::vector<double> a, inv(n * n, 0.0);
+  for (const auto& row : r) a.insert(a.end(), row.begin(), row.end());
+  for (std::size_t i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+  if (!gauss_jordan(a, inv, n, n, 1e-9))
+    throw InputError("control.response.matrix is singular: the signals do not tell the families apart (give the "
+                     "pilot bunch a different emittance or momentum spread from the beam's)");
+  std::vector<std::vector<double>> w(n, std::vector<double>(n));
   for (std::size_t f = 0; f < n; ++f)
-    for (std::size_t b = 0; b < n; ++b) inv[f][b] *= r[f][f];
-  return inv;
+    for (std::size_t b = 0; b < n; ++b) w[f][b] = inv[f * n + b] * r[f][f];
+  return w;
 }
 
 void ControlSystem::transfer(Archive& a) {
