@@ -682,14 +682,15 @@ RunOutcome run_scenario(const Scenario& sc, const RunOptions& opt) {
   if (!out.control->families().empty()) r.final_sextupole_strength = out.control->applied(0);
   // The response-matrix loop's matrix (given, from the test runs, or measured by the lock-in).
   for (const std::string& w : out.control->response_notes()) warn(w);
-  const auto& rm = out.control->signals().response;
-  for (std::size_t b = 0; b < rm.size(); ++b)
-    for (std::size_t f = 0; f < rm[b].size(); ++f)
-      out.summary.response_matrix += (f ? " " : b ? "; " : "") + exact(rm[b][f]);
-  const auto& re = out.control->response_error();
-  for (std::size_t b = 0; b < re.size(); ++b)
-    for (std::size_t f = 0; f < re[b].size(); ++f)
-      out.summary.response_matrix_error += (f ? " " : b ? "; " : "") + exact(re[b][f]);
+  // (As control.response.matrix takes it: rows by ';', numbers by spaces.)
+  auto matrix_text = [](const std::vector<std::vector<double>>& m) {
+    std::string t;
+    for (std::size_t b = 0; b < m.size(); ++b)
+      for (std::size_t f = 0; f < m[b].size(); ++f) t += (f ? " " : b ? "; " : "") + exact(m[b][f]);
+    return t;
+  };
+  out.summary.response_matrix = matrix_text(out.control->signals().response);
+  out.summary.response_matrix_error = matrix_text(out.control->response_error());
   if (r.numerics.total() > 0)
     warn("integrator: " + std::to_string(r.numerics.nonconverged_steps) + " step(s) did not converge, " +
          std::to_string(r.numerics.stalled_steps) + " stalled above round-off, " +
