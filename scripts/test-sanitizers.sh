@@ -18,7 +18,8 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 # Left out here: the gtest suites of tests/physics (the optimiser's physics test among
 # them, its refusals run; the residual gas's tracked diffusion, its formulas run; the RF
 # noise's and intrabeam scattering's tracked growth, their generators and formulas run; the
-# two-family loop's tracked runs, its refusals and warnings run), map
+# two-family loop's tracked runs and the lock-in's resume (79 s there); its refusals and
+# warnings run), map
 # mode's accuracy over 0.2 s (element tracking of 74 particles: minutes here; the map
 # code runs under the sanitizers in the unit tests) and the convergence study of
 # test_numerics (physics, run in the main build), and checkpoint_resume (three full runs
@@ -26,6 +27,6 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 # faults test and the Robustness checkpoint tests), and install and pip_install (an installed sanitizer
 # binary loses the rpath of its sanitizer runtime). Three kill -9 rounds instead of six.
 skip='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinOptics|SpinTune)\.'
-skip+='|^SeveralFamilies\.(TheMeasured|TheLockInMeasures|TwoFamilies|TheRecorded|EachFamily)|^SpinOptimize\.OneFamily|^ResidualGas\.TheTracked|^RfNoise\.Tracked|^Beam\.TrackedBunch|^Ibs\.TheKicks|^map_accuracy_0\.2s$|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$|^pip_install$'
+skip+='|^SeveralFamilies\.(TheMeasured|TheLockIn|TwoFamilies|TheRecorded|EachFamily)|^SpinOptimize\.OneFamily|^ResidualGas\.TheTracked|^RfNoise\.Tracked|^Beam\.TrackedBunch|^Ibs\.TheKicks|^map_accuracy_0\.2s$|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$|^pip_install$'
 export SEXTANT_KILL_ROUNDS=3
 ctest --test-dir build-san --output-on-failure -j2 -LE "example|long|benchmarks|docs" -E "$skip"

@@ -278,9 +278,9 @@ TEST(SeveralFamilies, TheLockInMeasuresTheMatrixInTheFillAndTheLoopClosesOnIt) {
 
 // A run stopped (as by a signal, a checkpoint written) at the progress `at` and resumed
 // from its checkpoint: its knobs and matrix against the uninterrupted run's, bit for bit.
-void expect_resume_equal(const std::vector<std::string>& keys, double at, const std::string& name) {
+void expect_resume_equal(const std::vector<std::string>& keys, const RunOutcome& ref, double at,
+                         const std::string& name) {
   const Scenario sc = load_scenario("", keys);
-  const RunOutcome ref = run_scenario(sc, RunOptions{});
   const std::string d = ::testing::TempDir() + "lockin-" + name + "-" + std::to_string(::getpid());
   std::filesystem::remove_all(d);
   {
@@ -325,8 +325,9 @@ TEST(SeveralFamilies, TheLockInResumesBitForBitInItsStretchAndAfterTheClose) {
                         "control.response.test_time=1e-3", "control.polarimeter.noise=1e-6",
                         "tracking.duration=0.012", "output.checkpoint_interval=1e9"})
     keys.push_back(k);
-  expect_resume_equal(keys, 0.25, "stretch");
-  expect_resume_equal(keys, 0.8, "closed");
+  const RunOutcome ref = run_scenario(load_scenario("", keys), RunOptions{});
+  expect_resume_equal(keys, ref, 0.25, "stretch");
+  expect_resume_equal(keys, ref, 0.8, "closed");
 }
 
 TEST(SeveralFamilies, TheRecordedMatrixGivesTheSameLoopWithoutItsTestRuns) {
