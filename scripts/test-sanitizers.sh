@@ -4,14 +4,14 @@
 # CLI and Python tests under it and the five libFuzzer harnesses for SEXTANT_FUZZ_SECONDS
 # each (default 45). The physics tests and the examples run in the main build only (under
 # the sanitizers they would take most of an hour; they exercise the same code as the unit
-# tests with longer runs). The SSE2 baseline (SEXTANT_NATIVE=OFF, 2 SIMD lanes): see
+# tests with longer runs). The x86-64 baseline (SEXTANT_LEVELS=x86-64: SSE2, 2 SIMD lanes): see
 # docs/reliability.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${SEXTANT_FUZZ_SECONDS:-45}
 CC=clang-14 CXX=clang++-14 cmake -S . -B build-san -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DSEXTANT_SANITIZE=ON -DSEXTANT_MPI=OFF \
-  -DSEXTANT_NATIVE=OFF -DSEXTANT_FUZZ_SECONDS="$seconds" > /dev/null
+  -DSEXTANT_LEVELS=x86-64 -DSEXTANT_FUZZ_SECONDS="$seconds" > /dev/null
 cmake --build build-san -j2
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}

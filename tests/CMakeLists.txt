@@ -49,8 +49,12 @@ add_test(NAME cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli
 # instead of after them (a fresh clone has no ctest timing history).
 set_tests_properties(cli_contract PROPERTIES TIMEOUT 600 COST 300)
 
+# The launcher and the instruction-set levels (docs/developing.md).
+add_test(NAME levels COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_levels.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(levels PROPERTIES TIMEOUT 300)
+
 # Python tests (pytest from Debian's python3-pytest) against the module in build/python.
-if(TARGET _sextant)
+if(TARGET sextant_python)
   set(py_select "")
   if(SEXTANT_SANITIZE)
     set(py_select -m "not slow")  # whole-run comparisons: the main build runs them
@@ -74,7 +78,7 @@ if(TARGET _sextant)
 endif()
 
 # The documentation site, built with warnings as errors (scripts/build-docs.sh).
-if(TARGET _sextant)
+if(TARGET sextant_python)
   add_test(NAME docs COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/build-docs.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(docs PROPERTIES TIMEOUT 300 LABELS docs)
 endif()
@@ -85,7 +89,7 @@ set_tests_properties(faults PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The installed binary draws its figures without the source tree.
 add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install.sh ${CMAKE_BINARY_DIR})
-if(TARGET _sextant)
+if(TARGET sextant_python)
   add_test(NAME pip_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_pip_install.sh ${CMAKE_BINARY_DIR}
            ${CMAKE_SOURCE_DIR})
   set_tests_properties(pip_install PROPERTIES TIMEOUT 600)
@@ -158,7 +162,7 @@ foreach(ex ${SEXTANT_EXAMPLES})
                          LABELS "${labels};notebook"
                          ENVIRONMENT "SEXTANT_STUDY_OUT=${out};PYDEVD_DISABLE_FILE_VALIDATION=1;MPLBACKEND=Agg")
   endif()
-  if(TARGET _sextant AND EXISTS ${CMAKE_SOURCE_DIR}/examples/${ex}/example.py)
+  if(TARGET sextant_python AND EXISTS ${CMAKE_SOURCE_DIR}/examples/${ex}/example.py)
     add_test(NAME example:${ex}:python COMMAND /usr/bin/python3 examples/${ex}/example.py
              WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/example-py)
     set_tests_properties(example:${ex}:python PROPERTIES TIMEOUT 1200 RUN_SERIAL TRUE LABELS "example;python"

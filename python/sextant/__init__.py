@@ -20,7 +20,8 @@ import os
 import types
 import numpy as np
 
-from . import _sextant
+from . import _level
+_sextant = _level.load(__name__)  # the core built for this CPU (the highest x86-64 level it runs)
 __version__ = _sextant.__version__  # CMakeLists.txt's project VERSION, as `sextant --version` and pip's
 from ._sextant import (Deflector, Drift, InputError, Marker, Monitor, Particles, Quadrupole, RFCavity, Ring,
                        Scenario, SectorDipole, read_beam, track, write_beam)

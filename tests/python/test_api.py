@@ -118,6 +118,31 @@ def test_one_version_everywhere():
     assert out.startswith(f"sextant {want} (")
 
 
+def test_the_module_loaded_is_the_level_the_launcher_starts(tmp_path):
+    """The package loads the core built for this CPU with the launcher's own choice
+    (sextant/_level.py over the C function): the module and the program name the same
+    level and lanes; SEXTANT_LEVEL forces a level, and one not built is refused at import
+    with the launcher's reason (docs/developing.md, "Builds for every x86-64 CPU")."""
+    from sextant import _level
+    levels = _level.built_levels()
+    assert sextant._sextant.__level__ == _level.choose() and sextant._sextant.__level__ in levels
+    assert sextant._sextant.simd_lanes in (2, 4, 8)
+    out = subprocess.run([SX, "--version"], check=True, capture_output=True, text=True).stdout
+    assert out.rstrip().endswith(f"; {sextant._sextant.__level__}, {sextant._sextant.simd_lanes} SIMD lanes)")
+    assert _level.choose(levels, forced=levels[0]) == levels[0]
+    with pytest.raises(ImportError, match="SEXTANT_LEVEL=x86-64-v9 is not a level of this build"):
+        _level.choose(levels, forced="x86-64-v9")
+    env = dict(os.environ, SEXTANT_LEVEL="x86-64-v9")
+    r = subprocess.run(["/usr/bin/python3", "-c", "import sextant"], env=env, capture_output=True, text=True)
+    assert r.returncode != 0 and "ImportError: sextant: SEXTANT_LEVEL=x86-64-v9 is not a level of this build" in r.stderr
+    # A run records the level it used.
+    run = sextant.run(set={"tracking.duration": 2e-5, "beam.particles": 2}, output=str(tmp_path / "r"))
+    with open(tmp_path / "r" / "provenance.json") as f:
+        prov = json.load(f)
+    assert prov["build_level"] == sextant._sextant.__level__ and prov["simd_lanes"] == sextant._sextant.simd_lanes
+    assert run.turns > 0
+
+
 def test_a_ring_built_in_python_is_saved_and_read_back_to_the_same_bits(tmp_path):
     """Ring.to_file writes PALS (as `sextant lattice export`): a ring built element by
     element in Python reads back with Ring.from_file to the same Twiss table, bit for bit;

@@ -11,6 +11,8 @@
 
 #include "sextant/core/rotation.hpp"
 #include "sextant/core/simd.hpp"
+#include "sextant/dispatch/isa_level.hpp"
+#include "sextant/io/output.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/tracking/tracker.hpp"
 
@@ -149,4 +151,68 @@ TEST(Lanes, LostLaneRecordsItsElementAndLeavesTheOthersAlone) {
     EXPECT_EQ(where[l], -1);
     expect_same_state(lane(b, l), good_alone, "lane " + std::to_string(l));
   }
+}
+
+// The instruction-set levels (src/sextant/dispatch/isa_level.hpp): which build a CPU starts.
+TEST(IsaLevel, TheHighestLevelTheCpuRunsIsChosenAndAForcedOneOnlyWhereItRuns) {
+  EXPECT_EQ(sextant_level_rank("x86-64"), 0);
+  EXPECT_EQ(sextant_level_rank("x86-64-v3"), 2);
+  EXPECT_EQ(sextant_level_rank("x86-64-v4"), 3);
+  EXPECT_EQ(sextant_level_rank("native"), 4);
+  EXPECT_EQ(sextant_level_rank("znver3"), -1);
+  EXPECT_EQ(sextant_level_rank(nullptr), -1);
+  const char* const portable[] = {"x86-64", "x86-64-v3", "x86-64-v4"};
+  char why[256];
+  // A baseline CPU (rank 0), an AVX2 one (2), an AVX-512 one (3); v2 alone (1) runs only the baseline here.
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, "", 0, why, sizeof why), 0);
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, "", 1, why, sizeof why), 0);
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, nullptr, 2, why, sizeof why), 1);
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, "", 3, why, sizeof why), 2);
+  // The order of the list does not matter.
+  const char* const reversed[] = {"x86-64-v4", "x86-64-v3", "x86-64"};
+  EXPECT_EQ(sextant_choose_level_for(reversed, 3, "", 2, why, sizeof why), 1);
+  // Forced: a level the CPU runs, even below its best.
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, "x86-64", 3, why, sizeof why), 0);
+  // Forced beyond the CPU, or not built, or not a level: refused with the reason.
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, "x86-64-v4", 2, why, sizeof why), -1);
+  EXPECT_NE(std::string(why).find("this CPU runs levels up to x86-64-v3"), std::string::npos) << why;
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, "x86-64-v2", 3, why, sizeof why), -1);
+  EXPECT_NE(std::string(why).find("not a level of this build (built: x86-64, x86-64-v3, x86-64-v4)"),
+            std::string::npos)
+      << why;
+  EXPECT_EQ(sextant_choose_level_for(portable, 3, "avx512", 3, why, sizeof why), -1);
+  // A build for a higher level than the CPU's: nothing starts (no illegal instruction).
+  const char* const v4_only[] = {"x86-64-v4"};
+  EXPECT_EQ(sextant_choose_level_for(v4_only, 1, "", 2, why, sizeof why), -1);
+  EXPECT_NE(std::string(why).find("no level of this build runs on this CPU (it runs up to x86-64-v3; built: x86-64-v4)"),
+            std::string::npos)
+      << why;
+  // native is built for the machine it runs on: always taken.
+  const char* const native[] = {"native"};
+  EXPECT_EQ(sextant_choose_level_for(native, 1, "", 0, why, sizeof why), 0);
+  // A reason longer than the buffer is cut, NUL-terminated.
+  char small[8];
+  EXPECT_EQ(sextant_choose_level_for(v4_only, 1, "", 0, small, sizeof small), -1);
+  EXPECT_EQ(std::string(small).size(), 7u);
+}
+
+TEST(IsaLevel, ThisBuildsLanesAreItsLevelsAndTheCpuRunsIt) {
+  const std::string level = sextant_build_level();
+  const int rank = sextant_level_rank(level.c_str());
+  ASSERT_GE(rank, 0) << level;
+  // The level's widest double vector: SSE2 (v1, v2) 2, AVX2 (v3) 4, AVX-512 (v4) 8.
+  // The test program runs, so the CPU runs its level: the detection must agree.
+  if (level != "native") {
+    EXPECT_EQ(kLanes, rank <= 1 ? 2 : rank == 2 ? 4 : 8) << level;
+    EXPECT_GE(sextant_cpu_rank(), rank);
+  }
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 12
+  // An independent reading of the CPU: libgcc's cpu model (GCC 12 knows the levels by name).
+  __builtin_cpu_init();
+  const int gcc_rank = __builtin_cpu_supports("x86-64-v4")   ? 3
+                       : __builtin_cpu_supports("x86-64-v3") ? 2
+                       : __builtin_cpu_supports("x86-64-v2") ? 1
+                                                             : 0;
+  EXPECT_EQ(sextant_cpu_rank(), gcc_rank);
+#endif
 }

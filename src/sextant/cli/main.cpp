@@ -564,6 +564,7 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                       {"turns", turns},
                       {"repeats", repeats},
                       {"lanes", kLanes},
+                      {"build_level", sextant_build_level()},
                       {"spin", true},
                       {"integrator",
                        {{"stages", s.integrator.stages},
@@ -636,8 +637,8 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
   } else {
     for (const auto& r : runs) {
       const std::string th = r["threads"].is_string() ? r["threads"].get<std::string>() : r["threads"].dump();
-      std::printf("%s thread(s): %.4g particle-turns/s (median of %d; %d SIMD lanes)\n", th.c_str(),
-                  r["particle_turns_per_second"].get<double>(), repeats, kLanes);
+      std::printf("%s thread(s): %.4g particle-turns/s (median of %d; %s, %d SIMD lanes)\n", th.c_str(),
+                  r["particle_turns_per_second"].get<double>(), repeats, sextant_build_level(), kLanes);
     }
     std::printf("1 s of storage, 74 particles: %.1f s wall\n", 74.0 * f0 / best);
     for (const auto& r : j["real_time"]["runs"])
@@ -676,7 +677,9 @@ int main(int argc, char** argv) {
 
 int run_main(int argc, char** argv) {
   CLI::App app{"sextant: beam and spin dynamics in frozen-spin storage rings"};
-  app.set_version_flag("--version", std::string("sextant ") + sextant_version() + " (" + sextant_git_revision() + ")");
+  app.set_version_flag("--version", std::string("sextant ") + sextant_version() + " (" + sextant_git_revision() + "; " +
+                                        sextant_build_level() + ", " + std::to_string(kLanes) +
+                                        " SIMD lanes)");
   app.require_subcommand(1);
   std::string file, out = "sextant-run", twiss, tfs, scan_key, scan_values, plot_dir;
   std::vector<std::string> sets;

@@ -2,6 +2,8 @@
 
 #include "sextant_git_revision.h"  // generated at build time (cmake/git_revision.cmake)
 
+#include "sextant/core/simd.hpp"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -95,6 +97,7 @@ nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 
 const char* sextant_version() { return SEXTANT_VERSION; }
 const char* sextant_git_revision() { return SEXTANT_GIT_REVISION; }
+const char* sextant_build_level() { return SEXTANT_BUILD_LEVEL; }
 
 nlohmann::json provenance(const Scenario& sc, int threads) {
   const std::time_t now = std::time(nullptr);
@@ -103,6 +106,8 @@ nlohmann::json provenance(const Scenario& sc, int threads) {
   return {{"program", "sextant"},
           {"version", sextant_version()},
           {"git_revision", sextant_git_revision()},
+          {"build_level", sextant_build_level()},
+          {"simd_lanes", kLanes},
           {"seed", sc.settings().beam.seed},
           {"threads", threads},
           {"scenario_file", sc.source_file},

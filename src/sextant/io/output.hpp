@@ -19,6 +19,9 @@ void copy_file_atomic(const std::string& from, const std::string& to);
 /// sextant.__version__ take too) and the git revision it was built from.
 const char* sextant_version();
 const char* sextant_git_revision();
+/// The instruction-set level this program was built for (x86-64, x86-64-v3, x86-64-v4,
+/// native: CMake's SEXTANT_LEVELS).
+const char* sextant_build_level();
 
 /// Version, git revision, seed, threads, host time.
 nlohmann::json provenance(const Scenario& sc, int threads);

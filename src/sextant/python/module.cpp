@@ -19,6 +19,7 @@
 #include "sextant/app/runner.hpp"
 #include "sextant/app/summary_table.hpp"
 #include "sextant/core/error.hpp"
+#include "sextant/core/simd.hpp"
 #include "sextant/core/signals.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/app/run_outputs.hpp"
@@ -326,9 +327,13 @@ void bind_element(py::module_& m) {
 }
 }  // namespace
 
-PYBIND11_MODULE(_sextant, m) {
+// One module per instruction-set level (_sextant_x86_64_v4, ...: CMake's SEXTANT_LEVELS);
+// the package loads the one for this CPU (sextant/_level.py).
+PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
   m.doc() = "sextant C++ core (use the sextant package)";
   m.attr("__version__") = sextant_version();
+  m.attr("__level__") = sextant_build_level();
+  m.attr("simd_lanes") = kLanes;
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
 
   py::class_<Scenario>(m, "Scenario", "A resolved scenario: every key of `sextant config` with a value.")

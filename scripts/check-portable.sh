@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Checks a portable build (every level: cmake -S . -B build-portable -G Ninja && cmake
+# --build build-portable -j2) on emulated older CPUs (qemu-user, scripts/install-deps.sh).
+# Not part of the test command, which compiles one level (docs/developing.md, "Builds for
+# every x86-64 CPU"); run it by hand after changing the build:
+#   bash scripts/check-portable.sh build-portable
+# - each level's program runs a short study in full emulation on the oldest CPU model of
+#   its level (qemu64, Haswell), and the x86-64-v4 program stops with an illegal
+#   instruction there (the emulation does refuse instructions beyond the model);
+# - the Python package, on the baseline CPU model, loads the baseline module;
+# - every level gives the same results as the others (summary.json's numbers and
+#   particles.csv, element mode and map mode), compared bit for bit.
+set -u
+BUILD=$(realpath "${1:-build-portable}")
+cd "$(dirname "$0")/.."
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0 fail=0
+ok() { pass=$((pass + 1)); echo "ok   $1"; }
+bad() { fail=$((fail + 1)); echo "FAIL $1"; }
+IFS=, read -r -a levels < "$BUILD/python/sextant/_levels.txt"
+short=(--set tracking.duration=2e-5 --set beam.particles=4 --set output.figures=false)
+q() { qemu-x86_64 -cpu "$@" 2> >(grep -v "TCG doesn't support" >&2); }
+for l in "${levels[@]}"; do
+  case $l in x86-64) cpu=qemu64;; x86-64-v3) cpu=Haswell;; *) continue;; esac
+  q "$cpu" "$BUILD/sextant-$l" run "${short[@]}" -o "$T/q-$l" > "$T/q-$l.log" 2>&1 \
+    && ok "sextant-$l runs on an emulated $cpu" || bad "sextant-$l on $cpu: $(tail -3 "$T/q-$l.log")"
+done
+if [[ " ${levels[*]} " == *" x86-64-v4 "* ]]; then
+  q qemu64 "$BUILD/sextant-x86-64-v4" run "${short[@]}" -o "$T/q-v4" > "$T/q-v4.log" 2>&1
+  rc=$?
+  [ $rc -eq 132 ] && ok "sextant-x86-64-v4 on qemu64: illegal instruction (rc $rc), as it must" \
+    || bad "sextant-x86-64-v4 on qemu64: rc $rc"
+fi
+out=$(PYTHONPATH="$BUILD/python" q qemu64 /usr/bin/python3 -c \
+  "import sextant; print(sextant._sextant.__level__, round(sextant.Ring.preset('hybrid696').twiss().qx, 4))" 2>&1)
+[ "$out" = "x86-64 1.9246" ] && ok "Python on qemu64 loads x86-64 (Q_x 1.9246)" || bad "Python on qemu64: $out"
+# Same bits at every level, natively.
+for mode in element map; do
+  for l in "${levels[@]}"; do
+    SEXTANT_LEVEL=$l "$BUILD/sextant" run --set tracking.duration=2e-3 --set tracking.mode=$mode --set output.figures=false \
+      -o "$T/$mode-$l" > /dev/null 2>&1 || bad "$l $mode run"
+    /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); d.pop('wall_seconds',None); d.pop('timing',None); json.dump(d, open(sys.argv[2],'w'), sort_keys=True)" \
+      "$T/$mode-$l/summary.json" "$T/$mode-$l.json"
+  done
+  for l in "${levels[@]:1}"; do
+    cmp -s "$T/$mode-${levels[0]}/particles.csv" "$T/$mode-$l/particles.csv" \
+      && cmp -s "$T/$mode-${levels[0]}.json" "$T/$mode-$l.json" \
+      && ok "$mode mode: $l gives ${levels[0]}'s bits" || bad "$mode mode: $l differs from ${levels[0]}"
+  done
+done
+echo "$pass passed, $fail failed"
+[ $fail -eq 0 ]
