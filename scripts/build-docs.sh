@@ -3,7 +3,10 @@
 # docs/*.md as they are, and pages generated here, never copied by hand: the command
 # line (each subcommand's --help), the scenario keys (from `sextant config`), the
 # studies (each example's README with its figures) and the Python API (autodoc of the
-# built module). Needs the build (scripts/build.sh) and python3-sphinx, -myst-parser.
+# built module). Needs the build (scripts/build.sh) and python3-sphinx, -myst-parser,
+# -numpydoc, -pydata-sphinx-theme and libjs-mathjax (scripts/install-deps.sh); the site
+# carries its own copy of MathJax (the parts its TeX-AMS_CHTML configuration loads), so
+# its maths is typeset without a network. tests/docs/check_site.py checks the result.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=$(realpath "${1:-build}")
@@ -12,6 +15,12 @@ SRC=$BUILD/docs/src
 rm -rf "$SRC" "$BUILD/docs/html"
 mkdir -p "$SRC/studies"
 cp docs/*.md docs/conf.py "$SRC/"
+MJ=/usr/share/javascript/mathjax
+for part in MathJax.js config/TeX-AMS_CHTML.js extensions jax/input/TeX jax/output/CommonHTML jax/output/PreviewHTML jax/element \
+            fonts/HTML-CSS/TeX/woff localization/en; do
+  mkdir -p "$(dirname "$SRC/_static/mathjax/$part")"
+  cp -rL "$MJ/$part" "$SRC/_static/mathjax/$part"
+done
 
 {
   echo "# Command line"
@@ -71,9 +80,12 @@ PY
   echo '```{toctree}'
   echo ':maxdepth: 1'
   echo
-  for d in examples/*/; do
-    n=$(basename "$d")
+  # In the order of the README's table of studies, then any other example.
+  for n in $(grep -o '](examples/[a-z0-9-]*)' README.md | sed 's|](examples/||; s|)||' | awk '!seen[$0]++') \
+           $(ls examples); do
+    d=examples/$n
     [ -f "$d/README.md" ] || continue
+    [ -e "$SRC/studies/$n" ] && continue
     mkdir -p "$SRC/studies/$n"
     cp "$d"/README.md "$SRC/studies/$n/"
     cp "$d"/*.png "$SRC/studies/$n/" 2> /dev/null || true
@@ -117,4 +129,5 @@ for table, cols in sextant.TABLES.items():
 PY
 
 PYTHONPATH=$BUILD/python /usr/bin/python3 -m sphinx -W --keep-going -q -b html "$SRC" "$BUILD/docs/html"
+/usr/bin/python3 tests/docs/check_site.py "$BUILD/docs/html" README.md
 echo "documentation in $BUILD/docs/html/index.html"

@@ -43,9 +43,21 @@ SUMMARY_SCALARS = tuple(c[0] for c in TABLES["summary"])
 
 
 def scenario(path=None, set=None):
-    """A resolved scenario: the file at `path` (YAML; None = the built-in default) with
-    the overrides in `set` ({"ring.sextupole.strength": -0.00165, ...}), validated like
-    the command line's --set."""
+    """A resolved scenario: a scenario file with overrides, validated like the command line's ``--set``.
+
+    Parameters
+    ----------
+    path : str, Scenario or None
+        The scenario YAML; None: the built-in default. A Scenario is taken as it is (the
+        overrides are then set on it).
+    set : dict, optional
+        Overrides, ``{"ring.sextupole.strength": -0.00165, ...}`` (every key of ``sextant config``).
+
+    Returns
+    -------
+    Scenario
+        Every key with its value.
+    """
     if isinstance(path, Scenario):
         sc = path
         for k, v in (set or {}).items():
@@ -201,25 +213,44 @@ def _progress(with_progress, desc):
 
 
 def run(path=None, set=None, output=None, threads=None, record=True, controller=None, with_progress=None):
-    """Run a scenario (file, Scenario or None for the default) with overrides `set`;
-    writes the run directory when `output` is given. Returns a Run.
+    """Run a scenario, as ``sextant run`` does.
 
-    controller: a callable in place of the built-in PID, called once per controller
-    period (control.pid.period) with what the polarimeter measured (a Measurement: time
-    in s, mean_sx, window_sx, measured, noise and measured_error (the measurement's
-    stated error: the Gaussian noise's rms, or the counting polarimeter's error from its
-    counts) in rad, period in s, knobs {name: value
-    in the knob's unit}; with control.scheme = response_matrix also signals, the beam's
-    and the pilot bunch's measured <s_x> in rad, targets, each signal's target in rad
-    (control.pid.target; with control.response.measure = lock_in shifted by the signal's
-    value when the loops closed), and response, the run's response matrix R[signal][family]
-    in rad/s per knob unit; with lock_in the controller is first called when the dither
-    has measured it) and returning the new set values of the loop's knobs (a float,
-    a sequence or a dict). The actuator model (delay, slew, hysteresis, ripple) still
-    applies. Under mpirun the particles are split over the ranks as with the CLI; the
-    controller runs on rank 0 and its answer is broadcast.
+    Parameters
+    ----------
+    path : str, Scenario or None
+        The scenario (a file, a Scenario, or None for the built-in default).
+    set : dict, optional
+        Overrides of scenario keys, as for :func:`scenario`.
+    output : str, optional
+        The run directory to write (summary.json, particles.csv, timeseries.csv, run.h5,
+        ...); None: nothing is written.
+    threads : int, optional
+        OpenMP threads; None: the run chooses (``tracking.threads``).
+    record : bool
+        Keep the per-turn records in memory (``Run.record``).
+    controller : callable, optional
+        In place of the built-in PID, called once per controller period
+        (``control.pid.period``) with what the polarimeter measured, a Measurement: time
+        (s), mean_sx, window_sx, measured, noise and measured_error (rad: the measurement's
+        stated error, the Gaussian noise's rms or the counting polarimeter's error from its
+        counts), period (s), knobs ({name: value in the knob's unit}); with
+        ``control.scheme = response_matrix`` also signals (the beam's and the pilot bunch's
+        measured <s_x>, rad), targets (each signal's target, rad: ``control.pid.target``,
+        with ``control.response.measure = lock_in`` shifted by the signal's value when the
+        loops closed) and response (the run's response matrix R[signal][family], rad/s per
+        knob unit; with lock_in the controller is first called once the dither has measured
+        it). It returns the new set values of the loop's knobs: a float, a sequence or a
+        dict. The actuator model (delay, slew, hysteresis, ripple) still applies. Under
+        mpirun the particles are split over the ranks as with the command line; the
+        controller runs on rank 0 and its answer is broadcast.
+    with_progress : bool, optional
+        A tqdm bar with the time left; None: when stderr is a terminal or in Jupyter.
 
-    with_progress: a tqdm bar with the time left (None: when stderr is a terminal or in Jupyter)."""
+    Returns
+    -------
+    Run
+        The run's results.
+    """
     sc = scenario(path, set)
     mpi = _under_mpi_launcher() and _sextant.built_with_mpi
     if mpi:
@@ -249,8 +280,30 @@ class Scan:
 
 
 def scan(path, param, values, set=None, output=None, threads=0, with_progress=None):
-    """Run one point per value of `param` (values: a list, or "start:stop:count");
-    with_progress: a tqdm bar over the points (None: when stderr is a terminal or in Jupyter)."""
+    """Run one point per value of a scenario key, as ``sextant scan`` does.
+
+    Parameters
+    ----------
+    path : str, Scenario or None
+        The scenario, as for :func:`run`.
+    param : str
+        The scanned key, e.g. ``"ring.sextupole.strength"``.
+    values : list or str
+        The values, or ``"start:stop:count"``.
+    set : dict, optional
+        Overrides of other keys.
+    output : str, optional
+        The scan directory (scan.csv, scan.json, points/); None: nothing is written.
+    threads : int
+        OpenMP threads; 0: the run chooses.
+    with_progress : bool, optional
+        A tqdm bar over the points; None: when stderr is a terminal or in Jupyter.
+
+    Returns
+    -------
+    Scan
+        Every point's results and the straight-line fit over them.
+    """
     sc = scenario(path, set)
     if isinstance(values, str):
         values = _sextant.parse_scan_values(values)
@@ -265,17 +318,37 @@ def scan(path, param, values, set=None, output=None, threads=0, with_progress=No
 
 def optimize(path=None, knobs="sextupole.strength", objective="sct", set=None, max_evaluations=200,
              confirm_duration=None):
-    """Knobs of a scenario's ring chosen from the spin optics, as `sextant optimize` does:
-    `knobs` "KNOB[=LOWER:UPPER],..." or a list of names or (name, lower, upper) (a T/m^2
-    knob without bounds gets its start +- 0.01); objective "sct" (maximise the predicted
-    spin coherence time) or "mean_rate" (zero the predicted beam-mean rate). NLopt's
-    BOBYQA minimises from the ring's values; a tracked run of the scenario at the optimum
-    (loops off, confirm_duration s; None: the scenario's tracking.duration, 0: none)
-    checks it. Returns the dict of `sextant optimize --json`: knobs (start, optimum,
-    bounds), start and optimum (TABLES["spin_optics"]), history (every evaluation),
-    confirm (the tracked run's summary), sct_ratio, confirmed, verdict, ring_knobs (the
-    ring.knobs setting of the optimum); a disagreement between tracked and predicted SCT
-    is also issued as a warning."""
+    """Knobs of a scenario's ring chosen from the spin optics, as ``sextant optimize`` does.
+
+    NLopt's BOBYQA minimises from the ring's values; a tracked run of the scenario at the
+    optimum (loops off) checks it, and a disagreement between the tracked and the
+    predicted spin coherence time is also issued as a RuntimeWarning.
+
+    Parameters
+    ----------
+    path : str, Scenario or None
+        The scenario, as for :func:`run`.
+    knobs : str or list
+        ``"KNOB[=LOWER:UPPER],..."``, or a list of names or of (name, lower, upper); a
+        T/m^2 knob without bounds gets its start value +- 0.01.
+    objective : {"sct", "mean_rate"}
+        Maximise the predicted spin coherence time, or zero the predicted beam-mean rate.
+    set : dict, optional
+        Overrides of scenario keys.
+    max_evaluations : int
+        The minimiser's budget of spin-optics evaluations.
+    confirm_duration : float, optional
+        The tracked check's storage time (s); None: the scenario's ``tracking.duration``;
+        0: no check.
+
+    Returns
+    -------
+    dict
+        As ``sextant optimize --json``: knobs (start, optimum, bounds), start and optimum
+        (``TABLES["spin_optics"]``), history (every evaluation), confirm (the tracked run's
+        summary), sct_ratio, confirmed, verdict, ring_knobs (the ``ring.knobs`` setting of
+        the optimum).
+    """
     import json
     import warnings
     if not isinstance(knobs, str):
@@ -289,8 +362,21 @@ def optimize(path=None, knobs="sextupole.strength", objective="sct", set=None, m
 
 
 def optics(path=None, set=None):
-    """Linear optics of a scenario's ring (dict: qx, qy, chromaticity_x/y, slip_factor,
-    circumference in m, revolution_frequency in Hz, synchrotron_tune)."""
+    """Linear optics of a scenario's ring.
+
+    Parameters
+    ----------
+    path : str, Scenario or None
+        The scenario, as for :func:`run`.
+    set : dict, optional
+        Overrides of scenario keys.
+
+    Returns
+    -------
+    dict
+        qx, qy, chromaticity_x, chromaticity_y, slip_factor, circumference (m),
+        revolution_frequency (Hz), synchrotron_tune.
+    """
     return Ring.from_scenario(scenario(path, set)).optics()
 
 
@@ -377,17 +463,40 @@ class TrackResult:
 
 
 def _ring_from_file(path, set=None):
-    """The ring of a ring file: sextant's ring YAML or a PALS lattice (absolute or
-    relative to the current directory), with scenario overrides `set`."""
+    """The ring of a ring file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        sextant's ring YAML or a PALS lattice (absolute, or relative to the current directory).
+    set : dict, optional
+        Scenario overrides (``ring.*`` keys).
+
+    Returns
+    -------
+    Ring
+    """
     overrides = dict(set or {})
     overrides.update({"ring.preset": "file", "ring.lattice_file": os.path.abspath(str(path))})
     return Ring.from_scenario(scenario(None, overrides))
 
 
 def _ring_preset(name="hybrid696", set=None, **keys):
-    """A built-in ring (hybrid696: the paper's ring) with scenario overrides, given as
-    `set={"ring.quadrupole.gradient": 0.05}` or as keywords with '__' for '.'
-    (ring__quadrupole__gradient=0.05)."""
+    """A built-in ring with scenario overrides.
+
+    Parameters
+    ----------
+    name : {"hybrid696", "pedm800"}
+        hybrid696: the paper's ring; pedm800: the proton-EDM collaboration's 800 m ring.
+    set : dict, optional
+        Overrides, ``{"ring.quadrupole.gradient": 0.05}``.
+    **keys
+        Overrides as keywords with ``__`` for ``.`` (``ring__quadrupole__gradient=0.05``).
+
+    Returns
+    -------
+    Ring
+    """
     overrides = dict(set or {})
     overrides.update({k.replace("__", "."): v for k, v in keys.items()})
     overrides["ring.preset"] = name
@@ -395,10 +504,17 @@ def _ring_preset(name="hybrid696", set=None, **keys):
 
 
 def _ring_to_file(self, path, format="pals"):
-    """Write the ring to `path` as `sextant lattice export` does: "pals" (a PALS lattice
-    that Ring.from_file reads back to the same elements, bit for bit, with the scenario's
-    default integrator settings), "bmad" or "madx" (for those codes: their headers say
-    what they approximate). The file is replaced atomically."""
+    """Write the ring to a file, as ``sextant lattice export`` does; the file is replaced atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    format : {"pals", "bmad", "madx"}
+        pals: a PALS lattice that :meth:`Ring.from_file` reads back to the same elements,
+        bit for bit (with the scenario's default integrator settings); bmad, madx: for those
+        codes, their headers saying what they approximate.
+    """
     _sextant.write_ring(self, os.fspath(path), format)
 
 
@@ -414,25 +530,49 @@ def _particles_repr(self):
 
 
 def _ring_twiss(self, spin=False):
-    """The Twiss table (a Twiss: numpy columns, scalars, to_pandas(), to_tfs()). spin=True
-    adds the closed spin solution n0 along the ring as columns spin_x, spin_y, spin_z
-    (Xsuite's names: the beam's frame, x radial, y vertical, z along s), the scalar
-    spin_tune (nu0) and spin_optics (Ring.spin_optics()'s dict). Where the one-turn spin
-    rotation is the identity to round-off (a frozen spin with no EDM or field error:
-    every direction is closed) the columns are NaN and spin_axis_undefined says so."""
+    """The Twiss table, from the tracker's own one-turn map.
+
+    Parameters
+    ----------
+    spin : bool
+        Add the closed spin solution n0 along the ring as columns spin_x, spin_y, spin_z
+        (Xsuite's names: the beam's frame, x radial, y vertical, z along s), the scalar
+        spin_tune (nu0) and spin_optics (:meth:`Ring.spin_optics`'s dict). Where the
+        one-turn spin rotation is the identity to round-off (a frozen spin with no EDM or
+        field error: every direction is closed) the columns are NaN and
+        spin_axis_undefined says so.
+
+    Returns
+    -------
+    Twiss
+        numpy columns, scalars, ``to_pandas()``, ``to_tfs()``.
+    """
     return Twiss(_sextant.twiss_table(self, bool(spin)))
 
 
 def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
-    """The spin motion against the momentum offset and the betatron actions (dict of numpy
-    arrays over the points, broadcast together).
+    """The spin motion against the momentum offset or the betatron actions.
 
-    delta: the closed orbit at each delta (RF off, element tracking): spin_tune (nu0 in
-    [0, 1/2]), in_plane_rate and vertical_rate (rad/s, lab frame; Omega of the one-turn
-    rotation), exact to the tracker. jx, jy (m): with RF, the in-plane rate averaged over
-    the betatron oscillation of those actions about the closed orbit at delta = 0 to first
-    order, Omega(0) + K_x J_x + K_y J_y (Ring.spin_optics()'s coefficients; returned as
-    averaged_in_plane_rate), whose spread over a beam sets its coherence time."""
+    Parameters
+    ----------
+    delta : float or array_like
+        Momentum offsets dp/p0: the closed orbit at each (RF off, element tracking) gives
+        spin_tune (nu0 in [0, 1/2]), in_plane_rate and vertical_rate (rad/s, lab frame: the
+        Omega of the one-turn rotation), exact to the tracker.
+    jx, jy : float or array_like, optional
+        Betatron actions (m): with RF, the in-plane rate averaged over the betatron
+        oscillation of those actions about the closed orbit at delta = 0, to first order,
+        Omega(0) + K_x J_x + K_y J_y (:meth:`Ring.spin_optics`' coefficients), whose spread
+        over a beam sets its coherence time.
+    direction : {"cw", "ccw"}
+        The beam: ccw sees the ring counter-clockwise.
+
+    Returns
+    -------
+    dict
+        numpy arrays over the points (broadcast together): delta, spin_tune,
+        in_plane_rate, vertical_rate, ...; with jx or jy: jx, jy, averaged_in_plane_rate.
+    """
     d = np.atleast_1d(np.asarray(delta, dtype=float))
     if jx is None and jy is None:
         rows = [_sextant.closed_orbit_spin(self, float(v), direction) for v in d]
@@ -446,23 +586,59 @@ def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
 
 
 def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None):
-    """Spin on the closed orbit at s = 0 (docs/theory.md, "Spin on the closed orbit"): a
-    dict of TABLES["spin_optics"] (names, units and meanings there) -- spin tune nu0, axis
-    n0, precession rates (rad/s), their delta derivatives from closed orbits at 0, +-step,
-    +-2 step (RF off) with truncation estimates, the synchrotron- and betatron-averaged
-    rate coefficients, and the maps of `order` against element tracking. direction "ccw":
-    the ring as the counter-clockwise beam sees it (vertical quantities in the lab frame,
-    y up). With `beam` (Particles at s = 0, in that beam's frame) also each particle's
-    predicted averaged in-plane rate ("predicted_rates", rad/s) and their mean, rms and
-    the spin coherence time they give (predicted_spin_*)."""
+    """Spin on the closed orbit at s = 0 (docs/theory.md, "Spin on the closed orbit").
+
+    Parameters
+    ----------
+    order : int
+        The order of the maps the averaged coefficients come from (checked against element
+        tracking).
+    step : float
+        The delta step of the closed orbits at 0, +-step, +-2 step (RF off) that give the
+        rates' delta derivatives, with their truncation estimates.
+    direction : {"cw", "ccw"}
+        ccw: the ring as the counter-clockwise beam sees it (vertical quantities in the lab
+        frame, y up).
+    beam : Particles, optional
+        Particles at s = 0 in that beam's frame: adds each particle's predicted averaged
+        in-plane rate (predicted_rates, rad/s), their mean and rms and the spin coherence
+        time they give (predicted_spin_*).
+
+    Returns
+    -------
+    dict
+        The columns of ``TABLES["spin_optics"]`` (names, units and meanings there): spin
+        tune nu0, axis n0, precession rates (rad/s), their delta derivatives, the
+        synchrotron- and betatron-averaged rate coefficients, the maps' check.
+    """
     return _sextant.spin_optics(self, order, step, direction, beam)
 
 
 def _ring_predicted_sct(self, beam, order=3, direction="cw"):
-    """The spin coherence time (s) predicted for `beam` from the spin optics, without
-    tracking: 1 rad over the rms of its particles' predicted averaged in-plane rates (the
-    tracked SCT's definition). InputError where the rates cannot be predicted (no RF, no
-    linear optics), with the reason. Ring.spin_optics(beam=...) gives the rates."""
+    """The spin coherence time predicted for a beam from the spin optics, without tracking.
+
+    1 rad over the rms of its particles' predicted averaged in-plane rates (the tracked
+    SCT's definition); :meth:`Ring.spin_optics` with ``beam=`` gives the rates.
+
+    Parameters
+    ----------
+    beam : Particles
+        Particles at s = 0.
+    order : int
+        The maps' order, as for :meth:`Ring.spin_optics`.
+    direction : {"cw", "ccw"}
+        The beam's direction.
+
+    Returns
+    -------
+    float
+        The spin coherence time (s).
+
+    Raises
+    ------
+    InputError
+        Where the rates cannot be predicted (no RF, no linear optics), with the reason.
+    """
     d = _sextant.spin_optics(self, order, 1e-4, direction, beam)
     if d["spin_rates_not_predicted"]:
         raise InputError("predicted_sct: " + d["spin_rates_not_predicted"])
@@ -473,9 +649,25 @@ _SPINS = {"longitudinal": (0.0, 0.0, 1.0), "radial": (1.0, 0.0, 0.0), "vertical"
 
 
 def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0, spin="longitudinal"):
-    """Particles at s = 0 from arrays or scalars (broadcast together): delta = dp/p0,
-    x, y (m), px, py (P/p0), tau (m); spin "longitudinal", "radial", "vertical" or
-    (sx, sy, ss) (each a scalar or an array; normalised to unit length)."""
+    """Particles at s = 0 from arrays or scalars, broadcast together.
+
+    Parameters
+    ----------
+    delta : float or array_like
+        dp/p0, in (-1, 1).
+    x, y : float or array_like
+        Positions (m).
+    px, py : float or array_like
+        Transverse momenta P/p0.
+    tau : float or array_like
+        The longitudinal coordinate s/beta0 - c t (m).
+    spin : {"longitudinal", "radial", "vertical"} or tuple
+        Or (sx, sy, ss), each a scalar or an array; normalised to unit length.
+
+    Returns
+    -------
+    Particles
+    """
     import numpy as np
     if isinstance(spin, str):
         if spin not in _SPINS:
@@ -503,10 +695,26 @@ def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0
 
 
 def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None, threads=0):
-    """Track `particles` in place for `num_turns` turns; returns a TrackResult with the
-    beam at turn 0, every `monitor_every` turns and at the end (numpy arrays, records x
-    particles). with_progress: a tqdm bar with the time left (None: when stderr is a
-    terminal or in Jupyter)."""
+    """Track particles in place, turn by turn.
+
+    Parameters
+    ----------
+    particles : Particles
+        The beam at s = 0; tracked in place.
+    num_turns : int
+        Turns to track.
+    monitor_every : int
+        Record the beam every this many turns (and at turn 0 and after the last turn).
+    with_progress : bool, optional
+        A tqdm bar with the time left; None: when stderr is a terminal or in Jupyter.
+    threads : int
+        OpenMP threads; 0: the run chooses.
+
+    Returns
+    -------
+    TrackResult
+        numpy arrays of shape (records, particles).
+    """
     cb, close = _progress(with_progress, "track")
     try:
         d = _sextant.track_record(self, particles, _count(num_turns, "track: num_turns"),
