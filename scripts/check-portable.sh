@@ -7,7 +7,8 @@
 # - each level's program runs a short study in full emulation on the oldest CPU model of
 #   its level (qemu64, Haswell), and the x86-64-v4 program stops with an illegal
 #   instruction there (the emulation does refuse instructions beyond the model);
-# - the Python package, on the baseline CPU model, loads the baseline module;
+# - the Python package, on the baseline CPU model, loads the baseline module, from the
+#   build tree and from a wheel that `pip install` made of the build (every level in it);
 # - every level gives the same results as the others (summary.json's numbers and
 #   particles.csv, element mode and map mode), compared bit for bit.
 set -u
@@ -35,6 +36,18 @@ fi
 out=$(PYTHONPATH="$BUILD/python" q qemu64 /usr/bin/python3 -c \
   "import sextant; print(sextant._sextant.__level__, round(sextant.Ring.preset('hybrid696').twiss().qx, 4))" 2>&1)
 [ "$out" = "x86-64 1.9246" ] && ok "Python on qemu64 loads x86-64 (Q_x 1.9246)" || bad "Python on qemu64: $out"
+/usr/bin/python3 -m venv --system-site-packages "$T/venv" > /dev/null
+if SEXTANT_CMAKE_BUILD_DIR="$BUILD" "$T/venv/bin/pip" install --no-build-isolation --no-deps . > "$T/pip.log" 2>&1; then
+  ok "pip install of the portable build"
+  n=$(ls "$T"/venv/lib/python3*/site-packages/sextant/_sextant_*.so | wc -l)
+  [ "$n" -eq "${#levels[@]}" ] && ok "the package holds $n levels" || bad "the package holds $n modules"
+  out=$(cd "$T" && q qemu64 "$T/venv/bin/python" -c "import sextant; print(sextant._sextant.__level__)" 2>&1)
+  [ "$out" = "x86-64" ] && ok "the installed package on qemu64 loads x86-64" || bad "installed package on qemu64: $out"
+  v=$("$T/venv/bin/sextant" --version)
+  [[ "$v" == *"; ${levels[${#levels[@]}-1]}, "* ]] && ok "the installed sextant here: $v" || bad "installed --version: $v"
+else
+  bad "pip install: $(tail -5 "$T/pip.log")"
+fi
 # Same bits at every level, natively.
 for mode in element map; do
   for l in "${levels[@]}"; do
