@@ -174,12 +174,6 @@ function(sextant_add_level level)
   # so a particle tracked alone (double) and in a SIMD lane gives the same bits (the
   # compiler may contract a scalar and a vector expression differently otherwise).
   target_compile_options(${core} PUBLIC -ffp-contract=off)
-  # Eigen (the integrator's Newton matrix, the optics' solves, the fits) in plain scalar
-  # code: vectorised, it uses fused multiply-adds where the level has FMA (v3, v4) and none
-  # at the baseline, and the levels then differed in the last bits (2.6e-11 relative in the
-  # default study's final k_s). Scalar, every level gives the same bits
-  # (scripts/check-portable.sh); Eigen works only at set-up and in the optics, not per turn.
-  target_compile_definitions(${core} PUBLIC EIGEN_DONT_VECTORIZE)
   # GCC 12 warns falsely on _mm512_undefined_pd() inside the AVX-512 sqrt intrinsic (GCC bug 105593).
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     target_compile_options(${core} PUBLIC -Wno-maybe-uninitialized -Wno-uninitialized)

@@ -9,8 +9,8 @@
 #   instruction there (the emulation does refuse instructions beyond the model);
 # - the Python package, on the baseline CPU model, loads the baseline module, from the
 #   build tree and from a wheel that `pip install` made of the build (every level in it);
-# - every level gives the same results as the others (summary.json's numbers and
-#   particles.csv, element mode and map mode), compared bit for bit.
+# - every level agrees with the highest to round-off (particles.csv and summary.json,
+#   element and map mode): the largest relative difference is printed and must be < 1e-8.
 set -u
 BUILD=$(realpath "${1:-build-portable}")
 cd "$(dirname "$0")/.."
@@ -48,18 +48,39 @@ if SEXTANT_CMAKE_BUILD_DIR="$BUILD" "$T/venv/bin/pip" install --no-build-isolati
 else
   bad "pip install: $(tail -5 "$T/pip.log")"
 fi
-# Same bits at every level, natively.
+# Natively, every level against the highest: the same results to round-off, not bit for
+# bit (Eigen's vectorised kernels differ by level: fused multiply-adds where the level has
+# FMA, the packet width), by less than 1e-8 of each column's largest value.
 for mode in element map; do
   for l in "${levels[@]}"; do
-    SEXTANT_LEVEL=$l "$BUILD/sextant" run --set tracking.duration=2e-3 --set tracking.mode=$mode --set output.figures=false \
-      -o "$T/$mode-$l" > /dev/null 2>&1 || bad "$l $mode run"
-    /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); d.pop('wall_seconds',None); d.pop('timing',None); json.dump(d, open(sys.argv[2],'w'), sort_keys=True)" \
-      "$T/$mode-$l/summary.json" "$T/$mode-$l.json"
+    SEXTANT_LEVEL=$l "$BUILD/sextant" run --set tracking.duration=2e-3 --set tracking.mode=$mode \
+      --set output.figures=false -o "$T/$mode-$l" > /dev/null 2>&1 || bad "$l $mode run"
   done
-  for l in "${levels[@]:1}"; do
-    cmp -s "$T/$mode-${levels[0]}/particles.csv" "$T/$mode-$l/particles.csv" \
-      && cmp -s "$T/$mode-${levels[0]}.json" "$T/$mode-$l.json" \
-      && ok "$mode mode: $l gives ${levels[0]}'s bits" || bad "$mode mode: $l differs from ${levels[0]}"
+  best=${levels[${#levels[@]}-1]}
+  for l in "${levels[@]}"; do
+    [ "$l" = "$best" ] && continue
+    r=$(/usr/bin/python3 - "$T/$mode-$l" "$T/$mode-$best" <<'PY'
+import csv, json, sys
+a, b = sys.argv[1], sys.argv[2]
+ra = list(csv.DictReader(open(a + "/particles.csv"))); rb = list(csv.DictReader(open(b + "/particles.csv")))
+worst = 0.0
+for c in ra[0]:
+    try:
+        va = [float(r[c]) for r in ra]; vb = [float(r[c]) for r in rb]
+    except ValueError:
+        continue
+    scale = max(abs(v) for v in va) or 1.0
+    worst = max(worst, max(abs(x - y) for x, y in zip(va, vb)) / scale)
+sa, sb = json.load(open(a + "/summary.json")), json.load(open(b + "/summary.json"))
+for k, v in sa.items():
+    if isinstance(v, float) and k not in ("wall_seconds", "real_time_factor") and v != 0:
+        worst = max(worst, abs(v - sb[k]) / abs(v))
+print(f"{worst:.2g}")
+PY
+)
+    /usr/bin/python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) < 1e-8 else 1)" "$r" \
+      && ok "$mode mode: $l against $best: largest relative difference $r (< 1e-8)" \
+      || bad "$mode mode: $l against $best differ by $r relative"
   done
 done
 echo "$pass passed, $fail failed"

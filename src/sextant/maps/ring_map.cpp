@@ -42,8 +42,17 @@ void quaternion_of(const Tps (&R)[3][3], Tps (&q)[4]) {
   q[1 + i] = qi;
 }
 
+#ifdef __FMA__
 SEXTANT_INLINE double vfma(double a, double b, double c) { return std::fma(a, b, c); }
 SEXTANT_INLINE Lanes vfma(const Lanes& a, const Lanes& b, const Lanes& c) { return stdx::fma(a, b, c); }
+#else
+// Without FMA instructions (the x86-64 and x86-64-v2 levels) std::fma is glibc's software
+// routine, and map mode ran 7 times slower than at x86-64-v3 (real-time factor 0.039
+// against 0.29, the default study in map mode): a multiply and an add, rounded twice,
+// the same in a lane as alone. The levels' map-mode results then differ by that rounding.
+SEXTANT_INLINE double vfma(double a, double b, double c) { return a * b + c; }
+SEXTANT_INLINE Lanes vfma(const Lanes& a, const Lanes& b, const Lanes& c) { return a * b + c; }
+#endif
 
 template <class V>
 SEXTANT_INLINE void apply_impl(const double* coef, int n, ParticleStateT<V>& p, bool spin) {
