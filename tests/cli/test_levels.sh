@@ -42,7 +42,8 @@ for l in "${levels[@]}"; do
   SEXTANT_LEVEL=$l "$T/bin/sextant" > "$T/o"; grep -q "^$l pid" "$T/o" && ok "SEXTANT_LEVEL=$l starts it" \
     || bad "SEXTANT_LEVEL=$l: $(cat "$T/o")"
 done
-expect2 "SEXTANT_LEVEL naming a level not built" "is not a level of this build (built: ${levels[*]}" \
+built=$(IFS=,; echo "${levels[*]}"); built=${built//,/, }
+expect2 "SEXTANT_LEVEL naming a level not built" "is not a level of this build (built: $built)" \
   env SEXTANT_LEVEL=x86-64-v9 "$T/bin/sextant" --version
 rm "$T/bin/sextant-$chosen"
 expect2 "the chosen level's program missing" "cannot start $T/bin/sextant-$chosen (the build for this CPU)" \
