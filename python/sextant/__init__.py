@@ -585,7 +585,7 @@ def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
     return {"jx": jx, "jy": jy, "averaged_in_plane_rate": rate}
 
 
-def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None):
+def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None, track_average=True):
     """Spin on the closed orbit at s = 0 (docs/theory.md, "Spin on the closed orbit").
 
     Parameters
@@ -603,6 +603,10 @@ def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None):
         Particles at s = 0 in that beam's frame: adds each particle's predicted averaged
         in-plane rate (predicted_rates, rad/s), their mean and rms and the spin coherence
         time they give (predicted_spin_*).
+    track_average : bool
+        Also measure the synchrotron-averaged coefficients by tracking one particle with RF
+        (tracked_averaged_*, 12 synchrotron periods of four particles, +-step and +-step/2) and say where the
+        formula's differ (averaged_formula_off), as ``sextant optics --spin`` does.
 
     Returns
     -------
@@ -611,7 +615,7 @@ def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None):
         tune nu0, axis n0, precession rates (rad/s), their delta derivatives, the
         synchrotron- and betatron-averaged rate coefficients, the maps' check.
     """
-    return _sextant.spin_optics(self, order, step, direction, beam)
+    return _sextant.spin_optics(self, order, step, direction, beam, track_average)
 
 
 def _ring_predicted_sct(self, beam, order=3, direction="cw"):

@@ -75,6 +75,62 @@ TEST(SpinOptics, SynchrotronAveragedRateAgainstTrackingWithRF) {
   }
 }
 
+// The mean ds_y/dt (rad/s, beam's frame) of a longitudinal spin of a particle tracked
+// `turns` turns with RF from p: the weighted Birkhoff average of its s_y increments
+// over its time increments (as tracked_rate).
+double tracked_vertical_rate(const Ring& ring, ParticleState p, int turns) {
+  const double t0 = ring.revolution_period();
+  double sy = p.sy, t = -p.tau / constants::c, sum_v = 0.0, sum_t = 0.0;
+  for (int n = 1; n <= turns; ++n) {
+    EXPECT_LT(track_turn(ring, p, n - 1, {true, true}), 0);
+    const double tn = n * t0 - p.tau / constants::c;
+    const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
+    sum_v += w * (p.sy - sy);
+    sum_t += w * (tn - t);
+    sy = p.sy;
+    t = tn;
+  }
+  return sum_v / sum_t;
+}
+
+// The synchrotron average measured (track_synchrotron_average) beside the formula. On
+// the ideal ring the formula's in-plane K stands (within 0.5 %, the formula's
+// second-order truncation at delta_hat = 1e-4 being 2e-3 above) and nothing is flagged.
+// With a radial field of 1 nT (a vertical rate to average: the false EDM of
+// examples/radial-field) the tracked vertical K agrees with a separate long measurement
+// (20 synchrotron periods of a +-1e-4 pair, one particle at a time) to 1 %, and the
+// formula's is 20 % (cw) below it: flagged. Before the measurement the formula's value
+// was reported alone.
+TEST(SpinOptics, SynchrotronAverageMeasuredBesideTheFormula) {
+  {
+    const Ring ring = build_ring(load_scenario("", {}));
+    SpinOptics so = spin_optics(ring, 3);
+    track_synchrotron_average(ring, so, compute_optics(ring, false).synchrotron_tune);
+    ASSERT_TRUE(so.averaged_not_tracked.empty()) << so.averaged_not_tracked;
+    EXPECT_NEAR(so.averaged_tracked.value[1] / so.averaged.value[1], 1.0, 5e-3);
+    EXPECT_LT(so.averaged_tracked.error[1], 5e-3 * std::abs(so.averaged.value[1]));
+    EXPECT_EQ(so.averaged_disagreement(Frame::cw()), "");
+  }
+  const Ring ring = build_ring(load_scenario("", {"ring.imperfections.radial_field=1e-9"}));
+  SpinOptics so = spin_optics(ring, 3);
+  const OpticsResult o = compute_optics(ring, false);
+  track_synchrotron_average(ring, so, o.synchrotron_tune);
+  ASSERT_TRUE(so.averaged_not_tracked.empty());
+  const double k_tracked = -so.averaged_tracked.value[0], k_formula = -so.averaged.value[0];  // ds_y/dt's
+  const int turns = static_cast<int>(std::lround(20.0 / o.synchrotron_tune));
+  const double dh = 1e-4;
+  const double pair = 0.5 * (tracked_vertical_rate(ring, on_closed_orbit(ring, dh), turns) +
+                             tracked_vertical_rate(ring, on_closed_orbit(ring, -dh), turns));
+  const double k_long = (pair - so.tracked.vertical_rate()) / (dh * dh);
+  std::printf("SPIN_OPTICS radial field 1 nT, vertical K: formula %.5e, tracked %.5e +- %.1e, long run %.5e rad/s\n",
+              k_formula, k_tracked, so.averaged_tracked.error[0], k_long);
+  EXPECT_NEAR(k_tracked / k_long, 1.0, 1e-2);
+  EXPECT_LT(so.averaged_tracked.error[0], 1e-2 * std::abs(k_tracked));
+  EXPECT_NEAR(k_formula / k_tracked, 0.80, 0.02);
+  EXPECT_NE(so.averaged_disagreement(Frame::cw()).find("vertical"), std::string::npos);
+  EXPECT_EQ(so.averaged_disagreement(Frame::cw()).find("in-plane"), std::string::npos);
+}
+
 // The maps' closed-orbit rates against element tracking: the difference falls by more
 // than ten per order until the round-off of one turn's rotation (a few 1e-16 rad per turn,
 // 1e-10 rad/s) is reached.

@@ -344,7 +344,10 @@ nlohmann::json spin_optics_report(const Ring& cw_ring, const Scenario& sc, bool 
     std::vector<double> deltas;
     const Particles beam =
         build_beam(sc, frame.counter_rotating ? cw_ring.counter_rotating() : cw_ring, deltas, frame);
-    const BeamSpinOptics b = beam_spin_optics(cw_ring, frame, order, &beam);
+    const BeamSpinOptics b = beam_spin_optics(cw_ring, frame, order, &beam, 1e-4, true);
+    if (const std::string off = b.so.averaged_disagreement(frame); !off.empty())
+      std::fprintf(stderr, "sextant: warning: spin optics (%s): the synchrotron-averaged formula is off: %s\n",
+                   frame.direction(), off.c_str());
     nlohmann::json& j = all[frame.direction()];
     if (print)
       std::printf("spin on the closed orbit (%s), delta = 0, RF off, by element tracking:\n", frame.direction());

@@ -381,6 +381,113 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
   return out;
 }
 
+namespace {
+// The mean in-plane and vertical rates (rad/s, beam's frame) of longitudinal spins on
+// the closed orbits at the momentum offsets `deltas`, tau = 0, tracked with RF in SIMD
+// lanes (each exactly as alone): the weighted Birkhoff means (as ellipse_mean) of the
+// increments of atan2(s_x, s_s) and s_y over the time's, over `turns` and over the first
+// half of them.
+struct SynchrotronMean {
+  double in_plane = 0, vertical = 0, half_in_plane = 0, half_vertical = 0;
+};
+template <std::size_t N>
+std::array<SynchrotronMean, N> synchrotron_means(const Ring& ring, const std::array<double, N>& deltas, int turns) {
+  constexpr std::size_t batches = (N + kLanes - 1) / kLanes;
+  std::array<ParticleStateT<Lanes>, batches> b;
+  for (std::size_t k = 0; k < batches * kLanes; ++k) {  // spare lanes: copies of the first particle
+    ParticleState p = to_state(closed_orbit(ring, deltas[k < N ? k : 0]));
+    p.tau = 0.0;
+    p.sx = 0.0;
+    p.sy = 0.0;
+    p.ss = 1.0;
+    set_lane(b[k / kLanes], static_cast<int>(k % kLanes), p);
+  }
+  struct Sums {
+    double angle = 0, sy = 0, t = 0, a = 0, v = 0, w = 0, ha = 0, hv = 0, hw = 0;
+  };
+  std::array<Sums, N> acc{};
+  const double t_design = ring.revolution_period();
+  const int half = turns / 2;
+  int32_t lost[kLanes];
+  for (int n = 1; n <= turns; ++n) {
+    const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
+    const double uh = (n - 0.5) / half, wh = n <= half ? std::exp(-1.0 / (uh * (1.0 - uh))) : 0.0;
+    for (auto& q : b) {
+      LaneMask alive(true);
+      track_turn_lanes(ring, q, alive, n - 1, {true, true}, lost);
+      if (!all(alive)) throw InputError("spin optics: a particle is lost with RF while its synchrotron average is measured");
+    }
+    for (std::size_t k = 0; k < N; ++k) {
+      const ParticleState p = lane(b[k / kLanes], static_cast<int>(k % kLanes));
+      Sums& s = acc[k];
+      const double an = std::atan2(p.sx, p.ss), tn = n * t_design - p.tau / constants::c;
+      const double da = std::remainder(an - s.angle, constants::two_pi), dv = p.sy - s.sy, dt = tn - s.t;
+      s.a += w * da, s.v += w * dv, s.w += w * dt;
+      s.ha += wh * da, s.hv += wh * dv, s.hw += wh * dt;
+      s.angle = an, s.sy = p.sy, s.t = tn;
+    }
+  }
+  std::array<SynchrotronMean, N> out;
+  for (std::size_t k = 0; k < N; ++k) out[k] = {acc[k].a / acc[k].w, acc[k].v / acc[k].w, acc[k].ha / acc[k].hw,
+                                               acc[k].hv / acc[k].hw};
+  return out;
+}
+}  // namespace
+
+void track_synchrotron_average(const Ring& ring, SpinOptics& so, double synchrotron_tune, int periods) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  so.averaged_tracked.value = so.averaged_tracked.error = {nan, nan, nan};
+  so.averaged_turns = 0;
+  if (!(synchrotron_tune > 0.0)) {
+    so.averaged_not_tracked = "no RF: no synchrotron oscillation to average over";
+    return;
+  }
+  if (1.0 / synchrotron_tune > 20000.0) {
+    so.averaged_not_tracked = "the synchrotron period is longer than 20000 turns";
+    return;
+  }
+  so.averaged_turns = static_cast<int>(std::lround(periods / synchrotron_tune));
+  // Pairs +-delta_hat: their mean cancels the rates' first-order oscillation (the
+  // in-plane one is 2500 times the averaged part at 1e-4 on the paper's ring), which
+  // the Birkhoff mean would otherwise need many more periods to suppress.
+  const double h = so.step;
+  const auto m = synchrotron_means<4>(ring, std::array<double, 4>{h, -h, 0.5 * h, -0.5 * h}, so.averaged_turns);
+  // K at delta_hat = h (pair 0) and h/2 (pair 1), over all the turns or the first half;
+  // component 0 is Omega_x = -(ds_y/dt of a longitudinal spin), 1 the in-plane rate.
+  auto k_of = [&](int pair, bool half_turns, int i) {
+    const SynchrotronMean &a = m[2 * pair], &c = m[2 * pair + 1];
+    const double dh = pair == 0 ? h : 0.5 * h;
+    const double rate = i == 1 ? 0.5 * (half_turns ? a.half_in_plane + c.half_in_plane : a.in_plane + c.in_plane)
+                               : -0.5 * (half_turns ? a.half_vertical + c.half_vertical : a.vertical + c.vertical);
+    return (rate - so.tracked.rate[i]) / (dh * dh);
+  };
+  for (int i = 0; i < 2; ++i) {
+    const double full = k_of(0, false, i), half = k_of(1, false, i);
+    const double extrapolated = 2.0 * half - full, from_half_turns = 2.0 * k_of(1, true, i) - k_of(0, true, i);
+    so.averaged_tracked.value[i] = extrapolated;
+    so.averaged_tracked.error[i] = std::abs(half - full) + std::abs(extrapolated - from_half_turns);
+  }
+  so.averaged_not_tracked.clear();
+}
+
+std::string SpinOptics::averaged_disagreement(const Frame& frame) const {
+  if (!averaged_not_tracked.empty()) return "";
+  std::string out;
+  const char* names[2] = {"vertical", "in-plane"};
+  for (int i = 0; i < 2; ++i) {
+    const double f = averaged.value[i], t = averaged_tracked.value[i];
+    if (std::abs(f - t) <= 2.0 * (averaged.error[i] + averaged_tracked.error[i]) + 0.02 * std::abs(t)) continue;
+    // The vertical one as the columns give it (ds_y/dt = -Omega_x, lab frame).
+    const double sign = i == 0 ? frame.vertical(-1.0) : 1.0;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%s%s: the formula's K = %.4g rad/s is %.1f %% off the tracked K = %.4g +- %.2g rad/s",
+                  out.empty() ? "" : "; ", names[i], sign * f, 100.0 * (f / t - 1.0), sign * t,
+                  averaged_tracked.error[i]);
+    out += buf;
+  }
+  return out;
+}
+
 PredictedRates predict_in_plane_rates(const SpinOptics& so, const Particles& beam, std::size_t first, std::size_t last,
                                       const Kinematics& kin, double synchrotron_omega) {
   PredictedRates out;

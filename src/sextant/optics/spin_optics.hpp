@@ -99,6 +99,21 @@ struct SpinOptics {
   /// term on the paper's ring (docs/theory.md, "Spin on the closed orbit").
   Derivative averaged;
   Vector3 synchrotron_averaged_rate(double delta_hat) const;
+  /// The same K measured (track_synchrotron_average): components 0 (Omega_x, the
+  /// vertical rate's) and 1 (the in-plane rate's); NaN with `averaged_not_tracked` saying
+  /// why when not measured. The formula averages the closed orbits' rates over the
+  /// momentum oscillation; the tracked spin's in-plane angle also has a part in phase
+  /// with delta (measured; its cause is not worked out here), which the closed orbits'
+  /// longitudinal rate Omega_s(delta) turns into s_y at second order: a term the formula
+  /// has no place for (docs/theory.md, "Spin on the closed orbit": a quarter of the
+  /// vertical K on the paper's ring with a radial field).
+  Derivative averaged_tracked;
+  std::string averaged_not_tracked = "not requested";
+  int averaged_turns = 0;  // turns each tracked particle ran
+  /// Where the formula's K and the measured one differ by more than twice their errors
+  /// and 2 % of the measured value: which component, both values (the vertical one in
+  /// the lab frame of `frame`'s beam; "" when they agree or there is no measurement).
+  std::string averaged_disagreement(const Frame& frame) const;
   /// The betatron amplitudes' part, with RF: the coefficients K_x, K_y (rad/s per m of
   /// action) of Omega(0) + K_x J_x + K_y J_y. A particle started on the linear ellipse of
   /// action J (Twiss at s = 0, about the closed orbit at delta = 0) is tracked 1024 turns
@@ -157,4 +172,16 @@ struct BeamSpinOptics {
 /// element tracking, with the maps of order `order` beside it (a ring with an element
 /// that has no series form gets no maps: `no_maps` says why, the rest stands).
 SpinOptics spin_optics(const Ring& ring, int order, double h = 1e-4, double amplitude = 1e-3);
+
+/// Measures the synchrotron-averaged coefficient K into so.averaged_tracked: particles
+/// on the closed orbits at +-delta_hat (tau = 0: the turning point of their synchrotron
+/// oscillation), spins longitudinal, tracked with RF for `periods` synchrotron periods
+/// (synchrotron_tune from the optics); the weighted Birkhoff means of their in-plane
+/// angles' and s_y's increments over their time increments, averaged over the pair (which
+/// cancels the first-order oscillation), less the closed-orbit rates at delta = 0, over
+/// delta_hat^2. From delta_hat = h and h/2 (so.step), extrapolated linearly in delta_hat
+/// (the next terms are third order); the error adds the extrapolation's step and the
+/// change from half the turns. No RF, or a synchrotron period longer than 20000 turns: not
+/// measured (averaged_not_tracked says why).
+void track_synchrotron_average(const Ring& ring, SpinOptics& so, double synchrotron_tune, int periods = 12);
 }  // namespace sextant

@@ -12,11 +12,13 @@
 
 namespace sextant {
 
-BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const Particles* beam, double step) {
+BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const Particles* beam, double step,
+                                bool track_average) {
   const Ring r = frame.counter_rotating ? ring.counter_rotating() : ring;
   BeamSpinOptics b;
   b.frame = frame;
   b.so = spin_optics(r, order, step);
+  if (track_average) track_synchrotron_average(r, b.so, compute_optics(r, false).synchrotron_tune);
   if (beam) {
     const OpticsResult o = compute_optics(r, false);
     b.predicted = predict_in_plane_rates(b.so, *beam, 0, beam->size(), r.kinematics(),

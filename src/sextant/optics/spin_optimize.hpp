@@ -22,8 +22,11 @@ namespace sextant {
 /// The spin optics of one beam of `ring` (the clockwise ring: the counter-clockwise beam
 /// gets Ring::counter_rotating of it) and, when `beam` is given (in that beam's frame),
 /// its particles' predicted rates: what optics --spin, Ring.predicted_sct and the
-/// optimiser share (`step`: spin_optics' momentum step).
-BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const Particles* beam, double step = 1e-4);
+/// optimiser share (`step`: spin_optics' momentum step). track_average: the synchrotron
+/// average measured beside the formula (track_synchrotron_average; optics --spin and
+/// Ring.spin_optics do, the optimiser does not).
+BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const Particles* beam, double step = 1e-4,
+                                bool track_average = false);
 
 /// The figures of a prediction the optimiser and its reports use.
 struct PredictedFigures {

@@ -981,20 +981,21 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
       "write `beam` as openPMD 2.0 (BeamPhysics) to `path`, one iteration `turn` (its time turn * T_rev, s)");
   m.def(
       "spin_optics",
-      [](Ring& ring, int order, double step, const std::string& direction, const Particles* beam) {
+      [](Ring& ring, int order, double step, const std::string& direction, const Particles* beam, bool track_average) {
         const Frame f = frame_named(direction, "spin_optics");
         ensure_prepared(ring);
         BeamSpinOptics b;
         {
           py::gil_scoped_release release;
-          b = beam_spin_optics(ring, f, order, beam, step);
+          b = beam_spin_optics(ring, f, order, beam, step, track_average);
         }
         py::dict d = spin_optics_dict(b);
         if (beam) d["predicted_rates"] = py::array_t<double>(b.predicted.rate.size(), b.predicted.rate.data());
         return d;
       },
       py::arg("ring"), py::arg("order") = 3, py::arg("step") = 1e-4, py::arg("direction") = "cw",
-      py::arg("beam") = nullptr, "spin on the closed orbit (TABLES['spin_optics']); with a beam its predicted rates");
+      py::arg("beam") = nullptr, py::arg("track_average") = true,
+      "spin on the closed orbit (TABLES['spin_optics']); with a beam its predicted rates");
   m.def(
       "optimize",
       [](const Scenario& sc, const std::string& knobs, const std::string& objective, int max_evaluations,

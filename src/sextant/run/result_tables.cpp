@@ -236,6 +236,20 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
        &rate_part<&SpinOptics::averaged, 0>},
       {"averaged_vertical_rate_per_delta_hat2_error", "rad/s", "its truncation estimate", K::Real,
        &rate_part_error<&SpinOptics::averaged, 0>},
+      {"tracked_averaged_in_plane_rate_per_delta_hat2", "rad/s",
+       "K measured: particles on the closed orbits at +-delta_hat, delta_hat = delta_step and delta_step/2 (tau = 0), "
+       "spins longitudinal, tracked with RF over 12 synchrotron periods; each pair's mean rate less in_plane_rate over "
+       "delta_hat^2, extrapolated in delta_hat (NaN: averaged_not_tracked says why)",
+       K::Real, &rate_part<&SpinOptics::averaged_tracked, 1>},
+      {"tracked_averaged_in_plane_rate_per_delta_hat2_error", "rad/s",
+       "its error estimate (the extrapolation's step, the change from half the turns)", K::Real,
+       &rate_part_error<&SpinOptics::averaged_tracked, 1>},
+      {"tracked_averaged_vertical_rate_per_delta_hat2", "rad/s",
+       "the same for vertical_rate (lab frame): it holds what the formula leaves out (docs/theory.md, \"Spin on the "
+       "closed orbit\")",
+       K::Real, &rate_part<&SpinOptics::averaged_tracked, 0>},
+      {"tracked_averaged_vertical_rate_per_delta_hat2_error", "rad/s", "its error estimate", K::Real,
+       &rate_part_error<&SpinOptics::averaged_tracked, 0>},
       {"averaged_in_plane_rate_per_jx", "rad/s/m",
        "K_x: with RF the betatron-averaged in-plane rate of a particle of linear action J_x adds K_x J_x (first order "
        "in J, the path lengthening's shift of <delta> included)",
@@ -291,6 +305,12 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
        [](const S& r) { return r.so.no_maps; }},
       {"betatron_not_computed", "", "why the betatron terms are not computed (empty when they are)", K::Text, nullptr,
        [](const S& r) { return r.so.no_betatron; }},
+      {"averaged_not_tracked", "", "why the tracked_averaged_* coefficients are not measured (empty when they are)",
+       K::Text, nullptr, [](const S& r) { return r.so.averaged_not_tracked; }},
+      {"averaged_formula_off", "",
+       "where the formula's averaged_*_per_delta_hat2 differs from the tracked one by more than twice their errors and "
+       "2 % (empty when they agree): use the tracked one there",
+       K::Text, nullptr, [](const S& r) { return r.so.averaged_disagreement(r.frame); }},
   };
   return c;
 }
