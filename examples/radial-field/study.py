@@ -20,6 +20,8 @@ import sys
 
 FIELDS = ("0", "1e-12", "1e-11", "1e-10", "1e-09")  # T, the scan's points in order
 KS = (-0.003, -0.002, -0.0016, -0.001, 0.0, 0.001)  # T/m^2, run.sh's KS_VALUES in order
+SIGMAS = (5e-5, 1e-4, 1.5e-4)  # beam.momentum.sigma: sigma_scan's points and the k_s scan's point at 0
+VOLTAGES = (945.0, 1890.0, 3780.0)  # V: voltage_scan's points and the same point
 C = 299792458.0
 MP = 1.67262192369e-27  # proton mass, kg (CODATA 2018)
 QE = 1.602176634e-19
@@ -98,7 +100,43 @@ def metrics(out):
     m["one_particle"] = {"cw": one["cw"]["vertical_spin_rate_mean"], "ccw": one["ccw"]["vertical_spin_rate_mean"]}
     m["loop_ks"] = json.load(open(os.path.join(out, "scan", "points", "004", "summary.json")))["final_sextupole_strength"]
     m["ks_scan"] = ks_scan(out)
+    m["spread"] = [spread_point(out, "sigma_scan", 0, 1890.0), spread_point(out, "ks_scan", KS.index(0.0), 1890.0),
+                   spread_point(out, "sigma_scan", 1, 1890.0)]
+    m["voltage"] = [spread_point(out, "voltage_scan", 0, 945.0), spread_point(out, "ks_scan", KS.index(0.0), 1890.0),
+                    spread_point(out, "voltage_scan", 1, 3780.0)]
     return m
+
+
+def spread_point(out, scan, i, volts):
+    """One beam run at 1 nT, k_s = 0, the loop off: each beam's tracked rate against the
+    prediction from the spin optics at its voltage. Every particle starts at tau = 0 on
+    the closed orbit of its delta, so its synchrotron amplitude is |delta| and its
+    averaged vertical rate vertical_rate + K delta^2: the beam's mean is
+    vertical_rate + K <delta^2> (the first-order part averages out over the oscillation),
+    with K the formula's (averaged_vertical_rate_per_delta_hat2) or the tracked one
+    (tracked_averaged_...: the formula leaves out a term here, docs/theory.md)."""
+    d = os.path.join(out, scan, "points", f"{i:03d}")
+    s = json.load(open(os.path.join(d, "summary.json")))
+    rows = list(csv.DictReader(open(os.path.join(d, "particles.csv"))))
+    so = json.load(open(os.path.join(out, f"spin_optics_{volts:g}.json")))["spin"]
+    r = {"volts": volts,
+         "edm_estimate": s["edm_estimate"], "sum": s["vertical_spin_rate_sum"]}
+    for beam in ("cw", "ccw"):
+        d2 = [float(p["delta"]) ** 2 for p in rows if p["beam"] == beam]
+        m2 = sum(d2) / len(d2)
+        o = so[beam]
+        r[beam] = s["beams"][beam]["vertical_spin_rate_mean"]
+        r[beam + "_lost"] = s["beams"][beam]["lost"]
+        r[beam + "_delta2"] = m2
+        r[beam + "_k_formula"] = o["averaged_vertical_rate_per_delta_hat2"]
+        r[beam + "_k_tracked"] = o["tracked_averaged_vertical_rate_per_delta_hat2"]
+        r[beam + "_formula"] = o["vertical_rate"] + o["averaged_vertical_rate_per_delta_hat2"] * m2
+        r[beam + "_predicted"] = o["vertical_rate"] + o["tracked_averaged_vertical_rate_per_delta_hat2"] * m2
+        r[beam + "_formula_off"] = o["averaged_formula_off"]
+    r["predicted"] = (r["cw_predicted"] - r["ccw_predicted"]) / 2
+    r["formula"] = (r["cw_formula"] - r["ccw_formula"]) / 2
+    r["predicted_sum"] = (r["cw_predicted"] + r["ccw_predicted"]) / 2
+    return r
 
 
 def ks_scan(out):
@@ -134,6 +172,16 @@ def table(m):
     lines += [f"| {x:g} | {y:.4e} | {r:.2e} |" for x, y, r in zip(k["ks"], k["edm_estimate"], k["residuals"])]
     lines += ["", f"Line: {k['at_zero']:.4e} + {k['slope']:.4e} k_s rad/s (R^2 = {k['r2']:.6f}), zero at "
               f"k_s = {k['zero_crossing']:.3e} T/m^2; the loop ends at k_s = {m['loop_ks']:.3e} T/m^2."]
+    lines += ["", "| sigma_delta | V_RF (V) | <delta^2> | (cw - ccw)/2 tracked (rad/s) | predicted, tracked K | "
+              "tracked/predicted - 1 | predicted, formula K | (cw + ccw)/2 tracked (rad/s) | predicted |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for p, sig in list(zip(m["spread"], SIGMAS)) + list(zip(m["voltage"], (1e-4,) * 3)):
+        lines.append(f"| {sig:g} | {p['volts']:g} | {p['cw_delta2']:.4e} | {p['edm_estimate']:.4e} | {p['predicted']:.4e} | "
+                     f"{p['edm_estimate'] / p['predicted'] - 1:+.4f} | {p['formula']:.4e} | {p['sum']:.3e} | "
+                     f"{p['predicted_sum']:.3e} |")
+    lines += ["", "K (rad/s per delta_hat^2), cw / ccw, formula and tracked: " + "; ".join(
+        f"{p['volts']:g} V: {p['cw_k_formula']:.4f} / {p['ccw_k_formula']:.4f}, {p['cw_k_tracked']:.4f} / "
+        f"{p['ccw_k_tracked']:.4f}" for p in m["voltage"])]
     return "\n".join(lines) + "\n"
 
 
@@ -143,7 +191,7 @@ def figure(m, path):
     import matplotlib.pyplot as plt
     pts = [p for p in m["points"] if p["b_r"] > 0]
     b = [p["b_r"] * 1e12 for p in pts]
-    fig, ax = plt.subplots(1, 3, figsize=(15, 3.8))
+    fig, ax = plt.subplots(1, 4, figsize=(19, 3.8))
     ax[0].loglog(b, [p["separation"] for p in pts], "o", label="tracked (mean over the turns)")
     ax[0].loglog(b, [p["separation_theory"] for p in pts], "k-", lw=0.8, label="linear closed-orbit theory")
     ax[0].set(xlabel="B_r (pT)", ylabel="cw - ccw vertical position at s = 0 (m)")
@@ -168,9 +216,21 @@ def figure(m, path):
     inset.axhline(0, color="grey", lw=0.4)
     inset.set_title("residual (1e-12 rad/s)", fontsize=6)
     inset.tick_params(labelsize=5)
+    sp = m["spread"]
+    d2 = [q["cw_delta2"] * 1e9 for q in sp]
+    ax[3].plot(d2, [q["edm_estimate"] * 1e9 for q in sp], "o", label="tracked, 1890 V (sigma 0.5, 1, 1.5e-4)")
+    ax[3].plot([m["voltage"][0]["cw_delta2"] * 1e9] * 2, [q["edm_estimate"] * 1e9 for q in (m["voltage"][0], m["voltage"][2])],
+               "s", mfc="none", label="tracked, 945 and 3780 V")
+    line = [0.0] + d2
+    k_t = 0.5 * (sp[1]["cw_k_tracked"] - sp[1]["ccw_k_tracked"]) * 1e-9
+    k_f = 0.5 * (sp[1]["cw_k_formula"] - sp[1]["ccw_k_formula"]) * 1e-9
+    ax[3].plot(line, [k_t * x * 1e9 for x in line], "k-", lw=0.8, label="(K_cw - K_ccw)/2 <delta^2>, tracked K")
+    ax[3].plot(line, [k_f * x * 1e9 for x in line], "k--", lw=0.8, label="the same, the formula's K")
+    ax[3].set(xlabel="<delta^2> (1e-9)", ylabel="false EDM (cw - ccw)/2 at 1 nT, k_s = 0 (1e-9 rad/s)")
     for a in ax:
-        a.legend(fontsize=7, loc="upper left" if a is ax[2] else "best")
-    fig.suptitle("uniform radial field, both beams (PID beam, 74 particles, 20 ms, launched on their closed orbits)")
+        a.legend(fontsize=7, loc="upper left" if a in (ax[2], ax[3]) else "best")
+    fig.suptitle("uniform radial field, both beams, 20 ms, launched on their closed orbits (left two: the PID beam, 74 "
+                 "particles; right two: 32 particles, the loop off)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
 
