@@ -131,6 +131,28 @@ TEST(SpinOptics, SynchrotronAverageMeasuredBesideTheFormula) {
   EXPECT_EQ(so.averaged_disagreement(Frame::cw()).find("in-plane"), std::string::npos);
 }
 
+// Where there is nothing to average, or the particles at delta_hat do not oscillate (20 V:
+// a bucket lower than 1e-4), nothing is measured and the reason is given (NaN, nothing
+// flagged). Only the step of the closed-orbit spin optics is needed here.
+TEST(SpinOptics, SynchrotronAverageNotMeasuredWithoutAClosedOscillation) {
+  {
+    const Ring ring = build_ring(load_scenario("", {"ring.rf.enabled=false"}));
+    SpinOptics so;
+    so.step = 1e-4;
+    track_synchrotron_average(ring, so, compute_optics(ring, false).synchrotron_tune);
+    EXPECT_NE(so.averaged_not_tracked.find("no RF"), std::string::npos) << so.averaged_not_tracked;
+    EXPECT_TRUE(std::isnan(so.averaged_tracked.value[0]));
+    EXPECT_EQ(so.averaged_disagreement(Frame::cw()), "");
+  }
+  const Ring ring = build_ring(load_scenario("", {"ring.rf.voltage=20"}));
+  SpinOptics so;
+  so.step = 1e-4;
+  track_synchrotron_average(ring, so, compute_optics(ring, false).synchrotron_tune, 2);
+  EXPECT_NE(so.averaged_not_tracked.find("outside the RF bucket"), std::string::npos) << so.averaged_not_tracked;
+  EXPECT_TRUE(std::isnan(so.averaged_tracked.value[1]));
+  EXPECT_EQ(so.averaged_disagreement(Frame::cw()), "");
+}
+
 // The maps' closed-orbit rates against element tracking: the difference falls by more
 // than ten per order until the round-off of one turn's rotation (a few 1e-16 rad per turn,
 // 1e-10 rad/s) is reached.

@@ -206,3 +206,26 @@ def test_spin_tune_vs_delta_and_actions_against_the_spin_optics():
     assert a["averaged_in_plane_rate"] == pytest.approx(
         [so["in_plane_rate"] + 2e-8 * so["averaged_in_plane_rate_per_jy"],
          so["in_plane_rate"] + 1e-8 * so["averaged_in_plane_rate_per_jx"]], rel=1e-14)
+
+
+@pytest.mark.slow  # two spin optics of 2 s each: the main build runs it
+def test_optics_warns_where_the_averaged_formula_is_off():
+    """The synchrotron-averaged K is measured beside the formula (docs/theory.md, "Spin on
+    the closed orbit"): with a radial field of 1 nT the formula's vertical K is 20 % below
+    the tracked one, and optics --spin says so on stderr and in averaged_formula_off; on
+    the ideal ring both agree and nothing is said."""
+    for sets, off in ((["ring.imperfections.radial_field=1e-9"], True), ([], False)):
+        args = [SX, "optics", "--spin", "--json"] + [a for s in sets for a in ("--set", s)]
+        r = subprocess.run(args, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        cw = json.loads(r.stdout)["spin"]["cw"]
+        assert cw["averaged_not_tracked"] == ""
+        said = "warning: spin optics (cw): the synchrotron-averaged formula is off: vertical" in r.stderr
+        assert said == off, r.stderr
+        assert (cw["averaged_formula_off"] != "") == off, cw["averaged_formula_off"]
+        if off:
+            k_f, k_t = cw["averaged_vertical_rate_per_delta_hat2"], cw["tracked_averaged_vertical_rate_per_delta_hat2"]
+            assert k_f / k_t == pytest.approx(0.80, abs=0.02)
+        else:
+            k_f, k_t = cw["averaged_in_plane_rate_per_delta_hat2"], cw["tracked_averaged_in_plane_rate_per_delta_hat2"]
+            assert k_f / k_t == pytest.approx(1.0, abs=5e-3)

@@ -386,9 +386,12 @@ namespace {
 // the closed orbits at the momentum offsets `deltas`, tau = 0, tracked with RF in SIMD
 // lanes (each exactly as alone): the weighted Birkhoff means (as ellipse_mean) of the
 // increments of atan2(s_x, s_s) and s_y over the time's, over `turns` and over the first
-// half of them.
+// half of them; and how often each momentum offset changed sign (twice a period inside
+// the RF bucket, never outside it). `lost`: a particle was lost (the rest is then empty).
 struct SynchrotronMean {
   double in_plane = 0, vertical = 0, half_in_plane = 0, half_vertical = 0;
+  int sign_changes = 0;
+  bool lost = false;
 };
 template <std::size_t N>
 std::array<SynchrotronMean, N> synchrotron_means(const Ring& ring, const std::array<double, N>& deltas, int turns) {
@@ -404,8 +407,11 @@ std::array<SynchrotronMean, N> synchrotron_means(const Ring& ring, const std::ar
   }
   struct Sums {
     double angle = 0, sy = 0, t = 0, a = 0, v = 0, w = 0, ha = 0, hv = 0, hw = 0;
+    bool above = false;
+    int changes = 0;
   };
   std::array<Sums, N> acc{};
+  for (std::size_t k = 0; k < N; ++k) acc[k].above = deltas[k] > 0.0;
   const double t_design = ring.revolution_period();
   const int half = turns / 2;
   int32_t lost[kLanes];
@@ -415,7 +421,11 @@ std::array<SynchrotronMean, N> synchrotron_means(const Ring& ring, const std::ar
     for (auto& q : b) {
       LaneMask alive(true);
       track_turn_lanes(ring, q, alive, n - 1, {true, true}, lost);
-      if (!all(alive)) throw InputError("spin optics: a particle is lost with RF while its synchrotron average is measured");
+      if (!all(alive)) {
+        std::array<SynchrotronMean, N> none{};
+        for (auto& one : none) one.lost = true;
+        return none;
+      }
     }
     for (std::size_t k = 0; k < N; ++k) {
       const ParticleState p = lane(b[k / kLanes], static_cast<int>(k % kLanes));
@@ -425,11 +435,12 @@ std::array<SynchrotronMean, N> synchrotron_means(const Ring& ring, const std::ar
       s.a += w * da, s.v += w * dv, s.w += w * dt;
       s.ha += wh * da, s.hv += wh * dv, s.hw += wh * dt;
       s.angle = an, s.sy = p.sy, s.t = tn;
+      if ((p.ptau > 0.0) != s.above) s.above = !s.above, ++s.changes;
     }
   }
   std::array<SynchrotronMean, N> out;
-  for (std::size_t k = 0; k < N; ++k) out[k] = {acc[k].a / acc[k].w, acc[k].v / acc[k].w, acc[k].ha / acc[k].hw,
-                                               acc[k].hv / acc[k].hw};
+  for (std::size_t k = 0; k < N; ++k)
+    out[k] = {acc[k].a / acc[k].w, acc[k].v / acc[k].w, acc[k].ha / acc[k].hw, acc[k].hv / acc[k].hw, acc[k].changes};
   return out;
 }
 }  // namespace
@@ -452,6 +463,17 @@ void track_synchrotron_average(const Ring& ring, SpinOptics& so, double synchrot
   // the Birkhoff mean would otherwise need many more periods to suppress.
   const double h = so.step;
   const auto m = synchrotron_means<4>(ring, std::array<double, 4>{h, -h, 0.5 * h, -0.5 * h}, so.averaged_turns);
+  for (const SynchrotronMean& one : m)
+    if (one.lost) {
+      so.averaged_not_tracked = "a particle at delta_hat = " + std::to_string(h) + " or half that is lost with RF";
+      return;
+    } else if (one.sign_changes < periods) {  // 2 periods expected; fewer: not a closed oscillation
+      so.averaged_not_tracked = "a particle at delta_hat = " + std::to_string(h) +
+                                " is outside the RF bucket (its momentum offset changed sign " +
+                                std::to_string(one.sign_changes) + " times in " + std::to_string(periods) +
+                                " synchrotron periods)";
+      return;
+    }
   // K at delta_hat = h (pair 0) and h/2 (pair 1), over all the turns or the first half;
   // component 0 is Omega_x = -(ds_y/dt of a longitudinal spin), 1 the in-plane rate.
   auto k_of = [&](int pair, bool half_turns, int i) {

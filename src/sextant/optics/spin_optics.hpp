@@ -181,7 +181,8 @@ SpinOptics spin_optics(const Ring& ring, int order, double h = 1e-4, double ampl
 /// cancels the first-order oscillation), less the closed-orbit rates at delta = 0, over
 /// delta_hat^2. From delta_hat = h and h/2 (so.step), extrapolated linearly in delta_hat
 /// (the next terms are third order); the error adds the extrapolation's step and the
-/// change from half the turns. No RF, or a synchrotron period longer than 20000 turns: not
-/// measured (averaged_not_tracked says why).
+/// change from half the turns. No RF, a synchrotron period longer than 20000 turns, or a
+/// particle outside the RF bucket (its momentum offset changing sign fewer than `periods`
+/// times): not measured (averaged_not_tracked says why).
 void track_synchrotron_average(const Ring& ring, SpinOptics& so, double synchrotron_tune, int periods = 12);
 }  // namespace sextant
