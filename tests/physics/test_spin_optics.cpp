@@ -131,6 +131,28 @@ TEST(SpinOptics, SynchrotronAverageMeasuredBesideTheFormula) {
   EXPECT_EQ(so.averaged_disagreement(Frame::cw()).find("in-plane"), std::string::npos);
 }
 
+// With the EDM (1e-29 e cm) the closed-orbit vertical rate is the signal and barely
+// depends on delta, but a particle's spin swings in the plane with its momentum,
+// theta = (Omega_y'/omega_s) delta_hat sin(omega_s t), and the EDM turns only its
+// longitudinal part: <cos theta> = 1 - (Omega_y' delta_hat/omega_s)^2/4, so the averaged
+// vertical rate has K = -vertical_rate (Omega_y'/omega_s)^2/4, 5.7e-6 rad/s on hybrid696
+// (5e-5 of the signal at delta_hat = 1e-4). The tracked K gives it to 1 %; the formula,
+// which keeps the spin longitudinal, has 4e-10.
+TEST(SpinOptics, SynchrotronAverageOfTheEdmSignalAgainstTheSpinsInPlaneSwing) {
+  const Ring ring = build_ring(load_scenario("", {"species.edm=1e-29"}));
+  SpinOptics so = spin_optics(ring, 3);
+  const OpticsResult o = compute_optics(ring, false);
+  track_synchrotron_average(ring, so, o.synchrotron_tune);
+  const double omega_s = constants::two_pi * o.synchrotron_tune / ring.revolution_period();
+  const double swing = so.d_rate.value[1] / omega_s;
+  const double expected = -so.tracked.vertical_rate() * swing * swing / 4.0;
+  const double k_tracked = -so.averaged_tracked.value[0];
+  std::printf("SPIN_OPTICS EDM 1e-29: vertical K tracked %.5e, from the in-plane swing %.5e, formula %.3e rad/s\n",
+              k_tracked, expected, -so.averaged.value[0]);
+  EXPECT_NEAR(k_tracked / expected, 1.0, 1e-2);
+  EXPECT_LT(std::abs(so.averaged.value[0]), 1e-3 * std::abs(expected));
+}
+
 // Where there is nothing to average, or the particles at delta_hat do not oscillate (20 V:
 // a bucket lower than 1e-4), nothing is measured and the reason is given (NaN, nothing
 // flagged). Only the step of the closed-orbit spin optics is needed here.

@@ -501,10 +501,13 @@ std::string SpinOptics::averaged_disagreement(const Frame& frame) const {
     if (std::abs(f - t) <= 2.0 * (averaged.error[i] + averaged_tracked.error[i]) + 0.02 * std::abs(t)) continue;
     // The vertical one as the columns give it (ds_y/dt = -Omega_x, lab frame).
     const double sign = i == 0 ? frame.vertical(-1.0) : 1.0;
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "%s%s: the formula's K = %.4g rad/s is %.1f %% off the tracked K = %.4g +- %.2g rad/s",
+    // How much that is at delta_hat = step, beside the closed-orbit rate.
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "%s%s: the formula's K = %.4g rad/s is %.1f %% off the tracked K = %.4g +- %.2g rad/s (at delta_hat = "
+                  "%g: %.2g rad/s, beside the closed-orbit rate %.4g rad/s)",
                   out.empty() ? "" : "; ", names[i], sign * f, 100.0 * (f / t - 1.0), sign * t,
-                  averaged_tracked.error[i]);
+                  averaged_tracked.error[i], step, sign * (t - f) * step * step, sign * tracked.rate[i]);
     out += buf;
   }
   return out;
