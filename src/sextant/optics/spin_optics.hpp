@@ -102,11 +102,13 @@ struct SpinOptics {
   /// The same K measured (track_synchrotron_average): components 0 (Omega_x, the
   /// vertical rate's) and 1 (the in-plane rate's); NaN with `averaged_not_tracked` saying
   /// why when not measured. The formula averages the closed orbits' rates over the
-  /// momentum oscillation; the tracked spin's in-plane angle also has a part in phase
-  /// with delta (measured; its cause is not worked out here), which the closed orbits'
-  /// longitudinal rate Omega_s(delta) turns into s_y at second order: a term the formula
-  /// has no place for (docs/theory.md, "Spin on the closed orbit": a quarter of the
-  /// vertical K on the paper's ring with a radial field).
+  /// momentum oscillation with the spin kept longitudinal; the tracked spin swings in
+  /// the plane with the momentum, which changes the vertical K at second order: the
+  /// EDM's rate is turned on the longitudinal part only (<cos theta>), and with a radial
+  /// field the swing's part in phase with delta (measured; its cause is not worked out
+  /// here) meets the closed orbits' longitudinal rate Omega_s(delta). The formula has no
+  /// place for either (docs/theory.md, "Spin on the closed orbit": a fifth to a quarter of
+  /// the vertical K on the paper's ring with a radial field).
   Derivative averaged_tracked;
   std::string averaged_not_tracked = "not requested";
   int averaged_turns = 0;  // turns each tracked particle ran
