@@ -103,12 +103,10 @@ struct SpinOptics {
   /// vertical rate's) and 1 (the in-plane rate's); NaN with `averaged_not_tracked` saying
   /// why when not measured. The formula averages the closed orbits' rates over the
   /// momentum oscillation with the spin kept longitudinal; the tracked spin swings in
-  /// the plane with the momentum, which changes the vertical K at second order: the
-  /// EDM's rate is turned on the longitudinal part only (<cos theta>), and with a radial
-  /// field the swing's part in phase with delta (measured; its cause is not worked out
-  /// here) meets the closed orbits' longitudinal rate Omega_s(delta). The formula has no
-  /// place for either (docs/theory.md, "Spin on the closed orbit": a fifth to a quarter of
-  /// the vertical K on the paper's ring with a radial field).
+  /// the plane with the momentum, which changes the vertical K at second order (the
+  /// EDM's rate turns the longitudinal part only: <cos theta>); with a radial field the
+  /// tracked K is a fifth to a quarter larger, by a term not identified (docs/theory.md,
+  /// "Spin on the closed orbit"). The formula has no place for either.
   Derivative averaged_tracked;
   std::string averaged_not_tracked = "not requested";
   int averaged_turns = 0;  // turns each tracked particle ran
