@@ -250,6 +250,8 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
        K::Real, &rate_part<&SpinOptics::averaged_tracked, 0>},
       {"tracked_averaged_vertical_rate_per_delta_hat2_error", "rad/s", "its error estimate", K::Real,
        &rate_part_error<&SpinOptics::averaged_tracked, 0>},
+      {"tracked_averaged_turns", "1", "turns each of those particles was tracked (0: not measured)", K::Integer,
+       [](const S& r, std::size_t) { return static_cast<double>(r.so.averaged_turns); }},
       {"averaged_in_plane_rate_per_jx", "rad/s/m",
        "K_x: with RF the betatron-averaged in-plane rate of a particle of linear action J_x adds K_x J_x (first order "
        "in J, the path lengthening's shift of <delta> included)",
