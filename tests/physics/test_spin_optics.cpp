@@ -17,19 +17,29 @@ namespace {
 // Nonlinearity 30 (2017) 2473), which converges faster than any power of the turns for a
 // quasi-periodic motion (betatron and synchrotron oscillations) where a straight-line fit
 // of the angle keeps an error of the oscillations' amplitude over the window.
-double tracked_rate(const Ring& ring, ParticleState p, int turns, bool rf) {
+// Both means of one tracked run: the in-plane rate (angle increments) and ds_y/dt (s_y
+// increments), over the same time increments.
+struct TrackedRates {
+  double in_plane = 0, vertical = 0;
+};
+TrackedRates tracked_rates(const Ring& ring, ParticleState p, int turns, bool rf) {
   const double t0 = ring.revolution_period();
-  double angle = std::atan2(p.sx, p.ss), t = -p.tau / constants::c, sum_a = 0.0, sum_t = 0.0;
+  double angle = std::atan2(p.sx, p.ss), sy = p.sy, t = -p.tau / constants::c, sum_a = 0.0, sum_v = 0.0, sum_t = 0.0;
   for (int n = 1; n <= turns; ++n) {
     EXPECT_LT(track_turn(ring, p, n - 1, {true, rf}), 0);
     const double a = std::atan2(p.sx, p.ss), tn = n * t0 - p.tau / constants::c;
     const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
     sum_a += w * std::remainder(a - angle, constants::two_pi);
+    sum_v += w * (p.sy - sy);
     sum_t += w * (tn - t);
     angle = a;
+    sy = p.sy;
     t = tn;
   }
-  return sum_a / sum_t;
+  return {sum_a / sum_t, sum_v / sum_t};
+}
+double tracked_rate(const Ring& ring, ParticleState p, int turns, bool rf) {
+  return tracked_rates(ring, p, turns, rf).in_plane;
 }
 
 // A particle on the closed orbit at delta_hat (tau = 0: the turning point of its
@@ -75,24 +85,6 @@ TEST(SpinOptics, SynchrotronAveragedRateAgainstTrackingWithRF) {
   }
 }
 
-// The mean ds_y/dt (rad/s, beam's frame) of a longitudinal spin of a particle tracked
-// `turns` turns with RF from p: the weighted Birkhoff average of its s_y increments
-// over its time increments (as tracked_rate).
-double tracked_vertical_rate(const Ring& ring, ParticleState p, int turns) {
-  const double t0 = ring.revolution_period();
-  double sy = p.sy, t = -p.tau / constants::c, sum_v = 0.0, sum_t = 0.0;
-  for (int n = 1; n <= turns; ++n) {
-    EXPECT_LT(track_turn(ring, p, n - 1, {true, true}), 0);
-    const double tn = n * t0 - p.tau / constants::c;
-    const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
-    sum_v += w * (p.sy - sy);
-    sum_t += w * (tn - t);
-    sy = p.sy;
-    t = tn;
-  }
-  return sum_v / sum_t;
-}
-
 // The synchrotron average measured (track_synchrotron_average) beside the formula. On
 // the ideal ring the formula's in-plane K stands (within 0.5 %, the formula's
 // second-order truncation at delta_hat = 1e-4 being 2e-3 above) and nothing is flagged.
@@ -119,8 +111,8 @@ TEST(SpinOptics, SynchrotronAverageMeasuredBesideTheFormula) {
   const double k_tracked = -so.averaged_tracked.value[0], k_formula = -so.averaged.value[0];  // ds_y/dt's
   const int turns = static_cast<int>(std::lround(20.0 / o.synchrotron_tune));
   const double dh = 1e-4;
-  const double pair = 0.5 * (tracked_vertical_rate(ring, on_closed_orbit(ring, dh), turns) +
-                             tracked_vertical_rate(ring, on_closed_orbit(ring, -dh), turns));
+  const double pair = 0.5 * (tracked_rates(ring, on_closed_orbit(ring, dh), turns, true).vertical +
+                             tracked_rates(ring, on_closed_orbit(ring, -dh), turns, true).vertical);
   const double k_long = (pair - so.tracked.vertical_rate()) / (dh * dh);
   std::printf("SPIN_OPTICS radial field 1 nT, vertical K: formula %.5e, tracked %.5e +- %.1e, long run %.5e rad/s\n",
               k_formula, k_tracked, so.averaged_tracked.error[0], k_long);

@@ -207,6 +207,15 @@ namespace {
 // 1 to 4 % on hybrid696). Three spins give the accumulated rotation exactly (products of
 // rotations, no small-angle sum); the mean of its increments per turn is the mean phase
 // per turn.
+// The weight of turn n of `turns` in a weighted Birkhoff average (Das, Sander, Saiki,
+// Yorke, Nonlinearity 30 (2017) 2473): exp(-1/(u (1 - u))), u = (n - 1/2)/turns; it makes
+// the mean of a quasi-periodic sequence converge faster than any power of the turns.
+// Zero beyond the last turn (a mean over the first `turns` of a longer run).
+double birkhoff_weight(int n, int turns) {
+  if (n > turns) return 0.0;
+  const double u = (n - 0.5) / turns;
+  return std::exp(-1.0 / (u * (1.0 - u)));
+}
 struct EllipseMean {
   Vector3 phase{};
   double time = 0;
@@ -231,15 +240,12 @@ EllipseMean ellipse_mean(const Ring& ring, const Vector6& z0, int plane, double 
     const Matrix3 f = spin_matrix(p);
     const Vector3 v = angle_vector(f, rotation_axis(f));
     const double t = n * t_design - (p[0].tau - z[4]) / constants::c;
-    // The weighted Birkhoff average (Das, Sander, Saiki, Yorke, Nonlinearity 30 (2017)
-    // 2473): weights exp(-1/(u (1 - u))), u = (n - 1/2)/turns, make the mean of a
-    // quasi-periodic sequence converge faster than any power of the turns.
-    const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
+    const double w = birkhoff_weight(n, turns);
     for (int i = 0; i < 3; ++i) out.phase[i] += w * (v[i] - before[i]);
     out.time += w * (t - t_before);
     wsum += w;
     if (n <= half) {
-      const double uh = (n - 0.5) / half, wh = std::exp(-1.0 / (uh * (1.0 - uh)));
+      const double wh = birkhoff_weight(n, half);
       for (int i = 0; i < 3; ++i) out.half_phase[i] += wh * (v[i] - before[i]);
       out.half_time += wh * (t - t_before);
       hsum += wh;
@@ -416,8 +422,7 @@ std::array<SynchrotronMean, N> synchrotron_means(const Ring& ring, const std::ar
   const int half = turns / 2;
   int32_t lost[kLanes];
   for (int n = 1; n <= turns; ++n) {
-    const double u = (n - 0.5) / turns, w = std::exp(-1.0 / (u * (1.0 - u)));
-    const double uh = (n - 0.5) / half, wh = n <= half ? std::exp(-1.0 / (uh * (1.0 - uh))) : 0.0;
+    const double w = birkhoff_weight(n, turns), wh = birkhoff_weight(n, half);
     for (auto& q : b) {
       LaneMask alive(true);
       track_turn_lanes(ring, q, alive, n - 1, {true, true}, lost);

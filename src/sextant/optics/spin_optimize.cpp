@@ -18,9 +18,10 @@ BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const 
   BeamSpinOptics b;
   b.frame = frame;
   b.so = spin_optics(r, order, step);
-  if (track_average) track_synchrotron_average(r, b.so, compute_optics(r, false).synchrotron_tune);
+  if (!track_average && !beam) return b;
+  const OpticsResult o = compute_optics(r, false);
+  if (track_average) track_synchrotron_average(r, b.so, o.synchrotron_tune);
   if (beam) {
-    const OpticsResult o = compute_optics(r, false);
     b.predicted = predict_in_plane_rates(b.so, *beam, 0, beam->size(), r.kinematics(),
                                          constants::two_pi * o.synchrotron_tune / r.revolution_period());
     b.predicted_particles = beam->size();
