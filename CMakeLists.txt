@@ -71,6 +71,7 @@ set(SEXTANT_CORE_SOURCES
   src/sextant/tracking/turn_loop.cpp
   src/sextant/maps/tpsa.cpp
   src/sextant/maps/ring_map.cpp
+  src/sextant/maps/generating_function.cpp
   src/sextant/diagnostics/spin_rate_fit.cpp
   src/sextant/diagnostics/turn_record.cpp
   src/sextant/diagnostics/monitor_record.cpp

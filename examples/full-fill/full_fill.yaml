@@ -10,6 +10,12 @@ beam:
 tracking:
   duration: 1000.0
   mode: map
+  # The Taylor form, 1.7 times faster: this beam's particles start on their closed
+  # orbits (no betatron amplitude), and over 1e8 turns their synchrotron amplitude
+  # <ptau^2> moved the same in both forms to two digits (docs/performance.md,
+  # "Symplectic form"). A beam with betatron amplitude needs the default, symplectic.
+  map:
+    form: taylor
 control:
   pid:
     enabled: true

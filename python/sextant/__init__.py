@@ -698,7 +698,8 @@ def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0
     return p
 
 
-def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None, threads=0):
+def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None, threads=0, mode="element",
+                map_order=3, map_form="symplectic", map_tolerance=1e-7):
     """Track particles in place, turn by turn.
 
     Parameters
@@ -713,6 +714,15 @@ def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None,
         A tqdm bar with the time left; None: when stderr is a terminal or in Jupyter.
     threads : int
         OpenMP threads; 0: the run chooses.
+    mode : str
+        "element" (element by element) or "map" (map mode, as tracking.mode = map, with
+        its shadow check: a beam outside what the maps reproduce raises ValueError).
+    map_order : int
+        The maps' truncation order (tracking.map.order), in map mode.
+    map_form : str
+        "symplectic" or "taylor" (tracking.map.form), in map mode.
+    map_tolerance : float
+        The shadow check's spin-rate tolerance in rad/s (tracking.map.tolerance), in map mode.
 
     Returns
     -------
@@ -723,7 +733,8 @@ def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None,
     try:
         d = _sextant.track_record(self, particles, _count(num_turns, "track: num_turns"),
                                   _count(monitor_every, "track: monitor_every"),
-                                  _count(threads, "track: threads", 0), cb)
+                                  _count(threads, "track: threads", 0), cb, mode,
+                                  _count(map_order, "track: map_order"), map_form, float(map_tolerance))
     finally:
         close()
     return TrackResult(d)

@@ -117,6 +117,7 @@ a, b = (json.load(open(f)) for f in sys.argv[1:3])
 for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"):
     assert a[k] == b[k], k
 assert a["map"]["rebuilds_knob"] >= 2, a["map"]
+assert a["map"]["form"] == b["map"]["form"] == "symplectic", a["map"]  # tracking.map.form'"'"'s default
 assert "resumed_from_turn" in b
 # The counts cover the whole run (they counted only the resumed part): the same rebuilds,
 # and one build more, the resume'"'"'s own.

@@ -107,6 +107,30 @@ def test_map_mode_from_python_matches_the_elements():
     assert m.turn_stride == 1 and len(m.turns_data["mean_sx"]) == m.turns + 1  # every turn up to 2^20
 
 
+def test_track_in_map_mode_in_both_forms():
+    """Ring.track(mode="map") tracks with the maps (tracking.mode = map), in either form
+    (tracking.map.form), and agrees with element tracking; bad arguments are refused."""
+    ring = sextant.Ring.from_scenario(sextant.scenario(""))
+
+    def beam():
+        p = sextant.Particles(3)
+        p.x[:] = [3e-3, 0.0, 1e-3]
+        p.y[:] = [0.0, 2e-3, 1e-3]
+        return p
+
+    e = ring.track(beam(), 300, monitor_every=100, with_progress=False)
+    for form in ("taylor", "symplectic"):
+        m = ring.track(beam(), 300, monitor_every=100, with_progress=False, mode="map", map_form=form)
+        assert np.max(np.abs(m.x - e.x)) < 1e-9 and np.max(np.abs(m.y - e.y)) < 1e-9, form
+        assert 0 < np.max(np.abs(m.x - e.x)), form  # the maps, not the elements
+    with pytest.raises(sextant.InputError, match="mode"):
+        ring.track(beam(), 10, mode="maps")
+    with pytest.raises(sextant.InputError, match="map_form"):
+        ring.track(beam(), 10, mode="map", map_form="lie")
+    with pytest.raises(sextant.InputError, match="order"):
+        ring.track(beam(), 10, mode="map", map_order=7)
+
+
 def test_one_version_everywhere():
     # CMakeLists.txt's project VERSION is the one place; the program and the module are
     # built with it, and pip's metadata takes it (setup.py; tests/cli/test_pip_install.sh).

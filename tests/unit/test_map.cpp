@@ -2,18 +2,19 @@
 // segment maps against element tracking of the same particles.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
-#include "sextant/core/error.hpp"
 #include "sextant/app/map_check.hpp"
-#include "sextant/setup/build.hpp"
+#include "sextant/core/error.hpp"
 #include "sextant/io/scenario.hpp"
+#include "sextant/maps/generating_function.hpp"
 #include "sextant/maps/ring_map.hpp"
 #include "sextant/maps/tpsa.hpp"
+#include "sextant/setup/build.hpp"
 #include "sextant/tracking/tracker.hpp"
 
 namespace sextant {
@@ -63,9 +64,10 @@ ParticleStateT<Lanes> broadcast(const ParticleState& p) {
 }
 
 // The ring's maps against element tracking of the same particle for 2000 turns (RF on,
-// spin on): the error falls from order 2 to 3 and stays at the element tracking's
-// round-off from there (measured, order 2/3/4: x 7.9e-7 / 1.8e-12 / 2.0e-13 m, s_x 2.4e-8
-// / 9.7e-12 / 4.8e-12).
+// spin on), in both forms: the error falls from order 2 to 3 and stays near the element
+// tracking's round-off from there (measured, order 2/3/4, Taylor: x 7.9e-7 / 1.8e-12 /
+// 2.0e-13 m, s_x 2.4e-8 / 9.7e-12 / 4.8e-12; symplectic: x 4.7e-7 / 5.1e-12 / 4.3e-14 m,
+// s_x 1.3e-8 / 1.8e-11 / 4.8e-12).
 TEST(RingMap, TracksLikeTheElements) {
   Ring ring = build_ring(load_scenario("", {}));
   const Kinematics k = ring.kinematics();
@@ -79,28 +81,32 @@ TEST(RingMap, TracksLikeTheElements) {
   ParticleState e = p0;
   const TrackOptions opt{true, true};
   for (int t = 0; t < turns; ++t) ASSERT_EQ(track_turn(ring, e, t, opt), -1);
-  double err[6] = {};
-  for (int order = 2; order <= 4; ++order) {
-    MapSettings ms;
-    ms.order = order;
-    RingMap map(ms);
-    map.plan(ring, {ring.elements.size()});
-    EXPECT_EQ(map.stats().segments, 2);  // either side of the RF cavity
-    EXPECT_EQ(map.stats().elements_tracked, 1);
-    ParticleStateT<Lanes> q = broadcast(p0);
-    LaneMask alive(true);
-    int32_t where[kLanes];
-    for (int t = 0; t < turns; ++t) map.track(ring, q, alive, 0, ring.elements.size(), t, opt, where);
-    ASSERT_TRUE(all(alive));
-    const ParticleState m = lane(q, 0);
-    for (int l = 1; l < kLanes; ++l) EXPECT_EQ(lane(q, l).sx, m.sx);  // lanes independent
-    err[order] = std::max({std::abs(m.x - e.x), std::abs(m.y - e.y), std::abs(m.sx - e.sx), std::abs(m.sy - e.sy)});
-    std::printf("order %d: dx %.2e m, dy %.2e m, dtau %.2e m, dsx %.2e, dsy %.2e\n", order, m.x - e.x, m.y - e.y,
-                m.tau - e.tau, m.sx - e.sx, m.sy - e.sy);
+  for (bool symplectic : {false, true}) {
+    double err[6] = {};
+    for (int order = 2; order <= 4; ++order) {
+      MapSettings ms;
+      ms.order = order;
+      ms.symplectic = symplectic;
+      RingMap map(ms);
+      map.plan(ring, {ring.elements.size()});
+      EXPECT_EQ(map.stats().segments, 2);  // either side of the RF cavity
+      EXPECT_EQ(map.stats().elements_tracked, 1);
+      ParticleStateT<Lanes> q = broadcast(p0);
+      LaneMask alive(true);
+      int32_t where[kLanes];
+      for (int t = 0; t < turns; ++t) map.track(ring, q, alive, 0, ring.elements.size(), t, opt, where);
+      ASSERT_TRUE(all(alive));
+      const ParticleState m = lane(q, 0);
+      for (int l = 1; l < kLanes; ++l) EXPECT_EQ(lane(q, l).sx, m.sx);  // lanes independent
+      err[order] = std::max({std::abs(m.x - e.x), std::abs(m.y - e.y), std::abs(m.sx - e.sx), std::abs(m.sy - e.sy)});
+      std::printf("%s, order %d: dx %.2e m, dy %.2e m, dtau %.2e m, dsx %.2e, dsy %.2e\n",
+                  symplectic ? "symplectic" : "Taylor", order, m.x - e.x, m.y - e.y, m.tau - e.tau, m.sx - e.sx,
+                  m.sy - e.sy);
+    }
+    EXPECT_GT(err[2], 1e-7) << symplectic;   // order 2 misses the sextupole-like terms
+    EXPECT_LT(err[3], 3e-11) << symplectic;  // order 3 and up: near the element tracking's round-off
+    EXPECT_LT(err[4], 3e-11) << symplectic;
   }
-  EXPECT_GT(err[2], 1e-7);   // order 2 misses the sextupole-like terms
-  EXPECT_LT(err[3], 3e-11);  // order 3 and up: at the element tracking's round-off
-  EXPECT_LT(err[4], 3e-11);
 }
 
 // Knobs as map parameters: maps interpolated between Chebyshev nodes equal the map built
@@ -287,6 +293,124 @@ TEST(RingMap, SegmentMapsAreSymplecticToTheTruncation) {
   }
   // Measured 8.4e-9 at order 4 (2.2e-6 at order 3, 1.7e-4 at order 2).
   EXPECT_LT(previous, 3e-8);
+}
+
+/// The symplectic form's Jacobian at z0 (x, px, y, py, ptau; rows and columns as
+/// jacobian's), by central differences with one Richardson step (error O(h^4)).
+void symplectic_jacobian(const SegmentMap& seg, const GeneratingFunction& g, const SymplecticLinear& L,
+                         const double (&z0)[tpsa::kVars], double (&M)[6][6]) {
+  double chord[4];
+  chord_inverse(g.coef.data(), chord);
+  auto out = [&](const double(&z)[tpsa::kVars], double(&o)[5]) {
+    ParticleState p;
+    p.x = z[0], p.px = z[1], p.y = z[2], p.py = z[3], p.ptau = z[4], p.tau = 0.0;
+    EXPECT_EQ(apply_symplectic_map(seg.coef.data(), g.coef.data(), chord, L, seg.monomials, p, false), 0);
+    o[0] = p.x, o[1] = p.px, o[2] = p.y, o[3] = p.py, o[4] = p.tau;
+  };
+  const double h[tpsa::kVars] = {1e-5, 1e-6, 1e-5, 1e-6, 1e-6};
+  double col[5][5];  // [variable][row]
+  for (int v = 0; v < tpsa::kVars; ++v) {
+    double d[2][5];
+    for (int k = 0; k < 2; ++k) {
+      double zp[tpsa::kVars], zm[tpsa::kVars], op[5], om[5];
+      std::copy(z0, z0 + tpsa::kVars, zp);
+      std::copy(z0, z0 + tpsa::kVars, zm);
+      const double step = h[v] / (1 << k);
+      zp[v] += step;
+      zm[v] -= step;
+      out(zp, op);
+      out(zm, om);
+      for (int r = 0; r < 5; ++r) d[k][r] = (op[r] - om[r]) / (2 * step);
+    }
+    for (int r = 0; r < 5; ++r) col[v][r] = (4 * d[1][r] - d[0][r]) / 3;
+  }
+  const int var_of[6] = {0, 1, 2, 3, -1, 4};
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) {
+      if (r == 5) {
+        M[r][c] = c == 5 ? 1.0 : 0.0;
+        continue;
+      }
+      const int row = r < 4 ? r : 4;
+      M[r][c] = var_of[c] < 0 ? (r == 4 ? 1.0 : 0.0) : col[var_of[c]][row];
+    }
+}
+
+// The symplectic form (tracking.map.form = symplectic, maps/generating_function.hpp):
+// its linear part keeps the map's tau row (the sign convention of the pair (tau, ptau)),
+// its Jacobian is symplectic at 1 cm where the Taylor map's is not, it agrees with the
+// Taylor map at the truncation order, and a lane gives the bits of the same particle alone.
+TEST(RingMap, SymplecticFormIsSymplecticAtAmplitude) {
+  Ring ring = build_ring(load_scenario("", {"ring.sextupole.strength=-0.0016"}));
+  std::size_t rf = 0;
+  while (!std::holds_alternative<RFCavity>(ring.elements[rf])) ++rf;
+  NumericsCounters nc;
+  // The segment after the cavity (the one with the sextupoles: the other is linear to 1e-10 at 1 cm).
+  const SegmentMap seg = build_segment_map(ring, rf + 1, ring.elements.size(), 3, nc);
+  const SymplecticLinear L = symplectic_linear_part(seg);
+  EXPECT_LT(L.correction, 1e-12);  // the Taylor map's linear part: symplectic to round-off
+  for (int v = 0; v < 4; ++v)      // a = -A^T J d reproduces the map's own tau row
+    EXPECT_NEAR(L.a[v], seg.coef[static_cast<std::size_t>(1 + v) * kMapOutputs + 4], 1e-12) << v;
+  const GeneratingFunction g = generating_function(seg, L);
+  // The mixed-variable rows of a map symplectic to its truncation are a gradient to that
+  // order (measured 4.6e-16 at the 1 cm weighting): the partial inversion is right.
+  std::printf("order 3: the mixed rows' asymmetry before they were made a gradient %.2e\n", g.asymmetry);
+  EXPECT_LT(g.asymmetry, 1e-13);
+  double Mt[6][6], Ms[6][6];
+  const double zero[tpsa::kVars] = {0, 0, 0, 0, 0};
+  symplectic_jacobian(seg, g, L, zero, Ms);
+  jacobian(seg, zero, Mt);
+  double linear = 0;
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) linear = std::max(linear, std::abs(Ms[r][c] - Mt[r][c]));
+  EXPECT_LT(linear, 1e-9);  // the same linear map
+  // 1 cm in both planes and the beam edge's momentum: measured Taylor 2.0e-6, the
+  // symplectic form 2.3e-11 (the differences' own error with h as above).
+  const double edge[tpsa::kVars] = {1e-2, 2e-4, 1e-2, 1e-4, 3e-4};
+  jacobian(seg, edge, Mt);
+  symplectic_jacobian(seg, g, L, edge, Ms);
+  const double et = symplectic_error(Mt), es = symplectic_error(Ms);
+  std::printf("at 1 cm: |M^T J M - J| Taylor %.2e, symplectic form %.2e\n", et, es);
+  EXPECT_GT(et, 5e-7);
+  EXPECT_LT(es, 1e-9);
+  EXPECT_LT(es, et / 1000);
+  // The two forms agree to the truncation: the difference falls as the fourth power of
+  // the amplitude (measured 6.3e-13 m at 2 mm, 4.0e-14 m at 1 mm: ratio 16.0 = 2^4).
+  double chord[4];
+  chord_inverse(g.coef.data(), chord);
+  auto difference = [&](double a) {
+    ParticleState t;
+    t.x = a, t.px = a * 2e-2, t.y = a, t.py = a * 1e-2, t.ptau = a * 3e-2;
+    ParticleState s = t;
+    apply_segment_map(seg.coef.data(), seg.monomials, t, true);
+    EXPECT_EQ(apply_symplectic_map(seg.coef.data(), g.coef.data(), chord, L, seg.monomials, s, true), 0);
+    EXPECT_EQ(s.sx, t.sx);  // the spin: the Taylor map's
+    return std::max(std::abs(s.x - t.x), std::abs(s.y - t.y));
+  };
+  const double d2 = difference(2e-3), d1 = difference(1e-3);
+  std::printf("symplectic - Taylor at 2 mm %.2e m, at 1 mm %.2e m (ratio %.1f)\n", d2, d1, d2 / d1);
+  EXPECT_GT(d2 / d1, 12.0);
+  EXPECT_LT(d2 / d1, 20.0);
+  EXPECT_LT(d2, 1e-10);
+  // Lanes: each lane a different particle, each equal to the particle alone, bit for bit.
+  ParticleStateT<Lanes> q;
+  std::vector<ParticleState> alone;
+  for (int l = 0; l < kLanes; ++l) {
+    ParticleState p;
+    p.x = 1e-3 * (l + 1), p.px = -2e-5 * l, p.y = 5e-4 * (kLanes - l), p.ptau = 1e-4 * (l - 3);
+    p.ss = 1.0;
+    set_lane(q, l, p);
+    EXPECT_EQ(apply_symplectic_map(seg.coef.data(), g.coef.data(), chord, L, seg.monomials, p, true), 0);
+    alone.push_back(p);
+  }
+  EXPECT_EQ(apply_symplectic_map(seg.coef.data(), g.coef.data(), chord, L, seg.monomials, q, true, LaneMask(true)), 0);
+  for (int l = 0; l < kLanes; ++l) {
+    const ParticleState p = lane(q, l);
+    EXPECT_EQ(p.x, alone[static_cast<std::size_t>(l)].x) << l;
+    EXPECT_EQ(p.px, alone[static_cast<std::size_t>(l)].px) << l;
+    EXPECT_EQ(p.tau, alone[static_cast<std::size_t>(l)].tau) << l;
+    EXPECT_EQ(p.sx, alone[static_cast<std::size_t>(l)].sx) << l;
+  }
 }
 }  // namespace
 }  // namespace sextant

@@ -77,6 +77,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
     const MapStats& m = *r.map;
     const Settings& st = run.scenario.settings();
     s["map"] = {{"order", st.tracking.map.order},
+                {"form", static_cast<const std::string&>(st.tracking.map.form)},
                 {"knob_nodes", st.tracking.map.knob_nodes},
                 {"segments", m.segments},
                 {"elements_tracked", m.elements_tracked},

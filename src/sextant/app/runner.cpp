@@ -381,6 +381,7 @@ MapSettings map_settings(const Scenario& sc) {
   m.tolerance = s.tracking.map.tolerance;
   m.stop_outside = s.tracking.map.outside == "stop";
   m.order = static_cast<int>(sc.settings().tracking.map.order);
+  m.symplectic = s.tracking.map.form == "symplectic";
   m.knob_nodes = static_cast<int>(sc.settings().tracking.map.knob_nodes);
   return m;
 }

@@ -600,7 +600,10 @@ int cmd_bench(bool json, int64_t turns, int repeats, const std::vector<std::stri
                       {"units", "storage seconds per wall second of the turn loop (>= 1: as fast as the beam)"}};
   }
   if (map_mode) {
-    j["map"] = {{"order", ms.order}, {"knob_nodes", ms.knob_nodes}, {"build_seconds", build_seconds}};
+    j["map"] = {{"order", ms.order},
+                {"form", ms.symplectic ? "symplectic" : "taylor"},
+                {"knob_nodes", ms.knob_nodes},
+                {"build_seconds", build_seconds}};
     // The proof: the default study (its PID on) for check_duration s, element by element
     // and with maps, same beam, same threads.
     if (check_duration > 0) {

@@ -278,6 +278,12 @@ const std::vector<KeySpec>& scenario_schema() {
               }),
       at({"tracking.map.order", K::Integer, "3", "1",
        "truncation order of the maps (docs/performance.md: order against accuracy and cost)", 1, 5}, [](Settings& x) -> auto& { return x.tracking.map.order; }),
+      at({"tracking.map.form", K::Choice, "symplectic", "",
+       "each map through its Taylor series' generating function (symplectic: the betatron actions do not drift; "
+       "a solve per map pass, 1.6 times the cost at order 3) or as the truncated Taylor series itself (taylor: "
+       "its actions drift, 3e-6 to 3e-3 relative over 1e8 turns at 1 cm; docs/theory.md, \"Map mode\", and "
+       "docs/performance.md, \"Symplectic form\")"},
+       [](Settings& x) -> auto& { return x.tracking.map.form; }),
       at({"tracking.map.tolerance", K::Real, "1e-7", "rad/s",
        "the shadow check of map mode: the beam's extremes tracked 256 turns with the maps and element by element "
        "as the run starts; their in-plane and vertical spin rates may differ by at most this (and their orbits by "

@@ -160,6 +160,7 @@ struct Settings {
     std::string pace{};
     struct Map {
       int64_t order{};
+      Choice<"taylor", "symplectic"> form{};
       int64_t knob_nodes{};
       double knob_width{};
       double tolerance{};

@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "sextant/core/error.hpp"
+#include "sextant/maps/generating_function.hpp"
 #include "sextant/maps/tpsa.hpp"
 #include "sextant/tracking/tracker.hpp"
 
@@ -98,6 +99,80 @@ SEXTANT_INLINE void apply_impl(const double* coef, int n, ParticleStateT<V>& p, 
   p.ss = s[2] + 2.0 * (q0 * a[2] + b[2]);
 }
 
+/// The generating function's gradient rows (maps/generating_function.hpp) at
+/// w = (x, Px, y, Py, ptau): the entrance momenta (rows 0 and 2) only, or all five.
+template <bool MomentaOnly, class V>
+SEXTANT_INLINE void mixed_rows(const double* g, int n, const V (&w)[tpsa::kVars], V (&out)[kMixedOutputs]) {
+  const auto& t = tpsa::tables();
+  V m[tpsa::kMaxSize];
+  static_assert(kMixedOutputs == 5);
+  V a0 = g[0], a1 = g[1], a2 = g[2], a3 = g[3], a4 = g[4];
+  m[0] = 1.0;
+  for (int i = 1; i < n; ++i) {
+    const V mi = m[t.parent[i]] * w[t.last_var[i]];
+    m[i] = mi;
+    const double* c = g + i * kMixedOutputs;
+    a0 = vfma(V(c[0]), mi, a0);
+    a2 = vfma(V(c[2]), mi, a2);
+    if constexpr (!MomentaOnly) {
+      a1 = vfma(V(c[1]), mi, a1);
+      a3 = vfma(V(c[3]), mi, a3);
+      a4 = vfma(V(c[4]), mi, a4);
+    }
+  }
+  out[0] = a0;
+  out[1] = a1;
+  out[2] = a2;
+  out[3] = a3;
+  out[4] = a4;
+}
+
+template <class V>
+SEXTANT_INLINE int apply_symplectic_impl(const double* coef, const double* g, const double (&ci)[4],
+                                         const SymplecticLinear& L, int n, ParticleStateT<V>& p, bool spin,
+                                         mask_t<V> open) {
+  const V x = p.x, px = p.px, y = p.y, py = p.py, tau = p.tau, pt = p.ptau;
+  // The Taylor map: the spin, and the first guess of N's exit momenta, L^-1 of its exit
+  // (right to the truncation, so that the chord passes start within the Taylor map's error).
+  apply_impl(coef, n, p, spin);
+  const V e4[4] = {p.x - L.d[0] * pt, p.px - L.d[1] * pt, p.y - L.d[2] * pt, p.py - L.d[3] * pt};
+  V Px = L.Ainv[1][0] * e4[0] + L.Ainv[1][1] * e4[1] + L.Ainv[1][2] * e4[2] + L.Ainv[1][3] * e4[3];
+  V Py = L.Ainv[3][0] * e4[0] + L.Ainv[3][1] * e4[1] + L.Ainv[3][2] * e4[2] + L.Ainv[3][3] * e4[3];
+  V r[kMixedOutputs];
+  // Chord passes on px = dF2/dx (x, Px, y, Py, ptau), py = dF2/dy with the fixed inverse
+  // of their linear part's d(px, py)/d(Px, Py). A lane stops when its step falls below
+  // kChordTolerance of the momenta, or stops shrinking below kChordRoundOff of them (the
+  // residual is then the round-off of the rows' sum, whose terms may be larger than
+  // the momenta).
+  const V scale = vabs(px) + vabs(py) + vabs(Px) + vabs(Py) + 1e-300;
+  V last = INFINITY;
+  for (int it = 0; it < kChordPasses && any(open); ++it) {
+    const V w[tpsa::kVars] = {x, Px, y, Py, pt};
+    mixed_rows<true>(g, n, w, r);
+    const V e0 = r[0] - px, e2 = r[2] - py;
+    const V d0 = ci[0] * e0 + ci[1] * e2, d1 = ci[2] * e0 + ci[3] * e2;
+    const V step = vabs(d0) + vabs(d1);
+    const mask_t<V> done = step <= kChordTolerance * scale || (step >= last && step <= kChordRoundOff * scale);
+    open = open && !done;
+    assign_where(open, Px, Px - d0);
+    assign_where(open, Py, Py - d1);
+    last = step;
+  }
+  const V w[tpsa::kVars] = {x, Px, y, Py, pt};
+  mixed_rows<false>(g, n, w, r);
+  // N's exit, then L.
+  const V z[4] = {r[1], Px, r[3], Py};
+  V o[4];
+  for (int i = 0; i < 4; ++i)
+    o[i] = L.A[i][0] * z[0] + L.A[i][1] * z[1] + L.A[i][2] * z[2] + L.A[i][3] * z[3] + L.d[i] * pt;
+  p.x = o[0];
+  p.px = o[1];
+  p.y = o[2];
+  p.py = o[3];
+  p.tau = tau + r[4] + (L.a[0] * z[0] + L.a[1] * z[1] + L.a[2] * z[2] + L.a[3] * z[3] + L.b * pt);
+  return count(open && vfinite(Px + Py));
+}
+
 /// Chebyshev nodes of the first kind on [-1, 1] and their barycentric weights
 /// (Berrut & Trefethen, SIAM Review 46 (2004) 501, eq. 5.3).
 double chebyshev_node(int j, int m) { return std::cos(3.14159265358979323846 * (2.0 * j + 1.0) / (2.0 * m)); }
@@ -133,6 +208,14 @@ void apply_segment_map(const double* coef, int monomials, ParticleStateT<Lanes>&
 }
 void apply_segment_map(const double* coef, int monomials, ParticleState& p, bool spin) {
   apply_impl(coef, monomials, p, spin);
+}
+int apply_symplectic_map(const double* coef, const double* mixed, const double (&chord)[4], const SymplecticLinear& L,
+                         int monomials, ParticleStateT<Lanes>& p, bool spin, const LaneMask& live) {
+  return apply_symplectic_impl(coef, mixed, chord, L, monomials, p, spin, live);
+}
+int apply_symplectic_map(const double* coef, const double* mixed, const double (&chord)[4], const SymplecticLinear& L,
+                         int monomials, ParticleState& p, bool spin) {
+  return apply_symplectic_impl(coef, mixed, chord, L, monomials, p, spin, true);
 }
 
 namespace {
@@ -314,6 +397,7 @@ void RingMap::build(const Ring& ring) {
   std::size_t nodes = 1;
   for (std::size_t k = 0; k < K; ++k) nodes *= static_cast<std::size_t>(m);
   node_maps_.assign(nodes, {});
+  linear_.clear();
   for (std::size_t node = 0; node < nodes; ++node) {
     Ring r = ring;
     std::size_t rest = node;
@@ -324,12 +408,21 @@ void RingMap::build(const Ring& ring) {
       r.set_knob(st_.knobs[k], v);
     }
     for (const Piece& p : pieces_)
-      if (p.segment >= 0) node_maps_[node].push_back(build_segment_map(r, p.first, p.last, st_.order, stats_.numerics));
+      if (p.segment >= 0) {
+        SegmentMap seg = build_segment_map(r, p.first, p.last, st_.order, stats_.numerics);
+        if (st_.symplectic) {
+          if (node == 0) linear_.push_back(symplectic_linear_part(seg));
+          seg.mixed = generating_function(seg, linear_[node_maps_[node].size()]).coef;
+        }
+        node_maps_[node].push_back(std::move(seg));
+      }
   }
   fingerprint_ = fingerprint(ring);
   other_prepares_seen_ = other_prepares(ring);
   blended_at_.assign(K, std::nan(""));
   blended_.assign(static_cast<std::size_t>(stats_.segments), {});
+  blended_mixed_.assign(static_cast<std::size_t>(stats_.segments), {});
+  chord_.assign(static_cast<std::size_t>(stats_.segments), {});
   blend_valid_ = false;
   build_guards(ring);
   ++stats_.builds;
@@ -426,9 +519,14 @@ void RingMap::update(const Ring& ring) {
   const int m = st_.knob_nodes;
   std::vector<std::vector<double>> l(K);
   for (std::size_t k = 0; k < K; ++k) l[k] = lagrange_at((v[k] - centre_[k]) / st_.knob_width[k], m);
+  // The same weights for the generating functions' rows: a combination of gradients is
+  // the gradient of the combination, so the blended map is again exactly symplectic.
   for (int s = 0; s < stats_.segments; ++s) {
-    std::vector<double>& out = blended_[static_cast<std::size_t>(s)];
-    out.assign(node_maps_[0][static_cast<std::size_t>(s)].coef.size(), 0.0);
+    const auto seg = static_cast<std::size_t>(s);
+    std::vector<double>& out = blended_[seg];
+    std::vector<double>& mixed = blended_mixed_[seg];
+    out.assign(node_maps_[0][seg].coef.size(), 0.0);
+    mixed.assign(node_maps_[0][seg].mixed.size(), 0.0);
     for (std::size_t node = 0; node < node_maps_.size(); ++node) {
       double w = 1.0;
       std::size_t rest = node;
@@ -437,8 +535,13 @@ void RingMap::update(const Ring& ring) {
         rest /= static_cast<std::size_t>(m);
       }
       if (w == 0.0) continue;
-      const std::vector<double>& c = node_maps_[node][static_cast<std::size_t>(s)].coef;
+      const std::vector<double>& c = node_maps_[node][seg].coef;
       for (std::size_t i = 0; i < c.size(); ++i) out[i] += w * c[i];
+      const std::vector<double>& g = node_maps_[node][seg].mixed;
+      for (std::size_t i = 0; i < g.size(); ++i) mixed[i] += w * g[i];
+    }
+    if (!mixed.empty()) {
+      chord_inverse(mixed.data(), chord_[seg].inv);
     }
   }
 }
@@ -595,7 +698,14 @@ void RingMap::track(const Ring& ring, ParticleStateT<Lanes>& p, LaneMask& alive,
         alive = mapped || kept;
       }
       ParticleStateT<Lanes> q = p;
-      apply_impl(blended_[static_cast<std::size_t>(pc.segment)].data(), n, q, opt.spin);
+      const auto seg = static_cast<std::size_t>(pc.segment);
+      if (st_.symplectic) {
+        if (const int n_open = apply_symplectic_impl(blended_[seg].data(), blended_mixed_[seg].data(), chord_[seg].inv,
+                                                     linear_[seg], n, q, opt.spin, mapped))
+          outside_.fetch_add(n_open, std::memory_order_relaxed);
+      } else {
+        apply_impl(blended_[seg].data(), n, q, opt.spin);
+      }
       assign_where(mapped, p, q);
       const LaneMask lost = mapped && !(orbit_kept(q, ap) && vfinite(q.sx));
       if (any(lost)) mark_lost(lost, static_cast<int32_t>(pc.last - 1), alive, lost_element);

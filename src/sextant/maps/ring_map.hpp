@@ -40,6 +40,10 @@ using LinearOpticsSource = std::function<std::vector<LinearOpticsPoint>(const Ri
 
 struct MapSettings {
   int order = 3;       // truncation order (1..tpsa::kMaxOrder)
+  // Each map through the generating function of its Taylor series (true: exactly
+  // symplectic, maps/generating_function.hpp; tracking.map.form's default) or as the
+  // Taylor series (false).
+  bool symplectic = true;
   int knob_nodes = 5;  // Chebyshev nodes per knob
   // The map parameters: knob names, the half-width of each one's box (its unit), and
   // optionally its centre (NaN: the knob's value when the map is built).
@@ -87,6 +91,9 @@ struct SegmentMap {
   std::size_t first = 0, last = 0;
   int order = 0, monomials = 0;
   std::vector<double> coef;
+  // With MapSettings::symplectic: the rows of its generating function
+  // (GeneratingFunction::coef, kMixedOutputs per monomial); else empty.
+  std::vector<double> mixed;
 };
 
 /// Builds the map of elements [first, last) of the prepared ring. The steppers' counters
@@ -113,6 +120,30 @@ std::vector<MapRun> map_runs(const Ring& ring, std::size_t first, std::size_t la
 /// orbit, tau, and with `spin` the spin rotated by the normalised quaternion.
 void apply_segment_map(const double* coef, int monomials, ParticleStateT<Lanes>& p, bool spin);
 void apply_segment_map(const double* coef, int monomials, ParticleState& p, bool spin);
+/// The symplectic linear part L of a segment map (maps/generating_function.hpp): (x, px, y, py) -> A (x, px, y, py) +
+/// d ptau, tau -> tau + a . (x, px, y, py) + b ptau; A symplectic to round-off (the
+/// Taylor map's linear part, corrected by A <- A (1 + J (A^T J A - J) / 2)), a from A and
+/// d by the symplectic condition (a = -A^T J d), b the map's.
+struct SymplecticLinear {
+  double A[4][4] = {}, d[4] = {}, a[4] = {}, b = 0.0;
+  double Ainv[4][4] = {};   // -J A^T J
+  double correction = 0.0;  // max |A^T J A - J| of the Taylor map's linear part before
+};
+/// The same map in its symplectic form M = L o N (maps/generating_function.hpp: N's
+/// generating-function rows `mixed` with their chord inverse `chord`, then the linear
+/// part L): the spin as the Taylor map turns it, the orbit from N's exit momenta solved
+/// for at this pass. Returns the lanes of `live` whose solve did not converge in
+/// kChordPasses passes (they keep the last pass's orbit).
+int apply_symplectic_map(const double* coef, const double* mixed, const double (&chord)[4], const SymplecticLinear& L,
+                         int monomials, ParticleStateT<Lanes>& p, bool spin, const LaneMask& live);
+int apply_symplectic_map(const double* coef, const double* mixed, const double (&chord)[4], const SymplecticLinear& L,
+                         int monomials, ParticleState& p, bool spin);
+/// The solve for the exit momenta: at most this many chord passes, ending when a pass
+/// would move them by less than kChordTolerance relative, or by no less than the pass
+/// before while below kChordRoundOff (a lane by itself: the bits of a particle do not
+/// depend on its neighbours).
+inline constexpr int kChordPasses = 12;
+inline constexpr double kChordTolerance = 1e-15, kChordRoundOff = 1e-12;
 
 /// The counts of a run's maps that add up: over beams, and over a resume (the checkpoint
 /// writes them as they lie here: eight-byte fields, no padding).
@@ -122,7 +153,10 @@ struct MapCounts {
   int64_t rebuilds_ring = 0;   // of them: something else in the ring changed
   double build_seconds = 0.0;  // wall time of the builds
   NumericsCounters numerics;   // the steppers' counters during the builds
-  int64_t outside_domain = 0;  // particle passes through a map from outside the box (+1 for a failed check)
+  // Particle passes through a map from outside the box (+1 for a failed check), and
+  // through a generating function whose solve did not converge (tracking.map.form =
+  // symplectic): both where the maps are not what was checked.
+  int64_t outside_domain = 0;
   // Particle passes through a map segment tracked element by element instead: its linear
   // envelope inside the segment came near the aperture (RingMap::track).
   int64_t near_aperture = 0;
@@ -231,6 +265,14 @@ class RingMap final : public Pusher {
   std::vector<Piece> pieces_;
   std::vector<std::vector<SegmentMap>> node_maps_;  // [node][segment]
   std::vector<std::vector<double>> blended_;        // [segment]: coefficients at blended_at_
+  std::vector<std::vector<double>> blended_mixed_;  // [segment]: generating-function rows there (symplectic)
+  struct Chord {
+    double inv[4] = {};
+  };
+  std::vector<Chord> chord_;  // [segment]: their chord inverse
+  // [segment]: the symplectic linear part L of M = L o N, from the first node's map
+  // (one L for the whole knob box, so that the blended N is again one map's).
+  std::vector<SymplecticLinear> linear_;
   std::vector<double> centre_, blended_at_, knobs_now_;
   bool blend_valid_ = false;         // blended_ holds the coefficients at blended_at_
   std::vector<std::size_t> masked_;  // entries of Ring::parameters() the map knobs write

@@ -807,14 +807,27 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
       "track the beam in place for `turns` turns (linear spin-rate fit); returns the rates");
   m.def(
       "track_record",
-      [](Ring& ring, Particles& beam, int64_t turns, int64_t every, int threads, py::object progress) {
+      [](Ring& ring, Particles& beam, int64_t turns, int64_t every, int threads, py::object progress,
+         const std::string& mode, int map_order, const std::string& map_form, double map_tolerance) {
         if (turns < 1) throw InputError("track: num_turns must be >= 1 (got " + std::to_string(turns) + ")");
         if (every < 1) throw InputError("track: monitor_every must be >= 1");
+        if (mode != "element" && mode != "map")
+          throw InputError("track: mode must be element or map (got " + mode + ")");
+        if (map_form != "taylor" && map_form != "symplectic")
+          throw InputError("track: map_form must be taylor or symplectic (got " + map_form + ")");
         const double records = static_cast<double>(turns / every) + 2.0;
         check_held_record(records, beam.size(), 80.0, "track", "records", "raise monitor_every");
         RunSettings st;
         st.turns = turns;
         st.threads = threads;
+        // Map mode with its own checks (the shadow check stops a beam outside what the
+        // maps reproduce: InputError).
+        MapSettings ms;
+        ms.order = map_order;
+        ms.symplectic = map_form == "symplectic";
+        if (!(map_tolerance > 0.0)) throw InputError("track: map_tolerance must be > 0");
+        ms.tolerance = map_tolerance;
+        if (mode == "map") st.map = &ms;
         BeamSnapshots snaps(every, {});
         st.observers.push_back(&snaps);
         const RunResult r = track_in_place(ring, beam, st, progress);
@@ -848,14 +861,16 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
         py::array_t<bool> lost({rows, cols});
         auto lm = lost.mutable_unchecked<2>();
         for (py::ssize_t i = 0; i < rows; ++i)
-          for (py::ssize_t j = 0; j < cols; ++j) lm(i, j) = sn[static_cast<std::size_t>(i)].beam.lost[static_cast<std::size_t>(j)] != 0;
+          for (py::ssize_t j = 0; j < cols; ++j)
+            lm(i, j) = sn[static_cast<std::size_t>(i)].beam.lost[static_cast<std::size_t>(j)] != 0;
         out["lost"] = lost;
         out["spin_rate"] = column(r.particles, [](const ParticleResult& q) { return q.spin_rate; });
         out["turns"] = r.turns;
         return out;
       },
       py::arg("ring"), py::arg("beam"), py::arg("turns"), py::arg("every") = 1, py::arg("threads") = 0,
-      py::arg("progress") = py::none(),
+      py::arg("progress") = py::none(), py::arg("mode") = "element", py::arg("map_order") = 3,
+      py::arg("map_form") = "symplectic", py::arg("map_tolerance") = 1e-7,
       "track the beam in place; the beam at turn 0, every `every` turns and at the end (records x particles)");
   m.def(
       "twiss_table",
