@@ -143,8 +143,9 @@ SEXTANT_INLINE int apply_symplectic_impl(const double* coef, const double* g, co
   // of their linear part's d(px, py)/d(Px, Py). A lane stops when its step falls below
   // kChordTolerance of the momenta, or stops shrinking below kChordRoundOff of them (the
   // residual is then the round-off of the rows' sum, whose terms may be larger than
-  // the momenta).
-  const V scale = vabs(px) + vabs(py) + vabs(Px) + vabs(Py) + 1e-300;
+  // the momenta). The floor, 1e-18 rad, keeps a particle at rest on the design orbit
+  // from asking for steps below what the map's constant terms round to.
+  const V scale = vabs(px) + vabs(py) + vabs(Px) + vabs(Py) + 1e-18;
   V last = INFINITY;
   for (int it = 0; it < kChordPasses && any(open); ++it) {
     const V w[tpsa::kVars] = {x, Px, y, Py, pt};
@@ -657,7 +658,8 @@ std::string RingMap::refuse() const {
   w.precision(3);
   w << "map mode: " << n << " particle pass(es) through a map started outside the box the shadow check covered "
     << "(|x| <= " << d.amplitude_x << " m, |y| <= " << d.amplitude_y << " m, |ptau| <= " << d.ptau
-    << "): results there would be extrapolated. Use tracking.mode = element, or tracking.map.outside = warn to count "
+    << ")" << (st_.symplectic ? " or found no solution of the map's generating function" : "")
+    << ": results there would be extrapolated. Use tracking.mode = element, or tracking.map.outside = warn to count "
        "such passes instead";
   return w.str();
 }
