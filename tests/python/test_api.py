@@ -107,6 +107,7 @@ def test_map_mode_from_python_matches_the_elements():
     assert m.turn_stride == 1 and len(m.turns_data["mean_sx"]) == m.turns + 1  # every turn up to 2^20
 
 
+@pytest.mark.slow  # three tracked runs compared: the main build runs it
 def test_track_in_map_mode_in_both_forms():
     """Ring.track(mode="map") tracks with the maps (tracking.mode = map), in either form
     (tracking.map.form), and agrees with element tracking; bad arguments are refused."""

@@ -45,8 +45,11 @@ def same_run(a, b):
 def test_pals_round_trip_same_bits(tmp_path, sets):
     pals = tmp_path / "h.pals.yaml"
     sx("lattice", "export", "--format", "pals", "-o", str(pals), *sets)
-    sx("run", *SHORT, *sets, "-o", str(tmp_path / "preset"))
-    sx("run", *SHORT, *sets, "--set", "ring.preset=file", "--set", f"ring.lattice_file={pals}",
+    # 16 particles of the beam's spread: every element and the beam's whole momentum range
+    # (the soft edges' 2 ms of 74 particles took 12 s a run).
+    few = ["--set", "beam.particles=16"]
+    sx("run", *SHORT, *few, *sets, "-o", str(tmp_path / "preset"))
+    sx("run", *SHORT, *few, *sets, "--set", "ring.preset=file", "--set", f"ring.lattice_file={pals}",
        "-o", str(tmp_path / "file"))
     same_run(tmp_path / "preset", tmp_path / "file")
     # import(export(ring)) exports to the same text (the origin line aside)

@@ -140,20 +140,17 @@ GeneratingFunction generating_function(const SegmentMap& map, const SymplecticLi
   // u <- u + B^-1 (P - M_P(x, u, y, ptau)); each pass fixes at least one more order.
   Tps u[2] = {Tps(0.0), Tps(0.0)};
   Tps out[kMixedOutputs];
-  double residual = INFINITY;
   for (int it = 0; it < map.order + 6; ++it) {
     const Tps args[tpsa::kVars] = {w[0], u[0], w[2], u[1], w[4]};
     compose(c, kMixedOutputs, kMixedOutputs, n, args, out);
     const Tps r0 = w[1] - out[1], r1 = w[3] - out[3];
-    residual = std::max(weighted_max(r0), weighted_max(r1));
     u[0] += Binv[0][0] * r0 + Binv[0][1] * r1;
     u[1] += Binv[1][0] * r0 + Binv[1][1] * r1;
   }
-  {
-    const Tps args[tpsa::kVars] = {w[0], u[0], w[2], u[1], w[4]};
-    compose(c, kMixedOutputs, kMixedOutputs, n, args, out);
-    residual = std::max(weighted_max(w[1] - out[1]), weighted_max(w[3] - out[3]));
-  }
+  // The rows at the solution, and how well it solves the exit momenta.
+  const Tps args[tpsa::kVars] = {w[0], u[0], w[2], u[1], w[4]};
+  compose(c, kMixedOutputs, kMixedOutputs, n, args, out);
+  const double residual = std::max(weighted_max(w[1] - out[1]), weighted_max(w[3] - out[3]));
   if (!(residual <= 1e-13 * tpsa::kNormRadius)) {
     std::ostringstream w2;
     w2 << "map mode: tracking.map.form = symplectic: the partial inversion of the map of elements " << map.first << ".."
