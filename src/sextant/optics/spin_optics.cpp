@@ -222,43 +222,84 @@ struct EllipseMean {
   Vector3 half_phase{};  // the same over the first half of the turns (its difference: the error)
   double half_time = 0;
 };
-EllipseMean ellipse_mean(const Ring& ring, const Vector6& z0, int plane, double a, double beta, double alpha,
-                         double psi, int turns) {
+// A start on the linear ellipse of excursion `a` in plane `plane` (0: x, 1: y) about the
+// closed orbit z0, at phase psi.
+Vector6 ellipse_start(const Vector6& z0, int plane, double a, double beta, double alpha, double psi) {
   Vector6 z = z0;
   z[2 * plane] += a * std::cos(psi);
   z[2 * plane + 1] += -a / beta * (std::sin(psi) + alpha * std::cos(psi));
-  SpinFrame p = unit_spins(z);
-  const double t_design = ring.revolution_period();
-  Vector3 before{};
-  double t_before = 0.0, wsum = 0.0, hsum = 0.0;
-  EllipseMean out;
-  const int half = turns / 2;
-  for (int n = 1; n <= turns; ++n) {
-    for (auto& q : p)
-      if (track_turn(ring, q, n - 1, {true, false}) >= 0)
-        throw InputError("spin optics: a particle of betatron excursion " + std::to_string(a) + " m is lost");
-    const Matrix3 f = spin_matrix(p);
-    const Vector3 v = angle_vector(f, rotation_axis(f));
-    const double t = n * t_design - (p[0].tau - z[4]) / constants::c;
-    const double w = birkhoff_weight(n, turns);
-    for (int i = 0; i < 3; ++i) out.phase[i] += w * (v[i] - before[i]);
-    out.time += w * (t - t_before);
-    wsum += w;
-    if (n <= half) {
-      const double wh = birkhoff_weight(n, half);
-      for (int i = 0; i < 3; ++i) out.half_phase[i] += wh * (v[i] - before[i]);
-      out.half_time += wh * (t - t_before);
-      hsum += wh;
+  return z;
+}
+// The means of EllipseMean for each start, RF off: the three spins of every start are
+// tracked in SIMD lanes (each lane exactly as alone, so the results are those of one
+// particle at a time), the batches in parallel; `excursion[i]` names start i in the
+// message when one is lost.
+std::vector<EllipseMean> ellipse_means(const Ring& ring, const std::vector<Vector6>& starts,
+                                       const std::vector<double>& excursion, int turns) {
+  const std::size_t count = 3 * starts.size(), batches = (count + kLanes - 1) / kLanes;
+  // Per particle and turn: s_x, s_y, s_s, tau.
+  std::vector<double> rec(count * static_cast<std::size_t>(turns) * 4);
+  std::vector<int> lost(batches, -1);
+#ifdef _OPENMP
+#pragma omp parallel for schedule(dynamic) if (omp_get_max_threads() > 1 && batches > 1)
+#endif
+  for (std::size_t b = 0; b < batches; ++b) {
+    ParticleStateT<Lanes> q;
+    for (int l = 0; l < kLanes; ++l) {  // spare lanes: copies of the batch's first particle
+      const std::size_t use = b * kLanes + l < count ? b * kLanes + l : b * kLanes;
+      set_lane(q, l, unit_spins(starts[use / 3])[use % 3]);
     }
-    before = v;
-    t_before = t;
+    int32_t lost_at[kLanes];
+    for (int n = 1; n <= turns && lost[b] < 0; ++n) {
+      LaneMask alive(true);
+      track_turn_lanes(ring, q, alive, n - 1, {true, false}, lost_at);
+      for (int l = 0; l < kLanes && b * kLanes + l < count; ++l) {
+        const ParticleState p = lane(q, l);
+        if (!alive[l]) lost[b] = static_cast<int>((b * kLanes + l) / 3);
+        double* r = &rec[((b * kLanes + l) * static_cast<std::size_t>(turns) + (n - 1)) * 4];
+        r[0] = p.sx, r[1] = p.sy, r[2] = p.ss, r[3] = p.tau;
+      }
+    }
   }
-  for (int i = 0; i < 3; ++i) {
-    out.phase[i] /= wsum;
-    out.half_phase[i] /= hsum;
+  for (int i : lost)
+    if (i >= 0)
+      throw InputError("spin optics: a particle of betatron excursion " + std::to_string(excursion[i]) + " m is lost");
+  const double t_design = ring.revolution_period();
+  const int half = turns / 2;
+  std::vector<EllipseMean> out(starts.size());
+  for (std::size_t i = 0; i < starts.size(); ++i) {
+    EllipseMean& o = out[i];
+    Vector3 before{};
+    double t_before = 0.0, wsum = 0.0, hsum = 0.0;
+    for (int n = 1; n <= turns; ++n) {
+      Matrix3 f;
+      for (int j = 0; j < 3; ++j) {
+        const double* r = &rec[((3 * i + j) * static_cast<std::size_t>(turns) + (n - 1)) * 4];
+        for (int c = 0; c < 3; ++c) f[c][j] = r[c];
+      }
+      const Vector3 v = angle_vector(f, rotation_axis(f));
+      const double tau = rec[((3 * i) * static_cast<std::size_t>(turns) + (n - 1)) * 4 + 3];
+      const double t = n * t_design - (tau - starts[i][4]) / constants::c;
+      const double w = birkhoff_weight(n, turns);
+      for (int c = 0; c < 3; ++c) o.phase[c] += w * (v[c] - before[c]);
+      o.time += w * (t - t_before);
+      wsum += w;
+      if (n <= half) {
+        const double wh = birkhoff_weight(n, half);
+        for (int c = 0; c < 3; ++c) o.half_phase[c] += wh * (v[c] - before[c]);
+        o.half_time += wh * (t - t_before);
+        hsum += wh;
+      }
+      before = v;
+      t_before = t;
+    }
+    for (int c = 0; c < 3; ++c) {
+      o.phase[c] /= wsum;
+      o.half_phase[c] /= hsum;
+    }
+    o.time /= wsum;
+    o.half_time /= hsum;
   }
-  out.time /= wsum;
-  out.half_time /= hsum;
   return out;
 }
 }  // namespace
@@ -340,16 +381,18 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
   // the vertical-rate parts of the y plane cancel. Their spread goes into the error.
   constexpr int kTurns = 1024, kStarts = 4;
   EllipseMean runs[2][2][kStarts];
-#ifdef _OPENMP
-#pragma omp parallel for schedule(dynamic) if (omp_get_max_threads() > 1)
-#endif
+  std::vector<Vector6> starts;
+  std::vector<double> excursion;
   for (int task = 0; task < 2 * 2 * kStarts; ++task) {
     const int plane = task / (2 * kStarts), size = (task / kStarts) % 2, start = task % kStarts;
     const double beta = plane == 0 ? tw.beta_x : tw.beta_y, alpha = plane == 0 ? tw.alpha_x : tw.alpha_y;
-    runs[plane][size][start] =
-        ellipse_mean(ring, out.tracked.orbit, plane, size == 0 ? amplitude : amplitude / std::sqrt(2.0), beta, alpha,
-                     constants::two_pi * start / kStarts, kTurns);
+    const double a = size == 0 ? amplitude : amplitude / std::sqrt(2.0);
+    starts.push_back(ellipse_start(out.tracked.orbit, plane, a, beta, alpha, constants::two_pi * start / kStarts));
+    excursion.push_back(a);
   }
+  const std::vector<EllipseMean> means = ellipse_means(ring, starts, excursion, kTurns);
+  for (int task = 0; task < 2 * 2 * kStarts; ++task)
+    runs[task / (2 * kStarts)][(task / kStarts) % 2][task % kStarts] = means[task];
   for (int plane = 0; plane < 2; ++plane) {
     const double beta = plane == 0 ? tw.beta_x : tw.beta_y;
     const double j1 = amplitude * amplitude / (2.0 * beta);
