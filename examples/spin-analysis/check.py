@@ -110,4 +110,19 @@ for label, qq in (("start", np.zeros(2)), ("one", np.full(2, one["knobs"][0]["op
     terms = (f[:, 1:] * c[1:]).std(axis=0)
     for t, v, text in zip(("K delta^2", "K_x J_x", "K_y J_y"), terms, table[label]):
         check(f"{label}: rms of {t} (rad/s)", v, text)
+
+# The invariant spin field off the magic momentum: two methods on a grid (README table).
+isf = load("invariant_spin_field.json")
+check("invariant spin field: spin tune", isf["spin_tune"], "0.2308")
+check("invariant spin field: nearest spin-orbit resonance", isf["resonance_distance"], "0.107")
+check("invariant spin field: largest tilt", isf["largest_tilt"], "1.37e-5")
+check("invariant spin field: largest difference of the two methods", isf["largest_difference"], "2.44e-10")
+check("invariant spin field: ratio at half the amplitude", isf["difference_ratio_at_half_amplitude"], "4.00")
+require("invariant spin field: stroboscopic error below 1e-15", isf["largest_stroboscopic_error"] < 1e-15,
+        f"{isf['largest_stroboscopic_error']:.1e}")
+require("invariant spin field: the methods differ within the first order's estimate everywhere",
+        isf["differences_within_estimate"])
+require("invariant spin field: refused on the frozen-spin ring, both methods say why",
+        "frozen spin" in isf["frozen_why"] and "beyond the first order's domain" in isf["frozen_linear_why"],
+        isf["frozen_why"] + " | " + isf["frozen_linear_why"])
 done()

@@ -36,3 +36,6 @@ for q in "-0.001 -0.001" "-0.0012 -0.001" "-0.001 -0.0012"; do
   mv "$OUT/linear_$1_$2.json.tmp" "$OUT/linear_$1_$2.json"
 done
 /usr/bin/python3 examples/spin-analysis/figures.py "$OUT"
+# The invariant spin field off the magic momentum (where it is defined): two methods on
+# a grid of the vertical phase space.
+PYTHONPATH=build/python /usr/bin/python3 examples/spin-analysis/invariant_spin_field.py "$OUT"

@@ -585,6 +585,52 @@ def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
     return {"jx": jx, "jy": jy, "averaged_in_plane_rate": rate}
 
 
+def _ring_invariant_spin_field(self, x=0.0, px=0.0, y=0.0, py=0.0, delta=0.0, turns=4096, order=3,
+                               direction="cw"):
+    """The invariant spin field n(z) at s = 0, RF off (docs/theory.md, "The invariant spin field").
+
+    The unit field with R(z) n(z) = n(M z) over one turn, by two methods: stroboscopic
+    averaging (Heinemann and Hoffstaetter, Phys. Rev. E 54, 4240 (1996)) of the spins tracked
+    from each point on the ring's segment maps, and the first-order solution about the
+    closed orbit from element tracking (Chao's SLIM). Where both apply they differ by the
+    square of the amplitude.
+
+    Parameters
+    ----------
+    x, px, y, py : float or array_like
+        The points (absolute coordinates at s = 0, m and P/p0), broadcast together.
+    delta : float
+        The momentum offset dp/p0 of every point (its closed orbit is the centre).
+    turns : int
+        Turns of the stroboscopic average (64 to 2**24).
+    order : int
+        The maps' order; 0 tracks the elements instead (slower, the reference).
+    direction : {"cw", "ccw"}
+        The beam; vectors are in its own frame (x radial, y vertical, z along s).
+
+    Returns
+    -------
+    dict
+        n (points x 3, stroboscopic; NaN where ``why`` says it has not converged or a point is
+        lost), n_error (its change from half the turns), n_linear (points x 3, the first-order
+        solution; NaN where its error estimate passes 0.1, linear_why says how many),
+        n_linear_error (its one-turn invariance residual over the smallest second-order
+        denominator), linear_coefficients (3 x 4: dn/d(x, px, y, py)), n0, spin_tune, tune_x,
+        tune_y, resonance_distance (nu0 +- Q from the nearest integer), map_spin_error (the
+        maps' spin error after 64 turns at the farthest point), why, undefined (n0 has no
+        direction: no field).
+    """
+    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, px, y, py)))
+    shape = arrays[0].shape
+    points = np.stack([a.ravel() for a in arrays], axis=1)
+    d = _sextant.invariant_spin_field(self, float(delta), points, int(turns), int(order), direction)
+    for k in ("n", "n_linear"):
+        d[k] = d[k].reshape(shape + (3,))
+    for k in ("n_error", "n_linear_error"):
+        d[k] = d[k].reshape(shape)
+    return d
+
+
 def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None, track_average=True):
     """Spin on the closed orbit at s = 0 (docs/theory.md, "Spin on the closed orbit").
 
@@ -749,5 +795,6 @@ Particles.__repr__ = _particles_repr
 Ring.spin_optics = _ring_spin_optics
 Ring.predicted_sct = _ring_predicted_sct
 Ring.spin_tune_vs = _ring_spin_tune_vs
+Ring.invariant_spin_field = _ring_invariant_spin_field
 Ring.build_particles = _ring_build_particles
 Ring.track = _ring_track

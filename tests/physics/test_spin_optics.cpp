@@ -279,3 +279,80 @@ TEST(SpinOptics, PredictedRatesFollowTheSynchrotronEllipse) {
   }
   EXPECT_NE(predict_in_plane_rates(so, beam, 0, 2, ring.kinematics(), 0.0).not_predicted, "");
 }
+
+namespace {
+double distance(const Vector3& a, const Vector3& b) {
+  return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+}
+}  // namespace
+
+// The invariant spin field off the magic momentum (p0 = 800 MeV/c: nu0 = 0.2308, about
+// G gamma - (G + 1)/gamma = 0.2309 of an all-electric ring, Jackson eq. 11.171; n0
+// vertical), where both methods apply: stroboscopic averaging on the maps and the
+// first-order solution from element tracking differ by the square of the amplitude
+// (the cube where midplane symmetry removes the even terms), and by no more than the
+// first order's own error estimate; the average is invariant over one turn, and the same
+// on the maps as on the elements.
+TEST(InvariantSpinField, StroboscopicAgainstFirstOrderOffMagic) {
+  const Ring ring = build_ring(load_scenario("", {"reference.momentum=800"}));
+  const OneTurnMaps maps = build_one_turn_maps(ring, 3);
+  const double a = 1e-3;
+  // (x, y), a vertical angle, x alone; then the same at half the amplitude.
+  const std::vector<std::array<double, 4>> points = {{a, 0, a, 0},         {0, 0, 0, a / 20},         {a, 0, 0, 0},
+                                                     {a / 2, 0, a / 2, 0}, {0, 0, 0, a / 40}, {a / 2, 0, 0, 0}};
+  const InvariantSpinField f = invariant_spin_field(ring, maps, 0.0, points, 4096);
+  ASSERT_EQ(f.why, "");
+  ASSERT_EQ(f.linear_why, "");
+  EXPECT_NEAR(f.closed.spin_tune(), 0.2308, 1e-4);
+  EXPECT_NEAR(std::abs(f.closed.n0.axis[1]), 1.0, 1e-15);
+  for (int i = 0; i < 2; ++i) {
+    const double d = distance(f.stroboscopic[i], f.linear[i]), dh = distance(f.stroboscopic[i + 3], f.linear[i + 3]);
+    std::printf("ISF point %d: |n_strobo - n_linear| %.3e at a, %.3e at a/2 (ratio %.2f); estimate %.3e; strobo "
+                "error %.1e; tilt %.3e\n",
+                i, d, dh, d / dh, f.linear_error[i], f.error[i], distance(f.stroboscopic[i], f.closed.n0.axis));
+    EXPECT_GT(d / dh, 3.5) << i;  // second order or higher
+    EXPECT_LT(d / dh, 8.5) << i;
+    EXPECT_LE(d, f.linear_error[i]) << i;
+    EXPECT_LT(f.error[i], 1e-13) << i;
+    EXPECT_GT(distance(f.stroboscopic[i], f.closed.n0.axis), 1e3 * d) << i;  // the tilt is resolved
+  }
+  // Midplane symmetry: radial motion in the ring's midplane-symmetric fields turns the
+  // spin about the vertical only, so n stays n0 (to the round-off of 4096 turns).
+  EXPECT_LT(distance(f.stroboscopic[2], f.closed.n0.axis), 1e-15);
+  EXPECT_LT(distance(f.linear[2], f.closed.n0.axis), 1e-15);
+  // Invariance: n at the point one turn later (on the maps) is the spin tracked there by
+  // the elements.
+  ParticleState p = to_state(f.closed.orbit);
+  p.py = points[1][3];
+  p.sx = f.stroboscopic[1][0], p.sy = f.stroboscopic[1][1], p.ss = f.stroboscopic[1][2];
+  ASSERT_LT(track_turn(ring, p, 0, {true, false}), 0);
+  const InvariantSpinField g = invariant_spin_field(ring, maps, 0.0, {{p.x, p.px, p.y, p.py}}, 4096);
+  const double invariance = distance(g.stroboscopic[0], {p.sx, p.sy, p.ss});
+  // On the elements (1024 turns) against the maps.
+  const InvariantSpinField m = invariant_spin_field(ring, maps, 0.0, {points[1]}, 1024);
+  const InvariantSpinField e = invariant_spin_field(ring, OneTurnMaps{}, 0.0, {points[1]}, 1024);
+  const double maps_error = distance(m.stroboscopic[0], e.stroboscopic[0]);
+  std::printf("ISF invariance over one turn %.2e; maps against elements %.2e (map spin error %.1e)\n", invariance,
+              maps_error, f.map_spin_error);
+  EXPECT_LT(invariance, 1e-14);  // measured 3.3e-16
+  EXPECT_LT(maps_error, 1e-14);  // measured 5.9e-18
+  EXPECT_FALSE(e.maps);
+  EXPECT_TRUE(std::isnan(e.map_spin_error));
+}
+
+// On the frozen-spin ring (nu0 = 3e-16) the average has nothing to average over: refused,
+// with NaN; the first order's error estimate (its residual over 2 sin(pi nu0)) puts a
+// 1 mm point outside its domain, so it is NaN there too, and both say why.
+TEST(InvariantSpinField, FrozenSpinRefusesTheAverageAndFlagsTheFirstOrder) {
+  const Ring ring = build_ring(load_scenario("", {}));
+  const InvariantSpinField f =
+      invariant_spin_field(ring, build_one_turn_maps(ring, 3), 0.0, {{1e-3, 0, 1e-3, 0}, {0, 0, 0, 0}}, 4096);
+  EXPECT_NE(f.why.find("frozen spin"), std::string::npos) << f.why;
+  EXPECT_TRUE(std::isnan(f.stroboscopic[0][0]));
+  EXPECT_NE(f.linear_why.find("1 of 2 points"), std::string::npos) << f.linear_why;
+  EXPECT_TRUE(std::isnan(f.linear[0][0]));
+  EXPECT_GT(f.linear_error[0], 1.0);
+  EXPECT_EQ(f.linear_error[1], 0.0);  // the closed orbit itself
+  EXPECT_TRUE(std::isfinite(f.coefficients[2][3]));
+  EXPECT_THROW(invariant_spin_field(ring, OneTurnMaps{}, 0.0, {}, 10), InputError);
+}

@@ -229,3 +229,28 @@ def test_optics_warns_where_the_averaged_formula_is_off():
         else:
             k_f, k_t = cw["averaged_in_plane_rate_per_delta_hat2"], cw["tracked_averaged_in_plane_rate_per_delta_hat2"]
             assert k_f / k_t == pytest.approx(1.0, abs=5e-3)
+
+
+def test_invariant_spin_field_api():
+    """Ring.invariant_spin_field: shapes follow the broadcast points, the maps and the
+    elements agree, the ccw beam's field is its own, and what it cannot do it says."""
+    ring = sextant.Ring.from_scenario(sextant.scenario(None, set={"reference.momentum": 800}))
+    y = np.linspace(-1e-3, 1e-3, 3)
+    d = ring.invariant_spin_field(x=1e-3, y=y[:, None], py=np.array([0.0, 1e-5])[None, :], turns=512)
+    assert d["n"].shape == (3, 2, 3) and d["n_linear"].shape == (3, 2, 3) and d["n_error"].shape == (3, 2)
+    assert d["why"] == "" and d["linear_why"] == "" and d["maps"]
+    assert np.allclose(np.linalg.norm(d["n"], axis=-1), 1.0, atol=1e-15)
+    assert np.all(np.linalg.norm(d["n"] - d["n_linear"], axis=-1) <= d["n_linear_error"])
+    assert d["linear_coefficients"].shape == (3, 4)
+    e = ring.invariant_spin_field(x=1e-3, y=1e-3, turns=512, order=0)
+    assert not e["maps"] and np.isnan(e["map_spin_error"])
+    assert np.linalg.norm(e["n"] - d["n"][2, 0]) < 1e-14
+    ccw = ring.invariant_spin_field(x=1e-3, y=1e-3, turns=512, direction="ccw")
+    assert ccw["why"] == "" and np.isfinite(ccw["n"]).all()
+    frozen = sextant.Ring.preset("hybrid696").invariant_spin_field(x=1e-3, y=1e-3, turns=512)
+    assert "frozen spin" in frozen["why"] and np.isnan(frozen["n"]).all()
+    assert "beyond the first order's domain" in frozen["linear_why"] and np.isnan(frozen["n_linear"]).all()
+    with pytest.raises(sextant.InputError, match="turns must be in"):
+        ring.invariant_spin_field(turns=10)
+    with pytest.raises(sextant.InputError, match="cw"):
+        ring.invariant_spin_field(direction="up")

@@ -1,6 +1,8 @@
 #include "sextant/optics/spin_optics.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
+#include <complex>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -147,20 +149,26 @@ OneTurnMaps build_one_turn_maps(const Ring& ring, int order) {
   return m;
 }
 
+namespace {
+// One turn of p by the segment maps, the elements between them (RF off) tracked; false
+// when p is lost or leaves the numbers.
+bool map_turn(const Ring& ring, const OneTurnMaps& maps, ParticleState& p) {
+  const int monomials = tpsa::tables().size[maps.order];
+  std::size_t at = 0;
+  for (const SegmentMap& s : maps.segments) {
+    if (s.first > at && track_elements(ring, p, at, s.first, 0, {true, false}) >= 0) return false;
+    apply_segment_map(s.coef.data(), monomials, p, true);
+    at = s.last;
+  }
+  if (at < ring.elements.size() && track_elements(ring, p, at, ring.elements.size(), 0, {true, false}) >= 0)
+    return false;
+  return std::isfinite(p.x) && std::isfinite(p.sx);
+}
+}  // namespace
+
 ClosedOrbitSpin closed_orbit_spin(const Ring& ring, double delta, const OneTurnMaps& maps) {
   const Vector6 z = closed_orbit(ring, delta);
-  const int monomials = tpsa::tables().size[maps.order];
-  return spin_on(ring, delta, z, [&](ParticleState& p) {
-    std::size_t at = 0;
-    for (const SegmentMap& s : maps.segments) {
-      if (s.first > at && track_elements(ring, p, at, s.first, 0, {true, false}) >= 0) return false;
-      apply_segment_map(s.coef.data(), monomials, p, true);
-      at = s.last;
-    }
-    if (at < ring.elements.size() && track_elements(ring, p, at, ring.elements.size(), 0, {true, false}) >= 0)
-      return false;
-    return std::isfinite(p.x) && std::isfinite(p.sx);
-  });
+  return spin_on(ring, delta, z, [&](ParticleState& p) { return map_turn(ring, maps, p); });
 }
 
 Vector3 SpinOptics::synchrotron_averaged_rate(double delta_hat) const {
@@ -582,4 +590,208 @@ PredictedRates predict_in_plane_rates(const SpinOptics& so, const Particles& bea
   }
   return out;
 }
+namespace {
+// The first-order invariant spin field about the closed orbit (X M4 - R0 X = C, see the
+// header), its tunes and resonance distance, into `out`; element tracking throughout.
+void linear_spin_field(const Ring& ring, InvariantSpinField& out) {
+  const Vector6& co = out.closed.orbit;
+  const Vector3& n0 = out.closed.n0.axis;
+  constexpr double h = 1e-6;  // as the optics' central differences (optics.cpp fd_step)
+  Eigen::Matrix4d m4;
+  Eigen::Matrix<double, 3, 4> c;
+  for (int j = 0; j < 4; ++j) {
+    ParticleState p[2];
+    for (int side = 0; side < 2; ++side) {
+      Vector6 z = co;
+      z[j] += side == 0 ? h : -h;
+      p[side] = to_state(z);
+      p[side].sx = n0[0], p[side].sy = n0[1], p[side].ss = n0[2];
+      if (track_turn(ring, p[side], 0, {true, false}) >= 0)
+        throw InputError("invariant spin field: a particle 1e-6 off the closed orbit is lost");
+    }
+    const double zp[4] = {p[0].x, p[0].px, p[0].y, p[0].py}, zm[4] = {p[1].x, p[1].px, p[1].y, p[1].py};
+    for (int i = 0; i < 4; ++i) m4(i, j) = (zp[i] - zm[i]) / (2.0 * h);
+    c(0, j) = (p[0].sx - p[1].sx) / (2.0 * h);
+    c(1, j) = (p[0].sy - p[1].sy) / (2.0 * h);
+    c(2, j) = (p[0].ss - p[1].ss) / (2.0 * h);
+  }
+  // vec(X) row by row: equation (i, j) is sum_k X_ik M4_kj - sum_l R0_il X_lj = C_ij.
+  Eigen::Matrix<double, 12, 12> a = Eigen::Matrix<double, 12, 12>::Zero();
+  Eigen::Matrix<double, 12, 1> b;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) {
+      b(4 * i + j) = c(i, j);
+      for (int k = 0; k < 4; ++k) a(4 * i + j, 4 * i + k) += m4(k, j);
+      for (int l = 0; l < 3; ++l) a(4 * i + j, 4 * l + j) -= out.closed.rotation[i][l];
+    }
+  const Eigen::Matrix<double, 12, 1> x = a.fullPivLu().solve(b);
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 4; ++k) out.coefficients[i][k] = x(4 * i + k);
+  // The tunes: M4's eigenvalues exp(+-2 pi i Q); the mode with the larger horizontal
+  // eigenvector part is Q_x.
+  Eigen::EigenSolver<Eigen::Matrix4d> es(m4);
+  double qs[2] = {0, 0}, wx[2] = {-1, -1};
+  int found = 0;
+  for (int e = 0; e < 4 && found < 2; ++e) {
+    const std::complex<double> l = es.eigenvalues()(e);
+    if (l.imag() <= 0.0) continue;
+    qs[found] = std::arg(l) / constants::two_pi;
+    const auto v = es.eigenvectors().col(e);
+    wx[found] = std::norm(v(0)) + std::norm(v(1));
+    ++found;
+  }
+  if (found < 2) throw InputError("invariant spin field: the one-turn orbit matrix at this delta is not stable");
+  const bool first_is_x = wx[0] >= wx[1];
+  // The sign of sin(mu) from the plane's m12, as the optics' tunes (plane_twiss).
+  out.tune_x = m4(0, 1) >= 0.0 ? qs[first_is_x ? 0 : 1] : 1.0 - qs[first_is_x ? 0 : 1];
+  out.tune_y = m4(2, 3) >= 0.0 ? qs[first_is_x ? 1 : 0] : 1.0 - qs[first_is_x ? 1 : 0];
+  const double nu = out.closed.spin_tune();
+  out.resonance_distance = 0.5;
+  for (double q : {out.tune_x, out.tune_y})
+    for (double v : {nu + q, nu - q}) out.resonance_distance = std::min(out.resonance_distance, std::abs(v - std::round(v)));
+}
+
+double nu0_distance(double nu) { return std::abs(nu - std::round(nu)); }
+
+// The three spins of the frame started at z, `turns` turns by `turn`: false when lost.
+template <class Turn>
+bool frame_turns(SpinFrame& p, int turns, Turn&& turn) {
+  for (int k = 0; k < turns; ++k)
+    for (ParticleState& q : p)
+      if (!turn(q, k)) return false;
+  return true;
+}
+}  // namespace
+
+InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& maps, double delta,
+                                        const std::vector<std::array<double, 4>>& points, int turns) {
+  if (turns < 64 || turns > (1 << 24))
+    throw InputError("invariant spin field: turns must be in 64..16777216 (got " + std::to_string(turns) + ")");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  InvariantSpinField out;
+  out.turns = turns;
+  out.maps = !maps.segments.empty();
+  out.closed = closed_orbit_spin(ring, delta);
+  const std::size_t n = points.size();
+  out.stroboscopic.assign(n, {nan, nan, nan});
+  out.error.assign(n, nan);
+  out.linear.assign(n, {nan, nan, nan});
+  out.map_spin_error = nan;
+  if (std::isnan(out.closed.n0.axis[0])) {
+    out.undefined = spin_along(ring, out.closed).why;
+    out.why = out.undefined;
+    for (auto& row : out.coefficients) row.fill(nan);
+    out.tune_x = out.tune_y = out.resonance_distance = nan;
+    return out;
+  }
+  linear_spin_field(ring, out);
+  const Vector3 n0 = out.closed.n0.axis;
+  const Vector6 co = out.closed.orbit;
+  auto start = [&](std::size_t i) {
+    Vector6 z = co;
+    for (int k = 0; k < 4; ++k) z[k] = points[i][k];
+    return z;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    Vector3 v = n0;
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 4; ++k) v[r] += out.coefficients[r][k] * (points[i][k] - co[k]);
+    const double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int r = 0; r < 3; ++r) out.linear[i][r] = v[r] / norm;
+  }
+  auto turn = [&](ParticleState& q, int k) {
+    return out.maps ? map_turn(ring, maps, q) : track_turn(ring, q, k, {true, false}) < 0;
+  };
+  // The first-order field's error: its invariance residual over one turn, r = |R(z) n(z) -
+  // n(M z)| (second order in the amplitude), over the smallest denominator it can meet,
+  // 2 sin(pi d): d the distance from an integer of nu0 (the amplitude-independent part of
+  // the second-order terms) or of nu0 +- Q.
+  const double d_min = std::min(out.resonance_distance, std::min(nu0_distance(out.closed.spin_tune()), 0.5));
+  out.linear_error.assign(n, nan);
+  for (std::size_t i = 0; i < n; ++i) {
+    ParticleState q = to_state(start(i));
+    q.sx = out.linear[i][0], q.sy = out.linear[i][1], q.ss = out.linear[i][2];
+    if (!turn(q, 0)) continue;
+    Vector3 v = n0;
+    const double dz[4] = {q.x - co[0], q.px - co[1], q.y - co[2], q.py - co[3]};
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 4; ++k) v[r] += out.coefficients[r][k] * dz[k];
+    const double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    const double r2 = (q.sx - v[0] / norm) * (q.sx - v[0] / norm) + (q.sy - v[1] / norm) * (q.sy - v[1] / norm) +
+                      (q.ss - v[2] / norm) * (q.ss - v[2] / norm);
+    out.linear_error[i] = std::sqrt(r2) / (2.0 * std::sin(constants::pi * d_min));
+  }
+  // Past a tenth (no digit left) the first order is outside its domain: NaN, and why.
+  int beyond = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!(out.linear_error[i] <= InvariantSpinField::kLinearLimit)) out.linear[i] = {nan, nan, nan}, ++beyond;
+  if (beyond > 0) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "%d of %zu points are beyond the first order's domain (its error estimate above %g; the smallest "
+                  "denominator 2 sin(pi d) has d = %.3g)",
+                  beyond, n, InvariantSpinField::kLinearLimit, d_min);
+    out.linear_why = buf;
+  }
+  // The maps against the elements where their error is largest: the farthest point.
+  if (out.maps && n > 0) {
+    std::size_t far = 0;
+    double d_far = -1.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      double d = 0.0;
+      for (int k = 0; k < 4; ++k) d += (points[i][k] - co[k]) * (points[i][k] - co[k]);
+      if (d > d_far) d_far = d, far = i;
+    }
+    SpinFrame a = unit_spins(start(far)), e = a;
+    if (frame_turns(a, 64, turn) &&
+        frame_turns(e, 64, [&](ParticleState& q, int k) { return track_turn(ring, q, k, {true, false}) < 0; })) {
+      out.map_spin_error = 0.0;
+      for (int j = 0; j < 3; ++j)
+        out.map_spin_error = std::max({out.map_spin_error, std::abs(a[j].sx - e[j].sx), std::abs(a[j].sy - e[j].sy),
+                                       std::abs(a[j].ss - e[j].ss)});
+    }
+  }
+  const double nu = out.closed.spin_tune();
+  if (turns * nu < InvariantSpinField::kMinSpinTurns) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "the closed-orbit spin tune %.3g gives %.3g spin turns over %d turns, fewer than the %g the "
+                  "stroboscopic average needs (a frozen spin): only the first-order solution, within its error estimate",
+                  nu, turns * nu, turns, InvariantSpinField::kMinSpinTurns);
+    out.why = buf;
+    return out;
+  }
+  const int half = turns / 2;
+#ifdef _OPENMP
+#pragma omp parallel for schedule(dynamic) if (omp_get_max_threads() > 1 && n > 1)
+#endif
+  for (std::size_t i = 0; i < n; ++i) {
+    SpinFrame p = unit_spins(start(i));
+    Vector3 sum{}, half_sum{};
+    bool lost = false;
+    for (int k = 1; k <= turns && !lost; ++k) {
+      for (ParticleState& q : p)
+        if (!turn(q, k - 1)) lost = true;
+      if (lost) break;
+      // R(z -> z_k)^T n0: component j is the tracked spin j (the image of e_j) along n0.
+      const double w = birkhoff_weight(k, turns), wh = birkhoff_weight(k, half);
+      for (int j = 0; j < 3; ++j) {
+        const double v = p[j].sx * n0[0] + p[j].sy * n0[1] + p[j].ss * n0[2];
+        sum[j] += w * v;
+        half_sum[j] += wh * v;
+      }
+    }
+    if (lost) continue;
+    const double a = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+    const double b = std::sqrt(half_sum[0] * half_sum[0] + half_sum[1] * half_sum[1] + half_sum[2] * half_sum[2]);
+    double e2 = 0.0;
+    for (int j = 0; j < 3; ++j) {
+      out.stroboscopic[i][j] = sum[j] / a;
+      e2 += (sum[j] / a - half_sum[j] / b) * (sum[j] / a - half_sum[j] / b);
+    }
+    out.error[i] = std::sqrt(e2);
+  }
+  return out;
+}
+
 }  // namespace sextant

@@ -71,6 +71,51 @@ OneTurnMaps build_one_turn_maps(const Ring& ring, int order);
 /// element tracking, is the point the maps are evaluated at).
 ClosedOrbitSpin closed_orbit_spin(const Ring& ring, double delta, const OneTurnMaps& maps);
 
+/// The invariant spin field n(z) at s = 0 (the polarimeter), RF off, at fixed delta: the
+/// unit field with R(z) n(z) = n(M z) for the one-turn orbit map M and spin rotation R
+/// (docs/theory.md, "The invariant spin field"). Two methods:
+/// - stroboscopic averaging (Heinemann and Hoffstaetter, Phys. Rev. E 54, 4240 (1996)), run
+///   forward: n(z) is parallel to the mean over turns k of R(z -> z_k)^T n0, with the
+///   weighted Birkhoff mean (as ellipse_mean); the part of n0 across n(z_k) turns with the
+///   amplitude-dependent spin tune and averages out. Its error: the change from half the
+///   turns. It needs many spin turns over the run: refused (`why`) where the closed-orbit
+///   spin tune gives fewer than kMinSpinTurns, as on a frozen-spin ring;
+/// - the first-order solution (Chao's SLIM, Nucl. Instrum. Methods 180, 29 (1981)):
+///   n(z) = n0 + X (z - z_co) with X M4 - R0 X = C, M4 the 4D one-turn orbit matrix, R0 the
+///   closed-orbit spin rotation and C = d(R(z) n0)/dz, all by central differences of
+///   element tracking; exact to first order in the amplitude, so the two differ by
+///   O(|z - z_co|^2) where both apply. Its denominators are the distances of nu0 +- Q_x,
+///   nu0 +- Q_y from an integer (`resonance_distance`).
+struct InvariantSpinField {
+  static constexpr double kMinSpinTurns = 8;  // spin turns the stroboscopic average needs
+  ClosedOrbitSpin closed;                     // at delta: n0, nu0
+  int turns = 0;                              // of the stroboscopic average
+  bool maps = false;                          // tracked with the segment maps (else the elements)
+  std::string why;                            // why there is no stroboscopic result ("" when there is)
+  std::string undefined;                      // why there is no field at all (n0 undefined)
+  std::vector<Vector3> stroboscopic;          // per point (NaN where `why` or the point was lost)
+  std::vector<double> error;                  // |n_N - n_(N/2)| per point
+  std::vector<Vector3> linear;                // the first-order solution per point (normalised; NaN: linear_why)
+  /// Its error estimate per point: the one-turn invariance residual |R(z) n(z) - n(M z)|
+  /// over 2 sin(pi d), d the smallest distance from an integer of nu0 and nu0 +- Q (the
+  /// denominators of the second-order terms): large on a frozen-spin ring, where the
+  /// first order holds only as far as the amplitude-dependent spin tune stays below nu0.
+  std::vector<double> linear_error;
+  static constexpr double kLinearLimit = 0.1;  // above it: linear NaN there, linear_why says how many
+  std::string linear_why;
+  std::array<std::array<double, 4>, 3> coefficients{};  // X: dn/d(x, px, y, py) at the closed orbit
+  double tune_x = 0, tune_y = 0;              // fractional tunes from M4 (the sign of Q is not told)
+  double resonance_distance = 0;              // min distance of nu0 +- Q_x,y from an integer
+  /// max over the 3 spins of |s_maps - s_elements| after 64 turns at the point farthest
+  /// from the closed orbit (NaN without maps): the maps' spin error where it is largest.
+  double map_spin_error = 0;
+};
+/// At the points (x, px, y, py) at s = 0 (absolute coordinates; tau free, RF off) and the
+/// momentum offset delta; `turns` of stroboscopic averaging on the maps (`maps`: with no
+/// segments, element tracking).
+InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& maps, double delta,
+                                        const std::vector<std::array<double, 4>>& points, int turns);
+
 /// A derivative at delta = 0 by finite differences over closed orbits at +-h, +-2h: the
 /// five-point value and, as its truncation estimate, its difference from the three-point
 /// value (which is the larger error of the two).

@@ -966,6 +966,63 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
       "spin on the closed orbit at delta (RF off, element tracking): spin_tune, in_plane_rate, vertical_rate "
       "(rad/s, lab frame), turn_time (s)");
   m.def(
+      "invariant_spin_field",
+      [](Ring& ring, double delta, py::array_t<double, py::array::c_style | py::array::forcecast> points, int turns,
+         int order, const std::string& direction) {
+        const Frame f = frame_named(direction, "invariant_spin_field");
+        if (points.ndim() != 2 || points.shape(1) != 4)
+          throw InputError("invariant_spin_field: the points are an (n, 4) array of (x, px, y, py)");
+        std::vector<std::array<double, 4>> pts(static_cast<std::size_t>(points.shape(0)));
+        auto in = points.unchecked<2>();
+        for (std::size_t i = 0; i < pts.size(); ++i)
+          for (int k = 0; k < 4; ++k) pts[i][k] = in(static_cast<py::ssize_t>(i), k);
+        ensure_prepared(ring);
+        InvariantSpinField isf;
+        {
+          py::gil_scoped_release release;
+          const Ring& r = f.counter_rotating ? ring.counter_rotating() : ring;
+          // order 0: element tracking (a reference for the maps, or a ring without them)
+          const OneTurnMaps maps = order == 0 ? OneTurnMaps{} : build_one_turn_maps(r, order);
+          isf = invariant_spin_field(r, maps, delta, pts, turns);
+        }
+        const py::ssize_t n = static_cast<py::ssize_t>(pts.size());
+        auto vectors = [&](const std::vector<Vector3>& v) {
+          py::array_t<double> a({n, py::ssize_t{3}});
+          auto w = a.mutable_unchecked<2>();
+          for (py::ssize_t i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k) w(i, k) = v[static_cast<std::size_t>(i)][k];
+          return a;
+        };
+        py::array_t<double> coef({py::ssize_t{3}, py::ssize_t{4}});
+        auto cw = coef.mutable_unchecked<2>();
+        for (int r = 0; r < 3; ++r)
+          for (int k = 0; k < 4; ++k) cw(r, k) = isf.coefficients[r][k];
+        py::dict d;
+        d["n"] = vectors(isf.stroboscopic);
+        d["n_error"] = py::array_t<double>(n, isf.error.data());
+        d["n_linear"] = vectors(isf.linear);
+        d["n_linear_error"] = py::array_t<double>(n, isf.linear_error.data());
+        d["linear_coefficients"] = coef;
+        d["n0"] = py::make_tuple(isf.closed.n0.axis[0], isf.closed.n0.axis[1], isf.closed.n0.axis[2]);
+        d["closed_orbit"] = py::make_tuple(isf.closed.orbit[0], isf.closed.orbit[1], isf.closed.orbit[2],
+                                           isf.closed.orbit[3]);
+        d["spin_tune"] = isf.closed.spin_tune();
+        d["tune_x"] = isf.tune_x;
+        d["tune_y"] = isf.tune_y;
+        d["resonance_distance"] = isf.resonance_distance;
+        d["map_spin_error"] = isf.map_spin_error;
+        d["turns"] = isf.turns;
+        d["maps"] = isf.maps;
+        d["why"] = isf.why;
+        d["linear_why"] = isf.linear_why;
+        d["undefined"] = isf.undefined;
+        return d;
+      },
+      py::arg("ring"), py::arg("delta"), py::arg("points"), py::arg("turns") = 4096, py::arg("order") = 3,
+      py::arg("direction") = "cw",
+      "the invariant spin field at s = 0 (RF off) at points (x, px, y, py): stroboscopic average on the maps of "
+      "`order` (0: element tracking) and the first-order solution");
+  m.def(
       "read_beam",
       [](const std::string& path, const Ring& ring, int64_t iteration) {
         std::vector<double> d;
