@@ -125,4 +125,13 @@ require("invariant spin field: the methods differ within the first order's estim
 require("invariant spin field: refused on the frozen-spin ring, both methods say why",
         "frozen spin" in isf["frozen_why"] and "beyond the first order's domain" in isf["frozen_linear_why"],
         isf["frozen_why"] + " | " + isf["frozen_linear_why"])
+
+# The rate against momentum and betatron amplitude (README: "The rate against momentum
+# and amplitude").
+st = load("spin_tune.json")
+check("closed-orbit rate: the expansion's residual ratio from delta 4e-4 to 2e-4",
+      st["series_residual_ratio_4e-4_to_2e-4"], "8.00")
+dev = st["tracked_minus_predicted_over_change"]
+check("betatron-averaged rate, x: tracked against predicted (of the change)", max(abs(v) for v in dev[:2]), "9.3e-5")
+check("betatron-averaged rate, y: tracked against predicted (of the change)", max(abs(v) for v in dev[2:]), "4.3e-4")
 done()

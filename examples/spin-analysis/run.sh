@@ -39,3 +39,6 @@ done
 # The invariant spin field off the magic momentum (where it is defined): two methods on
 # a grid of the vertical phase space.
 PYTHONPATH=build/python /usr/bin/python3 examples/spin-analysis/invariant_spin_field.py "$OUT"
+# The rate against momentum (closed orbits) and betatron action (tracked with RF, map
+# mode), beside the spin optics' expansion.
+PYTHONPATH=build/python /usr/bin/python3 examples/spin-analysis/spin_tune.py "$OUT"

@@ -630,14 +630,14 @@ void linear_spin_field(const Ring& ring, InvariantSpinField& out) {
   // The tunes: M4's eigenvalues exp(+-2 pi i Q); the mode with the larger horizontal
   // eigenvector part is Q_x.
   Eigen::EigenSolver<Eigen::Matrix4d> es(m4);
+  const Eigen::Matrix4cd vectors = es.eigenvectors();  // by value: col() of the temporary would dangle
   double qs[2] = {0, 0}, wx[2] = {-1, -1};
   int found = 0;
   for (int e = 0; e < 4 && found < 2; ++e) {
     const std::complex<double> l = es.eigenvalues()(e);
     if (l.imag() <= 0.0) continue;
     qs[found] = std::arg(l) / constants::two_pi;
-    const auto v = es.eigenvectors().col(e);
-    wx[found] = std::norm(v(0)) + std::norm(v(1));
+    wx[found] = std::norm(vectors(0, e)) + std::norm(vectors(1, e));
     ++found;
   }
   if (found < 2) throw InputError("invariant spin field: the one-turn orbit matrix at this delta is not stable");
