@@ -550,7 +550,7 @@ def _ring_twiss(self, spin=False):
     return Twiss(_sextant.twiss_table(self, bool(spin)))
 
 
-def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
+def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, jz=None, direction="cw"):
     """The spin motion against the momentum offset or the betatron actions.
 
     Parameters
@@ -564,6 +564,9 @@ def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
         oscillation of those actions about the closed orbit at delta = 0, to first order,
         Omega(0) + K_x J_x + K_y J_y (:meth:`Ring.spin_optics`' coefficients), whose spread
         over a beam sets its coherence time.
+    jz : float or array_like, optional
+        Synchrotron action (m, in (tau, ptau): ``spin_optics()["beta_z"]``): adds K_z J_z,
+        the synchrotron-averaged term K delta_hat^2 per action.
     direction : {"cw", "ccw"}
         The beam: ccw sees the ring counter-clockwise.
 
@@ -571,18 +574,21 @@ def _ring_spin_tune_vs(self, delta=0.0, jx=None, jy=None, direction="cw"):
     -------
     dict
         numpy arrays over the points (broadcast together): delta, spin_tune,
-        in_plane_rate, vertical_rate, ...; with jx or jy: jx, jy, averaged_in_plane_rate.
+        in_plane_rate, vertical_rate, ...; with jx, jy or jz: jx, jy, jz,
+        averaged_in_plane_rate.
     """
     d = np.atleast_1d(np.asarray(delta, dtype=float))
-    if jx is None and jy is None:
+    if jx is None and jy is None and jz is None:
         rows = [_sextant.closed_orbit_spin(self, float(v), direction) for v in d]
         return {"delta": d, **{k: np.array([r[k] for r in rows]) for k in rows[0]}}
     so = _sextant.spin_optics(self, 3, 1e-4, direction, None)
     jx = np.asarray(0.0 if jx is None else jx, dtype=float)
     jy = np.asarray(0.0 if jy is None else jy, dtype=float)
-    jx, jy = np.broadcast_arrays(jx, jy)
-    rate = so["in_plane_rate"] + so["averaged_in_plane_rate_per_jx"] * jx + so["averaged_in_plane_rate_per_jy"] * jy
-    return {"jx": jx, "jy": jy, "averaged_in_plane_rate": rate}
+    jz = np.asarray(0.0 if jz is None else jz, dtype=float)
+    jx, jy, jz = np.broadcast_arrays(jx, jy, jz)
+    rate = (so["in_plane_rate"] + so["averaged_in_plane_rate_per_jx"] * jx + so["averaged_in_plane_rate_per_jy"] * jy
+            + so["averaged_in_plane_rate_per_jz"] * jz)
+    return {"jx": jx, "jy": jy, "jz": jz, "averaged_in_plane_rate": rate}
 
 
 def _ring_invariant_spin_field(self, x=0.0, px=0.0, y=0.0, py=0.0, delta=0.0, turns=4096, order=3,

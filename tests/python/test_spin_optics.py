@@ -206,6 +206,9 @@ def test_spin_tune_vs_delta_and_actions_against_the_spin_optics():
     assert a["averaged_in_plane_rate"] == pytest.approx(
         [so["in_plane_rate"] + 2e-8 * so["averaged_in_plane_rate_per_jy"],
          so["in_plane_rate"] + 1e-8 * so["averaged_in_plane_rate_per_jx"]], rel=1e-14)
+    z = ring.spin_tune_vs(jz=3e-8)
+    assert z["averaged_in_plane_rate"] == pytest.approx(
+        so["in_plane_rate"] + 3e-8 * so["averaged_in_plane_rate_per_jz"], rel=1e-14)
 
 
 @pytest.mark.slow  # two spin optics of 2 s each: the main build runs it
@@ -254,3 +257,22 @@ def test_invariant_spin_field_api():
         ring.invariant_spin_field(turns=10)
     with pytest.raises(sextant.InputError, match="cw"):
         ring.invariant_spin_field(direction="up")
+
+
+def test_synchrotron_action_coefficient_against_the_tracked_ellipse():
+    """beta_z = |eta| c / (beta0 omega_s) is the tracked synchrotron ellipse's tau_max /
+    ptau_max (element tracking with RF, a small amplitude), and K_z J_z = K delta_hat^2
+    for that particle: the columns' convention, ptau = beta0 delta."""
+    ring = sextant.Ring.preset("hybrid696")
+    so = ring.spin_optics(track_average=False)
+    co = ring.closed_orbit(1e-5)  # on its closed orbit: no betatron part in tau
+    p = ring.build_particles(delta=1e-5, x=co[0], px=co[1])
+    ptau0 = p.ptau[0]
+    turns = int(1.2 / ring.twiss().synchrotron_tune)
+    res = ring.track(p, turns, monitor_every=1, with_progress=False)
+    beta_z = np.max(np.abs(res.tau[:, 0])) / ptau0
+    assert abs(beta_z / so["beta_z"] - 1) < 1e-3, (beta_z, so["beta_z"])  # measured 1.8e-4
+    jz = 0.5 * ptau0 ** 2 * so["beta_z"]
+    k = so["averaged_in_plane_rate_per_delta_hat2"]
+    assert abs(so["averaged_in_plane_rate_per_jz"] * jz / (k * 1e-5 ** 2) - 1) < 1e-4
+    assert so["averaged_in_plane_rate_per_jz_error"] > 0

@@ -211,6 +211,13 @@ struct BeamSpinOptics {
   SpinOptics so;
   PredictedRates predicted;
   std::size_t predicted_particles = 0;  // the beam's size (0: no beam given)
+  /// The linear synchrotron ellipse at s = 0 in (tau, ptau): beta_z = |eta| c / (beta0
+  /// omega_s) (m), so the synchrotron action J_z = (ptau^2 beta_z + tau^2 / beta_z) / 2
+  /// and delta_hat^2 = 2 J_z / (beta_z beta0^2) (ptau = beta0 delta to first order): the
+  /// averaged rate's K delta_hat^2 is K_z J_z with K_z = 2 K / (beta_z beta0^2). NaN
+  /// without RF.
+  double beta_z = 0, beta0 = 0;
+  double per_jz(double k) const { return 2.0 * k / (beta_z * beta0 * beta0); }
 };
 
 /// Spin on the closed orbit at delta = 0 and its momentum dependence (steps h), from

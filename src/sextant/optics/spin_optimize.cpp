@@ -18,12 +18,14 @@ BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const 
   BeamSpinOptics b;
   b.frame = frame;
   b.so = spin_optics(r, order, step);
-  if (!track_average && !beam) return b;
   const OpticsResult o = compute_optics(r, false);
+  const double omega_s = constants::two_pi * o.synchrotron_tune / r.revolution_period();
+  b.beta0 = r.reference.beta0;
+  b.beta_z = omega_s > 0.0 ? std::abs(b.so.slip) * constants::c / (b.beta0 * omega_s)
+                           : std::numeric_limits<double>::quiet_NaN();
   if (track_average) track_synchrotron_average(r, b.so, o.synchrotron_tune);
   if (beam) {
-    b.predicted = predict_in_plane_rates(b.so, *beam, 0, beam->size(), r.kinematics(),
-                                         constants::two_pi * o.synchrotron_tune / r.revolution_period());
+    b.predicted = predict_in_plane_rates(b.so, *beam, 0, beam->size(), r.kinematics(), omega_s);
     b.predicted_particles = beam->size();
   }
   return b;
