@@ -27,6 +27,6 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 # faults test and the Robustness checkpoint tests), and install and pip_install (an installed sanitizer
 # binary loses the rpath of its sanitizer runtime). Three kill -9 rounds instead of six.
 skip='^(ControlLoop|Convergence|DeflectorEdge|Examples|Fields|Hybrid696|Optics|RF|RateFit|SpinOptics|SpinTune)\.'
-skip+='|^SeveralFamilies\.(TheMeasured|TheLockIn|TwoFamilies|TheRecorded|EachFamily)|^SpinOptimize\.OneFamily|^ResidualGas\.TheTracked|^RfNoise\.Tracked|^Beam\.TrackedBunch|^Ibs\.TheKicks|^map_accuracy_0\.2s$|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$|^pip_install$'
+skip+='|^SeveralFamilies\.(TheMeasured|TheLockIn|TwoFamilies|TheRecorded|EachFamily)|^SpinOptimize\.(OneFamily|TwoFamilies)|^ResidualGas\.TheTracked|^RfNoise\.Tracked|^Beam\.TrackedBunch|^Ibs\.TheKicks|^map_accuracy_0\.2s$|^Numerics\.SoftEdgesAndSphericalDeflectorsConvergeToo$|^checkpoint_resume$|^install$|^pip_install$'
 export SEXTANT_KILL_ROUNDS=3
 ctest --test-dir build-san --output-on-failure -j2 -LE "example|long|benchmarks|docs" -E "$skip"

@@ -331,8 +331,11 @@ def optimize(path=None, knobs="sextupole.strength", objective="sct", set=None, m
     knobs : str or list
         ``"KNOB[=LOWER:UPPER],..."``, or a list of names or of (name, lower, upper); a
         T/m^2 knob without bounds gets its start value +- 0.01.
-    objective : {"sct", "mean_rate"}
-        Maximise the predicted spin coherence time, or zero the predicted beam-mean rate.
+    objective : str
+        "sct": maximise the predicted spin coherence time; "mean_rate": zero the predicted
+        beam-mean rate; "zero:NAME,...": zero those columns of ``TABLES["spin_optics"]``
+        (the sum of each one's square over its square at the start is minimised), e.g.
+        "zero:averaged_in_plane_rate_per_delta_hat2,averaged_in_plane_rate_per_jy".
     set : dict, optional
         Overrides of scenario keys.
     max_evaluations : int
@@ -623,8 +626,8 @@ def _ring_invariant_spin_field(self, x=0.0, px=0.0, y=0.0, py=0.0, delta=0.0, tu
         n_linear_error (its one-turn invariance residual over the smallest second-order
         denominator), linear_coefficients (3 x 4: dn/d(x, px, y, py)), n0, spin_tune, tune_x,
         tune_y, resonance_distance (nu0 +- Q from the nearest integer), map_spin_error (the
-        maps' spin error after 64 turns at the farthest point), why, undefined (n0 has no
-        direction: no field).
+        maps' spin error after 64 turns at the farthest point), why, lost (the points whose
+        particles were lost: NaN in both methods), undefined (n0 has no direction: no field).
     """
     arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, px, y, py)))
     shape = arrays[0].shape
@@ -632,7 +635,7 @@ def _ring_invariant_spin_field(self, x=0.0, px=0.0, y=0.0, py=0.0, delta=0.0, tu
     d = _sextant.invariant_spin_field(self, float(delta), points, int(turns), int(order), direction)
     for k in ("n", "n_linear"):
         d[k] = d[k].reshape(shape + (3,))
-    for k in ("n_error", "n_linear_error"):
+    for k in ("n_error", "n_linear_error", "lost"):
         d[k] = d[k].reshape(shape)
     return d
 

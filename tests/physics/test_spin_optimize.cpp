@@ -131,3 +131,34 @@ TEST(SpinOptimize, RefusesWhatItCannotPredictOrDo) {
   }()));
   refused(s, no_rf, "no RF");
 }
+
+// The objective zero: two families zero two chosen coefficients, the chromatic K and the
+// vertical-action K_y (what examples/spin-analysis shows one family cannot do), checked
+// by a separate spin-optics evaluation at the optimum; the names are the spin-optics
+// table's (the app layer reads them; here the getters by hand).
+TEST(SpinOptimize, TwoFamiliesZeroTwoChosenCoefficients) {
+  const Scenario sc = load_scenario("", kSmallRing);
+  const Ring ring = build_ring(sc);
+  std::vector<double> deltas;
+  const Particles beam = build_beam(sc, ring, deltas);
+  SpinOptimizeSettings s;
+  s.knobs = {{"sextupole.qf", -0.1, 0.1}, {"sextupole.qd", -0.1, 0.1}};
+  s.objective = "zero";
+  auto k = [](const BeamSpinOptics& b) { return b.so.averaged.value[1]; };
+  auto ky = [](const BeamSpinOptics& b) { return b.so.action_y.value[1]; };
+  s.zero = {{"averaged_in_plane_rate_per_delta_hat2", k}, {"averaged_in_plane_rate_per_jy", ky}};
+  const SpinOptimizeResult r = optimize_spin(ring, Frame::cw(), beam, s);
+  EXPECT_TRUE(r.converged) << r.stop;
+  Ring at = ring;
+  at.set_knob("sextupole.qf", r.optimum[0]);
+  at.set_knob("sextupole.qd", r.optimum[1]);
+  const BeamSpinOptics b = beam_spin_optics(at, Frame::cw(), 3, &beam);
+  const double k0 = k(r.at_start), ky0 = ky(r.at_start);
+  std::printf("ZERO qf %.6g qd %.6g: K %.3e (start %.3e), K_y %.3e (start %.3e), %zu evaluations\n", r.optimum[0],
+              r.optimum[1], k(b), k0, ky(b), ky0, r.history.size());
+  EXPECT_LT(std::abs(k(b)), 1e-4 * std::abs(k0));
+  EXPECT_LT(std::abs(ky(b)), 1e-4 * std::abs(ky0));
+  EXPECT_GT(std::abs(r.optimum[0] - r.optimum[1]), 1e-4);  // two families apart: one could not
+  s.zero.clear();
+  EXPECT_THROW(optimize_spin(ring, Frame::cw(), beam, s), InputError);  // zero without coefficients
+}

@@ -253,6 +253,16 @@ def test_invariant_spin_field_api():
     frozen = sextant.Ring.preset("hybrid696").invariant_spin_field(x=1e-3, y=1e-3, turns=512)
     assert "frozen spin" in frozen["why"] and np.isnan(frozen["n"]).all()
     assert "beyond the first order's domain" in frozen["linear_why"] and np.isnan(frozen["n_linear"]).all()
+    # A point outside the aperture is lost: NaN in both methods, counted neither as
+    # converged nor as beyond the first order's domain.
+    far = ring.invariant_spin_field(x=[1e-3, 0.5], turns=512)
+    assert list(far["lost"]) == [False, True] and np.isnan(far["n"][1]).all() and np.isnan(far["n_linear"][1]).all()
+    assert np.isfinite(far["n"][0]).all() and far["linear_why"] == ""
+    # Maps outside their domain (order 1 at 1 cm: 4e-6 in the spin after 64 turns) refuse
+    # the average; order 3 is within 1e-9 to the aperture here (1.3e-10 at 5 cm).
+    low = ring.invariant_spin_field(x=[1e-3, 1e-2], y=[0, 1e-2], turns=512, order=1)
+    assert "outside their domain" in low["why"] and np.isnan(low["n"]).all() and low["map_spin_error"] > 1e-9
+    assert np.isfinite(low["n_linear"][0]).all()  # the first order does not use the maps
     with pytest.raises(sextant.InputError, match="turns must be in"):
         ring.invariant_spin_field(turns=10)
     with pytest.raises(sextant.InputError, match="cw"):
@@ -276,3 +286,22 @@ def test_synchrotron_action_coefficient_against_the_tracked_ellipse():
     k = so["averaged_in_plane_rate_per_delta_hat2"]
     assert abs(so["averaged_in_plane_rate_per_jz"] * jz / (k * 1e-5 ** 2) - 1) < 1e-4
     assert so["averaged_in_plane_rate_per_jz_error"] > 0
+
+
+@pytest.mark.slow  # an optimisation of 30 evaluations: the main build runs it
+def test_optimize_zeroes_chosen_coefficients_by_their_table_names():
+    """objective="zero:NAME,...": the spin-optics table's columns by name, zeroed by two
+    families (the optimum's own columns say so); a name not in the table, or an unknown
+    objective, is refused with exit 2 and the list."""
+    names = "averaged_in_plane_rate_per_delta_hat2,averaged_in_plane_rate_per_jy"
+    o = sextant.optimize(knobs="sextupole.qf=-0.1:0.1,sextupole.qd=-0.1:0.1", objective="zero:" + names,
+                         set=SMALL_RING, confirm_duration=0)
+    assert o["converged"]
+    for n in names.split(","):
+        assert abs(o["optimum"][n]) < 1e-4 * abs(o["start"][n]), (n, o["optimum"][n], o["start"][n])
+    r = subprocess.run([SX, "optimize", "--knobs", "sextupole.qf", "--objective", "zero:no_such_column"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "not a column of the spin optics" in r.stderr and "beta_z" in r.stderr, r.stderr
+    r = subprocess.run([SX, "optimize", "--knobs", "sextupole.qf", "--objective", "polarization"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "zero:NAME" in r.stderr, r.stderr

@@ -89,6 +89,27 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
   out.frame = s.beam.direction == "ccw" ? Frame::ccw() : Frame::cw();
   out.settings.knobs = parse_knobs(req.knobs, ring);
   out.settings.objective = req.objective;
+  // zero:NAME,...: the spin-optics table's columns, read through the table's own getters
+  // (the vertical rates in the lab frame of the beam, as the table gives them).
+  if (req.objective.rfind("zero:", 0) == 0) {
+    out.settings.objective = "zero";
+    for (const std::string& item : split(req.objective.substr(5), ',')) {
+      const std::string name = trim(item);
+      const Column<BeamSpinOptics>* col = nullptr;
+      for (const auto& c : spin_optics_columns())
+        if (name == c.name && c.kind == ColumnKind::Real && c.value) col = &c;
+      if (!col) {
+        std::string list;
+        for (const auto& c : spin_optics_columns())
+          if (c.kind == ColumnKind::Real && c.value) list += (list.empty() ? "" : ", ") + std::string(c.name);
+        throw InputError("optimize --objective zero: '" + name + "' is not a column of the spin optics (" + list + ")");
+      }
+      for (const auto& z : out.settings.zero)
+        if (z.name == name) throw InputError("optimize --objective zero: '" + name + "' is given twice");
+      const auto get = col->value;
+      out.settings.zero.push_back({name, [get](const BeamSpinOptics& b) { return get(b, 0); }});
+    }
+  }
   out.settings.order = static_cast<int>(s.tracking.map.order);
   out.settings.max_evaluations = req.max_evaluations;
   std::vector<double> deltas;

@@ -748,10 +748,17 @@ int run_main(int argc, char** argv) {
                    "KNOB[=LOWER:UPPER],...: the knobs and their bounds (a T/m^2 knob without bounds: its start "
                    "+- 0.01), e.g. sextupole.qf,sextupole.qd")
       ->required();
-  optimize->add_option("--objective", opt_req.objective, "sct (maximise the predicted SCT) or mean_rate (zero the "
-                                                         "predicted beam-mean rate)")
+  optimize
+      ->add_option("--objective", opt_req.objective,
+                   "sct (maximise the predicted SCT), mean_rate (zero the predicted beam-mean rate) or "
+                   "zero:NAME,... (zero those columns of the spin optics, e.g. "
+                   "zero:averaged_in_plane_rate_per_delta_hat2,averaged_in_plane_rate_per_jy)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"sct", "mean_rate"}));
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            return v == "sct" || v == "mean_rate" || v.rfind("zero:", 0) == 0 ? "" : "sct, mean_rate or zero:NAME,...";
+          },
+          "OBJECTIVE"));
   optimize->add_option("--max-evaluations", opt_req.max_evaluations, "limit on the spin-optics evaluations")
       ->capture_default_str()
       ->check(CLI::Range(2, 100000));

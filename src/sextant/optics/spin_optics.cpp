@@ -441,7 +441,7 @@ SpinOptics spin_optics(const Ring& ring, int order, double h, double amplitude) 
 namespace {
 // The mean in-plane and vertical rates (rad/s, beam's frame) of longitudinal spins on
 // the closed orbits at the momentum offsets `deltas`, tau = 0, tracked with RF in SIMD
-// lanes (each exactly as alone): the weighted Birkhoff means (as ellipse_mean) of the
+// lanes (each exactly as alone): the weighted Birkhoff means (as ellipse_means) of the
 // increments of atan2(s_x, s_s) and s_y over the time's, over `turns` and over the first
 // half of them; and how often each momentum offset changed sign (twice a period inside
 // the RF bucket, never outside it). `lost`: a particle was lost (the rest is then empty).
@@ -676,7 +676,8 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
   out.stroboscopic.assign(n, {nan, nan, nan});
   out.error.assign(n, nan);
   out.linear.assign(n, {nan, nan, nan});
-  out.map_spin_error = nan;
+  out.lost.assign(n, false);
+  out.map_spin_error = out.map_orbit_error = nan;
   if (std::isnan(out.closed.n0.axis[0])) {
     out.undefined = spin_along(ring, out.closed).why;
     out.why = out.undefined;
@@ -702,8 +703,9 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
   auto turn = [&](ParticleState& q, int k) {
     return out.maps ? map_turn(ring, maps, q) : track_turn(ring, q, k, {true, false}) < 0;
   };
-  // The first-order field's error: its invariance residual over one turn, r = |R(z) n(z) -
-  // n(M z)| (second order in the amplitude), over the smallest denominator it can meet,
+  // The first-order field's error: its invariance residual over one turn (element
+  // tracking: a point lost there is lost, for both methods), r = |R(z) n(z) - n(M z)|
+  // (second order in the amplitude), over the smallest denominator it can meet,
   // 2 sin(pi d): d the distance from an integer of nu0 (the amplitude-independent part of
   // the second-order terms) or of nu0 +- Q.
   const double d_min = std::min(out.resonance_distance, std::min(nu0_distance(out.closed.spin_tune()), 0.5));
@@ -711,7 +713,10 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
   for (std::size_t i = 0; i < n; ++i) {
     ParticleState q = to_state(start(i));
     q.sx = out.linear[i][0], q.sy = out.linear[i][1], q.ss = out.linear[i][2];
-    if (!turn(q, 0)) continue;
+    if (track_turn(ring, q, 0, {true, false}) >= 0) {  // the elements, which know the aperture
+      out.lost[i] = true;
+      continue;
+    }
     Vector3 v = n0;
     const double dz[4] = {q.x - co[0], q.px - co[1], q.y - co[2], q.py - co[3]};
     for (int r = 0; r < 3; ++r)
@@ -724,7 +729,10 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
   // Past a tenth (no digit left) the first order is outside its domain: NaN, and why.
   int beyond = 0;
   for (std::size_t i = 0; i < n; ++i)
-    if (!(out.linear_error[i] <= InvariantSpinField::kLinearLimit)) out.linear[i] = {nan, nan, nan}, ++beyond;
+    if (out.lost[i])
+      out.linear[i] = {nan, nan, nan};
+    else if (!(out.linear_error[i] <= InvariantSpinField::kLinearLimit))
+      out.linear[i] = {nan, nan, nan}, ++beyond;
   if (beyond > 0) {
     char buf[320];
     std::snprintf(buf, sizeof buf,
@@ -733,22 +741,50 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
                   beyond, n, InvariantSpinField::kLinearLimit, d_min);
     out.linear_why = buf;
   }
-  // The maps against the elements where their error is largest: the farthest point.
-  if (out.maps && n > 0) {
-    std::size_t far = 0;
+  // The maps against the elements where their error is largest: the farthest point kept.
+  // The maps know no aperture: a far point lost on the elements within 64 turns, or a
+  // spin error above kMapSpinTolerance there, refuses the average on the maps.
+  std::size_t far = n;
+  if (out.maps) {
     double d_far = -1.0;
     for (std::size_t i = 0; i < n; ++i) {
+      if (out.lost[i]) continue;
       double d = 0.0;
       for (int k = 0; k < 4; ++k) d += (points[i][k] - co[k]) * (points[i][k] - co[k]);
       if (d > d_far) d_far = d, far = i;
     }
+  }
+  if (far < n) {
     SpinFrame a = unit_spins(start(far)), e = a;
-    if (frame_turns(a, 64, turn) &&
-        frame_turns(e, 64, [&](ParticleState& q, int k) { return track_turn(ring, q, k, {true, false}) < 0; })) {
-      out.map_spin_error = 0.0;
-      for (int j = 0; j < 3; ++j)
-        out.map_spin_error = std::max({out.map_spin_error, std::abs(a[j].sx - e[j].sx), std::abs(a[j].sy - e[j].sy),
-                                       std::abs(a[j].ss - e[j].ss)});
+    const bool kept = frame_turns(a, 64, turn);
+    double size = 0.0;  // the point's largest excursion from the closed orbit over those turns
+    if (!frame_turns(e, 64, [&](ParticleState& q, int k) {
+          const bool in = track_turn(ring, q, k, {true, false}) < 0;
+          size = std::max({size, std::abs(q.x - co[0]), std::abs(q.y - co[2])});
+          return in;
+        })) {
+      out.why = "the point farthest from the closed orbit is lost within 64 turns on the elements, which the maps "
+                "cannot see: order 0 (the elements) gives the average";
+      return out;
+    }
+    out.map_spin_error = out.map_orbit_error = kept ? 0.0 : std::numeric_limits<double>::infinity();
+    for (int j = 0; j < 3 && kept; ++j) {
+      out.map_spin_error = std::max({out.map_spin_error, std::abs(a[j].sx - e[j].sx), std::abs(a[j].sy - e[j].sy),
+                                     std::abs(a[j].ss - e[j].ss)});
+      out.map_orbit_error = std::max({out.map_orbit_error, std::abs(a[j].x - e[j].x), std::abs(a[j].y - e[j].y)});
+    }
+    out.map_orbit_error /= size > 0.0 ? size : 1.0;
+    if (!(out.map_spin_error <= InvariantSpinField::kMapSpinTolerance) ||
+        !(out.map_orbit_error <= InvariantSpinField::kMapOrbitTolerance)) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "the maps differ from the elements after 64 turns at the farthest point by %.3g in the spin (limit "
+                    "%g) and %.3g of its excursion in the orbit (limit %g): outside their domain, order 0 (the "
+                    "elements) gives the average",
+                    out.map_spin_error, InvariantSpinField::kMapSpinTolerance, out.map_orbit_error,
+                    InvariantSpinField::kMapOrbitTolerance);
+      out.why = buf;
+      return out;
     }
   }
   const double nu = out.closed.spin_tune();
@@ -766,6 +802,7 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
 #pragma omp parallel for schedule(dynamic) if (omp_get_max_threads() > 1 && n > 1)
 #endif
   for (std::size_t i = 0; i < n; ++i) {
+    if (out.lost[i]) continue;
     SpinFrame p = unit_spins(start(i));
     Vector3 sum{}, half_sum{};
     bool lost = false;
@@ -781,7 +818,10 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
         half_sum[j] += wh * v;
       }
     }
-    if (lost) continue;
+    if (lost) {
+      out.lost[i] = true;  // each point its own slot: no race
+      continue;
+    }
     const double a = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
     const double b = std::sqrt(half_sum[0] * half_sum[0] + half_sum[1] * half_sum[1] + half_sum[2] * half_sum[2]);
     double e2 = 0.0;

@@ -76,7 +76,7 @@ ClosedOrbitSpin closed_orbit_spin(const Ring& ring, double delta, const OneTurnM
 /// (docs/theory.md, "The invariant spin field"). Two methods:
 /// - stroboscopic averaging (Heinemann and Hoffstaetter, Phys. Rev. E 54, 4240 (1996)), run
 ///   forward: n(z) is parallel to the mean over turns k of R(z -> z_k)^T n0, with the
-///   weighted Birkhoff mean (as ellipse_mean); the part of n0 across n(z_k) turns with the
+///   weighted Birkhoff mean (as ellipse_means); the part of n0 across n(z_k) turns with the
 ///   amplitude-dependent spin tune and averages out. Its error: the change from half the
 ///   turns. It needs many spin turns over the run: refused (`why`) where the closed-orbit
 ///   spin tune gives fewer than kMinSpinTurns, as on a frozen-spin ring;
@@ -95,6 +95,7 @@ struct InvariantSpinField {
   std::string undefined;                      // why there is no field at all (n0 undefined)
   std::vector<Vector3> stroboscopic;          // per point (NaN where `why` or the point was lost)
   std::vector<double> error;                  // |n_N - n_(N/2)| per point
+  std::vector<char> lost;                     // the point's particles were lost (both methods NaN there)
   std::vector<Vector3> linear;                // the first-order solution per point (normalised; NaN: linear_why)
   /// Its error estimate per point: the one-turn invariance residual |R(z) n(z) - n(M z)|
   /// over 2 sin(pi d), d the smallest distance from an integer of nu0 and nu0 +- Q (the
@@ -108,7 +109,14 @@ struct InvariantSpinField {
   double resonance_distance = 0;              // min distance of nu0 +- Q_x,y from an integer
   /// max over the 3 spins of |s_maps - s_elements| after 64 turns at the point farthest
   /// from the closed orbit (NaN without maps): the maps' spin error where it is largest.
+  /// Above kMapSpinTolerance (or the orbit's below), or that point lost on the elements
+  /// (the maps see no aperture), the average on the maps is refused (`why`).
   double map_spin_error = 0;
+  static constexpr double kMapSpinTolerance = 1e-9;
+  /// The same for the orbit: max |x, y (maps) - x, y (elements)| over the point's largest
+  /// excursion from the closed orbit; above kMapOrbitTolerance refused too.
+  double map_orbit_error = 0;
+  static constexpr double kMapOrbitTolerance = 1e-6;
 };
 /// At the points (x, px, y, py) at s = 0 (absolute coordinates; tau free, RF off) and the
 /// momentum offset delta; `turns` of stroboscopic averaging on the maps (`maps`: with no

@@ -48,6 +48,8 @@ const std::vector<SpinObjective>& spin_objectives() {
       {"sct", "the predicted spin coherence time, maximised: the square of the rms spread of the beam's predicted "
               "averaged in-plane rates, minimised"},
       {"mean_rate", "the beam-mean predicted rate, zeroed (its square minimised): what the paper's loop drives to zero"},
+      {"zero", "chosen spin-optics coefficients zeroed (zero:NAME,NAME,...: columns of the spin-optics table; the sum "
+               "of the squares of each over its value at the start minimised)"},
   };
   return v;
 }
@@ -60,6 +62,7 @@ struct Problem {
   const SpinOptimizeSettings* s;
   const std::function<void(const SpinOptimizeStep&)>* progress;
   SpinOptimizeResult* out;
+  std::vector<double> scale;  // zero: each coefficient's value at the start (0: 1)
   std::string failure;  // an evaluation's error (the minimiser is stopped)
   nlopt_opt opt = nullptr;
 };
@@ -71,8 +74,15 @@ std::string knob_text(const SpinOptimizeSettings& s, const double* x) {
   return t.str();
 }
 
-double objective_of(const std::string& name, const PredictedFigures& f) {
-  return name == "mean_rate" ? f.mean * f.mean : f.rms * f.rms;
+double objective_of(const Problem& p, const BeamSpinOptics& b, const PredictedFigures& f) {
+  if (p.s->objective == "mean_rate") return f.mean * f.mean;
+  if (p.s->objective != "zero") return f.rms * f.rms;
+  double sum = 0.0;
+  for (std::size_t i = 0; i < p.s->zero.size(); ++i) {
+    const double v = p.s->zero[i].value(b) / p.scale[i];
+    sum += v * v;
+  }
+  return sum;
 }
 
 BeamSpinOptics evaluate(const Problem& p, const double* x) {
@@ -90,7 +100,7 @@ double nlopt_objective(unsigned n, const double* x, double*, void* data) {
     const BeamSpinOptics b = evaluate(p, x);
     if (!b.predicted.not_predicted.empty()) throw InputError(b.predicted.not_predicted);
     step.figures = predicted_figures(b.predicted);
-    step.objective = objective_of(p.s->objective, step.figures);
+    step.objective = objective_of(p, b, step.figures);
     if (!std::isfinite(step.objective)) throw InputError("the objective is not finite");
   } catch (const InputError& e) {
     p.failure = "at " + knob_text(*p.s, x) + ": " + e.what();
@@ -123,7 +133,9 @@ SpinOptimizeResult optimize_spin(const Ring& ring, Frame frame, const Particles&
                                  const std::function<void(const SpinOptimizeStep&)>& progress) {
   bool known = false;
   for (const auto& o : spin_objectives()) known = known || s.objective == o.name;
-  if (!known) throw InputError("optimize: objective '" + s.objective + "' (sct or mean_rate)");
+  if (!known) throw InputError("optimize: objective '" + s.objective + "' (sct, mean_rate or zero:NAME,...)");
+  if ((s.objective == "zero") != !s.zero.empty())
+    throw InputError("optimize: the objective zero needs its coefficients (zero:NAME,...), and only it takes them");
   if (s.knobs.empty()) throw InputError("optimize: no knobs given");
   if (s.max_evaluations < 2) throw InputError("optimize: the evaluation limit must be at least 2");
   SpinOptimizeResult out;
@@ -159,7 +171,12 @@ SpinOptimizeResult optimize_spin(const Ring& ring, Frame frame, const Particles&
   if (!out.at_start.predicted.not_predicted.empty())
     throw InputError("optimize: the beam's rates cannot be predicted: " + out.at_start.predicted.not_predicted);
 
-  Problem p{&ring, frame, &beam, &s, &progress, &out, {}};
+  Problem p{&ring, frame, &beam, &s, &progress, &out, {}, {}};
+  for (const ZeroedCoefficient& z : s.zero) {
+    const double v = z.value(out.at_start);
+    if (!std::isfinite(v)) throw InputError("optimize: the coefficient " + z.name + " is not finite at the start");
+    p.scale.push_back(v != 0.0 ? std::abs(v) : 1.0);
+  }
   nlopt_opt opt = nlopt_create(NLOPT_LN_BOBYQA, static_cast<unsigned>(n));
   p.opt = opt;
   if (!opt) throw InputError("optimize: NLopt could not create its minimiser");

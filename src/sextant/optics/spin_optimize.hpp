@@ -6,8 +6,8 @@
 // BOBYQA: Powell's quadratic models, M. J. D. Powell, "The BOBYQA algorithm for bound
 // constrained optimization without derivatives", Cambridge NA2009/06) finds the knob
 // values that maximise the predicted spin coherence time (objective sct: the rms spread
-// of the rates, squared) or zero the beam-mean rate (mean_rate: its square), in tens of
-// evaluations of about a second each.
+// of the rates, squared), zero the beam-mean rate (mean_rate: its square) or zero chosen
+// coefficients of the spin optics (zero), in tens of evaluations of a third of a second.
 #include <functional>
 #include <string>
 #include <vector>
@@ -38,9 +38,18 @@ struct OptimizedKnob {
   std::string name;
   double lower = 0, upper = 0;  // the bounds (knob unit)
 };
+/// A coefficient of the spin optics the objective `zero` drives to zero (a column of
+/// the spin-optics table, read by the caller's getter: the optics do not know the table).
+struct ZeroedCoefficient {
+  std::string name;
+  std::function<double(const BeamSpinOptics&)> value;
+};
 struct SpinOptimizeSettings {
   std::vector<OptimizedKnob> knobs;
-  std::string objective = "sct";  // sct | mean_rate (spin_objectives())
+  std::string objective = "sct";  // sct | mean_rate | zero (spin_objectives())
+  /// For `zero`: the coefficients; the objective is the sum over them of (value / value at
+  /// the start)^2 (a start value of 0 counts as 1), dimensionless.
+  std::vector<ZeroedCoefficient> zero;
   int order = 3;                  // of the maps the spin optics compare with
   int max_evaluations = 200;
   double knob_tolerance = 1e-6;   // relative to each knob's range: BOBYQA stops when a step moves every knob less
@@ -54,7 +63,7 @@ const std::vector<SpinObjective>& spin_objectives();
 
 struct SpinOptimizeStep {
   std::vector<double> knobs;
-  double objective = 0;  // the minimised value (rad^2/s^2)
+  double objective = 0;  // the minimised value (rad^2/s^2; zero: dimensionless)
   PredictedFigures figures;
 };
 struct SpinOptimizeResult {

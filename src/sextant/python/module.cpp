@@ -1002,6 +1002,9 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
         d["n_error"] = py::array_t<double>(n, isf.error.data());
         d["n_linear"] = vectors(isf.linear);
         d["n_linear_error"] = py::array_t<double>(n, isf.linear_error.data());
+        py::array_t<bool> lost(n);
+        for (py::ssize_t i = 0; i < n; ++i) lost.mutable_at(i) = isf.lost[static_cast<std::size_t>(i)] != 0;
+        d["lost"] = lost;
         d["linear_coefficients"] = coef;
         d["n0"] = py::make_tuple(isf.closed.n0.axis[0], isf.closed.n0.axis[1], isf.closed.n0.axis[2]);
         d["closed_orbit"] = py::make_tuple(isf.closed.orbit[0], isf.closed.orbit[1], isf.closed.orbit[2],
@@ -1011,6 +1014,7 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
         d["tune_y"] = isf.tune_y;
         d["resonance_distance"] = isf.resonance_distance;
         d["map_spin_error"] = isf.map_spin_error;
+        d["map_orbit_error"] = isf.map_orbit_error;
         d["turns"] = isf.turns;
         d["maps"] = isf.maps;
         d["why"] = isf.why;
