@@ -18,12 +18,16 @@ def load(name):
 
 # Three fixed k_s, tracked and predicted (README: within 0.4 %).
 _, rows = scan("scan")
-readme = {-0.003: ("23.89", "23.86"), -0.0014: ("87.52", "87.62"), 0.0: ("26.23", "26.13")}
+readme = {-0.003: ("23.89", "23.86", "0.0010"), -0.0014: ("87.52", "87.62", "0.028"), 0.0: ("26.23", "26.13", "0.0026")}
 for r, ks in zip(rows, ("-0.003", "-0.0014", "0")):
     key = round(r["ring.sextupole.strength"], 6)
     predicted = load(f"predicted_{ks}.json")["spin"]["cw"]["predicted_spin_coherence_time"]
     check(f"k_s {ks}: tracked SCT (s)", r["spin_coherence_time"], readme[key][0])
     check(f"k_s {ks}: predicted SCT (s)", predicted, readme[key][1])
+    error = load(f"predicted_{ks}.json")["spin"]["cw"]["predicted_spin_coherence_time_error"]
+    check(f"k_s {ks}: predicted SCT's error estimate (s)", error, readme[key][2])
+    require(f"k_s {ks}: the estimate is below the tracked difference (what it leaves out is larger)",
+            error < abs(predicted - r["spin_coherence_time"]))
     require(f"k_s {ks}: predicted within 0.4 % of tracked", abs(predicted / r["spin_coherence_time"] - 1) < 0.004,
             f"{predicted / r['spin_coherence_time'] - 1:+.1e}")
 

@@ -586,7 +586,9 @@ PredictedRates predict_in_plane_rates(const SpinOptics& so, const Particles& bea
     const double delta = delta_from_ptau(kin, p.ptau);
     const double z = tau_scale * p.tau;
     const auto j = so.actions(p.x, p.px, p.y, p.py, delta);
-    out.rate.push_back(so.averaged_rate(std::sqrt(delta * delta + z * z), j[0], j[1])[1]);
+    const double dhat2 = delta * delta + z * z;
+    out.rate.push_back(so.averaged_rate(std::sqrt(dhat2), j[0], j[1])[1]);
+    out.error.push_back(so.averaged.error[1] * dhat2 + so.action_x.error[1] * j[0] + so.action_y.error[1] * j[1]);
   }
   return out;
 }

@@ -202,6 +202,9 @@ struct SpinOptics {
 /// coherence time, 1 rad over their rms (docs/theory.md, "Spin on the closed orbit").
 struct PredictedRates {
   std::vector<double> rate;   // rad/s, per particle
+  /// Each rate's error from the coefficients' error estimates (their differences' and
+  /// extrapolations' truncation): |dK| delta_hat^2 + |dK_x| J_x + |dK_y| J_y (rad/s).
+  std::vector<double> error;
   std::string not_predicted;  // why there is no prediction ("" when there is)
 };
 /// For particles [first, last) of `beam` at s = 0; omega_s the synchrotron angular

@@ -313,6 +313,17 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
          return r.predicted.rate.empty() ? std::numeric_limits<double>::quiet_NaN()
                                          : spin_coherence_time(r.predicted.rate);
        }},
+      {"predicted_spin_coherence_time_error", "s",
+       "its error from the coefficients' error estimates: the rms of the particles' rate errors (|dK| delta_hat^2 + "
+       "|dK_x| J_x + |dK_y| J_y, which bounds the change of the rms spread) over the spread, times the SCT",
+       K::Real,
+       [](const S& r, std::size_t) {
+         if (r.predicted.rate.empty()) return std::numeric_limits<double>::quiet_NaN();
+         double e2 = 0.0;
+         for (double e : r.predicted.error) e2 += e * e;
+         const double rms_error = std::sqrt(e2 / static_cast<double>(r.predicted.error.size()));
+         return spin_coherence_time(r.predicted.rate) * rms_error / rms_of(r.predicted.rate);
+       }},
       {"spin_rates_not_predicted", "", "why the beam's rates are not predicted (empty when they are)", K::Text, nullptr,
        [](const S& r) {
          return r.predicted_particles == 0 ? std::string("no beam given") : r.predicted.not_predicted;
