@@ -101,6 +101,9 @@ def test_map_mode_from_python_matches_the_elements():
     assert m.map["segments"] == 2 and m.map["elements_tracked"] == 1
     assert m.map["builds"] == 1 and m.map["rebuilds_knob"] == 0 and m.map["rebuilds_ring"] == 0
     assert m.map["build_seconds"] > 0
+    # summary.json's map object, the same mechanism: the form, the order, the domain check.
+    assert m.map["form"] == "symplectic" and m.map["order"] == 3 and m.map["outside_domain"] == 0
+    assert m.map["domain"]["passed"] is True
     assert abs(m.final_sextupole_strength - e.final_sextupole_strength) < 1e-6 * abs(e.final_sextupole_strength)
     assert abs(m.spin_rate_mean - e.spin_rate_mean) < 1e-7
     assert e.threads_used != ""

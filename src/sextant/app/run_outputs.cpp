@@ -14,6 +14,43 @@
 
 namespace sextant {
 
+namespace {
+// summary.json's map object (map mode only): the maps' settings, builds, cost and domain
+// check.
+nlohmann::json map_json(const RunOutcome& run) {
+  const MapStats& m = *run.result.map;
+  const Settings& st = run.scenario.settings();
+  return {{"order", st.tracking.map.order},
+          {"form", static_cast<const std::string&>(st.tracking.map.form)},
+          {"knob_nodes", st.tracking.map.knob_nodes},
+          {"segments", m.segments},
+          {"elements_tracked", m.elements_tracked},
+          {"builds", m.builds},
+          {"rebuilds_knob", m.rebuilds_knob},
+          {"rebuilds_ring", m.rebuilds_ring},
+          {"build_seconds", m.build_seconds},
+          {"tolerance", st.tracking.map.tolerance},
+          {"domain",
+           {{"shadows", m.domain.shadows},
+            {"turns", m.domain.turns},
+            {"spin_rate_error", number_or_null(m.domain.spin_rate_error)},
+            {"vertical_rate_error", number_or_null(m.domain.vertical_rate_error)},
+            {"orbit_error", number_or_null(m.domain.orbit_error)},
+            {"passed", m.domain.passed},
+            {"amplitude_x", number_or_null(m.domain.amplitude_x)},
+            {"amplitude_y", number_or_null(m.domain.amplitude_y)},
+            {"ptau", number_or_null(m.domain.ptau)}}},
+          {"outside_domain", m.outside_domain},
+          {"near_aperture", m.near_aperture},
+          {"build_numerics",
+           {{"nonconverged_steps", m.numerics.nonconverged_steps},
+            {"stalled_steps", m.numerics.stalled_steps},
+            {"newton_fallbacks", m.numerics.newton_fallbacks}}}};
+}
+}  // namespace
+
+std::string map_summary_json(const RunOutcome& run) { return run.result.map ? map_json(run).dump() : ""; }
+
 void write_run_outputs(const std::string& dir, const RunOutcome& run) {
   const Scenario& sc = run.scenario;
   const Ring& ring = run.ring;
@@ -73,36 +110,7 @@ void write_run_outputs(const std::string& dir, const RunOutcome& run) {
                    {"stalled_steps", r.numerics.stalled_steps},
                    {"newton_fallbacks", r.numerics.newton_fallbacks}};
   s["units"]["numerics"] = "integrator steps, counted per particle";
-  if (r.map) {
-    const MapStats& m = *r.map;
-    const Settings& st = run.scenario.settings();
-    s["map"] = {{"order", st.tracking.map.order},
-                {"form", static_cast<const std::string&>(st.tracking.map.form)},
-                {"knob_nodes", st.tracking.map.knob_nodes},
-                {"segments", m.segments},
-                {"elements_tracked", m.elements_tracked},
-                {"builds", m.builds},
-                {"rebuilds_knob", m.rebuilds_knob},
-                {"rebuilds_ring", m.rebuilds_ring},
-                {"build_seconds", m.build_seconds},
-                {"tolerance", st.tracking.map.tolerance},
-                {"domain",
-                 {{"shadows", m.domain.shadows},
-                  {"turns", m.domain.turns},
-                  {"spin_rate_error", number_or_null(m.domain.spin_rate_error)},
-                  {"vertical_rate_error", number_or_null(m.domain.vertical_rate_error)},
-                  {"orbit_error", number_or_null(m.domain.orbit_error)},
-                  {"passed", m.domain.passed},
-                  {"amplitude_x", number_or_null(m.domain.amplitude_x)},
-                  {"amplitude_y", number_or_null(m.domain.amplitude_y)},
-                  {"ptau", number_or_null(m.domain.ptau)}}},
-                {"outside_domain", m.outside_domain},
-                {"near_aperture", m.near_aperture},
-                {"build_numerics",
-                 {{"nonconverged_steps", m.numerics.nonconverged_steps},
-                  {"stalled_steps", m.numerics.stalled_steps},
-                  {"newton_fallbacks", m.numerics.newton_fallbacks}}}};
-  }
+  if (r.map) s["map"] = map_json(run);
   s["warnings"] = run.warnings;
   s["spin_rate_definition"] =
       "least-squares slope of the unwrapped in-plane angle atan2(s_x, s_s) at the polarimeter vs the particle's "

@@ -383,17 +383,10 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
           "map",
           [](const RunOutcome& r) -> py::object {
             if (!r.result.map) return py::none();
-            const MapStats& m = *r.result.map;
-            py::dict d;
-            d["segments"] = m.segments;
-            d["elements_tracked"] = m.elements_tracked;
-            d["builds"] = m.builds;
-            d["rebuilds_knob"] = m.rebuilds_knob;
-            d["rebuilds_ring"] = m.rebuilds_ring;
-            d["build_seconds"] = m.build_seconds;
-            return std::move(d);
+            return py::module_::import("json").attr("loads")(map_summary_json(r));
           },
-          "map mode (tracking.mode = map): the maps' builds and their cost as a dict; None in element mode")
+          "map mode (tracking.mode = map): summary.json's map object as a dict (order, form, the builds and their "
+          "cost, the domain check, outside_domain); None in element mode")
       .def_property_readonly("rate_vs_delta", [](const RunOutcome& r) { return r.summary.rate_vs_delta.c; })
       .def_property_readonly("warnings", [](const RunOutcome& r) { return r.warnings; })
       .def_property_readonly("scenario", [](const RunOutcome& r) { return r.scenario; })
