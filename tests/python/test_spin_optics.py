@@ -269,6 +269,7 @@ def test_invariant_spin_field_api():
         ring.invariant_spin_field(direction="up")
 
 
+@pytest.mark.slow  # 500 turns tracked and a spin optics (13 s under the sanitizers): the main build runs it
 def test_synchrotron_action_coefficient_against_the_tracked_ellipse():
     """beta_z = |eta| c / (beta0 omega_s) is the tracked synchrotron ellipse's tau_max /
     ptau_max (element tracking with RF, a small amplitude), and K_z J_z = K delta_hat^2
