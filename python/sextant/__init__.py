@@ -625,8 +625,10 @@ def _ring_invariant_spin_field(self, x=0.0, px=0.0, y=0.0, py=0.0, delta=0.0, tu
         solution; NaN where its error estimate passes 0.1, linear_why says how many),
         n_linear_error (its one-turn invariance residual over the smallest second-order
         denominator), linear_coefficients (3 x 4: dn/d(x, px, y, py)), n0, spin_tune, tune_x,
-        tune_y, resonance_distance (nu0 +- Q from the nearest integer), map_spin_error (the
-        maps' spin error after 64 turns at the farthest point), why, lost (the points whose
+        tune_y, resonance_distance (nu0 +- Q from the nearest integer), closed_orbit (x, px,
+        y, py), map_spin_error and map_orbit_error (the maps against the elements after 64
+        turns at the farthest point: above 1e-9, or 1e-6 of its excursion, the average is
+        refused), turns, maps, why, linear_why, lost (the points whose
         particles were lost: NaN in both methods), undefined (n0 has no direction: no field).
     """
     arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, px, y, py)))

@@ -297,7 +297,7 @@ def test_optimize_zeroes_chosen_coefficients_by_their_table_names():
     names = "averaged_in_plane_rate_per_delta_hat2,averaged_in_plane_rate_per_jy"
     o = sextant.optimize(knobs="sextupole.qf=-0.1:0.1,sextupole.qd=-0.1:0.1", objective="zero:" + names,
                          set=SMALL_RING, confirm_duration=0)
-    assert o["converged"]
+    assert o["converged"] and o["objective"] == "zero" and o["zeroed"] == names.split(",")
     for n in names.split(","):
         assert abs(o["optimum"][n]) < 1e-4 * abs(o["start"][n]), (n, o["optimum"][n], o["start"][n])
     r = subprocess.run([SX, "optimize", "--knobs", "sextupole.qf", "--objective", "zero:no_such_column"],

@@ -173,6 +173,11 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
 nlohmann::json OptimizeOutcome::to_json() const {
   nlohmann::json j;
   j["objective"] = settings.objective;
+  if (!settings.zero.empty()) {
+    nlohmann::json names = nlohmann::json::array();
+    for (const auto& z : settings.zero) names.push_back(z.name);
+    j["zeroed"] = names;  // the objective zero's coefficients
+  }
   j["beam"] = frame.direction();
   j["minimiser"] = "NLopt LN_BOBYQA";
   j["stop"] = result.stop;
