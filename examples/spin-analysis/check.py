@@ -18,7 +18,7 @@ def load(name):
 
 # Three fixed k_s, tracked and predicted (README: within 0.4 %).
 _, rows = scan("scan")
-readme = {-0.003: ("23.89", "23.86", "0.0010"), -0.0014: ("87.52", "87.62", "0.028"), 0.0: ("26.23", "26.13", "0.0026")}
+readme = {-0.003: ("23.89", "23.86", "0.11"), -0.0014: ("87.52", "87.62", "0.51"), 0.0: ("26.23", "26.13", "0.18")}
 for r, ks in zip(rows, ("-0.003", "-0.0014", "0")):
     key = round(r["ring.sextupole.strength"], 6)
     predicted = load(f"predicted_{ks}.json")["spin"]["cw"]["predicted_spin_coherence_time"]
@@ -26,23 +26,28 @@ for r, ks in zip(rows, ("-0.003", "-0.0014", "0")):
     check(f"k_s {ks}: predicted SCT (s)", predicted, readme[key][1])
     error = load(f"predicted_{ks}.json")["spin"]["cw"]["predicted_spin_coherence_time_error"]
     check(f"k_s {ks}: predicted SCT's error estimate (s)", error, readme[key][2])
-    require(f"k_s {ks}: the estimate is below the tracked difference (what it leaves out is larger)",
-            error < abs(predicted - r["spin_coherence_time"]))
+    require(f"k_s {ks}: the error estimate (omitted orders included) covers the tracked difference",
+            error > abs(predicted - r["spin_coherence_time"]))
     require(f"k_s {ks}: predicted within 0.4 % of tracked", abs(predicted / r["spin_coherence_time"] - 1) < 0.004,
             f"{predicted / r['spin_coherence_time'] - 1:+.1e}")
 
 # The optimiser's three runs, each confirmed by its own tracked run.
 one, two, zero = load("one_family.json"), load("two_families.json"), load("mean_rate.json")
-for name, o, knobs, pred, tracked, evals in (
-        ("one family, sct", one, ["-0.001426"], "87.77", "87.64", "12"),
-        ("two families, sct", two, ["-0.001106", "-0.001006"], "629.0", "626.2", "43"),
-        ("one family, mean_rate", zero, ["-0.001135"], "73.48", "73.62", "13")):
+for name, o, knobs, pred, err, tracked, evals in (
+        ("one family, sct", one, ["-0.001426"], "87.77", "0.49", "87.64", "12"),
+        ("two families, sct", two, ["-0.001106", "-0.001006"], "629.0", "18", "626.2", "43"),
+        ("one family, mean_rate", zero, ["-0.001135"], "73.48", "0.53", "73.62", "13")):
     for k, text in zip(o["knobs"], knobs):
         check(f"{name}: {k['name']} (T/m^2)", k["optimum"], text)
     check(f"{name}: predicted SCT (s)", o["optimum"]["predicted_spin_coherence_time"], pred)
+    check(f"{name}: its error estimate (s)", o["optimum"]["predicted_spin_coherence_time_error"], err)
     check(f"{name}: tracked SCT (s)", o["confirm"]["spin_coherence_time"], tracked)
     check(f"{name}: evaluations", o["evaluations"], evals)
     require(f"{name}: converged, confirmed by tracking", o["converged"] and o["confirmed"], o["verdict"])
+    require(f"{name}: the prediction is in its domain (error below 10 %)", o["prediction_in_domain"])
+    require(f"{name}: the error estimate covers the tracked difference",
+            o["optimum"]["predicted_spin_coherence_time_error"]
+            > abs(o["optimum"]["predicted_spin_coherence_time"] - o["confirm"]["spin_coherence_time"]))
 check("two families over one: SCT ratio", two["optimum"]["predicted_spin_coherence_time"] /
       one["optimum"]["predicted_spin_coherence_time"], "7.2")
 # The zero of the mean rate against the scan's tracked zero crossing (a linear fit over
@@ -107,6 +112,21 @@ check("paper's beam: its k_s (T/m^2)", u["knobs"][0]["optimum"], "-0.0016494")
 check("paper's beam: tracked SCT there (s)", u["confirm"]["spin_coherence_time"], "8.6e3")
 require("paper's beam: not confirmed, and the warning says so",
         not u["confirmed"] and "not confirmed" in open(os.path.join(out, "unconfirmed.stderr")).read())
+# Without tracking the beam: the omitted orders, measured at the optimum, put it outside
+# the prediction's domain, and their estimate is above the spread a longer tracked run
+# finds (the 20 ms run's SCT is short of it).
+check("paper's beam: the predicted SCT's error estimate (s)", u["optimum"]["predicted_spin_coherence_time_error"],
+      "1.6e9")
+check("paper's beam: rms omitted rate estimate (rad/s)", u["optimum"]["predicted_omitted_rate_rms"], "3.4e-5")
+require("paper's beam: outside the prediction's domain, and the warning says so",
+        not u["prediction_in_domain"] and "outside the prediction's domain"
+        in open(os.path.join(out, "unconfirmed.stderr")).read())
+long_run = load(os.path.join("unconfirmed_1s", "summary.json"))
+require("paper's beam: the 1 s run in map mode passed its domain check", long_run["map"]["domain"]["passed"])
+check("paper's beam: tracked SCT over 1 s (s)", long_run["spin_coherence_time"], "4.51e4")
+check("paper's beam: tracked rms rate over 1 s (rad/s)", long_run["spin_rate_rms"], "2.2e-5")
+require("paper's beam: the omitted-orders estimate is above the tracked spread",
+        u["optimum"]["predicted_omitted_rate_rms"] > long_run["spin_rate_rms"])
 table = {"start": ("0.0180", "0.0231", "0.0031"), "one": ("0.0041", "0.0005", "0.0110"),
          "two": ("0.0023", "0.0022", "0.0001")}
 for label, qq in (("start", np.zeros(2)), ("one", np.full(2, one["knobs"][0]["optimum"])), ("two", opt)):

@@ -28,6 +28,11 @@ done
 build/sextant optimize examples/fixed-sextupole-scan/scenario.yaml --knobs sextupole.strength --json \
   > "$OUT/unconfirmed.json.tmp" 2> "$OUT/unconfirmed.stderr"
 mv "$OUT/unconfirmed.json.tmp" "$OUT/unconfirmed.json"
+# The same optimum tracked 1 s (577 synchrotron periods, map mode: 4 s), against which the
+# 20 ms run's SCT and the prediction's own omitted-orders estimate are compared.
+knobs=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["ring_knobs"])' "$OUT/unconfirmed.json")
+build/sextant run examples/fixed-sextupole-scan/scenario.yaml --set "ring.knobs=$knobs" --set tracking.duration=1 \
+  --set tracking.mode=map --set output.hdf5=false -o "$OUT/unconfirmed_1s" -q > /dev/null
 # A second method for the two-family optimum (check.py): the spin optics at three
 # settings near it, from which the coefficients are taken as linear in the two knobs.
 for q in "-0.001 -0.001" "-0.0012 -0.001" "-0.001 -0.0012"; do

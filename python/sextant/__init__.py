@@ -663,7 +663,10 @@ def _ring_spin_optics(self, order=3, step=1e-4, direction="cw", beam=None, track
     track_average : bool
         Also measure the synchrotron-averaged coefficients by tracking one particle with RF
         (tracked_averaged_*, 12 synchrotron periods of four particles, +-step and +-step/2) and say where the
-        formula's differ (averaged_formula_off), as ``sextant optics --spin`` does.
+        formula's differ (averaged_formula_off), as ``sextant optics --spin`` does; with a beam, also
+        measure the orders its prediction omits (predicted_omitted_rate_rms, predicted_check_residual_*:
+        16 particles at the beam's largest amplitudes tracked 24 synchrotron periods), which
+        predicted_spin_coherence_time_error then includes.
 
     Returns
     -------
@@ -700,7 +703,7 @@ def _ring_predicted_sct(self, beam, order=3, direction="cw"):
     InputError
         Where the rates cannot be predicted (no RF, no linear optics), with the reason.
     """
-    d = _sextant.spin_optics(self, order, 1e-4, direction, beam)
+    d = _sextant.spin_optics(self, order, 1e-4, direction, beam, False)
     if d["spin_rates_not_predicted"]:
         raise InputError("predicted_sct: " + d["spin_rates_not_predicted"])
     return d["predicted_spin_coherence_time"]

@@ -280,6 +280,71 @@ TEST(SpinOptics, PredictedRatesFollowTheSynchrotronEllipse) {
   EXPECT_NE(predict_in_plane_rates(so, beam, 0, 2, ring.kinematics(), 0.0).not_predicted, "");
 }
 
+// The orders the expansion omits, measured (check_omitted_orders) for a beam shaped like
+// examples/spin-analysis' (delta_hat up to 1.9e-4, J_x up to 1.6e-6 m, J_y up to 3.3e-7 m;
+// k_s = 0): along delta_hat alone the residual falls by 4 (3.5 to 5) from full to half
+// delta_hat^2 — the expansion is right to second order in delta_hat and the next term is
+// delta_hat^4 (measured 4.3) — and at two points inside the beam's box that are not on the
+// check's axes, pairs tracked separately here (one particle at a time, 24 synchrotron
+// periods, +-delta with betatron phases 0 and pi) differ from the prediction by less than
+// the estimate there, which itself is a small fraction (< 2 %) of the rate's predicted
+// change from the closed orbit's.
+TEST(SpinOptics, OmittedOrdersEstimateCoversTrackedRatesInsideTheBeam) {
+  const Ring ring = build_ring(load_scenario("", {"ring.sextupole.strength=0"}));
+  const SpinOptics so = spin_optics(ring, 3);
+  const OpticsResult o = compute_optics(ring, false);
+  const double omega_s = constants::two_pi * o.synchrotron_tune / ring.revolution_period();
+  const double box[3] = {3.6e-8, 1.6e-6, 3.3e-7};
+  // A particle at (delta_hat^2, J_x, J_y) = f * box, on the closed orbit at +-delta_hat
+  // (tau = 0) with betatron phase 0 (+) or pi (-) in both planes.
+  auto particle = [&](const std::array<double, 3>& f, bool plus) {
+    Vector6 z = closed_orbit(ring, (plus ? 1.0 : -1.0) * std::sqrt(f[0] * box[0]));
+    const double c = plus ? 1.0 : -1.0;
+    const double ax = std::sqrt(2.0 * f[1] * box[1] * so.beta_x), ay = std::sqrt(2.0 * f[2] * box[2] * so.beta_y);
+    z[0] += c * ax, z[1] -= c * ax / so.beta_x * so.alpha_x;
+    z[2] += c * ay, z[3] -= c * ay / so.beta_y * so.alpha_y;
+    ParticleState p = to_state(z);
+    p.tau = 0.0;
+    p.sx = p.sy = 0.0;
+    p.ss = 1.0;
+    return p;
+  };
+  const std::array<double, 3> inside[2] = {{0.5, 0.3, 0.7}, {0.8, 0.8, 0.2}};
+  Particles beam;
+  beam.resize(7);
+  beam.set(0, particle({1, 0, 0}, true));  // the box's corners along each axis
+  beam.set(1, particle({0, 1, 0}, true));
+  beam.set(2, particle({0, 0, 1}, true));
+  for (int i = 0; i < 2; ++i)
+    for (int side = 0; side < 2; ++side) beam.set(3 + 2 * i + side, particle(inside[i], side == 0));
+  PredictedRates pr = predict_in_plane_rates(so, beam, 0, beam.size(), ring.kinematics(), omega_s);
+  ASSERT_EQ(pr.not_predicted, "");
+  check_omitted_orders(ring, so, ring.kinematics(), o.synchrotron_tune, pr);
+  ASSERT_EQ(pr.not_checked, "");
+  ASSERT_EQ(pr.omitted.size(), beam.size());
+  const double ratio = pr.residual[0] / pr.residual_half[0];
+  std::printf("SPIN_OPTICS omitted orders: residuals %.3e %.3e %.3e %.3e rad/s, delta_hat^2 full/half %.3f\n",
+              pr.residual[0], pr.residual[1], pr.residual[2], pr.residual[3], ratio);
+  EXPECT_GT(ratio, 3.5);
+  EXPECT_LT(ratio, 5.0);
+  const int turns = static_cast<int>(std::lround(24.0 / o.synchrotron_tune));
+  for (int i = 0; i < 2; ++i) {
+    const std::size_t a = 3 + 2 * static_cast<std::size_t>(i), b = a + 1;
+    const double tracked = 0.5 * (tracked_rate(ring, beam.get(a), turns, true) + tracked_rate(ring, beam.get(b), turns, true));
+    const double predicted = 0.5 * (pr.rate[a] + pr.rate[b]), estimate = 0.5 * (pr.omitted[a] + pr.omitted[b]);
+    std::printf("SPIN_OPTICS omitted orders at %.1f %.1f %.1f of the box: tracked - predicted %.3e, estimate %.3e rad/s, "
+                "predicted change %.3e rad/s\n",
+                inside[i][0], inside[i][1], inside[i][2], tracked - predicted, estimate, predicted - so.tracked.rate[1]);
+    EXPECT_LT(std::abs(tracked - predicted), estimate) << i;
+    EXPECT_LT(estimate, 0.02 * std::abs(predicted - so.tracked.rate[1])) << i;
+  }
+  // Without RF: not checked, and why.
+  PredictedRates none = pr;
+  check_omitted_orders(ring, so, ring.kinematics(), 0.0, none);
+  EXPECT_NE(none.not_checked, "");
+  EXPECT_TRUE(none.omitted.empty());
+}
+
 namespace {
 double distance(const Vector3& a, const Vector3& b) {
   return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));

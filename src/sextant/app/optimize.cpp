@@ -129,6 +129,19 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
   for (std::size_t i = 0; i < out.settings.knobs.size(); ++i)
     knobs += (knobs.empty() ? "" : ",") + out.settings.knobs[i].name + "=" + shortest(out.result.optimum[i]);
   out.ring_knobs = knobs;
+  const PredictedFigures at = predicted_figures(out.result.at_optimum.predicted);
+  out.prediction_in_domain = at.sct_error <= kConfirmTolerance * at.sct;
+  if (!out.prediction_in_domain && warn) {
+    std::ostringstream w;
+    w.precision(3);
+    w << "the predicted SCT at the optimum (" << at.sct << " s) carries an error estimate of " << at.sct_error
+      << " s, above " << kConfirmTolerance * 100
+      << " % of it: the orders the expansion leaves out (measured by tracked check particles at the beam's largest "
+         "amplitudes) set the spread there, outside the prediction's domain";
+    if (!out.result.at_optimum.predicted.not_checked.empty())
+      w << " (omitted orders not checked: " << out.result.at_optimum.predicted.not_checked << ")";
+    warn(w.str());
+  }
   const double duration = req.confirm_duration < 0 ? s.tracking.duration : req.confirm_duration;
   if (duration > 0) {
     Scenario c = sc;
@@ -187,6 +200,7 @@ nlohmann::json OptimizeOutcome::to_json() const {
   j["ring_knobs"] = ring_knobs;
   j["sct_ratio"] = number_or_null(sct_ratio);
   j["confirmed"] = confirmed;
+  j["prediction_in_domain"] = prediction_in_domain;
   j["verdict"] = verdict;
   nlohmann::json ks = nlohmann::json::array();
   for (std::size_t i = 0; i < settings.knobs.size(); ++i)

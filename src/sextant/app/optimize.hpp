@@ -41,6 +41,11 @@ struct OptimizeOutcome {
   double sct_ratio = std::numeric_limits<double>::quiet_NaN();
   bool confirmed = false;
   std::string verdict;  // what the comparison says, in words (a warning when they disagree)
+  /// The prediction's own check, without the confirming run: its SCT error at the optimum
+  /// (the coefficients' and the omitted orders', predicted_spin_coherence_time_error)
+  /// within kConfirmTolerance of the SCT. Where it is not, the optimum lies where the
+  /// terms the expansion leaves out set the spread (a warning says so).
+  bool prediction_in_domain = false;
   /// Everything above as the JSON optimize --json prints and Python returns.
   nlohmann::json to_json() const;
 };

@@ -466,7 +466,8 @@ int cmd_optimize(const std::string& file, const std::vector<std::string>& sets, 
   const PredictedFigures a = predicted_figures(o.result.at_start.predicted);
   const PredictedFigures b = predicted_figures(o.result.at_optimum.predicted);
   std::printf("start    predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s\n", a.mean, a.rms, a.sct);
-  std::printf("optimum  predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s\n", b.mean, b.rms, b.sct);
+  std::printf("optimum  predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g +- %.2g s\n", b.mean, b.rms, b.sct,
+              b.sct_error);
   std::printf("         %zu evaluations in %.3g s (%s)\n", o.result.history.size(), o.seconds, o.result.stop.c_str());
   std::printf("         --set \"ring.knobs=%s\"\n", o.ring_knobs.c_str());
   if (o.confirm) {

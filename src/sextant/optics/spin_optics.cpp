@@ -450,51 +450,66 @@ struct SynchrotronMean {
   int sign_changes = 0;
   bool lost = false;
 };
-template <std::size_t N>
-std::array<SynchrotronMean, N> synchrotron_means(const Ring& ring, const std::array<double, N>& deltas, int turns) {
-  constexpr std::size_t batches = (N + kLanes - 1) / kLanes;
-  std::array<ParticleStateT<Lanes>, batches> b;
-  for (std::size_t k = 0; k < batches * kLanes; ++k) {  // spare lanes: copies of the first particle
-    ParticleState p = to_state(closed_orbit(ring, deltas[k < N ? k : 0]));
-    p.tau = 0.0;
-    p.sx = 0.0;
-    p.sy = 0.0;
-    p.ss = 1.0;
-    set_lane(b[k / kLanes], static_cast<int>(k % kLanes), p);
-  }
+// A start on the closed orbit at momentum offset delta, tau = 0 (the turning point of its
+// synchrotron oscillation), spin longitudinal.
+ParticleState synchrotron_start(const Ring& ring, double delta) {
+  ParticleState p = to_state(closed_orbit(ring, delta));
+  p.tau = 0.0;
+  p.sx = 0.0;
+  p.sy = 0.0;
+  p.ss = 1.0;
+  return p;
+}
+std::vector<SynchrotronMean> synchrotron_means(const Ring& ring, const std::vector<ParticleState>& starts,
+                                               int turns) {
+  const std::size_t N = starts.size(), batches = (N + kLanes - 1) / kLanes;
   struct Sums {
     double angle = 0, sy = 0, t = 0, a = 0, v = 0, w = 0, ha = 0, hv = 0, hw = 0;
     bool above = false;
     int changes = 0;
   };
-  std::array<Sums, N> acc{};
-  for (std::size_t k = 0; k < N; ++k) acc[k].above = deltas[k] > 0.0;
+  std::vector<Sums> acc(N);
+  for (std::size_t k = 0; k < N; ++k) acc[k].above = starts[k].ptau > 0.0;
   const double t_design = ring.revolution_period();
   const int half = turns / 2;
-  int32_t lost[kLanes];
-  for (int n = 1; n <= turns; ++n) {
-    const double w = birkhoff_weight(n, turns), wh = birkhoff_weight(n, half);
-    for (auto& q : b) {
+  std::vector<char> lost(batches, 0);
+  // Each batch on its own (its lanes' sums are its own): batches in parallel.
+#ifdef _OPENMP
+#pragma omp parallel for schedule(dynamic) if (omp_get_max_threads() > 1 && batches > 1)
+#endif
+  for (std::size_t bi = 0; bi < batches; ++bi) {
+    ParticleStateT<Lanes> q;
+    for (int l = 0; l < kLanes; ++l) {  // spare lanes: copies of the first particle
+      const std::size_t k = bi * kLanes + static_cast<std::size_t>(l);
+      set_lane(q, l, starts[k < N ? k : 0]);
+    }
+    int32_t lost_at[kLanes];
+    for (int n = 1; n <= turns; ++n) {
+      const double w = birkhoff_weight(n, turns), wh = birkhoff_weight(n, half);
       LaneMask alive(true);
-      track_turn_lanes(ring, q, alive, n - 1, {true, true}, lost);
+      track_turn_lanes(ring, q, alive, n - 1, {true, true}, lost_at);
       if (!all(alive)) {
-        std::array<SynchrotronMean, N> none{};
-        for (auto& one : none) one.lost = true;
-        return none;
+        lost[bi] = 1;
+        break;
+      }
+      for (std::size_t k = bi * kLanes; k < N && k < (bi + 1) * kLanes; ++k) {
+        const ParticleState p = lane(q, static_cast<int>(k % kLanes));
+        Sums& s = acc[k];
+        const double an = std::atan2(p.sx, p.ss), tn = n * t_design - p.tau / constants::c;
+        const double da = std::remainder(an - s.angle, constants::two_pi), dv = p.sy - s.sy, dt = tn - s.t;
+        s.a += w * da, s.v += w * dv, s.w += w * dt;
+        s.ha += wh * da, s.hv += wh * dv, s.hw += wh * dt;
+        s.angle = an, s.sy = p.sy, s.t = tn;
+        if ((p.ptau > 0.0) != s.above) s.above = !s.above, ++s.changes;
       }
     }
-    for (std::size_t k = 0; k < N; ++k) {
-      const ParticleState p = lane(b[k / kLanes], static_cast<int>(k % kLanes));
-      Sums& s = acc[k];
-      const double an = std::atan2(p.sx, p.ss), tn = n * t_design - p.tau / constants::c;
-      const double da = std::remainder(an - s.angle, constants::two_pi), dv = p.sy - s.sy, dt = tn - s.t;
-      s.a += w * da, s.v += w * dv, s.w += w * dt;
-      s.ha += wh * da, s.hv += wh * dv, s.hw += wh * dt;
-      s.angle = an, s.sy = p.sy, s.t = tn;
-      if ((p.ptau > 0.0) != s.above) s.above = !s.above, ++s.changes;
-    }
   }
-  std::array<SynchrotronMean, N> out;
+  std::vector<SynchrotronMean> out(N);
+  for (char l : lost)
+    if (l) {
+      for (auto& one : out) one.lost = true;
+      return out;
+    }
   for (std::size_t k = 0; k < N; ++k)
     out[k] = {acc[k].a / acc[k].w, acc[k].v / acc[k].w, acc[k].ha / acc[k].hw, acc[k].hv / acc[k].hw, acc[k].changes};
   return out;
@@ -518,7 +533,9 @@ void track_synchrotron_average(const Ring& ring, SpinOptics& so, double synchrot
   // in-plane one is 2500 times the averaged part at 1e-4 on the paper's ring), which
   // the Birkhoff mean would otherwise need many more periods to suppress.
   const double h = so.step;
-  const auto m = synchrotron_means<4>(ring, std::array<double, 4>{h, -h, 0.5 * h, -0.5 * h}, so.averaged_turns);
+  std::vector<ParticleState> starts;
+  for (double d : {h, -h, 0.5 * h, -0.5 * h}) starts.push_back(synchrotron_start(ring, d));
+  const auto m = synchrotron_means(ring, starts, so.averaged_turns);
   for (const SynchrotronMean& one : m)
     if (one.lost) {
       so.averaged_not_tracked = "a particle at delta_hat = " + std::to_string(h) + " or half that is lost with RF";
@@ -589,8 +606,105 @@ PredictedRates predict_in_plane_rates(const SpinOptics& so, const Particles& bea
     const double dhat2 = delta * delta + z * z;
     out.rate.push_back(so.averaged_rate(std::sqrt(dhat2), j[0], j[1])[1]);
     out.error.push_back(so.averaged.error[1] * dhat2 + so.action_x.error[1] * j[0] + so.action_y.error[1] * j[1]);
+    out.amplitude.push_back({dhat2, j[0], j[1]});
   }
   return out;
+}
+
+void check_omitted_orders(const Ring& ring, const SpinOptics& so, const Kinematics& kin, double synchrotron_tune,
+                          PredictedRates& p, int periods) {
+  p.omitted.clear();
+  p.residual = p.residual_half = {};
+  if (p.rate.empty()) {
+    p.not_checked = "no prediction to check";
+    return;
+  }
+  if (!(synchrotron_tune > 0.0)) {
+    p.not_checked = "no RF: no synchrotron oscillation to average over";
+    return;
+  }
+  if (1.0 / synchrotron_tune > 20000.0) {
+    p.not_checked = "the synchrotron period is longer than 20000 turns";
+    return;
+  }
+  // The check point: the beam's largest delta_hat^2, J_x, J_y.
+  std::array<double, 3> box{};
+  for (const auto& a : p.amplitude)
+    for (int k = 0; k < 3; ++k) box[k] = std::max(box[k], a[k]);
+  // Directions 0, 1, 2: delta_hat^2, J_x, J_y alone; 3: all three. Scales 1 and 1/2 in q;
+  // each a pair (+delta_hat, betatron phase 0) and (-delta_hat, phase pi).
+  std::vector<ParticleState> starts;
+  for (int d = 0; d < 4; ++d)
+    for (int scale = 0; scale < 2; ++scale)
+      for (int side = 0; side < 2; ++side) {
+        const double f = scale == 0 ? 1.0 : 0.5, sign = side == 0 ? 1.0 : -1.0, psi = side == 0 ? 0.0 : constants::pi;
+        const double dhat2 = d == 0 || d == 3 ? f * box[0] : 0.0, jx = d == 1 || d == 3 ? f * box[1] : 0.0,
+                     jy = d == 2 || d == 3 ? f * box[2] : 0.0;
+        Vector6 z = closed_orbit(ring, sign * std::sqrt(dhat2));
+        z = ellipse_start(z, 0, std::sqrt(2.0 * jx * so.beta_x), so.beta_x, so.alpha_x, psi);
+        z = ellipse_start(z, 1, std::sqrt(2.0 * jy * so.beta_y), so.beta_y, so.alpha_y, psi);
+        ParticleState q = to_state(z);
+        q.tau = 0.0;
+        q.sx = q.sy = 0.0;
+        q.ss = 1.0;
+        starts.push_back(q);
+      }
+  const int turns = static_cast<int>(std::lround(periods / synchrotron_tune));
+  const std::vector<SynchrotronMean> m = synchrotron_means(ring, starts, turns);
+  for (std::size_t k = 0; k < m.size(); ++k) {
+    if (m[k].lost) {
+      p.not_checked = "a check particle at the beam's largest amplitudes is lost with RF";
+      return;
+    }
+    const std::size_t d = k / 4;  // directions 0 and 3 have a momentum oscillation
+    if ((d == 0 || d == 3) && box[0] > 0.0 && m[k].sign_changes < periods) {
+      p.not_checked = "a check particle at the beam's largest delta_hat is outside the RF bucket";
+      return;
+    }
+  }
+  // The prediction for the same starts, by the same function as the beam's.
+  Particles checks;
+  checks.resize(starts.size());
+  for (std::size_t k = 0; k < starts.size(); ++k) checks.set(k, starts[k]);
+  const PredictedRates at =
+      predict_in_plane_rates(so, checks, 0, starts.size(), kin, constants::two_pi * synchrotron_tune / ring.revolution_period());
+  // Residual and the tracked mean's own error, per direction and scale (pair means).
+  double r[4][2], e[4][2];
+  for (int d = 0; d < 4; ++d)
+    for (int scale = 0; scale < 2; ++scale) {
+      const std::size_t k = 4 * d + 2 * scale;
+      const double tracked = 0.5 * (m[k].in_plane + m[k + 1].in_plane);
+      const double half_turns = 0.5 * (m[k].half_in_plane + m[k + 1].half_in_plane);
+      r[d][scale] = tracked - 0.5 * (at.rate[k] + at.rate[k + 1]);
+      e[d][scale] = std::abs(tracked - half_turns);
+    }
+  // A q + B q^2 through R(1) and R(1/2): A = 4 R(1/2) - R(1), B = 2 R(1) - 4 R(1/2); the
+  // tracked error carried the same way.
+  struct Fit {
+    double a, b;
+  };
+  auto fit = [](double r1, double rh, double e1, double eh) {
+    return Fit{std::abs(4.0 * rh - r1) + 4.0 * eh + e1, std::abs(2.0 * r1 - 4.0 * rh) + 2.0 * e1 + 4.0 * eh};
+  };
+  Fit axis[3], cross;
+  double cr[2] = {r[3][0], r[3][1]}, ce[2] = {e[3][0], e[3][1]};
+  for (int a = 0; a < 3; ++a) {
+    axis[a] = fit(r[a][0], r[a][1], e[a][0], e[a][1]);
+    for (int scale = 0; scale < 2; ++scale) cr[scale] -= r[a][scale], ce[scale] += e[a][scale];
+  }
+  cross = fit(cr[0], cr[1], ce[0], ce[1]);
+  for (int d = 0; d < 4; ++d) p.residual[d] = r[d][0], p.residual_half[d] = r[d][1];
+  for (const auto& amp : p.amplitude) {
+    double q[3], sum = 0.0, qmax = 0.0, pair = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      q[a] = box[a] > 0.0 ? amp[a] / box[a] : 0.0;
+      sum += axis[a].a * q[a] + axis[a].b * q[a] * q[a];
+      qmax = std::max(qmax, q[a]);
+      for (int b = 0; b < a; ++b) pair = std::max(pair, q[a] * q[b]);
+    }
+    p.omitted.push_back(sum + cross.a * qmax + cross.b * pair);
+  }
+  p.not_checked.clear();
 }
 namespace {
 // The first-order invariant spin field about the closed orbit (X M4 - R0 X = C, see the

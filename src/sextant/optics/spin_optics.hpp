@@ -205,13 +205,40 @@ struct PredictedRates {
   /// Each rate's error from the coefficients' error estimates (their differences' and
   /// extrapolations' truncation): |dK| delta_hat^2 + |dK_x| J_x + |dK_y| J_y (rad/s).
   std::vector<double> error;
+  /// Each particle's delta_hat^2, J_x, J_y (1, m, m): where it sits in the expansion.
+  std::vector<std::array<double, 3>> amplitude;
   std::string not_predicted;  // why there is no prediction ("" when there is)
+  /// The orders the expansion leaves out (cross terms J delta_hat^2, J_x J_y, the next
+  /// orders in delta_hat and J, the formula's own error), measured by check_omitted_orders:
+  /// per particle an estimate of |tracked - predicted| (rad/s); empty when not checked.
+  std::vector<double> omitted;
+  /// Tracked - predicted at the check points (the beam's largest delta_hat^2, J_x, J_y,
+  /// each alone and all three together), at full and at half scale (rad/s).
+  std::array<double, 4> residual{}, residual_half{};
+  std::string not_checked = "not requested";  // why `omitted` is empty ("" when it is not)
 };
 /// For particles [first, last) of `beam` at s = 0; omega_s the synchrotron angular
 /// frequency (rad/s): without RF (omega_s = 0) no prediction (the averages need the
 /// synchrotron oscillation), and none without the betatron terms.
 PredictedRates predict_in_plane_rates(const SpinOptics& so, const Particles& beam, std::size_t first, std::size_t last,
                                       const Kinematics& kin, double synchrotron_omega);
+
+/// Measures the orders the expansion omits, for a beam already predicted (p): particles at
+/// the beam's largest delta_hat^2, J_x and J_y (over its particles), each alone and all
+/// three together, at that scale and at half of it, are tracked with RF (element mode,
+/// `periods` synchrotron periods; pairs at +-delta_hat and betatron phases 0 and pi, whose
+/// mean cancels the first-order oscillations) and their weighted Birkhoff-mean in-plane
+/// rates compared with the prediction. In the scaled amplitudes q (each particle's
+/// delta_hat^2, J_x, J_y over the check point's) the residual of each direction is fitted
+/// as A q + B q^2 from the two scales (A: e.g. the formula's error in K; B: the quartic
+/// terms), and what the three directions alone do not explain of the combined point as
+/// the cross terms. Per particle: sum over the directions of |A| q + |B| q^2, plus the
+/// cross part's |A| max q + |B| max(q_a q_b), each with the tracked means' own error
+/// (their change from half the turns) carried the same way. Not checked (not_checked says
+/// why) without RF, with a synchrotron period over 20000 turns, when a check particle is
+/// lost or leaves the RF bucket.
+void check_omitted_orders(const Ring& ring, const SpinOptics& so, const Kinematics& kin, double synchrotron_tune,
+                          PredictedRates& p, int periods = 24);
 
 /// One beam's spin optics and its frame: what optics --spin and Ring.spin_optics report
 /// (run/result_tables.hpp spin_optics_columns: vertical quantities in the lab frame, y up,

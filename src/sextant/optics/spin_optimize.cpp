@@ -27,6 +27,7 @@ BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const 
   if (beam) {
     b.predicted = predict_in_plane_rates(b.so, *beam, 0, beam->size(), r.kinematics(), omega_s);
     b.predicted_particles = beam->size();
+    if (track_average) check_omitted_orders(r, b.so, r.kinematics(), o.synchrotron_tune, b.predicted);
   }
   return b;
 }
@@ -34,12 +35,19 @@ BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const 
 PredictedFigures predicted_figures(const PredictedRates& p) {
   PredictedFigures f;
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  if (p.rate.empty()) return {nan, nan, nan};
-  for (double r : p.rate) f.mean += r;
-  f.mean /= static_cast<double>(p.rate.size());
+  if (p.rate.empty()) return {nan, nan, nan, nan};
+  const auto n = static_cast<double>(p.rate.size());
+  double e2 = 0.0;
+  for (std::size_t i = 0; i < p.rate.size(); ++i) {
+    f.mean += p.rate[i];
+    const double e = p.error[i] + (p.omitted.empty() ? 0.0 : p.omitted[i]);
+    e2 += e * e;
+  }
+  f.mean /= n;
   for (double r : p.rate) f.rms += (r - f.mean) * (r - f.mean);
-  f.rms = std::sqrt(f.rms / static_cast<double>(p.rate.size()));
+  f.rms = std::sqrt(f.rms / n);
   f.sct = f.rms > 0 ? 1.0 / f.rms : std::numeric_limits<double>::infinity();
+  f.sct_error = f.sct * std::sqrt(e2 / n) / f.rms;
   return f;
 }
 
@@ -85,11 +93,12 @@ double objective_of(const Problem& p, const BeamSpinOptics& b, const PredictedFi
   return sum;
 }
 
-BeamSpinOptics evaluate(const Problem& p, const double* x) {
+// The spin optics at knobs x; `check`: with the tracked checks (the optimum's).
+BeamSpinOptics evaluate(const Problem& p, const double* x, bool check = false) {
   Ring r = *p.ring;
   for (std::size_t i = 0; i < p.s->knobs.size(); ++i) r.set_knob(p.s->knobs[i].name, x[i]);
   r.prepare();
-  return beam_spin_optics(r, p.frame, p.s->order, p.beam);
+  return beam_spin_optics(r, p.frame, p.s->order, p.beam, 1e-4, check);
 }
 
 double nlopt_objective(unsigned n, const double* x, double*, void* data) {
@@ -195,7 +204,7 @@ SpinOptimizeResult optimize_spin(const Ring& ring, Frame frame, const Particles&
   out.stop = stop_reason(r);
   out.converged = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
   out.optimum = x;
-  out.at_optimum = evaluate(p, x.data());
+  out.at_optimum = evaluate(p, x.data(), true);
   return out;
 }
 }  // namespace sextant

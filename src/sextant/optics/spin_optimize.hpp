@@ -22,15 +22,21 @@ namespace sextant {
 /// The spin optics of one beam of `ring` (the clockwise ring: the counter-clockwise beam
 /// gets Ring::counter_rotating of it) and, when `beam` is given (in that beam's frame),
 /// its particles' predicted rates: what optics --spin, Ring.predicted_sct and the
-/// optimiser share (`step`: spin_optics' momentum step). track_average: the synchrotron
-/// average measured beside the formula (track_synchrotron_average; optics --spin and
-/// Ring.spin_optics do, the optimiser does not).
+/// optimiser share (`step`: spin_optics' momentum step). track_average: the tracked
+/// checks — the synchrotron average measured beside the formula
+/// (track_synchrotron_average) and, with a beam, the orders its prediction omits
+/// (check_omitted_orders); optics --spin, Ring.spin_optics and the optimiser's optimum
+/// do, the optimiser's other evaluations do not.
 BeamSpinOptics beam_spin_optics(const Ring& ring, Frame frame, int order, const Particles* beam, double step = 1e-4,
                                 bool track_average = false);
 
 /// The figures of a prediction the optimiser and its reports use.
 struct PredictedFigures {
   double mean = 0, rms = 0, sct = 0;  // rad/s, rad/s, s (1 rad over rms; inf when rms = 0)
+  /// The SCT's error (s): the rms over the beam of each rate's error (its coefficients'
+  /// estimate, plus the omitted orders' where check_omitted_orders ran), over the rms
+  /// spread, times the SCT (the rms of the errors bounds the change of the rms spread).
+  double sct_error = 0;
 };
 PredictedFigures predicted_figures(const PredictedRates& p);
 

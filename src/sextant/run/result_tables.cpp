@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "sextant/optics/spin_optimize.hpp"
 #include "sextant/run/beam_run.hpp"
 
 namespace sextant {
@@ -166,6 +167,15 @@ double rms_of(const std::vector<double>& v) {
   for (double x : v) s += (x - m) * (x - m);
   return v.empty() ? m : std::sqrt(s / static_cast<double>(v.size()));
 }
+double rms_about_zero(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return std::sqrt(s / static_cast<double>(v.size()));
+}
+// The omitted orders' check residual of direction d (NaN where not checked).
+double check_residual(const BeamSpinOptics& r, int d) {
+  return r.predicted.omitted.empty() ? std::numeric_limits<double>::quiet_NaN() : r.predicted.residual[d];
+}
 // Component 1 of a rate's derivative (Omega_y: the in-plane rate) as it is, component 0 as
 // the vertical rate -Omega_x in the lab frame (rates about x turn s_s into -s_y), and their
 // truncation errors.
@@ -314,16 +324,31 @@ const std::vector<Column<BeamSpinOptics>>& spin_optics_columns() {
                                          : spin_coherence_time(r.predicted.rate);
        }},
       {"predicted_spin_coherence_time_error", "s",
-       "its error from the coefficients' error estimates: the rms of the particles' rate errors (|dK| delta_hat^2 + "
-       "|dK_x| J_x + |dK_y| J_y, which bounds the change of the rms spread) over the spread, times the SCT",
+       "its error: the rms of the particles' rate errors (the coefficients' estimates |dK| delta_hat^2 + |dK_x| J_x "
+       "+ |dK_y| J_y, plus the omitted orders' where they were checked; their rms bounds the change of the rms "
+       "spread) over the spread, times the SCT",
+       K::Real,
+       [](const S& r, std::size_t) { return predicted_figures(r.predicted).sct_error; }},
+      {"predicted_omitted_rate_rms", "rad/s",
+       "the rms over the beam of the orders the expansion omits (cross terms, next orders, the formula's error), "
+       "estimated per particle from tracked check particles at the beam's largest amplitudes; NaN: not checked",
        K::Real,
        [](const S& r, std::size_t) {
-         if (r.predicted.rate.empty()) return std::numeric_limits<double>::quiet_NaN();
-         double e2 = 0.0;
-         for (double e : r.predicted.error) e2 += e * e;
-         const double rms_error = std::sqrt(e2 / static_cast<double>(r.predicted.error.size()));
-         return spin_coherence_time(r.predicted.rate) * rms_error / rms_of(r.predicted.rate);
+         return r.predicted.omitted.empty() ? std::numeric_limits<double>::quiet_NaN() : rms_about_zero(r.predicted.omitted);
        }},
+      {"predicted_check_residual_delta", "rad/s",
+       "tracked - predicted averaged in-plane rate of check particles at the beam's largest delta_hat (pair +-delta_hat, "
+       "24 synchrotron periods, element mode); NaN: not checked",
+       K::Real, [](const S& r, std::size_t) { return check_residual(r, 0); }},
+      {"predicted_check_residual_jx", "rad/s", "the same at the beam's largest J_x", K::Real,
+       [](const S& r, std::size_t) { return check_residual(r, 1); }},
+      {"predicted_check_residual_jy", "rad/s", "the same at the beam's largest J_y", K::Real,
+       [](const S& r, std::size_t) { return check_residual(r, 2); }},
+      {"predicted_check_residual_all", "rad/s", "the same at all three together", K::Real,
+       [](const S& r, std::size_t) { return check_residual(r, 3); }},
+      {"predicted_omitted_not_checked", "", "why predicted_omitted_rate_rms is not measured (empty when it is)", K::Text,
+       nullptr,
+       [](const S& r) { return r.predicted_particles == 0 ? std::string("no beam given") : r.predicted.not_checked; }},
       {"spin_rates_not_predicted", "", "why the beam's rates are not predicted (empty when they are)", K::Text, nullptr,
        [](const S& r) {
          return r.predicted_particles == 0 ? std::string("no beam given") : r.predicted.not_predicted;
