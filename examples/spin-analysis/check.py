@@ -105,6 +105,33 @@ check("two families: predicted rms spread (rad/s)", two["optimum"]["predicted_sp
 require("two families: tracked SCT within 0.5 % of the predicted", abs(two["sct_ratio"] - 1) < 0.005,
         f"{two['sct_ratio'] - 1:+.1e}")
 
+# Both beams: the ccw beam sees QF and QD with their roles exchanged (magnetic fields turn
+# with the velocity), so the families' difference that zeroes K_y for one beam moves it
+# the other way for the other; the sum of the two variances is least on the one-family
+# line (qf = qd).
+both = load("both_beams.json")
+check("both beams: evaluations", both["evaluations"], "42")
+for k, text in zip(both["knobs"], ("-0.0014241", "-0.0014237")):
+    check(f"both beams: {k['name']} (T/m^2)", k["optimum"], text)
+for name, pred, tracked_ratio in (("cw", "88.17", "0.9985"), ("ccw", "87.43", "0.9978")):
+    b = both["beams"][name]
+    check(f"both beams: {name} predicted SCT (s)", b["optimum"]["predicted_spin_coherence_time"], pred)
+    check(f"both beams: {name} tracked over predicted SCT", b["sct_ratio"], tracked_ratio)
+require("both beams: converged, confirmed for both, in the prediction's domain",
+        both["beam"] == "both" and both["converged"] and both["confirmed"] and both["prediction_in_domain"],
+        both["verdict"])
+at_cw, swapped = load("both_cw_optimum.json")["spin"], load("both_swapped.json")["spin"]
+check("cw beam's two-family optimum: cw SCT (s)", at_cw["cw"]["predicted_spin_coherence_time"], "629.0")
+check("cw beam's two-family optimum: ccw SCT (s)", at_cw["ccw"]["predicted_spin_coherence_time"], "34.3")
+check("knobs swapped: cw SCT (s)", swapped["cw"]["predicted_spin_coherence_time"], "33.9")
+check("knobs swapped: ccw SCT (s)", swapped["ccw"]["predicted_spin_coherence_time"], "625.2")
+# The ccw beam's K_y at the cw optimum from the cw beam's linear model with the knobs
+# exchanged: K_y(cw opt) + dK_y/dqf (qd - qf) + dK_y/dqd (qf - qd).
+ky_swap = at_cw["cw"]["averaged_in_plane_rate_per_jy"] + A[3][0] * (opt[1] - opt[0]) + A[3][1] * (opt[0] - opt[1])
+require("ccw beam's K_y at the cw optimum within 2 % of the cw model with the knobs exchanged",
+        abs(at_cw["ccw"]["averaged_in_plane_rate_per_jy"] / ky_swap - 1) < 0.02,
+        f"{at_cw['ccw']['averaged_in_plane_rate_per_jy']:.4g} against {ky_swap:.4g}")
+
 # Outside the domain: the paper's beam, its spread cancelled to what the expansion omits.
 u = load("unconfirmed.json")
 check("paper's beam: predicted SCT at the optimum (s)", u["optimum"]["predicted_spin_coherence_time"], "6.8e6")

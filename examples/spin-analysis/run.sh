@@ -22,6 +22,18 @@ for case in "one_family sextupole.strength sct" "two_families sextupole.qf,sextu
   build/sextant optimize $SC --knobs "$2" --objective "$3" --json > "$OUT/$1.json.tmp"
   mv "$OUT/$1.json.tmp" "$OUT/$1.json"
 done
+# Both beams (beam.direction: both): the two families for the sum of the two beams'
+# variances; and the spin optics of both beams at the cw beam's two-family optimum and
+# at the same knobs swapped (the ccw beam sees QF and QD with their roles exchanged).
+build/sextant optimize $SC --knobs sextupole.qf,sextupole.qd --set beam.direction=both --json > "$OUT/both_beams.json.tmp"
+mv "$OUT/both_beams.json.tmp" "$OUT/both_beams.json"
+read -r qf qd < <(/usr/bin/python3 -c 'import json, sys; k = json.load(open(sys.argv[1]))["knobs"]; print(k[0]["optimum"], k[1]["optimum"])' "$OUT/two_families.json")
+for q in "cw_optimum $qf $qd" "swapped $qd $qf"; do
+  set -- $q
+  build/sextant optics $SC --set "ring.knobs=sextupole.qf=$2,sextupole.qd=$3" --set beam.direction=both --spin --json \
+    > "$OUT/both_$1.json.tmp"
+  mv "$OUT/both_$1.json.tmp" "$OUT/both_$1.json"
+done
 # Outside the prediction's domain: the paper's beam (no emittance), whose spread one
 # family cancels to the terms the expansion leaves out; the tracked run disagrees and
 # the optimiser says so (a warning; "confirmed": false).

@@ -347,10 +347,14 @@ def optimize(path=None, knobs="sextupole.strength", objective="sct", set=None, m
     Returns
     -------
     dict
-        As ``sextant optimize --json``: knobs (start, optimum, bounds), start and optimum
-        (``TABLES["spin_optics"]``), history (every evaluation), confirm (the tracked run's
-        summary), sct_ratio, confirmed, verdict, ring_knobs (the ``ring.knobs`` setting of
-        the optimum).
+        As ``sextant optimize --json``: knobs (start, optimum, bounds), beam (cw, ccw or
+        both: with ``beam.direction: both`` the objective sums over the two beams), start and
+        optimum (``TABLES["spin_optics"]``, the first beam's: cw when both), beams (each
+        beam's start, optimum and sct_ratio by name), history (every evaluation), confirm
+        (the tracked run's summary), sct_ratio, confirmed (every beam's), verdict,
+        prediction_in_domain (the predicted SCT's error, omitted orders included, within
+        10 % of it at the optimum for every beam), ring_knobs (the ``ring.knobs`` setting
+        of the optimum).
     """
     import json
     import warnings

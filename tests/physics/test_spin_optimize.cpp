@@ -92,11 +92,11 @@ TEST(SpinOptimize, OneFamilyOptimumAgainstTheRatesFittedInTheKnob) {
   EXPECT_NEAR(sct.optimum[0], k_sct, 1e-4 * std::abs(k_sct)) << "model optimum " << k_sct;
   EXPECT_NEAR(zero.optimum[0], k_mean, 1e-4 * std::abs(k_mean)) << "model zero " << k_mean;
   // The optimum improves on the start, and the history holds every evaluation.
-  const PredictedFigures f0 = predicted_figures(sct.at_start.predicted), f1 = predicted_figures(sct.at_optimum.predicted);
+  const PredictedFigures f0 = predicted_figures(sct.at_start().predicted), f1 = predicted_figures(sct.at_optimum().predicted);
   EXPECT_GT(f1.sct, 10.0 * f0.sct);
   EXPECT_GE(sct.history.size(), 3u);
   double best_seen = 0;
-  for (const auto& h : sct.history) best_seen = std::max(best_seen, h.figures.sct);
+  for (const auto& h : sct.history) best_seen = std::max(best_seen, h.figures().sct);
   EXPECT_NEAR(f1.sct, best_seen, 1e-9 * best_seen);
 }
 
@@ -153,7 +153,7 @@ TEST(SpinOptimize, TwoFamiliesZeroTwoChosenCoefficients) {
   at.set_knob("sextupole.qf", r.optimum[0]);
   at.set_knob("sextupole.qd", r.optimum[1]);
   const BeamSpinOptics b = beam_spin_optics(at, Frame::cw(), 3, &beam);
-  const double k0 = k(r.at_start), ky0 = ky(r.at_start);
+  const double k0 = k(r.at_start()), ky0 = ky(r.at_start());
   std::printf("ZERO qf %.6g qd %.6g: K %.3e (start %.3e), K_y %.3e (start %.3e), %zu evaluations\n", r.optimum[0],
               r.optimum[1], k(b), k0, ky(b), ky0, r.history.size());
   EXPECT_LT(std::abs(k(b)), 1e-4 * std::abs(k0));

@@ -86,7 +86,9 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
   OptimizeOutcome out;
   const Settings& s = sc.settings();
   const Ring ring = build_ring(sc);
-  out.frame = s.beam.direction == "ccw" ? Frame::ccw() : Frame::cw();
+  // The stored beams: each is predicted, and the objective sums over them.
+  if (s.beam.direction != "ccw") out.frames.push_back(Frame::cw());
+  if (s.beam.direction != "cw") out.frames.push_back(Frame::ccw());
   out.settings.knobs = parse_knobs(req.knobs, ring);
   out.settings.objective = req.objective;
   // zero:NAME,...: the spin-optics table's columns, read through the table's own getters
@@ -112,11 +114,15 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
   }
   out.settings.order = static_cast<int>(s.tracking.map.order);
   out.settings.max_evaluations = req.max_evaluations;
-  std::vector<double> deltas;
-  const Ring beam_ring = out.frame.counter_rotating ? ring.counter_rotating() : ring;
-  const Particles beam = build_beam(sc, beam_ring, deltas, out.frame, warn);
+  std::vector<Particles> beams;
+  for (const Frame f : out.frames) {
+    std::vector<double> deltas;
+    beams.push_back(build_beam(sc, f.counter_rotating ? ring.counter_rotating() : ring, deltas, f, warn));
+  }
+  std::vector<OptimizedBeam> optimized;
+  for (std::size_t k = 0; k < beams.size(); ++k) optimized.push_back({out.frames[k], &beams[k]});
   const auto t0 = std::chrono::steady_clock::now();
-  out.result = optimize_spin(ring, out.frame, beam, out.settings, progress);
+  out.result = optimize_spin(ring, optimized, out.settings, progress);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // ring.knobs at the optimum: the scenario's own settings of other knobs kept.
   std::string knobs;
@@ -129,17 +135,19 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
   for (std::size_t i = 0; i < out.settings.knobs.size(); ++i)
     knobs += (knobs.empty() ? "" : ",") + out.settings.knobs[i].name + "=" + shortest(out.result.optimum[i]);
   out.ring_knobs = knobs;
-  const PredictedFigures at = predicted_figures(out.result.at_optimum.predicted);
-  out.prediction_in_domain = at.sct_error <= kConfirmTolerance * at.sct;
-  if (!out.prediction_in_domain && warn) {
+  out.prediction_in_domain = true;
+  for (const BeamSpinOptics& b : out.result.optimum_optics) {
+    const PredictedFigures at = predicted_figures(b.predicted);
+    if (at.sct_error <= kConfirmTolerance * at.sct) continue;
+    out.prediction_in_domain = false;
+    if (!warn) continue;
     std::ostringstream w;
     w.precision(3);
-    w << "the predicted SCT at the optimum (" << at.sct << " s) carries an error estimate of " << at.sct_error
-      << " s, above " << kConfirmTolerance * 100
+    w << "the " << b.frame.direction() << " beam's predicted SCT at the optimum (" << at.sct
+      << " s) carries an error estimate of " << at.sct_error << " s, above " << kConfirmTolerance * 100
       << " % of it: the orders the expansion leaves out (measured by tracked check particles at the beam's largest "
          "amplitudes) set the spread there, outside the prediction's domain";
-    if (!out.result.at_optimum.predicted.not_checked.empty())
-      w << " (omitted orders not checked: " << out.result.at_optimum.predicted.not_checked << ")";
+    if (!b.predicted.not_checked.empty()) w << " (omitted orders not checked: " << b.predicted.not_checked << ")";
     warn(w.str());
   }
   const double duration = req.confirm_duration < 0 ? s.tracking.duration : req.confirm_duration;
@@ -157,24 +165,32 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
     out.confirm = std::make_unique<RunOutcome>(run_scenario(c, opt));
     out.confirm_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     out.confirm_scenario = c;
-    const double predicted = predicted_figures(out.result.at_optimum.predicted).sct;
-    const BeamResult& r = out.confirm->result;
-    out.sct_ratio = r.spin_coherence_time / predicted;
-    out.confirmed = std::abs(out.sct_ratio - 1.0) <= kConfirmTolerance;
+    // The run's beams in the order of out.frames (cw first when both are stored).
+    const std::vector<const BeamResult*> tracked = out.confirm->result.beams();
+    out.confirmed = true;
     std::ostringstream v;
     v.precision(4);
-    if (out.confirmed) {
-      v << "the tracked SCT is " << out.sct_ratio << " times the predicted one (within " << kConfirmTolerance * 100
-        << " %)";
-    } else {
-      v << "the tracked SCT (" << r.spin_coherence_time << " s) is " << out.sct_ratio << " times the predicted one ("
-        << predicted << " s), outside " << kConfirmTolerance * 100
-        << " %: the optimum is not confirmed. Where the minimiser cancels the terms the prediction has, what is left "
-           "is set by the terms it leaves out (higher orders in delta_hat and the actions, their cross terms) or is "
-           "below what a tracked run of "
-        << r.fit_synchrotron_periods
-        << " synchrotron periods resolves; docs/theory.md, \"Knobs from the spin optics\"";
+    for (std::size_t k = 0; k < out.frames.size() && k < tracked.size(); ++k) {
+      const double predicted = predicted_figures(out.result.optimum_optics[k].predicted).sct;
+      const BeamResult& r = *tracked[k];
+      const double ratio = r.spin_coherence_time / predicted;
+      out.sct_ratios.push_back(ratio);
+      const bool ok = std::abs(ratio - 1.0) <= kConfirmTolerance;
+      out.confirmed = out.confirmed && ok;
+      if (out.frames.size() > 1) v << (k ? "; " : "") << out.frames[k].direction() << ": ";
+      if (ok) {
+        v << "the tracked SCT is " << ratio << " times the predicted one (within " << kConfirmTolerance * 100 << " %)";
+      } else {
+        v << "the tracked SCT (" << r.spin_coherence_time << " s) is " << ratio << " times the predicted one ("
+          << predicted << " s), outside " << kConfirmTolerance * 100
+          << " %: the optimum is not confirmed. Where the minimiser cancels the terms the prediction has, what is "
+             "left is set by the terms it leaves out (higher orders in delta_hat and the actions, their cross terms) "
+             "or is below what a tracked run of "
+          << r.fit_synchrotron_periods
+          << " synchrotron periods resolves; docs/theory.md, \"Knobs from the spin optics\"";
+      }
     }
+    out.sct_ratio = out.sct_ratios.empty() ? out.sct_ratio : out.sct_ratios.front();
     out.verdict = v.str();
     if (!out.confirmed && warn) warn(out.verdict);
   } else {
@@ -191,7 +207,7 @@ nlohmann::json OptimizeOutcome::to_json() const {
     for (const auto& z : settings.zero) names.push_back(z.name);
     j["zeroed"] = names;  // the objective zero's coefficients
   }
-  j["beam"] = frame.direction();
+  j["beam"] = frames.size() > 1 ? "both" : frames.front().direction();
   j["minimiser"] = "NLopt LN_BOBYQA";
   j["stop"] = result.stop;
   j["converged"] = result.converged;
@@ -210,15 +226,34 @@ nlohmann::json OptimizeOutcome::to_json() const {
                   {"start", result.start[i]},
                   {"optimum", result.optimum[i]}});
   j["knobs"] = ks;
-  j["start"] = prediction_json(result.at_start);
-  j["optimum"] = prediction_json(result.at_optimum);
+  // The first beam's spin optics (cw when both are stored), and every beam's by name.
+  j["start"] = prediction_json(result.at_start());
+  j["optimum"] = prediction_json(result.at_optimum());
+  nlohmann::json per = nlohmann::json::object();
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    nlohmann::json& b = per[frames[k].direction()];
+    b["start"] = prediction_json(result.start_optics[k]);
+    b["optimum"] = prediction_json(result.optimum_optics[k]);
+    b["sct_ratio"] = k < sct_ratios.size() ? number_or_null(sct_ratios[k]) : nlohmann::json(nullptr);
+  }
+  j["beams"] = per;
+  auto figures_json = [](const PredictedFigures& f) {
+    return nlohmann::json{{"predicted_spin_rate_mean", number_or_null(f.mean)},
+                          {"predicted_spin_rate_rms", number_or_null(f.rms)},
+                          {"predicted_spin_coherence_time", number_or_null(f.sct)}};
+  };
   nlohmann::json h = nlohmann::json::array();
-  for (const auto& st : result.history)
-    h.push_back({{"knobs", st.knobs},
-                 {"objective", number_or_null(st.objective)},
-                 {"predicted_spin_rate_mean", number_or_null(st.figures.mean)},
-                 {"predicted_spin_rate_rms", number_or_null(st.figures.rms)},
-                 {"predicted_spin_coherence_time", number_or_null(st.figures.sct)}});
+  for (const auto& st : result.history) {
+    nlohmann::json e = figures_json(st.figures());
+    e["knobs"] = st.knobs;
+    e["objective"] = number_or_null(st.objective);
+    if (frames.size() > 1) {  // each beam's, beside the first's
+      nlohmann::json b = nlohmann::json::object();
+      for (std::size_t k = 0; k < frames.size(); ++k) b[frames[k].direction()] = figures_json(st.beams[k]);
+      e["beams"] = b;
+    }
+    h.push_back(e);
+  }
   j["history"] = h;
   if (confirm) {
     nlohmann::json c = nlohmann::json::object();

@@ -30,15 +30,17 @@ inline constexpr double kConfirmTolerance = 0.1;
 struct OptimizeOutcome {
   SpinOptimizeSettings settings;
   SpinOptimizeResult result;
-  Frame frame;
+  std::vector<Frame> frames;  // the beams optimised together (beam.direction both: cw, ccw)
   double seconds = 0;          // wall time of the minimisation
   std::string ring_knobs;      // the scenario's ring.knobs that sets the optimum
   Scenario confirm_scenario;   // the confirming run's scenario (when it ran)
   std::unique_ptr<RunOutcome> confirm;
   double confirm_seconds = 0;
-  /// The check of the prediction: tracked SCT over predicted SCT at the optimum (NaN
-  /// without a confirming run), and whether they agree within kConfirmTolerance.
+  /// The check of the prediction: tracked SCT over predicted SCT at the optimum, per beam
+  /// (sct_ratio: the first beam's; NaN without a confirming run), and whether every
+  /// beam's agree within kConfirmTolerance.
   double sct_ratio = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> sct_ratios;
   bool confirmed = false;
   std::string verdict;  // what the comparison says, in words (a warning when they disagree)
   /// The prediction's own check, without the confirming run: its SCT error at the optimum

@@ -450,7 +450,8 @@ int cmd_optimize(const std::string& file, const std::vector<std::string>& sets, 
       std::snprintf(b, sizeof b, " % .8e", v);
       k += b;
     }
-    std::printf("  %4zu %-26s  % .6e  %.6e  %.6g\n", shown, k.c_str(), st.figures.mean, st.figures.rms, st.figures.sct);
+    std::printf("  %4zu %-26s  % .6e  %.6e  %.6g\n", shown, k.c_str(), st.figures().mean, st.figures().rms,
+                st.figures().sct);
     std::fflush(stdout);
   };
   auto warn = [](const std::string& w) { std::fprintf(stderr, "sextant: warning: %s\n", w.c_str()); };
@@ -463,19 +464,26 @@ int cmd_optimize(const std::string& file, const std::vector<std::string>& sets, 
     std::cout << o.to_json().dump(2) << "\n";
     return 0;
   }
-  const PredictedFigures a = predicted_figures(o.result.at_start.predicted);
-  const PredictedFigures b = predicted_figures(o.result.at_optimum.predicted);
-  std::printf("start    predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s\n", a.mean, a.rms, a.sct);
-  std::printf("optimum  predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g +- %.2g s\n", b.mean, b.rms, b.sct,
-              b.sct_error);
+  for (std::size_t k = 0; k < o.frames.size(); ++k) {
+    const PredictedFigures a = predicted_figures(o.result.start_optics[k].predicted);
+    const PredictedFigures b = predicted_figures(o.result.optimum_optics[k].predicted);
+    const char* d = o.frames[k].direction();
+    std::printf("start    %-3s predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s\n", d, a.mean, a.rms, a.sct);
+    std::printf("optimum  %-3s predicted mean % .6e rad/s, rms %.6e rad/s, SCT %.6g +- %.2g s\n", d, b.mean, b.rms,
+                b.sct, b.sct_error);
+  }
   std::printf("         %zu evaluations in %.3g s (%s)\n", o.result.history.size(), o.seconds, o.result.stop.c_str());
   std::printf("         --set \"ring.knobs=%s\"\n", o.ring_knobs.c_str());
   if (o.confirm) {
-    const BeamResult& r = o.confirm->result;
-    std::printf("confirm  tracked %.6g s (%s mode, loops off) in %.3g s: mean % .6e rad/s, rms %.6e rad/s, SCT %.6g s, "
-                "%.3g synchrotron periods, lost %zu\n",
-                o.confirm->result.duration, o.confirm_scenario.settings().tracking.mode.str().c_str(), o.confirm_seconds,
-                r.spin_rate_mean, r.spin_rate_rms, r.spin_coherence_time, r.fit_synchrotron_periods, r.lost);
+    const std::vector<const BeamResult*> tracked = o.confirm->result.beams();
+    for (std::size_t k = 0; k < tracked.size() && k < o.frames.size(); ++k) {
+      const BeamResult& r = *tracked[k];
+      std::printf("confirm  %-3s tracked %.6g s (%s mode, loops off) in %.3g s: mean % .6e rad/s, rms %.6e rad/s, SCT "
+                  "%.6g s, %.3g synchrotron periods, lost %zu\n",
+                  o.frames[k].direction(), o.confirm->result.duration,
+                  o.confirm_scenario.settings().tracking.mode.str().c_str(), o.confirm_seconds, r.spin_rate_mean,
+                  r.spin_rate_rms, r.spin_coherence_time, r.fit_synchrotron_periods, r.lost);
+    }
     if (o.confirmed) std::printf("         %s\n", o.verdict.c_str());
   }
   if (!o.result.converged) std::printf("warning: the minimiser did not converge: %s\n", o.result.stop.c_str());

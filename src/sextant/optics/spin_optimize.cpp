@@ -65,12 +65,11 @@ const std::vector<SpinObjective>& spin_objectives() {
 namespace {
 struct Problem {
   const Ring* ring;
-  Frame frame;
-  const Particles* beam;
+  const std::vector<OptimizedBeam>* beams;
   const SpinOptimizeSettings* s;
   const std::function<void(const SpinOptimizeStep&)>* progress;
   SpinOptimizeResult* out;
-  std::vector<double> scale;  // zero: each coefficient's value at the start (0: 1)
+  std::vector<std::vector<double>> scale;  // zero: per beam, each coefficient's value at the start (0: 1)
   std::string failure;  // an evaluation's error (the minimiser is stopped)
   nlopt_opt opt = nullptr;
 };
@@ -82,23 +81,26 @@ std::string knob_text(const SpinOptimizeSettings& s, const double* x) {
   return t.str();
 }
 
-double objective_of(const Problem& p, const BeamSpinOptics& b, const PredictedFigures& f) {
+// One beam's part of the objective (beam `k` of the problem).
+double objective_of(const Problem& p, std::size_t k, const BeamSpinOptics& b, const PredictedFigures& f) {
   if (p.s->objective == "mean_rate") return f.mean * f.mean;
   if (p.s->objective != "zero") return f.rms * f.rms;
   double sum = 0.0;
   for (std::size_t i = 0; i < p.s->zero.size(); ++i) {
-    const double v = p.s->zero[i].value(b) / p.scale[i];
+    const double v = p.s->zero[i].value(b) / p.scale[k][i];
     sum += v * v;
   }
   return sum;
 }
 
-// The spin optics at knobs x; `check`: with the tracked checks (the optimum's).
-BeamSpinOptics evaluate(const Problem& p, const double* x, bool check = false) {
+// Each beam's spin optics at knobs x; `check`: with the tracked checks (the optimum's).
+std::vector<BeamSpinOptics> evaluate(const Problem& p, const double* x, bool check = false) {
   Ring r = *p.ring;
   for (std::size_t i = 0; i < p.s->knobs.size(); ++i) r.set_knob(p.s->knobs[i].name, x[i]);
   r.prepare();
-  return beam_spin_optics(r, p.frame, p.s->order, p.beam, 1e-4, check);
+  std::vector<BeamSpinOptics> out;
+  for (const OptimizedBeam& b : *p.beams) out.push_back(beam_spin_optics(r, b.frame, p.s->order, b.beam, 1e-4, check));
+  return out;
 }
 
 double nlopt_objective(unsigned n, const double* x, double*, void* data) {
@@ -106,10 +108,13 @@ double nlopt_objective(unsigned n, const double* x, double*, void* data) {
   SpinOptimizeStep step;
   step.knobs.assign(x, x + n);
   try {
-    const BeamSpinOptics b = evaluate(p, x);
-    if (!b.predicted.not_predicted.empty()) throw InputError(b.predicted.not_predicted);
-    step.figures = predicted_figures(b.predicted);
-    step.objective = objective_of(p, b, step.figures);
+    const std::vector<BeamSpinOptics> all = evaluate(p, x);
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      const BeamSpinOptics& b = all[k];
+      if (!b.predicted.not_predicted.empty()) throw InputError(b.predicted.not_predicted);
+      step.beams.push_back(predicted_figures(b.predicted));
+      step.objective += objective_of(p, k, b, step.beams.back());
+    }
     if (!std::isfinite(step.objective)) throw InputError("the objective is not finite");
   } catch (const InputError& e) {
     p.failure = "at " + knob_text(*p.s, x) + ": " + e.what();
@@ -140,6 +145,13 @@ const char* stop_reason(nlopt_result r) {
 
 SpinOptimizeResult optimize_spin(const Ring& ring, Frame frame, const Particles& beam, const SpinOptimizeSettings& s,
                                  const std::function<void(const SpinOptimizeStep&)>& progress) {
+  return optimize_spin(ring, {OptimizedBeam{frame, &beam}}, s, progress);
+}
+
+SpinOptimizeResult optimize_spin(const Ring& ring, const std::vector<OptimizedBeam>& beams,
+                                 const SpinOptimizeSettings& s,
+                                 const std::function<void(const SpinOptimizeStep&)>& progress) {
+  if (beams.empty()) throw InputError("optimize: no beam given");
   bool known = false;
   for (const auto& o : spin_objectives()) known = known || s.objective == o.name;
   if (!known) throw InputError("optimize: objective '" + s.objective + "' (sct, mean_rate or zero:NAME,...)");
@@ -176,15 +188,18 @@ SpinOptimizeResult optimize_spin(const Ring& ring, Frame frame, const Particles&
     xtol[i] = s.knob_tolerance * (k.upper - k.lower);
   }
   // The start first: a beam whose rates cannot be predicted is refused before the minimiser runs.
-  out.at_start = beam_spin_optics(ring, frame, s.order, &beam);
-  if (!out.at_start.predicted.not_predicted.empty())
-    throw InputError("optimize: the beam's rates cannot be predicted: " + out.at_start.predicted.not_predicted);
-
-  Problem p{&ring, frame, &beam, &s, &progress, &out, {}, {}};
-  for (const ZeroedCoefficient& z : s.zero) {
-    const double v = z.value(out.at_start);
-    if (!std::isfinite(v)) throw InputError("optimize: the coefficient " + z.name + " is not finite at the start");
-    p.scale.push_back(v != 0.0 ? std::abs(v) : 1.0);
+  Problem p{&ring, &beams, &s, &progress, &out, {}, {}};
+  out.start_optics = evaluate(p, out.start.data());
+  for (const BeamSpinOptics& b : out.start_optics) {
+    if (!b.predicted.not_predicted.empty())
+      throw InputError(std::string("optimize: the ") + b.frame.direction() +
+                       " beam's rates cannot be predicted: " + b.predicted.not_predicted);
+    p.scale.emplace_back();
+    for (const ZeroedCoefficient& z : s.zero) {
+      const double v = z.value(b);
+      if (!std::isfinite(v)) throw InputError("optimize: the coefficient " + z.name + " is not finite at the start");
+      p.scale.back().push_back(v != 0.0 ? std::abs(v) : 1.0);
+    }
   }
   nlopt_opt opt = nlopt_create(NLOPT_LN_BOBYQA, static_cast<unsigned>(n));
   p.opt = opt;
@@ -204,7 +219,7 @@ SpinOptimizeResult optimize_spin(const Ring& ring, Frame frame, const Particles&
   out.stop = stop_reason(r);
   out.converged = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
   out.optimum = x;
-  out.at_optimum = evaluate(p, x.data(), true);
+  out.optimum_optics = evaluate(p, x.data(), true);
   return out;
 }
 }  // namespace sextant

@@ -69,12 +69,17 @@ const std::vector<SpinObjective>& spin_objectives();
 
 struct SpinOptimizeStep {
   std::vector<double> knobs;
-  double objective = 0;  // the minimised value (rad^2/s^2; zero: dimensionless)
-  PredictedFigures figures;
+  double objective = 0;  // the minimised value, summed over the beams (rad^2/s^2; zero: dimensionless)
+  std::vector<PredictedFigures> beams;  // each beam's, in the order the beams were given
+  const PredictedFigures& figures() const { return beams.front(); }  // the first beam's
 };
 struct SpinOptimizeResult {
   std::vector<double> start, optimum;  // knob values
-  BeamSpinOptics at_start, at_optimum;
+  /// Each beam's spin optics at the start and at the optimum (the optimum's with the
+  /// tracked checks: check_omitted_orders), in the order the beams were given.
+  std::vector<BeamSpinOptics> start_optics, optimum_optics;
+  const BeamSpinOptics& at_start() const { return start_optics.front(); }
+  const BeamSpinOptics& at_optimum() const { return optimum_optics.front(); }
   std::vector<SpinOptimizeStep> history;  // every evaluation, in order
   std::string stop;                       // why the minimiser stopped
   bool converged = false;                 // stopped by its tolerances (not the evaluation limit or a failure)
@@ -86,5 +91,16 @@ struct SpinOptimizeResult {
 /// InputError when the rates cannot be predicted (no RF, no linear optics: the reason),
 /// a knob is unknown, or an evaluation fails (the knob values and why).
 SpinOptimizeResult optimize_spin(const Ring& ring, Frame frame, const Particles& beam, const SpinOptimizeSettings& s,
+                                 const std::function<void(const SpinOptimizeStep&)>& progress = {});
+/// A beam the optimiser predicts: its frame and its particles (in that frame).
+struct OptimizedBeam {
+  Frame frame;
+  const Particles* beam;
+};
+/// The same over several beams (both of a two-beam ring): the objective is the sum of
+/// each beam's (sct: the sum of the squares of their rms spreads; mean_rate: of their
+/// means; zero: each beam's coefficients over their own start values).
+SpinOptimizeResult optimize_spin(const Ring& ring, const std::vector<OptimizedBeam>& beams,
+                                 const SpinOptimizeSettings& s,
                                  const std::function<void(const SpinOptimizeStep&)>& progress = {});
 }  // namespace sextant
