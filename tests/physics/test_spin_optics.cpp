@@ -386,7 +386,10 @@ TEST(InvariantSpinField, StroboscopicAgainstFirstOrderOffMagic) {
   EXPECT_LT(distance(f.stroboscopic[2], f.closed.n0.axis), 1e-15);
   EXPECT_LT(distance(f.linear[2], f.closed.n0.axis), 1e-15);
   // Invariance: n at the point one turn later (on the maps) is the spin tracked there by
-  // the elements.
+  // the elements. For a forward average this is nearly automatic (the average at the
+  // image is the same sum shifted by one turn): what it checks is that one turn on the
+  // maps and on the elements agree and that the average has converged. The independent
+  // checks are the first-order comparison above and maps against elements below.
   ParticleState p = to_state(f.closed.orbit);
   p.py = points[1][3];
   p.sx = f.stroboscopic[1][0], p.sy = f.stroboscopic[1][1], p.ss = f.stroboscopic[1][2];

@@ -707,6 +707,9 @@ void check_omitted_orders(const Ring& ring, const SpinOptics& so, const Kinemati
   p.not_checked.clear();
 }
 namespace {
+// The distance of a tune from the nearest integer.
+double integer_distance(double nu) { return std::abs(nu - std::round(nu)); }
+
 // The first-order invariant spin field about the closed orbit (X M4 - R0 X = C, see the
 // header), its tunes and resonance distance, into `out`; element tracking throughout.
 void linear_spin_field(const Ring& ring, InvariantSpinField& out) {
@@ -764,10 +767,8 @@ void linear_spin_field(const Ring& ring, InvariantSpinField& out) {
   const double nu = out.closed.spin_tune();
   out.resonance_distance = 0.5;
   for (double q : {out.tune_x, out.tune_y})
-    for (double v : {nu + q, nu - q}) out.resonance_distance = std::min(out.resonance_distance, std::abs(v - std::round(v)));
+    for (double v : {nu + q, nu - q}) out.resonance_distance = std::min(out.resonance_distance, integer_distance(v));
 }
-
-double nu0_distance(double nu) { return std::abs(nu - std::round(nu)); }
 
 // The three spins of the frame started at z, `turns` turns by `turn`: false when lost.
 template <class Turn>
@@ -809,12 +810,18 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
     for (int k = 0; k < 4; ++k) z[k] = points[i][k];
     return z;
   };
-  for (std::size_t i = 0; i < n; ++i) {
+  // The first-order field n0 + X dz, normalised, at dz = (x, px, y, py) - closed orbit.
+  auto linear_at = [&](const double (&dz)[4]) {
     Vector3 v = n0;
     for (int r = 0; r < 3; ++r)
-      for (int k = 0; k < 4; ++k) v[r] += out.coefficients[r][k] * (points[i][k] - co[k]);
+      for (int k = 0; k < 4; ++k) v[r] += out.coefficients[r][k] * dz[k];
     const double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    for (int r = 0; r < 3; ++r) out.linear[i][r] = v[r] / norm;
+    for (int r = 0; r < 3; ++r) v[r] /= norm;
+    return v;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dz[4] = {points[i][0] - co[0], points[i][1] - co[1], points[i][2] - co[2], points[i][3] - co[3]};
+    out.linear[i] = linear_at(dz);
   }
   auto turn = [&](ParticleState& q, int k) {
     return out.maps ? map_turn(ring, maps, q) : track_turn(ring, q, k, {true, false}) < 0;
@@ -824,7 +831,7 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
   // (second order in the amplitude), over the smallest denominator it can meet,
   // 2 sin(pi d): d the distance from an integer of nu0 (the amplitude-independent part of
   // the second-order terms) or of nu0 +- Q.
-  const double d_min = std::min(out.resonance_distance, std::min(nu0_distance(out.closed.spin_tune()), 0.5));
+  const double d_min = std::min(out.resonance_distance, std::min(integer_distance(out.closed.spin_tune()), 0.5));
   out.linear_error.assign(n, nan);
   for (std::size_t i = 0; i < n; ++i) {
     ParticleState q = to_state(start(i));
@@ -833,13 +840,9 @@ InvariantSpinField invariant_spin_field(const Ring& ring, const OneTurnMaps& map
       out.lost[i] = true;
       continue;
     }
-    Vector3 v = n0;
     const double dz[4] = {q.x - co[0], q.px - co[1], q.y - co[2], q.py - co[3]};
-    for (int r = 0; r < 3; ++r)
-      for (int k = 0; k < 4; ++k) v[r] += out.coefficients[r][k] * dz[k];
-    const double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    const double r2 = (q.sx - v[0] / norm) * (q.sx - v[0] / norm) + (q.sy - v[1] / norm) * (q.sy - v[1] / norm) +
-                      (q.ss - v[2] / norm) * (q.ss - v[2] / norm);
+    const Vector3 v = linear_at(dz);
+    const double r2 = (q.sx - v[0]) * (q.sx - v[0]) + (q.sy - v[1]) * (q.sy - v[1]) + (q.ss - v[2]) * (q.ss - v[2]);
     out.linear_error[i] = std::sqrt(r2) / (2.0 * std::sin(constants::pi * d_min));
   }
   // Past a tenth (no digit left) the first order is outside its domain: NaN, and why.

@@ -2,6 +2,7 @@
 
 #include <nlopt.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -108,7 +109,9 @@ double nlopt_objective(unsigned n, const double* x, double*, void* data) {
   SpinOptimizeStep step;
   step.knobs.assign(x, x + n);
   try {
-    const std::vector<BeamSpinOptics> all = evaluate(p, x);
+    // BOBYQA starts at the start, already evaluated (the same numbers: the same call).
+    const bool at_start = p.out->history.empty() && std::equal(x, x + n, p.out->start.begin());
+    const std::vector<BeamSpinOptics> all = at_start ? p.out->start_optics : evaluate(p, x);
     for (std::size_t k = 0; k < all.size(); ++k) {
       const BeamSpinOptics& b = all[k];
       if (!b.predicted.not_predicted.empty()) throw InputError(b.predicted.not_predicted);
