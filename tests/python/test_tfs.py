@@ -104,3 +104,33 @@ def test_python_twiss_names_and_rows_are_the_tfs_file_s():
     assert tw["dy", "DEF0"] == 0.0 and tw["x", "DEF0"] == tw.x[2]
     with pytest.raises(KeyError, match="QF0:1"):
         tw["betx", "QF0"]
+
+
+def test_tfs_with_spin_has_the_spin_optics_in_its_header_and_n0_along_the_ring(tmp_path):
+    """`optics --spin --tfs`: every column of the spin-optics table as a header line (its
+    name upper-case; a NaN one named in SPIN_NOT_FINITE), equal to `optics --spin --json`,
+    and n0 at every row as SPIN_X, SPIN_Y, SPIN_Z (Xsuite's names), equal to
+    Ring.twiss(spin=True) and still readable by the rules above. An EDM of 1e-29 e cm tilts
+    n0 far out of the vertical: the closed-orbit rotation is about the sum of the EDM's
+    radial rate and the frozen spin's tiny residual vertical one."""
+    sextant = pytest.importorskip("sextant")
+    sets = ["--set", "species.edm=1e-29"]
+    subprocess.run([SX, "optics", "--spin", "--tfs", str(tmp_path / "s.tfs")] + sets, check=True, capture_output=True)
+    j = json.loads(subprocess.run([SX, "optics", "--spin", "--json"] + sets, check=True, capture_output=True,
+                                  text=True).stdout)["spin"]["cw"]
+    h, t = read_tfs(tmp_path / "s.tfs")
+    not_finite = h.get("SPIN_NOT_FINITE", "").split()
+    for name, value in j.items():
+        key = name.upper()
+        if isinstance(value, str):
+            assert h.get(key, "") == value.replace('"', "'"), key
+        elif value is None:
+            assert key in not_finite and key not in h, key
+        else:
+            assert h[key] == pytest.approx(value, rel=1e-13, abs=1e-300), key
+    tw = sextant.Ring.preset("hybrid696", set={"species.edm": 1e-29}).twiss(spin=True)
+    for col, py in (("SPIN_X", tw.spin_x), ("SPIN_Y", tw.spin_y), ("SPIN_Z", tw.spin_z)):
+        np.testing.assert_allclose(t[col], np.append(py, py[-1]), rtol=1e-13, atol=1e-15, err_msg=col)
+    assert np.abs(t["SPIN_X"]).min() > 0.5  # tilted toward the radial axis
+    assert not t.drop(columns=["NAME", "KEYWORD"]).isna().to_numpy().any()
+    t.set_index("NAME", verify_integrity=True)

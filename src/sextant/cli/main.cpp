@@ -332,25 +332,33 @@ int cmd_lattice_export(const std::string& file, const std::vector<std::string>& 
   return 0;
 }
 
-// Spin on the closed orbit of each stored beam (optics --spin), its columns from
-// spin_optics_columns(): JSON by beam name, or text.
-nlohmann::json spin_optics_report(const Ring& cw_ring, const Scenario& sc, bool print) {
+// Spin on the closed orbit of each stored beam (optics --spin), each with the scenario's
+// beam (that direction's) and its rates predicted; a warning where the averaged formula
+// is off.
+std::vector<BeamSpinOptics> stored_beams_spin_optics(const Ring& cw_ring, const Scenario& sc) {
   const auto& direction = sc.settings().beam.direction;
   const int order = static_cast<int>(sc.settings().tracking.map.order);
-  nlohmann::json all = nlohmann::json::object();
+  std::vector<BeamSpinOptics> out;
   for (const Frame frame : {Frame::cw(), Frame::ccw()}) {
     if (direction != "both" && (direction == "ccw") != frame.counter_rotating) continue;
-    // The scenario's beam (this direction's), its rates predicted.
     std::vector<double> deltas;
     const Particles beam =
         build_beam(sc, frame.counter_rotating ? cw_ring.counter_rotating() : cw_ring, deltas, frame);
-    const BeamSpinOptics b = beam_spin_optics(cw_ring, frame, order, &beam, 1e-4, true);
-    if (const std::string off = b.so.averaged_disagreement(frame); !off.empty())
+    out.push_back(beam_spin_optics(cw_ring, frame, order, &beam, 1e-4, true));
+    if (const std::string off = out.back().so.averaged_disagreement(frame); !off.empty())
       std::fprintf(stderr, "sextant: warning: spin optics (%s): the synchrotron-averaged formula is off: %s\n",
                    frame.direction(), off.c_str());
-    nlohmann::json& j = all[frame.direction()];
+  }
+  return out;
+}
+
+// Their columns from spin_optics_columns(): JSON by beam name, or text.
+nlohmann::json spin_optics_report(const std::vector<BeamSpinOptics>& beams, bool print) {
+  nlohmann::json all = nlohmann::json::object();
+  for (const BeamSpinOptics& b : beams) {
+    nlohmann::json& j = all[b.frame.direction()];
     if (print)
-      std::printf("spin on the closed orbit (%s), delta = 0, RF off, by element tracking:\n", frame.direction());
+      std::printf("spin on the closed orbit (%s), delta = 0, RF off, by element tracking:\n", b.frame.direction());
     for (const auto& c : spin_optics_columns()) {
       j[c.name] = json_cell(c, b);
       if (!print) continue;
@@ -364,6 +372,31 @@ nlohmann::json spin_optics_report(const Ring& cw_ring, const Scenario& sc, bool 
     }
   }
   return all;
+}
+
+// The TFS file's spin part (optics --spin --tfs): the spin-optics table's columns of the
+// beam `ring` is (upper-case, non-finite ones named in SPIN_NOT_FINITE), and n0 along it.
+TfsSpin tfs_spin(const Ring& ring, const BeamSpinOptics& b) {
+  TfsSpin t;
+  std::string not_finite;
+  for (const auto& c : spin_optics_columns()) {
+    std::string key = c.name;
+    for (char& ch : key) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    if (c.kind == ColumnKind::Text) {
+      std::string v = c.text(b);  // TFS strings cannot hold a double quote or a line break
+      for (char& ch : v) ch = ch == '"' ? '\'' : ch == '\n' || ch == '\r' ? ' ' : ch;
+      if (!v.empty()) t.strings.emplace_back(key, v);
+    } else if (const double v = c.value(b, 0); std::isfinite(v)) {
+      t.numbers.emplace_back(key, v);
+    } else {
+      not_finite += (not_finite.empty() ? "" : " ") + key;
+    }
+  }
+  if (!not_finite.empty()) t.strings.emplace_back("SPIN_NOT_FINITE", not_finite);
+  const SpinAlong along = spin_along(ring, b.so.tracked);
+  if (along.n0.empty()) t.strings.emplace_back("SPIN_AXIS_UNDEFINED", along.why);
+  for (const Vector3& n : along.n0) t.n0.push_back(n);
+  return t;
 }
 
 int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bool json, const std::string& twiss,
@@ -396,7 +429,16 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
         << frame.vertical(p.y_co) << '\n';
     write_file_atomic(twiss, t.str());
   }
-  if (!tfs.empty()) write_file_atomic(tfs, tfs_twiss(ring, o));
+  std::vector<BeamSpinOptics> spin_beams;
+  if (spin) spin_beams = stored_beams_spin_optics(cw_ring, sc);
+  if (!tfs.empty()) {
+    // With --spin: the spin part of this direction's beam (cw when both are stored).
+    const BeamSpinOptics* b = nullptr;
+    for (const BeamSpinOptics& x : spin_beams)
+      if (!b && x.frame.counter_rotating == frame.counter_rotating) b = &x;
+    const TfsSpin ts = b ? tfs_spin(ring, *b) : TfsSpin{};
+    write_file_atomic(tfs, tfs_twiss(ring, o, b ? &ts : nullptr));
+  }
   if (json) {
     nlohmann::json j = {{"qx", o.qx},
                         {"qy", o.qy},
@@ -419,7 +461,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
                           {"x_max", x_max},
                           {"y_rms", y_rms},
                           {"y_max", y_max}}}};
-    if (spin) j["spin"] = spin_optics_report(cw_ring, sc, false);
+    if (spin) j["spin"] = spin_optics_report(spin_beams, false);
     std::cout << j.dump(2) << "\n";
     return 0;
   }
@@ -433,7 +475,7 @@ int cmd_optics(const std::string& file, const std::vector<std::string>& sets, bo
   std::printf("synchrotron tune     Qs = %.6e (RF phase %.4f rad)\n", o.synchrotron_tune, o.rf_stable_phase);
   std::printf("closed orbit (%s)   x0 = %.4e m, y0 = %.4e m (lab, y up); rms x %.3e m, y %.3e m; max |y| %.3e m\n",
               frame.direction(), o.twiss.front().x_co, frame.vertical(o.twiss.front().y_co), x_rms, y_rms, y_max);
-  if (spin) spin_optics_report(cw_ring, sc, true);
+  if (spin) spin_optics_report(spin_beams, true);
   return 0;
 }
 

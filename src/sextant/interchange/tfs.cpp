@@ -46,7 +46,7 @@ std::vector<std::string> unique_row_names(const std::vector<TwissPoint>& rows) {
   return out;
 }
 
-std::string tfs_twiss(const Ring& ring, const OpticsResult& o) {
+std::string tfs_twiss(const Ring& ring, const OpticsResult& o, const TfsSpin* spin) {
   if (o.twiss.size() != ring.elements.size() + 1)
     throw InputError("tfs: the Twiss table has " + std::to_string(o.twiss.size()) + " rows for " +
                      std::to_string(ring.elements.size()) + " elements (compute_optics with Twiss)");
@@ -116,25 +116,37 @@ std::string tfs_twiss(const Ring& ring, const OpticsResult& o) {
   num("QS", o.synchrotron_tune);
   str("DISPERSION", "DX DPX DY DPY DQ1 DQ2 per PT as MAD-X; the _DELTA columns and DQ1_DELTA DQ2_DELTA per dp/p0");
   str("ORIGIN", "sextant");
-  t << "* NAME KEYWORD S L BETX ALFX MUX BETY ALFY MUY X PX Y PY DX DPX DY DPY DX_DELTA DPX_DELTA DY_DELTA DPY_DELTA\n";
+  const bool spin_rows = spin && !spin->n0.empty();
+  if (spin) {
+    if (spin_rows && spin->n0.size() != o.twiss.size())
+      throw InputError("tfs: the spin solution has " + std::to_string(spin->n0.size()) + " rows for " +
+                       std::to_string(o.twiss.size()) + " Twiss rows");
+    for (const auto& [key, v] : spin->numbers) num(key.c_str(), v);
+    for (const auto& [key, v] : spin->strings) str(key.c_str(), v);
+  }
+  t << "* NAME KEYWORD S L BETX ALFX MUX BETY ALFY MUY X PX Y PY DX DPX DY DPY DX_DELTA DPX_DELTA DY_DELTA DPY_DELTA"
+    << (spin_rows ? " SPIN_X SPIN_Y SPIN_Z" : "") << "\n";
   t << "$ %s %s";
-  for (int i = 0; i < 20; ++i) t << " %le";
+  for (int i = 0; i < (spin_rows ? 23 : 20); ++i) t << " %le";
   t << "\n";
-  auto row = [&](const std::string& name, const char* keyword, double length, const TwissPoint& p, double s) {
+  auto row = [&](const std::string& name, const char* keyword, double length, std::size_t i, double s) {
+    const TwissPoint& p = o.twiss[i];
     t << quoted(name) << ' ' << quoted(keyword);
     for (double v : {s, length, p.beta_x, p.alpha_x, p.mu_x, p.beta_y, p.alpha_y, p.mu_y, p.x_co, p.px_co, p.y_co,
                      p.py_co, p.dx * per_pt, p.dpx * per_pt, p.dy * per_pt, p.dpy * per_pt, p.dx, p.dpx, p.dy, p.dpy})
       t << ' ' << number(v);
+    if (spin_rows)
+      for (double v : spin->n0[i]) t << ' ' << number(v);
     t << '\n';
   };
   // MAD-X's own first and last rows: the sequence's $START and $END markers.
   const std::vector<std::string> names = unique_row_names(o.twiss);
-  row("RING$START", "MARKER", 0.0, o.twiss.front(), 0.0);
+  row("RING$START", "MARKER", 0.0, 0, 0.0);
   for (std::size_t i = 1; i < o.twiss.size(); ++i) {
     const Element& e = ring.elements[i - 1];
-    row(names[i], element_madx_keyword(e), element_length(e), o.twiss[i], o.twiss[i].s);
+    row(names[i], element_madx_keyword(e), element_length(e), i, o.twiss[i].s);
   }
-  row("RING$END", "MARKER", 0.0, o.twiss.back(), o.twiss.back().s);
+  row("RING$END", "MARKER", 0.0, o.twiss.size() - 1, o.twiss.back().s);
   return t.str();
 }
 }  // namespace sextant

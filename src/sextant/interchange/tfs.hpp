@@ -3,7 +3,9 @@
 // `sextant optics --tfs FILE` writes. Layout as MAD-X writes its TWISS table (MAD-X user
 // guide, "Table File System"): `@ NAME %type value` header lines, a `*` line of column
 // names, a `$` line of column formats, then one row per element exit, strings quoted.
+#include <array>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sextant/lattice/ring.hpp"
@@ -24,6 +26,16 @@ std::vector<std::string> unique_row_names(const std::vector<TwissPoint>& rows);
 /// GAMMATR, Q1, Q2, DQ1, DQ2, DXMAX ... DYRMS, DELTAP) and ETA (slip factor), QS,
 /// DISPERSION, ORIGIN. Rows: RING$START at s = 0, every element's exit (NAME unique,
 /// KEYWORD, L), RING$END.
-std::string tfs_twiss(const Ring& ring, const OpticsResult& o);
+/// The spin part (`sextant optics --spin --tfs`): header numbers and strings after the
+/// Twiss summary, and per row the closed spin solution n0 in the beam's frame as columns
+/// SPIN_X (radial), SPIN_Y (vertical), SPIN_Z (along s) — Xsuite's twiss(spin=True)
+/// names; MAD-X has no spin. `n0` is one per Twiss row, or empty (n0 has no direction:
+/// no SPIN columns).
+struct TfsSpin {
+  std::vector<std::pair<std::string, double>> numbers;
+  std::vector<std::pair<std::string, std::string>> strings;
+  std::vector<std::array<double, 3>> n0;
+};
+std::string tfs_twiss(const Ring& ring, const OpticsResult& o, const TfsSpin* spin = nullptr);
 
 }  // namespace sextant
