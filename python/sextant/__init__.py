@@ -403,17 +403,23 @@ class Twiss:
     delta), gamma_transition, circumference (m), synchrotron_tune.
 
     tw["betx"] is a column; tw["betx", "DEF0"] the value at an element's exit, by its
-    unique name. Ring.twiss(spin=True) adds spin_x, spin_y, spin_z, spin_tune and
+    unique name. As Xsuite's tables: tw.rows[...] selects rows (a name, a regular
+    expression matched against the whole name, a list of them, an index, a slice or an
+    index array) and tw.cols[...] columns (names, a list or one string of names separated
+    by spaces or commas), each a new Twiss with the same scalars; tw.plot() draws
+    columns against s. Ring.twiss(spin=True) adds spin_x, spin_y, spin_z, spin_tune and
     spin_optics."""
 
     def __init__(self, d):
         import numpy as np
         self.name = np.array(d["name"])
+        self._columns = TWISS_COLUMNS
         for c in TWISS_COLUMNS:
             setattr(self, c, np.asarray(d[c]))
         for k in ("qx", "qy", "dqx", "dqy", "slip_factor", "gamma_transition", "circumference", "synchrotron_tune"):
             setattr(self, k, d[k])
         if "spin_x" in d:  # twiss(spin=True)
+            self._columns = TWISS_COLUMNS + ("spin_x", "spin_y", "spin_z")
             for c in ("spin_x", "spin_y", "spin_z"):
                 setattr(self, c, np.asarray(d[c]))
             self.spin_tune, self.spin_axis_undefined, self.spin_optics = (
@@ -421,7 +427,7 @@ class Twiss:
         self._tfs = d["tfs"]
 
     def __len__(self):
-        return len(self.s)
+        return len(self.name)
 
     def __getitem__(self, key):
         if not isinstance(key, tuple):
@@ -434,17 +440,109 @@ class Twiss:
             raise KeyError(f"no row named {name!r} in the Twiss table{hint}")
         return getattr(self, column)[rows[0]]
 
+    def _subset(self, rows=None, columns=None):
+        import copy
+        t = copy.copy(self)
+        if rows is not None:
+            t.name = self.name[rows]
+            for c in self._columns:
+                setattr(t, c, getattr(self, c)[rows])
+            t._tfs = None  # the file is the whole ring's
+        if columns is not None:
+            for c in self._columns:
+                if c not in columns:
+                    delattr(t, c)
+            t._columns = tuple(c for c in self._columns if c in columns)
+            t._tfs = None
+        return t
+
+    def _row_index(self, sel):
+        import re
+
+        import numpy as np
+        if isinstance(sel, str):
+            sel = [sel]
+        if isinstance(sel, (list, tuple)) and all(isinstance(x, str) for x in sel):
+            keep = np.zeros(len(self.name), dtype=bool)
+            for pattern in sel:
+                try:
+                    rx = re.compile(pattern)
+                except re.error as e:
+                    raise KeyError(f"Twiss.rows: {pattern!r} is not a regular expression ({e})") from None
+                hit = np.array([n == pattern or rx.fullmatch(n) is not None for n in self.name], dtype=bool)
+                if not hit.any():
+                    raise KeyError(f"Twiss.rows: no row name matches {pattern!r}")
+                keep |= hit
+            return np.flatnonzero(keep)
+        if isinstance(sel, (int, np.integer)):
+            return np.array([sel])
+        return np.arange(len(self.name))[sel]
+
+    @property
+    def rows(self):
+        """Row selection, as Xsuite's ``tw.rows[...]``: a new Twiss."""
+        tw = self
+
+        class _Rows:
+            def __getitem__(self, sel):
+                return tw._subset(rows=tw._row_index(sel))
+        return _Rows()
+
+    @property
+    def cols(self):
+        """Column selection, as Xsuite's ``tw.cols[...]``: a new Twiss with name and those
+        columns."""
+        tw = self
+
+        class _Cols:
+            def __getitem__(self, sel):
+                names = sel.replace(",", " ").split() if isinstance(sel, str) else list(sel)
+                unknown = [n for n in names if n not in tw._columns]
+                if unknown:
+                    raise KeyError(f"Twiss.cols: no column {', '.join(map(repr, unknown))} "
+                                   f"(columns: {', '.join(tw._columns)})")
+                return tw._subset(columns=names)
+        return _Cols()
+
+    def plot(self, yl="betx bety", yr="dx", ax=None):
+        """Draw columns against s: `yl` on the left axis, `yr` (may be "") on a right
+        axis, each names separated by spaces. Returns the matplotlib Axes (left, and the
+        right one as its ``.right`` attribute, or None)."""
+        import matplotlib.pyplot as plt
+        if ax is None:
+            _, ax = plt.subplots(figsize=(8, 3.5))
+        left, right = yl.split(), yr.split()
+        for c in left + right:
+            if c not in self._columns:
+                raise KeyError(f"Twiss.plot: no column {c!r} (columns: {', '.join(self._columns)})")
+        for c in left:
+            ax.plot(self.s, getattr(self, c), label=c)
+        ax.set_xlabel("s (m)")
+        ax.set_ylabel(", ".join(left))
+        ax.right = None
+        if right:
+            ax.right = ax.twinx()
+            for c in right:
+                ax.right.plot(self.s, getattr(self, c), "--", label=c)
+            ax.right.set_ylabel(", ".join(right))
+        lines = ax.get_lines() + (ax.right.get_lines() if ax.right else [])
+        ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right")
+        return ax
+
     def to_pandas(self):
         """The columns as a pandas DataFrame (name first); the scalars in df.attrs."""
         import pandas as pd
-        cols = TWISS_COLUMNS + (("spin_x", "spin_y", "spin_z") if hasattr(self, "spin_x") else ())
-        df = pd.DataFrame({"name": self.name, **{c: getattr(self, c) for c in cols}})
+        df = pd.DataFrame({"name": self.name, **{c: getattr(self, c) for c in self._columns}})
         df.attrs.update({k: getattr(self, k) for k in ("qx", "qy", "dqx", "dqy", "slip_factor", "circumference")})
         return df
 
     def to_tfs(self, path=None):
         """The table in MAD-X's TFS layout (the writer of `sextant optics --tfs`); written
-        to `path` when given. Returns the text."""
+        to `path` when given. Returns the text. Only for the whole table (a selection of
+        rows or columns raises ValueError)."""
+        if self._tfs is None:
+            raise ValueError("Twiss.to_tfs: this is a selection of rows or columns; the TFS file is the whole "
+                             "ring's (ring.twiss().to_tfs())")
         if path is not None:
             with open(path, "w") as f:
                 f.write(self._tfs)
@@ -716,7 +814,9 @@ def _ring_predicted_sct(self, beam, order=3, direction="cw"):
 _SPINS = {"longitudinal": (0.0, 0.0, 1.0), "radial": (1.0, 0.0, 0.0), "vertical": (0.0, 1.0, 0.0)}
 
 
-def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0, spin="longitudinal"):
+def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0, spin="longitudinal", *,
+                          num_particles=None, zeta=None, x_norm=None, px_norm=None, y_norm=None, py_norm=None,
+                          nemitt_x=None, nemitt_y=None):
     """Particles at s = 0 from arrays or scalars, broadcast together.
 
     Parameters
@@ -731,6 +831,19 @@ def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0
         The longitudinal coordinate s/beta0 - c t (m).
     spin : {"longitudinal", "radial", "vertical"} or tuple
         Or (sx, sy, ss), each a scalar or an array; normalised to unit length.
+    num_particles : int, optional
+        The number of particles every scalar is broadcast to (an array must have it).
+    zeta : float or array_like, optional
+        Xsuite's longitudinal coordinate s - beta0 c t (m): tau = zeta / beta0. Not with tau.
+    x_norm, px_norm, y_norm, py_norm : float or array_like, optional
+        Normalised betatron coordinates, as Xsuite's: in a plane with them, the position
+        and momentum are the closed orbit plus the dispersion times delta plus
+        x = sqrt(eps beta) x_norm, px = sqrt(eps / beta) (px_norm - alpha x_norm), with
+        the Twiss functions at s = 0 and eps = nemitt / (beta0 gamma0). Not with x, px
+        (y, py) in the same plane. Gaussian x_norm, px_norm of unit variance make a beam
+        matched at s = 0 with rms geometric emittance eps.
+    nemitt_x, nemitt_y : float, optional
+        Normalised rms emittances (m rad), needed with the normalised coordinates.
 
     Returns
     -------
@@ -741,8 +854,42 @@ def _ring_build_particles(self, delta=0.0, x=0.0, px=0.0, y=0.0, py=0.0, tau=0.0
         if spin not in _SPINS:
             raise InputError(f"build_particles: spin '{spin}' (longitudinal, radial, vertical or (sx, sy, ss))")
         spin = _SPINS[spin]
+    if zeta is not None:
+        if np.any(np.asarray(tau, dtype=float) != 0.0):
+            raise InputError("build_particles: give tau or zeta, not both (tau = zeta / beta0)")
+        tau = np.asarray(zeta, dtype=float) / self.beta0
+    normalised = {"x": (x_norm, px_norm, nemitt_x, x, px), "y": (y_norm, py_norm, nemitt_y, y, py)}
+    if any(v[0] is not None or v[1] is not None for v in normalised.values()):
+        tw = self.twiss()
+        d = np.asarray(delta, dtype=float)
+        out = {}
+        for plane, (un, pn, nemitt, u, pu) in normalised.items():
+            if un is None and pn is None:
+                out[plane] = (u, pu)
+                continue
+            if np.any(np.asarray(u, dtype=float) != 0.0) or np.any(np.asarray(pu, dtype=float) != 0.0):
+                raise InputError(f"build_particles: give {plane}, p{plane} or {plane}_norm, p{plane}_norm, not both")
+            if nemitt is None or not np.isfinite(nemitt) or nemitt < 0:
+                raise InputError(f"build_particles: {plane}_norm, p{plane}_norm need nemitt_{plane} >= 0 (m rad)")
+            eps = nemitt / (self.beta0 * self.gamma0)
+            un = np.asarray(0.0 if un is None else un, dtype=float)
+            pn = np.asarray(0.0 if pn is None else pn, dtype=float)
+            beta, alpha = tw["bet" + plane][0], tw["alf" + plane][0]
+            co, pco = tw[plane][0], tw["p" + plane][0]
+            disp, dispp = tw["d" + plane][0], tw["dp" + plane][0]
+            out[plane] = (co + disp * d + np.sqrt(eps * beta) * un,
+                          pco + dispp * d + np.sqrt(eps / beta) * (pn - alpha * un))
+        (x, px), (y, py) = out["x"], out["y"]
     sxs, sys_, sss = (np.asarray(c, dtype=float) for c in spin)
-    cols = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (delta, x, px, y, py, tau, sxs, sys_, sss)))
+    values = [np.asarray(v, dtype=float) for v in (delta, x, px, y, py, tau, sxs, sys_, sss)]
+    if num_particles is not None:
+        n = _count(num_particles, "build_particles: num_particles")
+        for v in values:
+            if v.size not in (1, n):
+                raise InputError(f"build_particles: an array of {v.size} values for num_particles = {n}")
+        values = [np.broadcast_to(v.ravel(), (n,)) if v.size == n else np.full(n, float(v.ravel()[0]))
+                  for v in values]
+    cols = np.broadcast_arrays(*values)
     cols = [np.atleast_1d(c) for c in cols]
     n = cols[0].size
     if not all(np.all(np.isfinite(c)) for c in cols):

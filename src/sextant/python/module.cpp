@@ -704,6 +704,10 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
           [](Ring& r) { prepare_ring(r); },
           "compute cached constants (and the RF stable phase); call after editing")
       .def_property_readonly("circumference", &Ring::circumference, "m")
+      .def_property_readonly(
+          "beta0", [](const Ring& r) { return r.reference.beta0; }, "the reference particle's v/c")
+      .def_property_readonly(
+          "gamma0", [](const Ring& r) { return r.reference.gamma0; }, "the reference particle's Lorentz factor")
       .def_property_readonly("revolution_frequency", &Ring::revolution_frequency, "Hz")
       .def_property_readonly("element_names",
                              [](const Ring& r) {
