@@ -450,10 +450,10 @@ struct SynchrotronMean {
   int sign_changes = 0;
   bool lost = false;
 };
-// A start on the closed orbit at momentum offset delta, tau = 0 (the turning point of its
-// synchrotron oscillation), spin longitudinal.
-ParticleState synchrotron_start(const Ring& ring, double delta) {
-  ParticleState p = to_state(closed_orbit(ring, delta));
+// A start at z with tau = 0 (on a closed orbit: the turning point of its synchrotron
+// oscillation), spin longitudinal.
+ParticleState synchrotron_start(const Vector6& z) {
+  ParticleState p = to_state(z);
   p.tau = 0.0;
   p.sx = 0.0;
   p.sy = 0.0;
@@ -534,7 +534,7 @@ void track_synchrotron_average(const Ring& ring, SpinOptics& so, double synchrot
   // the Birkhoff mean would otherwise need many more periods to suppress.
   const double h = so.step;
   std::vector<ParticleState> starts;
-  for (double d : {h, -h, 0.5 * h, -0.5 * h}) starts.push_back(synchrotron_start(ring, d));
+  for (double d : {h, -h, 0.5 * h, -0.5 * h}) starts.push_back(synchrotron_start(closed_orbit(ring, d)));
   const auto m = synchrotron_means(ring, starts, so.averaged_turns);
   for (const SynchrotronMean& one : m)
     if (one.lost) {
@@ -643,11 +643,7 @@ void check_omitted_orders(const Ring& ring, const SpinOptics& so, const Kinemati
         Vector6 z = closed_orbit(ring, sign * std::sqrt(dhat2));
         z = ellipse_start(z, 0, std::sqrt(2.0 * jx * so.beta_x), so.beta_x, so.alpha_x, psi);
         z = ellipse_start(z, 1, std::sqrt(2.0 * jy * so.beta_y), so.beta_y, so.alpha_y, psi);
-        ParticleState q = to_state(z);
-        q.tau = 0.0;
-        q.sx = q.sy = 0.0;
-        q.ss = 1.0;
-        starts.push_back(q);
+        starts.push_back(synchrotron_start(z));
       }
   const int turns = static_cast<int>(std::lround(periods / synchrotron_tune));
   const std::vector<SynchrotronMean> m = synchrotron_means(ring, starts, turns);
@@ -668,6 +664,10 @@ void check_omitted_orders(const Ring& ring, const SpinOptics& so, const Kinemati
   for (std::size_t k = 0; k < starts.size(); ++k) checks.set(k, starts[k]);
   const PredictedRates at =
       predict_in_plane_rates(so, checks, 0, starts.size(), kin, constants::two_pi * synchrotron_tune / ring.revolution_period());
+  if (at.rate.size() != starts.size()) {
+    p.not_checked = "the check particles' rates are not predicted: " + at.not_predicted;
+    return;
+  }
   // Residual and the tracked mean's own error, per direction and scale (pair means).
   double r[4][2], e[4][2];
   for (int d = 0; d < 4; ++d)
