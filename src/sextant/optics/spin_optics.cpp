@@ -450,6 +450,13 @@ struct SynchrotronMean {
   int sign_changes = 0;
   bool lost = false;
 };
+// Why the synchrotron oscillation cannot be tracked to its average ("" when it can): no
+// RF, or a period over 20000 turns.
+std::string synchrotron_refusal(double synchrotron_tune) {
+  if (!(synchrotron_tune > 0.0)) return "no RF: no synchrotron oscillation to average over";
+  if (1.0 / synchrotron_tune > 20000.0) return "the synchrotron period is longer than 20000 turns";
+  return "";
+}
 // A start at z with tau = 0 (on a closed orbit: the turning point of its synchrotron
 // oscillation), spin longitudinal.
 ParticleState synchrotron_start(const Vector6& z) {
@@ -520,12 +527,8 @@ void track_synchrotron_average(const Ring& ring, SpinOptics& so, double synchrot
   const double nan = std::numeric_limits<double>::quiet_NaN();
   so.averaged_tracked.value = so.averaged_tracked.error = {nan, nan, nan};
   so.averaged_turns = 0;
-  if (!(synchrotron_tune > 0.0)) {
-    so.averaged_not_tracked = "no RF: no synchrotron oscillation to average over";
-    return;
-  }
-  if (1.0 / synchrotron_tune > 20000.0) {
-    so.averaged_not_tracked = "the synchrotron period is longer than 20000 turns";
+  if (const std::string why = synchrotron_refusal(synchrotron_tune); !why.empty()) {
+    so.averaged_not_tracked = why;
     return;
   }
   so.averaged_turns = static_cast<int>(std::lround(periods / synchrotron_tune));
@@ -619,12 +622,8 @@ void check_omitted_orders(const Ring& ring, const SpinOptics& so, const Kinemati
     p.not_checked = "no prediction to check";
     return;
   }
-  if (!(synchrotron_tune > 0.0)) {
-    p.not_checked = "no RF: no synchrotron oscillation to average over";
-    return;
-  }
-  if (1.0 / synchrotron_tune > 20000.0) {
-    p.not_checked = "the synchrotron period is longer than 20000 turns";
+  if (const std::string why = synchrotron_refusal(synchrotron_tune); !why.empty()) {
+    p.not_checked = why;
     return;
   }
   // The check point: the beam's largest delta_hat^2, J_x, J_y.
