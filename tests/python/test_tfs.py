@@ -106,6 +106,8 @@ def test_python_twiss_names_and_rows_are_the_tfs_file_s():
         tw["betx", "QF0"]
 
 
+@pytest.mark.slow  # two spin optics with their tracked checks (a minute under the sanitizers); the writer's
+# spin part runs there in the unit test Interchange.TfsSpinPartAddsHeaderLinesAndThreeColumns
 def test_tfs_with_spin_has_the_spin_optics_in_its_header_and_n0_along_the_ring(tmp_path):
     """`optics --spin --tfs`: every column of the spin-optics table as a header line (its
     name upper-case; a NaN one named in SPIN_NOT_FINITE), equal to `optics --spin --json`,

@@ -196,6 +196,41 @@ TEST(Interchange, TfsVerticalDispersionOfATiltedDeflector) {
   EXPECT_NEAR(std::stod(v[20]), dy, 1e-6 * std::abs(dy));                                                 // DY_DELTA
 }
 
+// The spin part (optics --spin --tfs): its header lines after the Twiss summary, three
+// columns SPIN_X SPIN_Y SPIN_Z with the given n0 on every row (the first Twiss row on
+// RING$START, the last on RING$END); without n0 no columns; a row count that does not
+// match the table is refused.
+TEST(Interchange, TfsSpinPartAddsHeaderLinesAndThreeColumns) {
+  const Ring ring = build_ring(load_scenario("", {}));
+  const OpticsResult o = compute_optics(ring, true);
+  TfsSpin spin;
+  spin.numbers = {{"SPIN_TUNE", 0.25}};
+  spin.strings = {{"SPIN_NOT_FINITE", "PREDICTED_SPIN_COHERENCE_TIME"}};
+  for (std::size_t i = 0; i < o.twiss.size(); ++i) spin.n0.push_back({0.0, 1.0, static_cast<double>(i)});
+  const std::string text = tfs_twiss(ring, o, &spin);
+  EXPECT_NE(text.find("@ SPIN_TUNE        %le   0.25\n"), std::string::npos);
+  EXPECT_NE(text.find("\"PREDICTED_SPIN_COHERENCE_TIME\""), std::string::npos);
+  EXPECT_NE(text.find("DPY_DELTA SPIN_X SPIN_Y SPIN_Z\n"), std::string::npos);
+  auto last_fields = [&](const std::string& name) {
+    const std::string row = text.substr(text.find("\"" + name + "\""));
+    std::istringstream l(row.substr(0, row.find('\n')));
+    std::vector<std::string> v;
+    for (std::string f; l >> f;) v.push_back(f);
+    return v;
+  };
+  const auto start = last_fields("RING$START"), end = last_fields("RING$END");
+  ASSERT_EQ(start.size(), 25u);
+  EXPECT_EQ(start[22], "0");
+  EXPECT_EQ(start[23], "1");
+  EXPECT_EQ(start[24], "0");
+  EXPECT_EQ(std::stod(end[24]), static_cast<double>(o.twiss.size() - 1));
+  TfsSpin none = spin;
+  none.n0.clear();
+  EXPECT_EQ(tfs_twiss(ring, o, &none).find("SPIN_X"), std::string::npos);
+  spin.n0.pop_back();
+  EXPECT_THROW(tfs_twiss(ring, o, &spin), InputError);
+}
+
 TEST(Interchange, TfsRowNamesAreUniqueByOccurrence) {
   std::vector<TwissPoint> rows(5);
   const char* n[] = {"start", "QF0", "RF", "QF0", ""};
