@@ -284,7 +284,7 @@ TEST(SpinOptics, PredictedRatesFollowTheSynchrotronEllipse) {
 // examples/spin-analysis' (delta_hat up to 1.9e-4, J_x up to 1.6e-6 m, J_y up to 3.3e-7 m;
 // k_s = 0): along delta_hat alone the residual falls by 4 (3.5 to 5) from full to half
 // delta_hat^2 — the expansion is right to second order in delta_hat and the next term is
-// delta_hat^4 (measured 4.3) — and at two points inside the beam's box that are not on the
+// delta_hat^4 (measured 4.3), along J_x alone by 2 (an error of K_x with RF, 9e-5 of it) — and at two points inside the beam's box that are not on the
 // check's axes, pairs tracked separately here (one particle at a time, 24 synchrotron
 // periods, +-delta with betatron phases 0 and pi) differ from the prediction by less than
 // the estimate there, which itself is a small fraction (< 2 %) of the rate's predicted
@@ -327,6 +327,12 @@ TEST(SpinOptics, OmittedOrdersEstimateCoversTrackedRatesInsideTheBeam) {
               pr.residual[0], pr.residual[1], pr.residual[2], pr.residual[3], ratio);
   EXPECT_GT(ratio, 3.5);
   EXPECT_LT(ratio, 5.0);
+  // Along J_x alone it halves with J (measured 2.000): linear in J, an error of K_x with
+  // RF (the ellipse runs that give K_x have none), 9e-5 of K_x here.
+  const double ratio_x = pr.residual[1] / pr.residual_half[1];
+  EXPECT_GT(ratio_x, 1.8);
+  EXPECT_LT(ratio_x, 2.2);
+  EXPECT_LT(std::abs(pr.residual[1] / (so.action_x.value[1] * box[1])), 2e-4);
   const int turns = static_cast<int>(std::lround(24.0 / o.synchrotron_tune));
   for (int i = 0; i < 2; ++i) {
     const std::size_t a = 3 + 2 * static_cast<std::size_t>(i), b = a + 1;
