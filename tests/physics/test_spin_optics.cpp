@@ -284,8 +284,8 @@ TEST(SpinOptics, PredictedRatesFollowTheSynchrotronEllipse) {
 // examples/spin-analysis' (delta_hat up to 1.9e-4, J_x up to 1.6e-6 m, J_y up to 3.3e-7 m;
 // k_s = 0): along delta_hat alone the residual falls by 4 (3.5 to 5) from full to half
 // delta_hat^2 — the expansion is right to second order in delta_hat and the next term is
-// delta_hat^4 (measured 4.3), along J_x alone by 2 (an error of K_x with RF, 9e-5 of it) — and at two points inside the beam's box that are not on the
-// check's axes, pairs tracked separately here (one particle at a time, 24 synchrotron
+// delta_hat^4 (measured 4.3); along J_x alone it halves (an error of K_x with RF, 9e-5 of
+// it); and at two points inside the beam's box that are not on the check's axes, pairs tracked separately here (one particle at a time, 24 synchrotron
 // periods, +-delta with betatron phases 0 and pi) differ from the prediction by less than
 // the estimate there, which itself is a small fraction (< 2 %) of the rate's predicted
 // change from the closed orbit's.
