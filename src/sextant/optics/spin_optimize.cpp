@@ -38,16 +38,22 @@ PredictedFigures predicted_figures(const PredictedRates& p) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   if (p.rate.empty()) return {nan, nan, nan, nan};
   const auto n = static_cast<double>(p.rate.size());
-  double e2 = 0.0;
-  for (std::size_t i = 0; i < p.rate.size(); ++i) {
-    f.mean += p.rate[i];
-    const double e = p.error[i] + (p.omitted.empty() ? 0.0 : p.omitted[i]);
-    e2 += e * e;
-  }
+  for (double r : p.rate) f.mean += r;
   f.mean /= n;
   for (double r : p.rate) f.rms += (r - f.mean) * (r - f.mean);
   f.rms = std::sqrt(f.rms / n);
   f.sct = f.rms > 0 ? 1.0 / f.rms : std::numeric_limits<double>::infinity();
+  // The error needs each rate's (rates without theirs, e.g. a part of a prediction: NaN).
+  const bool omitted = !p.omitted.empty();
+  if (p.error.size() != p.rate.size() || (omitted && p.omitted.size() != p.rate.size())) {
+    f.sct_error = nan;
+    return f;
+  }
+  double e2 = 0.0;
+  for (std::size_t i = 0; i < p.rate.size(); ++i) {
+    const double e = p.error[i] + (omitted ? p.omitted[i] : 0.0);
+    e2 += e * e;
+  }
   f.sct_error = f.sct * std::sqrt(e2 / n) / f.rms;
   return f;
 }
