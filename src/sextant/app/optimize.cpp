@@ -190,7 +190,6 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
           << " synchrotron periods resolves; docs/theory.md, \"Knobs from the spin optics\"";
       }
     }
-    out.sct_ratio = out.sct_ratios.empty() ? out.sct_ratio : out.sct_ratios.front();
     out.verdict = v.str();
     if (!out.confirmed && warn) warn(out.verdict);
   } else {
@@ -214,7 +213,7 @@ nlohmann::json OptimizeOutcome::to_json() const {
   j["evaluations"] = result.history.size();
   j["seconds"] = seconds;
   j["ring_knobs"] = ring_knobs;
-  j["sct_ratio"] = number_or_null(sct_ratio);
+  j["sct_ratio"] = number_or_null(sct_ratio());
   j["confirmed"] = confirmed;
   j["prediction_in_domain"] = prediction_in_domain;
   j["verdict"] = verdict;

@@ -39,8 +39,10 @@ struct OptimizeOutcome {
   /// The check of the prediction: tracked SCT over predicted SCT at the optimum, per beam
   /// (sct_ratio: the first beam's; NaN without a confirming run), and whether every
   /// beam's agree within kConfirmTolerance.
-  double sct_ratio = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> sct_ratios;
+  double sct_ratio() const {
+    return sct_ratios.empty() ? std::numeric_limits<double>::quiet_NaN() : sct_ratios.front();
+  }
   bool confirmed = false;
   std::string verdict;  // what the comparison says, in words (a warning when they disagree)
   /// The prediction's own check, without the confirming run: its SCT error at the optimum
