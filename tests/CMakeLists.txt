@@ -15,6 +15,7 @@ add_executable(sextant_tests
   unit/test_beams.cpp
   unit/test_all_kinds.cpp
   unit/test_interchange.cpp
+  unit/test_pals.cpp
   physics/test_hybrid696.cpp
   physics/test_residual_gas.cpp
   physics/test_rf_noise.cpp

@@ -160,15 +160,16 @@ ERRORS = [
         ApertureP: {x_limits: [-1, 1]}
 """ + use_line("d", "q"), r"element 'q' \(Quadrupole\): 'ApertureP' is not modelled by sextant"),
     ("undefined", FODO_HEAD + use_line("d", "nowhere"), r"bad.pals.yaml:\d+: line entry 'nowhere' is not defined"),
-    ("no use", FODO_HEAD, r"the facility has no 'use: NAME'"),
+    ("no use", FODO_HEAD, r"the facility has no Lattice and no 'use: NAME'"),
     ("reference", FODO_HEAD + """    - b0:
         kind: BeginningEle
-        ReferenceP: {species_ref: proton, pc_ref: 1.0e9}
-""" + use_line("b0", "d"), r"reference momentum pc_ref = 1e\+09 eV differs from the scenario's .* \(set reference.momentum = 1000 MeV/c\)"),
+        ReferenceP: {species_ref: proton, pc_ref: 1.0e9, E_tot_ref: 2.0e9}
+""" + use_line("b0", "d"), r"pc_ref and E_tot_ref disagree"),
     ("species", FODO_HEAD + """    - b0:
         kind: BeginningEle
-        ReferenceP: {species_ref: electron}
-""" + use_line("b0", "d"), r"reference species is 'electron' but the scenario's is 'proton'"),
+        ReferenceP: {species_ref: muon}
+""" + use_line("b0", "d"), r"reference species is 'muon' but the scenario's is 'proton' \(sextant knows proton, deuteron, "
+                           r"electron and positron; species.name = custom for another\)"),
     ("bend without field", FODO_HEAD + """    - b:
         kind: Bend
         length: 1
@@ -203,7 +204,7 @@ ERRORS = [
         controls:
           - {parameter: "[d]>MagneticMultipoleP.Bn1", expression: v}
 """ + use_line("d"), r"pattern '\[d\]': sextant reads patterns of names with '.', '.\*', '\|'"),
-    ("repeat", FODO_HEAD + use_line("d: {repeat: 0}"), r"'repeat' expects an integer from 1 to"),
+    ("repeat", FODO_HEAD + use_line("d: {repeat: 0}"), r"'repeat' expects a non-zero integer from -200000 to 200000"),
     # Extension labels that cover the standard's own names made them vanish (exit 0), and
     # sextant's own prefix hid a typo.
     ("empty prefix", FODO_HEAD.replace("PALS:\n", "PALS:\n  extension_labels:\n    prefixes: {'': x}\n") +

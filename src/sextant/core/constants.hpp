@@ -19,4 +19,5 @@ inline constexpr double avogadro = 6.02214076e23;          // N_A, 1/mol (exact)
 // docs/reference-optics.md use the CODATA 2006 value.
 inline constexpr double proton_anomaly = 1.792847356;
 inline constexpr double deuteron_anomaly = -0.142987272;
+inline constexpr double electron_anomaly = 1.15965218128e-3;  // CODATA 2018 (the positron's too)
 }  // namespace sextant::constants

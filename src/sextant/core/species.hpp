@@ -19,6 +19,21 @@ struct Species {
   }
 };
 
+/// The species sextant knows by name, the one table that species.name, a PALS file's
+/// species_ref and Python's Ring(species) read (openPMD's SpeciesType names; CODATA 2018
+/// masses and the anomalies of constants.hpp). nullptr for any other name.
+inline const Species* find_species(const std::string& name) {
+  static const Species table[] = {
+      Species::proton(),
+      Species::deuteron(),
+      {"electron", constants::electron_mass_MeV, -1.0, constants::electron_anomaly, 0.0},
+      {"positron", constants::electron_mass_MeV, 1.0, constants::electron_anomaly, 0.0},
+  };
+  for (const Species& s : table)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
 /// The Thomas-BMT EDM coefficient eta of a dipole moment d (in e cm) of a particle of rest
 /// energy mass_MeV and charge Z e: d = eta Z e hbar/(4 m c), so eta = 4 (d/e)/(Z lambda_C)
 /// with lambda_C = hbar c/(m c^2) the reduced Compton wavelength (d/e in m: 1 e cm =

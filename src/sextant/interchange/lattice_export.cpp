@@ -139,7 +139,7 @@ std::string write_bmad(const Ring& ring, const std::string& origin) {
     << "parameter[particle] = " << ref.species.name << "\n"
     << "parameter[p0c] = " << num(ref.p0_MeV * 1e6) << "\n\n";
   if (ref.species.name == "custom")
-    throw InputError("Bmad export: a custom species has no Bmad name (use proton or deuteron)");
+    throw InputError("Bmad export: a custom species has no Bmad name (use a species.name sextant knows)");
   const auto line = definitions_and_line(ring, o, [&](std::ostringstream& s, const Element& e) {
     const std::string& n = element_name(e);
     std::visit(
@@ -205,7 +205,7 @@ std::string write_madx(const Ring& ring, const std::string& origin) {
     << "! Circumference " << num(ring.circumference()) << " m.\n\n";
   std::string particle = upper(ref.species.name);
   if (ref.species.name == "custom")
-    throw InputError("MAD-X export: a custom species has no MAD-X name (use proton or deuteron)");
+    throw InputError("MAD-X export: a custom species has no MAD-X name (use a species.name sextant knows)");
   if (ref.species.name == "deuteron")
     o << "BEAM, MASS = " << num(ref.species.mass_MeV * 1e-3) << ", CHARGE = " << num(ref.species.charge)
       << ", PC = " << num(ref.p0_MeV * 1e-3) << ";\n\n";

@@ -9,6 +9,7 @@
 #include <unordered_set>
 #include <cmath>
 #include <functional>
+#include <iostream>
 #include <map>
 #include <optional>
 #include <set>
@@ -18,6 +19,8 @@
 #include "sextant/core/constants.hpp"
 #include "sextant/core/error.hpp"
 #include "sextant/core/parse.hpp"
+#include "sextant/core/species.hpp"
+#include "sextant/core/yaml_document.hpp"
 #include "sextant/lattice/element_yaml.hpp"
 
 namespace sextant {
@@ -149,7 +152,9 @@ const std::vector<std::pair<std::string, std::set<std::string>>>& modelled_kinds
       {"RFCavity", {"RFP"}},
       {"Marker", {}},
       {"Instrument", {}},
-      {"BeginningEle", {"ReferenceP"}}};
+      // TwissP and FloorP are read and not used: a ring's optics are periodic (sextant
+      // computes them), and its floor coordinates do not enter the tracking.
+      {"BeginningEle", {"ReferenceP", "TwissP", "FloorP"}}};
   return t;
 }
 const std::set<std::string>* groups_of(const std::string& kind) {
@@ -179,7 +184,8 @@ const std::vector<std::string>& pals_own_names() {
         "Taylor", "UnionEle", "Wiggler", "BeamLine", "Lattice", "Controller", "ApertureP", "BodyShiftP", "FloorP",
         "MetaP", "PatchP", "ReferenceChangeP", "SolenoidP", "TrackingP", "kind", "length", "name", "description",
         "inherit", "multipass", "repeat", "direction", "line", "use", "variables", "controls", "control_type",
-        "branches", "facility", "version", "extension_labels"};
+        "branches", "facility", "version", "extension_labels", "authors", "notes", "reminders",
+        "phase_space_coordinates", "periodic", "include", "load", "set", "sets", "constants", "expand_lattice"};
     for (const auto& [kind, groups] : modelled_kinds()) {
       n.insert(kind);
       n.insert(groups.begin(), groups.end());
@@ -192,14 +198,24 @@ const std::vector<std::string>& pals_own_names() {
 struct PalsReader {
   std::string path;
   Reference ref;
+  PalsReferenceDefaults from_file;  // what the scenario left to the file's BeginningEle
+  std::vector<std::pair<std::string, int>> origin;  // the file and line of each line of the text read
   StepperSettings defl, mag;
   std::map<std::string, YAML::Node> defs;  // facility-level named entries
   std::set<std::string> ext_names, ext_prefixes, ext_suffixes;
   std::vector<std::pair<std::string, YAML::Node>> controllers;
   bool reference_checked = false;
+  int converted = 0;  // elements converted with `ref` so far
 
-  std::string where(const YAML::Node& n) const { return path + ":" + std::to_string(n.Mark().line + 1); }
+  std::string where(const YAML::Node& n) const {
+    const int line = n.Mark().line;
+    if (line >= 0 && static_cast<std::size_t>(line) < origin.size())
+      return origin[line].first + ":" + std::to_string(origin[line].second);
+    return path + ":" + std::to_string(line + 1);
+  }
   [[noreturn]] void fail(const YAML::Node& n, const std::string& msg) const { throw InputError(where(n) + ": " + msg); }
+  // Said to the user on standard error each time the file is read (never an answer).
+  void notice(const YAML::Node& n, const std::string& msg) const { std::cerr << "sextant: " << where(n) << ": " << msg << "\n"; }
 
   bool is_extension(const std::string& key) const {
     // sextant's own keys are never another code's: a typo `sextant_p:` was skipped as foreign.
@@ -227,6 +243,12 @@ struct PalsReader {
   std::string text(const YAML::Node& v, const std::string& what) const {
     if (!v.IsScalar()) fail(v, what + " expects a string");
     return v.Scalar();
+  }
+
+  bool flag(const YAML::Node& v, const std::string& what) const {
+    if (v.IsScalar() && (v.Scalar() == "true" || v.Scalar() == "True")) return true;
+    if (v.IsScalar() && (v.Scalar() == "false" || v.Scalar() == "False")) return false;
+    fail(v, what + " expects true or false");
   }
 
   // One element definition with its `inherit` chain resolved: the groups of the parent,
@@ -260,14 +282,29 @@ struct PalsReader {
       if (key != "species_ref" && key != "pc_ref" && key != "E_tot_ref" && key != "time_ref")
         fail(k->first, "ReferenceP: unknown key '" + key + "' (species_ref, pc_ref, E_tot_ref, time_ref)");
     }
+    // What the scenario left at its defaults, the file gives (before any element is
+    // converted: the standard puts the BeginningEle first); what it set must agree.
+    const auto adopt = [&](const YAML::Node& at, const Reference& r) {
+      if (converted > 0)
+        fail(at, "the BeginningEle that sets the reference must come before the elements");
+      ref = r;
+    };
     if (rp["species_ref"]) {
       std::string sp = text(rp["species_ref"], "species_ref");
       for (auto& ch : sp) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-      if (sp != ref.species.name)
-        fail(rp["species_ref"], "the lattice's reference species is '" + rp["species_ref"].Scalar() +
-                                    "' but the scenario's is '" + ref.species.name + "' (set species.name)");
+      if (sp != ref.species.name) {
+        const Species* known = find_species(sp);
+        if (!from_file.species || !known)
+          fail(rp["species_ref"], "the lattice's reference species is '" + rp["species_ref"].Scalar() +
+                                      "' but the scenario's is '" + ref.species.name + "' (" +
+                                      (known ? "set species.name = " + sp
+                                             : std::string("sextant knows proton, deuteron, electron and positron; "
+                                                           "species.name = custom for another")) +
+                                      ")");
+        adopt(rp["species_ref"], from_file.momentum ? Reference::magic(*known)
+                                                    : Reference::with_momentum(*known, ref.p0_MeV));
+      }
     }
-    const double pc = ref.p0_MeV * 1e6;
     std::optional<double> file_pc;
     if (rp["pc_ref"]) file_pc = number(rp["pc_ref"], "pc_ref");
     if (rp["E_tot_ref"]) {
@@ -278,9 +315,10 @@ struct PalsReader {
         fail(rp["E_tot_ref"], "pc_ref and E_tot_ref disagree");
       file_pc = p;
     }
-    if (file_pc && std::fabs(*file_pc - pc) > 1e-9 * pc)
+    if (file_pc && from_file.momentum && *file_pc > 0) adopt(rp, Reference::with_momentum(ref.species, *file_pc * 1e-6));
+    if (file_pc && std::fabs(*file_pc - ref.p0_MeV * 1e6) > 1e-9 * ref.p0_MeV * 1e6)
       fail(rp, "the lattice's reference momentum pc_ref = " + exact_number(*file_pc) +
-                   " eV differs from the scenario's " + exact_number(pc) +
+                   " eV differs from the scenario's " + exact_number(ref.p0_MeV * 1e6) +
                    " eV (set reference.momentum = " + exact_number(*file_pc * 1e-6) + " MeV/c)");
     reference_checked = true;
   }
@@ -338,7 +376,9 @@ struct PalsReader {
       ++forms;
       double x = number(g[key], element + " " + key) * scale;
       if (integrated) {
-        if (!(length > 0)) fail(g[key], "element '" + element + "': " + key + " needs a non-zero length");
+        if (!(length > 0))
+          fail(g[key], "element '" + element + "': " + key + " on a zero length is a thin multipole, which sextant "
+                                                             "does not model (its magnets are thick): give the element a length");
         x /= length;
       }
       v = x;
@@ -500,6 +540,7 @@ struct PalsReader {
       check_reference(def);
       return std::nullopt;
     }
+    ++converted;
     const PalsValues v = values(kind, def, name);
     if (const YAML::Node ext = def["sextant_P"]) {
       Element e = read_element_definition(path, name, ext, defl, mag);
@@ -650,9 +691,13 @@ struct PalsReader {
     if (!line || !line.IsSequence()) fail(line_def, "BeamLine '" + line_name + "' needs 'line' (a list)");
     for (auto k = line_def.begin(); k != line_def.end(); ++k) {
       const std::string key = k->first.Scalar();
-      if (key != "kind" && key != "line" && !is_extension(key))
-        fail(k->first, "BeamLine '" + line_name + "': '" + key + "' is not supported (a BeamLine has kind and line)");
+      if (key == "multipass")
+        fail(k->first, "BeamLine '" + line_name + "': multipass lines are not modelled by sextant (one pass per turn)");
+      if (key != "kind" && key != "line" && key != "periodic" && !is_extension(key))
+        fail(k->first, "BeamLine '" + line_name + "': '" + key +
+                           "' is not supported (a BeamLine has kind, line and periodic)");
     }
+    if (line_def["periodic"]) flag(line_def["periodic"], "'periodic'");
     for (const auto& item : line) {
       std::string name;
       YAML::Node body;
@@ -664,9 +709,12 @@ struct PalsReader {
         body = item.begin()->second;
         if (!body.IsMap()) fail(item, "line entry '" + name + "' must be a name or NAME: {...}");
         if (body["repeat"]) {
+          // A negative count repeats the item in reverse order (the standard's
+          // "Repetition"; the elements' own orientation is kept, not reversed).
           const double r = number(body["repeat"], "'repeat'");
-          if (r != std::floor(r) || r < 1 || r > static_cast<double>(kMaxRingElements))
-            fail(body["repeat"], "'repeat' expects an integer from 1 to " + std::to_string(kMaxRingElements));
+          if (r != std::floor(r) || r == 0 || std::fabs(r) > static_cast<double>(kMaxRingElements))
+            fail(body["repeat"], "'repeat' expects a non-zero integer from -" + std::to_string(kMaxRingElements) +
+                                     " to " + std::to_string(kMaxRingElements));
           repeat = static_cast<long>(r);
         }
         if (body["direction"] && number(body["direction"], "'direction'") != 1.0)
@@ -700,6 +748,10 @@ struct PalsReader {
       }
       // (out already holds what this line expanded so far: counting it twice refused a
       // 150 001-element ring as "more than 200000")
+      if (repeat < 0) {
+        std::reverse(one.begin(), one.end());
+        repeat = -repeat;
+      }
       if (static_cast<double>(out.size()) + static_cast<double>(repeat) * static_cast<double>(one.size()) >
           static_cast<double>(kMaxRingElements))
         fail(item, "the ring would have more than " + std::to_string(kMaxRingElements) + " elements");
@@ -846,8 +898,31 @@ struct PalsReader {
     if (!pals.IsMap()) fail(pals, "PALS must be a map with 'facility'");
     for (auto k = pals.begin(); k != pals.end(); ++k) {
       const std::string key = k->first.Scalar();
+      if (key == "load")
+        fail(k->first, "PALS: 'load' (joining several PALS documents) is not read by sextant: give one file, "
+                       "which may 'include' others");
+      if (key == "include")
+        fail(k->first, "PALS: 'include' must stand on a line of its own in block-style YAML (sextant splices "
+                       "the file there)");
+      if (key == "authors" || key == "notes" || key == "reminders") {
+        // Prose: lists. Reminders are printed each time the file is read, as the standard asks.
+        if (!k->second.IsSequence()) fail(k->second, "PALS: '" + key + "' expects a list");
+        if (key == "reminders")
+          for (const auto& r : k->second) notice(r, "PALS reminder: " + (r.IsScalar() ? r.Scalar() : "(not text)"));
+        continue;
+      }
+      if (key == "phase_space_coordinates") {
+        // The coordinates of particle data, which a lattice sextant reads does not hold.
+        const std::string c = text(k->second, "phase_space_coordinates");
+        if (c != "ANGLE_AND_ENERGY" && c != "ANGLE_AND_MOMENTUM" && c != "KINETIC_AND_ENERGY" &&
+            c != "KINETIC_AND_MOMENTUM" && c != "standard")
+          fail(k->second, "phase_space_coordinates expects ANGLE_AND_ENERGY, ANGLE_AND_MOMENTUM, "
+                          "KINETIC_AND_ENERGY or KINETIC_AND_MOMENTUM");
+        continue;
+      }
       if (key != "version" && key != "facility" && key != "extension_labels")
-        fail(k->first, "PALS: '" + key + "' is not supported (version, facility, extension_labels)");
+        fail(k->first, "PALS: '" + key + "' is not supported (version, authors, notes, reminders, "
+                       "phase_space_coordinates, extension_labels, facility)");
     }
     if (const YAML::Node labels = pals["extension_labels"]) {
       if (!labels.IsMap()) fail(labels, "extension_labels must be a map");
@@ -888,21 +963,39 @@ struct PalsReader {
       }
       const std::string key = item.begin()->first.Scalar();
       if (key == "use") {
-        if (use) fail(item, "more than one 'use'");
+        if (use) fail(item, "more than one 'use' (several root lattices): sextant builds one ring");
         use = item.begin()->second;
         continue;
       }
-      if (key == "include") fail(item, "'include' (a lattice in several files) is not supported: give one file");
+      if (key == "include")
+        fail(item, "'include' must stand on a line of its own in block-style YAML (sextant splices the file there)");
+      // Commands that would change what sextant reads: refused, never skipped.
+      if (key == "set" || key == "sets")
+        fail(item, "'" + key + "' (a parameter set command) is not applied by sextant: write the value into the "
+                                "element's definition");
+      if (key == "constants" || key == "variables")
+        fail(item, "'" + key + "' (names for expressions) is not read: sextant reads numbers, not PALS expressions");
+      if (key == "expand_lattice") fail(item, "'expand_lattice' is not supported (sextant expands once, at the end)");
       if (defs.count(key)) fail(item, "'" + key + "' is defined twice");
       defs[key] = item.begin()->second;
       order.push_back(key);
     }
-    if (!use) fail(facility, "the facility has no 'use: NAME' (the lattice or line to build)");
-    const std::string top = text(*use, "use");
+    // Without `use`, the last Lattice is the one built (the standard's "use Statement").
+    std::string top;
+    if (use) {
+      top = text(*use, "use");
+    } else {
+      for (const auto& name : order)
+        if (defs[name].IsMap() && defs[name]["kind"] && defs[name]["kind"].IsScalar() &&
+            defs[name]["kind"].Scalar() == "Lattice")
+          top = name;
+      if (top.empty()) fail(facility, "the facility has no Lattice and no 'use: NAME' (the lattice or line to build)");
+    }
     auto it = defs.find(top);
     if (it == defs.end()) fail(*use, "'use' names '" + top + "', which the facility does not define");
     YAML::Node line_def = it->second;
     std::string line_name = top;
+    std::optional<YAML::Node> branch_periodic;  // a branch's own periodic overrides its root BeamLine's
     const std::string kind = line_def["kind"] && line_def["kind"].IsScalar() ? line_def["kind"].Scalar() : "";
     if (kind == "Lattice") {
       const YAML::Node br = line_def["branches"];
@@ -914,21 +1007,42 @@ struct PalsReader {
         auto l = defs.find(line_name);
         if (l == defs.end()) fail(b, "branch '" + line_name + "' is not defined in the facility");
         line_def = l->second;
+      } else if (b.IsMap() && b.size() == 1 && b.begin()->second.IsMap() && !b.begin()->second["kind"]) {
+        // A named branch with its parameters: its root BeamLine is `inherit` or its name.
+        line_name = b.begin()->first.Scalar();
+        const YAML::Node p = b.begin()->second;
+        for (auto k = p.begin(); k != p.end(); ++k)
+          if (k->first.Scalar() != "inherit" && k->first.Scalar() != "periodic" && !is_extension(k->first.Scalar()))
+            fail(k->first, "branch '" + line_name + "': '" + k->first.Scalar() +
+                               "' is not supported (a branch has inherit and periodic)");
+        const std::string root_line = p["inherit"] ? text(p["inherit"], "'inherit'") : line_name;
+        auto l = defs.find(root_line);
+        if (l == defs.end()) fail(p["inherit"] ? p["inherit"] : b, "branch '" + line_name + "': BeamLine '" +
+                                                                       root_line + "' is not defined in the facility");
+        line_def = l->second;
+        if (p["periodic"]) branch_periodic = p["periodic"];
       } else if (b.IsMap() && b.size() == 1) {
         line_name = b.begin()->first.Scalar();
         line_def = b.begin()->second;
       } else {
-        fail(b, "a branch is a BeamLine name or NAME: {kind: BeamLine, line: [...]}");
+        fail(b, "a branch is a BeamLine name, NAME: {inherit: LINE, periodic: true} or "
+                "NAME: {kind: BeamLine, line: [...]}");
       }
     } else if (kind != "BeamLine") {
       fail(*use, "'use' must name a Lattice or a BeamLine ('" + top + "' is " + (kind.empty() ? "no kind" : kind) + ")");
     }
     if (!line_def.IsMap() || !line_def["kind"] || line_def["kind"].Scalar() != "BeamLine")
       fail(line_def, "branch '" + line_name + "' must be a BeamLine");
+    // PALS's default is a single-pass line; sextant always closes the line into a ring.
+    const YAML::Node periodic_at = branch_periodic ? *branch_periodic : line_def["periodic"];
+    if (!periodic_at || !flag(periodic_at, "'periodic'"))
+      notice(periodic_at ? periodic_at : line_def,
+             "branch '" + line_name + "' is not marked 'periodic: true' (PALS's default is a single-pass line); "
+             "sextant tracks it as one turn of a ring");
     Ring ring;
-    ring.reference = ref;
     std::vector<Element> els;
     expand(line_def, line_name, els, 0);
+    ring.reference = ref;  // the scenario's, or where it left them, the file's
     const bool has_polarimeter =
         !els.empty() && std::holds_alternative<Marker>(els.front()) && element_name(els.front()) == "polarimeter";
     if (!has_polarimeter) ring.elements.push_back(Marker{"polarimeter"});
@@ -1016,7 +1130,11 @@ void write_groups(std::ostringstream& o, const Element& e, const Reference& ref,
           [&](const RFCavity& r) {
             o << ind << "kind: RFCavity\n" << ind << "length: 0\n" << ind << "RFP:\n";
             o << ind << "  voltage: " << num(r.voltage) << "\n" << ind << "  harmon: " << num(r.harmonic) << "\n";
-            if (!std::isnan(r.phase))
+            // sextant's stable phase is pi above transition (0 below): PALS's own zero
+            // for it, so a reader sees phase 0 at the stable crossing on either side.
+            if (r.phase == constants::pi)
+              o << ind << "  zero_phase: ABOVE_TRANSITION\n" << ind << "  phase: 0  # rad/2pi\n";
+            else if (!std::isnan(r.phase))
               o << ind << "  zero_phase: BELOW_TRANSITION\n"
                 << ind << "  phase: " << num(r.phase / constants::two_pi) << "  # rad/2pi\n";
           },
@@ -1049,9 +1167,99 @@ void write_sextant_group(std::ostringstream& o, const Element& e, const StepperS
 }
 }  // namespace
 
-Ring load_pals(const YAML::Node& root, const std::string& path, const Reference& ref, const StepperSettings& deflector,
-               const StepperSettings& magnet) {
-  PalsReader r{path, ref, deflector, magnet, {}, {}, {}, {}, {}, false};
+// ---------------------------------------------------------------------------------
+// include: the standard's "Including Other Files Within PALS files": the named file's
+// data inserted verbatim at the include point's level of nesting, the file's own overall
+// indentation ignored. Done on the text of block-style YAML (a line `include: FILE` or
+// `- include: FILE` inside the PALS node), so that every line keeps the file and line it
+// came from for messages. A path is relative to the file that names it.
+namespace {
+struct SplicedText {
+  std::string text;
+  std::vector<std::pair<std::string, int>> origin;  // per line of `text`: file, line (1-based)
+};
+
+std::size_t indentation(const std::string& l) {
+  const std::size_t f = l.find_first_not_of(' ');
+  return f == std::string::npos ? l.size() : f;
+}
+
+// The file an include line names, or "" when the line is not one. `column`: where the
+// included text goes (the key's column, or the list dash's).
+std::string include_target(const std::string& l, std::size_t& column) {
+  std::size_t i = indentation(l);
+  column = i;
+  if (i == 0) return "";  // outside the PALS node
+  if (l.compare(i, 2, "- ") == 0) i = l.find_first_not_of(' ', i + 2);
+  if (i == std::string::npos || l.compare(i, 8, "include:") != 0) return "";
+  std::string v = l.substr(i + 8);
+  const std::size_t hash = v.find(" #");
+  if (hash != std::string::npos) v.resize(hash);
+  const std::size_t a = v.find_first_not_of(" \t"), b = v.find_last_not_of(" \t\r");
+  if (a == std::string::npos) return "";
+  v = v.substr(a, b - a + 1);
+  if (v.size() >= 2 && (v.front() == '"' || v.front() == '\'') && v.back() == v.front()) v = v.substr(1, v.size() - 2);
+  return v;
+}
+
+void splice(const std::string& text, const std::string& file, std::size_t column, std::vector<std::string>& stack,
+            SplicedText& out) {
+  std::vector<std::string> lines;
+  for (std::size_t pos = 0; pos <= text.size();) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    lines.push_back(text.substr(pos, end - pos));
+    pos = end + 1;
+  }
+  // The file's own indentation: that of its least indented content line (the root
+  // file's is kept as it is).
+  std::size_t strip = std::string::npos;
+  for (const auto& l : lines) {
+    const std::size_t f = indentation(l);
+    if (f < l.size() && l[f] != '#' && l[f] != '\r') strip = std::min(strip, f);
+  }
+  if (stack.size() == 1 || strip == std::string::npos) strip = 0;
+  for (std::size_t n = 0; n < lines.size(); ++n) {
+    const std::string& raw = lines[n];
+    const std::string l = std::string(column, ' ') + raw.substr(std::min(strip, indentation(raw)));
+    std::size_t at = 0;
+    const std::string target = include_target(l, at);
+    if (target.empty()) {
+      out.text += l + "\n";
+      out.origin.emplace_back(file, static_cast<int>(n + 1));
+      continue;
+    }
+    const std::string where = file + ":" + std::to_string(n + 1);
+    const std::size_t slash = file.rfind('/');
+    const std::string inc = target[0] == '/' || slash == std::string::npos ? target : file.substr(0, slash + 1) + target;
+    if (std::find(stack.begin(), stack.end(), inc) != stack.end())
+      throw InputError(where + ": 'include' of " + inc + " includes itself");
+    if (stack.size() > 16) throw InputError(where + ": 'include' nested more than 16 deep");
+    const std::string sub = read_text_file(inc, "PALS include");
+    // Files included many times over (each twice, 16 deep) must not grow without bound.
+    if (out.text.size() + sub.size() > kMaxYamlFileBytes)
+      throw InputError(where + ": with its includes the lattice is larger than a ring file may be (" +
+                       std::to_string(kMaxYamlFileBytes >> 20) + " MiB)");
+    parse_yaml_document(sub, inc);  // its own syntax errors, with its own lines
+    stack.push_back(inc);
+    splice(sub, inc, at, stack, out);
+    stack.pop_back();
+  }
+}
+}  // namespace
+
+Ring load_pals(const std::string& text, const std::string& path, const Reference& ref,
+               const PalsReferenceDefaults& from_file, const StepperSettings& deflector, const StepperSettings& magnet) {
+  SplicedText spliced;
+  std::vector<std::string> stack{path};
+  splice(text, path, 0, stack, spliced);
+  PalsReader r{path, ref, from_file, spliced.origin, deflector, magnet, {}, {}, {}, {}, {}, false, 0};
+  YAML::Node root;
+  try {
+    root = parse_yaml_document(spliced.text, path);
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()) + " (in the text with its includes spliced in)");
+  }
   return r.read(root);
 }
 
@@ -1112,7 +1320,7 @@ std::string write_pals(const Ring& ring, const StepperSettings& deflector, const
     write_groups(o, e, ref, "        ");
     write_sextant_group(o, e, deflector, magnet, "        ");
   }
-  o << "    - sextant_ring:\n        kind: BeamLine\n        line:\n          - sextant_begin\n";
+  o << "    - sextant_ring:\n        kind: BeamLine\n        periodic: true  # a ring\n        line:\n          - sextant_begin\n";
   for (const auto& e : ring.elements) o << "          - " << key_text(element_name(e)) << "\n";
   // The family knobs as Controllers (a knob binding element parameters PALS names).
   for (const auto& k : ring.knobs()) {

@@ -5,11 +5,13 @@
 // docs/interchange.md has the mapping of every kind and parameter, with the signs.
 //
 // Read: `PALS: {facility: [...]}` with `use:` naming a Lattice (one branch) or a
-// BeamLine. Kinds: Drift, Bend (electric: a deflector; magnetic: a sector dipole),
-// Quadrupole and Sextupole (Bn1, Bn2, their K and L-integrated forms), RFCavity (thin),
-// Marker, Instrument (a monitor), BeginningEle (its ReferenceP must agree with the
-// scenario's reference), BeamLine (`repeat`, nesting, inline definitions, `inherit`),
-// Controller (a knob: one variable, ABSOLUTE, expressions `c * var`). Anything sextant
+// BeamLine (without it, the last Lattice); the root keys authors, notes, reminders,
+// phase_space_coordinates; `include` lines spliced in. Kinds: Drift, Bend (electric: a
+// deflector; magnetic: a sector dipole), Quadrupole and Sextupole (Bn1, Bn2, their K and
+// L-integrated forms), RFCavity (thin), Marker, Instrument (a monitor), BeginningEle (its
+// ReferenceP gives or checks the reference), BeamLine (`repeat`, negative in reverse
+// order, nesting, inline definitions, `inherit`, `periodic`), Controller (a knob: one
+// variable, ABSOLUTE, expressions `c * var`). Anything sextant
 // cannot model -- another kind, a parameter away from its default that sextant has no
 // physics for (tilts, skew components, pole-face angles, thick RF...), an expression --
 // is an InputError naming file, line, element and what is supported. Groups under a
@@ -29,6 +31,12 @@
 
 namespace sextant {
 
+/// The reference keys a scenario left at their defaults (the PALS file may give them).
+struct PalsReferenceDefaults {
+  bool species = false;   // species.name (and its EDM keys) at the default
+  bool momentum = false;  // reference.momentum at the default (the magic momentum)
+};
+
 /// The revision of the standard implemented (written into exported files).
 inline constexpr const char* kPalsRevision = "pals-project/pals commit e6e4437 (2026-08-03)";
 
@@ -40,8 +48,14 @@ bool is_pals_document(const YAML::Node& root);
 /// settings. A polarimeter marker is put at s = 0 unless the line starts with a Marker
 /// named `polarimeter`. Knobs: the standard ones (add_standard_knobs), then one per
 /// Controller (replacing a standard one of the same name).
-Ring load_pals(const YAML::Node& root, const std::string& path, const Reference& ref, const StepperSettings& deflector,
-               const StepperSettings& magnet);
+///
+/// `text` is the file's text; its `include` lines are replaced by the files they name
+/// (relative to the including file) before it is read. `from_file`: the reference keys
+/// the scenario left at their defaults, which the file's BeginningEle then gives (its
+/// species_ref, its pc_ref or E_tot_ref); the others must agree with the file.
+/// Reminders and notes about the reading (a line not marked periodic) go to stderr.
+Ring load_pals(const std::string& text, const std::string& path, const Reference& ref,
+               const PalsReferenceDefaults& from_file, const StepperSettings& deflector, const StepperSettings& magnet);
 
 /// The PALS text of `ring`. Steps and stages equal to the scenario's integrator settings
 /// (`deflector`, `magnet`) are left to the scenario; `origin` goes into the header

@@ -19,7 +19,7 @@ namespace sextant {
 
 struct Settings {
   struct Species {
-    Choice<"proton", "deuteron", "custom"> name{};
+    Choice<"proton", "deuteron", "electron", "positron", "custom"> name{};  // core/species.hpp: find_species
     double mass{};
     double charge{};
     double anomaly{};

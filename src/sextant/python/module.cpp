@@ -667,10 +667,11 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
 
   py::class_<Ring>(m, "Ring", "A ring: reference, elements (s = 0 at the polarimeter), stray fields, knobs.")
       .def(py::init([](const std::string& species, double p0_MeV) {
-             if (species != "proton" && species != "deuteron")
-               throw InputError("Ring: species '" + species + "' is not known (proton or deuteron; other species " +
-                                "through a scenario's species.name = custom)");
-             Species sp = species == "deuteron" ? Species::deuteron() : Species::proton();
+             const Species* known = find_species(species);
+             if (!known)
+               throw InputError("Ring: species '" + species + "' is not known (proton, deuteron, electron or " +
+                                "positron; other species through a scenario's species.name = custom)");
+             const Species sp = *known;
              Ring r;
              r.reference = p0_MeV > 0 ? Reference::with_momentum(sp, p0_MeV) : Reference::magic(sp);
              r.elements.push_back(Marker{"polarimeter"});

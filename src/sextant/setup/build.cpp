@@ -28,9 +28,9 @@ Reference build_reference(const Scenario& sc) {
   const Settings& s = sc.settings();
   Species sp;
   const auto& name = s.species.name;
-  if (name == "deuteron") {
-    sp = Species::deuteron();
-  } else if (name == "custom") {
+  if (name != "custom") {
+    sp = *find_species(name.str());
+  } else {
     sp = {"custom", s.species.mass, s.species.charge, s.species.anomaly, 0.0};
     if (sp.charge == 0.0) throw InputError(sc.where(&s.species.charge) + " must be non-zero");
   }
@@ -257,7 +257,13 @@ Ring build_ring(const Scenario& sc) {
     std::string file = s.ring.lattice_file;
     if (file.empty()) throw InputError(sc.where(&s.ring.preset) + ": 'file' needs key 'ring.lattice_file'");
     file = sc.resolve(file);
-    ring = load_ring_file(file, ref, defl, mag);
+    // A PALS file's BeginningEle gives the species and momentum the scenario leaves at
+    // their defaults (docs/interchange.md); what the scenario sets, the file must agree with.
+    PalsReferenceDefaults from_file;
+    from_file.species = sc.is_default(&s.species.name) && sc.is_default(&s.species.edm) &&
+                        sc.is_default(&s.species.edm_eta);
+    from_file.momentum = sc.is_default(&s.reference.momentum);
+    ring = load_ring_file(file, ref, defl, mag, from_file);
     // The scenario's family strengths, when given, override the file's.
     if (!sc.is_default(&s.ring.quadrupole.gradient)) ring.set_knob("quadrupole.gradient", s.ring.quadrupole.gradient);
     if (!sc.is_default(&s.ring.sextupole.strength)) ring.set_knob("sextupole.strength", s.ring.sextupole.strength);
