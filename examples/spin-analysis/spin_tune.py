@@ -40,11 +40,11 @@ qs = tw.synchrotron_tune
 turns = int(round(20 / qs))
 res = ring.track(p, turns, monitor_every=1, with_progress=False, mode="map")
 t_rev = 1.0 / ring.revolution_frequency
-angle = np.unwrap(np.arctan2(res.sx, res.ss), axis=0)
-t = np.arange(res.sx.shape[0])[:, None] * t_rev - res.tau / 299792458.0
-u = (np.arange(1, angle.shape[0]) - 0.5) / (angle.shape[0] - 1)
-w = np.exp(-1.0 / (u * (1.0 - u)))[:, None]
-tracked = (w * np.diff(angle, axis=0)).sum(axis=0) / (w * np.diff(t, axis=0)).sum(axis=0)
+angle = np.unwrap(np.arctan2(res.sx, res.ss), axis=1)  # (particles, records)
+t = res.turn[None, :] * t_rev - res.tau / 299792458.0
+u = (np.arange(1, angle.shape[1]) - 0.5) / (angle.shape[1] - 1)
+w = np.exp(-1.0 / (u * (1.0 - u)))[None, :]
+tracked = (w * np.diff(angle, axis=1)).sum(axis=1) / (w * np.diff(t, axis=1)).sum(axis=1)
 jx = amps ** 2 / (2 * bx)
 jy = amps ** 2 / (2 * by)
 kx, ky = so["averaged_in_plane_rate_per_jx"], so["averaged_in_plane_rate_per_jy"]

@@ -554,17 +554,31 @@ class Twiss:
 
 
 class TrackResult:
-    """Turn-by-turn data of Ring.track: turn (int), time (s), and x, px, y, py, tau,
-    ptau, sx, sy, ss, lost as numpy arrays of shape (records, particles) -- the beam at
-    turn 0, every monitor_every turns and after the last turn, at s = 0; spin_rate
-    (rad/s, one per particle, linear fit)."""
+    """Turn-by-turn data of Ring.track, at s = 0: the beam at turn 0, every
+    monitor_every turns and after the last turn.
+
+    Attributes
+    ----------
+    turn : numpy.ndarray of int, shape (records,)
+        The turn of each record.
+    time : numpy.ndarray, shape (records,)
+        Its storage time (s).
+    x, px, y, py, tau, ptau, sx, sy, ss, lost : numpy.ndarray, shape (particles, records)
+        The coordinates, spin and lost flag of each particle at each record: particle
+        first, as Xsuite's monitors (``res.x[i, j]`` is particle i at record j).
+    spin_rate : numpy.ndarray, shape (particles,)
+        Each particle's in-plane spin rate (rad/s, a linear fit over the records).
+    """
 
     def __init__(self, d):
         for k, v in d.items():
+            # The module gives (records, particles); the particle index comes first here.
+            if isinstance(v, np.ndarray) and v.ndim == 2:
+                v = np.ascontiguousarray(v.T)
             setattr(self, k, v)
 
     def __repr__(self):
-        return f"<sextant.TrackResult {len(self.turn)} records x {self.x.shape[1]} particles>"
+        return f"<sextant.TrackResult {self.x.shape[0]} particles x {len(self.turn)} records>"
 
 
 def _ring_from_file(path, set=None):
@@ -938,7 +952,7 @@ def _ring_track(self, particles, num_turns, monitor_every=1, with_progress=None,
     Returns
     -------
     TrackResult
-        numpy arrays of shape (records, particles).
+        numpy arrays of shape (particles, records), as Xsuite's monitors.
     """
     cb, close = _progress(with_progress, "track")
     try:

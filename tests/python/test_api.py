@@ -72,12 +72,14 @@ def test_track_turn_by_turn(ring, capsys):
     b = ring.build_particles(delta=[-1e-4, 1e-4])
     res = ring.track(a, 50, monitor_every=20, with_progress=True)
     assert list(res.turn) == [0, 20, 40, 50]
-    assert res.x.shape == (4, 2) and res.sx.shape == (4, 2) and res.lost.shape == (4, 2)
+    # Particle first, as Xsuite's monitors: (particles, records).
+    assert res.x.shape == (2, 4) and res.sx.shape == (2, 4) and res.lost.shape == (2, 4)
+    assert res.spin_rate.shape == (2,) and "2 particles x 4 records" in repr(res)
     assert res.time[1] == pytest.approx(20 / ring.revolution_frequency)
     sextant.track(ring, b, 50)  # the older entry point tracks to the same bits
-    assert np.array_equal(res.sx[-1], b.sx) and np.array_equal(res.x[-1], b.x)
-    assert np.array_equal(res.sx[-1], a.sx)  # in place
-    assert res.ss[0][0] == 1.0 and abs(res.sx[-1][0]) > 0
+    assert np.array_equal(res.sx[:, -1], b.sx) and np.array_equal(res.x[:, -1], b.x)
+    assert np.array_equal(res.sx[:, -1], a.sx)  # in place
+    assert res.ss[0, 0] == 1.0 and abs(res.sx[0, -1]) > 0
     err = capsys.readouterr().err
     assert "track" in err and "100%" in err  # the tqdm bar
     with pytest.raises(sextant.InputError, match="monitor_every"):

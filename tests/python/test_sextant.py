@@ -139,9 +139,12 @@ def test_misuse_is_an_input_error_not_a_crash():
 
 
 def test_ring_of_an_unknown_species_is_refused():
-    # Ring("electron") used to build a proton ring without a word.
-    with pytest.raises(sextant.InputError, match="electron"):
-        sextant.Ring("electron")
+    # Ring("electron") used to build a proton ring without a word; electrons are known now.
+    with pytest.raises(sextant.InputError, match="species 'muon' is not known"):
+        sextant.Ring("muon")
+    # The magic momentum of an all-electric ring, gamma^2 = 1 + 1/G, with the electron's
+    # G = 1.15965218128e-3 (CODATA 2018): gamma = 29.38 (p = 15.0 MeV/c).
+    assert sextant.Ring("electron").gamma0 == pytest.approx((1 + 1 / 1.15965218128e-3) ** 0.5, rel=1e-12)
 
 
 def test_ctrl_c_stops_a_run_promptly_and_keeps_its_partial_outputs(tmp_path):

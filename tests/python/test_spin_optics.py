@@ -281,7 +281,7 @@ def test_synchrotron_action_coefficient_against_the_tracked_ellipse():
     ptau0 = p.ptau[0]
     turns = int(1.2 / ring.twiss().synchrotron_tune)
     res = ring.track(p, turns, monitor_every=1, with_progress=False)
-    beta_z = np.max(np.abs(res.tau[:, 0])) / ptau0
+    beta_z = np.max(np.abs(res.tau[0])) / ptau0
     assert abs(beta_z / so["beta_z"] - 1) < 1e-3, (beta_z, so["beta_z"])  # measured 1.8e-4
     jz = 0.5 * ptau0 ** 2 * so["beta_z"]
     k = so["averaged_in_plane_rate_per_delta_hat2"]
