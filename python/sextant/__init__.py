@@ -67,28 +67,50 @@ def scenario(path=None, set=None):
 
 
 class Run:
-    """The result of a run. Scalars: every scalar of summary.json as a property of the
-    same name (their units and meanings in TABLES["summary"]; summary gives them as a dict,
-    as summary.json has them): spin_rate_mean, spin_rate_rms (rad/s), spin_coherence_time
-    (s), final_sextupole_strength (T/m^2), turns, duration (s), wall_seconds (s), lost,
-    polarization, sx_drift (rad/s), complete, ...; rate_vs_delta (c0, c1, c2 of
-    rate = c0 + c1 delta + c2 delta^2, rad/s); these describe the first beam (cw when it is
-    stored). Two beams (beam.direction): beams (per beam, cw and ccw: vertical and
-    in-plane spin rates, coherence time, mean_y; lab frame, y and s_y up), edm_estimate
-    ((cw - ccw)/2, rad/s) and vertical_orbit_separation (m).
-    The tables' columns, with units and meanings, are TABLES (the C++ column lists that
-    also write the files). Arrays (numpy): particles[name] for name in PARTICLE_COLUMNS,
-    plus "index" and "beam" (one per particle of every beam, the rows of particles.csv:
-    delta, initial coordinates in m and P/p0, spin_rate in rad/s, final spin, losses);
-    turns_data[name] for TURN_COLUMNS (the first beam's, one per turn, turn 0 first:
-    time in s, beam means of the spin; every turn_stride-th turn in a run longer than
-    2^20 turns; beam_turns(NAME) for another beam); monitors[MONITOR][name] for
-    MONITOR_COLUMNS (the first beam's; beam_monitors(NAME) for another); control[name]
-    for CONTROL_COLUMNS and NAME_2, ... of further families (one per controller period:
-    k_s in T/m^2, <s_x> in rad, vertical_field in T; every k-th and the last beyond 2^18
-    periods); map (map mode:
-    the maps' builds and cost, None in element mode), threads_used; record(name) for sx, ss, x (m), delta:
-    shape (recorded turns, particles), a view into the C++ result (no copy)."""
+    """The result of a run (``sextant.run``), as the run directory holds it.
+
+    The tables' columns, with units and meanings, are ``TABLES`` (the C++ column lists
+    that also write the files).
+
+    Attributes
+    ----------
+    summary : dict
+        Every scalar of summary.json, as summary.json has them; each is also a property
+        of the same name (units and meanings in ``TABLES["summary"]``): spin_rate_mean,
+        spin_rate_rms (rad/s), spin_coherence_time (s), final_sextupole_strength
+        (T/m^2), turns, duration (s), wall_seconds (s), lost, polarization, sx_drift
+        (rad/s), complete, ... They describe the first beam (cw when it is stored).
+    rate_vs_delta : dict
+        c0, c1, c2 of rate = c0 + c1 delta + c2 delta^2 (rad/s).
+    beams : dict
+        With two beams (beam.direction): per beam, cw and ccw, the vertical and in-plane
+        spin rates, coherence time and mean_y (lab frame, y and s_y up); with
+        edm_estimate ((cw - ccw)/2, rad/s) and vertical_orbit_separation (m).
+    particles : dict of numpy.ndarray
+        ``particles[name]`` for name in PARTICLE_COLUMNS, plus "index" and "beam": one per
+        particle of every beam, the rows of particles.csv (delta, initial coordinates in
+        m and P/p0, spin_rate in rad/s, final spin, losses).
+    turns_data : dict of numpy.ndarray
+        ``turns_data[name]`` for TURN_COLUMNS: the first beam's, one per turn, turn 0
+        first (time in s, the beam means of the spin); every turn_stride-th turn in a run
+        longer than 2^20 turns. ``beam_turns(NAME)`` gives another beam's.
+    monitors : dict
+        ``monitors[MONITOR][name]`` for MONITOR_COLUMNS (the first beam's;
+        ``beam_monitors(NAME)`` for another).
+    control : dict of numpy.ndarray
+        ``control[name]`` for CONTROL_COLUMNS and NAME_2, ... of further families, one
+        per controller period (k_s in T/m^2, <s_x> in rad, vertical_field in T); every
+        k-th and the last beyond 2^18 periods.
+    map : dict or None
+        Map mode: the maps' builds and cost; None in element mode.
+    threads_used : dict
+        The thread counts the run chose as it went.
+
+    Notes
+    -----
+    ``record(name)`` for sx, ss, x (m), delta is the per-particle record, shape
+    (recorded turns, particles), a view into the C++ result (no copy).
+    """
 
     def __init__(self, outcome):
         self._o = outcome
@@ -265,11 +287,24 @@ def run(path=None, set=None, output=None, threads=None, record=True, controller=
 
 
 class Scan:
-    """The result of a scan: key, and per point every column of scan.csv (SCAN_COLUMNS,
-    numpy arrays as attributes: values, spin_rate_mean, spin_rate_rms, slope and
-    curvature of rate vs delta, spin_coherence_time (-1 when infinite), final k_s,
-    polarization, sx_drift, lost, wall_seconds); fit (intercept, slope of
-    spin_rate_mean vs value), r2, zero_crossing."""
+    """The result of a scan (``sextant.scan``): one point per value of a key.
+
+    Attributes
+    ----------
+    key : str
+        The scenario key scanned.
+    values, spin_rate_mean, spin_rate_rms, ... : numpy.ndarray
+        Per point, every column of scan.csv (SCAN_COLUMNS; ``value`` as ``values``): the
+        spin rate's mean and rms (rad/s), the slope and curvature of rate against delta,
+        spin_coherence_time (s; -1 when infinite), the final k_s (T/m^2), polarization,
+        sx_drift (rad/s), lost, wall_seconds.
+    fit : tuple of float
+        Intercept and slope of spin_rate_mean against the value.
+    r2 : float
+        The fit's coefficient of determination.
+    zero_crossing : float
+        The value where the fitted spin_rate_mean crosses zero.
+    """
 
     def __init__(self, res):
         self._r = res
@@ -395,20 +430,36 @@ TWISS_COLUMNS = ("s", "betx", "alfx", "mux", "bety", "alfy", "muy", "dx", "dpx",
 
 class Twiss:
     """The Twiss table of a ring at s = 0 and every element exit, from the tracker's own
-    one-turn map. Columns (numpy arrays): name (unique: a repeated name carries its
-    occurrence, "QF0:1", "QF0:2", as in the TFS file), s (m), betx, bety (m), alfx, alfy,
-    mux, muy (units of 2 pi), dx, dy (m), dpx, dpy (1): dispersion with respect to
-    delta = dp/p0, as Xsuite's; x, px, y, py: the closed orbit (m, P/p0, the beam's own
-    frame). Scalars: qx, qy (full tunes), dqx, dqy (dQ/d delta), slip_factor (dT/T per
-    delta), gamma_transition, circumference (m), synchrotron_tune.
+    one-turn map (``Ring.twiss``).
 
-    tw["betx"] is a column; tw["betx", "DEF0"] the value at an element's exit, by its
-    unique name. As Xsuite's tables: tw.rows[...] selects rows (a name, a regular
+    Attributes
+    ----------
+    name : numpy.ndarray of str
+        Unique row names: a repeated name carries its occurrence, "QF0:1", "QF0:2", as in
+        the TFS file.
+    s, betx, bety, alfx, alfy, mux, muy : numpy.ndarray
+        Position (m), beta functions (m), alphas, phase advances (units of 2 pi).
+    dx, dy, dpx, dpy : numpy.ndarray
+        Dispersion (m) and its slope with respect to delta = dp/p0, as Xsuite's.
+    x, px, y, py : numpy.ndarray
+        The closed orbit (m, P/p0, the beam's own frame).
+    qx, qy, dqx, dqy : float
+        Full tunes and chromaticities dQ/d delta.
+    slip_factor, gamma_transition, circumference, synchrotron_tune : float
+        dT/T per delta, gamma at transition, the ring's length (m), Q_s.
+    spin_x, spin_y, spin_z, spin_tune, spin_optics
+        With ``Ring.twiss(spin=True)``: n0 on the closed orbit at each row, the spin tune
+        and the spin-optics table.
+
+    Notes
+    -----
+    ``tw["betx"]`` is a column; ``tw["betx", "DEF0"]`` the value at an element's exit, by
+    its unique name. As Xsuite's tables: ``tw.rows[...]`` selects rows (a name, a regular
     expression matched against the whole name, a list of them, an index, a slice or an
-    index array) and tw.cols[...] columns (names, a list or one string of names separated
-    by spaces or commas), each a new Twiss with the same scalars; tw.plot() draws
-    columns against s. Ring.twiss(spin=True) adds spin_x, spin_y, spin_z, spin_tune and
-    spin_optics."""
+    index array) and ``tw.cols[...]`` columns (names, a list or one string of names
+    separated by spaces or commas), each a new Twiss with the same scalars; ``tw.plot()``
+    draws columns against s.
+    """
 
     def __init__(self, d):
         import numpy as np

@@ -5,7 +5,8 @@
 - typeset maths offline: MathJax (Debian's libjs-mathjax) inside the site, the pages
   loading it from there, the files its configuration loads present, no script or style
   from outside the site on any page, and theory.html's equations as MathJax's input;
-- the Python reference in numpydoc's layout (a Parameters list for each documented
+- the Python reference in numpydoc's layout (an Attributes list for each result class
+  and a Parameters list for each documented
   function of the package, no field that numpydoc or napoleon invented);
 - the studies in the order of the README's table.
 
@@ -65,6 +66,9 @@ python = page("python.html")
 for fn in ["sextant.run", "sextant.scan", "sextant.optimize", "sextant.scenario", "sextant.optics"]:
     m = re.search(r'<dt class="sig sig-object py" id="' + re.escape(fn) + r'">(.*?)</dd>', python, re.S)
     check(m is not None and ">Parameters" in m.group(1), f"python.html: {fn} has a Parameters list")
+for cls in ["sextant.Run", "sextant.Scan", "sextant.Twiss", "sextant.TrackResult"]:
+    m = re.search(r'<dt class="sig sig-object py" id="' + re.escape(cls) + r'">(.*?)</dd>', python, re.S)
+    check(m is not None and ">Attributes" in m.group(1), f"python.html: {cls} has an Attributes list")
 garbled = re.findall(r">\s*Type\s*<", python)
 check(not garbled, f"python.html: no invented 'Type' fields ({len(garbled)})")
 
