@@ -15,6 +15,7 @@ radially outward, and the paper's values compare with ours as printed (its inwar
 and its printed T-BMT sign cancel: docs/theory.md). Errors in the input raise
 ``sextant.InputError`` (a ValueError) with the same message as the command line.
 """
+import difflib
 import numbers
 import os
 import types
@@ -168,7 +169,7 @@ def _controller_adapter(controller):
     def number(v, knob):
         # A real number only: a string "5" used to set k_s = 5, np.float32 was "not iterable".
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
-            raise ValueError(f"controller: the value for knob '{knob}' is {v!r}, not a number")
+            raise InputError(f"controller: the value for knob '{knob}' is {v!r}, not a number")
         return float(v)
 
     def call(d):
@@ -178,17 +179,26 @@ def _controller_adapter(controller):
         if isinstance(out, dict):
             missing = [k for k in names if k not in out]
             unknown = [k for k in out if k not in names]
-            if missing or unknown:
-                raise ValueError(f"controller: no value for knob(s) {missing}" if missing else
-                                 f"controller: unknown knob(s) {unknown} (the loop's knobs: {names})")
+            # A misspelt key is named as such first (it was reported as the knob it
+            # failed to set: "no value for knob(s)").
+            if unknown:
+                hints = [f"{k!r}: did you mean {close[0]!r}?" for k in unknown
+                         for close in [difflib.get_close_matches(k, names, n=1)] if close]
+                raise InputError(f"controller: unknown knob(s) {unknown}" + (f" ({'; '.join(hints)})" if hints else "")
+                                 + f"; the loop's knobs: {names}")
+            if missing:
+                raise InputError(f"controller: no value for knob(s) {missing} (the loop's knobs: {names})")
             return [number(out[k], k) for k in names]
         if isinstance(out, (numbers.Real, np.ndarray)) and np.ndim(out) == 0:
             return [number(out.item() if isinstance(out, np.ndarray) else out, names[0] if names else "")]
         if isinstance(out, (str, bytes)):
-            raise ValueError(f"controller: returned {out!r}, not a number, sequence or dict")
-        vals = list(out)
+            raise InputError(f"controller: returned {out!r}, not a number, sequence or dict")
+        try:
+            vals = list(out)
+        except TypeError:
+            raise InputError(f"controller: returned {out!r}, not a number, sequence or dict") from None
         if len(vals) != len(names):
-            raise ValueError(f"controller: returned {len(vals)} value(s) for {len(names)} knob(s) {names}")
+            raise InputError(f"controller: returned {len(vals)} value(s) for {len(names)} knob(s) {names}")
         return [number(v, k) for v, k in zip(vals, names)]
     return call
 

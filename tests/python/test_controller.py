@@ -3,6 +3,7 @@ built-in PID (positional form, e_diff = e_n - e_{n-1} per period, the paper's eq
 sextant reproduces it; control/pid.hpp) must give the built-in run's bits, on 1 and 2
 threads and under mpirun -np 2 (the callback on rank 0, its output broadcast)."""
 import json
+import traceback
 import os
 import shutil
 import subprocess
@@ -114,14 +115,33 @@ def test_a_counting_polarimeter_gives_the_controller_its_error_and_the_run_its_c
     assert all(e == 1e-4 for _, e, _, _ in seen)
 
 
-def test_a_controller_error_ends_the_run_with_its_message():
-    def broken(m):
-        raise RuntimeError("polarimeter offline")
+def test_a_controller_error_ends_the_run_with_its_own_exception(tmp_path):
+    # It came back as InputError("controller raised RuntimeError: ...") with the
+    # traceback pasted into the message.
+    calls = []
 
-    with pytest.raises(sextant.InputError, match="polarimeter offline"):
-        sextant.run(set=SHORT, controller=broken)
+    def broken(m):
+        calls.append(m.time)
+        if len(calls) == 3:
+            raise RuntimeError("polarimeter offline")
+        return m.knobs
+
+    with pytest.raises(RuntimeError, match="^polarimeter offline$") as err:
+        sextant.run(set=SHORT, controller=broken, output=tmp_path / "run")
+    assert any(f.name == "broken" for f in traceback.extract_tb(err.value.__traceback__))
+    # The run stopped there (as Ctrl-C stops it), its partial outputs written, not complete.
+    assert len(calls) == 3
+    summary = json.load(open(tmp_path / "run" / "summary.json"))
+    assert summary["complete"] is False and summary["turns"] < 2 * 26 * 4
+    # What the controller returns that the loop cannot take is the loop's InputError.
     with pytest.raises(sextant.InputError, match="not a number"):
         sextant.run(set=SHORT, controller=lambda m: "fast")
+    # A misspelt knob is named as unknown, with the knob it was meant to be.
+    with pytest.raises(sextant.InputError, match=r"unknown knob\(s\) \['sextupole.strenght'\] "
+                                                 r"\('sextupole.strenght': did you mean 'sextupole.strength'\?\)"):
+        sextant.run(set=SHORT, controller=lambda m: {"sextupole.strenght": 0.0})
+    with pytest.raises(sextant.InputError, match="not a number, sequence or dict"):
+        sextant.run(set=SHORT, controller=lambda m: None)
 
 
 MPI_SCRIPT = r"""

@@ -172,3 +172,12 @@ def test_ctrl_c_stops_a_run_promptly_and_keeps_its_partial_outputs(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False and summary["interrupted"] is True
     assert 0 < summary["turns"] < 5 * summary["revolution_frequency"]
+
+
+def test_python_errors_name_the_set_keyword_not_the_command_line():
+    # They said "--set tracking.durationn: unknown key ...", the command line's option.
+    with pytest.raises(sextant.InputError, match=r"^set tracking.durationn: unknown key 'tracking.durationn'; "
+                                                 r"did you mean 'tracking.duration'\?") as e:
+        sextant.scenario(None, {"tracking.durationn": 1e-3})
+    assert "--set" not in str(e.value)
+    assert sextant.scenario(None, {"tracking.duration": 1e-3}).origin("tracking.duration") == "set"

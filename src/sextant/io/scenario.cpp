@@ -569,13 +569,13 @@ std::string did_you_mean(const std::string& key) {
   return bestd <= std::max<std::size_t>(3, key.size() / 4) ? best : "";
 }
 
-Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets) {
-  return path.empty() ? load_scenario_text(std::nullopt, "", sets)
-                      : load_scenario_text(read_text_file(path, "scenario file"), path, sets);
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets, const std::string& sets_origin) {
+  return path.empty() ? load_scenario_text(std::nullopt, "", sets, sets_origin)
+                      : load_scenario_text(read_text_file(path, "scenario file"), path, sets, sets_origin);
 }
 
 Scenario load_scenario_text(const std::optional<std::string>& text, const std::string& path,
-                            const std::vector<std::string>& sets) {
+                            const std::vector<std::string>& sets, const std::string& sets_origin) {
   Scenario sc;
   for (const auto& k : scenario_schema()) {
     sc.values_[k.key] = k.default_value;
@@ -602,8 +602,8 @@ Scenario load_scenario_text(const std::optional<std::string>& text, const std::s
   for (const auto& s : sets) {
     const auto eq = s.find('=');
     if (eq == std::string::npos || eq == 0)
-      throw InputError("--set " + s + ": expected KEY=VALUE (for example ring.sextupole.strength=-0.0013)");
-    sc.set(s.substr(0, eq), s.substr(eq + 1), "--set");
+      throw InputError(sets_origin + " " + s + ": expected KEY=VALUE (for example ring.sextupole.strength=-0.0013)");
+    sc.set(s.substr(0, eq), s.substr(eq + 1), sets_origin);
   }
   // A preset's own defaults for the keys the scenario leaves out (so that the resolved
   // scenario a run writes holds them).

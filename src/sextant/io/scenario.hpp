@@ -66,7 +66,7 @@ class Scenario {
 
  private:
   friend Scenario load_scenario_text(const std::optional<std::string>&, const std::string&,
-                                     const std::vector<std::string>&);
+                                     const std::vector<std::string>&, const std::string&);
   void store(const KeySpec& k);
   std::map<std::string, std::string> values_;
   std::map<std::string, std::string> origins_;
@@ -75,12 +75,15 @@ class Scenario {
 
 /// The built-in default scenario with `sets` ("a.b.c=value") applied; or the file at
 /// `path` (YAML), validated, then `sets`. Throws InputError naming file, line and key.
-Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets);
+/// `sets_origin` names where the overrides came from in messages and in each key's origin
+/// (the command line's "--set", Python's "set").
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& sets,
+                       const std::string& sets_origin = "--set");
 
 /// The same from a file's text (`path` names it in messages and gives the folder that
 /// relative paths resolve from); no text is the built-in default.
 Scenario load_scenario_text(const std::optional<std::string>& text, const std::string& path,
-                            const std::vector<std::string>& sets);
+                            const std::vector<std::string>& sets, const std::string& sets_origin = "--set");
 
 /// The closest schema key to a misspelt one ("" if none is close).
 std::string did_you_mean(const std::string& key);

@@ -338,7 +338,7 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
 
   py::class_<Scenario>(m, "Scenario", "A resolved scenario: every key of `sextant config` with a value.")
       .def(py::init([](const std::string& path, const std::map<std::string, py::object>& sets) {
-             return load_scenario(path, to_sets(sets));
+             return load_scenario(path, to_sets(sets), "set");
            }),
            py::arg("path") = "", py::arg("sets") = std::map<std::string, py::object>{})
       .def(
@@ -533,10 +533,12 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
         o.progress = python_progress(progress, stop);
         if (!controller.is_none()) {
           // Called from the tracking thread with the GIL released: take it for the call.
-          // A Python exception becomes an InputError (the run ends, nothing is reported
-          // complete) with the Python message; KeyboardInterrupt (Ctrl-C while the
-          // controller runs) stops the run as Ctrl-C during tracking does: the knobs
-          // hold, the partial outputs are written and KeyboardInterrupt is raised.
+          // What the controller raises (its own exception, the adapter's InputError for a
+          // return value that names no knob or is not a number, KeyboardInterrupt from
+          // Ctrl-C while it runs) stops the run as Ctrl-C during tracking does: the knobs
+          // hold, the partial outputs are written (complete: false), and the exception is
+          // raised again with its own type and traceback (it used to come back as an
+          // InputError with the traceback pasted into its message).
           PythonStop* st = &stop;
           o.controller = [controller, st](const ControllerInput& in) {
             py::gil_scoped_acquire gil;
@@ -559,7 +561,6 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
               py::object r = controller(d);
               return r.cast<std::vector<double>>();
             } catch (py::error_already_set& e) {
-              if (!e.matches(PyExc_KeyboardInterrupt)) throw InputError(std::string("controller raised ") + e.what());
               st->keep(e);
               return in.knob_values;
             } catch (const py::cast_error&) {
