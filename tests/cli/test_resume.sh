@@ -5,8 +5,9 @@
 set -u
 SX=$(realpath "$1")
 source "$(dirname "$0")/harness.sh"
-# Every piece of state: PID with noise, ripple, hysteresis, a delay, a redrawn stray field.
-ARGS=(--set beam.particles=16 --set tracking.duration=0.1 --set tracking.threads=2 --set output.figures=false
+# Every piece of state: PID with noise, ripple, hysteresis, a delay, a redrawn stray field
+# (0.03 s of storage, about 6 s of wall time: the kill at 0.6-1.8 s lands inside the run).
+ARGS=(--set beam.particles=16 --set tracking.duration=0.03 --set tracking.threads=2 --set output.figures=false
       --set control.polarimeter.noise=1e-5 --set control.polarimeter.noise_placement=period
       --set control.actuator.ripple_amplitude=1e-4
       --set control.actuator.hysteresis_width=1e-4 --set control.actuator.delay=2e-4
@@ -110,7 +111,8 @@ assert "resumed_from_turn" in b
 
 # Map mode: the maps' knob boxes travel in the checkpoint (a narrow box makes the PID
 # rebuild them during the run, ripple moves the maps every turn), and the resumed run
-# has the same bits.
+# has the same bits. One thread (map mode's faster count here; the element-mode runs
+# above use two): the 0.6 s take about 5 s, 11 rebuilds, the SIGTERM at 2 s inside them.
 term_resume "map mode" 2.0 '
 import json, sys
 a, b = (json.load(open(f)) for f in sys.argv[1:3])
@@ -123,7 +125,7 @@ assert "resumed_from_turn" in b
 # and one build more, the resume'"'"'s own.
 assert b["map"]["rebuilds_knob"] == a["map"]["rebuilds_knob"], (a["map"], b["map"])
 assert b["map"]["builds"] == a["map"]["builds"] + 1, (a["map"], b["map"])
-' --set beam.particles=16 --set tracking.duration=1.5 --set tracking.threads=2 --set output.figures=false \
+' --set beam.particles=16 --set tracking.duration=0.6 --set tracking.threads=1 --set output.figures=false \
   --set tracking.mode=map --set tracking.map.knob_width=4e-4 --set tracking.map.knob_nodes=3 \
   --set control.actuator.ripple_amplitude=1e-5 --set output.checkpoint_interval=0.2 --set output.hdf5=false
 
@@ -136,7 +138,7 @@ a, b = (json.load(open(f)) for f in sys.argv[1:3])
 for k in ("spin_rate_mean", "spin_rate_rms", "final_sextupole_strength", "turns"):
     assert a[k] == b[k], k
 assert "resumed_from_turn" in b
-' --set beam.particles=16 --set tracking.duration=4.0 --set tracking.threads=2 --set output.figures=false \
+' --set beam.particles=16 --set tracking.duration=4.0 --set tracking.threads=1 --set output.figures=false \
   --set tracking.mode=map --set control.polarimeter.model=counting --set beam.intensity=1e10 --set control.pid.period=0.01 \
   --set control.pid.kp=0.6 --set control.pid.kd=0 --set control.polarimeter.lifetime=2 \
   --set ring.rf.noise.phase=1e-4 --set ring.rf.noise.frequency=1e-9 --set ring.rf.noise.frequency_spectrum=pink \
