@@ -160,12 +160,15 @@ def _under_mpi_launcher():
 
 def _controller_adapter(controller):
     """Wraps a user controller: it gets a Measurement (attributes time [s], mean_sx,
-    window_sx, measured, noise, measured_error [rad], period [s], knobs {name: value}, and for
+    window_sx, measured, noise, measured_error [rad], period [s], knobs {name: value} (the
+    loop's families), ring_knobs {name: value} (every knob of the ring, as now), and for
     control.scheme = response_matrix signals [rad] (each signal measured: the beam's, the
     pilot bunch's), targets [rad] (each signal's target) and response (the run's response
     matrix, rad/s per knob unit)) and returns the new
     knob values: a float (one family), a sequence (one per family, in order) or a dict
-    {knob: value}."""
+    {knob: value} holding every family's knob and, optionally, other knobs of the ring
+    (RF, quadrupoles, stray fields), set directly at the end of the period. The wrapper
+    gives the module (family values, [(ring knob, value), ...])."""
     def number(v, knob):
         # A real number only: a string "5" used to set k_s = 5, np.float32 was "not iterable".
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
@@ -177,20 +180,21 @@ def _controller_adapter(controller):
         out = controller(m)
         names = list(d["knobs"])
         if isinstance(out, dict):
+            ring = list(d.get("ring_knobs", {}))
             missing = [k for k in names if k not in out]
-            unknown = [k for k in out if k not in names]
+            unknown = [k for k in out if k not in names and k not in ring]
             # A misspelt key is named as such first (it was reported as the knob it
             # failed to set: "no value for knob(s)").
             if unknown:
                 hints = [f"{k!r}: did you mean {close[0]!r}?" for k in unknown
-                         for close in [difflib.get_close_matches(k, names, n=1)] if close]
+                         for close in [difflib.get_close_matches(k, names + ring, n=1)] if close]
                 raise InputError(f"controller: unknown knob(s) {unknown}" + (f" ({'; '.join(hints)})" if hints else "")
-                                 + f"; the loop's knobs: {names}")
+                                 + f"; the loop's knobs: {names}, the ring's others: {[k for k in ring if k not in names]}")
             if missing:
                 raise InputError(f"controller: no value for knob(s) {missing} (the loop's knobs: {names})")
-            return [number(out[k], k) for k in names]
+            return [number(out[k], k) for k in names], [(k, number(v, k)) for k, v in out.items() if k not in names]
         if isinstance(out, (numbers.Real, np.ndarray)) and np.ndim(out) == 0:
-            return [number(out.item() if isinstance(out, np.ndarray) else out, names[0] if names else "")]
+            return [number(out.item() if isinstance(out, np.ndarray) else out, names[0] if names else "")], []
         if isinstance(out, (str, bytes)):
             raise InputError(f"controller: returned {out!r}, not a number, sequence or dict")
         try:
@@ -199,7 +203,7 @@ def _controller_adapter(controller):
             raise InputError(f"controller: returned {out!r}, not a number, sequence or dict") from None
         if len(vals) != len(names):
             raise InputError(f"controller: returned {len(vals)} value(s) for {len(names)} knob(s) {names}")
-        return [number(v, k) for v, k in zip(vals, names)]
+        return [number(v, k) for v, k in zip(vals, names)], []
     return call
 
 

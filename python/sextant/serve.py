@@ -2,9 +2,11 @@
 
 Two layers:
 
-- ``RingSession`` is the protocol-neutral face: setpoints with readbacks for the loop's
-  knobs (the sextupole families the scenario's control.pid.knob names), readouts once per
-  controller period (the polarimeter's <s_x>, what it measured, the knobs as applied),
+- ``RingSession`` is the protocol-neutral face: setpoints with readbacks for every knob of
+  the ring -- the loop's (the sextupole families the scenario's control.pid.knob names,
+  through their actuators) and the others (quadrupole family, RF voltage and frequency
+  offset, stray fields: set directly) -- readouts once per controller period (the
+  polarimeter's <s_x>, what it measured, every knob as applied),
   the ring's clock, start and stop, and a log of every setpoint change with the period
   and the storage time at which it took effect. The run is ``sextant.run`` with the
   session as its controller and ``tracking.pace`` (default real_time), so a setpoint
@@ -42,7 +44,7 @@ class RingSession:
         self._output = output
         self._lock = threading.Lock()
         self._asked = {}      # knob -> value written, not yet taken by the loop
-        self._held = {}       # knob -> the set value the loop holds
+        self._held = {}       # knob -> the set value the loop holds (its families)
         self._knobs = None    # the loop's knobs, in order (known from the first period)
         self._period = 0
         self.readouts = []    # one dict per controller period
@@ -59,6 +61,8 @@ class RingSession:
         self.error = None     # the exception that ended it, if one did
         sc = sextant.scenario(scenario, self._sets)  # bad keys fail here, not in the thread
         self._declared = [k.strip() for k in sc.get("control.pid.knob").split(",") if k.strip()]
+        ring = sextant.Ring.from_scenario(sc)
+        self._ring_knobs = {k: ring.knob(k) for k in ring.knobs}  # every knob, as at injection
 
     # -- the knobs ------------------------------------------------------------------
     def knobs(self):
@@ -66,11 +70,17 @@ class RingSession:
         with self._lock:
             return list(self._knobs or self._declared)
 
+    def ring_knobs(self):
+        """Every knob of the ring (the loop's among them), in the ring's order."""
+        with self._lock:
+            return list(self._ring_knobs)
+
     def set(self, knob, value):
-        """A new set value for `knob`; the loop takes it at the next controller period."""
+        """A new set value for `knob`, taken at the next controller period: a loop knob
+        through its family's actuator, any other knob of the ring directly."""
         value = float(value)
-        if knob not in self.knobs():
-            raise KeyError(f"no knob {knob!r} in this session (its knobs: {', '.join(self.knobs())})")
+        if knob not in self.knobs() and knob not in self.ring_knobs():
+            raise KeyError(f"no knob {knob!r} in this session (its knobs: {', '.join(self.ring_knobs())})")
         if value != value:
             raise ValueError(f"setpoint for {knob!r} is not a number")
         with self._lock:
@@ -84,12 +94,16 @@ class RingSession:
     def readback(self, knob):
         """The knob's value as applied at the last controller period (NaN before the first)."""
         with self._lock:
-            return self.readouts[-1]["knobs"][knob] if self.readouts else float("nan")
+            if not self.readouts:
+                return float("nan")
+            r = self.readouts[-1]
+            return r["knobs"][knob] if knob in r["knobs"] else r["ring_knobs"][knob]
 
     # -- readouts and clock ------------------------------------------------------------
     def latest(self):
         """The last period's readout: period, time (s), mean_sx, measured (rad), period_s
-        (the controller period, s), knobs (as applied during it)."""
+        (the controller period, s), knobs (the loop's, as applied during it), ring_knobs
+        (every knob of the ring at its end)."""
         with self._lock:
             return dict(self.readouts[-1]) if self.readouts else None
 
@@ -156,7 +170,8 @@ class RingSession:
                 self._knobs = list(m.knobs)
                 self._held = dict(m.knobs)
             self.readouts.append({"period": self._period, "time": m.time, "mean_sx": m.mean_sx,
-                                  "measured": m.measured, "period_s": m.period, "knobs": dict(m.knobs)})
+                                  "measured": m.measured, "period_s": m.period, "knobs": dict(m.knobs),
+                                  "ring_knobs": dict(m.ring_knobs)})
             self._turn.notify_all()
             if self._lock_step:
                 self._turn.wait_for(lambda: self._stepped >= self._period or self._stop.is_set())
@@ -170,6 +185,13 @@ class RingSession:
                         self.setpoint_log.append((self._period, m.time, k, v))
                     self._held[k] = v
                 out[k] = self._held[k]
+            # The ring's other knobs: sent only when changed (each setting re-prepares
+            # its elements, and in map mode moves the maps).
+            for k in list(self._asked):
+                v = self._asked.pop(k)
+                if v != m.ring_knobs[k]:
+                    self.setpoint_log.append((self._period, m.time, k, v))
+                    out[k] = v
             return out
 
 
@@ -185,9 +207,13 @@ def replay_controller(log, knobs):
 
     def controller(m):
         count[0] += 1
+        other = {}
         for knob, value in by_period.get(count[0], []):
-            held[knob] = value
-        return dict(held)
+            if knob in held:
+                held[knob] = value
+            else:
+                other[knob] = value  # another knob of the ring: sent once, at its period
+        return {**held, **other}
     return controller
 
 
@@ -203,7 +229,9 @@ def tango_device(scenario="", set=None, pace="real_time", output="", lock_step=F
         """The ring of a sextant scenario, run at tracking.pace (real_time by default).
         Attributes: the first loop knob as `sextupole_strength` (write: setpoint; read:
         the value applied at the last period), time, period, mean_sx, measured_sx.
-        Commands: Start, Stop, SetKnob([name, value]), Knobs, Readouts, SetpointLog
+        Commands: Start, Stop, SetKnob([name, value]) (any knob of the ring), ReadKnob(name)
+        (its value at the last period), Knobs (the loop's), RingKnobs (every knob and its
+        value at the last period, JSON), Readouts, SetpointLog
         (JSON), WaitPeriod(n), Step (lock-step: the loop waits for it every period). State:
         ON before Start, RUNNING, OFF when the run ended (its outputs written), FAULT on
         error."""
@@ -290,6 +318,16 @@ def tango_device(scenario="", set=None, pace="real_time", output="", lock_step=F
         @command(dtype_out=str)
         def Knobs(self):
             return json.dumps(self.session.knobs())
+
+        @command(dtype_out=str, doc_out="every knob of the ring and its value at the last period (JSON)")
+        def RingKnobs(self):
+            return json.dumps({k: self.session.readback(k) for k in self.session.ring_knobs()})
+
+        @command(dtype_in=str, dtype_out=float, doc_in="a knob of the ring", doc_out="its value at the last period")
+        def ReadKnob(self, name):
+            if name not in self.session.ring_knobs():
+                raise ValueError(f"no knob {name!r} (the ring's knobs: {', '.join(self.session.ring_knobs())})")
+            return self.session.readback(name)
 
         @command(dtype_out=str)
         def Readouts(self):

@@ -247,3 +247,27 @@ def test_a_python_loop_closes_on_the_matrix_the_builtin_lock_in_measured():
         scale = np.max(np.abs(builtin.control[c]))
         np.testing.assert_allclose(user.control[c], builtin.control[c], rtol=1e-9, atol=1e-9 * scale)
     assert abs(builtin.control["ks_applied_2"][-1]) > 1e-4  # the second loop acted
+
+
+def test_a_controller_sets_other_knobs_of_the_ring_and_reads_them_back():
+    # The loop's knobs go through the families' actuators; any other knob of the ring
+    # (here the stray vertical field and the RF voltage) is set directly at the end of the
+    # period, and the Measurement's ring_knobs reads every knob back.
+    seen = []
+
+    def ctl(m):
+        seen.append(dict(m.ring_knobs))
+        out = dict(m.knobs)
+        if len(seen) == 3:
+            out.update({"imperfections.vertical_field": 1e-9, "rf.voltage": 2000.0})
+        return out
+
+    r = sextant.run(set=SHORT, controller=ctl)
+    assert set(seen[0]) >= {"rf.voltage", "quadrupole.gradient", "imperfections.vertical_field",
+                            "sextupole.strength"}
+    assert seen[2]["rf.voltage"] == 1890.0 and all(k["rf.voltage"] == 2000.0 for k in seen[3:])
+    # The control table's field is the one during each period: from the fourth period on.
+    vf = r.control["vertical_field"]
+    assert np.all(vf[:3] == 0.0) and np.all(vf[3:] == 1e-9)
+    with pytest.raises(sextant.InputError, match=r"'rf.voltag': did you mean 'rf.voltage'\?"):
+        sextant.run(set=SHORT, controller=lambda m: {**m.knobs, "rf.voltag": 1.0})

@@ -27,17 +27,28 @@ def wait_for(cond, timeout=60.0):
 def test_a_setpoint_from_outside_acts_at_the_next_period_and_replays_bit_for_bit():
     s = RingSession(None, SETS, pace="0.001")
     assert s.knobs() == ["sextupole.strength"]
-    with pytest.raises(KeyError, match="its knobs: sextupole.strength"):
-        s.set("quadrupole.gradient", 0.05)
+    assert {"quadrupole.gradient", "rf.voltage", "imperfections.vertical_field"} <= set(s.ring_knobs())
+    with pytest.raises(KeyError, match="no knob 'quadrupole.gradent'"):
+        s.set("quadrupole.gradent", 0.05)
     s.start()
     wait_for(lambda: (s.latest() or {}).get("period", 0) >= 3)
     asked_after = s.latest()["period"]
     s.set("sextupole.strength", -0.002)
     wait_for(lambda: not s.running() or s.latest()["period"] >= asked_after + 2)
     assert s.readback("sextupole.strength") == -0.002
+    # Another knob of the ring (a stray vertical field), set directly.
+    field_after = s.latest()["period"]
+    s.set("imperfections.vertical_field", 2e-9)
+    wait_for(lambda: not s.running() or s.latest()["period"] >= field_after + 2)
+    assert s.readback("imperfections.vertical_field") == 2e-9
     s.wait()
     assert s.error is None and s.result is not None
-    assert len(s.setpoint_log) == 1
+    assert len(s.setpoint_log) == 2
+    fp, _, fknob, fvalue = s.setpoint_log[1]
+    assert (fknob, fvalue) == ("imperfections.vertical_field", 2e-9)
+    # Taken at the end of period fp: the field of every period after it.
+    vf = s.result.control["vertical_field"]
+    assert np.all(vf[:fp] == 0.0) and np.all(vf[fp:] == 2e-9)
     period, t, knob, value = s.setpoint_log[0]
     assert (knob, value) == ("sextupole.strength", -0.002)
     # The next period after the write (a write between periods p and p+1 is taken at p+1).

@@ -38,9 +38,16 @@ def test_a_client_sets_the_sextupoles_and_reads_them_back():
         wait_for(lambda: ring.state() != DevState.RUNNING or ring.period >= written_after + 2)
         assert ring.sextupole_strength == -0.002
         assert ring.time > 0 and ring.mean_sx == ring.mean_sx  # a number, not NaN
+        # Any other knob of the ring: the RF voltage, set directly, read back.
+        assert ring.ReadKnob("rf.voltage") == 1890.0
+        rf_after = ring.period
+        ring.SetKnob(["rf.voltage", "2500"])
+        wait_for(lambda: ring.state() != DevState.RUNNING or ring.period >= rf_after + 2)
+        assert ring.ReadKnob("rf.voltage") == 2500.0 and json.loads(ring.RingKnobs())["rf.voltage"] == 2500.0
         wait_for(lambda: ring.state() != DevState.RUNNING)
         assert ring.state() == DevState.OFF
-        (period, t, knob, value), = json.loads(ring.SetpointLog())
+        (period, t, knob, value), (_, _, rf_knob, rf_value) = json.loads(ring.SetpointLog())
+        assert (rf_knob, rf_value) == ("rf.voltage", 2500.0)
         assert (knob, value) == ("sextupole.strength", -0.002) and written_after < period <= written_after + 2
         readouts = json.loads(ring.Readouts())
         assert len(readouts) == ring.period == 19  # 516 turns of 2 ms, 26 turns a period
@@ -48,8 +55,10 @@ def test_a_client_sets_the_sextupoles_and_reads_them_back():
         # period after it), every later one the new.
         assert readouts[period - 1]["knobs"][knob] == 0.0
         assert all(r["knobs"][knob] == -0.002 for r in readouts[period:])
-        with pytest.raises(tango.DevFailed, match="no knob"):
-            ring.SetKnob(["quadrupole.gradient", "0.05"])
+        with pytest.raises(tango.DevFailed, match="no knob 'quadrupole.gradent'"):
+            ring.SetKnob(["quadrupole.gradent", "0.05"])
+        with pytest.raises(tango.DevFailed, match="no knob 'rf.volts'"):
+            ring.ReadKnob("rf.volts")
 
 
 def test_sextant_serve_runs_a_device_server_a_client_reaches():

@@ -166,6 +166,7 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
     }
     if (!bunch_.empty())
       for (std::size_t f = 0; f < fam_.size(); ++f) s.family[f].signal = signal[f];
+    std::vector<std::pair<std::string, double>> user_ring;  // a controller's other knobs
     if (measuring_response()) {
       lock_in_period(own, time, s, ring);
     } else {
@@ -200,12 +201,28 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
         in.knobs.push_back(fam_[f].knob);
         in.knob_values.push_back(act_[f].static_value());
       }
-      user = call_controller(in);
+      for (const Knob& k : ring.knobs()) in.ring_knobs.emplace_back(k.name, k.value);
+      ControllerOutput answer = call_controller(in);
+      user = std::move(answer.knobs);
+      user_ring = std::move(answer.ring);
       if (user.size() != fam_.size())
         throw InputError("controller: returned " + std::to_string(user.size()) + " knob value(s) for " +
                          std::to_string(fam_.size()) + " famil" + (fam_.size() == 1 ? "y" : "ies"));
       for (double v : user)
         if (!std::isfinite(v)) throw InputError("controller: returned a non-finite knob value");
+      // The other knobs, set as given (no actuator: a power supply's own model is the
+      // controller's); a family's knob goes through its actuator, in `user`.
+      for (const auto& [name, value] : user_ring) {
+        for (const auto& f : fam_)
+          if (f.knob == name)
+            throw InputError("controller: '" + name + "' is a knob of the loop (it is set through its family)");
+        if (!ring.has_knob(name)) {
+          std::string list;
+          for (const Knob& k : ring.knobs()) list += (list.empty() ? "" : ", ") + k.name;
+          throw InputError("controller: the ring has no knob '" + name + "' (its knobs: " + list + ")");
+        }
+        if (!std::isfinite(value)) throw InputError("controller: a non-finite value for knob '" + name + "'");
+      }
     }
     for (std::size_t f = 0; f < fam_.size(); ++f) {
       auto& out = s.family[f];
@@ -237,6 +254,8 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
     }
     }
     s.vertical_field = ring.vertical_field;  // the field during this period
+    // A controller's other knobs act from the next period on (after this one's record).
+    for (const auto& [name, value] : user_ring) ring.set_knob(name, value);
     if (stray_.spread > 0.0) {
       std::uniform_real_distribution<double> u(0.0, 1.0);
       ring.set_knob("imperfections.vertical_field", stray_.base + stray_.spread * u(field_rng_));
@@ -259,16 +278,26 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
 }  // namespace sextant
 
 namespace sextant {
-std::vector<double> ControlSystem::call_controller(const ControllerInput& in) {
+ControllerOutput ControlSystem::call_controller(const ControllerInput& in) {
   if (!comm_ || comm_->size() == 1) return controller_(in);
-  // Rank 0 asks the controller; every rank gets its answer (or its error) as bytes.
+  // Rank 0 asks the controller; every rank gets its answer (or its error) as bytes:
+  // 'V', the count of family values, the values, then each ring knob's name, a NUL and
+  // its value.
   std::string msg;
-  std::vector<double> v;
+  ControllerOutput out;
+  auto put = [&](const void* p, std::size_t n) { msg.append(static_cast<const char*>(p), n); };
   if (comm_->root()) {
     try {
-      v = controller_(in);
+      out = controller_(in);
       msg.assign(1, 'V');
-      msg.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+      const uint64_t n = out.knobs.size();
+      put(&n, sizeof n);
+      put(out.knobs.data(), out.knobs.size() * sizeof(double));
+      for (const auto& [name, value] : out.ring) {
+        msg += name;
+        msg += '\0';
+        put(&value, sizeof value);
+      }
     } catch (const std::exception& e) {
       msg.assign(1, 'E');
       msg.append(e.what());
@@ -276,9 +305,22 @@ std::vector<double> ControlSystem::call_controller(const ControllerInput& in) {
   }
   comm_->broadcast(msg, 0);
   if (msg.empty() || msg[0] == 'E') throw InputError(msg.empty() ? "controller: no answer from rank 0" : msg.substr(1));
-  v.resize((msg.size() - 1) / sizeof(double));
-  std::memcpy(v.data(), msg.data() + 1, v.size() * sizeof(double));
-  return v;
+  out = {};
+  uint64_t n = 0;
+  std::size_t at = 1;
+  std::memcpy(&n, msg.data() + at, sizeof n);
+  at += sizeof n;
+  out.knobs.resize(n);
+  std::memcpy(out.knobs.data(), msg.data() + at, n * sizeof(double));
+  at += n * sizeof(double);
+  while (at < msg.size()) {
+    const std::size_t end = msg.find('\0', at);
+    std::pair<std::string, double> kv{msg.substr(at, end - at), 0.0};
+    std::memcpy(&kv.second, msg.data() + end + 1, sizeof(double));
+    out.ring.push_back(std::move(kv));
+    at = end + 1 + sizeof(double);
+  }
+  return out;
 }
 
 void ControlSystem::turn(TurnContext& ctx) {

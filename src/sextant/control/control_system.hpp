@@ -112,6 +112,18 @@ struct ControllerInput {
   // control.scheme = response_matrix: the response matrix R[b][f] the run measured (or
   // was given), rad/s per knob unit; empty otherwise.
   std::vector<std::vector<double>> response;
+  // Every knob of the ring (Ring::knobs, in its order) and its value now: the readbacks
+  // of what a controller outside may set besides the loop's families.
+  std::vector<std::pair<std::string, double>> ring_knobs;
+};
+
+/// What a controller returns: the new set value of each family's knob (one per family,
+/// in order, handed to each family's actuator), and set values of other knobs of the ring
+/// (RF, quadrupoles, stray fields, ... : Ring::knobs other than the families'), applied
+/// directly at the end of this period, in the order given.
+struct ControllerOutput {
+  std::vector<double> knobs;
+  std::vector<std::pair<std::string, double>> ring;
 };
 
 /// A response-matrix loop (control.scheme = response_matrix): the polarimeter reads the
@@ -145,9 +157,8 @@ struct SignalSettings {
 /// W = diag(R) R^-1 of a square response matrix, or InputError when R is singular to
 /// working accuracy (the signals do not tell the families apart).
 std::vector<std::vector<double>> decoupling_matrix(const std::vector<std::vector<double>>& response);
-/// A controller in place of the built-in PIDs: returns the new set value of each
-/// family's knob (one per family, in order), handed to each family's actuator.
-using Controller = std::function<std::vector<double>(const ControllerInput&)>;
+/// A controller in place of the built-in PIDs (ControllerOutput).
+using Controller = std::function<ControllerOutput(const ControllerInput&)>;
 
 /// The measurement-and-control loop, an observer of the turn loop (called after every
 /// turn). Without any enabled family it is a pure polarimeter (records <s_x> per period,
@@ -248,7 +259,7 @@ class ControlSystem : public Observer {
   std::vector<std::string> notes_;
   std::vector<std::vector<double>> error_;
   static std::vector<std::vector<double>> lock_in_fit(std::vector<double> a, std::vector<double> y, std::size_t n);
-  std::vector<double> call_controller(const ControllerInput& in);
+  ControllerOutput call_controller(const ControllerInput& in);
   void lock_in_period(const std::vector<double>& v, double time, ControlSample& s, Ring& ring);
   void measured_response(std::vector<std::vector<double>> r);
 };

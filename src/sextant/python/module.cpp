@@ -558,11 +558,18 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
               d["signals"] = in.signals;
               d["targets"] = in.targets;
               d["response"] = in.response;
-              py::object r = controller(d);
-              return r.cast<std::vector<double>>();
+              py::dict ring_knobs;
+              for (const auto& [name, value] : in.ring_knobs) ring_knobs[py::str(name)] = value;
+              d["ring_knobs"] = ring_knobs;
+              // The adapter's answer: (the families' values, [(ring knob, value), ...]).
+              py::tuple r = controller(d);
+              ControllerOutput out;
+              out.knobs = r[0].cast<std::vector<double>>();
+              out.ring = r[1].cast<std::vector<std::pair<std::string, double>>>();
+              return out;
             } catch (py::error_already_set& e) {
               st->keep(e);
-              return in.knob_values;
+              return ControllerOutput{in.knob_values, {}};
             } catch (const py::cast_error&) {
               throw InputError("controller: must return a list of floats, one per sextupole family");
             }
