@@ -19,20 +19,11 @@
 #include "sextant/optics/optics.hpp"
 #include "sextant/optics/spin_optics.hpp"
 #include "sextant/setup/build.hpp"
+#include "expect_throw.hpp"
 
 using namespace sextant;
 
 namespace {
-#define EXPECT_THROW_MSG(statement, text)                                           \
-  do {                                                                              \
-    try {                                                                           \
-      statement;                                                                    \
-      ADD_FAILURE() << #statement " did not throw";                                 \
-    } catch (const InputError& e_) {                                                \
-      EXPECT_NE(std::string(e_.what()).find(text), std::string::npos) << e_.what(); \
-    }                                                                               \
-  } while (0)
-
 std::string folder() {
   const std::string d = ::testing::TempDir() + "pals_standard/";
   std::filesystem::create_directories(d + "parts");

@@ -25,21 +25,11 @@
 #include "sextant/io/output.hpp"
 #include "sextant/interchange/openpmd.hpp"
 #include "sextant/interchange/ring_input.hpp"
+#include "expect_throw.hpp"
 #include "tmp_file.hpp"
 
 using namespace sextant;
 using sextant::test_helpers::write_tmp;
-
-// The statement throws an InputError (or a subclass) whose message contains `text`.
-#define EXPECT_THROW_MSG(statement, text)                                                        \
-  do {                                                                                           \
-    try {                                                                                        \
-      statement;                                                                                 \
-      ADD_FAILURE() << #statement " did not throw";                                              \
-    } catch (const InputError& e_) {                                                             \
-      EXPECT_NE(std::string(e_.what()).find(text), std::string::npos) << e_.what();              \
-    }                                                                                            \
-  } while (0)
 
 TEST(Robustness, AnActuatorDelayLongerThanTheRunHoldsTheInitialValue) {
   // 3e5 s is 3e9 periods of 0.1 ms: it overflowed an int and acted as no delay. The set

@@ -906,9 +906,10 @@ struct PalsReader {
                        "the file there)");
       if (key == "authors" || key == "notes" || key == "reminders") {
         // Prose: lists. Reminders are printed each time the file is read, as the standard asks.
-        if (!k->second.IsSequence()) fail(k->second, "PALS: '" + key + "' expects a list");
+        const YAML::Node list = k->second;  // (the iterator's pair is a temporary: hold the node)
+        if (!list.IsSequence()) fail(list, "PALS: '" + key + "' expects a list");
         if (key == "reminders")
-          for (const auto& r : k->second) notice(r, "PALS reminder: " + (r.IsScalar() ? r.Scalar() : "(not text)"));
+          for (const auto& r : list) notice(r, "PALS reminder: " + (r.IsScalar() ? r.Scalar() : "(not text)"));
         continue;
       }
       if (key == "phase_space_coordinates") {
