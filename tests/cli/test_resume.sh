@@ -6,8 +6,9 @@ set -u
 SX=$(realpath "$1")
 source "$(dirname "$0")/harness.sh"
 # Every piece of state: PID with noise, ripple, hysteresis, a delay, a redrawn stray field
-# (0.03 s of storage, about 6 s of wall time: the kill at 0.6-1.8 s lands inside the run).
-ARGS=(--set beam.particles=16 --set tracking.duration=0.03 --set tracking.threads=2 --set output.figures=false
+# (0.08 s of storage, about 4 s of wall time here: the kill at 0.6-1.8 s lands inside the
+# run; 0.03 s, 1.6 s, let the kill come after the end).
+ARGS=(--set beam.particles=16 --set tracking.duration=0.08 --set tracking.threads=2 --set output.figures=false
       --set control.polarimeter.noise=1e-5 --set control.polarimeter.noise_placement=period
       --set control.actuator.ripple_amplitude=1e-4
       --set control.actuator.hysteresis_width=1e-4 --set control.actuator.delay=2e-4
