@@ -71,7 +71,7 @@ std::vector<std::string> names(const Ring& r) {
 
 // The electron's and positron's spin tune in a flat magnetic ring is G gamma (Thomas-BMT
 // on the design orbit: the spin turns G gamma times per turn relative to the momentum;
-// e.g. S. Y. Lee, "Spin Dynamics and Snakes in Synchrotrons", eq. (2.20)). G = a_e =
+// e.g. S. Y. Lee, "Spin Dynamics and Snakes in Synchrotrons" (1997), chapter 2). G = a_e =
 // 1.15965218128e-3 (CODATA 2018), gamma = E_tot / (m_e c^2) with the file's E_tot = 1 GeV.
 // sextant gives the fractional part.
 TEST(Pals, AnElectronRingTakesItsReferenceFromTheFileAndItsSpinTuneIsGGamma) {
