@@ -62,7 +62,7 @@ class RingSession:
         sc = sextant.scenario(scenario, self._sets)  # bad keys fail here, not in the thread
         self._declared = [k.strip() for k in sc.get("control.pid.knob").split(",") if k.strip()]
         ring = sextant.Ring.from_scenario(sc)
-        self._ring_knobs = {k: ring.knob(k) for k in ring.knobs}  # every knob, as at injection
+        self._ring_knobs = list(ring.knobs)  # every knob of the ring, in its order
 
     # -- the knobs ------------------------------------------------------------------
     def knobs(self):

@@ -216,10 +216,10 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
         for (const auto& f : fam_)
           if (f.knob == name)
             throw InputError("controller: '" + name + "' is a knob of the loop (it is set through its family)");
-        if (!ring.has_knob(name)) {
-          std::string list;
-          for (const Knob& k : ring.knobs()) list += (list.empty() ? "" : ", ") + k.name;
-          throw InputError("controller: the ring has no knob '" + name + "' (its knobs: " + list + ")");
+        try {
+          (void)ring.knob_info(name);  // the ring's own refusal of an unknown knob, with its list
+        } catch (const InputError& e) {
+          throw InputError(std::string("controller: ") + e.what());
         }
         if (!std::isfinite(value)) throw InputError("controller: a non-finite value for knob '" + name + "'");
       }
