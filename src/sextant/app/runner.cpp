@@ -125,23 +125,10 @@ std::vector<std::vector<double>> response_matrix(const Scenario& sc, const Ring&
   const auto& fams = control.families();
   const std::size_t n = fams.size();
   if (!s.control.response.matrix.empty()) {
-    // Rows separated by ';', numbers by spaces or commas.
-    std::vector<std::vector<double>> r;
-    std::stringstream rows(s.control.response.matrix);
-    std::string row;
-    while (std::getline(rows, row, ';')) {
-      for (char& c : row)
-        if (c == ',') c = ' ';
-      std::istringstream in(row);
-      std::vector<double> v;
-      std::string tok;
-      while (in >> tok) {
-        const std::optional<double> x = parse_finite(tok);
-        if (!x) throw InputError(sc.where(&s.control.response.matrix) + ": '" + tok + "' is not a number");
-        v.push_back(*x);
-      }
-      r.push_back(v);
-    }
+    NumberRows rows = parse_rows(s.control.response.matrix);
+    if (!rows.bad.empty())
+      throw InputError(sc.where(&s.control.response.matrix) + ": '" + rows.bad + "' is not a number");
+    const std::vector<std::vector<double>>& r = rows.rows;
     if (r.size() != n)
       throw InputError(sc.where(&s.control.response.matrix) + ": " + std::to_string(r.size()) + " row(s) for " +
                        std::to_string(n) + " signals");

@@ -3,7 +3,9 @@
 #include <cstdlib>
 #include <optional>
 #include <stdexcept>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace sextant {
 /// The whole of `text` as a finite number, or nothing (trailing characters, NaN, inf,
@@ -24,5 +26,34 @@ inline double validated_real(const std::string& text) {
   const std::optional<double> x = parse_finite(text);
   if (!x) throw std::logic_error("not a validated number: '" + text + "'");
   return *x;
+}
+
+/// A table of numbers written in one string: rows separated by ';', the numbers of a row
+/// by spaces or commas ("30.5 3.9; -368 425"). `bad` holds the first token that is not a
+/// finite number ("" when there is none; the rows are then incomplete). A row without
+/// numbers is an empty row.
+struct NumberRows {
+  std::vector<std::vector<double>> rows;
+  std::string bad;
+};
+inline NumberRows parse_rows(const std::string& text) {
+  NumberRows t;
+  std::stringstream rows(text);
+  for (std::string row; std::getline(rows, row, ';');) {
+    for (char& c : row)
+      if (c == ',') c = ' ';
+    std::istringstream in(row);
+    std::vector<double> v;
+    for (std::string tok; in >> tok;) {
+      const std::optional<double> x = parse_finite(tok);
+      if (!x) {
+        t.bad = tok;
+        return t;
+      }
+      v.push_back(*x);
+    }
+    t.rows.push_back(std::move(v));
+  }
+  return t;
 }
 }  // namespace sextant
