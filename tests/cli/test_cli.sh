@@ -141,6 +141,24 @@ grep -q "loop factor .* exceeds 2" "$T/cnt-fast.err" && ok "counting: an unstabl
   || bad "counting: warned at a stable gain"
 expect2 "update_error without the counting model" "needs the counting model" \
   "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set control.polarimeter.update_error=1e-3
+# An A(theta) table: a short run counts with it; what is not a table is refused by name.
+ATAB=(--set control.polarimeter.model=counting --set beam.intensity=1e12
+      --set "control.polarimeter.analysing_power_table=5 0.2 3; 10 0.6 2; 15 0.5 1")
+"$SX" run "${ATAB[@]}" --set control.polarimeter.acceptance="6 14" --set beam.particles=4 \
+  --set tracking.duration=1e-3 -o "$T/atab" > /dev/null 2>&1 \
+  && "$PY" -c "import csv, sys, math; r = list(csv.DictReader(open(sys.argv[1])))
+sys.exit(0 if len(r) == 9 and all(float(x['counts_up']) > 0 and math.isfinite(float(x['measured_sx_error'])) for x in r) else 1)" \
+  "$T/atab/timeseries.csv" && ok "counting with an A(theta) table" || bad "counting with an A(theta) table"
+expect2 "A(theta) table without the counting model" "the counting model's" \
+  "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set "control.polarimeter.analysing_power_table=5 0.2 3; 10 0.6 2"
+expect2 "A(theta) table and analysing_power" "not both" "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" \
+  "${ATAB[@]}" --set control.polarimeter.analysing_power=0.5
+expect2 "A(theta) table with a word" "'x' is not a number" "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" \
+  "${ATAB[@]}" --set "control.polarimeter.analysing_power_table=5 0.2 3; 10 x 2"
+expect2 "acceptance outside the A(theta) table" "key 'control.polarimeter.acceptance': the acceptance 4 to 14 degrees" \
+  "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" "${ATAB[@]}" --set control.polarimeter.acceptance="4 14"
+expect2 "acceptance without an A(theta) table" "needs an A(theta) table" \
+  "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set control.polarimeter.acceptance="4 5"
 # check refuses the stochastic effects' set-ups as run does.
 expect2 "check: intrabeam scattering without the bunch's particles" "needs the bunch's particles" \
   "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set ring.ibs.model=nagaitsev

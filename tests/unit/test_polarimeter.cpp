@@ -9,10 +9,12 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "sextant/control/control_system.hpp"
 #include "sextant/control/polarimeter.hpp"
+#include "sextant/core/error.hpp"
 #include "sextant/core/serialize.hpp"
 #include "sextant/lattice/ring.hpp"
 
@@ -223,5 +225,163 @@ TEST(CountingPolarimeter, AnUpdateErrorMakesTheLoopWaitForItsCountsAndHoldTheKno
   for (std::size_t k = 0; k < cs.samples().size(); ++k) {
     EXPECT_EQ(cs.samples()[k].updated, b.samples()[k].updated) << k;
     EXPECT_EQ(cs.samples()[k].family[0].set, b.samples()[k].family[0].set) << k;
+  }
+}
+
+// An A(theta) table over the counters' acceptance (polarimeter.hpp: analyser_bins). Its
+// bins against the integrals done by hand: with A linear in theta and a constant cross
+// section, the events over [a, b] go as int sin = cos a - cos b and the mean A as
+// int (a0 + a1 t) sin t dt / int sin t dt, int t sin t dt = sin t - t cos t.
+TEST(CountingPolarimeter, AnATableIsIntegratedOverTheAcceptance) {
+  constexpr double deg = M_PI / 180.0;
+  // A = 0.1 + 0.04 theta/deg from 5 to 20 degrees, 3 intervals; acceptance 7 to 18.
+  const std::vector<std::vector<double>> table = {{5, 0.3, 2.0}, {10, 0.5, 2.0}, {15, 0.7, 2.0}, {20, 0.9, 2.0}};
+  const std::vector<AnalyserBin> bins = analyser_bins(table, 7.0, 18.0, "t");
+  ASSERT_EQ(bins.size(), 3u);
+  const auto events = [&](double a, double b) { return std::cos(a * deg) - std::cos(b * deg); };
+  const auto mean_a = [&](double a, double b) {
+    const auto f = [&](double t) { return std::sin(t) - t * std::cos(t); };
+    // A(theta) = 0.1 + 0.04 theta / deg = 0.1 + (0.04 / deg) t with t in radians.
+    return 0.1 + 0.04 / deg * (f(b * deg) - f(a * deg)) / events(a, b);
+  };
+  const double edges[4] = {7, 10, 15, 18}, total = events(7, 18);
+  double share = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(bins[k].share, events(edges[k], edges[k + 1]) / total, 1e-13) << k;
+    EXPECT_NEAR(bins[k].analysing_power, mean_a(edges[k], edges[k + 1]), 1e-13) << k;
+    share += bins[k].share;
+  }
+  EXPECT_NEAR(share, 1.0, 1e-15);
+  // A cross section linear in theta weights the events by it: sigma = theta over one
+  // interval, A constant: the share is all of it, A the constant.
+  const std::vector<AnalyserBin> one = analyser_bins({{0, 0.4, 0.0}, {30, 0.4, 30.0}}, 0.0, 30.0, "t");
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_DOUBLE_EQ(one[0].share, 1.0);
+  EXPECT_NEAR(one[0].analysing_power, 0.4, 1e-15);
+}
+
+TEST(CountingPolarimeter, ATableThatIsNotOneIsRefusedByName) {
+  const auto refused = [](const std::vector<std::vector<double>>& t, double lo, double hi, const std::string& want) {
+    try {
+      analyser_bins(t, lo, hi, "control.polarimeter.analysing_power_table");
+      ADD_FAILURE() << "accepted; wanted: " << want;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("control.polarimeter.analysing_power_table"), std::string::npos);
+    }
+  };
+  refused({{5, 0.3, 1}}, 5, 5, "two rows or more");
+  refused({{5, 0.3}, {10, 0.5, 1}}, 5, 10, "row 1 has 2 numbers");
+  refused({{5, 0.3, 1}, {5, 0.5, 1}}, 5, 5, "row 2: theta must rise");
+  refused({{5, 0.3, 1}, {10, 1.5, 1}}, 5, 10, "row 2: an analysing power lies in [-1, 1]");
+  refused({{5, 0.3, 1}, {10, 0.5, -1}}, 5, 10, "row 2: a cross section cannot be negative");
+  refused({{-1, 0.3, 1}, {10, 0.5, 1}}, 0, 10, "row 1: theta must be in [0, 180)");
+  refused({{5, 0.3, 1}, {10, 0.5, 1}}, 4, 10, "the acceptance 4 to 10 degrees must be a range inside the table's 5 to 10");
+  refused({{5, 0.3, 1}, {10, 0.5, 1}}, 8, 8, "must be a range inside");
+  refused({{5, 0.3, 0}, {10, 0.5, 0}}, 5, 10, "the cross section is zero over the acceptance");
+}
+
+// The binned estimate, P = sum A_b (d_b - u_b) / sum A_b^2 n_b: its scatter is the figure
+// of merit's error, sqrt(sum A_b^2 n_b (1 - A_b^2 P^2)) / sum A_b^2 n_b (the least-squares
+// combination of independent binomial asymmetries: for small A P, 1/sqrt(sum A_b^2 n_b)),
+// its stated errors cover the truth at their level, and it beats the summed counts'
+// asymmetry over <A> by sqrt(<A^2>)/<A> where A varies over the acceptance.
+TEST(CountingPolarimeter, BinnedCountsGiveTheFigureOfMeritsErrorFrom1e3To1e9Events) {
+  // Two bins of equal share, A = 0.15 and 0.6: <A> = 0.375, sqrt(<A^2>) = 0.4373.
+  const std::vector<AnalyserBin> bins = {{0.5, 0.15}, {0.5, 0.6}};
+  const double px = 0.3, py = -0.2;
+  std::mt19937_64 g(5);
+  constexpr int kDraws = 20000;
+  for (double events : {1e3, 1e5, 1e7, 1e9}) {
+    double sx = 0, sxx = 0, sy = 0, syy = 0, snaive = 0, snaive2 = 0;
+    int in_x = 0;
+    for (int k = 0; k < kDraws; ++k) {
+      const std::vector<PolarimeterCounts> c = draw_counts(events, px, py, bins, g);
+      const PolarizationEstimate e = estimate_polarization(c, bins);
+      sx += e.px, sxx += e.px * e.px, sy += e.py, syy += e.py * e.py;
+      in_x += std::abs(e.px - px) <= e.px_error;
+      const double naive = e.asym_x / 0.375;
+      snaive += naive, snaive2 += naive * naive;
+    }
+    const double mx = sx / kDraws, my = sy / kDraws, mn = snaive / kDraws;
+    const double rx = std::sqrt(sxx / kDraws - mx * mx), ry = std::sqrt(syy / kDraws - my * my);
+    const double rn = std::sqrt(snaive2 / kDraws - mn * mn);
+    // Each pair sees half the events, each bin half of those.
+    const auto want = [&](double p) {
+      double v = 0, w = 0;
+      for (const AnalyserBin& b : bins) {
+        const double n = 0.5 * events * b.share, a2 = b.analysing_power * b.analysing_power;
+        v += a2 * n * (1 - a2 * p * p);
+        w += a2 * n;
+      }
+      return std::sqrt(v) / w;
+    };
+    EXPECT_NEAR(rx / want(px), 1.0, 0.02) << events;  // 2 %: an rms over 20000 draws scatters 0.5 %
+    EXPECT_NEAR(ry / want(py), 1.0, 0.02) << events;
+    EXPECT_NEAR(mx, px, 4 * want(px) / std::sqrt(kDraws) + 2.0 / events) << events;
+    EXPECT_NEAR(my, py, 4 * want(py) / std::sqrt(kDraws) + 2.0 / events) << events;
+    EXPECT_NEAR(in_x / double(kDraws), 0.6827, 0.013) << events;
+    // The summed counts' asymmetry over <A> is unbiased too, with a larger scatter: its
+    // binomial error over <A>, sqrt((1 - <A>^2 P^2) / n) / <A>: 1.18 times the above here
+    // (sqrt(<A^2>) / <A> = 1.17 for small A P).
+    const double naive_want = std::sqrt((1 - 0.375 * 0.375 * px * px) / (0.5 * events)) / 0.375;
+    EXPECT_NEAR(rn / naive_want, 1.0, 0.02) << events;
+    EXPECT_NEAR(rn / rx, naive_want / want(px), 0.02 * naive_want / want(px)) << events;
+    EXPECT_GT(naive_want / want(px), 1.17) << events;
+  }
+}
+
+TEST(CountingPolarimeter, ATableRunsTheLoopAndACheckpointKeepsItsBinsCounts) {
+  Ring ring = paper_ring();
+  for (bool cumulative : {false, true}) {
+    PolarimeterSettings p = counting(1000.0);
+    p.cumulative = cumulative;
+    p.intensity = 1e13;  // 1e4 counted events per period
+    p.analyser = analyser_bins({{5, 0.2, 3.0}, {10, 0.6, 2.0}, {15, 0.5, 1.0}}, 5, 15, "t");
+    ControlSystem a(ring, p, {}, {});
+    const double s[3] = {-0.1, 0.0, 0.99};
+    int64_t turn = 0;
+    feed(a, ring, turn, 40, s);
+    // The recorded counts are the bins' sums; the figure of merit is sqrt(<A^2>).
+    double a2 = 0;
+    for (const AnalyserBin& b : p.analyser) a2 += b.share * b.analysing_power * b.analysing_power;
+    EXPECT_DOUBLE_EQ(p.figure_of_merit(), std::sqrt(a2));
+    const ControlSample& last = a.samples().back();
+    EXPECT_TRUE(std::isfinite(last.measured));
+    EXPECT_EQ(last.noise, last.measured - last.window_sx);
+    // About 5000 counts per pair and period: the stated error 1/(sqrt(<A^2>) sqrt(n)) to
+    // the counts' Poisson scatter (1.4 % in one period) and 1 - A^2 P^2 (0.2 %).
+    const double per_period = 0.5 * 0.01 * 1e13 * extracted_fraction(0, a.period(), 1000.0);
+    const double n = (cumulative ? 40.0 : 1.0) * per_period;
+    EXPECT_NEAR(last.estimate.px_error * std::sqrt(a2 * n), 1.0, 0.06) << cumulative;
+    Writer w;
+    {
+      Archive ar(w);
+      a.transfer(ar);
+    }
+    Ring ring_b = paper_ring();
+    ControlSystem b(ring_b, p, {}, {});
+    Reader r(w.data());
+    {
+      Archive ar(r);
+      b.transfer(ar);
+    }
+    EXPECT_TRUE(r.done());
+    int64_t turn_b = turn;
+    feed(a, ring, turn, 20, s);
+    feed(b, ring_b, turn_b, 20, s);
+    ASSERT_EQ(a.samples().size(), b.samples().size());
+    for (std::size_t k = 0; k < a.samples().size(); ++k) {
+      EXPECT_EQ(a.samples()[k].counts.up, b.samples()[k].counts.up) << k;
+      EXPECT_EQ(a.samples()[k].measured, b.samples()[k].measured) << k;
+      EXPECT_EQ(a.samples()[k].estimate.px_error, b.samples()[k].estimate.px_error) << k;
+    }
+    // A checkpoint of another table's bins is refused.
+    PolarimeterSettings q = p;
+    q.analyser.pop_back();
+    ControlSystem c(ring_b, q, {}, {});
+    Reader r2(w.data());
+    Archive ar2(r2);
+    EXPECT_THROW(c.transfer(ar2), InputError);
   }
 }

@@ -38,6 +38,13 @@ bool gauss_jordan(std::vector<double>& a, std::vector<double>& y, std::size_t m,
 }
 }  // namespace
 
+double PolarimeterSettings::figure_of_merit() const {
+  if (analyser.empty()) return analysing_power;
+  double a2 = 0.0;
+  for (const AnalyserBin& b : analyser) a2 += b.share * b.analysing_power * b.analysing_power;
+  return std::sqrt(a2);
+}
+
 ControlSystem::ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::vector<FamilySettings> families,
                              const StrayFieldSettings& stray)
     : pol_(pol),
@@ -49,6 +56,10 @@ ControlSystem::ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::ve
   if (pol_.counting && !(pol_.intensity > 0 && pol_.lifetime > 0 && pol_.efficiency > 0 && pol_.efficiency <= 1 &&
                          pol_.analysing_power > 0 && pol_.analysing_power <= 1))
     throw InputError("counting polarimeter: intensity and lifetime must be positive, efficiency and analysing power in (0, 1]");
+  if (pol_.counting && !pol_.analyser.empty() && !(pol_.figure_of_merit() > 0))
+    throw InputError("counting polarimeter: the A(theta) table's analysing power is zero over the acceptance");
+  cum_bins_.assign(pol_.analyser.size(), {});
+  since_bins_.assign(pol_.analyser.size(), {});
   period_ = static_cast<double>(pol_.turns_per_period) * ring.revolution_period();
   for (auto& f : fam_) {
     if (!ring.has_knob(f.knob)) throw InputError("control: the ring has no knob '" + f.knob + "'");
@@ -109,13 +120,27 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       const double events =
           pol_.intensity * extracted_fraction(time - period_, time, pol_.lifetime) * pol_.efficiency;
       s.intensity = pol_.intensity * std::exp(-time / pol_.lifetime);
-      s.counts = draw_counts(events, s.mean_sx, s.mean_sy, pol_.analysing_power, noise_rng_);
-      cum_counts_ += s.counts;
-      since_update_ += s.counts;
-      ++periods_since_update_;
       const bool adaptive = pol_.update_error > 0.0;
-      s.estimate = estimate_polarization(pol_.cumulative ? cum_counts_ : adaptive ? since_update_ : s.counts,
-                                         pol_.analysing_power);
+      if (pol_.analyser.empty()) {
+        s.counts = draw_counts(events, s.mean_sx, s.mean_sy, pol_.analysing_power, noise_rng_);
+        cum_counts_ += s.counts;
+        since_update_ += s.counts;
+        s.estimate = estimate_polarization(pol_.cumulative ? cum_counts_ : adaptive ? since_update_ : s.counts,
+                                           pol_.analysing_power);
+      } else {
+        // An A(theta) table: each bin counted with its own A, the bins' counts combined
+        // with the weights that minimise the estimate's error.
+        const std::vector<PolarimeterCounts> bins = draw_counts(events, s.mean_sx, s.mean_sy, pol_.analyser, noise_rng_);
+        s.counts = total_counts(bins);
+        cum_counts_ += s.counts;
+        since_update_ += s.counts;
+        for (std::size_t b = 0; b < bins.size(); ++b) {
+          cum_bins_[b] += bins[b];
+          since_bins_[b] += bins[b];
+        }
+        s.estimate = estimate_polarization(pol_.cumulative ? cum_bins_ : adaptive ? since_bins_ : bins, pol_.analyser);
+      }
+      ++periods_since_update_;
       s.update_periods = static_cast<double>(periods_since_update_);
       if (std::isfinite(s.estimate.px)) {
         if (adaptive && !(s.estimate.px_error <= pol_.update_error)) {
@@ -129,6 +154,7 @@ void ControlSystem::on_turn(int64_t turns_done, double time, const double mean_s
       }
       if (s.updated) {
         since_update_ = {};
+        since_bins_.assign(pol_.analyser.size(), {});
         periods_since_update_ = 0;
       }
       s.measured = held_;
@@ -601,6 +627,20 @@ void ControlSystem::transfer(Archive& a) {
     a.pod(since_update_);
     a.pod(periods_since_update_);
     a.vec(last_set_);
+    if (!pol_.analyser.empty()) {
+      // The A(theta) table's per-bin window counts, flattened (left, right, up, down).
+      for (std::vector<PolarimeterCounts>* bins : {&cum_bins_, &since_bins_}) {
+        std::vector<double> flat;
+        for (const PolarimeterCounts& c : *bins) flat.insert(flat.end(), {c.left, c.right, c.up, c.down});
+        a.vec(flat);
+        if (a.reading()) {
+          if (flat.size() != 4 * pol_.analyser.size())
+            throw InputError("checkpoint: its polarimeter's A(theta) bins differ from the scenario's");
+          for (std::size_t b = 0; b < bins->size(); ++b)
+            (*bins)[b] = {flat[4 * b], flat[4 * b + 1], flat[4 * b + 2], flat[4 * b + 3]};
+        }
+      }
+    }
   }
   a.pod(periods_);
   a.pod(noise_sum_);
@@ -663,7 +703,8 @@ std::string adaptive_loop_warning(const PolarimeterSettings& p, double period, d
   if (!p.counting || !(p.update_error > 0.0)) return {};
   // The counts in the down-up pair that give the error (small A P), at the pair's rate at
   // the run's end: the longest interval, in whole periods.
-  const double needed = 1.0 / (p.analysing_power * p.update_error * p.analysing_power * p.update_error);
+  const double fom = p.figure_of_merit();
+  const double needed = 1.0 / (fom * p.update_error * fom * p.update_error);
   const double rate = 0.5 * p.efficiency * p.intensity * std::exp(-duration / p.lifetime) / p.lifetime;
   const double interval = std::max(1.0, std::ceil(needed / rate / period)) * period;
   const double factor = interval * std::abs(slope) * std::abs(kp);

@@ -44,6 +44,12 @@ struct PolarimeterSettings {
   double lifetime = 1000;       // s: the beam's decay by the extraction onto the target
   double efficiency = 0.01;     // counted events per extracted particle
   double analysing_power = 0.6; // A
+  // An A(theta) table's bins over the counters' acceptance (polarimeter.hpp); empty:
+  // the one analysing power above.
+  std::vector<AnalyserBin> analyser;
+  /// sqrt(<A^2>) over the counted events (the constant A without a table): the small-A P
+  /// error of the estimate from n counts in a pair is 1/(sqrt(<A^2>) sqrt(n)).
+  double figure_of_merit() const;
   // Counting, `period` window: the loop acts only once the counts gathered since its last
   // update measure <s_x> to this error (rad) or better; until then the knobs hold
   // (0: every period).
@@ -232,6 +238,8 @@ class ControlSystem : public Observer {
   double held_ = 0.0;             // counting: the last measurement (held through an empty window)
   int64_t empty_periods_ = 0;
   PolarimeterCounts since_update_;  // update_error: the counts since the last update
+  // With an A(theta) table, the same two per bin (their sums are the two above).
+  std::vector<PolarimeterCounts> cum_bins_, since_bins_;
   int64_t periods_since_update_ = 0;
   std::vector<double> last_set_;    // each family's last set value (held between updates)
   std::mt19937_64 noise_rng_, field_rng_;

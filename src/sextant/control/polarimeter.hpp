@@ -2,7 +2,10 @@
 // The counting polarimeter (docs/theory.md, "A polarimeter that counts"): events of
 // elastic scattering off a target at the beam's edge, into four counters around the beam,
 // and the polarization estimated from their asymmetries.
+#include <array>
 #include <random>
+#include <string>
+#include <vector>
 
 namespace sextant {
 
@@ -35,6 +38,41 @@ struct PolarizationEstimate {
   double px = 0, px_error = 0, py = 0, py_error = 0;
 };
 PolarizationEstimate estimate_polarization(const PolarimeterCounts& c, double analysing_power);
+
+/// One bin of the counters' polar acceptance (scattering angle theta in the lab): its
+/// share of the counted events and the analysing power averaged over it, weighted by the
+/// cross section (what the bin's asymmetry divided by P is).
+struct AnalyserBin {
+  double share = 1.0;
+  double analysing_power = 0.6;
+};
+
+/// The counters' bins from a table of (theta in degrees, A(theta), dsigma/dOmega(theta)
+/// in any unit: only its ratios are used), each linear between its nodes, over the
+/// acceptance [theta_min, theta_max] inside the table: one bin per table interval there,
+/// its events dN ~ dsigma/dOmega sin(theta) dtheta (the counters cover every azimuth of
+/// their quadrant alike) and its A the mean of A(theta) over dN (8-point Gauss-Legendre
+/// per interval: the integrands are polynomials times sin theta). `where` prefixes the
+/// InputError for a table that is not one: fewer than two rows, not three numbers a row,
+/// theta not rising within [0, 180), |A| > 1, a negative cross section, an acceptance
+/// outside the table or empty, no events in it.
+std::vector<AnalyserBin> analyser_bins(const std::vector<std::vector<double>>& table, double theta_min,
+                                       double theta_max, const std::string& where);
+
+/// For bins: each bin's counts drawn with its share of `events` and its own A.
+std::vector<PolarimeterCounts> draw_counts(double events, double px, double py, const std::vector<AnalyserBin>& bins,
+                                           std::mt19937_64& g);
+/// The estimate from binned counts: the asymmetries and their errors of the counts summed
+/// over the bins (as above), and each polarization component the least-squares estimate
+/// of P from the bins' pairs, P = sum A_b (a_b - b_b) / sum A_b^2 n_b (n_b = a_b + b_b),
+/// whose variance is sum A_b^2 n_b (1 - A_b^2 P^2) / (sum A_b^2 n_b)^2: for small A P,
+/// 1/sqrt(sum A_b^2 n_b), the figure of merit's error, below the summed asymmetry's
+/// 1/(<A> sqrt(n)) wherever A varies over the acceptance. One bin: the estimate above.
+/// No counts with A != 0 in a pair: NaN for its polarization.
+PolarizationEstimate estimate_polarization(const std::vector<PolarimeterCounts>& bins,
+                                           const std::vector<AnalyserBin>& analyser);
+/// The counts summed over the bins.
+PolarimeterCounts total_counts(const std::vector<PolarimeterCounts>& bins);
 
 /// Fraction of the injected intensity extracted onto the target between t0 and t1 (s) for
 /// a beam that decays as exp(-t / lifetime): exp(-t0/lifetime) - exp(-t1/lifetime).

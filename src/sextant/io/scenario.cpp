@@ -390,6 +390,17 @@ const std::vector<KeySpec>& scenario_schema() {
        "counting: the beam's lifetime by the extraction onto the target (the intensity falls as exp(-t/lifetime))", 1e-6, 1e12}, [](Settings& x) -> auto& { return x.control.polarimeter.lifetime; }),
       at({"control.polarimeter.efficiency", K::Real, "0.01", "1", "counting: counted events per extracted particle, the four counters together", 1e-12, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.efficiency; }),
       at({"control.polarimeter.analysing_power", K::Real, "0.6", "1", "counting: the analysing power A of the scattering", 1e-6, 1}, [](Settings& x) -> auto& { return x.control.polarimeter.analysing_power; }),
+      at({"control.polarimeter.analysing_power_table", K::String, "", "deg, 1, any",
+       "counting: A(theta) instead of one analysing power, rows 'theta A dsigma/dOmega' separated by ';' (theta "
+       "the lab scattering angle in degrees, rising; the cross section in any unit, only its ratios count; both "
+       "linear between rows): each table interval inside control.polarimeter.acceptance is a bin of the counters, "
+       "counted with its own mean A, and the bins' counts are combined with the weights that minimise the "
+       "estimate's error (docs/theory.md, \"A polarimeter that counts\"); empty: control.polarimeter.analysing_power"},
+       [](Settings& x) -> auto& { return x.control.polarimeter.analysing_power_table; }),
+      at({"control.polarimeter.acceptance", K::String, "", "deg",
+       "counting, with control.polarimeter.analysing_power_table: the counters' polar-angle range 'theta_min "
+       "theta_max', inside the table; empty: the table's whole range"},
+       [](Settings& x) -> auto& { return x.control.polarimeter.acceptance; }),
       at({"control.polarimeter.update_error", K::Real, "0", "rad",
        "counting, period window: the loop acts only once the counts gathered since its last update measure <s_x> "
        "to this error or better, holding the knobs until then (a period that lengthens as the beam is used up); "

@@ -209,6 +209,8 @@ struct Settings {
       double lifetime{};
       double efficiency{};
       double analysing_power{};
+      std::string analysing_power_table{};
+      std::string acceptance{};
       double update_error{};
     } polarimeter;
     struct Actuator {

@@ -547,6 +547,29 @@ std::unique_ptr<ControlSystem> build_control(const Scenario& sc, Ring& ring) {
   pol.lifetime = p.lifetime;
   pol.efficiency = p.efficiency;
   pol.analysing_power = p.analysing_power;
+  if (!p.analysing_power_table.empty()) {
+    std::string where = sc.where(&p.analysing_power_table);
+    if (!pol.counting)
+      throw InputError(where + ": an A(theta) table is the counting model's (control.polarimeter.model: counting)");
+    if (!sc.is_default(&p.analysing_power))
+      throw InputError(where + ": give an A(theta) table or control.polarimeter.analysing_power, not both");
+    const NumberRows table = parse_rows(p.analysing_power_table);
+    if (!table.bad.empty()) throw InputError(where + ": '" + table.bad + "' is not a number");
+    double lo = table.rows.empty() || table.rows.front().empty() ? 0.0 : table.rows.front()[0];
+    double hi = table.rows.empty() || table.rows.back().empty() ? 0.0 : table.rows.back()[0];
+    if (!p.acceptance.empty()) {
+      const NumberRows a = parse_rows(p.acceptance);
+      if (!a.bad.empty() || a.rows.size() != 1 || a.rows[0].size() != 2)
+        throw InputError(sc.where(&p.acceptance) + ": the acceptance is two angles in degrees, 'theta_min theta_max'");
+      lo = a.rows[0][0];
+      hi = a.rows[0][1];
+      where += " with " + sc.where(&p.acceptance);
+    }
+    pol.analyser = analyser_bins(table.rows, lo, hi, where);
+  } else if (!p.acceptance.empty()) {
+    throw InputError(sc.where(&p.acceptance) + ": an acceptance needs an A(theta) table "
+                     "(control.polarimeter.analysing_power_table)");
+  }
   pol.update_error = p.update_error;
   if (p.update_error > 0 && !(pol.counting && !pol.cumulative))
     throw InputError(sc.where(&p.update_error) + ": control.polarimeter.update_error needs the counting model "
