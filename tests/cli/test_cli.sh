@@ -149,6 +149,31 @@ ATAB=(--set control.polarimeter.model=counting --set beam.intensity=1e12
   && "$PY" -c "import csv, sys, math; r = list(csv.DictReader(open(sys.argv[1])))
 sys.exit(0 if len(r) == 9 and all(float(x['counts_up']) > 0 and math.isfinite(float(x['measured_sx_error'])) for x in r) else 1)" \
   "$T/atab/timeseries.csv" && ok "counting with an A(theta) table" || bad "counting with an A(theta) table"
+# Its <A> and sqrt(<A^2>) in summary.json against a trapezoid sum over 6 to 14 degrees of
+# the table's A and dsigma/dOmega (linear between rows) times sin(theta).
+"$PY" - "$T/atab/summary.json" << 'PYEOF' && ok "A(theta): <A> and the figure of merit" || bad "A(theta): <A>, figure of merit"
+import json, math, sys
+rows = [(5, 0.2, 3.0), (10, 0.6, 2.0), (15, 0.5, 1.0)]
+def lin(t, k):
+    for (t0, *a), (t1, *b) in zip(rows, rows[1:]):
+        if t0 <= t <= t1:
+            return a[k] + (t - t0) / (t1 - t0) * (b[k] - a[k])
+def integral(a, b, f, n=20000):
+    h = (b - a) / n
+    return h * sum(f(a + i * h) * (0.5 if i in (0, n) else 1) for i in range(n + 1))
+w = lambda t: lin(t, 1) * math.sin(math.radians(t))
+def events_and_mean(a, b):
+    e = integral(a, b, w)
+    return e, integral(a, b, lambda t: w(t) * lin(t, 0)) / e
+mean = events_and_mean(6, 14)[1]
+# <A^2> is over the bins the counts are drawn in: each table interval's mean A.
+bins = [events_and_mean(6, 10), events_and_mean(10, 14)]
+fom = math.sqrt(sum(e * a * a for e, a in bins) / sum(e for e, _ in bins))
+d = json.load(open(sys.argv[1]))
+ok = abs(d["polarimeter_mean_analysing_power"] - mean) < 1e-8 and abs(d["polarimeter_figure_of_merit"] - fom) < 1e-8
+print(d["polarimeter_mean_analysing_power"], mean, d["polarimeter_figure_of_merit"], fom)
+sys.exit(0 if ok else 1)
+PYEOF
 expect2 "A(theta) table without the counting model" "the counting model's" \
   "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set "control.polarimeter.analysing_power_table=5 0.2 3; 10 0.6 2"
 expect2 "A(theta) table and analysing_power" "not both" "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" \

@@ -92,7 +92,8 @@ def test_every_table_in_every_output(tmp_path, which):
                 "gas_angle_per_turn", "gas_energy_loss_per_turn", "gas_single_scattering_lifetime",
                 "rf_noise_phase_diffusion", "rf_noise_amplitude_growth_rate",
                 "ibs_rate_x", "ibs_rate_y", "ibs_rate_z", "ibs_coulomb_log", "ibs_bunch_length",
-                "ibs_final_emittance_x", "ibs_final_emittance_y", "ibs_final_sigma_delta", "ibs_rate_updates"}
+                "ibs_final_emittance_x", "ibs_final_emittance_y", "ibs_final_sigma_delta", "ibs_rate_updates",
+                "polarimeter_figure_of_merit", "polarimeter_mean_analysing_power"}
     scalars = [name for name in columns("summary") if name in s]
     assert set(columns("summary")) - set(scalars) <= optional
     assert ({"edm_estimate", "vertical_orbit_separation"} <= set(scalars)) == (which == "two")

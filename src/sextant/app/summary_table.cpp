@@ -164,6 +164,17 @@ const std::vector<Column<O>>& summary_columns() {
        "of the dither's cycles' own fits, laid out as response_matrix (absent otherwise)",
        K::Text, nullptr, [](const O& o) { return o.summary.response_matrix_error; }, false, nullptr,
        [](const O& o) { return !o.summary.response_matrix_error.empty(); }},
+      {"polarimeter_figure_of_merit", "1",
+       "counting model: sqrt(<A^2>) over the counted events (control.polarimeter.analysing_power without an "
+       "A(theta) table): <s_x> from n counts in the down-up pair has the error 1/(sqrt(<A^2>) sqrt(n)) for small "
+       "A P (absent for the gaussian model)",
+       K::Real, [](const O& o, std::size_t) { return o.control->polarimeter().figure_of_merit(); }, nullptr, false,
+       nullptr, [](const O& o) { return o.control && o.control->polarimeter().counting; }},
+      {"polarimeter_mean_analysing_power", "1",
+       "counting model: <A> over the counted events, the summed counts' asymmetry over the polarization "
+       "(absent for the gaussian model)",
+       K::Real, [](const O& o, std::size_t) { return o.control->polarimeter().mean_analysing_power(); }, nullptr,
+       false, nullptr, [](const O& o) { return o.control && o.control->polarimeter().counting; }},
       {"polarimeter_beam", "", "the beam the polarimeter read: cw, ccw or mean", K::Text, nullptr,
        [](const O& o) { return o.polarimeter_beam; }},
       {"tracking_mode", "", "element, or map (tracking.mode)", K::Text, nullptr,

@@ -45,6 +45,13 @@ double PolarimeterSettings::figure_of_merit() const {
   return std::sqrt(a2);
 }
 
+double PolarimeterSettings::mean_analysing_power() const {
+  if (analyser.empty()) return analysing_power;
+  double a = 0.0;
+  for (const AnalyserBin& b : analyser) a += b.share * b.analysing_power;
+  return a;
+}
+
 ControlSystem::ControlSystem(Ring& ring, const PolarimeterSettings& pol, std::vector<FamilySettings> families,
                              const StrayFieldSettings& stray)
     : pol_(pol),

@@ -50,6 +50,8 @@ struct PolarimeterSettings {
   /// sqrt(<A^2>) over the counted events (the constant A without a table): the small-A P
   /// error of the estimate from n counts in a pair is 1/(sqrt(<A^2>) sqrt(n)).
   double figure_of_merit() const;
+  /// <A> over the counted events: what the summed counts' asymmetry divided by P is.
+  double mean_analysing_power() const;
   // Counting, `period` window: the loop acts only once the counts gathered since its last
   // update measure <s_x> to this error (rad) or better; until then the knobs hold
   // (0: every period).
