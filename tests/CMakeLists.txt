@@ -49,6 +49,10 @@ add_test(NAME cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli
 # COST: the longest tests start first, so that with -j2 they run beside the short ones
 # instead of after them (a fresh clone has no ctest timing history).
 set_tests_properties(cli_contract PROPERTIES TIMEOUT 600 COST 300)
+if(SEXTANT_SANITIZE)
+  # The default study's first millisecond instead of its 20 ms (test_cli.sh says why).
+  set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "SEXTANT_CLI_SHORT_DEFAULT=1")
+endif()
 
 # The launcher and the instruction-set levels (docs/developing.md).
 add_test(NAME levels COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_levels.sh ${CMAKE_BINARY_DIR})
@@ -86,7 +90,15 @@ endif()
 
 add_test(NAME faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_faults.sh $<TARGET_FILE:sextant>
          ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-set_tests_properties(faults PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+if(SEXTANT_SANITIZE)
+  # Beside the other tests: its signals wait for what they interrupt (a checkpoint, the
+  # directory's lock) or land where the sanitizers' tenfold slowness only widens the
+  # margin (set-up, a scan's first points, kill -9 over the build's own run length).
+  # Started first with the Python tests (2.5 minutes here) instead of alone at the end.
+  set_tests_properties(faults PROPERTIES TIMEOUT 600 COST 350)
+else()
+  set_tests_properties(faults PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+endif()
 
 # The installed binary draws its figures without the source tree.
 add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install.sh ${CMAKE_BINARY_DIR})

@@ -95,7 +95,12 @@ if "$SX" optics --json "$FIX/ring_from_file.yaml" > "$T/f.json"; then
 else bad "file ring optics"; fi
 
 # The default job: no arguments = the paper's headline PID study (74 particles, 20 ms).
-if (cd "$T" && "$SX" run > default.log 2>&1); then
+# SEXTANT_CLI_SHORT_DEFAULT=1 (the sanitizer build's ctest) runs its first millisecond
+# instead: 20 ms take minutes under the sanitizers, for the code the first millisecond
+# already runs; the main build runs it with no arguments.
+DEFAULT_ARGS=()
+[ "${SEXTANT_CLI_SHORT_DEFAULT:-0}" = 1 ] && DEFAULT_ARGS=(--set tracking.duration=1e-3)
+if (cd "$T" && "$SX" run "${DEFAULT_ARGS[@]}" > default.log 2>&1); then
   for f in summary.json timeseries.csv run.h5; do
     [ -s "$T/sextant-run/$f" ] && ok "default run writes $f" || bad "default run does not write $f"
   done

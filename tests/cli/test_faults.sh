@@ -99,7 +99,8 @@ fi
 # a second run while the first writes the directory
 "$SX" run "${RES[@]}" --set tracking.duration=0.2 -o "$T/busy" > /dev/null 2>&1 &
 pid=$!
-sleep 0.3
+for _ in $(seq 300); do [ -e "$T/busy/.lock" ] && break; sleep 0.02; done
+sleep 0.1  # its flock follows the lock file's creation
 expect2 "a second run into a directory in use" "another sextant run" "$SX" run "${SHORT[@]}" -o "$T/busy"
 kill -TERM $pid 2> /dev/null
 wait $pid 2> /dev/null
