@@ -8,6 +8,7 @@
 
 #include "sextant/core/error.hpp"
 #include "sextant/core/parse.hpp"
+#include "sextant/core/species.hpp"
 #include "sextant/setup/build.hpp"
 #include "sextant/io/scenario.hpp"
 
@@ -209,4 +210,23 @@ TEST(Scenario, SubnormalNumbersAreNumbersAndHugeOnesAreRefused) {
   EXPECT_FALSE(parse_finite("1e400"));
   EXPECT_FALSE(parse_finite("1e-3x"));
   EXPECT_FALSE(parse_finite(""));
+}
+
+// species.name's choices are the species table's names and "custom": a choice without a
+// species would have nothing to build the reference from.
+TEST(Scenario, EverySpeciesChoiceIsAKnownSpeciesOrCustom) {
+  const auto& names = decltype(Settings{}.species.name)::kNames;
+  std::size_t found = 0;
+  for (std::string_view n : names) {
+    if (n == "custom") continue;
+    EXPECT_NE(find_species(std::string(n)), nullptr) << n;
+    ++found;
+  }
+  EXPECT_EQ(found, known_species().size());
+  EXPECT_EQ(known_species_names(), "proton, deuteron, electron or positron");
+  for (const Species& s : known_species()) {
+    // (The deuteron's G < 0 has no magic momentum: a momentum of its own.)
+    const Scenario sc = load_scenario("", {"species.name=" + s.name, "reference.momentum=1000"});
+    EXPECT_EQ(build_reference(sc).species.name, s.name);
+  }
 }

@@ -1,5 +1,6 @@
 #pragma once
 #include <string>
+#include <vector>
 
 #include "sextant/core/constants.hpp"
 
@@ -21,17 +22,30 @@ struct Species {
 
 /// The species sextant knows by name, the one table that species.name, a PALS file's
 /// species_ref and Python's Ring(species) read (openPMD's SpeciesType names; CODATA 2018
-/// masses and the anomalies of constants.hpp). nullptr for any other name.
-inline const Species* find_species(const std::string& name) {
-  static const Species table[] = {
+/// masses and the anomalies of constants.hpp). species.name's choices are these and
+/// "custom" (a unit test checks the two lists agree).
+inline const std::vector<Species>& known_species() {
+  static const std::vector<Species> table = {
       Species::proton(),
       Species::deuteron(),
       {"electron", constants::electron_mass_MeV, -1.0, constants::electron_anomaly, 0.0},
       {"positron", constants::electron_mass_MeV, 1.0, constants::electron_anomaly, 0.0},
   };
-  for (const Species& s : table)
+  return table;
+}
+/// nullptr for a name not in known_species().
+inline const Species* find_species(const std::string& name) {
+  for (const Species& s : known_species())
     if (s.name == name) return &s;
   return nullptr;
+}
+/// The known names for a message: "proton, deuteron, electron or positron".
+inline std::string known_species_names(const std::string& last_joiner = " or ") {
+  std::string out;
+  const auto& t = known_species();
+  for (std::size_t k = 0; k < t.size(); ++k)
+    out += (k == 0 ? "" : k + 1 == t.size() ? last_joiner : ", ") + t[k].name;
+  return out;
 }
 
 /// The Thomas-BMT EDM coefficient eta of a dipole moment d (in e cm) of a particle of rest

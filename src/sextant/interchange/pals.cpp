@@ -298,8 +298,8 @@ struct PalsReader {
           fail(rp["species_ref"], "the lattice's reference species is '" + rp["species_ref"].Scalar() +
                                       "' but the scenario's is '" + ref.species.name + "' (" +
                                       (known ? "set species.name = " + sp
-                                             : std::string("sextant knows proton, deuteron, electron and positron; "
-                                                           "species.name = custom for another")) +
+                                             : "sextant knows " + known_species_names(" and ") +
+                                                   "; species.name = custom for another") +
                                       ")");
         adopt(rp["species_ref"], from_file.momentum ? Reference::magic(*known)
                                                     : Reference::with_momentum(*known, ref.p0_MeV));

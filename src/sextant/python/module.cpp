@@ -677,8 +677,8 @@ PYBIND11_MODULE(SEXTANT_MODULE_NAME, m) {
       .def(py::init([](const std::string& species, double p0_MeV) {
              const Species* known = find_species(species);
              if (!known)
-               throw InputError("Ring: species '" + species + "' is not known (proton, deuteron, electron or " +
-                                "positron; other species through a scenario's species.name = custom)");
+               throw InputError("Ring: species '" + species + "' is not known (" + known_species_names() +
+                                "; other species through a scenario's species.name = custom)");
              const Species sp = *known;
              Ring r;
              r.reference = p0_MeV > 0 ? Reference::with_momentum(sp, p0_MeV) : Reference::magic(sp);

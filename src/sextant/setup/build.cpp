@@ -6,6 +6,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <stdexcept>
 #include <sstream>
 #include <tuple>
 
@@ -29,7 +30,9 @@ Reference build_reference(const Scenario& sc) {
   Species sp;
   const auto& name = s.species.name;
   if (name != "custom") {
-    sp = *find_species(name.str());
+    const Species* known = find_species(name.str());
+    if (!known) throw std::logic_error("species.name '" + name.str() + "' is a choice without a species (core/species.hpp)");
+    sp = *known;
   } else {
     sp = {"custom", s.species.mass, s.species.charge, s.species.anomaly, 0.0};
     if (sp.charge == 0.0) throw InputError(sc.where(&s.species.charge) + " must be non-zero");
