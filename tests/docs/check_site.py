@@ -52,6 +52,10 @@ check(re.search(r'<script[^>]+src="_static/mathjax/MathJax\.js\?config=TeX-AMS_C
 maths = re.findall(r'class="math notranslate nohighlight"', theory)
 check(len(maths) >= 20, f"theory.html: {len(maths)} equations for MathJax (at least 20)")
 check("\\begin{aligned}" in theory and "\\boldsymbol{\\Omega}" in theory, "theory.html: the T-BMT and orbit equations in TeX")
+# A $$ block that touches a paragraph is read as inline maths between two stray dollars.
+check(not re.search(r'\$<span class="math', theory), "theory.html: no display equation read as inline maths ($$ inside a paragraph)")
+displays = re.findall(r'<div class="math notranslate nohighlight">', theory)
+check(len(displays) >= 5, f"theory.html: {len(displays)} display equations (at least 5)")
 
 outside = []
 for p in glob.glob(os.path.join(html, "**", "*.html"), recursive=True):
