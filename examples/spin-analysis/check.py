@@ -45,6 +45,7 @@ for name, o, knobs, pred, err, tracked, evals in (
     check(f"{name}: evaluations", o["evaluations"], evals)
     require(f"{name}: converged, confirmed by tracking", o["converged"] and o["confirmed"], o["verdict"])
     require(f"{name}: the prediction is in its domain (error below 10 %)", o["prediction_in_domain"])
+    require(f"{name}: no knob's optimum at a bound of its range", o["at_bound"] == [], str(o["at_bound"]))
     require(f"{name}: the error estimate covers the tracked difference",
             o["optimum"]["predicted_spin_coherence_time_error"]
             > abs(o["optimum"]["predicted_spin_coherence_time"] - o["confirm"]["spin_coherence_time"]))
@@ -110,6 +111,7 @@ require("two families: tracked SCT within 0.5 % of the predicted", abs(two["sct_
 # the other way for the other; the sum of the two variances is least on the one-family
 # line (qf = qd).
 both = load("both_beams.json")
+require("both beams: no knob's optimum at a bound of its range", both["at_bound"] == [], str(both["at_bound"]))
 check("both beams: evaluations", both["evaluations"], "42")
 for k, text in zip(both["knobs"], ("-0.0014241", "-0.0014237")):
     check(f"both beams: {k['name']} (T/m^2)", k["optimum"], text)

@@ -402,8 +402,9 @@ def optimize(path=None, knobs="sextupole.strength", objective="sct", set=None, m
         beam's start, optimum and sct_ratio by name), history (every evaluation), confirm
         (the tracked run's summary), sct_ratio, confirmed (every beam's), verdict,
         prediction_in_domain (the predicted SCT's error, omitted orders included, within
-        10 % of it at the optimum for every beam), ring_knobs (the ``ring.knobs`` setting
-        of the optimum).
+        10 % of it at the optimum for every beam), at_bound (the knobs whose optimum lies
+        at a bound of their range: the best setting may lie beyond; warned), ring_knobs
+        (the ``ring.knobs`` setting of the optimum).
     """
     import json
     import warnings

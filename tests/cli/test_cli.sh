@@ -146,6 +146,13 @@ grep -q "loop factor .* exceeds 2" "$T/cnt-fast.err" && ok "counting: an unstabl
   || bad "counting: warned at a stable gain"
 expect2 "update_error without the counting model" "needs the counting model" \
   "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set control.polarimeter.update_error=1e-3
+# The optimiser says when an optimum is at a bound of its range (here at k_s = 0, the true
+# one at -0.0014 outside [0, 0.002]): a warning and summary's at_bound.
+"$SX" optimize "$FIX/../../examples/spin-analysis/scenario.yaml" --knobs sextupole.strength=0:0.002 \
+  --confirm-duration 0 --max-evaluations 3 --json > "$T/bound.json" 2> "$T/bound.err" \
+  && grep -q "is at the lower bound of its range" "$T/bound.err" \
+  && [ "$(json "$T/bound.json" at_bound)" = "['sextupole.strength']" ] && ok "optimize: an optimum at a bound is warned" \
+  || bad "optimize: at a bound: $(cat "$T/bound.err")"
 # An A(theta) table: a short run counts with it; what is not a table is refused by name.
 ATAB=(--set control.polarimeter.model=counting --set beam.intensity=1e12
       --set "control.polarimeter.analysing_power_table=5 0.2 3; 10 0.6 2; 15 0.5 1")

@@ -135,6 +135,20 @@ OptimizeOutcome optimize_scenario(const Scenario& sc, const OptimizeRequest& req
   for (std::size_t i = 0; i < out.settings.knobs.size(); ++i)
     knobs += (knobs.empty() ? "" : ",") + out.settings.knobs[i].name + "=" + shortest(out.result.optimum[i]);
   out.ring_knobs = knobs;
+  for (std::size_t i = 0; i < out.settings.knobs.size(); ++i) {
+    const auto& k = out.settings.knobs[i];
+    const double v = out.result.optimum[i], margin = OptimizeOutcome::kAtBound * (k.upper - k.lower);
+    const bool low = v <= k.lower + margin, high = v >= k.upper - margin;
+    if (!low && !high) continue;
+    out.at_bound.push_back(k.name);
+    if (!warn) continue;
+    std::ostringstream w;
+    w.precision(6);
+    w << "the optimum of " << k.name << " (" << v << ") is at the " << (low ? "lower" : "upper") << " bound of its range ("
+      << (low ? k.lower : k.upper) << "): the minimiser stopped there, and the best setting may lie beyond it; widen "
+      << "the range (--knobs " << k.name << "=LOWER:UPPER) to see";
+    warn(w.str());
+  }
   out.prediction_in_domain = true;
   for (const BeamSpinOptics& b : out.result.optimum_optics) {
     const PredictedFigures at = predicted_figures(b.predicted);
@@ -216,6 +230,7 @@ nlohmann::json OptimizeOutcome::to_json() const {
   j["sct_ratio"] = number_or_null(sct_ratio());
   j["confirmed"] = confirmed;
   j["prediction_in_domain"] = prediction_in_domain;
+  j["at_bound"] = at_bound;
   j["verdict"] = verdict;
   nlohmann::json ks = nlohmann::json::array();
   for (std::size_t i = 0; i < settings.knobs.size(); ++i)

@@ -50,6 +50,11 @@ struct OptimizeOutcome {
   /// within kConfirmTolerance of the SCT. Where it is not, the optimum lies where the
   /// terms the expansion leaves out set the spread (a warning says so).
   bool prediction_in_domain = false;
+  /// The knobs whose optimum lies at a bound of their range (within kAtBound of the
+  /// range): the minimiser stopped there, and the best setting may lie beyond it (a
+  /// warning says so; widen the range to see).
+  std::vector<std::string> at_bound;
+  static constexpr double kAtBound = 1e-3;
   /// Everything above as the JSON optimize --json prints and Python returns.
   nlohmann::json to_json() const;
 };
