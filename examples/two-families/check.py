@@ -3,7 +3,9 @@ table from ctest's 0.1 s, its second from the whole second), and its claims: two
 families on two signals outlast one family, the spin optics' SCT at the loop's knobs is
 the tracked one, the loop, which knows no optimum, comes within a few per cent of the
 optimiser's, and the matrix the lock-in measures in the fill is the test runs' and gives
-the same loop. python3 check.py OUT"""
+the same loop; on a beam without vertical emittance, that the two families are nearly one
+knob, that one family then does well, and that the two-family optimum flat_beam.py
+predicts is what tracking gives. python3 check.py OUT"""
 import json
 import os
 import sys
@@ -43,6 +45,25 @@ TABLES = {
 MATRICES = {"hybrid696": ("30.53", "3.949", "-368.3", "425.0"), "pedm800": ("-35.49", "3.167", "6.766", "-49.06")}
 LOCK_IN = {"hybrid696": (("30.50", "0.02944"), ("3.262", "0.1139"), ("-360.8", "0.4945"), ("414.4", "0.3302")),
            "pedm800": (("-36.57", "0.5362"), ("2.620", "1.564"), ("3.234", "2.326"), ("-47.70", "3.937"))}
+
+
+# README, "A beam without vertical emittance": flat_beam.py's table (singular values,
+# their ratio, the two-family optimum and its predicted SCT, the one-family optimum and
+# its predicted SCT), and the tracked flat-beam runs per duration: (tracked, predicted)
+# and the knobs' window mean for the one-family loop; (tracked, predicted) at the
+# two-family optimum.
+FLAT = {
+    ("hybrid696", "flat"): (("193.3", "0.03448"), "5606", ("0.03068", "0.03721"), "1.818e+04", "-0.001587", "574.6"),
+    ("hybrid696", "emittance"): (("213.8", "14.27"), "14.98", ("-0.001104", "-0.001003"), "634.8", "-0.001400", "77.70"),
+    ("pedm800", "flat"): (("42.67", "0.05972"), "714.5", ("0.04679", "0.1155"), "878.4", "-0.001469", "132.4"),
+    ("pedm800", "emittance"): (("36.29", "7.479"), "4.853", ("-0.002296", "-0.003385"), "126.2", "-0.001759", "60.19"),
+}
+FLAT_RUNS = {
+    0.1: {"hybrid696": (("574.6", "544.2", ["-0.001563"]), ("1.670e+04", "1.818e+04")),
+          "pedm800": (("128.1", "126.4", ["-0.001368"]), ("878.2", "878.4"))},
+    1.0: {"hybrid696": (("575.9", "571.6", ["-0.001579"]), ("1.655e+04", "1.818e+04")),
+          "pedm800": (("135.4", "132.2", ["-0.001485"]), ("879.1", "878.4"))},
+}
 
 
 def predicted(*parts):
@@ -107,4 +128,48 @@ for ring, rows in (table or {}).items():
     gain = {"hybrid696": 7.0, "pedm800": 2.0}[ring]
     require(f"{ring}: two families on two signals outlast one family {gain:g} times or more",
             matrix > gain * one, f"{matrix:.4g} s against {one:.4g} s")
+# A flat beam: flat_beam.py's analysis, and the tracked runs that test it.
+flat = json.load(open(os.path.join(out_dir(), "flat_beam.json")))
+for (ring, beam), (sv, ratio, two, two_sct, k1, one_sct) in FLAT.items():
+    r = flat[ring][beam]
+    for i, v in enumerate(sv):
+        check(f"{ring} {beam} beam: singular value {i + 1} of the spread's response (rad/s per T/m^2)",
+              r["singular_values"][i], v)
+    check(f"{ring} {beam} beam: their ratio", r["ratio"], ratio)
+    for name, value, readme in zip(("qf", "qd"), r["two_family_knobs"], two):
+        check(f"{ring} {beam} beam: the linear two-family optimum's {name} (T/m^2)", value, readme)
+    check(f"{ring} {beam} beam: SCT predicted there (s)", r["two_family_sct"], two_sct)
+    check(f"{ring} {beam} beam: the one-family optimum (T/m^2)", r["one_family_k"], k1)
+    check(f"{ring} {beam} beam: SCT predicted there (s)", r["one_family_sct"], one_sct)
+for ring in ("hybrid696", "pedm800"):
+    f, e = flat[ring]["flat"], flat[ring]["emittance"]
+    require(f"{ring}: without vertical emittance the families are nearly one knob (singular values 100 times "
+            "apart or more), with it two (20 times at most)", f["ratio"] > 100 and e["ratio"] < 20,
+            f"{f['ratio']:.4g} and {e['ratio']:.4g}")
+    # The optimiser's optimum (sextant optimize, a local search) is the quadratic's one minimum.
+    require(f"{ring}: the linear model's two-family optimum of the beam with emittance gives the optimiser's SCT "
+            "to 0.1 %", abs(e["two_family_sct"] - predicted(ring, "optimum.json")) < 1e-3 * e["two_family_sct"],
+            f"{e['two_family_sct']:.5g} s against {predicted(ring, 'optimum.json'):.5g} s")
+runs = FLAT_RUNS.get(round(duration, 3), {})
+for ring, ((one_t, one_p, one_k), (two_t, two_p)) in runs.items():
+    s1, s2 = summary(ring, "one_flat"), summary(ring, "two_flat")
+    one = s1["beams"]["cw"]["spin_coherence_time"]
+    two = s2["beams"]["cw"]["spin_coherence_time"]
+    check(f"{ring} flat beam, one family: tracked SCT (s)", one, one_t)
+    check(f"{ring} flat beam, one family: SCT predicted at the window's mean knob (s)",
+          predicted(ring, "one_flat", "predicted.json"), one_p)
+    for (knob, value), readme in zip(window_mean(os.path.join(out_dir(), ring, "one_flat")), one_k):
+        check(f"{ring} flat beam, one family: {knob} over the window (T/m^2)", value, readme)
+    check(f"{ring} flat beam, two families at the linear optimum: tracked SCT (s)", two, two_t)
+    check(f"{ring} flat beam, two families at the linear optimum: predicted SCT (s)",
+          flat[ring]["flat"]["two_family_sct"], two_p)
+    require(f"{ring} flat beam: no particle lost", s1["lost"] == 0 and s2["lost"] == 0)
+    require(f"{ring} flat beam: the one-family loop's tracked SCT is its knob's predicted one to 10 %",
+            abs(predicted(ring, "one_flat", "predicted.json") - one) < 0.1 * one)
+    require(f"{ring} flat beam: at the two-family optimum tracking gives the spin optics' SCT to 10 %",
+            abs(flat[ring]["flat"]["two_family_sct"] - two) < 0.1 * two)
+    require(f"{ring} flat beam: the one-family loop outlasts its beam-with-emittance run 2 times or more",
+            one > 2 * summary(ring, "one")["beams"]["cw"]["spin_coherence_time"])
+    require(f"{ring} flat beam: two families at their optimum outlast the one-family loop 5 times or more",
+            two > 5 * one, f"{two:.4g} s against {one:.4g} s")
 done()
