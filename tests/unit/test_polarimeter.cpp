@@ -93,6 +93,35 @@ void feed(ControlSystem& cs, Ring& ring, int64_t& turn, int64_t periods, const d
     cs.on_turn(turn, turn * ring.revolution_period(), s, ring);
   }
 }
+// A control system's checkpoint, and a second one restored from it as a resume builds it
+// (from the scenario, on a ring of its own): both run 20 more periods to the same bits.
+void expect_the_same_after_a_checkpoint(ControlSystem& a, Ring& ring, int64_t turn, const PolarimeterSettings& p,
+                                        const double s[3]) {
+  Writer w;
+  {
+    Archive ar(w);
+    a.transfer(ar);
+  }
+  Ring ring_b = paper_ring();
+  ControlSystem b(ring_b, p, {}, {});
+  Reader r(w.data());
+  {
+    Archive ar(r);
+    b.transfer(ar);
+  }
+  EXPECT_TRUE(r.done());
+  int64_t turn_b = turn;
+  feed(a, ring, turn, 20, s);
+  feed(b, ring_b, turn_b, 20, s);
+  ASSERT_EQ(a.samples().size(), b.samples().size());
+  for (std::size_t k = 0; k < a.samples().size(); ++k) {
+    EXPECT_EQ(a.samples()[k].counts.up, b.samples()[k].counts.up) << k;
+    EXPECT_EQ(a.samples()[k].measured, b.samples()[k].measured) << k;
+    // (NaN where a period's window had no up or down counts: the same then too.)
+    const double ea = a.samples()[k].estimate.px_error, eb = b.samples()[k].estimate.px_error;
+    EXPECT_TRUE(std::isnan(ea) ? std::isnan(eb) : ea == eb) << k;
+  }
+}
 }  // namespace
 
 TEST(CountingPolarimeter, TheBeamAndTheCountsDecayAsTheExtractionSays) {
@@ -139,27 +168,7 @@ TEST(CountingPolarimeter, TheWindowCountsGiveWhatTheLoopReadsAndACheckpointKeeps
     EXPECT_EQ(last.estimate.px_error, want.px_error);
     EXPECT_EQ(last.noise, last.measured - last.window_sx);
     // Through a checkpoint: the same draws and sums after it.
-    Writer w;
-    {
-      Archive ar(w);
-      a.transfer(ar);
-    }
-    Ring ring_b = paper_ring();
-    ControlSystem b(ring_b, p, {}, {});
-    Reader r(w.data());
-    {
-      Archive ar(r);
-      b.transfer(ar);
-    }
-    EXPECT_TRUE(r.done());
-    int64_t turn_b = turn;
-    feed(a, ring, turn, 20, s);
-    feed(b, ring_b, turn_b, 20, s);
-    ASSERT_EQ(a.samples().size(), b.samples().size());
-    for (std::size_t k = 0; k < a.samples().size(); ++k) {
-      EXPECT_EQ(a.samples()[k].counts.up, b.samples()[k].counts.up) << k;
-      EXPECT_EQ(a.samples()[k].measured, b.samples()[k].measured) << k;
-    }
+    expect_the_same_after_a_checkpoint(a, ring, turn, p, s);
   }
 }
 
@@ -354,32 +363,17 @@ TEST(CountingPolarimeter, ATableRunsTheLoopAndACheckpointKeepsItsBinsCounts) {
     const double per_period = 0.5 * 0.01 * 1e13 * extracted_fraction(0, a.period(), 1000.0);
     const double n = (cumulative ? 40.0 : 1.0) * per_period;
     EXPECT_NEAR(last.estimate.px_error * std::sqrt(a2 * n), 1.0, 0.06) << cumulative;
+    expect_the_same_after_a_checkpoint(a, ring, turn, p, s);
+    // A checkpoint of another table's bins is refused.
     Writer w;
     {
       Archive ar(w);
       a.transfer(ar);
     }
-    Ring ring_b = paper_ring();
-    ControlSystem b(ring_b, p, {}, {});
-    Reader r(w.data());
-    {
-      Archive ar(r);
-      b.transfer(ar);
-    }
-    EXPECT_TRUE(r.done());
-    int64_t turn_b = turn;
-    feed(a, ring, turn, 20, s);
-    feed(b, ring_b, turn_b, 20, s);
-    ASSERT_EQ(a.samples().size(), b.samples().size());
-    for (std::size_t k = 0; k < a.samples().size(); ++k) {
-      EXPECT_EQ(a.samples()[k].counts.up, b.samples()[k].counts.up) << k;
-      EXPECT_EQ(a.samples()[k].measured, b.samples()[k].measured) << k;
-      EXPECT_EQ(a.samples()[k].estimate.px_error, b.samples()[k].estimate.px_error) << k;
-    }
-    // A checkpoint of another table's bins is refused.
     PolarimeterSettings q = p;
     q.analyser.pop_back();
-    ControlSystem c(ring_b, q, {}, {});
+    Ring ring_c = paper_ring();
+    ControlSystem c(ring_c, q, {}, {});
     Reader r2(w.data());
     Archive ar2(r2);
     EXPECT_THROW(c.transfer(ar2), InputError);
