@@ -50,8 +50,9 @@ add_test(NAME cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli
 # instead of after them (a fresh clone has no ctest timing history).
 set_tests_properties(cli_contract PROPERTIES TIMEOUT 600 COST 300)
 if(SEXTANT_SANITIZE)
-  # The default study's first millisecond instead of its 20 ms (test_cli.sh says why).
-  set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "SEXTANT_CLI_SHORT_DEFAULT=1")
+  # The default study's first millisecond instead of its 20 ms, the optimiser's at-bound
+  # case left to the main build (test_cli.sh says why).
+  set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "SEXTANT_CLI_SANITIZED=1")
 endif()
 
 # The launcher and the instruction-set levels (docs/developing.md).

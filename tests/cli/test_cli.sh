@@ -95,11 +95,12 @@ if "$SX" optics --json "$FIX/ring_from_file.yaml" > "$T/f.json"; then
 else bad "file ring optics"; fi
 
 # The default job: no arguments = the paper's headline PID study (74 particles, 20 ms).
-# SEXTANT_CLI_SHORT_DEFAULT=1 (the sanitizer build's ctest) runs its first millisecond
+# SEXTANT_CLI_SANITIZED=1 (the sanitizer build's ctest) runs its first millisecond
 # instead: 20 ms take minutes under the sanitizers, for the code the first millisecond
 # already runs; the main build runs it with no arguments.
+SANITIZED=${SEXTANT_CLI_SANITIZED:-0}
 DEFAULT_ARGS=()
-[ "${SEXTANT_CLI_SHORT_DEFAULT:-0}" = 1 ] && DEFAULT_ARGS=(--set tracking.duration=1e-3)
+[ "$SANITIZED" = 1 ] && DEFAULT_ARGS=(--set tracking.duration=1e-3)
 if (cd "$T" && "$SX" run "${DEFAULT_ARGS[@]}" > default.log 2>&1); then
   for f in summary.json timeseries.csv run.h5; do
     [ -s "$T/sextant-run/$f" ] && ok "default run writes $f" || bad "default run does not write $f"
@@ -147,12 +148,15 @@ grep -q "loop factor .* exceeds 2" "$T/cnt-fast.err" && ok "counting: an unstabl
 expect2 "update_error without the counting model" "needs the counting model" \
   "$SX" check "$FIX/../../examples/pid-beam/scenario.yaml" --set control.polarimeter.update_error=1e-3
 # The optimiser says when an optimum is at a bound of its range (here at k_s = 0, the true
-# one at -0.0014 outside [0, 0.002]): a warning and summary's at_bound.
-"$SX" optimize "$FIX/../../examples/spin-analysis/scenario.yaml" --knobs sextupole.strength=0:0.002 \
-  --confirm-duration 0 --max-evaluations 3 --json > "$T/bound.json" 2> "$T/bound.err" \
-  && grep -q "is at the lower bound of its range" "$T/bound.err" \
-  && [ "$(json "$T/bound.json" at_bound)" = "['sextupole.strength']" ] && ok "optimize: an optimum at a bound is warned" \
-  || bad "optimize: at a bound: $(cat "$T/bound.err")"
+# one at -0.0014 outside [0, 0.002]): a warning and summary's at_bound. Main build only:
+# its three spin-optics evaluations take 90 s under the sanitizers.
+if [ "$SANITIZED" != 1 ]; then
+  "$SX" optimize "$FIX/../../examples/spin-analysis/scenario.yaml" --knobs sextupole.strength=0:0.002 \
+    --confirm-duration 0 --max-evaluations 3 --json > "$T/bound.json" 2> "$T/bound.err" \
+    && grep -q "is at the lower bound of its range" "$T/bound.err" \
+    && [ "$(json "$T/bound.json" at_bound)" = "['sextupole.strength']" ] && ok "optimize: an optimum at a bound is warned" \
+    || bad "optimize: at a bound: $(cat "$T/bound.err")"
+fi
 # An A(theta) table: a short run counts with it; what is not a table is refused by name.
 ATAB=(--set control.polarimeter.model=counting --set beam.intensity=1e12
       --set "control.polarimeter.analysing_power_table=5 0.2 3; 10 0.6 2; 15 0.5 1")
